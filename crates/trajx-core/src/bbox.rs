@@ -21,7 +21,12 @@ impl BBox {
     /// # Errors
     /// [`CoreError::NotFinite`] for NaN or infinite edges, [`CoreError::DegenerateBox`] when
     /// `x_max <= x_min` or `y_max <= y_min`.
-    pub fn new(x_min_px: f64, y_min_px: f64, x_max_px: f64, y_max_px: f64) -> Result<Self, CoreError> {
+    pub fn new(
+        x_min_px: f64,
+        y_min_px: f64,
+        x_max_px: f64,
+        y_max_px: f64,
+    ) -> Result<Self, CoreError> {
         for (field, value) in [
             ("x_min_px", x_min_px),
             ("y_min_px", y_min_px),
@@ -40,15 +45,30 @@ impl BBox {
                 y_max: y_max_px,
             });
         }
-        Ok(Self { x_min_px, y_min_px, x_max_px, y_max_px })
+        Ok(Self {
+            x_min_px,
+            y_min_px,
+            x_max_px,
+            y_max_px,
+        })
     }
 
     /// A box from its centre and full size (the OTVision / YOLO `x, y, w, h` layout).
     ///
     /// # Errors
     /// As [`BBox::new`].
-    pub fn from_centre_size(cx_px: f64, cy_px: f64, w_px: f64, h_px: f64) -> Result<Self, CoreError> {
-        Self::new(cx_px - w_px / 2.0, cy_px - h_px / 2.0, cx_px + w_px / 2.0, cy_px + h_px / 2.0)
+    pub fn from_centre_size(
+        cx_px: f64,
+        cy_px: f64,
+        w_px: f64,
+        h_px: f64,
+    ) -> Result<Self, CoreError> {
+        Self::new(
+            cx_px - w_px / 2.0,
+            cy_px - h_px / 2.0,
+            cx_px + w_px / 2.0,
+            cy_px + h_px / 2.0,
+        )
     }
 
     /// Width in pixels.
@@ -72,7 +92,10 @@ impl BBox {
     /// Centre `[x, y]` in pixels.
     #[must_use]
     pub fn centre_px(&self) -> [f64; 2] {
-        [(self.x_min_px + self.x_max_px) / 2.0, (self.y_min_px + self.y_max_px) / 2.0]
+        [
+            (self.x_min_px + self.x_max_px) / 2.0,
+            (self.y_min_px + self.y_max_px) / 2.0,
+        ]
     }
 
     /// Centre of the lower edge `[x, y]` in pixels: the uncorrected footpoint of a vehicle
@@ -109,10 +132,16 @@ mod tests {
 
     #[test]
     fn rejects_degenerate_and_nan() {
-        assert!(matches!(BBox::new(1.0, 0.0, 1.0, 2.0), Err(CoreError::DegenerateBox { .. })));
+        assert!(matches!(
+            BBox::new(1.0, 0.0, 1.0, 2.0),
+            Err(CoreError::DegenerateBox { .. })
+        ));
         assert!(matches!(
             BBox::new(f64::NAN, 0.0, 1.0, 2.0),
-            Err(CoreError::NotFinite { field: "x_min_px", .. })
+            Err(CoreError::NotFinite {
+                field: "x_min_px",
+                ..
+            })
         ));
     }
 

@@ -21,7 +21,13 @@ pub enum ObjectClass {
 
 impl ObjectClass {
     /// All classes, in a fixed order (useful for per-class tables and votes).
-    pub const ALL: [Self; 5] = [Self::Car, Self::Bus, Self::Truck, Self::Motorcycle, Self::Unknown];
+    pub const ALL: [Self; 5] = [
+        Self::Car,
+        Self::Bus,
+        Self::Truck,
+        Self::Motorcycle,
+        Self::Unknown,
+    ];
 
     /// Maps a COCO class index (0-based, 80-class list) to our class: 2 car, 3 motorcycle,
     /// 5 bus, 7 truck; everything else is [`ObjectClass::Unknown`].

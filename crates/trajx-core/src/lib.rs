@@ -28,6 +28,7 @@
 
 mod bbox;
 mod class;
+mod frame;
 mod ids;
 mod measurement;
 pub mod support;
@@ -36,10 +37,10 @@ mod trajectory;
 
 pub use bbox::BBox;
 pub use class::ObjectClass;
+pub use frame::{DetectionFrame, RadarFrame, SensorFrame, TrackState};
 pub use ids::{SensorId, SensorKind, TrackId};
 pub use measurement::{
-    CameraDetection, CameraMeasurement, Measurement, RadarMeasurement, RadarObject,
-    ReferencePoint,
+    CameraDetection, CameraMeasurement, Measurement, RadarMeasurement, RadarObject, ReferencePoint,
 };
 pub use time::Timestamp;
 pub use trajectory::{LaneInfo, SampleKind, Sensors, Trajectory, TrajectoryFrame, TrajectoryPoint};

@@ -48,7 +48,11 @@ pub fn shared_data(rel: &str) -> Result<PathBuf, MissingResource> {
     let base = std::env::var_os("TRAJX_SHARED_DATA")
         .map_or_else(|| workspace_root().join("../shared/data"), PathBuf::from);
     let path = base.join(rel);
-    if path.exists() { Ok(path) } else { Err(MissingResource::SharedData { path }) }
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(MissingResource::SharedData { path })
+    }
 }
 
 /// The path of `rel` inside the workspace's `fixtures/` folder (no existence check needed for
@@ -65,7 +69,11 @@ pub fn fixture(rel: &str) -> PathBuf {
 pub fn test_python() -> Result<PathBuf, MissingResource> {
     let path = std::env::var_os("TRAJX_PYTHON")
         .map_or_else(|| workspace_root().join(".venv/bin/python"), PathBuf::from);
-    if path.exists() { Ok(path) } else { Err(MissingResource::Python { path }) }
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(MissingResource::Python { path })
+    }
 }
 
 #[cfg(test)]

@@ -85,7 +85,10 @@ mod tests {
 
     #[test]
     fn display_is_seconds_and_nanos() {
-        assert_eq!(Timestamp::from_nanos(1_500_000_001).to_string(), "1.500000001s");
+        assert_eq!(
+            Timestamp::from_nanos(1_500_000_001).to_string(),
+            "1.500000001s"
+        );
         assert_eq!(Timestamp::from_nanos(-1).to_string(), "-1.999999999s");
     }
 
@@ -93,7 +96,10 @@ mod tests {
     fn nan_and_overflow_saturate() {
         assert_eq!(Timestamp::from_secs_f64(f64::NAN), Timestamp::EPOCH);
         assert_eq!(Timestamp::from_secs_f64(1e300).as_nanos(), i64::MAX);
-        assert_eq!(Timestamp::from_nanos(i64::MAX).add_nanos(5).as_nanos(), i64::MAX);
+        assert_eq!(
+            Timestamp::from_nanos(i64::MAX).add_nanos(5).as_nanos(),
+            i64::MAX
+        );
     }
 
     proptest! {

@@ -26,16 +26,28 @@ pub struct Sensors {
 
 impl Sensors {
     /// Only a camera.
-    pub const CAMERA: Self = Self { camera: true, radar: false };
+    pub const CAMERA: Self = Self {
+        camera: true,
+        radar: false,
+    };
     /// Only a radar.
-    pub const RADAR: Self = Self { camera: false, radar: true };
+    pub const RADAR: Self = Self {
+        camera: false,
+        radar: true,
+    };
     /// No sensor (predicted or interpolated samples).
-    pub const NONE: Self = Self { camera: false, radar: false };
+    pub const NONE: Self = Self {
+        camera: false,
+        radar: false,
+    };
 
     /// Both sets together.
     #[must_use]
     pub const fn union(self, other: Self) -> Self {
-        Self { camera: self.camera || other.camera, radar: self.radar || other.radar }
+        Self {
+            camera: self.camera || other.camera,
+            radar: self.radar || other.radar,
+        }
     }
 }
 
@@ -140,7 +152,11 @@ impl Trajectory {
         }
         let b = &pts[i];
         let span = b.t.secs_since(a.t);
-        let w = if span > 0.0 { t.secs_since(a.t) / span } else { 0.0 };
+        let w = if span > 0.0 {
+            t.secs_since(a.t) / span
+        } else {
+            0.0
+        };
         let lerp = |x: f64, y: f64| x + w * (y - x);
         let mut dh = b.heading_rad - a.heading_rad;
         dh = (dh + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
@@ -152,7 +168,10 @@ impl Trajectory {
         }
         Some(TrajectoryPoint {
             t,
-            position_m: [lerp(a.position_m[0], b.position_m[0]), lerp(a.position_m[1], b.position_m[1])],
+            position_m: [
+                lerp(a.position_m[0], b.position_m[0]),
+                lerp(a.position_m[1], b.position_m[1]),
+            ],
             velocity_mps: [
                 lerp(a.velocity_mps[0], b.velocity_mps[0]),
                 lerp(a.velocity_mps[1], b.velocity_mps[1]),
@@ -201,6 +220,11 @@ mod tests {
         assert!((m.heading_rad.abs() - pi).abs() < 1e-9, "{}", m.heading_rad);
         assert_eq!(m.kind, SampleKind::Interpolated);
         assert!(tr.interpolate(Timestamp::from_secs_f64(1.5)).is_none());
-        assert_eq!(tr.interpolate(Timestamp::from_secs_f64(1.0)).unwrap().position_m[0], 10.0);
+        assert_eq!(
+            tr.interpolate(Timestamp::from_secs_f64(1.0))
+                .unwrap()
+                .position_m[0],
+            10.0
+        );
     }
 }
