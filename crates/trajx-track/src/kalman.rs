@@ -1,0 +1,250 @@
+//! The Kalman filter: a constant-velocity model over the state `[x_m, y_m, vx_mps, vy_mps]`
+//! with an explicit `dt_secs` per step, and numerically careful updates (Cholesky solves, never
+//! an explicit inverse; Joseph-form covariance update; symmetrised results).
+
+use nalgebra::{Matrix2, Matrix4, SMatrix, SVector, Vector2, Vector4};
+use serde::{Deserialize, Serialize};
+use trajx_core::Cov4;
+
+use crate::TrackError;
+use crate::error::check_positive;
+
+/// The state vector `[x_m, y_m, vx_mps, vy_mps]`.
+pub type StateVec = Vector4<f64>;
+/// A 4x4 matrix over the state (covariance, transition).
+pub type StateMat = Matrix4<f64>;
+
+/// The motion model: constant velocity driven by white-noise acceleration.
+///
+/// The process noise is the continuous white-noise acceleration model: with spectral density
+/// `q` (m^2/s^3) per axis, over `dt` seconds
+/// `Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]` for each of `(x, vx)` and `(y, vy)`. It is isotropic,
+/// so filtering in the Setup frame is equivalent to filtering in Road coordinates (see
+/// `ARCHITECTURE.md`), and it composes exactly: predicting over `dt1` then `dt2` equals
+/// predicting over `dt1 + dt2`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CvModel {
+    /// White-noise acceleration spectral density, m^2/s^3 per axis. The paper assumes "a low
+    /// process noise" without a number; the default 2.0 m^2/s^3 lets the velocity drift by
+    /// about 1.4 m/s over one second, which covers normal highway manoeuvres.
+    pub accel_psd_m2ps3: f64,
+}
+
+impl Default for CvModel {
+    fn default() -> Self {
+        Self {
+            accel_psd_m2ps3: 2.0,
+        }
+    }
+}
+
+impl CvModel {
+    /// Checks the parameter.
+    ///
+    /// # Errors
+    /// [`TrackError::InvalidConfig`] for a non-finite or non-positive density.
+    pub fn validate(&self) -> Result<(), TrackError> {
+        check_positive("accel_psd_m2ps3", self.accel_psd_m2ps3)
+    }
+
+    /// The transition matrix `F(dt)`.
+    #[must_use]
+    pub fn transition(&self, dt_secs: f64) -> StateMat {
+        let mut f = StateMat::identity();
+        f[(0, 2)] = dt_secs;
+        f[(1, 3)] = dt_secs;
+        f
+    }
+
+    /// The process noise `Q(dt)`.
+    #[must_use]
+    pub fn process_noise(&self, dt_secs: f64) -> StateMat {
+        let q = self.accel_psd_m2ps3;
+        let dt2 = dt_secs * dt_secs;
+        let a = q * dt2 * dt_secs / 3.0;
+        let b = q * dt2 / 2.0;
+        let c = q * dt_secs;
+        StateMat::new(
+            a, 0.0, b, 0.0, //
+            0.0, a, 0.0, b, //
+            b, 0.0, c, 0.0, //
+            0.0, b, 0.0, c,
+        )
+    }
+}
+
+/// A Gaussian state estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gaussian {
+    /// Mean.
+    pub x: StateVec,
+    /// Covariance (symmetric positive definite).
+    pub p: StateMat,
+}
+
+/// Makes a matrix exactly symmetric by averaging it with its transpose.
+#[must_use]
+pub fn symmetrise<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    (m + m.transpose()) * 0.5
+}
+
+/// A state covariance as a row-major array.
+#[must_use]
+pub fn cov4_from(m: &StateMat) -> Cov4 {
+    let mut c = [[0.0; 4]; 4];
+    for (r, row) in c.iter_mut().enumerate() {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = m[(r, k)];
+        }
+    }
+    c
+}
+
+/// The inverse of a 2x2 symmetric positive-definite matrix, `None` when it is not.
+#[must_use]
+pub fn spd2_inverse(s: &Matrix2<f64>) -> Option<Matrix2<f64>> {
+    let (a, b, d) = (s[(0, 0)], s[(0, 1)], s[(1, 1)]);
+    let det = a * d - b * b;
+    if !(a > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    Some(Matrix2::new(d, -b, -b, a) / det)
+}
+
+impl Gaussian {
+    /// Predicts over `dt_secs` (must be `>= 0`); also returns the transition matrix used.
+    #[must_use]
+    pub fn predict(&self, model: &CvModel, dt_secs: f64) -> (Self, StateMat) {
+        let mut x = self.x;
+        x[0] += dt_secs * self.x[2];
+        x[1] += dt_secs * self.x[3];
+        // F P F^T written out for the CV transition (exact, and cheaper than two products)
+        let p = &self.p;
+        let mut fp = *p;
+        for c in 0..4 {
+            fp[(0, c)] += dt_secs * p[(2, c)];
+            fp[(1, c)] += dt_secs * p[(3, c)];
+        }
+        let mut fpf = fp;
+        for r in 0..4 {
+            fpf[(r, 0)] += dt_secs * fp[(r, 2)];
+            fpf[(r, 1)] += dt_secs * fp[(r, 3)];
+        }
+        let p = symmetrise(&(fpf + model.process_noise(dt_secs)));
+        (Self { x, p }, model.transition(dt_secs))
+    }
+
+    /// Squared Mahalanobis distance of a position measurement `z` with covariance `r`
+    /// (2 degrees of freedom); `None` when the innovation covariance is not positive definite.
+    #[must_use]
+    pub fn position_nis(&self, z: &Vector2<f64>, r: &Matrix2<f64>) -> Option<f64> {
+        let s = self.p.fixed_view::<2, 2>(0, 0) + r;
+        let inv = spd2_inverse(&s)?;
+        let y = z - self.x.fixed_rows::<2>(0);
+        Some((y.transpose() * inv * y)[(0, 0)])
+    }
+
+    /// Squared Mahalanobis distance of a full-state measurement (position and velocity, 4
+    /// degrees of freedom).
+    #[must_use]
+    pub fn full_nis(&self, z: &StateVec, r: &StateMat) -> Option<f64> {
+        let s = self.p + r;
+        let chol = s.cholesky()?;
+        let y = z - self.x;
+        let w = chol.solve(&y);
+        Some(y.dot(&w))
+    }
+
+    /// The Kalman update with a linear measurement `z = H x + v`, `v ~ N(0, R)`; Joseph-form
+    /// covariance. Returns the posterior and the squared Mahalanobis distance of the innovation.
+    ///
+    /// # Errors
+    /// [`TrackError::Numerical`] when the innovation covariance is not positive definite.
+    pub fn update<const M: usize>(
+        &self,
+        h: &SMatrix<f64, M, 4>,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(Self, f64), TrackError> {
+        let ph_t = self.p * h.transpose();
+        let s = symmetrise(&(h * ph_t + r));
+        let chol = s.cholesky().ok_or_else(|| TrackError::Numerical {
+            operation: "Kalman update",
+            detail: format!("innovation covariance not positive definite: {s:?}"),
+        })?;
+        let y = z - h * self.x;
+        // K = P H^T S^-1  <=>  S K^T = H P
+        let k = chol.solve(&ph_t.transpose()).transpose();
+        let x = self.x + k * y;
+        let i_kh = StateMat::identity() - k * h;
+        let p = symmetrise(&(i_kh * self.p * i_kh.transpose() + k * r * k.transpose()));
+        let nis = y.dot(&chol.solve(&y));
+        Ok((Self { x, p }, nis))
+    }
+
+    /// Position update (camera, or a radar that reports no velocity).
+    ///
+    /// # Errors
+    /// As [`Gaussian::update`].
+    pub fn update_position(
+        &self,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+    ) -> Result<(Self, f64), TrackError> {
+        self.update(&position_h(), z, r)
+    }
+
+    /// Position and velocity update (radar).
+    ///
+    /// # Errors
+    /// As [`Gaussian::update`].
+    pub fn update_full(&self, z: &StateVec, r: &StateMat) -> Result<(Self, f64), TrackError> {
+        self.update(&StateMat::identity(), z, r)
+    }
+}
+
+/// `H` for a position measurement.
+#[must_use]
+pub fn position_h() -> SMatrix<f64, 2, 4> {
+    SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn predict_matches_the_matrix_form_and_composes() {
+        let m = CvModel {
+            accel_psd_m2ps3: 3.0,
+        };
+        let g = Gaussian {
+            x: StateVec::new(1.0, 2.0, 3.0, -4.0),
+            p: StateMat::from_diagonal(&StateVec::new(1.0, 2.0, 0.5, 0.25)),
+        };
+        let (a, f) = g.predict(&m, 0.3);
+        let p = f * g.p * f.transpose() + m.process_noise(0.3);
+        assert!((a.p - p).abs().max() < 1e-12);
+        assert!((a.x - f * g.x).abs().max() < 1e-12);
+        let (b1, _) = g.predict(&m, 0.1);
+        let (b2, _) = b1.predict(&m, 0.2);
+        assert!((b2.p - a.p).abs().max() < 1e-12, "{:?} vs {:?}", b2.p, a.p);
+    }
+
+    #[test]
+    fn position_update_pulls_towards_the_measurement() {
+        let g = Gaussian {
+            x: StateVec::zeros(),
+            p: StateMat::identity(),
+        };
+        let (u, nis) = g
+            .update_position(&Vector2::new(1.0, 0.0), &Matrix2::identity())
+            .unwrap();
+        assert!((u.x[0] - 0.5).abs() < 1e-12);
+        assert!((u.p[(0, 0)] - 0.5).abs() < 1e-12);
+        assert!((nis - 0.5).abs() < 1e-12);
+        assert!((g.position_nis(&Vector2::new(1.0, 0.0), &Matrix2::identity()).unwrap() - 0.5)
+            .abs()
+            < 1e-12);
+    }
+}
