@@ -1,0 +1,2 @@
+//! Placeholder until the evaluation benchmark lands.
+fn main() {}
