@@ -1,0 +1,157 @@
+//! Parsing and geometry on the real maps of `../shared/data/opendrive/`.
+
+use std::path::PathBuf;
+
+use trajx_core::support::shared_data;
+use trajx_map::{GeometryKind, Map, Side};
+
+fn map_path(name: &str) -> PathBuf {
+    shared_data(&format!("opendrive/{name}")).expect("the shared OpenDRIVE maps must be present")
+}
+
+fn load(name: &str) -> Map {
+    Map::from_file(map_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Every `.xodr` in the shared folder.
+fn all_maps() -> Vec<String> {
+    let dir = shared_data("opendrive").expect("the shared OpenDRIVE maps must be present");
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("readable")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".xodr"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 9, "expected the nine shipped maps, found {v:?}");
+    v
+}
+
+#[test]
+fn every_shipped_map_parses_with_its_roads() {
+    for name in all_maps() {
+        let map = load(&name);
+        let doc = map.doc();
+        assert!(!doc.roads.is_empty(), "{name}: no roads");
+        assert_eq!(doc.header.rev_major, 1, "{name}");
+        assert!((4..=7).contains(&doc.header.rev_minor), "{name}");
+        for r in &doc.roads {
+            assert!(r.length_m > 0.0, "{name} road {}", r.id);
+            assert!(!r.lane_sections.is_empty(), "{name} road {}", r.id);
+        }
+    }
+    // counts straight from the files (grep -c)
+    let town = load("Town04.xodr");
+    assert_eq!(town.doc().roads.len(), 242);
+    assert_eq!(town.doc().junctions.len(), 27);
+    let conns: usize = town
+        .doc()
+        .junctions
+        .iter()
+        .map(|j| j.connections.len())
+        .sum();
+    assert_eq!(conns, 189);
+    assert_eq!(
+        town.doc().header.geo_reference.as_deref(),
+        Some("+lat_0=4.9000000000000000e+1 +lon_0=8.0000000000000000e+0")
+    );
+    let e6 = load("e6mini.xodr");
+    assert!(
+        e6.doc()
+            .header
+            .geo_reference
+            .as_deref()
+            .is_some_and(|g| g.starts_with("+proj=utm") && g.contains("+zone=32"))
+    );
+}
+
+/// The file's own geometries chain: each one ends where the next begins (the authoring tool
+/// computed the start points independently, so this checks our line / arc / spiral / paramPoly3
+/// evaluation against it).
+#[test]
+fn geometries_end_where_the_file_starts_the_next() {
+    let mut checked = 0;
+    let mut worst = (0.0_f64, String::new());
+    let mut worst_num = 0.0_f64;
+    for name in all_maps() {
+        let map = load(&name);
+        for r in map.roads() {
+            for w in r.plan_view.windows(2) {
+                let (a, b) = (&w[0], &w[1]);
+                let end = a.eval(b.s_m - a.s_m);
+                let d = (end.x_m - b.x_m).hypot(end.y_m - b.y_m);
+                let dh = trajx_map_wrap(end.hdg_rad - b.hdg_rad).abs();
+                if d > worst.0 {
+                    worst = (d, format!("{name} road {} at s={}", r.id, b.s_m));
+                }
+                // Closed-form pieces (line, arc) are exact, so what they show is the file's
+                // own rounding (Town04 has up to ~2 mm); the numerically integrated spirals
+                // and paramPoly3 curves must meet to 1 mm.
+                let exact = matches!(a.kind, GeometryKind::Line | GeometryKind::Arc { .. });
+                let tol = if exact { 5e-3 } else { 1e-3 };
+                if !exact {
+                    worst_num = worst_num.max(d);
+                }
+                assert!(
+                    d < tol,
+                    "{name} road {} s={}: position gap {d} m ({:?})",
+                    r.id,
+                    b.s_m,
+                    a.kind
+                );
+                assert!(
+                    dh < tol,
+                    "{name} road {} s={}: heading gap {dh} rad",
+                    r.id,
+                    b.s_m
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 900, "only {checked} joints");
+    eprintln!(
+        "worst joint gap {} m at {}; worst after a spiral/paramPoly3 {worst_num} m",
+        worst.0, worst.1
+    );
+}
+
+fn trajx_map_wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (a + PI).rem_euclid(TAU) - PI
+}
+
+/// esmini's own unit-test values (EXPECT_NEAR 1e-3): highway_exit.xodr road 0.
+#[test]
+fn esmini_highway_exit_lane_widths() {
+    let map = load("highway_exit.xodr");
+    let road = map.doc().road("0").expect("road 0");
+    for (s, w) in [
+        (100.0, 0.000),
+        (105.0, 0.084),
+        (140.0, 2.688),
+        (150.0, 3.000),
+    ] {
+        let got = road.lane_width(s, -3).unwrap_or(0.0);
+        assert!((got - w).abs() < 1e-3, "lane -3 at s={s}: {got} vs {w}");
+    }
+    let got = road.lane_width(80.0, -2).expect("lane -2");
+    assert!((got - 3.0).abs() < 1e-3, "lane -2 at s=80: {got}");
+}
+
+/// esmini's own unit-test values: four_lanes_with_offset.xodr road 1.
+#[test]
+fn esmini_four_lanes_with_offset() {
+    let map = load("four_lanes_with_offset.xodr");
+    let road = map.doc().road("1").expect("road 1");
+    assert!((road.side_width(1.0, Side::Right) - 10.0).abs() < 1e-9);
+    assert!(road.side_width(1.0, Side::Left).abs() < 1e-9);
+    let center = road.lane_center_t(1.0, -4).expect("lane -4");
+    let on = road.point_at(1.0, center - 0.9);
+    let off = road.point_at(1.0, center - 1.1);
+    let loc = map.locate(on).expect("offset -0.9 lies on the road");
+    assert_eq!((map.road_id(&loc), loc.lane_id), ("1", -4));
+    assert!((loc.s_m - 1.0).abs() < 1e-9 && (loc.offset_from_center_m + 0.9).abs() < 1e-9);
+    assert!(map.locate(off).is_none(), "offset -1.1 lies off the road");
+    assert!(road.lane_at(1.0, center - 1.1).is_none());
+}
