@@ -243,8 +243,12 @@ mod tests {
         assert!((u.x[0] - 0.5).abs() < 1e-12);
         assert!((u.p[(0, 0)] - 0.5).abs() < 1e-12);
         assert!((nis - 0.5).abs() < 1e-12);
-        assert!((g.position_nis(&Vector2::new(1.0, 0.0), &Matrix2::identity()).unwrap() - 0.5)
-            .abs()
-            < 1e-12);
+        assert!(
+            (g.position_nis(&Vector2::new(1.0, 0.0), &Matrix2::identity())
+                .unwrap()
+                - 0.5)
+                .abs()
+                < 1e-12
+        );
     }
 }

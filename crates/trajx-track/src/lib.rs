@@ -1,7 +1,79 @@
-//! Tracking for trajx-rs (placeholder doc, rewritten below).
+//! Tracking for trajx-rs (paper III-C and III-D): the baseline IoU tracker, the fused camera +
+//! radar Kalman tracker, the RTS smoother and the finalisation of tracks into trajectories.
+//!
+//! * [`IouTracker`] / [`track_iou`]: Bochinski et al.'s IoU tracker with OTVision's
+//!   `t_miss_max` keep-alive, reproducing OpenTrafficCam's output (the baseline to beat).
+//! * [`FusionTracker`]: one constant-velocity Kalman filter per object in the Setup frame; each
+//!   camera frame and radar cycle ([`trajx_core::SensorFrame`]) is associated globally at its own
+//!   time (Hungarian over gated pairs: IoU + Mahalanobis for the camera, Mahalanobis for the
+//!   radar), with time-based keep-alive; [`SensorMode`] restricts it to one sensor.
+//! * [`smooth`]: RTS smoothing of a [`FinishedTrack`]'s whole mixed sequence;
+//!   [`finalise`]: class vote, dimensions, heading, optional resampling, into a
+//!   [`trajx_core::Trajectory`].
+//!
+//! ```
+//! use trajx_core::{
+//!     ObjectClass, RadarMeasurement, RadarObject, ReferencePoint, SensorFrame, SensorId,
+//!     Timestamp,
+//! };
+//! use trajx_track::{FinaliseConfig, FusionConfig, FusionTracker, finalise};
+//!
+//! let mut tracker = FusionTracker::new(FusionConfig::default())?;
+//! // one vehicle approaching at 25 m/s, seen by a 20 Hz radar for 2 s
+//! for k in 0..40 {
+//!     let t = Timestamp::from_secs_f64(f64::from(k) * 0.05);
+//!     let x = 150.0 - 25.0 * f64::from(k) * 0.05;
+//!     let object = RadarObject {
+//!         t,
+//!         sensor: SensorId(1),
+//!         object_id: 7,
+//!         position_m: [x, 3.5],
+//!         position_cov: [[0.04, 0.0], [0.0, 0.25]],
+//!         velocity_mps: [-25.0, 0.0],
+//!         velocity_cov: [[0.01, 0.0], [0.0, 0.04]],
+//!         acceleration_mps2: None,
+//!         heading_rad: None,
+//!         length_m: Some(4.6),
+//!         width_m: Some(1.9),
+//!         height_m: Some(1.5),
+//!         reference_point: ReferencePoint::FrontCentre,
+//!         class: ObjectClass::Car,
+//!         existence_probability: Some(0.99),
+//!     };
+//!     let m = RadarMeasurement {
+//!         position_m: object.position_m,
+//!         position_cov: object.position_cov,
+//!         velocity_mps: object.velocity_mps,
+//!         velocity_cov: object.velocity_cov,
+//!         object,
+//!     };
+//!     let out = tracker.process(&SensorFrame::Radar { t, sensor: SensorId(1), measurements: vec![m] })?;
+//!     assert_eq!(out.updated.len(), 1);
+//! }
+//! let finished = tracker.finish_all();
+//! assert_eq!(finished.len(), 1);
+//! let traj = finalise(&finished[0], &FinaliseConfig::default())?;
+//! assert_eq!(traj.points.len(), 40);
+//! assert_eq!(traj.class, ObjectClass::Car);
+//! assert!((traj.length_m.unwrap() - 4.6).abs() < 1e-9);
+//! assert!((traj.points[20].velocity_mps[0] + 25.0).abs() < 0.1);
+//! # Ok::<(), trajx_track::TrackError>(())
+//! ```
 
+pub mod assign;
 mod error;
+pub mod finalise;
+pub mod fusion;
 pub mod iou;
+pub mod kalman;
+pub mod smooth;
 
 pub use error::TrackError;
+pub use finalise::{FinaliseConfig, RangeWeight, finalise, trimmed_weighted_mean};
+pub use fusion::{
+    FilterStep, FinishedTrack, FusionConfig, FusionTracker, Observation, SensorMode,
+    SkippedMeasurement, StepOutput, TrackerStats,
+};
 pub use iou::{IouConfig, IouHit, IouTrack, IouTracker, track_iou};
+pub use kalman::{CvModel, Gaussian, StateMat, StateVec};
+pub use smooth::{SmoothedSample, smooth};

@@ -18,7 +18,9 @@ fn load(name: &str) -> Value {
 }
 
 fn f(v: &Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or_else(|| panic!("{key} missing in {v}"))
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
 /// Key that identifies a detection exactly: frame, and the bit patterns of x, y, w, h, score.
@@ -91,7 +93,10 @@ fn check_config(name: &str, input: &Input) {
         t_miss_max: f(p, "t_miss_max") as usize,
     };
     let mut groups: BTreeMap<i64, Vec<(u64, usize)>> = BTreeMap::new();
-    for d in reference["data"]["detections"].as_array().expect("detections") {
+    for d in reference["data"]["detections"]
+        .as_array()
+        .expect("detections")
+    {
         let frame = d["frame"].as_u64().expect("frame");
         let id = input
             .index_of
@@ -109,8 +114,8 @@ fn check_config(name: &str, input: &Input) {
             v
         })
         .collect();
-    let tracks = track_iou(cfg, input.frames.iter().map(|(n, d)| (*n, d.as_slice())))
-        .expect("valid config");
+    let tracks =
+        track_iou(cfg, input.frames.iter().map(|(n, d)| (*n, d.as_slice()))).expect("valid config");
     let ours: Partition = tracks
         .iter()
         .map(|t| {
@@ -128,7 +133,10 @@ fn check_config(name: &str, input: &Input) {
         only_ref.len(),
         only_ours.len()
     );
-    assert!(expected.len() > 5, "{name}: too few tracks to mean anything");
+    assert!(
+        expected.len() > 5,
+        "{name}: too few tracks to mean anything"
+    );
     // our own output applies the published filter
     let kept = tracks.iter().filter(|t| cfg.keeps(t)).count();
     assert!(kept <= tracks.len());

@@ -1,0 +1,1056 @@
+//! The fused camera + radar tracker of the paper (III-C), in the Setup frame.
+//!
+//! Each [`SensorFrame`] is associated globally at its own time: every live track is predicted
+//! to the frame time with the constant-velocity model, admissible (track, measurement) pairs are
+//! found by gates, and the assignment with the most pairs and the lowest total cost is solved
+//! with the Hungarian method (separately per connected group of gated pairs, which gives the
+//! same optimum and keeps the cost near linear in the number of vehicles).
+//!
+//! * **Camera**: a pair is admissible when the squared Mahalanobis distance of the position
+//!   innovation is within [`FusionConfig::camera_gate_chi2`] and, if the track holds a box from
+//!   the same camera no older than [`FusionConfig::box_max_age_secs`], the IoU with that box is
+//!   at least [`FusionConfig::sigma_iou`]. An older box says little about where the vehicle is in
+//!   the image now (after missed detections), so then the Kalman gate alone decides, and a
+//!   track that has only been seen by radar so far is matched by the gate alone. Cost:
+//!   `(1 - iou_weight) * d^2 / gate + iou_weight * (1 - IoU)` (IoU 0 without a box).
+//!   Camera measurements below [`FusionConfig::sigma_l`] are ignored, as in the baseline.
+//! * **Radar**: the squared Mahalanobis distance of the position + velocity innovation
+//!   (4 degrees of freedom) within [`FusionConfig::radar_gate_chi2`]; cost `d^2`.
+//! * Measurements nobody took start tentative tracks; a track is confirmed after
+//!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
+//!   than [`FusionConfig::keep_alive_secs`] (checked at each frame's time), and it is reported
+//!   as finished only if it was confirmed, its best score reached `sigma_h` (a radar
+//!   measurement scores its existence probability, 1 when not reported) and it has at least
+//!   `t_min` updates; otherwise it is counted in [`TrackerStats::tracks_discarded`].
+//!
+//! **Time policy.** Frames are expected in time order (the daemon orders them upstream). A frame
+//! older than the newest one by more than [`FusionConfig::time_tolerance_secs`] is an error
+//! ([`TrackError::TimeWentBackwards`]) and changes nothing. A frame within the tolerance is
+//! associated only with tracks whose state is not newer than it; its measurements that find no
+//! such track are rejected ([`TrackError::StaleMeasurement`], counted) instead of starting
+//! duplicate tracks. Nothing is ever applied out of order.
+//!
+//! **Bad input.** Measurements with NaN / infinite values or invalid covariances are skipped,
+//! reported in [`StepOutput::skipped`] and counted; an empty frame is valid (it only advances
+//! time). A measurement covariance gets `min_measurement_std_m^2` (and
+//! `min_velocity_std_mps^2`) added to its diagonal so that an exactly-zero covariance cannot
+//! make the filter singular.
+//!
+//! **Predicted samples.** When a track misses a frame of the sensor that updated it last, the
+//! prediction to that frame is recorded as a [`SampleKind::Predicted`] step (keep-alive gaps);
+//! trailing predicted steps are dropped when the track finishes.
+
+use nalgebra::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+use trajx_core::{
+    BBox, CameraMeasurement, ObjectClass, RadarMeasurement, SampleKind, SensorFrame, SensorId,
+    Sensors, Timestamp, TrackId, TrackState, check_cov2,
+};
+
+use crate::assign;
+use crate::error::{check_positive, check_range};
+use crate::kalman::{CvModel, Gaussian, StateMat, StateVec, cov4_from};
+use crate::{TrackError, finalise::RangeWeight};
+
+/// Which sensors the tracker uses (paper Table I compares the three).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorMode {
+    /// Camera and radar.
+    #[default]
+    Fused,
+    /// Camera frames only; radar frames only advance time.
+    CameraOnly,
+    /// Radar frames only; camera frames only advance time.
+    RadarOnly,
+}
+
+/// Parameters of the [`FusionTracker`], with units; defaults follow the paper where it gives a
+/// value and are documented choices where it does not.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FusionConfig {
+    /// Which sensors to use.
+    pub mode: SensorMode,
+    /// The motion model (process noise).
+    pub model: CvModel,
+    /// A track no measurement updated for longer than this finishes, seconds (paper: 0.5 s).
+    pub keep_alive_secs: f64,
+    /// Updates before a tentative track is confirmed (default 3).
+    pub confirm_hits: usize,
+    /// Camera detections scoring below this are ignored, `[0, 1]` (default 0.27, OTVision).
+    pub sigma_l: f64,
+    /// A reported track's best score must reach this, `[0, 1]` (default 0.42, OTVision).
+    pub sigma_h: f64,
+    /// A reported track needs at least this many updates (default 5, OTVision).
+    pub t_min: usize,
+    /// Minimum IoU with a fresh box of the track, `[0, 1]` (default 0.3).
+    pub sigma_iou: f64,
+    /// A track's last box counts as fresh for the IoU gate up to this age, seconds
+    /// (default 0.1 s: two or three camera frames).
+    pub box_max_age_secs: f64,
+    /// Weight of the IoU term in the camera cost, `[0, 1]` (default 0.5).
+    pub iou_weight: f64,
+    /// Gate on the squared Mahalanobis distance of a camera position innovation (2 degrees of
+    /// freedom; default 13.8, the 99.9 % quantile of chi^2(2)).
+    pub camera_gate_chi2: f64,
+    /// Gate on the squared Mahalanobis distance of a radar position + velocity innovation
+    /// (4 degrees of freedom; default 18.5, the 99.9 % quantile of chi^2(4)).
+    pub radar_gate_chi2: f64,
+    /// Standard deviation of the unknown velocity of a track started by a camera, m/s
+    /// (default 20 m/s: covers highway speeds around a zero prior).
+    pub initial_speed_std_mps: f64,
+    /// How far a frame may be older than the newest frame before it is an error, seconds
+    /// (default 0.1 s).
+    pub time_tolerance_secs: f64,
+    /// Added (squared) to the diagonal of every position covariance, metres (default 0.01 m).
+    pub min_measurement_std_m: f64,
+    /// Added (squared) to the diagonal of every radar velocity covariance, m/s (default 0.01).
+    pub min_velocity_std_mps: f64,
+    /// Range at which a measurement's weight in the live dimension estimates halves, metres
+    /// (default 50 m; the final estimate uses [`crate::FinaliseConfig`]).
+    pub range_half_weight_m: f64,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self {
+            mode: SensorMode::Fused,
+            model: CvModel::default(),
+            keep_alive_secs: 0.5,
+            confirm_hits: 3,
+            sigma_l: 0.27,
+            sigma_h: 0.42,
+            t_min: 5,
+            sigma_iou: 0.3,
+            box_max_age_secs: 0.1,
+            iou_weight: 0.5,
+            camera_gate_chi2: 13.8,
+            radar_gate_chi2: 18.5,
+            initial_speed_std_mps: 20.0,
+            time_tolerance_secs: 0.1,
+            min_measurement_std_m: 0.01,
+            min_velocity_std_mps: 0.01,
+            range_half_weight_m: 50.0,
+        }
+    }
+}
+
+impl FusionConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`TrackError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), TrackError> {
+        self.model.validate()?;
+        check_positive("keep_alive_secs", self.keep_alive_secs)?;
+        if self.confirm_hits == 0 {
+            return Err(TrackError::InvalidConfig {
+                field: "confirm_hits",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        check_range("sigma_l", self.sigma_l, 0.0, 1.0, "must lie in [0, 1]")?;
+        check_range("sigma_h", self.sigma_h, 0.0, 1.0, "must lie in [0, 1]")?;
+        check_range("sigma_iou", self.sigma_iou, 0.0, 1.0, "must lie in [0, 1]")?;
+        check_range(
+            "box_max_age_secs",
+            self.box_max_age_secs,
+            0.0,
+            f64::MAX,
+            "must be finite and >= 0",
+        )?;
+        check_range(
+            "iou_weight",
+            self.iou_weight,
+            0.0,
+            1.0,
+            "must lie in [0, 1]",
+        )?;
+        check_positive("camera_gate_chi2", self.camera_gate_chi2)?;
+        check_positive("radar_gate_chi2", self.radar_gate_chi2)?;
+        check_positive("initial_speed_std_mps", self.initial_speed_std_mps)?;
+        check_range(
+            "time_tolerance_secs",
+            self.time_tolerance_secs,
+            0.0,
+            f64::MAX,
+            "must be finite and >= 0",
+        )?;
+        check_positive("min_measurement_std_m", self.min_measurement_std_m)?;
+        check_positive("min_velocity_std_mps", self.min_velocity_std_mps)?;
+        check_positive("range_half_weight_m", self.range_half_weight_m)?;
+        Ok(())
+    }
+
+    fn keeps(&self, t: &Track) -> bool {
+        t.confirmed && t.max_score >= self.sigma_h && t.hits >= self.t_min
+    }
+}
+
+/// What a measured step was updated with.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Observation {
+    /// A camera measurement.
+    Camera {
+        /// Its index in its frame.
+        index: usize,
+        /// The measurement.
+        measurement: CameraMeasurement,
+    },
+    /// A radar measurement.
+    Radar {
+        /// Its index in its frame.
+        index: usize,
+        /// The measurement.
+        measurement: RadarMeasurement,
+    },
+}
+
+/// One step of a track's forward filter: what the RTS smoother needs, and what finalisation
+/// aggregates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilterStep {
+    /// Time of the step.
+    pub t: Timestamp,
+    /// The sensor whose frame made this step.
+    pub sensor: SensorId,
+    /// Transition `F` from the previous step's time to this one (identity for the first step).
+    pub transition: StateMat,
+    /// The prediction to `t` (for the first step: the initial prior).
+    pub predicted: Gaussian,
+    /// The estimate after the update (equal to `predicted` for predicted steps and for the
+    /// first step, whose prior is built from its measurement).
+    pub filtered: Gaussian,
+    /// Measured or predicted.
+    pub kind: SampleKind,
+    /// Which sensors contributed.
+    pub sensors: Sensors,
+    /// The measurement applied, for measured steps.
+    pub observation: Option<Observation>,
+}
+
+/// A finished track: its whole filter history, ready for [`crate::smooth`] and
+/// [`crate::finalise`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedTrack {
+    /// The track.
+    pub track_id: TrackId,
+    /// The motion model its filter used.
+    pub model: CvModel,
+    /// Filter steps in time order, ending with a measured step.
+    pub steps: Vec<FilterStep>,
+    /// Best measurement score.
+    pub max_score: f64,
+    /// Number of measured steps.
+    pub hits: usize,
+}
+
+/// A measurement that was not applied, with the reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedMeasurement {
+    /// Its index in the frame.
+    pub index: usize,
+    /// Why.
+    pub error: TrackError,
+}
+
+/// What one [`FusionTracker::process`] call changed.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepOutput {
+    /// The frame time.
+    pub t: Timestamp,
+    /// States of the tracks updated or created at this frame, in track-id order.
+    pub updated: Vec<TrackState>,
+    /// Tracks that finished at this frame's time (keep-alive expired), passing the report rules.
+    pub finished: Vec<FinishedTrack>,
+    /// Measurements of this frame that were not applied.
+    pub skipped: Vec<SkippedMeasurement>,
+}
+
+/// Running counters of the tracker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct TrackerStats {
+    /// Frames processed (including those the mode filters out).
+    pub frames: u64,
+    /// Frames of a sensor the mode does not use.
+    pub frames_filtered: u64,
+    /// Frames older than the newest frame (within tolerance).
+    pub late_frames: u64,
+    /// Frames rejected as too old.
+    pub rejected_frames: u64,
+    /// Measurements applied to tracks.
+    pub measurements_applied: u64,
+    /// Camera measurements below `sigma_l`.
+    pub below_sigma_l: u64,
+    /// Measurements skipped as invalid (NaN, infinite, bad covariance).
+    pub invalid_measurements: u64,
+    /// Measurements of late frames rejected.
+    pub stale_measurements: u64,
+    /// Updates that failed numerically (skipped).
+    pub numerical_failures: u64,
+    /// Tracks started.
+    pub tracks_created: u64,
+    /// Tracks finished and reported.
+    pub tracks_finished: u64,
+    /// Tracks finished but not reported (tentative, below `sigma_h` or `t_min`).
+    pub tracks_discarded: u64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct WeightedMean {
+    sum_w: f64,
+    sum_wx: f64,
+}
+
+impl WeightedMean {
+    fn add(&mut self, x: f64, w: f64) {
+        if x.is_finite() && x > 0.0 && w > 0.0 {
+            self.sum_w += w;
+            self.sum_wx += w * x;
+        }
+    }
+    fn get(&self) -> Option<f64> {
+        (self.sum_w > 0.0).then(|| self.sum_wx / self.sum_w)
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    id: TrackId,
+    est: Gaussian,
+    /// Time of `est`.
+    t: Timestamp,
+    last_update_t: Timestamp,
+    last_sensor: SensorId,
+    hits: usize,
+    confirmed: bool,
+    last_box: Option<(SensorId, BBox, Timestamp)>,
+    max_score: f64,
+    camera_votes: [f64; 5],
+    radar_votes: [f64; 5],
+    camera_width: WeightedMean,
+    radar_width: WeightedMean,
+    radar_length: WeightedMean,
+    steps: Vec<FilterStep>,
+}
+
+impl Track {
+    fn class(&self) -> ObjectClass {
+        let votes = if self.camera_votes.iter().any(|&v| v > 0.0) {
+            &self.camera_votes
+        } else {
+            &self.radar_votes
+        };
+        best_class(votes)
+    }
+
+    fn state(&self, sensors: Sensors) -> TrackState {
+        TrackState {
+            track_id: self.id,
+            t: self.t,
+            position_m: [self.est.x[0], self.est.x[1]],
+            velocity_mps: [self.est.x[2], self.est.x[3]],
+            covariance: cov4_from(&self.est.p),
+            bbox: self.last_box.map(|(_, b, _)| b),
+            class: self.class(),
+            confirmed: self.confirmed,
+            sensors,
+            length_m: self.radar_length.get(),
+            width_m: self.camera_width.get().or_else(|| self.radar_width.get()),
+        }
+    }
+
+    fn into_finished(mut self, model: CvModel) -> FinishedTrack {
+        while self
+            .steps
+            .last()
+            .is_some_and(|s| s.kind != SampleKind::Measured)
+        {
+            self.steps.pop();
+        }
+        FinishedTrack {
+            track_id: self.id,
+            model,
+            steps: self.steps,
+            max_score: self.max_score,
+            hits: self.hits,
+        }
+    }
+}
+
+/// The class with the most votes (first in [`ObjectClass::ALL`] order on ties; `Unknown` when
+/// nothing voted). Votes for `Unknown` only count when no other class has any.
+pub(crate) fn best_class(votes: &[f64; 5]) -> ObjectClass {
+    let mut best = ObjectClass::Unknown;
+    let mut best_v = 0.0;
+    for c in ObjectClass::ALL {
+        if c != ObjectClass::Unknown && votes[c.index()] > best_v {
+            best_v = votes[c.index()];
+            best = c;
+        }
+    }
+    best
+}
+
+/// A live candidate: a track predicted to the frame time.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    track: usize,
+    pred: Gaussian,
+    f: StateMat,
+}
+
+/// The fused camera + radar tracker. See the module docs for the rules.
+#[derive(Debug, Clone)]
+pub struct FusionTracker {
+    cfg: FusionConfig,
+    tracks: Vec<Track>,
+    next_id: u64,
+    latest: Option<Timestamp>,
+    stats: TrackerStats,
+    // scratch buffers, reused across frames
+    cands: Vec<Candidate>,
+    edges: Vec<(usize, usize, f64)>,
+    parent: Vec<usize>,
+}
+
+fn floored_cov2(c: &[[f64; 2]; 2], floor_std: f64) -> Matrix2<f64> {
+    let f2 = floor_std * floor_std;
+    Matrix2::new(c[0][0] + f2, c[0][1], c[1][0], c[1][1] + f2)
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+fn check_finite(t: Timestamp, index: usize, field: &'static str, v: f64) -> Result<(), TrackError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(TrackError::NonFiniteMeasurement {
+            t,
+            index,
+            field,
+            value: v,
+        })
+    }
+}
+
+fn validate_camera(t: Timestamp, index: usize, m: &CameraMeasurement) -> Result<(), TrackError> {
+    check_finite(t, index, "position_m[0]", m.position_m[0])?;
+    check_finite(t, index, "position_m[1]", m.position_m[1])?;
+    check_finite(t, index, "detection.score", m.detection.score)?;
+    check_cov2("position_cov", &m.position_cov).map_err(|source| TrackError::BadCovariance {
+        t,
+        index,
+        source,
+    })
+}
+
+fn validate_radar(t: Timestamp, index: usize, m: &RadarMeasurement) -> Result<(), TrackError> {
+    check_finite(t, index, "position_m[0]", m.position_m[0])?;
+    check_finite(t, index, "position_m[1]", m.position_m[1])?;
+    check_finite(t, index, "velocity_mps[0]", m.velocity_mps[0])?;
+    check_finite(t, index, "velocity_mps[1]", m.velocity_mps[1])?;
+    let bad = |source| TrackError::BadCovariance { t, index, source };
+    check_cov2("position_cov", &m.position_cov).map_err(bad)?;
+    check_cov2("velocity_cov", &m.velocity_cov).map_err(bad)
+}
+
+fn range_of(p: [f64; 2]) -> f64 {
+    p[0].hypot(p[1])
+}
+
+impl FusionTracker {
+    /// A tracker with the given parameters.
+    ///
+    /// # Errors
+    /// [`TrackError::InvalidConfig`] from [`FusionConfig::validate`].
+    pub fn new(cfg: FusionConfig) -> Result<Self, TrackError> {
+        cfg.validate()?;
+        Ok(Self {
+            cfg,
+            tracks: Vec::new(),
+            next_id: 1,
+            latest: None,
+            stats: TrackerStats::default(),
+            cands: Vec::new(),
+            edges: Vec::new(),
+            parent: Vec::new(),
+        })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &FusionConfig {
+        &self.cfg
+    }
+
+    /// The running counters.
+    #[must_use]
+    pub fn stats(&self) -> &TrackerStats {
+        &self.stats
+    }
+
+    /// Number of live tracks (tentative and confirmed).
+    #[must_use]
+    pub fn live_count(&self) -> usize {
+        self.tracks.len()
+    }
+
+    /// The current state of every live track, in id order (each at the time of its last step).
+    #[must_use]
+    pub fn live_states(&self) -> Vec<TrackState> {
+        self.tracks.iter().map(|t| t.state(Sensors::NONE)).collect()
+    }
+
+    /// Processes one sensor frame at its own time. See the module docs for the rules.
+    ///
+    /// # Errors
+    /// [`TrackError::TimeWentBackwards`] for a frame older than the newest by more than the
+    /// tolerance (the tracker is unchanged). Bad measurements are not errors: they are listed
+    /// in [`StepOutput::skipped`].
+    pub fn process(&mut self, frame: &SensorFrame) -> Result<StepOutput, TrackError> {
+        let t = frame.t();
+        let late = match self.latest {
+            Some(latest) if t < latest => {
+                let behind_secs = latest.secs_since(t);
+                if behind_secs > self.cfg.time_tolerance_secs {
+                    self.stats.rejected_frames += 1;
+                    return Err(TrackError::TimeWentBackwards {
+                        t,
+                        latest,
+                        behind_secs,
+                        tolerance_secs: self.cfg.time_tolerance_secs,
+                    });
+                }
+                self.stats.late_frames += 1;
+                true
+            }
+            _ => false,
+        };
+        self.stats.frames += 1;
+        let mut out = StepOutput {
+            t,
+            ..StepOutput::default()
+        };
+        if !late {
+            self.latest = Some(t);
+            self.expire(t, &mut out.finished);
+        }
+        match (self.cfg.mode, frame) {
+            (
+                SensorMode::Fused | SensorMode::CameraOnly,
+                SensorFrame::Camera {
+                    sensor,
+                    measurements,
+                    ..
+                },
+            ) => self.camera_frame(t, *sensor, measurements, late, &mut out),
+            (
+                SensorMode::Fused | SensorMode::RadarOnly,
+                SensorFrame::Radar {
+                    sensor,
+                    measurements,
+                    ..
+                },
+            ) => self.radar_frame(t, *sensor, measurements, late, &mut out),
+            _ => self.stats.frames_filtered += 1,
+        }
+        out.updated.sort_by_key(|s| s.track_id);
+        Ok(out)
+    }
+
+    /// Finishes every live track (shutdown); returns those passing the report rules, in id
+    /// order.
+    pub fn finish_all(&mut self) -> Vec<FinishedTrack> {
+        let mut out = Vec::new();
+        for track in std::mem::take(&mut self.tracks) {
+            self.retire(track, &mut out);
+        }
+        out
+    }
+
+    fn retire(&mut self, track: Track, out: &mut Vec<FinishedTrack>) {
+        if self.cfg.keeps(&track) {
+            self.stats.tracks_finished += 1;
+            out.push(track.into_finished(self.cfg.model));
+        } else {
+            self.stats.tracks_discarded += 1;
+            tracing::debug!(track = %track.id, hits = track.hits, "track discarded");
+        }
+    }
+
+    fn expire(&mut self, t: Timestamp, out: &mut Vec<FinishedTrack>) {
+        let keep_alive = self.cfg.keep_alive_secs;
+        if !self
+            .tracks
+            .iter()
+            .any(|tr| t.secs_since(tr.last_update_t) > keep_alive)
+        {
+            return;
+        }
+        let (gone, live): (Vec<Track>, Vec<Track>) = std::mem::take(&mut self.tracks)
+            .into_iter()
+            .partition(|tr| t.secs_since(tr.last_update_t) > keep_alive);
+        self.tracks = live;
+        for track in gone {
+            self.retire(track, out);
+        }
+    }
+
+    /// Predicts every track whose state is not newer than `t`.
+    fn predict_candidates(&mut self, t: Timestamp) {
+        self.cands.clear();
+        for (i, tr) in self.tracks.iter().enumerate() {
+            if tr.t <= t {
+                let (pred, f) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
+                self.cands.push(Candidate { track: i, pred, f });
+            }
+        }
+    }
+
+    /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
+    /// measurement, the candidate index.
+    fn assign(&mut self, n_meas: usize) -> Vec<Option<usize>> {
+        let n_cand = self.cands.len();
+        let mut result = vec![None; n_meas];
+        if self.edges.is_empty() {
+            return result;
+        }
+        let n = n_meas + n_cand;
+        self.parent.clear();
+        self.parent.extend(0..n);
+        for &(m, c, _) in &self.edges {
+            let a = find(&mut self.parent, m);
+            let b = find(&mut self.parent, n_meas + c);
+            if a != b {
+                self.parent[a.max(b)] = a.min(b);
+            }
+        }
+        // group edges by component root (stable: edges are generated in measurement order)
+        let mut by_root: Vec<(usize, usize)> = self
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(e, &(m, _, _))| (find(&mut self.parent, m), e))
+            .collect();
+        by_root.sort_unstable();
+        let mut start = 0;
+        while start < by_root.len() {
+            let root = by_root[start].0;
+            let mut end = start;
+            while end < by_root.len() && by_root[end].0 == root {
+                end += 1;
+            }
+            let group = &by_root[start..end];
+            if group.len() == 1 {
+                let (m, c, _) = self.edges[group[0].1];
+                result[m] = Some(c);
+            } else {
+                let mut rows: Vec<usize> = group.iter().map(|&(_, e)| self.edges[e].0).collect();
+                rows.sort_unstable();
+                rows.dedup();
+                let mut cols: Vec<usize> = group.iter().map(|&(_, e)| self.edges[e].1).collect();
+                cols.sort_unstable();
+                cols.dedup();
+                let mut cost = vec![None; rows.len() * cols.len()];
+                for &(_, e) in group {
+                    let (m, c, w) = self.edges[e];
+                    let (Ok(r), Ok(k)) = (rows.binary_search(&m), cols.binary_search(&c)) else {
+                        continue;
+                    };
+                    cost[r * cols.len() + k] = Some(w);
+                }
+                for (r, k) in assign::solve(rows.len(), cols.len(), &cost)
+                    .into_iter()
+                    .enumerate()
+                {
+                    if let Some(k) = k {
+                        result[rows[r]] = Some(cols[k]);
+                    }
+                }
+            }
+            start = end;
+        }
+        result
+    }
+
+    fn camera_frame(
+        &mut self,
+        t: Timestamp,
+        sensor: SensorId,
+        meas: &[CameraMeasurement],
+        late: bool,
+        out: &mut StepOutput,
+    ) {
+        // validate and filter
+        let mut valid = Vec::with_capacity(meas.len());
+        for (i, m) in meas.iter().enumerate() {
+            match validate_camera(t, i, m) {
+                Err(error) => {
+                    tracing::warn!(%error, "camera measurement skipped");
+                    self.stats.invalid_measurements += 1;
+                    out.skipped.push(SkippedMeasurement { index: i, error });
+                }
+                Ok(()) if m.detection.score < self.cfg.sigma_l => self.stats.below_sigma_l += 1,
+                Ok(()) => valid.push(i),
+            }
+        }
+        self.predict_candidates(t);
+        let cfg = self.cfg;
+        let gate = cfg.camera_gate_chi2;
+        let floor = cfg.min_measurement_std_m;
+        self.edges.clear();
+        for (vi, &i) in valid.iter().enumerate() {
+            let m = &meas[i];
+            let z = Vector2::new(m.position_m[0], m.position_m[1]);
+            let r = floored_cov2(&m.position_cov, floor);
+            for (ci, c) in self.cands.iter().enumerate() {
+                let dx = z[0] - c.pred.x[0];
+                let dy = z[1] - c.pred.x[1];
+                if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
+                    || dy * dy > gate * (c.pred.p[(1, 1)] + r[(1, 1)])
+                {
+                    continue;
+                }
+                let Some(d2) = c.pred.position_nis(&z, &r) else {
+                    continue;
+                };
+                if d2 > gate {
+                    continue;
+                }
+                let tr = &self.tracks[c.track];
+                let iou = match tr.last_box {
+                    Some((s, b, bt)) if s == sensor => {
+                        let iou = b.iou(&m.detection.bbox);
+                        if t.secs_since(bt) <= cfg.box_max_age_secs && iou < cfg.sigma_iou {
+                            continue;
+                        }
+                        iou
+                    }
+                    _ => 0.0,
+                };
+                let cost = (1.0 - cfg.iou_weight) * d2 / gate + cfg.iou_weight * (1.0 - iou);
+                self.edges.push((vi, ci, cost));
+            }
+        }
+        let assignment = self.assign(valid.len());
+        let mut matched = vec![false; self.cands.len()];
+        for (vi, a) in assignment.iter().enumerate() {
+            let i = valid[vi];
+            let m = &meas[i];
+            let z = Vector2::new(m.position_m[0], m.position_m[1]);
+            let r = floored_cov2(&m.position_cov, floor);
+            match a {
+                Some(ci) => {
+                    matched[*ci] = true;
+                    let c = self.cands[*ci];
+                    match c.pred.update_position(&z, &r) {
+                        Ok((post, _)) => {
+                            let w = RangeWeight::new(cfg.range_half_weight_m)
+                                .weight(range_of(m.position_m));
+                            let tr = &mut self.tracks[c.track];
+                            tr.push_measured(
+                                t,
+                                sensor,
+                                c,
+                                post,
+                                Sensors::CAMERA,
+                                Observation::Camera {
+                                    index: i,
+                                    measurement: *m,
+                                },
+                                m.detection.score,
+                                cfg.confirm_hits,
+                            );
+                            tr.last_box = Some((sensor, m.detection.bbox, t));
+                            tr.camera_votes[m.detection.class.index()] += m.detection.score;
+                            if let Some(wm) = m.width_m {
+                                tr.camera_width.add(wm, w);
+                            }
+                            self.stats.measurements_applied += 1;
+                            out.updated.push(tr.state(Sensors::CAMERA));
+                        }
+                        Err(error) => {
+                            self.stats.numerical_failures += 1;
+                            out.skipped.push(SkippedMeasurement { index: i, error });
+                        }
+                    }
+                }
+                None if late => self.reject_stale(t, i, out),
+                None => {
+                    let mut p = StateMat::zeros();
+                    p.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
+                    let v2 = cfg.initial_speed_std_mps * cfg.initial_speed_std_mps;
+                    p[(2, 2)] = v2;
+                    p[(3, 3)] = v2;
+                    let est = Gaussian {
+                        x: StateVec::new(z[0], z[1], 0.0, 0.0),
+                        p,
+                    };
+                    let id = self.new_track(
+                        t,
+                        sensor,
+                        est,
+                        Sensors::CAMERA,
+                        Observation::Camera {
+                            index: i,
+                            measurement: *m,
+                        },
+                        m.detection.score,
+                    );
+                    let w =
+                        RangeWeight::new(cfg.range_half_weight_m).weight(range_of(m.position_m));
+                    let tr = &mut self.tracks[id];
+                    tr.last_box = Some((sensor, m.detection.bbox, t));
+                    tr.camera_votes[m.detection.class.index()] += m.detection.score;
+                    if let Some(wm) = m.width_m {
+                        tr.camera_width.add(wm, w);
+                    }
+                    out.updated.push(tr.state(Sensors::CAMERA));
+                }
+            }
+        }
+        self.record_misses(t, sensor, &matched, late);
+    }
+
+    fn radar_frame(
+        &mut self,
+        t: Timestamp,
+        sensor: SensorId,
+        meas: &[RadarMeasurement],
+        late: bool,
+        out: &mut StepOutput,
+    ) {
+        let mut valid = Vec::with_capacity(meas.len());
+        for (i, m) in meas.iter().enumerate() {
+            match validate_radar(t, i, m) {
+                Err(error) => {
+                    tracing::warn!(%error, "radar measurement skipped");
+                    self.stats.invalid_measurements += 1;
+                    out.skipped.push(SkippedMeasurement { index: i, error });
+                }
+                Ok(()) => valid.push(i),
+            }
+        }
+        self.predict_candidates(t);
+        let cfg = self.cfg;
+        let gate = cfg.radar_gate_chi2;
+        let zr = |m: &RadarMeasurement| {
+            let z = StateVec::new(
+                m.position_m[0],
+                m.position_m[1],
+                m.velocity_mps[0],
+                m.velocity_mps[1],
+            );
+            let mut r = StateMat::zeros();
+            r.fixed_view_mut::<2, 2>(0, 0)
+                .copy_from(&floored_cov2(&m.position_cov, cfg.min_measurement_std_m));
+            r.fixed_view_mut::<2, 2>(2, 2)
+                .copy_from(&floored_cov2(&m.velocity_cov, cfg.min_velocity_std_mps));
+            (z, r)
+        };
+        self.edges.clear();
+        for (vi, &i) in valid.iter().enumerate() {
+            let (z, r) = zr(&meas[i]);
+            for (ci, c) in self.cands.iter().enumerate() {
+                let dx = z[0] - c.pred.x[0];
+                let dy = z[1] - c.pred.x[1];
+                if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
+                    || dy * dy > gate * (c.pred.p[(1, 1)] + r[(1, 1)])
+                {
+                    continue;
+                }
+                match c.pred.full_nis(&z, &r) {
+                    Some(d2) if d2 <= gate => self.edges.push((vi, ci, d2)),
+                    _ => {}
+                }
+            }
+        }
+        let assignment = self.assign(valid.len());
+        let mut matched = vec![false; self.cands.len()];
+        for (vi, a) in assignment.iter().enumerate() {
+            let i = valid[vi];
+            let m = &meas[i];
+            let (z, r) = zr(m);
+            let score = m
+                .object
+                .existence_probability
+                .filter(|p| p.is_finite())
+                .unwrap_or(1.0);
+            let w = RangeWeight::new(cfg.range_half_weight_m).weight(range_of(m.position_m));
+            let obs = Observation::Radar {
+                index: i,
+                measurement: m.clone(),
+            };
+            let idx = match a {
+                Some(ci) => {
+                    matched[*ci] = true;
+                    let c = self.cands[*ci];
+                    match c.pred.update_full(&z, &r) {
+                        Ok((post, _)) => {
+                            self.tracks[c.track].push_measured(
+                                t,
+                                sensor,
+                                c,
+                                post,
+                                Sensors::RADAR,
+                                obs,
+                                score,
+                                cfg.confirm_hits,
+                            );
+                            self.stats.measurements_applied += 1;
+                            c.track
+                        }
+                        Err(error) => {
+                            self.stats.numerical_failures += 1;
+                            out.skipped.push(SkippedMeasurement { index: i, error });
+                            continue;
+                        }
+                    }
+                }
+                None if late => {
+                    self.reject_stale(t, i, out);
+                    continue;
+                }
+                None => self.new_track(
+                    t,
+                    sensor,
+                    Gaussian { x: z, p: r },
+                    Sensors::RADAR,
+                    obs,
+                    score,
+                ),
+            };
+            let tr = &mut self.tracks[idx];
+            tr.radar_votes[m.object.class.index()] += score;
+            if let Some(l) = m.object.length_m {
+                tr.radar_length.add(l, w);
+            }
+            if let Some(wd) = m.object.width_m {
+                tr.radar_width.add(wd, w);
+            }
+            out.updated.push(tr.state(Sensors::RADAR));
+        }
+        self.record_misses(t, sensor, &matched, late);
+    }
+
+    fn reject_stale(&mut self, t: Timestamp, index: usize, out: &mut StepOutput) {
+        self.stats.stale_measurements += 1;
+        let error = TrackError::StaleMeasurement {
+            t,
+            index,
+            latest: self.latest.unwrap_or(t),
+        };
+        tracing::warn!(%error, "late measurement rejected");
+        out.skipped.push(SkippedMeasurement { index, error });
+    }
+
+    /// Records a predicted step for candidates missed by the sensor that updated them last.
+    fn record_misses(&mut self, t: Timestamp, sensor: SensorId, matched: &[bool], late: bool) {
+        if late {
+            return;
+        }
+        for (c, &hit) in self.cands.iter().zip(matched) {
+            let tr = &mut self.tracks[c.track];
+            if hit || tr.last_sensor != sensor || tr.t >= t {
+                continue;
+            }
+            tr.steps.push(FilterStep {
+                t,
+                sensor,
+                transition: c.f,
+                predicted: c.pred,
+                filtered: c.pred,
+                kind: SampleKind::Predicted,
+                sensors: Sensors::NONE,
+                observation: None,
+            });
+            tr.est = c.pred;
+            tr.t = t;
+        }
+    }
+
+    fn new_track(
+        &mut self,
+        t: Timestamp,
+        sensor: SensorId,
+        est: Gaussian,
+        sensors: Sensors,
+        obs: Observation,
+        score: f64,
+    ) -> usize {
+        let id = TrackId(self.next_id);
+        self.next_id += 1;
+        self.stats.tracks_created += 1;
+        self.stats.measurements_applied += 1;
+        self.tracks.push(Track {
+            id,
+            est,
+            t,
+            last_update_t: t,
+            last_sensor: sensor,
+            hits: 1,
+            confirmed: self.cfg.confirm_hits <= 1,
+            last_box: None,
+            max_score: score,
+            camera_votes: [0.0; 5],
+            radar_votes: [0.0; 5],
+            camera_width: WeightedMean::default(),
+            radar_width: WeightedMean::default(),
+            radar_length: WeightedMean::default(),
+            steps: vec![FilterStep {
+                t,
+                sensor,
+                transition: StateMat::identity(),
+                predicted: est,
+                filtered: est,
+                kind: SampleKind::Measured,
+                sensors,
+                observation: Some(obs),
+            }],
+        });
+        self.tracks.len() - 1
+    }
+}
+
+impl Track {
+    #[allow(clippy::too_many_arguments)]
+    fn push_measured(
+        &mut self,
+        t: Timestamp,
+        sensor: SensorId,
+        c: Candidate,
+        post: Gaussian,
+        sensors: Sensors,
+        obs: Observation,
+        score: f64,
+        confirm_hits: usize,
+    ) {
+        self.steps.push(FilterStep {
+            t,
+            sensor,
+            transition: c.f,
+            predicted: c.pred,
+            filtered: post,
+            kind: SampleKind::Measured,
+            sensors,
+            observation: Some(obs),
+        });
+        self.est = post;
+        self.t = t;
+        self.last_update_t = t;
+        self.last_sensor = sensor;
+        self.hits += 1;
+        self.confirmed |= self.hits >= confirm_hits;
+        if score > self.max_score {
+            self.max_score = score;
+        }
+    }
+}
