@@ -12,4 +12,5 @@
 //! ```
 
 pub mod assign;
+pub mod gnss;
 pub mod mot;
