@@ -72,6 +72,9 @@ struct Segment {
     dir: [f64; 2],
     len: f64,
     reach: f64,
+    /// Along-chord slack: on the outside of a bend the perpendicular bands of neighbouring
+    /// chords leave a wedge `reach * turn` wide that neither covers exactly.
+    slack: f64,
 }
 
 /// A parsed map with its spatial index.
@@ -89,7 +92,7 @@ pub struct Map {
 }
 
 /// Newton iterations for the foot of the perpendicular.
-const NEWTON_ITERS: usize = 8;
+const NEWTON_ITERS: usize = 20;
 /// Along-track residual below which the foot has converged, metres.
 const NEWTON_TOL_M: f64 = 1e-9;
 /// Along-track residual a foot clamped to a road end may keep and still count as on the road,
@@ -182,6 +185,7 @@ impl Map {
                     .max(road.reach_m(s1))
                     .max(road.reach_m(0.5 * (s0 + s1)))
                     + margin;
+                let turn = crate::wrap_angle(p1.hdg_rad - p0.hdg_rad).abs();
                 segments.push(Segment {
                     road: ri,
                     s0,
@@ -190,6 +194,7 @@ impl Map {
                     dir,
                     len,
                     reach,
+                    slack: reach * turn + 0.05 * len + 1e-6,
                 });
             }
         }
@@ -314,9 +319,7 @@ impl Map {
             let seg = &self.segments[si as usize];
             let d = [p[0] - seg.p0[0], p[1] - seg.p0[1]];
             let u = d[0] * seg.dir[0] + d[1] * seg.dir[1];
-            // a little slack along the chord; the neighbouring chord covers the rest
-            let slack = 0.05 * seg.len + 1e-6;
-            if u < -slack || u > seg.len + slack {
+            if u < -seg.slack || u > seg.len + seg.slack {
                 continue;
             }
             let perp = seg.dir[0] * d[1] - seg.dir[1] * d[0];
