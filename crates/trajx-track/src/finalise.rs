@@ -58,6 +58,7 @@ impl RangeWeight {
 
 /// Parameters of [`finalise`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FinaliseConfig {
     /// Resample to this rate, Hz (`None`: one sample per filter step; default `None`).
     pub resample_hz: Option<f64>,

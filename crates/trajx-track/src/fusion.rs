@@ -68,6 +68,7 @@ pub enum SensorMode {
 /// Parameters of the [`FusionTracker`], with units; defaults follow the paper where it gives a
 /// value and are documented choices where it does not.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FusionConfig {
     /// Which sensors to use.
     pub mode: SensorMode,

@@ -23,6 +23,7 @@ pub type StateMat = Matrix4<f64>;
 /// `ARCHITECTURE.md`), and it composes exactly: predicting over `dt1` then `dt2` equals
 /// predicting over `dt1 + dt2`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CvModel {
     /// White-noise acceleration spectral density, m^2/s^3 per axis. The paper assumes "a low
     /// process noise" without a number; the default 2.0 m^2/s^3 lets the velocity drift by
