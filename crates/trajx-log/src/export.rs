@@ -1,0 +1,1 @@
+//! Dataset exports (highD-style CSV, per-sample CSV).

@@ -1,0 +1,561 @@
+//! Foxglove messages (JSON encoding of Foxglove's published schemas) and their construction
+//! from trajx records, so a log opens in Foxglove and shows the scene.
+//!
+//! Only the primitives we draw are typed in full (cubes, lines, texts); the other primitive
+//! arrays of `foxglove.SceneEntity` are required by the schema and written empty.
+
+use serde::{Deserialize, Serialize};
+use trajx_core::{ObjectClass, Timestamp, TrackState, TrajectoryFrame};
+
+use crate::records::{GeoPosition, TrackStates, TrajectoryRecord};
+
+/// `foxglove.Time` / `foxglove.Duration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: u32,
+    /// Nanoseconds within the second.
+    pub nsec: u32,
+}
+
+impl Time {
+    /// From a timestamp (negative times clamp to zero, times past 2106 to the last second).
+    #[must_use]
+    pub fn from_timestamp(t: Timestamp) -> Self {
+        let ns = t.as_nanos().max(0);
+        let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+        let nsec = u32::try_from(ns % 1_000_000_000).unwrap_or(0);
+        Self { sec, nsec }
+    }
+
+    /// From seconds (a duration; negative clamps to zero).
+    #[must_use]
+    pub fn from_secs(secs: f64) -> Self {
+        Self::from_timestamp(Timestamp::from_secs_f64(secs.max(0.0)))
+    }
+}
+
+/// `foxglove.Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `foxglove.Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Quaternion {
+    /// No rotation.
+    pub const IDENTITY: Self = Self {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+
+    /// A rotation by `yaw_rad` about `z`.
+    #[must_use]
+    pub fn from_yaw(yaw_rad: f64) -> Self {
+        let h = yaw_rad / 2.0;
+        Self {
+            x: 0.0,
+            y: 0.0,
+            z: h.sin(),
+            w: h.cos(),
+        }
+    }
+}
+
+/// `foxglove.Pose`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position, metres.
+    pub position: Vector3,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `foxglove.Color`, components in `[0, 1]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Color {
+    /// Red.
+    pub r: f64,
+    /// Green.
+    pub g: f64,
+    /// Blue.
+    pub b: f64,
+    /// Alpha.
+    pub a: f64,
+}
+
+impl Color {
+    /// The display colour of a class.
+    #[must_use]
+    pub fn of_class(class: ObjectClass, alpha: f64) -> Self {
+        let (r, g, b) = match class {
+            ObjectClass::Car => (0.2, 0.6, 1.0),
+            ObjectClass::Bus => (1.0, 0.6, 0.1),
+            ObjectClass::Truck => (0.2, 0.8, 0.3),
+            ObjectClass::Motorcycle => (0.9, 0.2, 0.8),
+            ObjectClass::Unknown => (0.7, 0.7, 0.7),
+        };
+        Self { r, g, b, a: alpha }
+    }
+}
+
+/// `foxglove.KeyValuePair`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KeyValuePair {
+    /// Key.
+    pub key: String,
+    /// Value.
+    pub value: String,
+}
+
+/// `foxglove.CubePrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CubePrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Full size along the pose's axes, metres.
+    pub size: Vector3,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.Point3`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Point3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `foxglove.LinePrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinePrimitive {
+    /// 0 line strip, 1 line loop, 2 line list.
+    #[serde(rename = "type")]
+    pub line_type: u8,
+    /// Origin of the points.
+    pub pose: Pose,
+    /// Line width (metres, or pixels when `scale_invariant`).
+    pub thickness: f64,
+    /// Thickness in pixels instead of metres.
+    pub scale_invariant: bool,
+    /// The points.
+    pub points: Vec<Point3>,
+    /// Colour of the whole line.
+    pub color: Color,
+    /// Per-point colours (empty: use `color`).
+    pub colors: Vec<Color>,
+    /// Point indices (empty: all in order).
+    pub indices: Vec<u32>,
+}
+
+/// `foxglove.TextPrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TextPrimitive {
+    /// Position.
+    pub pose: Pose,
+    /// Always face the camera.
+    pub billboard: bool,
+    /// Font size.
+    pub font_size: f64,
+    /// Size in pixels instead of metres.
+    pub scale_invariant: bool,
+    /// Colour.
+    pub color: Color,
+    /// The text.
+    pub text: String,
+}
+
+/// `foxglove.SceneEntity`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntity {
+    /// Time of the entity.
+    pub timestamp: Time,
+    /// Frame of its primitives.
+    pub frame_id: String,
+    /// Unique id on its topic.
+    pub id: String,
+    /// How long it stays (zero: until replaced or deleted).
+    pub lifetime: Time,
+    /// Stay fixed in its frame when the frame moves.
+    pub frame_locked: bool,
+    /// Key-value metadata (class, dimensions, ...).
+    pub metadata: Vec<KeyValuePair>,
+    /// Unused, empty.
+    pub arrows: Vec<serde_json::Value>,
+    /// Boxes.
+    pub cubes: Vec<CubePrimitive>,
+    /// Unused, empty.
+    pub spheres: Vec<serde_json::Value>,
+    /// Unused, empty.
+    pub cylinders: Vec<serde_json::Value>,
+    /// Lines.
+    pub lines: Vec<LinePrimitive>,
+    /// Unused, empty.
+    pub triangles: Vec<serde_json::Value>,
+    /// Labels.
+    pub texts: Vec<TextPrimitive>,
+    /// Unused, empty.
+    pub models: Vec<serde_json::Value>,
+}
+
+/// `foxglove.SceneEntityDeletion`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneEntityDeletion {
+    /// Entities older than this are deleted.
+    pub timestamp: Time,
+    /// 0 matching id, 1 all.
+    #[serde(rename = "type")]
+    pub deletion_type: u8,
+    /// The id (for type 0).
+    pub id: String,
+}
+
+/// `foxglove.SceneUpdate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneUpdate {
+    /// Deletions, applied first.
+    pub deletions: Vec<SceneEntityDeletion>,
+    /// New or replaced entities.
+    pub entities: Vec<SceneEntity>,
+}
+
+/// `foxglove.FrameTransform`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameTransform {
+    /// Time of the transform.
+    pub timestamp: Time,
+    /// The parent frame.
+    pub parent_frame_id: String,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// Position of the child's origin in the parent, metres.
+    pub translation: Vector3,
+    /// Orientation of the child in the parent.
+    pub rotation: Quaternion,
+}
+
+/// `foxglove.FrameTransforms`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameTransforms {
+    /// The transforms.
+    pub transforms: Vec<FrameTransform>,
+}
+
+/// `foxglove.LocationFix`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LocationFix {
+    /// Time of the fix.
+    pub timestamp: Time,
+    /// Frame id (we use the entity id, `trajectory/<track>`).
+    pub frame_id: String,
+    /// Latitude, degrees.
+    pub latitude: f64,
+    /// Longitude, degrees.
+    pub longitude: f64,
+    /// Altitude above the WGS84 ellipsoid, metres.
+    pub altitude: f64,
+    /// ENU position covariance, m^2, row-major 3x3.
+    pub position_covariance: [f64; 9],
+    /// 0 unknown, 1 approximated, 2 diagonal known, 3 known.
+    pub position_covariance_type: u8,
+}
+
+/// A static pose of one frame in another: part of the site configuration, published on
+/// [`crate::topics::FOXGLOVE_TF`] at the start of every log file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaticTransform {
+    /// Parent frame (e.g. `map`).
+    pub parent_frame: String,
+    /// Child frame (e.g. `setup`).
+    pub child_frame: String,
+    /// Child origin in the parent, metres.
+    pub translation_m: [f64; 3],
+    /// Rotation of the child about the parent's `z`, radians.
+    pub yaw_rad: f64,
+}
+
+/// Frame id used in Foxglove for a trajectory frame.
+#[must_use]
+pub const fn frame_id(frame: TrajectoryFrame) -> &'static str {
+    match frame {
+        TrajectoryFrame::Setup => "setup",
+        TrajectoryFrame::Road => "road",
+        TrajectoryFrame::Map => "map",
+    }
+}
+
+/// Dimensions drawn when a track has no estimate yet, metres: a typical passenger car
+/// (length 4.5, width 1.8, height 1.5).
+pub const DEFAULT_BOX_M: [f64; 3] = [4.5, 1.8, 1.5];
+
+/// Heading of a track: the direction of its velocity, or 0 when (nearly) standing.
+fn heading_of(v: [f64; 2]) -> f64 {
+    if v[0].hypot(v[1]) > 0.1 {
+        v[1].atan2(v[0])
+    } else {
+        0.0
+    }
+}
+
+fn empty_entity(t: Timestamp, frame: &str, id: String, lifetime_secs: f64) -> SceneEntity {
+    SceneEntity {
+        timestamp: Time::from_timestamp(t),
+        frame_id: frame.to_owned(),
+        id,
+        lifetime: Time::from_secs(lifetime_secs),
+        frame_locked: false,
+        metadata: Vec::new(),
+        arrows: Vec::new(),
+        cubes: Vec::new(),
+        spheres: Vec::new(),
+        cylinders: Vec::new(),
+        lines: Vec::new(),
+        triangles: Vec::new(),
+        texts: Vec::new(),
+        models: Vec::new(),
+    }
+}
+
+fn kv(key: &str, value: impl ToString) -> KeyValuePair {
+    KeyValuePair {
+        key: key.to_owned(),
+        value: value.to_string(),
+    }
+}
+
+/// The cube of one track: the track position is the front centre (the track reference point),
+/// so the box centre lies half a length behind it along the heading.
+fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
+    let length = s.length_m.unwrap_or(DEFAULT_BOX_M[0]);
+    let width = s.width_m.unwrap_or(DEFAULT_BOX_M[1]);
+    let height = DEFAULT_BOX_M[2];
+    let h = heading_of(s.velocity_mps);
+    let centre = Vector3 {
+        x: s.position_m[0] - 0.5 * length * h.cos(),
+        y: s.position_m[1] - 0.5 * length * h.sin(),
+        z: 0.5 * height,
+    };
+    let alpha = if s.confirmed { 0.8 } else { 0.3 };
+    let mut e = empty_entity(
+        s.t,
+        frame_id(TrajectoryFrame::Setup),
+        format!("track/{}", s.track_id.0),
+        lifetime_secs,
+    );
+    e.cubes.push(CubePrimitive {
+        pose: Pose {
+            position: centre,
+            orientation: Quaternion::from_yaw(h),
+        },
+        size: Vector3 {
+            x: length,
+            y: width,
+            z: height,
+        },
+        color: Color::of_class(s.class, alpha),
+    });
+    e.texts.push(TextPrimitive {
+        pose: Pose {
+            position: Vector3 {
+                z: height + 0.5,
+                ..centre
+            },
+            orientation: Quaternion::IDENTITY,
+        },
+        billboard: true,
+        font_size: 14.0,
+        scale_invariant: true,
+        color: Color {
+            r: 1.0,
+            g: 1.0,
+            b: 1.0,
+            a: 1.0,
+        },
+        text: format!("{} {}", s.track_id.0, s.class),
+    });
+    e.metadata = vec![
+        kv("track_id", s.track_id.0),
+        kv("class", s.class),
+        kv("confirmed", s.confirmed),
+        kv(
+            "speed_mps",
+            format!("{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1])),
+        ),
+    ];
+    e
+}
+
+/// The scene of one tracker step: every earlier track entity is deleted and each live track is
+/// drawn as a box with its id as a label and as metadata. Entities live `lifetime_secs`, so the
+/// scene also clears when the tracker stops publishing.
+#[must_use]
+pub fn scene_of_tracks(states: &TrackStates, lifetime_secs: f64) -> SceneUpdate {
+    SceneUpdate {
+        deletions: vec![SceneEntityDeletion {
+            timestamp: Time::from_timestamp(states.t),
+            deletion_type: 1,
+            id: String::new(),
+        }],
+        entities: states
+            .tracks
+            .iter()
+            .map(|s| track_entity(s, lifetime_secs))
+            .collect(),
+    }
+}
+
+/// The scene entity of a finished trajectory: a line strip through its samples (in its own
+/// frame) that stays until the file ends, with id, class and dimensions as metadata.
+#[must_use]
+pub fn scene_of_trajectory(rec: &TrajectoryRecord) -> SceneUpdate {
+    let tr = &rec.trajectory;
+    let t = tr.end().unwrap_or_default();
+    let mut e = empty_entity(
+        t,
+        frame_id(tr.frame),
+        format!("trajectory/{}", tr.track_id.0),
+        0.0,
+    );
+    e.lines.push(LinePrimitive {
+        line_type: 0,
+        pose: Pose {
+            position: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            orientation: Quaternion::IDENTITY,
+        },
+        thickness: 0.3,
+        scale_invariant: false,
+        points: tr
+            .points
+            .iter()
+            .map(|p| Point3 {
+                x: p.position_m[0],
+                y: p.position_m[1],
+                z: 0.0,
+            })
+            .collect(),
+        color: Color::of_class(tr.class, 1.0),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    });
+    e.metadata = vec![
+        kv("track_id", tr.track_id.0),
+        kv("class", tr.class),
+        kv("samples", tr.points.len()),
+    ];
+    for (key, v) in [
+        ("length_m", tr.length_m),
+        ("width_m", tr.width_m),
+        ("height_m", tr.height_m),
+    ] {
+        if let Some(v) = v {
+            e.metadata.push(kv(key, v));
+        }
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![e],
+    }
+}
+
+/// One `LocationFix` per WGS84 sample of a trajectory, with the sample's time and its position
+/// covariance (the `x, y` block of the state covariance, taken as the East-North block: exact
+/// when the trajectory frame is ENU-aligned, an approximation otherwise, so marked
+/// APPROXIMATED; the vertical variance is unknown and set to 0).
+#[must_use]
+pub fn location_fixes(rec: &TrajectoryRecord) -> Vec<(Timestamp, LocationFix)> {
+    let Some(geo) = &rec.wgs84 else {
+        return Vec::new();
+    };
+    let id = format!("trajectory/{}", rec.trajectory.track_id.0);
+    rec.trajectory
+        .points
+        .iter()
+        .zip(geo)
+        .map(|(p, g): (_, &GeoPosition)| {
+            let c = p.covariance;
+            (
+                p.t,
+                LocationFix {
+                    timestamp: Time::from_timestamp(p.t),
+                    frame_id: id.clone(),
+                    latitude: g.latitude_deg,
+                    longitude: g.longitude_deg,
+                    altitude: g.altitude_m,
+                    position_covariance: [
+                        c[0][0], c[0][1], 0.0, c[1][0], c[1][1], 0.0, 0.0, 0.0, 0.0,
+                    ],
+                    position_covariance_type: 1,
+                },
+            )
+        })
+        .collect()
+}
+
+/// The frame tree at time `t` from the site's static transforms.
+#[must_use]
+pub fn frame_transforms(t: Timestamp, transforms: &[StaticTransform]) -> FrameTransforms {
+    FrameTransforms {
+        transforms: transforms
+            .iter()
+            .map(|s| FrameTransform {
+                timestamp: Time::from_timestamp(t),
+                parent_frame_id: s.parent_frame.clone(),
+                child_frame_id: s.child_frame.clone(),
+                translation: Vector3 {
+                    x: s.translation_m[0],
+                    y: s.translation_m[1],
+                    z: s.translation_m[2],
+                },
+                rotation: Quaternion::from_yaw(s.yaw_rad),
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_splits_seconds() {
+        let t = Time::from_timestamp(Timestamp::from_nanos(3_000_000_007));
+        assert_eq!((t.sec, t.nsec), (3, 7));
+        assert_eq!(
+            Time::from_timestamp(Timestamp::from_nanos(-5)),
+            Time { sec: 0, nsec: 0 }
+        );
+    }
+
+    #[test]
+    fn yaw_quaternion_is_unit() {
+        let q = Quaternion::from_yaw(1.2);
+        assert!((q.z * q.z + q.w * q.w - 1.0).abs() < 1e-12);
+    }
+}

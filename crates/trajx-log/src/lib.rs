@@ -1,0 +1,63 @@
+//! MCAP logs and dataset exports for trajx-rs.
+//!
+//! Everything the tracker consumes is logged raw (camera detection frames, radar object lists),
+//! together with the live track states, the finished trajectories, diagnostics, the site
+//! configuration (MCAP metadata `site`) and its files (MCAP attachments). Every channel is
+//! JSON-encoded with a JSON Schema, so any MCAP reader decodes it without our code, and the
+//! same file carries Foxglove's scene, frame tree and location channels, so it opens in
+//! Foxglove as a scene.
+//!
+//! - [`LogWriter`]: a named thread behind a bounded queue ([`LogSender::try_send`] never blocks
+//!   and counts drops), chunked zstd MCAP with indexes, a flush at least every
+//!   [`LogConfig::flush_interval_secs`], rotation by size and duration with predictable names,
+//!   and an explicit [`LogWriter::finish`].
+//! - [`LogReader`]: reads a file back, complete or truncated (a killed writer), says what it
+//!   recovered ([`Recovery`]), and yields the raw measurements in log-time order for replay.
+//! - [`export`]: highD-style CSV (`tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv`) and a
+//!   plain per-sample CSV.
+//!
+//! Log time is the measurement time of the record; publish time is the wall-clock receipt time
+//! when the caller provides it, else the log time. Floats go through JSON exactly
+//! (`serde_json` with `float_roundtrip`), so raw records replay bit for bit.
+//!
+//! ```
+//! use trajx_core::{DetectionFrame, SensorId, Timestamp};
+//! use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, RawRecord};
+//!
+//! let dir = tempfile::tempdir().unwrap();
+//! let writer = LogWriter::spawn(LogConfig::new(dir.path())).unwrap();
+//! let tx = writer.sender();
+//! let frame = DetectionFrame { t: Timestamp::from_secs_f64(1.5), sensor: SensorId(0), detections: vec![] };
+//! tx.try_send(LogRecord::Detections(frame.clone())).unwrap();
+//! let summary = writer.finish().unwrap();
+//! assert_eq!(summary.files.len(), 1);
+//!
+//! let log = LogReader::open(&summary.files[0].path).unwrap();
+//! assert!(log.recovery().complete);
+//! let raw: Vec<RawRecord> = log.raw_measurements().collect::<Result<_, _>>().unwrap();
+//! assert_eq!(raw, vec![RawRecord::Camera(frame)]);
+//! ```
+
+pub mod export;
+pub mod foxglove;
+mod error;
+mod reader;
+mod records;
+mod schemas;
+pub mod utc;
+mod writer;
+
+pub use error::LogError;
+pub use reader::{LogReader, LoggedMessage, Recovery};
+pub use records::{
+    ClockOffset, Diagnostics, GeoPosition, HealthStatus, LogAttachment, RawRecord, SITE_METADATA,
+    SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,
+};
+pub use schemas::{
+    ChannelSpec, FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOCATION_FIX, FOXGLOVE_SCENE_UPDATE,
+    MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics,
+};
+pub use writer::{
+    FileSummary, LogCompression, LogConfig, LogRecord, LogSender, LogWriter, SendFailure,
+    WriteSummary, is_log_file, log_file_name,
+};

@@ -1,0 +1,773 @@
+//! The log writer: a named thread behind a bounded queue, writing chunked, compressed, indexed
+//! MCAP files with a periodic flush and rotation by size and duration.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime};
+
+use mcap::records::{MessageHeader, Metadata};
+use serde::Serialize;
+use trajx_core::{DetectionFrame, RadarFrame, Timestamp};
+
+use crate::foxglove::{self, StaticTransform};
+use crate::records::{
+    Diagnostics, LogAttachment, SITE_METADATA, SiteMetadata, TrackStates, TrajectoryRecord,
+    check_detection_frame, check_diagnostics, check_radar_frame,
+};
+use crate::schemas::{MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics};
+use crate::{LogError, utc};
+
+/// Chunk compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogCompression {
+    /// Zstandard (the default: best ratio, and what Foxglove and the `mcap` CLI write).
+    #[default]
+    Zstd,
+    /// LZ4 (faster, larger).
+    Lz4,
+    /// Uncompressed chunks.
+    None,
+}
+
+/// Configuration of a [`LogWriter`]. Defaults are chosen for a roadside station; the paper sets
+/// none of them.
+#[derive(Debug, Clone)]
+pub struct LogConfig {
+    /// Folder of the log files (created if missing).
+    pub dir: PathBuf,
+    /// File name prefix: files are named `<prefix>_<YYYYMMDDTHHMMSSZ>_<seq>.mcap`, with the UTC
+    /// wall-clock time the file was opened and a 4-digit sequence number counting the files of
+    /// this writer from 0.
+    pub prefix: String,
+    /// Chunk compression (default zstd).
+    pub compression: LogCompression,
+    /// Target uncompressed chunk size, bytes (default 1 MiB; a chunk also closes at every
+    /// flush).
+    pub chunk_size_bytes: u64,
+    /// Longest time between two flushes, seconds (default 0.5). A flush closes the open chunk
+    /// and hands the bytes to the operating system (no fsync), so a killed process loses at
+    /// most this much plus the time to the next message; a crash of the machine itself may lose
+    /// what the OS had not yet written.
+    pub flush_interval_secs: f64,
+    /// Rotate when a file reaches this many bytes (default 1 GiB; `None`: no size limit). The
+    /// check runs after every message, so a file overshoots by at most one chunk.
+    pub max_file_bytes: Option<u64>,
+    /// Rotate when a file has been open this long, seconds of wall-clock time (default 3600;
+    /// `None`: no time limit).
+    pub max_file_duration_secs: Option<f64>,
+    /// Capacity of the queue in front of the writer thread, records (default 4096: over two
+    /// minutes of 30 Hz tracks plus camera and radar frames).
+    pub queue_capacity: usize,
+    /// Also write the Foxglove channels (scene, frame tree, location fixes; default true).
+    pub foxglove: bool,
+    /// Lifetime of the live-track boxes in Foxglove, seconds (default 0.5): long enough to
+    /// bridge a late tracker step, short enough that boxes vanish when tracking stops.
+    pub scene_lifetime_secs: f64,
+    /// Site configuration, written as metadata to every file.
+    pub site: SiteMetadata,
+    /// Files attached to every log file (calibrations, homography, map).
+    pub attachments: Vec<LogAttachment>,
+    /// Static frame tree (setup, road, map) published on `/tf` at the start of every file.
+    pub transforms: Vec<StaticTransform>,
+    /// Name of the writer thread (default `trajx-log`).
+    pub thread_name: String,
+}
+
+impl LogConfig {
+    /// The defaults, writing into `dir` with prefix `trajx`.
+    #[must_use]
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        Self {
+            dir: dir.into(),
+            prefix: "trajx".into(),
+            compression: LogCompression::Zstd,
+            chunk_size_bytes: 1 << 20,
+            flush_interval_secs: 0.5,
+            max_file_bytes: Some(1 << 30),
+            max_file_duration_secs: Some(3600.0),
+            queue_capacity: 4096,
+            foxglove: true,
+            scene_lifetime_secs: 0.5,
+            site: SiteMetadata::default(),
+            attachments: Vec::new(),
+            transforms: Vec::new(),
+            thread_name: "trajx-log".into(),
+        }
+    }
+
+    fn validate(&self) -> Result<(), LogError> {
+        if !(self.flush_interval_secs.is_finite() && self.flush_interval_secs > 0.0) {
+            return Err(LogError::Config {
+                field: "flush_interval_secs",
+                value: self.flush_interval_secs.to_string(),
+                reason: "must be a positive number of seconds",
+            });
+        }
+        if let Some(d) = self.max_file_duration_secs
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(LogError::Config {
+                field: "max_file_duration_secs",
+                value: d.to_string(),
+                reason: "must be a positive number of seconds",
+            });
+        }
+        if self.queue_capacity == 0 {
+            return Err(LogError::Config {
+                field: "queue_capacity",
+                value: "0".into(),
+                reason: "the queue must hold at least one record",
+            });
+        }
+        if self.prefix.is_empty() || self.prefix.contains(['/', '\\']) {
+            return Err(LogError::Config {
+                field: "prefix",
+                value: self.prefix.clone(),
+                reason: "must be a non-empty file name part without path separators",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One record to log.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LogRecord {
+    /// A raw camera detection frame (log time: its capture time).
+    Detections(DetectionFrame),
+    /// A raw radar object list (log time: its measurement time).
+    Radar(RadarFrame),
+    /// The live tracks after a tracker step (log time: the step time).
+    Tracks(TrackStates),
+    /// A finished trajectory (log time: its last sample).
+    Trajectory(TrajectoryRecord),
+    /// Diagnostics (log time: the report time).
+    Diagnostics(Diagnostics),
+}
+
+impl LogRecord {
+    /// The channel it is logged on.
+    #[must_use]
+    pub fn topic(&self) -> &'static str {
+        match self {
+            Self::Detections(_) => topics::CAMERA_DETECTIONS,
+            Self::Radar(_) => topics::RADAR_OBJECTS,
+            Self::Tracks(_) => topics::TRACKS,
+            Self::Trajectory(_) => topics::TRAJECTORIES,
+            Self::Diagnostics(_) => topics::DIAGNOSTICS,
+        }
+    }
+
+    /// The log time: the measurement time of what it records.
+    #[must_use]
+    pub fn log_time(&self) -> Timestamp {
+        match self {
+            Self::Detections(f) => f.t,
+            Self::Radar(f) => f.t,
+            Self::Tracks(s) => s.t,
+            Self::Trajectory(r) => r.trajectory.end().unwrap_or_default(),
+            Self::Diagnostics(d) => d.t,
+        }
+    }
+}
+
+enum Command {
+    Record {
+        record: Box<LogRecord>,
+        received: Option<Timestamp>,
+    },
+    Flush(SyncSender<()>),
+    Finish,
+}
+
+/// Why a record was not queued.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum SendFailure {
+    /// The queue was full: the writer is not keeping up. The record was dropped and counted.
+    #[error("log queue full: record dropped")]
+    QueueFull,
+    /// The writer thread has stopped. The record was dropped and counted.
+    #[error("log writer stopped: record dropped")]
+    WriterGone,
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    dropped_full: AtomicU64,
+    dropped_gone: AtomicU64,
+}
+
+/// A cloneable handle that queues records for the writer thread.
+#[derive(Debug, Clone)]
+pub struct LogSender {
+    tx: SyncSender<Command>,
+    counters: Arc<Counters>,
+}
+
+impl LogSender {
+    /// Queues a record without blocking; when the queue is full or the writer has stopped, the
+    /// record is dropped and counted ([`LogSender::dropped`]).
+    ///
+    /// # Errors
+    /// [`SendFailure`] saying why it was dropped.
+    pub fn try_send(&self, record: LogRecord) -> Result<(), SendFailure> {
+        self.try_send_received(record, None)
+    }
+
+    /// As [`LogSender::try_send`], with the wall-clock time the data was received (the MCAP
+    /// publish time; without it the publish time is the log time).
+    ///
+    /// # Errors
+    /// [`SendFailure`] saying why it was dropped.
+    pub fn try_send_received(
+        &self,
+        record: LogRecord,
+        received: Option<Timestamp>,
+    ) -> Result<(), SendFailure> {
+        let cmd = Command::Record {
+            record: Box::new(record),
+            received,
+        };
+        match self.tx.try_send(cmd) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => {
+                self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
+                Err(SendFailure::QueueFull)
+            }
+            Err(TrySendError::Disconnected(_)) => {
+                self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+                Err(SendFailure::WriterGone)
+            }
+        }
+    }
+
+    /// Queues a record, waiting while the queue is full (for offline use such as replay, where
+    /// nothing may be dropped).
+    ///
+    /// # Errors
+    /// [`SendFailure::WriterGone`] when the writer has stopped (counted as dropped).
+    pub fn send(&self, record: LogRecord, received: Option<Timestamp>) -> Result<(), SendFailure> {
+        let cmd = Command::Record {
+            record: Box::new(record),
+            received,
+        };
+        self.tx.send(cmd).map_err(|_| {
+            self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+            SendFailure::WriterGone
+        })
+    }
+
+    /// Records dropped so far by all handles of this writer (queue full or writer gone).
+    #[must_use]
+    pub fn dropped(&self) -> u64 {
+        self.counters.dropped_full.load(Ordering::Relaxed)
+            + self.counters.dropped_gone.load(Ordering::Relaxed)
+    }
+}
+
+/// One finished log file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileSummary {
+    /// Its path.
+    pub path: PathBuf,
+    /// Messages in it (all channels).
+    pub messages: u64,
+    /// Its size, bytes.
+    pub bytes: u64,
+    /// Earliest log time in it.
+    pub first_log_time: Option<Timestamp>,
+    /// Latest log time in it.
+    pub last_log_time: Option<Timestamp>,
+}
+
+/// What a writer wrote, returned by [`LogWriter::finish`].
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct WriteSummary {
+    /// The files, in the order written.
+    pub files: Vec<FileSummary>,
+    /// Messages written per topic (Foxglove channels included).
+    pub messages_by_topic: BTreeMap<String, u64>,
+    /// Records dropped because the queue was full.
+    pub dropped_queue_full: u64,
+    /// Records dropped because the writer had stopped.
+    pub dropped_writer_gone: u64,
+    /// Records refused as invalid (negative time, non-finite raw values, mismatched arrays);
+    /// each is logged as a warning.
+    pub rejected: u64,
+    /// Flushes (chunk closes) done on the flush timer or on request.
+    pub flushes: u64,
+}
+
+impl WriteSummary {
+    /// Messages written on all channels.
+    #[must_use]
+    pub fn messages(&self) -> u64 {
+        self.messages_by_topic.values().sum()
+    }
+}
+
+/// The log writer: owns the writer thread. Stop it with [`LogWriter::finish`]; dropping it
+/// instead only warns (the thread then finishes the file when the last [`LogSender`] is gone).
+#[derive(Debug)]
+pub struct LogWriter {
+    sender: LogSender,
+    handle: Option<JoinHandle<Result<WriteSummary, LogError>>>,
+}
+
+impl LogWriter {
+    /// Starts the writer thread. No file is created before the first record arrives.
+    ///
+    /// # Errors
+    /// [`LogError::Config`] for invalid settings, [`LogError::Io`] when the folder cannot be
+    /// created or the thread cannot be spawned.
+    pub fn spawn(config: LogConfig) -> Result<Self, LogError> {
+        config.validate()?;
+        std::fs::create_dir_all(&config.dir).map_err(|e| LogError::io(&config.dir, e))?;
+        let (tx, rx) = mpsc::sync_channel(config.queue_capacity);
+        let counters = Arc::new(Counters::default());
+        let thread_counters = Arc::clone(&counters);
+        let name = config.thread_name.clone();
+        let handle = std::thread::Builder::new()
+            .name(name)
+            .spawn(move || WriterThread::new(config, thread_counters).run(&rx))
+            .map_err(|e| LogError::io("<writer thread>", e))?;
+        Ok(Self {
+            sender: LogSender { tx, counters },
+            handle: Some(handle),
+        })
+    }
+
+    /// A handle to queue records from any thread.
+    #[must_use]
+    pub fn sender(&self) -> LogSender {
+        self.sender.clone()
+    }
+
+    /// Closes the open chunk and writes it out now, waiting until it is done (records queued
+    /// before the call are in the file afterwards).
+    ///
+    /// # Errors
+    /// [`LogError::WriterGone`] when the writer thread has stopped.
+    pub fn flush(&self) -> Result<(), LogError> {
+        let (ack_tx, ack_rx) = mpsc::sync_channel(1);
+        self.sender
+            .tx
+            .send(Command::Flush(ack_tx))
+            .map_err(|_| LogError::WriterGone)?;
+        ack_rx.recv().map_err(|_| LogError::WriterGone)
+    }
+
+    /// Writes everything queued before the call, finishes the file (summary, indexes, footer,
+    /// fsync) and stops the thread. Records sent afterwards through other handles are dropped
+    /// and counted.
+    ///
+    /// # Errors
+    /// The first write error of the thread, or [`LogError::WriterPanicked`].
+    pub fn finish(mut self) -> Result<WriteSummary, LogError> {
+        // A send error means the thread already stopped; join tells why.
+        let _ = self.sender.tx.send(Command::Finish);
+        let handle = self.handle.take().ok_or(LogError::WriterGone)?;
+        let mut summary = handle.join().map_err(|_| LogError::WriterPanicked)??;
+        summary.dropped_queue_full = self.sender.counters.dropped_full.load(Ordering::Relaxed);
+        summary.dropped_writer_gone = self.sender.counters.dropped_gone.load(Ordering::Relaxed);
+        Ok(summary)
+    }
+}
+
+impl Drop for LogWriter {
+    fn drop(&mut self) {
+        if self.handle.is_some() {
+            tracing::warn!(
+                "LogWriter dropped without finish(): the file is finished only when every \
+                 LogSender is gone, and its errors are lost"
+            );
+        }
+    }
+}
+
+/// `BufWriter<File>` that tracks its position and the highest byte written, and publishes the
+/// size through `probe`, so the writer thread knows the file size while the MCAP writer owns
+/// the stream, without asking the file system.
+struct CountingFile {
+    inner: BufWriter<File>,
+    pos: u64,
+    size: u64,
+    probe: Arc<AtomicU64>,
+}
+
+impl Write for CountingFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos += n as u64;
+        self.size = self.size.max(self.pos);
+        self.probe.store(self.size, Ordering::Relaxed);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for CountingFile {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        Ok(self.pos)
+    }
+}
+
+struct OpenFile {
+    path: PathBuf,
+    writer: mcap::Writer<CountingFile>,
+    channels: HashMap<&'static str, u16>,
+    opened: Instant,
+    messages: u64,
+    first: Option<u64>,
+    last: Option<u64>,
+    dirty: bool,
+}
+
+struct WriterThread {
+    config: LogConfig,
+    counters: Arc<Counters>,
+    file: Option<OpenFile>,
+    seq_file: u32,
+    sequences: HashMap<&'static str, u32>,
+    summary: WriteSummary,
+    size_probe: Arc<AtomicU64>,
+    error: Option<LogError>,
+}
+
+impl WriterThread {
+    fn new(config: LogConfig, counters: Arc<Counters>) -> Self {
+        Self {
+            config,
+            counters,
+            file: None,
+            seq_file: 0,
+            sequences: HashMap::new(),
+            summary: WriteSummary::default(),
+            size_probe: Arc::new(AtomicU64::new(0)),
+            error: None,
+        }
+    }
+
+    fn run(mut self, rx: &Receiver<Command>) -> Result<WriteSummary, LogError> {
+        let flush_every = Duration::from_secs_f64(self.config.flush_interval_secs);
+        let mut next_flush = Instant::now() + flush_every;
+        loop {
+            let wait = next_flush.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(wait) {
+                Ok(Command::Record { record, received }) => {
+                    if self.error.is_some() {
+                        self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    if let Err(e) = self.handle(&record, received) {
+                        self.fail(e);
+                    }
+                }
+                Ok(Command::Flush(ack)) => {
+                    if let Err(e) = self.flush() {
+                        self.fail(e);
+                    }
+                    next_flush = Instant::now() + flush_every;
+                    let _ = ack.send(());
+                }
+                Ok(Command::Finish) | Err(RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            if Instant::now() >= next_flush {
+                if let Err(e) = self.flush() {
+                    self.fail(e);
+                }
+                next_flush = Instant::now() + flush_every;
+            }
+        }
+        if let Err(e) = self.close() {
+            self.fail(e);
+        }
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(self.summary),
+        }
+    }
+
+    fn fail(&mut self, e: LogError) {
+        tracing::error!(error = %e, "log writer stopped writing");
+        if self.error.is_none() {
+            self.error = Some(e);
+        }
+    }
+
+    fn handle(&mut self, record: &LogRecord, received: Option<Timestamp>) -> Result<(), LogError> {
+        let topic = record.topic();
+        let t = record.log_time();
+        let valid = if t.as_nanos() < 0 {
+            Err(LogError::NegativeTime {
+                topic,
+                t_ns: t.as_nanos(),
+            })
+        } else {
+            match record {
+                LogRecord::Detections(f) => check_detection_frame(f),
+                LogRecord::Radar(f) => check_radar_frame(f),
+                LogRecord::Diagnostics(d) => check_diagnostics(d),
+                LogRecord::Trajectory(r) => r.check(),
+                LogRecord::Tracks(_) => Ok(()),
+            }
+        };
+        if let Err(e) = valid {
+            tracing::warn!(error = %e, "log record rejected");
+            self.summary.rejected += 1;
+            return Ok(());
+        }
+        self.rotate_if_due()?;
+        let publish = received.filter(|r| r.as_nanos() >= 0).unwrap_or(t);
+        match record {
+            LogRecord::Detections(f) => self.write_json(topic, t, publish, f)?,
+            LogRecord::Radar(f) => self.write_json(topic, t, publish, f)?,
+            LogRecord::Diagnostics(d) => self.write_json(topic, t, publish, d)?,
+            LogRecord::Tracks(s) => {
+                self.write_json(topic, t, publish, s)?;
+                if self.config.foxglove {
+                    let scene = foxglove::scene_of_tracks(s, self.config.scene_lifetime_secs);
+                    self.write_json(topics::FOXGLOVE_TRACKS, t, publish, &scene)?;
+                }
+            }
+            LogRecord::Trajectory(r) => {
+                self.write_json(topic, t, publish, r)?;
+                if self.config.foxglove {
+                    let scene = foxglove::scene_of_trajectory(r);
+                    self.write_json(topics::FOXGLOVE_TRAJECTORIES, t, publish, &scene)?;
+                    for (ts, fix) in foxglove::location_fixes(r) {
+                        if ts.as_nanos() >= 0 {
+                            self.write_json(topics::FOXGLOVE_LOCATION, ts, publish, &fix)?;
+                        }
+                    }
+                }
+            }
+        }
+        let size = self.size_probe.load(Ordering::Relaxed);
+        if let Some(max) = self.config.max_file_bytes
+            && size >= max
+        {
+            self.close()?;
+        }
+        Ok(())
+    }
+
+    fn rotate_if_due(&mut self) -> Result<(), LogError> {
+        let due = match (&self.file, self.config.max_file_duration_secs) {
+            (Some(f), Some(d)) => f.opened.elapsed().as_secs_f64() >= d,
+            _ => false,
+        };
+        if due {
+            self.close()?;
+        }
+        Ok(())
+    }
+
+    fn write_json<T: Serialize>(
+        &mut self,
+        topic: &'static str,
+        log_time: Timestamp,
+        publish_time: Timestamp,
+        value: &T,
+    ) -> Result<(), LogError> {
+        let data = serde_json::to_vec(value).map_err(|source| LogError::Encode { topic, source })?;
+        let log_ns = u64::try_from(log_time.as_nanos()).unwrap_or(0);
+        let pub_ns = u64::try_from(publish_time.as_nanos()).unwrap_or(log_ns);
+        if self.file.is_none() {
+            self.open(log_time)?;
+        }
+        let sequence = {
+            let s = self.sequences.entry(topic).or_insert(0);
+            *s = s.wrapping_add(1);
+            *s
+        };
+        let Some(file) = self.file.as_mut() else {
+            return Err(LogError::WriterGone);
+        };
+        let Some(&channel_id) = file.channels.get(topic) else {
+            return Err(LogError::Config {
+                field: "foxglove",
+                value: topic.to_owned(),
+                reason: "channel not registered in this file",
+            });
+        };
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: log_ns,
+            publish_time: pub_ns,
+        };
+        file.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| LogError::mcap(&file.path, format!("write message on {topic}"), e))?;
+        file.messages += 1;
+        file.dirty = true;
+        file.first = Some(file.first.map_or(log_ns, |f| f.min(log_ns)));
+        file.last = Some(file.last.map_or(log_ns, |l| l.max(log_ns)));
+        *self
+            .summary
+            .messages_by_topic
+            .entry(topic.to_owned())
+            .or_insert(0) += 1;
+        Ok(())
+    }
+
+    fn path_for(&self, opened: SystemTime) -> PathBuf {
+        self.config
+            .dir
+            .join(log_file_name(&self.config.prefix, opened, self.seq_file))
+    }
+
+    fn open(&mut self, first_log_time: Timestamp) -> Result<(), LogError> {
+        let path = self.path_for(SystemTime::now());
+        self.seq_file += 1;
+        let file = File::create(&path).map_err(|e| LogError::io(&path, e))?;
+        let probe = Arc::clone(&self.size_probe);
+        probe.store(0, Ordering::Relaxed);
+        let sink = CountingFile {
+            inner: BufWriter::with_capacity(256 * 1024, file),
+            pos: 0,
+            size: 0,
+            probe,
+        };
+        let compression = match self.config.compression {
+            LogCompression::Zstd => Some(mcap::Compression::Zstd),
+            LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+            LogCompression::None => None,
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(compression)
+            .compression_threads(0)
+            .chunk_size(Some(self.config.chunk_size_bytes))
+            .profile("")
+            .library(concat!("trajx-log/", env!("CARGO_PKG_VERSION")))
+            .create(sink)
+            .map_err(|e| LogError::mcap(&path, "create", e))?;
+        let mut channels = HashMap::new();
+        let mut schema_ids: HashMap<&'static str, u16> = HashMap::new();
+        for topic in topics::ALL {
+            let is_fox = topic.starts_with("/foxglove") || topic == topics::FOXGLOVE_TF;
+            if is_fox && !self.config.foxglove {
+                continue;
+            }
+            let Some(spec) = channel_spec(topic) else {
+                continue;
+            };
+            let schema_id = match schema_ids.get(spec.schema_name) {
+                Some(id) => *id,
+                None => {
+                    let id = writer
+                        .add_schema(spec.schema_name, SCHEMA_ENCODING, spec.schema.as_bytes())
+                        .map_err(|e| LogError::mcap(&path, "add schema", e))?;
+                    schema_ids.insert(spec.schema_name, id);
+                    id
+                }
+            };
+            let id = writer
+                .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .map_err(|e| LogError::mcap(&path, "add channel", e))?;
+            channels.insert(topic, id);
+        }
+        writer
+            .write_metadata(&Metadata {
+                name: SITE_METADATA.into(),
+                metadata: self.config.site.to_map(),
+            })
+            .map_err(|e| LogError::mcap(&path, "write site metadata", e))?;
+        let log_ns = u64::try_from(first_log_time.as_nanos()).unwrap_or(0);
+        for a in &self.config.attachments {
+            writer
+                .attach(&mcap::Attachment {
+                    log_time: log_ns,
+                    create_time: u64::try_from(a.created.as_nanos()).unwrap_or(0),
+                    name: a.name.clone(),
+                    media_type: a.media_type.clone(),
+                    data: std::borrow::Cow::Borrowed(&a.data),
+                })
+                .map_err(|e| LogError::mcap(&path, format!("attach {}", a.name), e))?;
+        }
+        tracing::info!(path = %path.display(), "log file opened");
+        self.file = Some(OpenFile {
+            path,
+            writer,
+            channels,
+            opened: Instant::now(),
+            messages: 0,
+            first: None,
+            last: None,
+            dirty: false,
+        });
+        if self.config.foxglove && !self.config.transforms.is_empty() {
+            let tf = foxglove::frame_transforms(first_log_time, &self.config.transforms);
+            self.write_json(topics::FOXGLOVE_TF, first_log_time, first_log_time, &tf)?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), LogError> {
+        if let Some(f) = self.file.as_mut()
+            && f.dirty
+        {
+            f.writer
+                .flush()
+                .map_err(|e| LogError::mcap(&f.path, "flush", e))?;
+            f.dirty = false;
+            self.summary.flushes += 1;
+        }
+        Ok(())
+    }
+
+    fn close(&mut self) -> Result<(), LogError> {
+        let Some(mut f) = self.file.take() else {
+            return Ok(());
+        };
+        f.writer
+            .finish()
+            .map_err(|e| LogError::mcap(&f.path, "finish", e))?;
+        let mut sink = f.writer.into_inner();
+        sink.flush().map_err(|e| LogError::io(&f.path, e))?;
+        let bytes = sink.size;
+        let file = sink
+            .inner
+            .into_inner()
+            .map_err(|e| LogError::io(&f.path, e.into_error()))?;
+        file.sync_all().map_err(|e| LogError::io(&f.path, e))?;
+        tracing::info!(path = %f.path.display(), messages = f.messages, bytes, "log file finished");
+        self.summary.files.push(FileSummary {
+            path: f.path,
+            messages: f.messages,
+            bytes,
+            first_log_time: f.first.and_then(|v| i64::try_from(v).ok()).map(Timestamp::from_nanos),
+            last_log_time: f.last.and_then(|v| i64::try_from(v).ok()).map(Timestamp::from_nanos),
+        });
+        Ok(())
+    }
+}
+
+/// The predictable file names of a writer: `<prefix>_<YYYYMMDDTHHMMSSZ>_<seq>.mcap`.
+#[must_use]
+pub fn log_file_name(prefix: &str, opened: SystemTime, seq: u32) -> String {
+    format!("{prefix}_{}_{seq:04}.mcap", utc::compact_stamp(opened))
+}
+
+/// Whether `path` looks like a file of a writer with `prefix` (used to list a recording's
+/// files in order: their names sort by opening time, then sequence number).
+#[must_use]
+pub fn is_log_file(path: &Path, prefix: &str) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| {
+            n.starts_with(&format!("{prefix}_")) && n.ends_with(".mcap") && n.len() > prefix.len() + 23
+        })
+}
