@@ -40,6 +40,20 @@ pub enum TrackError {
         /// The offending value.
         value: f64,
     },
+    /// A measurement value beyond the physically plausible range (it would overflow the filter).
+    #[error("measurement {index} of the frame at {t}: |{field}| = {value} exceeds {limit}")]
+    OutOfRange {
+        /// Frame time.
+        t: Timestamp,
+        /// Index of the measurement in its frame.
+        index: usize,
+        /// Which field.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
     /// A measurement covariance that is not symmetric positive semi-definite.
     #[error("measurement {index} of the frame at {t}: {source}")]
     BadCovariance {

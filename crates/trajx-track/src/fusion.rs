@@ -30,7 +30,8 @@
 //! such track are rejected ([`TrackError::StaleMeasurement`], counted) instead of starting
 //! duplicate tracks. Nothing is ever applied out of order.
 //!
-//! **Bad input.** Measurements with NaN / infinite values or invalid covariances are skipped,
+//! **Bad input.** Measurements with NaN / infinite values, invalid covariances, or values beyond
+//! [`MAX_ABS_VALUE`] / [`MAX_VARIANCE`] (which would overflow the filter) are skipped,
 //! reported in [`StepOutput::skipped`] and counted; an empty frame is valid (it only advances
 //! time). A measurement covariance gets `min_measurement_std_m^2` (and
 //! `min_velocity_std_mps^2`) added to its diagonal so that an exactly-zero covariance cannot
@@ -429,28 +430,65 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     i
 }
 
+/// Largest accepted |coordinate| (m) or |velocity| (m/s) of a measurement.
+pub const MAX_ABS_VALUE: f64 = 1e6;
+/// Largest accepted variance of a measurement, m^2 or (m/s)^2.
+pub const MAX_VARIANCE: f64 = 1e8;
+
 fn check_finite(t: Timestamp, index: usize, field: &'static str, v: f64) -> Result<(), TrackError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(TrackError::NonFiniteMeasurement {
+    if !v.is_finite() {
+        return Err(TrackError::NonFiniteMeasurement {
             t,
             index,
             field,
             value: v,
-        })
+        });
     }
+    if v.abs() > MAX_ABS_VALUE {
+        return Err(TrackError::OutOfRange {
+            t,
+            index,
+            field,
+            value: v,
+            limit: MAX_ABS_VALUE,
+        });
+    }
+    Ok(())
+}
+
+fn check_cov(
+    t: Timestamp,
+    index: usize,
+    field: &'static str,
+    c: &[[f64; 2]; 2],
+) -> Result<(), TrackError> {
+    check_cov2(field, c).map_err(|source| TrackError::BadCovariance { t, index, source })?;
+    for v in [c[0][0], c[1][1]] {
+        if v > MAX_VARIANCE {
+            return Err(TrackError::OutOfRange {
+                t,
+                index,
+                field,
+                value: v,
+                limit: MAX_VARIANCE,
+            });
+        }
+    }
+    Ok(())
 }
 
 fn validate_camera(t: Timestamp, index: usize, m: &CameraMeasurement) -> Result<(), TrackError> {
     check_finite(t, index, "position_m[0]", m.position_m[0])?;
     check_finite(t, index, "position_m[1]", m.position_m[1])?;
-    check_finite(t, index, "detection.score", m.detection.score)?;
-    check_cov2("position_cov", &m.position_cov).map_err(|source| TrackError::BadCovariance {
-        t,
-        index,
-        source,
-    })
+    if !m.detection.score.is_finite() {
+        return Err(TrackError::NonFiniteMeasurement {
+            t,
+            index,
+            field: "detection.score",
+            value: m.detection.score,
+        });
+    }
+    check_cov(t, index, "position_cov", &m.position_cov)
 }
 
 fn validate_radar(t: Timestamp, index: usize, m: &RadarMeasurement) -> Result<(), TrackError> {
@@ -458,9 +496,8 @@ fn validate_radar(t: Timestamp, index: usize, m: &RadarMeasurement) -> Result<()
     check_finite(t, index, "position_m[1]", m.position_m[1])?;
     check_finite(t, index, "velocity_mps[0]", m.velocity_mps[0])?;
     check_finite(t, index, "velocity_mps[1]", m.velocity_mps[1])?;
-    let bad = |source| TrackError::BadCovariance { t, index, source };
-    check_cov2("position_cov", &m.position_cov).map_err(bad)?;
-    check_cov2("velocity_cov", &m.velocity_cov).map_err(bad)
+    check_cov(t, index, "position_cov", &m.position_cov)?;
+    check_cov(t, index, "velocity_cov", &m.velocity_cov)
 }
 
 fn range_of(p: [f64; 2]) -> f64 {
