@@ -299,7 +299,7 @@ impl Map {
     fn cell_items(&self, p: [f64; 2]) -> &[u32] {
         let fx = (p[0] - self.origin[0]) / self.cell_m;
         let fy = (p[1] - self.origin[1]) / self.cell_m;
-        if !(fx >= 0.0 && fy >= 0.0) {
+        if fx.is_nan() || fy.is_nan() || fx < 0.0 || fy < 0.0 {
             return &[];
         }
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]

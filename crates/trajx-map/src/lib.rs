@@ -11,6 +11,8 @@
 //!   the road's own frame.
 //! - [`Map::locate`]: a map-frame point to road, lane, `s`, `t` and lane heading through a grid
 //!   index over reference-line chords.
+//! - [`enrich`]: fills [`trajx_core::TrajectoryPoint::lane`] of a trajectory given the
+//!   Setup -> Map transform, and returns lane changes and off-map samples.
 //!
 //! ```
 //! use trajx_map::{Map, Side, parse_str};
@@ -35,6 +37,7 @@
 //! ```
 
 pub mod curve;
+mod enrich;
 mod error;
 mod index;
 pub mod model;
@@ -42,6 +45,7 @@ mod parse;
 mod road;
 
 pub use curve::{CurvePose, Geometry, GeometryKind, PRange};
+pub use enrich::{Direction, Enrichment, LaneEvent, LaneEventKind, LaneKey, enrich};
 pub use error::MapError;
 pub use index::{IndexConfig, Location, Map};
 pub use model::{LaneType, OpenDrive, Road};
