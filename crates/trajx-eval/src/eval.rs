@@ -1,0 +1,908 @@
+//! Error against reference distance (paper IV, eqs. 1-3) and the paper's Table I.
+//!
+//! For each run `i` and each reference distance `d` of the grid (default 35 m to 135 m in 1 m
+//! steps) the reference is taken where its front centre first reaches the range `d` from the
+//! Setup origin ([`ReferenceTrack::at_range`]), at reference time `t_d`. The measured track is
+//! linearly interpolated to `t_d + clock_offset_secs` (the infrastructure clock), and the error
+//! is, as eq. 1, reference minus measurement:
+//!
+//! `p_er(d, i) = p_ref(d, i) - p_me(i)(t_d)`, `p` in `x, y, vx, vy, heading`,
+//!
+//! heading wrapped to `(-180, 180]` degrees. Eq. 2 is the mean over the runs that cover `d`,
+//! eq. 3 the population standard deviation (`1/N`) over them. Table I is the mean of both over
+//! the grid (distances no run covers are skipped and counted).
+//!
+//! **Association.** The paper picked the test vehicle's track by hand. Here, per run and mode,
+//! every candidate trajectory is compared with the reference on the grid: its mean position
+//! distance and its coverage (share of grid distances it spans in time). Candidates within
+//! [`AssociationConfig::max_mean_distance_m`] and [`AssociationConfig::min_coverage`] are
+//! admissible; the closest wins, and any other admissible candidate within
+//! [`AssociationConfig::ambiguity_margin_m`] of it makes the association ambiguous (reported,
+//! and the closest is still used).
+//!
+//! **Clock offset.** Either fixed ([`EvalConfig::clock_offset_secs`]) or estimated
+//! ([`EvalConfig::clock_search`]): the offset minimising, over all runs of one mode, the mean
+//! squared position error after removing each run's own mean error. Removing the mean keeps a
+//! constant bias from being mistaken for a time shift; with accelerating runs the two are
+//! separable (at constant speed they are not, and the objective is flat: see
+//! [`ClockEstimate::curvature_m2_per_s2`]).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use trajx_core::{Timestamp, TrackId, Trajectory};
+
+use crate::reference::{ReferenceSample, ReferenceTrack, wrap_pi};
+
+/// Which tracker output is evaluated: the three columns of Table I.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Camera-only tracks.
+    Camera,
+    /// Radar-only tracks.
+    Radar,
+    /// Fused camera and radar tracks.
+    Fused,
+}
+
+impl Mode {
+    /// All modes, in Table I order.
+    pub const ALL: [Self; 3] = [Self::Camera, Self::Radar, Self::Fused];
+
+    /// Column title.
+    #[must_use]
+    pub const fn title(self) -> &'static str {
+        match self {
+            Self::Camera => "Camera",
+            Self::Radar => "Radar",
+            Self::Fused => "Fused",
+        }
+    }
+}
+
+/// The evaluated quantities (rows of Table I).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// Position `x`, metres.
+    X,
+    /// Position `y`, metres.
+    Y,
+    /// Velocity `vx`, m/s.
+    Vx,
+    /// Velocity `vy`, m/s.
+    Vy,
+    /// Heading, degrees.
+    Heading,
+}
+
+impl Quantity {
+    /// All quantities, in Table I order.
+    pub const ALL: [Self; 5] = [Self::X, Self::Y, Self::Vx, Self::Vy, Self::Heading];
+
+    /// Index into [`Quantity::ALL`] and into [`Errors`] arrays.
+    #[must_use]
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Row title with unit, as in Table I.
+    #[must_use]
+    pub const fn title(self) -> &'static str {
+        match self {
+            Self::X => "x [m]",
+            Self::Y => "y [m]",
+            Self::Vx => "vx [m/s]",
+            Self::Vy => "vy [m/s]",
+            Self::Heading => "heading [deg]",
+        }
+    }
+
+    /// Short name (used in file names and JSON).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::X => "x",
+            Self::Y => "y",
+            Self::Vx => "vx",
+            Self::Vy => "vy",
+            Self::Heading => "heading",
+        }
+    }
+}
+
+/// Errors of `[x_m, y_m, vx_mps, vy_mps, heading_deg]`, reference minus measurement.
+pub type Errors = [f64; 5];
+
+/// Evaluation failures (bad configuration; data problems are reported, not fatal).
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A distance grid that is empty or not finite.
+    #[error("distance grid {d_min_m} m .. {d_max_m} m step {d_step_m} m is not usable")]
+    BadGrid {
+        /// Start, metres.
+        d_min_m: f64,
+        /// End, metres.
+        d_max_m: f64,
+        /// Step, metres.
+        d_step_m: f64,
+    },
+    /// No runs were given.
+    #[error("no runs to evaluate")]
+    NoRuns,
+    /// A reference could not be built from its dGPS log.
+    #[error("run {run}: {source}")]
+    Reference {
+        /// The run.
+        run: String,
+        /// The cause.
+        source: crate::frames::FrameError,
+    },
+    /// Writing an output failed.
+    #[error("cannot write {path}: {detail}")]
+    Write {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        detail: String,
+    },
+}
+
+/// Association gates (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssociationConfig {
+    /// Largest mean position distance between a candidate and the reference, metres.
+    /// Default 3.0 (a lane width; Table I errors are tenths of a metre).
+    pub max_mean_distance_m: f64,
+    /// Smallest share of the grid a candidate must cover. Default 0.3.
+    pub min_coverage: f64,
+    /// Another admissible candidate within this many metres of the best mean distance makes the
+    /// association ambiguous. Default 1.0.
+    pub ambiguity_margin_m: f64,
+}
+
+impl Default for AssociationConfig {
+    fn default() -> Self {
+        Self {
+            max_mean_distance_m: 3.0,
+            min_coverage: 0.3,
+            ambiguity_margin_m: 1.0,
+        }
+    }
+}
+
+/// Search for the clock offset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClockSearch {
+    /// Search `[-max_abs_secs, max_abs_secs]`. Default 0.5 s (NTP over the Internet is good to
+    /// tens of milliseconds, paper IV).
+    pub max_abs_secs: f64,
+    /// Coarse grid step before the golden-section refinement, seconds. Default 0.01.
+    pub grid_step_secs: f64,
+    /// Mode whose tracks define the objective; when it has none, the first mode that does.
+    /// Default fused.
+    pub mode: Mode,
+}
+
+impl Default for ClockSearch {
+    fn default() -> Self {
+        Self {
+            max_abs_secs: 0.5,
+            grid_step_secs: 0.01,
+            mode: Mode::Fused,
+        }
+    }
+}
+
+/// Evaluation settings (paper defaults).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalConfig {
+    /// First reference distance, metres. Default 35 (paper: the vehicle stops being fully
+    /// visible just under 35 m).
+    pub d_min_m: f64,
+    /// Last reference distance, metres. Default 135 (visible from just over 135 m).
+    pub d_max_m: f64,
+    /// Grid step, metres. Default 1.
+    pub d_step_m: f64,
+    /// Offset added to reference times to get infrastructure times, seconds
+    /// (`t_infra = t_ref + offset`). Default 0. Ignored when [`EvalConfig::clock_search`] is
+    /// set.
+    pub clock_offset_secs: f64,
+    /// Estimate the clock offset from the data instead. Default none.
+    pub clock_search: Option<ClockSearch>,
+    /// Association gates.
+    pub association: AssociationConfig,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            d_min_m: 35.0,
+            d_max_m: 135.0,
+            d_step_m: 1.0,
+            clock_offset_secs: 0.0,
+            clock_search: None,
+            association: AssociationConfig::default(),
+        }
+    }
+}
+
+impl EvalConfig {
+    /// The distance grid, metres.
+    ///
+    /// # Errors
+    /// [`EvalError::BadGrid`] when empty or not finite.
+    pub fn grid(&self) -> Result<Vec<f64>, EvalError> {
+        let bad = || EvalError::BadGrid {
+            d_min_m: self.d_min_m,
+            d_max_m: self.d_max_m,
+            d_step_m: self.d_step_m,
+        };
+        if !(self.d_min_m.is_finite() && self.d_max_m.is_finite() && self.d_step_m > 0.0)
+            || self.d_max_m < self.d_min_m
+        {
+            return Err(bad());
+        }
+        let n = ((self.d_max_m - self.d_min_m) / self.d_step_m + 1e-9).floor();
+        if n > 1e6 {
+            return Err(bad());
+        }
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = n as usize;
+        #[allow(clippy::cast_precision_loss)]
+        Ok((0..=n)
+            .map(|k| self.d_min_m + k as f64 * self.d_step_m)
+            .collect())
+    }
+}
+
+/// Where the reference of a run comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ReferenceInput {
+    /// Already in the Setup frame, front centre, reference clock.
+    Setup {
+        /// The track.
+        track: ReferenceTrack,
+    },
+    /// A dGPS log plus the setup's pose and the vehicle's antenna offset.
+    Gnss {
+        /// The decoded log.
+        log: crate::gnss::GnssLog,
+        /// The Setup frame's pose on the globe.
+        pose: crate::frames::SetupPose,
+        /// Where the antenna sits on the vehicle.
+        antenna: crate::frames::AntennaOffset,
+    },
+}
+
+/// One run: the reference and the candidate trajectories of each mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInput {
+    /// A name for reports and plots.
+    pub name: String,
+    /// The reference.
+    pub reference: ReferenceInput,
+    /// All trajectories of the run per mode (the test vehicle's is found by association).
+    pub tracks: BTreeMap<Mode, Vec<Trajectory>>,
+}
+
+/// One candidate's fit to the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// The trajectory.
+    pub track_id: TrackId,
+    /// Mean position distance over the covered grid, metres.
+    pub mean_distance_m: f64,
+    /// Share of the grid covered.
+    pub coverage: f64,
+}
+
+/// The association of one run and mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Association {
+    /// The chosen trajectory, if any candidate was admissible.
+    pub chosen: Option<Candidate>,
+    /// Other admissible candidates, closest first.
+    pub others: Vec<Candidate>,
+    /// True when another admissible candidate is within the ambiguity margin.
+    pub ambiguous: bool,
+    /// Trajectories considered.
+    pub considered: usize,
+}
+
+/// One run's errors for one mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunModeResult {
+    /// The association.
+    pub association: Association,
+    /// Per grid distance: the reference there (None if the reference never reaches it).
+    pub reference: Vec<Option<ReferenceSample>>,
+    /// Per grid distance: the interpolated measurement (Setup frame), if covered.
+    pub measured: Vec<Option<ReferenceSample>>,
+    /// Per grid distance: the errors, if covered.
+    pub errors: Vec<Option<Errors>>,
+}
+
+/// One run's results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// Run name.
+    pub name: String,
+    /// Per mode.
+    pub modes: BTreeMap<Mode, RunModeResult>,
+}
+
+/// Mean and standard deviation of one quantity against distance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Eq. 2 per grid distance (None where no run covers it).
+    pub mean: Vec<Option<f64>>,
+    /// Eq. 3 per grid distance.
+    pub std: Vec<Option<f64>>,
+    /// Runs contributing per grid distance.
+    pub n: Vec<usize>,
+}
+
+/// A Table I cell: the means over the grid of bias and standard deviation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableCell {
+    /// Mean of eq. 2 over the grid.
+    pub mean_bias: f64,
+    /// Mean of eq. 3 over the grid.
+    pub mean_std: f64,
+    /// Grid distances with data.
+    pub distances_used: usize,
+}
+
+/// Aggregates of one mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeReport {
+    /// Per quantity (Table I order).
+    pub profiles: Vec<Profile>,
+    /// Per quantity; None when no distance has data.
+    pub table: Vec<Option<TableCell>>,
+    /// Runs whose test vehicle was found.
+    pub runs_associated: usize,
+}
+
+/// The estimated clock offset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClockEstimate {
+    /// Offset, seconds (`t_infra = t_ref + offset`).
+    pub offset_secs: f64,
+    /// The objective there, square metres.
+    pub objective_m2: f64,
+    /// The objective at zero offset, square metres.
+    pub objective_at_zero_m2: f64,
+    /// Second derivative of the objective at the optimum, m^2/s^2 (near zero: unobservable).
+    pub curvature_m2_per_s2: f64,
+    /// Mode used.
+    pub mode: Mode,
+}
+
+/// Everything the evaluation found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// The configuration used.
+    pub config: EvalConfig,
+    /// The grid, metres.
+    pub distances_m: Vec<f64>,
+    /// Clock offset used, seconds.
+    pub clock_offset_secs: f64,
+    /// The estimate, when searched.
+    pub clock_estimate: Option<ClockEstimate>,
+    /// Per run.
+    pub runs: Vec<RunReport>,
+    /// Per mode (only modes some run has tracks for).
+    pub modes: BTreeMap<Mode, ModeReport>,
+    /// Human-readable notes: ambiguities, runs without association, uncovered distances.
+    pub notes: Vec<String>,
+}
+
+/// Per-run prepared reference: the samples at the grid distances.
+struct Prepared<'a> {
+    name: &'a str,
+    at_d: Vec<Option<ReferenceSample>>,
+    tracks: &'a BTreeMap<Mode, Vec<Trajectory>>,
+}
+
+fn measured_at(tr: &Trajectory, t: Timestamp) -> Option<ReferenceSample> {
+    let p = tr.interpolate(t)?;
+    Some(ReferenceSample {
+        t,
+        position_m: p.position_m,
+        velocity_mps: p.velocity_mps,
+        heading_rad: p.heading_rad,
+    })
+}
+
+fn error_of(r: &ReferenceSample, m: &ReferenceSample) -> Errors {
+    [
+        r.position_m[0] - m.position_m[0],
+        r.position_m[1] - m.position_m[1],
+        r.velocity_mps[0] - m.velocity_mps[0],
+        r.velocity_mps[1] - m.velocity_mps[1],
+        wrap_pi(r.heading_rad - m.heading_rad).to_degrees(),
+    ]
+}
+
+/// Fit of one candidate (mean distance, coverage) at a clock offset.
+fn fit(at_d: &[Option<ReferenceSample>], tr: &Trajectory, offset_ns: i64) -> (f64, f64, usize) {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for r in at_d.iter().flatten() {
+        if let Some(m) = measured_at(tr, r.t.add_nanos(offset_ns)) {
+            sum += (r.position_m[0] - m.position_m[0]).hypot(r.position_m[1] - m.position_m[1]);
+            n += 1;
+        }
+    }
+    let total = at_d.iter().flatten().count();
+    #[allow(clippy::cast_precision_loss)]
+    let cov = if total == 0 {
+        0.0
+    } else {
+        n as f64 / total as f64
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let mean = if n == 0 {
+        f64::INFINITY
+    } else {
+        sum / n as f64
+    };
+    (mean, cov, n)
+}
+
+fn associate(
+    at_d: &[Option<ReferenceSample>],
+    tracks: &[Trajectory],
+    offset_ns: i64,
+    cfg: &AssociationConfig,
+) -> (Association, Option<usize>) {
+    let mut adm: Vec<(usize, Candidate)> = tracks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, tr)| {
+            let (mean, cov, _) = fit(at_d, tr, offset_ns);
+            (mean <= cfg.max_mean_distance_m && cov >= cfg.min_coverage).then_some((
+                i,
+                Candidate {
+                    track_id: tr.track_id,
+                    mean_distance_m: mean,
+                    coverage: cov,
+                },
+            ))
+        })
+        .collect();
+    adm.sort_by(|a, b| a.1.mean_distance_m.total_cmp(&b.1.mean_distance_m));
+    let mut it = adm.into_iter();
+    let Some((best_i, best)) = it.next() else {
+        return (
+            Association {
+                chosen: None,
+                others: Vec::new(),
+                ambiguous: false,
+                considered: tracks.len(),
+            },
+            None,
+        );
+    };
+    let others: Vec<Candidate> = it.map(|(_, c)| c).collect();
+    let ambiguous = others
+        .iter()
+        .any(|c| c.mean_distance_m <= best.mean_distance_m + cfg.ambiguity_margin_m);
+    (
+        Association {
+            chosen: Some(best),
+            others,
+            ambiguous,
+            considered: tracks.len(),
+        },
+        Some(best_i),
+    )
+}
+
+/// Clock objective: mean squared position error about each run's mean, over all runs.
+fn clock_objective(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], offset_secs: f64) -> f64 {
+    #[allow(clippy::cast_possible_truncation)]
+    let off = (offset_secs * 1e9).round() as i64;
+    let mut total = 0.0;
+    let mut n_total = 0usize;
+    for (at_d, tr) in chosen {
+        let errs: Vec<[f64; 2]> = at_d
+            .iter()
+            .flatten()
+            .filter_map(|r| {
+                measured_at(tr, r.t.add_nanos(off)).map(|m| {
+                    [
+                        r.position_m[0] - m.position_m[0],
+                        r.position_m[1] - m.position_m[1],
+                    ]
+                })
+            })
+            .collect();
+        if errs.is_empty() {
+            continue;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let k = errs.len() as f64;
+        let mx = errs.iter().map(|e| e[0]).sum::<f64>() / k;
+        let my = errs.iter().map(|e| e[1]).sum::<f64>() / k;
+        total += errs
+            .iter()
+            .map(|e| (e[0] - mx).powi(2) + (e[1] - my).powi(2))
+            .sum::<f64>();
+        n_total += errs.len();
+    }
+    #[allow(clippy::cast_precision_loss)]
+    if n_total == 0 {
+        f64::INFINITY
+    } else {
+        total / n_total as f64
+    }
+}
+
+fn estimate_clock(
+    chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
+    search: &ClockSearch,
+    mode: Mode,
+) -> ClockEstimate {
+    let f = |x: f64| clock_objective(chosen, x);
+    let step = search.grid_step_secs.max(1e-6);
+    let max = search.max_abs_secs.abs();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (max / step).ceil() as i64;
+    let mut best = (0.0, f(0.0));
+    for k in -n..=n {
+        #[allow(clippy::cast_precision_loss)]
+        let x = (k as f64 * step).clamp(-max, max);
+        let v = f(x);
+        if v < best.1 {
+            best = (x, v);
+        }
+    }
+    // Golden-section refinement in the bracket around the best grid point.
+    let (mut a, mut b) = ((best.0 - step).max(-max), (best.0 + step).min(max));
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..200 {
+        if (b - a).abs() < 1e-10 {
+            break;
+        }
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    let x = (a + b) / 2.0;
+    let fx = f(x);
+    let (x, fx) = if fx <= best.1 { (x, fx) } else { best };
+    let h = 1e-3;
+    let curvature = (f(x + h) - 2.0 * fx + f(x - h)) / (h * h);
+    ClockEstimate {
+        offset_secs: x,
+        objective_m2: fx,
+        objective_at_zero_m2: f(0.0),
+        curvature_m2_per_s2: curvature,
+        mode,
+    }
+}
+
+/// Population mean and standard deviation.
+fn mean_std(v: &[f64]) -> Option<(f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+    Some((m, var.sqrt()))
+}
+
+/// Evaluates runs: association, clock offset, errors against distance, Table I.
+///
+/// # Errors
+/// [`EvalError::BadGrid`], [`EvalError::NoRuns`], or [`EvalError::Reference`] when a dGPS
+/// reference cannot be put into the Setup frame.
+pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalError> {
+    let grid = cfg.grid()?;
+    if runs.is_empty() {
+        return Err(EvalError::NoRuns);
+    }
+    let mut notes = Vec::new();
+    let mut refs: Vec<ReferenceTrack> = Vec::with_capacity(runs.len());
+    for run in runs {
+        let track = match &run.reference {
+            ReferenceInput::Setup { track } => track.clone(),
+            ReferenceInput::Gnss { log, pose, antenna } => {
+                crate::frames::reference_from_gnss(log, pose, antenna).map_err(|source| {
+                    EvalError::Reference {
+                        run: run.name.clone(),
+                        source,
+                    }
+                })?
+            }
+        };
+        refs.push(track);
+    }
+    let prepared: Vec<Prepared<'_>> = runs
+        .iter()
+        .zip(&refs)
+        .map(|(run, r)| Prepared {
+            name: &run.name,
+            at_d: grid.iter().map(|&d| r.at_range(d)).collect(),
+            tracks: &run.tracks,
+        })
+        .collect();
+    for p in &prepared {
+        let missing = p.at_d.iter().filter(|s| s.is_none()).count();
+        if missing > 0 {
+            notes.push(format!(
+                "run {}: the reference does not reach {missing} of {} grid distances",
+                p.name,
+                grid.len()
+            ));
+        }
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    let fixed_ns = (cfg.clock_offset_secs * 1e9).round() as i64;
+
+    // Clock offset: associate at the configured offset, then search.
+    let mut clock_estimate = None;
+    let mut offset_secs = cfg.clock_offset_secs;
+    if let Some(search) = &cfg.clock_search {
+        let mode = std::iter::once(search.mode).chain(Mode::ALL).find(|m| {
+            prepared
+                .iter()
+                .any(|p| p.tracks.get(m).is_some_and(|t| !t.is_empty()))
+        });
+        if let Some(mode) = mode {
+            let chosen: Vec<(&[Option<ReferenceSample>], &Trajectory)> = prepared
+                .iter()
+                .filter_map(|p| {
+                    let tracks = p.tracks.get(&mode)?;
+                    let (_, i) = associate(&p.at_d, tracks, fixed_ns, &cfg.association);
+                    Some((p.at_d.as_slice(), &tracks[i?]))
+                })
+                .collect();
+            if chosen.is_empty() {
+                notes.push("clock search: no associated track, offset left as configured".into());
+            } else {
+                let est = estimate_clock(&chosen, search, mode);
+                tracing::info!(
+                    offset_secs = est.offset_secs,
+                    ?mode,
+                    "estimated clock offset"
+                );
+                offset_secs = est.offset_secs;
+                clock_estimate = Some(est);
+            }
+        }
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    let off_ns = (offset_secs * 1e9).round() as i64;
+
+    let mut run_reports = Vec::with_capacity(runs.len());
+    for p in &prepared {
+        let mut modes = BTreeMap::new();
+        for (&mode, tracks) in p.tracks {
+            let (association, idx) = associate(&p.at_d, tracks, off_ns, &cfg.association);
+            if association.ambiguous {
+                let others: Vec<String> = association
+                    .others
+                    .iter()
+                    .map(|c| format!("{} ({:.2} m)", c.track_id, c.mean_distance_m))
+                    .collect();
+                notes.push(format!(
+                    "run {} {}: ambiguous association, chose {} ({:.2} m) over {}",
+                    p.name,
+                    mode.title(),
+                    association
+                        .chosen
+                        .as_ref()
+                        .map_or_else(String::new, |c| c.track_id.to_string()),
+                    association
+                        .chosen
+                        .as_ref()
+                        .map_or(f64::NAN, |c| c.mean_distance_m),
+                    others.join(", ")
+                ));
+            }
+            if idx.is_none() {
+                notes.push(format!(
+                    "run {} {}: no trajectory within {} m of the reference ({} considered)",
+                    p.name,
+                    mode.title(),
+                    cfg.association.max_mean_distance_m,
+                    tracks.len()
+                ));
+            }
+            let mut measured = Vec::with_capacity(grid.len());
+            let mut errors = Vec::with_capacity(grid.len());
+            for r in &p.at_d {
+                let m = match (r, idx) {
+                    (Some(r), Some(i)) => measured_at(&tracks[i], r.t.add_nanos(off_ns)),
+                    _ => None,
+                };
+                errors.push(match (r, &m) {
+                    (Some(r), Some(m)) => Some(error_of(r, m)),
+                    _ => None,
+                });
+                measured.push(m);
+            }
+            modes.insert(
+                mode,
+                RunModeResult {
+                    association,
+                    reference: p.at_d.clone(),
+                    measured,
+                    errors,
+                },
+            );
+        }
+        run_reports.push(RunReport {
+            name: p.name.to_string(),
+            modes,
+        });
+    }
+
+    let mut mode_reports = BTreeMap::new();
+    for mode in Mode::ALL {
+        let per_run: Vec<&RunModeResult> = run_reports
+            .iter()
+            .filter_map(|r| r.modes.get(&mode))
+            .collect();
+        if per_run.is_empty() {
+            continue;
+        }
+        let mut profiles = Vec::with_capacity(5);
+        let mut table = Vec::with_capacity(5);
+        for q in Quantity::ALL {
+            let mut prof = Profile {
+                mean: Vec::with_capacity(grid.len()),
+                std: Vec::with_capacity(grid.len()),
+                n: Vec::with_capacity(grid.len()),
+            };
+            for k in 0..grid.len() {
+                let vals: Vec<f64> = per_run
+                    .iter()
+                    .filter_map(|r| r.errors[k].map(|e| e[q.index()]))
+                    .collect();
+                let ms = mean_std(&vals);
+                prof.mean.push(ms.map(|x| x.0));
+                prof.std.push(ms.map(|x| x.1));
+                prof.n.push(vals.len());
+            }
+            let means: Vec<f64> = prof.mean.iter().flatten().copied().collect();
+            let stds: Vec<f64> = prof.std.iter().flatten().copied().collect();
+            table.push(
+                mean_std(&means)
+                    .zip(mean_std(&stds))
+                    .map(|(m, s)| TableCell {
+                        mean_bias: m.0,
+                        mean_std: s.0,
+                        distances_used: means.len(),
+                    }),
+            );
+            profiles.push(prof);
+        }
+        mode_reports.insert(
+            mode,
+            ModeReport {
+                profiles,
+                table,
+                runs_associated: per_run
+                    .iter()
+                    .filter(|r| r.association.chosen.is_some())
+                    .count(),
+            },
+        );
+    }
+    for n in &notes {
+        tracing::warn!("{n}");
+    }
+    Ok(EvalReport {
+        config: cfg.clone(),
+        distances_m: grid,
+        clock_offset_secs: offset_secs,
+        clock_estimate,
+        runs: run_reports,
+        modes: mode_reports,
+        notes,
+    })
+}
+
+impl EvalReport {
+    /// The Table I cell of a mode and quantity.
+    #[must_use]
+    pub fn cell(&self, mode: Mode, q: Quantity) -> Option<TableCell> {
+        self.modes
+            .get(&mode)?
+            .table
+            .get(q.index())
+            .copied()
+            .flatten()
+    }
+
+    /// Table I (and the notes) as Markdown: "mean bias (mean standard deviation)" per
+    /// quantity and mode over the distance interval.
+    #[must_use]
+    pub fn to_markdown(&self) -> String {
+        use std::fmt::Write as _;
+        let modes: Vec<Mode> = self.modes.keys().copied().collect();
+        let mut s = String::new();
+        let (d0, d1) = (
+            self.distances_m.first().copied().unwrap_or(f64::NAN),
+            self.distances_m.last().copied().unwrap_or(f64::NAN),
+        );
+        let _ = writeln!(
+            s,
+            "Mean bias (mean standard deviation) over the reference distance interval \
+             [{d0} m, {d1} m], {} runs, clock offset {:.4} s{}.\n",
+            self.runs.len(),
+            self.clock_offset_secs,
+            if self.clock_estimate.is_some() {
+                " (estimated)"
+            } else {
+                ""
+            }
+        );
+        let _ = write!(s, "| |");
+        for m in &modes {
+            let _ = write!(s, " {} |", m.title());
+        }
+        let _ = write!(s, "\n|---|");
+        for _ in &modes {
+            let _ = write!(s, "---|");
+        }
+        s.push('\n');
+        for q in Quantity::ALL {
+            let _ = write!(s, "| {} |", q.title());
+            for &m in &modes {
+                match self.cell(m, q) {
+                    Some(c) => {
+                        let _ = write!(s, " {:.2} ({:.2}) |", c.mean_bias, c.mean_std);
+                    }
+                    None => s.push_str(" - |"),
+                }
+            }
+            s.push('\n');
+        }
+        let _ = write!(s, "| runs associated |");
+        for m in &modes {
+            let _ = write!(
+                s,
+                " {}/{} |",
+                self.modes[m].runs_associated,
+                self.runs.len()
+            );
+        }
+        s.push('\n');
+        if !self.notes.is_empty() {
+            s.push_str("\nNotes:\n\n");
+            for n in &self.notes {
+                let _ = writeln!(s, "- {n}");
+            }
+        }
+        s
+    }
+
+    /// The whole report as pretty JSON (NaN and infinities become `null`).
+    #[must_use]
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+    }
+}
