@@ -1,0 +1,33 @@
+//! Geometry of trajx-rs: everything between a pixel, metres on the road and the globe.
+//!
+//! * [`frames`]: SE(2) [`Pose2`], SE(3) [`Pose3`], [`Similarity2`], point and vector types kept
+//!   apart, covariance rotation, and Umeyama fits ([`fit_rigid2`], [`fit_similarity2`]) for
+//!   `map_from_setup`.
+//!
+//! Transforms are named `b_from_a` and applied as `p_b = b_from_a * p_a` (see
+//! `ARCHITECTURE.md`).
+//!
+//! ```
+//! use trajx_geometry::{Point2, Pose2, fit_rigid2};
+//!
+//! // The Setup frame sits at (100, 50) in the Map frame, turned by 30 degrees.
+//! let map_from_setup = Pose2::new(100.0, 50.0, 30f64.to_radians());
+//! let p_map = map_from_setup * Point2::new(10.0, 0.0);
+//! assert!((p_map.x - (100.0 + 10.0 * 30f64.to_radians().cos())).abs() < 1e-12);
+//!
+//! // Recover the pose from three correspondences.
+//! let setup = [[0.0, 0.0], [10.0, 0.0], [0.0, 5.0]];
+//! let map: Vec<[f64; 2]> = setup.iter().map(|p| map_from_setup.transform_point(*p)).collect();
+//! let fitted = fit_rigid2(&setup, &map).unwrap();
+//! assert!((fitted.yaw_rad - map_from_setup.yaw_rad).abs() < 1e-12);
+//! ```
+
+// `!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod frames;
+
+pub use frames::{
+    FrameError, Point2, Pose2, Pose3, Pose3Params, Similarity2, Vector2, fit_rigid2,
+    fit_similarity2, rms_residual_m, rotate_cov2, wrap_angle,
+};
