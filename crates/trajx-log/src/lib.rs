@@ -38,9 +38,9 @@
 //! assert_eq!(raw, vec![RawRecord::Camera(frame)]);
 //! ```
 
+mod error;
 pub mod export;
 pub mod foxglove;
-mod error;
 mod reader;
 mod records;
 mod schemas;

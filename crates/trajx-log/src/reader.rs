@@ -11,12 +11,12 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::de::DeserializeOwned;
 use trajx_core::{DetectionFrame, RadarFrame, Timestamp};
 
+use crate::LogError;
 use crate::records::{
     Diagnostics, LogAttachment, RawRecord, SITE_METADATA, SiteMetadata, TrackStates,
     TrajectoryRecord,
 };
 use crate::schemas::{MESSAGE_ENCODING, topics};
-use crate::LogError;
 
 /// One message as logged.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -317,7 +317,9 @@ impl LogReader {
             .messages
             .iter()
             .enumerate()
-            .filter(|(_, m)| m.topic == topics::CAMERA_DETECTIONS || m.topic == topics::RADAR_OBJECTS)
+            .filter(|(_, m)| {
+                m.topic == topics::CAMERA_DETECTIONS || m.topic == topics::RADAR_OBJECTS
+            })
             .map(|(i, _)| i)
             .collect();
         idx.sort_by_key(|&i| self.messages[i].log_time_ns);

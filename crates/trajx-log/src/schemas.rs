@@ -51,7 +51,8 @@ pub const MESSAGE_ENCODING: &str = "json";
 /// The MCAP schema encoding of every schema.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
 
-/// `foxglove.SceneUpdate`, verbatim from `@foxglove/schemas` 2.1.0.
+/// `foxglove.SceneUpdate`, verbatim from `@foxglove/schemas` 2.1.0 (channels carry it with
+/// white space removed, otherwise unchanged).
 pub const FOXGLOVE_SCENE_UPDATE: &str =
     include_str!("../../../fixtures/log/foxglove/SceneUpdate.json");
 /// `foxglove.FrameTransforms`, verbatim from `@foxglove/schemas` 2.1.0.
@@ -60,6 +61,19 @@ pub const FOXGLOVE_FRAME_TRANSFORMS: &str =
 /// `foxglove.LocationFix`, verbatim from `@foxglove/schemas` 2.1.0.
 pub const FOXGLOVE_LOCATION_FIX: &str =
     include_str!("../../../fixtures/log/foxglove/LocationFix.json");
+
+/// The same JSON without insignificant white space (every file carries its schemas twice, in
+/// the data section and in the summary, so the pretty-printed 50 kB of `SceneUpdate` matter).
+fn compact(text: &str) -> String {
+    serde_json::from_str::<Value>(text)
+        .and_then(|v| serde_json::to_string(&v))
+        .unwrap_or_else(|_| text.to_owned())
+}
+
+static SCENE_UPDATE_COMPACT: LazyLock<String> = LazyLock::new(|| compact(FOXGLOVE_SCENE_UPDATE));
+static FRAME_TRANSFORMS_COMPACT: LazyLock<String> =
+    LazyLock::new(|| compact(FOXGLOVE_FRAME_TRANSFORMS));
+static LOCATION_FIX_COMPACT: LazyLock<String> = LazyLock::new(|| compact(FOXGLOVE_LOCATION_FIX));
 
 /// A channel: topic, schema name and schema text.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,22 +106,22 @@ pub fn channel_spec(topic: &str) -> Option<ChannelSpec> {
         topics::FOXGLOVE_TRACKS => (
             topics::FOXGLOVE_TRACKS,
             "foxglove.SceneUpdate",
-            FOXGLOVE_SCENE_UPDATE,
+            &SCENE_UPDATE_COMPACT,
         ),
         topics::FOXGLOVE_TRAJECTORIES => (
             topics::FOXGLOVE_TRAJECTORIES,
             "foxglove.SceneUpdate",
-            FOXGLOVE_SCENE_UPDATE,
+            &SCENE_UPDATE_COMPACT,
         ),
         topics::FOXGLOVE_TF => (
             topics::FOXGLOVE_TF,
             "foxglove.FrameTransforms",
-            FOXGLOVE_FRAME_TRANSFORMS,
+            &FRAME_TRANSFORMS_COMPACT,
         ),
         topics::FOXGLOVE_LOCATION => (
             topics::FOXGLOVE_LOCATION,
             "foxglove.LocationFix",
-            FOXGLOVE_LOCATION_FIX,
+            &LOCATION_FIX_COMPACT,
         ),
         _ => return None,
     };
@@ -268,7 +282,7 @@ fn schema(title: &str, description: &str, root: Value) -> String {
             }
         }
     }
-    serde_json::to_string_pretty(&s).unwrap_or_default()
+    serde_json::to_string(&s).unwrap_or_default()
 }
 
 static DETECTION_FRAME: LazyLock<String> = LazyLock::new(|| {
@@ -360,7 +374,12 @@ mod tests {
             let spec = channel_spec(topic).expect("known topic");
             let v: Value = serde_json::from_str(spec.schema).expect("schema is JSON");
             assert_eq!(v["title"], spec.schema_name, "{topic}");
+            assert!(!spec.schema.contains('\n'), "{topic} schema is not compact");
         }
         assert!(channel_spec("/nope").is_none());
+        let verbatim: Value = serde_json::from_str(FOXGLOVE_SCENE_UPDATE).unwrap();
+        let logged: Value =
+            serde_json::from_str(channel_spec(topics::FOXGLOVE_TRACKS).unwrap().schema).unwrap();
+        assert_eq!(verbatim, logged);
     }
 }

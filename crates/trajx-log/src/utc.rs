@@ -37,7 +37,11 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = if m <= 2 { y + 1 } else { y };
     // d in 1..=31 and m in 1..=12 by construction.
-    (y, u32::try_from(m).unwrap_or(1), u32::try_from(d).unwrap_or(1))
+    (
+        y,
+        u32::try_from(m).unwrap_or(1),
+        u32::try_from(d).unwrap_or(1),
+    )
 }
 
 impl UtcTime {
@@ -85,7 +89,9 @@ mod tests {
         // 2026-12-13T17:54:36Z is a Sunday.
         let u = UtcTime::from_timestamp(Timestamp::from_nanos(1_797_184_476_000_000_000));
         assert_eq!(
-            (u.year, u.month, u.day, u.hour, u.minute, u.second, u.weekday),
+            (
+                u.year, u.month, u.day, u.hour, u.minute, u.second, u.weekday
+            ),
             (2026, 12, 13, 17, 54, 36, 7)
         );
         let e = UtcTime::from_timestamp(Timestamp::EPOCH);

@@ -426,11 +426,43 @@ struct OpenFile {
     path: PathBuf,
     writer: mcap::Writer<CountingFile>,
     channels: HashMap<&'static str, u16>,
+    schema_ids: HashMap<&'static str, u16>,
     opened: Instant,
     messages: u64,
     first: Option<u64>,
     last: Option<u64>,
     dirty: bool,
+}
+
+impl OpenFile {
+    /// Registers `topic`'s schema and channel on its first message in this file, so a file
+    /// carries only the schemas it uses.
+    fn register(&mut self, topic: &'static str) -> Result<u16, LogError> {
+        let Some(spec) = channel_spec(topic) else {
+            return Err(LogError::Config {
+                field: "topic",
+                value: topic.to_owned(),
+                reason: "not a trajx-log channel",
+            });
+        };
+        let schema_id = match self.schema_ids.get(spec.schema_name) {
+            Some(id) => *id,
+            None => {
+                let id = self
+                    .writer
+                    .add_schema(spec.schema_name, SCHEMA_ENCODING, spec.schema.as_bytes())
+                    .map_err(|e| LogError::mcap(&self.path, "add schema", e))?;
+                self.schema_ids.insert(spec.schema_name, id);
+                id
+            }
+        };
+        let id = self
+            .writer
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| LogError::mcap(&self.path, "add channel", e))?;
+        self.channels.insert(topic, id);
+        Ok(id)
+    }
 }
 
 struct WriterThread {
@@ -581,7 +613,8 @@ impl WriterThread {
         publish_time: Timestamp,
         value: &T,
     ) -> Result<(), LogError> {
-        let data = serde_json::to_vec(value).map_err(|source| LogError::Encode { topic, source })?;
+        let data =
+            serde_json::to_vec(value).map_err(|source| LogError::Encode { topic, source })?;
         let log_ns = u64::try_from(log_time.as_nanos()).unwrap_or(0);
         let pub_ns = u64::try_from(publish_time.as_nanos()).unwrap_or(log_ns);
         if self.file.is_none() {
@@ -595,12 +628,9 @@ impl WriterThread {
         let Some(file) = self.file.as_mut() else {
             return Err(LogError::WriterGone);
         };
-        let Some(&channel_id) = file.channels.get(topic) else {
-            return Err(LogError::Config {
-                field: "foxglove",
-                value: topic.to_owned(),
-                reason: "channel not registered in this file",
-            });
+        let channel_id = match file.channels.get(topic) {
+            Some(id) => *id,
+            None => file.register(topic)?,
         };
         let header = MessageHeader {
             channel_id,
@@ -654,31 +684,6 @@ impl WriterThread {
             .library(concat!("trajx-log/", env!("CARGO_PKG_VERSION")))
             .create(sink)
             .map_err(|e| LogError::mcap(&path, "create", e))?;
-        let mut channels = HashMap::new();
-        let mut schema_ids: HashMap<&'static str, u16> = HashMap::new();
-        for topic in topics::ALL {
-            let is_fox = topic.starts_with("/foxglove") || topic == topics::FOXGLOVE_TF;
-            if is_fox && !self.config.foxglove {
-                continue;
-            }
-            let Some(spec) = channel_spec(topic) else {
-                continue;
-            };
-            let schema_id = match schema_ids.get(spec.schema_name) {
-                Some(id) => *id,
-                None => {
-                    let id = writer
-                        .add_schema(spec.schema_name, SCHEMA_ENCODING, spec.schema.as_bytes())
-                        .map_err(|e| LogError::mcap(&path, "add schema", e))?;
-                    schema_ids.insert(spec.schema_name, id);
-                    id
-                }
-            };
-            let id = writer
-                .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
-                .map_err(|e| LogError::mcap(&path, "add channel", e))?;
-            channels.insert(topic, id);
-        }
         writer
             .write_metadata(&Metadata {
                 name: SITE_METADATA.into(),
@@ -701,7 +706,8 @@ impl WriterThread {
         self.file = Some(OpenFile {
             path,
             writer,
-            channels,
+            channels: HashMap::new(),
+            schema_ids: HashMap::new(),
             opened: Instant::now(),
             messages: 0,
             first: None,
@@ -748,8 +754,14 @@ impl WriterThread {
             path: f.path,
             messages: f.messages,
             bytes,
-            first_log_time: f.first.and_then(|v| i64::try_from(v).ok()).map(Timestamp::from_nanos),
-            last_log_time: f.last.and_then(|v| i64::try_from(v).ok()).map(Timestamp::from_nanos),
+            first_log_time: f
+                .first
+                .and_then(|v| i64::try_from(v).ok())
+                .map(Timestamp::from_nanos),
+            last_log_time: f
+                .last
+                .and_then(|v| i64::try_from(v).ok())
+                .map(Timestamp::from_nanos),
         });
         Ok(())
     }
@@ -765,9 +777,7 @@ pub fn log_file_name(prefix: &str, opened: SystemTime, seq: u32) -> String {
 /// files in order: their names sort by opening time, then sequence number).
 #[must_use]
 pub fn is_log_file(path: &Path, prefix: &str) -> bool {
-    path.file_name()
-        .and_then(|n| n.to_str())
-        .is_some_and(|n| {
-            n.starts_with(&format!("{prefix}_")) && n.ends_with(".mcap") && n.len() > prefix.len() + 23
-        })
+    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+        n.starts_with(&format!("{prefix}_")) && n.ends_with(".mcap") && n.len() > prefix.len() + 23
+    })
 }

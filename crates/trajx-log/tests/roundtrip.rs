@@ -91,7 +91,11 @@ fn write_every_channel(dir: &std::path::Path) -> Written {
         .map(|k| Diagnostics {
             t: t0.add_secs(f64::from(k)),
             counters: [("tracker.tracks_started".to_string(), 10 * k as u64)].into(),
-            gauges: [("pipeline.latency_secs".to_string(), 0.031 + 0.001 * f64::from(k))].into(),
+            gauges: [(
+                "pipeline.latency_secs".to_string(),
+                0.031 + 0.001 * f64::from(k),
+            )]
+            .into(),
             sensors: vec![
                 SensorHealth {
                     sensor: SensorId(0),
@@ -156,15 +160,24 @@ fn write_every_channel(dir: &std::path::Path) -> Written {
     let tx = writer.sender();
     // Interleave in time order, as the pipeline would.
     let mut recs: Vec<(Timestamp, LogRecord)> = Vec::new();
-    recs.extend(detections.iter().map(|f| (f.t, LogRecord::Detections(f.clone()))));
+    recs.extend(
+        detections
+            .iter()
+            .map(|f| (f.t, LogRecord::Detections(f.clone()))),
+    );
     recs.extend(radar.iter().map(|f| (f.t, LogRecord::Radar(f.clone()))));
     recs.extend(steps.into_iter().map(|s| (s.t, LogRecord::Tracks(s))));
+    recs.extend(trajectories.iter().map(|r| {
+        (
+            r.trajectory.end().unwrap(),
+            LogRecord::Trajectory(r.clone()),
+        )
+    }));
     recs.extend(
-        trajectories
+        diagnostics
             .iter()
-            .map(|r| (r.trajectory.end().unwrap(), LogRecord::Trajectory(r.clone()))),
+            .map(|d| (d.t, LogRecord::Diagnostics(d.clone()))),
     );
-    recs.extend(diagnostics.iter().map(|d| (d.t, LogRecord::Diagnostics(d.clone()))));
     recs.sort_by_key(|(t, _)| *t);
     for (t, r) in recs {
         tx.send(r, Some(t.add_nanos(1_500_000))).unwrap();
@@ -187,7 +200,10 @@ fn every_channel_round_trips_through_our_reader_and_python_mcap() {
     let w = write_every_channel(dir.path());
     assert_eq!(w.summary.files.len(), 1);
     assert_eq!(w.summary.rejected, 0);
-    assert_eq!(w.summary.dropped_queue_full + w.summary.dropped_writer_gone, 0);
+    assert_eq!(
+        w.summary.dropped_queue_full + w.summary.dropped_writer_gone,
+        0
+    );
     let path = &w.summary.files[0].path;
     let name = path.file_name().unwrap().to_str().unwrap();
     assert!(trajx_log::is_log_file(path, "trajx"), "{name}");
@@ -201,7 +217,10 @@ fn every_channel_round_trips_through_our_reader_and_python_mcap() {
     let expected: BTreeMap<String, u64> = w.summary.messages_by_topic.clone();
     assert_eq!(counts, expected);
     for topic in topics::ALL {
-        assert!(counts.get(topic).copied().unwrap_or(0) > 0, "no message on {topic}");
+        assert!(
+            counts.get(topic).copied().unwrap_or(0) > 0,
+            "no message on {topic}"
+        );
     }
     // raw records, bit for bit, in log-time order
     let raw: Vec<RawRecord> = log.raw_measurements().collect::<Result<_, _>>().unwrap();
@@ -220,7 +239,10 @@ fn every_channel_round_trips_through_our_reader_and_python_mcap() {
         if let (RawRecord::Radar(a), RawRecord::Radar(b)) = (a, b) {
             for (x, y) in a.objects.iter().zip(&b.objects) {
                 assert_eq!(x.position_m[0].to_bits(), y.position_m[0].to_bits());
-                assert_eq!(x.velocity_cov[0][1].to_bits(), y.velocity_cov[0][1].to_bits());
+                assert_eq!(
+                    x.velocity_cov[0][1].to_bits(),
+                    y.velocity_cov[0][1].to_bits()
+                );
             }
         }
         if let (RawRecord::Camera(a), RawRecord::Camera(b)) = (a, b) {
@@ -236,7 +258,10 @@ fn every_channel_round_trips_through_our_reader_and_python_mcap() {
     let mut want_trajs = w.trajectories.clone();
     want_trajs.sort_by_key(|r| r.trajectory.track_id);
     assert_eq!(trajs.len(), want_trajs.len());
-    assert!(trajs == want_trajs, "trajectories differ after the round trip");
+    assert!(
+        trajs == want_trajs,
+        "trajectories differ after the round trip"
+    );
     let diags: Vec<Diagnostics> = log.diagnostics().collect::<Result<_, _>>().unwrap();
     assert_eq!(diags, w.diagnostics);
     assert_eq!(log.site().unwrap(), w.site);

@@ -193,8 +193,16 @@ pub fn otvision_utm_trajectories() -> Vec<Trajectory> {
             Trajectory {
                 track_id: TrackId(id),
                 class,
-                length_m: Some(if class == ObjectClass::Truck { 12.0 } else { 4.6 }),
-                width_m: Some(if class == ObjectClass::Truck { 2.5 } else { 1.8 }),
+                length_m: Some(if class == ObjectClass::Truck {
+                    12.0
+                } else {
+                    4.6
+                }),
+                width_m: Some(if class == ObjectClass::Truck {
+                    2.5
+                } else {
+                    1.8
+                }),
                 height_m: None,
                 frame: TrajectoryFrame::Setup,
                 points,

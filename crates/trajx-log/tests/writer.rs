@@ -1,0 +1,275 @@
+//! Writer behaviour: a real SIGKILL mid-run, rotation by size and by duration, drop counting.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use trajx_core::Timestamp;
+use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, RawRecord, SendFailure, topics};
+
+// The SIGKILL test prints its measurement on stderr (`--nocapture` shows it).
+
+const CHILD_ENV: &str = "TRAJX_LOG_SIGKILL_CHILD_DIR";
+
+fn wall_now() -> Timestamp {
+    let d = SystemTime::now().duration_since(UNIX_EPOCH).unwrap();
+    Timestamp::from_nanos(i64::try_from(d.as_nanos()).unwrap())
+}
+
+/// The child: logs the real ARS548 list and OTVision frames at 20 Hz each, stamped with the
+/// wall clock, and reports every record it queued on stdout, until it is killed.
+fn child(dir: &str) {
+    let radar = common::ars548_radar_frame();
+    let cams = common::otvision_detection_frames();
+    let writer = LogWriter::spawn(LogConfig::new(dir)).unwrap();
+    let tx = writer.sender();
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "ready").unwrap();
+    out.flush().unwrap();
+    for k in 0.. {
+        let t = wall_now();
+        let mut cam = cams[k % cams.len()].clone();
+        cam.t = t;
+        for d in &mut cam.detections {
+            d.t = t;
+        }
+        tx.send(LogRecord::Detections(cam), Some(t)).unwrap();
+        tx.send(LogRecord::Radar(common::radar_at(&radar, t)), Some(t))
+            .unwrap();
+        writeln!(out, "sent {}", t.as_nanos()).unwrap();
+        out.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Never reached: the parent kills us.
+    drop(writer);
+}
+
+#[test]
+fn sigkilled_writer_loses_at_most_about_one_second() {
+    if let Ok(dir) = std::env::var(CHILD_ENV) {
+        child(&dir);
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut proc = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "sigkilled_writer_loses_at_most_about_one_second",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env(CHILD_ENV, dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = proc.stdout.take().unwrap();
+    let (line_tx, line_rx) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            if line_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    // Wait for the child to start, then let it log for about 3.3 s.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let line = line_rx.recv_timeout(Duration::from_secs(60)).unwrap();
+        if line.contains("ready") {
+            break;
+        }
+        assert!(Instant::now() < deadline, "child never got ready");
+    }
+    std::thread::sleep(Duration::from_millis(3300));
+    let pid = i32::try_from(proc.id()).unwrap();
+    // SIGKILL: no destructor, no flush, no summary.
+    let rc = unsafe_free_kill(pid);
+    assert_eq!(rc, 0, "kill failed");
+    let status = proc.wait().unwrap();
+    assert!(!status.success());
+    reader.join().unwrap();
+    let sent: Vec<i64> = line_rx
+        .try_iter()
+        .filter_map(|l| l.find("sent ").map(|i| l[i + 5..].trim().parse().unwrap()))
+        .collect();
+    assert!(sent.len() > 40, "child sent only {} records", sent.len());
+    let last_sent = *sent.last().unwrap();
+
+    let files: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let log = LogReader::open(&files[0]).unwrap();
+    let rec = log.recovery().clone();
+    assert!(
+        !rec.complete,
+        "a killed writer cannot have written its footer"
+    );
+    assert!(rec.stopped_by.is_some());
+    let last = rec.last_log_time.expect("something was recovered");
+    let lost_secs = Timestamp::from_nanos(last_sent).secs_since(last);
+    eprintln!(
+        "SIGKILL: sent {} frame pairs over {:.2} s, recovered {} messages ({} payload bytes of a \
+         {}-byte file), last log time {:.3} s before the last send",
+        sent.len(),
+        Timestamp::from_nanos(last_sent).secs_since(Timestamp::from_nanos(sent[0])),
+        rec.messages,
+        rec.message_bytes,
+        rec.file_bytes,
+        lost_secs
+    );
+    assert!(lost_secs <= 1.0, "lost {lost_secs} s of messages");
+    // What was recovered is intact and complete up to `last`: every sent pair up to then.
+    let raw: Vec<RawRecord> = log.raw_measurements().collect::<Result<_, _>>().unwrap();
+    let radar = common::ars548_radar_frame();
+    let recovered_times: std::collections::BTreeSet<i64> =
+        raw.iter().map(|r| r.t().as_nanos()).collect();
+    for t in sent.iter().filter(|t| **t <= last.as_nanos()) {
+        assert!(recovered_times.contains(t), "sent at {t} but not recovered");
+    }
+    for r in &raw {
+        if let RawRecord::Radar(f) = r {
+            assert!(*f == common::radar_at(&radar, f.t));
+        }
+    }
+    assert_eq!(
+        log.topic(topics::CAMERA_DETECTIONS).count(),
+        log.topic(topics::RADAR_OBJECTS).count()
+    );
+}
+
+/// `kill -9 pid` through the `kill` command (the crate forbids unsafe code, so no libc call).
+fn unsafe_free_kill(pid: i32) -> i32 {
+    Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .map(|s| s.code().unwrap_or(-1))
+        .unwrap_or(-1)
+}
+
+#[test]
+fn rotates_by_size_with_predictable_names_and_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = LogConfig::new(dir.path());
+    cfg.prefix = "site7".into();
+    cfg.max_file_bytes = Some(64 * 1024);
+    cfg.chunk_size_bytes = 16 * 1024;
+    let writer = LogWriter::spawn(cfg).unwrap();
+    let tx = writer.sender();
+    let radar = common::ars548_radar_frame();
+    let t0 = radar.t;
+    let n = 200;
+    for k in 0..n {
+        tx.send(
+            LogRecord::Radar(common::radar_at(&radar, t0.add_nanos(k * 50_000_000))),
+            None,
+        )
+        .unwrap();
+    }
+    let s = writer.finish().unwrap();
+    assert!(s.files.len() >= 3, "{} files", s.files.len());
+    let mut total = 0;
+    let mut last_end = None;
+    for (i, f) in s.files.iter().enumerate() {
+        let name = f.path.file_name().unwrap().to_str().unwrap();
+        // site7_YYYYMMDDTHHMMSSZ_0000.mcap
+        assert!(name.starts_with("site7_"), "{name}");
+        assert!(name.ends_with(&format!("_{i:04}.mcap")), "{name}");
+        assert_eq!(
+            name.len(),
+            "site7_".len() + 16 + "_0000.mcap".len(),
+            "{name}"
+        );
+        // Rotated only once the limit is reached, overshooting by at most one chunk (a radar
+        // list is one ~20 kB message, so one chunk each here) plus the summary section (the
+        // schema again, indexes, statistics).
+        let schema = trajx_log::channel_spec(topics::RADAR_OBJECTS)
+            .unwrap()
+            .schema
+            .len() as u64;
+        if i + 1 < s.files.len() {
+            assert!(f.bytes >= 64 * 1024, "{} bytes", f.bytes);
+        }
+        assert!(
+            f.bytes < 64 * 1024 + 32 * 1024 + schema + 8192,
+            "{} bytes",
+            f.bytes
+        );
+        let log = LogReader::open(&f.path).unwrap();
+        assert!(log.recovery().complete);
+        assert_eq!(log.recovery().messages, f.messages);
+        total += f.messages;
+        // files follow each other in time
+        if let Some(prev) = last_end {
+            assert!(f.first_log_time.unwrap() > prev);
+        }
+        last_end = f.last_log_time;
+    }
+    assert_eq!(total, u64::try_from(n).unwrap());
+    let mut names: Vec<_> = s.files.iter().map(|f| f.path.clone()).collect();
+    names.sort();
+    assert_eq!(
+        names,
+        s.files.iter().map(|f| f.path.clone()).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn rotates_by_duration() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = LogConfig::new(dir.path());
+    cfg.max_file_duration_secs = Some(0.3);
+    let writer = LogWriter::spawn(cfg).unwrap();
+    let tx = writer.sender();
+    let cams = common::otvision_detection_frames();
+    for f in &cams {
+        tx.send(LogRecord::Detections(f.clone()), None).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let s = writer.finish().unwrap();
+    // 60 frames over ~1.2 s of wall time in 0.3 s files.
+    assert!((3..=6).contains(&s.files.len()), "{} files", s.files.len());
+    assert_eq!(s.files.iter().map(|f| f.messages).sum::<u64>(), 60);
+    for f in &s.files {
+        let log = LogReader::open(&f.path).unwrap();
+        assert!(log.recovery().complete);
+    }
+}
+
+#[test]
+fn try_send_counts_what_it_drops() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = LogConfig::new(dir.path());
+    cfg.queue_capacity = 2;
+    let writer = LogWriter::spawn(cfg).unwrap();
+    let tx = writer.sender();
+    let radar = common::ars548_radar_frame();
+    let mut refused = 0;
+    let n = 2000;
+    for k in 0..n {
+        let r = LogRecord::Radar(common::radar_at(&radar, radar.t.add_nanos(k)));
+        match tx.try_send(r) {
+            Ok(()) => {}
+            Err(SendFailure::QueueFull) => refused += 1,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert!(refused > 0, "a 2-record queue never filled in {n} sends");
+    assert_eq!(tx.dropped(), refused);
+    let clone = tx.clone();
+    let s = writer.finish().unwrap();
+    assert_eq!(s.dropped_queue_full, refused);
+    assert_eq!(s.messages(), u64::try_from(n).unwrap() - refused);
+    // after finish, sends fail and are counted
+    assert_eq!(
+        clone.try_send(LogRecord::Radar(radar.clone())),
+        Err(SendFailure::WriterGone)
+    );
+    assert_eq!(clone.dropped(), refused + 1);
+}
