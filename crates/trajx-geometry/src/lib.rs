@@ -3,6 +3,8 @@
 //! * [`frames`]: SE(2) [`Pose2`], SE(3) [`Pose3`], [`Similarity2`], point and vector types kept
 //!   apart, covariance rotation, and Umeyama fits ([`fit_rigid2`], [`fit_similarity2`]) for
 //!   `map_from_setup`.
+//! * [`geodesy`]: WGS84 <-> ECEF <-> local ENU ([`LocalEnu`]), WGS84 <-> UTM ([`Utm`],
+//!   Krueger series), for dGPS ground truth and georeferenced maps.
 //!
 //! Transforms are named `b_from_a` and applied as `p_b = b_from_a * p_a` (see
 //! `ARCHITECTURE.md`).
@@ -26,8 +28,13 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod frames;
+pub mod geodesy;
 
 pub use frames::{
     FrameError, Point2, Pose2, Pose3, Pose3Params, Similarity2, Vector2, fit_rigid2,
     fit_similarity2, rms_residual_m, rotate_cov2, wrap_angle,
+};
+pub use geodesy::{
+    GeodesyError, Hemisphere, LocalEnu, Utm, Wgs84, ecef_to_geodetic, geodetic_to_ecef,
+    utm_to_wgs84, utm_zone, wgs84_to_utm, wgs84_to_utm_in_zone,
 };
