@@ -1,0 +1,407 @@
+//! The site configuration (`site.toml`): sensors, calibration, tracker parameters, outputs.
+//!
+//! Every table rejects unknown keys; every value is checked after parsing. Errors name the key's
+//! path (`tracker.keep_alive_secs`, `radar[0].listen`) and the reason.
+
+use std::collections::HashSet;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use trajx_track::{FinaliseConfig, FusionConfig};
+
+/// The whole configuration.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteConfig {
+    /// Site name, written into the recording's metadata.
+    #[serde(default = "default_site_name")]
+    pub site: String,
+    /// Daemon plumbing.
+    #[serde(default)]
+    pub pipeline: PipelineSection,
+    /// The fusion tracker (paper defaults).
+    #[serde(default)]
+    pub tracker: FusionConfig,
+    /// Track finalisation (class vote, dimensions, resampling).
+    #[serde(default)]
+    pub finalise: FinaliseConfig,
+    /// Where the recording goes.
+    pub output: OutputSection,
+    /// Radars.
+    #[serde(default)]
+    pub radar: Vec<RadarSection>,
+    /// Cameras.
+    #[serde(default)]
+    pub camera: Vec<CameraSection>,
+}
+
+fn default_site_name() -> String {
+    "unnamed-site".to_owned()
+}
+
+/// Daemon plumbing.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipelineSection {
+    /// Time-ordering window before the tracker, seconds: frames arriving later than this behind
+    /// the newest frame are counted as late and dropped (default 0.15 s, three radar cycles).
+    pub reorder_window_secs: f64,
+    /// Capacity of each bounded channel (frames); a full channel drops and counts (default 256).
+    pub channel_capacity: usize,
+    /// Interval of the health line and diagnostics message, seconds (default 5 s).
+    pub health_interval_secs: f64,
+    /// First restart delay of a failed sensor task, seconds (doubles up to the maximum).
+    pub restart_backoff_initial_secs: f64,
+    /// Largest restart delay, seconds.
+    pub restart_backoff_max_secs: f64,
+}
+
+impl Default for PipelineSection {
+    fn default() -> Self {
+        Self {
+            reorder_window_secs: 0.15,
+            channel_capacity: 256,
+            health_interval_secs: 5.0,
+            restart_backoff_initial_secs: 0.5,
+            restart_backoff_max_secs: 10.0,
+        }
+    }
+}
+
+/// Output files.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Folder of the MCAP files (created if missing).
+    pub dir: PathBuf,
+    /// File name prefix.
+    #[serde(default = "default_prefix")]
+    pub prefix: String,
+    /// Start a new file after this many bytes (default: never).
+    #[serde(default)]
+    pub rotate_bytes: Option<u64>,
+    /// Start a new file after this many seconds (default: never).
+    #[serde(default)]
+    pub rotate_secs: Option<f64>,
+}
+
+fn default_prefix() -> String {
+    "trajx".to_owned()
+}
+
+/// Wire formats a radar can speak.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RadarFormatName {
+    /// Continental ARS548 RDI over UDP.
+    Ars548,
+    /// Continental ARS408 CAN frames over UDP (cannelloni).
+    Ars408Cannelloni,
+    /// The trajx generic object-list datagram.
+    Generic,
+}
+
+/// One radar.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadarSection {
+    /// Sensor id (unique across all sensors).
+    pub id: u16,
+    /// Human-readable name.
+    #[serde(default)]
+    pub name: String,
+    /// Wire format.
+    pub format: RadarFormatName,
+    /// Local address to listen on.
+    pub listen: SocketAddr,
+    /// Multicast group to join (ARS548: 224.0.2.2).
+    #[serde(default)]
+    pub multicast_group: Option<Ipv4Addr>,
+    /// Accept datagrams only from these addresses (empty: from anyone).
+    #[serde(default)]
+    pub allowed_sources: Vec<IpAddr>,
+    /// Mount pose of the radar in Setup.
+    #[serde(default)]
+    pub mount: MountSection,
+}
+
+/// A sensor's mount pose in the Setup frame.
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MountSection {
+    /// Position x, metres.
+    pub x_m: f64,
+    /// Position y, metres.
+    pub y_m: f64,
+    /// Height above the road, metres.
+    pub z_m: f64,
+    /// Yaw from Setup x, radians.
+    pub yaw_rad: f64,
+}
+
+/// One camera.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    /// Sensor id (unique across all sensors).
+    pub id: u16,
+    /// Human-readable name.
+    #[serde(default)]
+    pub name: String,
+    /// Where the detections come from.
+    pub source: CameraSource,
+    /// Pixel <-> road point pairs for the homography (`road_from_image`).
+    pub homography: HomographySection,
+    /// Pixel noise of the box edges, for the measurement covariance.
+    #[serde(default)]
+    pub pixel_noise: PixelNoiseSection,
+    /// Region of interest in image pixels; detections whose footpoint lies outside are dropped.
+    #[serde(default)]
+    pub roi: Option<Vec<[f64; 2]>>,
+}
+
+/// Where a camera's detections come from.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CameraSource {
+    /// Detection frames as JSON datagrams (`trajx_core::DetectionFrame`), from a detector that
+    /// runs on another box (or the simulator).
+    DetectionsUdp {
+        /// Local address to listen on.
+        listen: SocketAddr,
+    },
+}
+
+/// The homography's point pairs.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HomographySection {
+    /// Pairs inline: pixel `[u, v]` and road `[x, y]` metres.
+    #[serde(default)]
+    pub pairs: Vec<PointPair>,
+    /// Or a CSV file of `u_px,v_px,x_m,y_m` rows (relative to the config file).
+    #[serde(default)]
+    pub pairs_csv: Option<PathBuf>,
+    /// RANSAC inlier threshold in road metres (default 0.5 m).
+    #[serde(default = "default_ransac_threshold")]
+    pub ransac_threshold_m: f64,
+    /// Rigid transform from the Road frame to Setup (default identity).
+    #[serde(default)]
+    pub setup_from_road: MountSection,
+}
+
+fn default_ransac_threshold() -> f64 {
+    0.5
+}
+
+/// One point pair.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointPair {
+    /// Image pixel `[u, v]`.
+    pub pixel_px: [f64; 2],
+    /// Road point `[x, y]`, metres.
+    pub road_m: [f64; 2],
+}
+
+/// Pixel noise model of the box edges.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PixelNoiseSection {
+    /// Edge sigma as a fraction of the box size (default 0.03: the paper's mean IoU 0.89).
+    pub edge_sigma_fraction: f64,
+    /// Floor of the edge sigma, pixels (default 0.5 px).
+    pub edge_sigma_floor_px: f64,
+}
+
+impl Default for PixelNoiseSection {
+    fn default() -> Self {
+        Self {
+            edge_sigma_fraction: 0.03,
+            edge_sigma_floor_px: 0.5,
+        }
+    }
+}
+
+impl SiteConfig {
+    /// Reads and checks a configuration file.
+    ///
+    /// # Errors
+    /// When the file cannot be read, does not parse (the message names the key path and the
+    /// line), or a value is out of range.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config {}", path.display()))?;
+        let mut cfg =
+            Self::parse(&text).with_context(|| format!("in config {}", path.display()))?;
+        let base = path.parent().unwrap_or_else(|| Path::new("."));
+        for cam in &mut cfg.camera {
+            if let Some(csv) = &cam.homography.pairs_csv {
+                if csv.is_relative() {
+                    cam.homography.pairs_csv = Some(base.join(csv));
+                }
+            }
+            if cfg.output.dir.is_relative() {
+                // outputs stay relative to the working directory, as users expect from a CLI
+            }
+        }
+        Ok(cfg)
+    }
+
+    /// Parses and checks configuration text.
+    ///
+    /// # Errors
+    /// As [`SiteConfig::load`].
+    pub fn parse(text: &str) -> Result<Self> {
+        let de = toml::Deserializer::new(text);
+        let cfg: Self = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            anyhow::anyhow!("at `{path}`: {}", e.into_inner().message().trim())
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks values the types cannot.
+    ///
+    /// # Errors
+    /// The first bad value, with its key path.
+    pub fn validate(&self) -> Result<()> {
+        self.tracker.validate().context("at `tracker`")?;
+        self.finalise.validate().context("at `finalise`")?;
+        let p = &self.pipeline;
+        for (key, v) in [
+            ("pipeline.reorder_window_secs", p.reorder_window_secs),
+            ("pipeline.health_interval_secs", p.health_interval_secs),
+            (
+                "pipeline.restart_backoff_initial_secs",
+                p.restart_backoff_initial_secs,
+            ),
+            (
+                "pipeline.restart_backoff_max_secs",
+                p.restart_backoff_max_secs,
+            ),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                bail!("at `{key}`: must be finite and >= 0, got {v}");
+            }
+        }
+        if p.health_interval_secs <= 0.0 {
+            bail!("at `pipeline.health_interval_secs`: must be > 0");
+        }
+        if p.channel_capacity == 0 {
+            bail!("at `pipeline.channel_capacity`: must be >= 1");
+        }
+        if let Some(s) = self.output.rotate_secs {
+            if !s.is_finite() || s <= 0.0 {
+                bail!("at `output.rotate_secs`: must be finite and > 0, got {s}");
+            }
+        }
+        let mut ids = HashSet::new();
+        for (i, r) in self.radar.iter().enumerate() {
+            if !ids.insert(r.id) {
+                bail!("at `radar[{i}].id`: sensor id {} is used twice", r.id);
+            }
+            check_mount(&format!("radar[{i}].mount"), &r.mount)?;
+        }
+        for (i, c) in self.camera.iter().enumerate() {
+            if !ids.insert(c.id) {
+                bail!("at `camera[{i}].id`: sensor id {} is used twice", c.id);
+            }
+            let h = &c.homography;
+            if h.pairs.is_empty() && h.pairs_csv.is_none() {
+                bail!("at `camera[{i}].homography`: give `pairs` or `pairs_csv`");
+            }
+            if !h.pairs.is_empty() && h.pairs.len() < 4 {
+                bail!(
+                    "at `camera[{i}].homography.pairs`: a homography needs at least 4 pairs, got {}",
+                    h.pairs.len()
+                );
+            }
+            if !(h.ransac_threshold_m.is_finite() && h.ransac_threshold_m > 0.0) {
+                bail!("at `camera[{i}].homography.ransac_threshold_m`: must be > 0");
+            }
+            check_mount(
+                &format!("camera[{i}].homography.setup_from_road"),
+                &h.setup_from_road,
+            )?;
+            let n = &c.pixel_noise;
+            if !(n.edge_sigma_fraction.is_finite() && n.edge_sigma_fraction >= 0.0) {
+                bail!("at `camera[{i}].pixel_noise.edge_sigma_fraction`: must be >= 0");
+            }
+            if !(n.edge_sigma_floor_px.is_finite() && n.edge_sigma_floor_px > 0.0) {
+                bail!("at `camera[{i}].pixel_noise.edge_sigma_floor_px`: must be > 0");
+            }
+            if let Some(roi) = &c.roi {
+                if roi.len() < 3 {
+                    bail!("at `camera[{i}].roi`: a polygon needs at least 3 points");
+                }
+            }
+        }
+        if self.radar.is_empty() && self.camera.is_empty() {
+            bail!("no sensor configured: add a [[radar]] or [[camera]] table");
+        }
+        Ok(())
+    }
+}
+
+fn check_mount(key: &str, m: &MountSection) -> Result<()> {
+    for (field, v) in [
+        ("x_m", m.x_m),
+        ("y_m", m.y_m),
+        ("z_m", m.z_m),
+        ("yaw_rad", m.yaw_rad),
+    ] {
+        if !v.is_finite() {
+            bail!("at `{key}.{field}`: must be finite, got {v}");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+        [output]
+        dir = "out"
+
+        [[radar]]
+        id = 1
+        format = "ars548"
+        listen = "127.0.0.1:42102"
+    "#;
+
+    #[test]
+    fn minimal_config_takes_paper_defaults() {
+        let cfg = SiteConfig::parse(MINIMAL).unwrap();
+        assert!((cfg.tracker.keep_alive_secs - 0.5).abs() < 1e-12);
+        assert_eq!(cfg.radar[0].format, RadarFormatName::Ars548);
+    }
+
+    #[test]
+    fn unknown_keys_name_their_path() {
+        let text = MINIMAL.replace("format = \"ars548\"", "format = \"ars548\"\nrange_m = 3");
+        let e = SiteConfig::parse(&text).unwrap_err().to_string();
+        assert!(e.contains("radar[0]") && e.contains("range_m"), "{e}");
+        let text = format!("{MINIMAL}\n[tracker]\nkeep_alive = 1.0\n");
+        let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
+        assert!(e.contains("tracker") && e.contains("keep_alive"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_name_their_path() {
+        let text = format!("{MINIMAL}\n[tracker]\nkeep_alive_secs = -1.0\n");
+        let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
+        assert!(e.contains("keep_alive_secs"), "{e}");
+        let text = format!("{MINIMAL}\n[pipeline]\nchannel_capacity = 0\n");
+        let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
+        assert!(e.contains("pipeline.channel_capacity"), "{e}");
+        let text = MINIMAL.replace("127.0.0.1:42102", "not-an-address");
+        let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
+        assert!(e.contains("radar[0].listen"), "{e}");
+    }
+}

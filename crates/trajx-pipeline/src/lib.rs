@@ -1,0 +1,35 @@
+//! The composition shared by the trajx-rs daemon (`trajx-rs run`) and offline replay
+//! (`trajx-rs replay`): it turns raw sensor records into tracker input in time order and drives
+//! the tracker, so that a live run and a replay of its recording go through the same code.
+//!
+//! ```
+//! use trajx_core::{RadarFrame, SensorId, Timestamp};
+//! use trajx_pipeline::reorder::ReorderBuffer;
+//!
+//! let mut buffer = ReorderBuffer::new(0.1).unwrap();
+//! let frame = |t_s: f64| RadarFrame { t: Timestamp::from_secs_f64(t_s), sensor: SensorId(1), objects: vec![] };
+//! assert!(buffer.push(frame(1.00)).unwrap().is_empty());
+//! assert!(buffer.push(frame(0.95)).unwrap().is_empty()); // a little out of order: held
+//! let due = buffer.push(frame(1.20)).unwrap();           // 0.95 and 1.00 are now due, in order
+//! assert_eq!(due.iter().map(|f| f.t.as_nanos()).collect::<Vec<_>>(), [950_000_000, 1_000_000_000]);
+//! ```
+
+pub mod reorder;
+
+impl reorder::Timed for trajx_core::RadarFrame {
+    fn t(&self) -> trajx_core::Timestamp {
+        self.t
+    }
+    fn sensor(&self) -> trajx_core::SensorId {
+        self.sensor
+    }
+}
+
+impl reorder::Timed for trajx_core::DetectionFrame {
+    fn t(&self) -> trajx_core::Timestamp {
+        self.t
+    }
+    fn sensor(&self) -> trajx_core::SensorId {
+        self.sensor
+    }
+}
