@@ -238,13 +238,10 @@ impl SiteConfig {
             Self::parse(&text).with_context(|| format!("in config {}", path.display()))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         for cam in &mut cfg.camera {
-            if let Some(csv) = &cam.homography.pairs_csv {
-                if csv.is_relative() {
-                    cam.homography.pairs_csv = Some(base.join(csv));
-                }
-            }
-            if cfg.output.dir.is_relative() {
-                // outputs stay relative to the working directory, as users expect from a CLI
+            if let Some(csv) = &cam.homography.pairs_csv
+                && csv.is_relative()
+            {
+                cam.homography.pairs_csv = Some(base.join(csv));
             }
         }
         Ok(cfg)
@@ -294,10 +291,10 @@ impl SiteConfig {
         if p.channel_capacity == 0 {
             bail!("at `pipeline.channel_capacity`: must be >= 1");
         }
-        if let Some(s) = self.output.rotate_secs {
-            if !s.is_finite() || s <= 0.0 {
-                bail!("at `output.rotate_secs`: must be finite and > 0, got {s}");
-            }
+        if let Some(s) = self.output.rotate_secs
+            && (!s.is_finite() || s <= 0.0)
+        {
+            bail!("at `output.rotate_secs`: must be finite and > 0, got {s}");
         }
         let mut ids = HashSet::new();
         for (i, r) in self.radar.iter().enumerate() {
@@ -334,10 +331,10 @@ impl SiteConfig {
             if !(n.edge_sigma_floor_px.is_finite() && n.edge_sigma_floor_px > 0.0) {
                 bail!("at `camera[{i}].pixel_noise.edge_sigma_floor_px`: must be > 0");
             }
-            if let Some(roi) = &c.roi {
-                if roi.len() < 3 {
-                    bail!("at `camera[{i}].roi`: a polygon needs at least 3 points");
-                }
+            if let Some(roi) = &c.roi
+                && roi.len() < 3
+            {
+                bail!("at `camera[{i}].roi`: a polygon needs at least 3 points");
             }
         }
         if self.radar.is_empty() && self.camera.is_empty() {
