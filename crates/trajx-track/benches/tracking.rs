@@ -1,0 +1,225 @@
+//! Criterion benchmarks: one camera frame and one radar frame with 10, 50 and 200 tracked
+//! vehicles; RTS smoothing (and full finalisation) of a 300-sample track; the IoU baseline over
+//! the OTVision test sequence (the detections the Python side-by-side script uses).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use trajx_core::{
+    BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
+    ReferencePoint, SensorFrame, SensorId, Timestamp,
+};
+use trajx_track::{
+    FinaliseConfig, FinishedTrack, FusionConfig, FusionTracker, IouConfig, finalise, smooth,
+    track_iou,
+};
+
+const CAM: SensorId = SensorId(1);
+const RADAR: SensorId = SensorId(2);
+
+/// Vehicle `i` of `n`: 10 lanes, 10 m apart along the road, 25 m/s towards the mount.
+fn vehicle(i: usize, t_secs: f64) -> ([f64; 2], BBox) {
+    let lane = (i % 10) as f64;
+    let slot = (i / 10) as f64;
+    let x = 30.0 + 10.0 * slot - 25.0 * t_secs;
+    let y = -2.0 - 3.5 * lane;
+    // image boxes on a grid that moves 2 px per camera frame; disjoint between vehicles
+    let u = 40.0 + 90.0 * lane + 50.0 * t_secs;
+    let v = 40.0 + 60.0 * slot;
+    ([x, y], BBox::new(u, v, u + 60.0, v + 40.0).unwrap())
+}
+
+fn camera_frame(n: usize, t_secs: f64) -> SensorFrame {
+    let t = Timestamp::from_secs_f64(t_secs);
+    SensorFrame::Camera {
+        t,
+        sensor: CAM,
+        measurements: (0..n)
+            .map(|i| {
+                let (p, bbox) = vehicle(i, t_secs);
+                CameraMeasurement {
+                    detection: CameraDetection {
+                        t,
+                        sensor: CAM,
+                        bbox,
+                        class: ObjectClass::Car,
+                        score: 0.8,
+                    },
+                    position_m: p,
+                    position_cov: [[0.5, 0.05], [0.05, 0.05]],
+                    width_m: Some(1.8),
+                }
+            })
+            .collect(),
+    }
+}
+
+fn radar_frame(n: usize, t_secs: f64) -> SensorFrame {
+    let t = Timestamp::from_secs_f64(t_secs);
+    SensorFrame::Radar {
+        t,
+        sensor: RADAR,
+        measurements: (0..n)
+            .map(|i| {
+                let (p, _) = vehicle(i, t_secs);
+                let object = RadarObject {
+                    t,
+                    sensor: RADAR,
+                    object_id: i as u32,
+                    position_m: p,
+                    position_cov: [[0.05, 0.0], [0.0, 0.3]],
+                    velocity_mps: [-25.0, 0.0],
+                    velocity_cov: [[0.02, 0.0], [0.0, 0.05]],
+                    acceleration_mps2: None,
+                    heading_rad: None,
+                    length_m: Some(4.5),
+                    width_m: Some(1.8),
+                    height_m: Some(1.5),
+                    reference_point: ReferencePoint::FrontCentre,
+                    class: ObjectClass::Car,
+                    existence_probability: Some(0.9),
+                };
+                RadarMeasurement {
+                    position_m: p,
+                    position_cov: object.position_cov,
+                    velocity_mps: object.velocity_mps,
+                    velocity_cov: object.velocity_cov,
+                    object,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// A tracker holding `n` confirmed tracks after 0.4 s of camera (25 Hz) and radar (20 Hz).
+fn warmed(n: usize) -> (FusionTracker, f64) {
+    let mut tr = FusionTracker::new(FusionConfig::default()).unwrap();
+    let mut events: Vec<(i64, bool)> = (0..10).map(|k| (k * 40_000_000, true)).collect();
+    events.extend((0..8).map(|k| (k * 50_000_000 + 7_000_000, false)));
+    events.sort_unstable();
+    let mut last = 0.0;
+    for (ns, cam) in events {
+        last = ns as f64 * 1e-9;
+        let f = if cam {
+            camera_frame(n, last)
+        } else {
+            radar_frame(n, last)
+        };
+        tr.process(&f).unwrap();
+    }
+    assert_eq!(tr.live_count(), n, "one track per vehicle");
+    (tr, last)
+}
+
+fn bench_frames(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fusion_frame");
+    for n in [10usize, 50, 200] {
+        let (tr, last) = warmed(n);
+        let cam = camera_frame(n, last + 0.033);
+        let radar = radar_frame(n, last + 0.033);
+        // sanity: every measurement is matched, no new track
+        let mut check = tr.clone();
+        let out = check.process(&cam).unwrap();
+        assert_eq!(out.updated.len(), n);
+        assert_eq!(check.live_count(), n);
+        let mut check = tr.clone();
+        check.process(&radar).unwrap();
+        assert_eq!(check.live_count(), n);
+        g.bench_with_input(BenchmarkId::new("camera", n), &n, |b, _| {
+            b.iter_batched(
+                || tr.clone(),
+                |mut t| black_box(t.process(&cam).unwrap()),
+                BatchSize::SmallInput,
+            );
+        });
+        g.bench_with_input(BenchmarkId::new("radar", n), &n, |b, _| {
+            b.iter_batched(
+                || tr.clone(),
+                |mut t| black_box(t.process(&radar).unwrap()),
+                BatchSize::SmallInput,
+            );
+        });
+    }
+    g.finish();
+}
+
+/// A 300-step track: 25 Hz camera and 20 Hz radar interleaved, one vehicle.
+pub fn track_300() -> FinishedTrack {
+    let mut tr = FusionTracker::new(FusionConfig::default()).unwrap();
+    let mut events: Vec<(i64, bool)> = (0..200).map(|k| (k * 40_000_000, true)).collect();
+    events.extend((0..160).map(|k| (k * 50_000_000 + 7_000_000, false)));
+    events.sort_unstable();
+    for (ns, cam) in events.into_iter().take(300) {
+        let t = ns as f64 * 1e-9;
+        let f = if cam {
+            camera_frame(1, t)
+        } else {
+            radar_frame(1, t)
+        };
+        tr.process(&f).unwrap();
+    }
+    let mut done = tr.finish_all();
+    assert_eq!(done.len(), 1);
+    let track = done.remove(0);
+    assert_eq!(track.steps.len(), 300);
+    track
+}
+
+fn bench_smoothing(c: &mut Criterion) {
+    let track = track_300();
+    c.bench_function("rts_smooth_300", |b| {
+        b.iter(|| black_box(smooth(&track).unwrap()))
+    });
+    let cfg = FinaliseConfig::default();
+    c.bench_function("finalise_300", |b| {
+        b.iter(|| black_box(finalise(&track, &cfg).unwrap()));
+    });
+}
+
+fn bench_iou_otvision(c: &mut Criterion) {
+    let path =
+        trajx_core::support::shared_data("mot/otvision-cars-cyclist/track/input.detections.json")
+            .expect("OTVision detections");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut frames: Vec<(u64, Vec<CameraDetection>)> = doc["data"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(k, f)| {
+            let n: u64 = k.parse().unwrap();
+            let dets = f["detections"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|d| {
+                    let g = |key: &str| d[key].as_f64().unwrap();
+                    CameraDetection {
+                        t: Timestamp::from_nanos(n as i64 * 50_000_000),
+                        sensor: CAM,
+                        bbox: BBox::from_centre_size(g("x"), g("y"), g("w"), g("h")).unwrap(),
+                        class: ObjectClass::Unknown,
+                        score: g("confidence"),
+                    }
+                })
+                .collect();
+            (n, dets)
+        })
+        .collect();
+    frames.sort_by_key(|(n, _)| *n);
+    c.bench_function("iou_otvision_60_frames", |b| {
+        b.iter(|| {
+            black_box(
+                track_iou(
+                    IouConfig::default(),
+                    frames.iter().map(|(n, d)| (*n, d.as_slice())),
+                )
+                .unwrap(),
+            )
+        });
+    });
+}
+
+criterion_group!(benches, bench_frames, bench_smoothing, bench_iou_otvision);
+criterion_main!(benches);
