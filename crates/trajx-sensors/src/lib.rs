@@ -1,0 +1,48 @@
+//! Radar wire formats for trajx-rs: decoders and encoders for the radars of a roadside site,
+//! the mount pose that brings their objects into the Setup frame, and a UDP receiver.
+//!
+//! - [`ars548`]: Continental ARS548 RDI over UDP (object list, detection list, sensor status),
+//!   byte for byte per `../shared/specs/ars548-udp.md`, verified against two real datagrams.
+//!
+//! Decoders are IO-free (`&[u8]` in, a typed result or a [`DecodeError`] out) and never panic on
+//! any input; every encoder sits beside its decoder, and `decode(encode(x)) == x` within the
+//! format's resolution.
+//!
+//! ```
+//! use trajx_core::{ObjectClass, RadarObject, ReferencePoint, SensorId, Timestamp};
+//! use trajx_sensors::ars548;
+//!
+//! let t = Timestamp::from_secs_f64(1_700_000_000.25);
+//! let car = RadarObject {
+//!     t,
+//!     sensor: SensorId(1),
+//!     object_id: 7,
+//!     position_m: [42.0, -3.5],
+//!     position_cov: [[0.04, 0.0], [0.0, 0.25]],
+//!     velocity_mps: [-20.0, 0.0],
+//!     velocity_cov: [[0.01, 0.0], [0.0, 0.04]],
+//!     acceleration_mps2: None,
+//!     heading_rad: None,
+//!     length_m: Some(4.5),
+//!     width_m: Some(1.8),
+//!     height_m: None,
+//!     reference_point: ReferencePoint::FrontCentre,
+//!     class: ObjectClass::Car,
+//!     existence_probability: None,
+//! };
+//! // The simulator's path: a full 9401-byte ARS548 object-list datagram ...
+//! let datagram = ars548::encode_radar_objects(t, &[car])?;
+//! assert_eq!(datagram.len(), ars548::OBJECT_LIST_LEN);
+//! // ... and the daemon's: back to RadarObjects in the radar's frame.
+//! let list = ars548::decode_object_list(&datagram)?;
+//! let objects = list.radar_objects(SensorId(1));
+//! assert_eq!(objects[0].object_id, 7);
+//! assert_eq!(objects[0].position_m, [42.0, -3.5]);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod ars548;
+mod bytes;
+mod error;
+
+pub use error::{DecodeError, EncodeError};
