@@ -1,0 +1,37 @@
+//! Simulated seconds per wall-clock second for the longer traffic scene.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use trajx_sim::{RadarOutput, Scenario, Simulation};
+
+/// Simulated span per iteration, seconds.
+const SPAN_SECS: f64 = 60.0;
+
+fn scene() -> Scenario {
+    let path = trajx_core::support::fixture("scenarios/traffic_long.toml");
+    let mut s = Scenario::load(&path).expect("fixtures/scenarios/traffic_long.toml");
+    s.duration_secs = SPAN_SECS;
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("traffic_long");
+    g.sample_size(10);
+    // Throughput "elements" = simulated milliseconds, so criterion's elem/s / 1000 is the
+    // real-time factor.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
+    let frames = scene();
+    g.bench_function("60s_frames_only", |b| {
+        b.iter(|| Simulation::new(&frames).unwrap().run_to_end());
+    });
+    let mut both = scene();
+    both.radar.output = RadarOutput::Both;
+    g.bench_function("60s_frames_and_ars548_datagrams", |b| {
+        b.iter(|| Simulation::new(&both).unwrap().run_to_end());
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,136 @@
+//! The site description the pipeline configures itself from: camera intrinsics, distortion and
+//! pose, surveyed homography point pairs, radar mount pose, the geodetic anchor and the setup's
+//! own dGPS pose.
+//!
+//! The surveyed point pairs are made as a user would make them: the ends of lane-marking dashes
+//! (on every lane line, every 12.2 m: US dashes repeat every 40 ft) are "surveyed" on the road
+//! with a small position error (RTK survey) and "clicked" in a raw, distorted camera frame with a
+//! pixel error. The road points are given in the Setup frame (so `setup_from_road` is the
+//! identity); the pixels are distorted, as clicked in a raw frame.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::camera::PinholeCamera;
+use crate::dgps::{DgpsModel, SetupDgpsPose, SiteGeo};
+use crate::road::Road;
+use crate::{RoadConfig, Scenario};
+
+/// How the homography points are surveyed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SurveyConfig {
+    /// Standard deviation of a clicked pixel, per axis, pixels (E: careful clicking on a
+    /// zoomed frame).
+    pub pixel_sigma_px: f64,
+    /// Standard deviation of a surveyed road point, per axis, metres (D: RTK 1-2 cm).
+    pub road_sigma_m: f64,
+    /// Nearest and farthest surveyed `x`, metres.
+    pub x_range_m: [f64; 2],
+    /// Spacing of the surveyed dash ends along the road, metres (40 ft).
+    pub spacing_m: f64,
+}
+
+impl Default for SurveyConfig {
+    fn default() -> Self {
+        Self {
+            pixel_sigma_px: 0.5,
+            road_sigma_m: 0.02,
+            x_range_m: [36.0, 140.0],
+            spacing_m: 12.192,
+        }
+    }
+}
+
+/// One surveyed point pair.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SurveyPoint {
+    /// Where it was clicked in the raw (distorted) image, pixels.
+    pub pixel_px: [f64; 2],
+    /// Where it was surveyed on the road, Setup `[x, y]`, metres.
+    pub road_m: [f64; 2],
+}
+
+/// The radar's mount pose in Setup.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RadarMount {
+    /// Sensor id.
+    pub sensor_id: u16,
+    /// Position `[x, y]`, metres.
+    pub position_m: [f64; 2],
+    /// Yaw from Setup `x`, radians.
+    pub yaw_rad: f64,
+}
+
+/// Everything the pipeline and the evaluation need to know about the simulated site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SiteDescription {
+    /// Camera id.
+    pub camera_sensor_id: u16,
+    /// Camera intrinsics, distortion and pose (the truth; a real site would calibrate it).
+    pub camera: PinholeCamera,
+    /// Surveyed pixel <-> road pairs for the homography.
+    pub homography_points: Vec<SurveyPoint>,
+    /// Radar mount.
+    pub radar: RadarMount,
+    /// WGS84 anchor of the Setup frame (the truth).
+    pub geo: SiteGeo,
+    /// The setup's own dGPS pose as measured.
+    pub setup_dgps: SetupDgpsPose,
+    /// Test-vehicle antenna offset from the front centre, vehicle frame `[x, y, z]`, metres.
+    pub test_vehicle_antenna_offset_m: [f64; 3],
+    /// Road geometry.
+    pub road: RoadConfig,
+}
+
+impl SiteDescription {
+    /// Builds the description of a scenario's site (noise drawn from `rng`).
+    pub fn build(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Self {
+        let camera = PinholeCamera::from_config(&scenario.camera);
+        let road = Road::new(&scenario.road);
+        let sv = &scenario.survey;
+        let mut points = Vec::new();
+        let [w, h] = scenario.camera.image_size_px.map(f64::from);
+        for lane_line in -1..=i32::from(road.main_lanes()) {
+            let y = road.boundary_y(lane_line);
+            let mut x = sv.x_range_m[0];
+            while x <= sv.x_range_m[1] {
+                let s = road.s_of_x(x);
+                // the acceleration lane's outer line exists only along the acceleration lane
+                let exists = lane_line < i32::from(road.main_lanes()) - 1
+                    || (s >= road.accel_start_s() && s <= road.accel_end_s());
+                if exists && let Some(px) = camera.project([x, y, 0.0]) {
+                    let n = |rng: &mut ChaCha8Rng| -> f64 { rng.sample(StandardNormal) };
+                    let pixel = [
+                        px[0] + sv.pixel_sigma_px * n(rng),
+                        px[1] + sv.pixel_sigma_px * n(rng),
+                    ];
+                    if (0.0..w).contains(&pixel[0]) && (0.0..h).contains(&pixel[1]) {
+                        points.push(SurveyPoint {
+                            pixel_px: pixel,
+                            road_m: [x + sv.road_sigma_m * n(rng), y + sv.road_sigma_m * n(rng)],
+                        });
+                    }
+                }
+                x += sv.spacing_m;
+            }
+        }
+        let dgps = DgpsModel::new(&scenario.dgps);
+        Self {
+            camera_sensor_id: scenario.camera.sensor_id,
+            camera,
+            homography_points: points,
+            radar: RadarMount {
+                sensor_id: scenario.radar.sensor_id,
+                position_m: scenario.radar.position_m,
+                yaw_rad: scenario.radar.yaw_deg.to_radians(),
+            },
+            geo: dgps.geo().clone(),
+            setup_dgps: dgps.setup_pose(rng),
+            test_vehicle_antenna_offset_m: scenario.test_vehicle.antenna_offset_m,
+            road: scenario.road.clone(),
+        }
+    }
+}
