@@ -4,8 +4,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
     ReferencePoint, SensorFrame, SensorId, Timestamp,
@@ -112,33 +113,58 @@ fn warmed(n: usize) -> (FusionTracker, f64) {
     (tr, last)
 }
 
+/// Steady-state cost of one frame: a tracker holding `n` tracks is fed a stream of frames of one
+/// sensor (25 Hz camera or 20 Hz radar); only `process` is timed. Every 200 frames a fresh
+/// warmed tracker is built (untimed) so that the histories stay bounded.
+fn stream(n: usize, camera: bool, iters: u64) -> Duration {
+    let period = if camera { 0.04 } else { 0.05 };
+    let mut total = Duration::ZERO;
+    let mut tr = None;
+    let mut t = 0.0;
+    for i in 0..iters {
+        if i % 200 == 0 {
+            let (w, last) = warmed(n);
+            tr = Some(w);
+            t = last;
+        }
+        t += period;
+        let f = if camera {
+            camera_frame(n, t)
+        } else {
+            radar_frame(n, t)
+        };
+        let Some(tracker) = tr.as_mut() else { break };
+        let start = Instant::now();
+        let out = tracker.process(&f).unwrap();
+        total += start.elapsed();
+        black_box(out);
+    }
+    total
+}
+
 fn bench_frames(c: &mut Criterion) {
     let mut g = c.benchmark_group("fusion_frame");
     for n in [10usize, 50, 200] {
-        let (tr, last) = warmed(n);
-        let cam = camera_frame(n, last + 0.033);
-        let radar = radar_frame(n, last + 0.033);
-        // sanity: every measurement is matched, no new track
-        let mut check = tr.clone();
-        let out = check.process(&cam).unwrap();
-        assert_eq!(out.updated.len(), n);
-        assert_eq!(check.live_count(), n);
-        let mut check = tr.clone();
-        check.process(&radar).unwrap();
-        assert_eq!(check.live_count(), n);
-        g.bench_with_input(BenchmarkId::new("camera", n), &n, |b, _| {
-            b.iter_batched(
-                || tr.clone(),
-                |mut t| black_box(t.process(&cam).unwrap()),
-                BatchSize::SmallInput,
-            );
+        // sanity: every measurement of a stream is matched, no new track
+        let (mut tr, last) = warmed(n);
+        for k in 1..=50 {
+            let out = tr
+                .process(&camera_frame(n, last + 0.04 * f64::from(k)))
+                .unwrap();
+            assert_eq!(out.updated.len(), n);
+        }
+        assert_eq!(tr.live_count(), n);
+        let (mut tr, last) = warmed(n);
+        for k in 1..=50 {
+            tr.process(&radar_frame(n, last + 0.05 * f64::from(k)))
+                .unwrap();
+        }
+        assert_eq!(tr.live_count(), n);
+        g.bench_with_input(BenchmarkId::new("camera", n), &n, |b, &n| {
+            b.iter_custom(|iters| stream(n, true, iters));
         });
-        g.bench_with_input(BenchmarkId::new("radar", n), &n, |b, _| {
-            b.iter_batched(
-                || tr.clone(),
-                |mut t| black_box(t.process(&radar).unwrap()),
-                BatchSize::SmallInput,
-            );
+        g.bench_with_input(BenchmarkId::new("radar", n), &n, |b, &n| {
+            b.iter_custom(|iters| stream(n, false, iters));
         });
     }
     g.finish();

@@ -413,6 +413,8 @@ pub struct FusionTracker {
     stats: TrackerStats,
     // scratch buffers, reused across frames
     cands: Vec<Candidate>,
+    by_x: Vec<(f64, usize)>,
+    max_pxx: f64,
     edges: Vec<(usize, usize, f64)>,
     parent: Vec<usize>,
 }
@@ -518,6 +520,8 @@ impl FusionTracker {
             latest: None,
             stats: TrackerStats::default(),
             cands: Vec::new(),
+            by_x: Vec::new(),
+            max_pxx: 0.0,
             edges: Vec::new(),
             parent: Vec::new(),
         })
@@ -651,6 +655,28 @@ impl FusionTracker {
                 self.cands.push(Candidate { track: i, pred, f });
             }
         }
+        self.by_x.clear();
+        self.by_x.extend(
+            self.cands
+                .iter()
+                .enumerate()
+                .map(|(ci, c)| (c.pred.x[0], ci)),
+        );
+        self.by_x
+            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.max_pxx = self
+            .cands
+            .iter()
+            .map(|c| c.pred.p[(0, 0)])
+            .fold(0.0, f64::max);
+    }
+
+    /// Candidates whose predicted `x` lies within `half_m` of `x` (a necessary condition of
+    /// every gate: `d^2 >= dx^2 / S_xx`), as a range of `self.by_x`.
+    fn near_x(&self, x: f64, half_m: f64) -> std::ops::Range<usize> {
+        let lo = self.by_x.partition_point(|&(cx, _)| cx < x - half_m);
+        let hi = self.by_x.partition_point(|&(cx, _)| cx <= x + half_m);
+        lo..hi.max(lo)
     }
 
     /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
@@ -749,7 +775,10 @@ impl FusionTracker {
             let m = &meas[i];
             let z = Vector2::new(m.position_m[0], m.position_m[1]);
             let r = floored_cov2(&m.position_cov, floor);
-            for (ci, c) in self.cands.iter().enumerate() {
+            let half = (gate * (self.max_pxx + r[(0, 0)])).sqrt();
+            for k in self.near_x(z[0], half) {
+                let ci = self.by_x[k].1;
+                let c = &self.cands[ci];
                 let dx = z[0] - c.pred.x[0];
                 let dy = z[1] - c.pred.x[1];
                 if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
@@ -897,7 +926,10 @@ impl FusionTracker {
         self.edges.clear();
         for (vi, &i) in valid.iter().enumerate() {
             let (z, r) = zr(&meas[i]);
-            for (ci, c) in self.cands.iter().enumerate() {
+            let half = (gate * (self.max_pxx + r[(0, 0)])).sqrt();
+            for k in self.near_x(z[0], half) {
+                let ci = self.by_x[k].1;
+                let c = &self.cands[ci];
                 let dx = z[0] - c.pred.x[0];
                 let dy = z[1] - c.pred.x[1];
                 if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
