@@ -195,7 +195,7 @@ pub fn track_300() -> FinishedTrack {
 fn bench_smoothing(c: &mut Criterion) {
     let track = track_300();
     c.bench_function("rts_smooth_300", |b| {
-        b.iter(|| black_box(smooth(&track).unwrap()))
+        b.iter(|| black_box(smooth(&track).unwrap()));
     });
     let cfg = FinaliseConfig::default();
     c.bench_function("finalise_300", |b| {
