@@ -5,6 +5,8 @@
 //!   `map_from_setup`.
 //! * [`geodesy`]: WGS84 <-> ECEF <-> local ENU ([`LocalEnu`]), WGS84 <-> UTM ([`Utm`],
 //!   Krueger series), for dGPS ground truth and georeferenced maps.
+//! * [`homography`]: [`Homography`] (`road_from_image`), normalised DLT, RANSAC and
+//!   Levenberg-Marquardt fits ([`fit_homography`]), Jacobian and covariance propagation.
 //!
 //! Transforms are named `b_from_a` and applied as `p_b = b_from_a * p_a` (see
 //! `ARCHITECTURE.md`).
@@ -29,6 +31,7 @@
 
 pub mod frames;
 pub mod geodesy;
+pub mod homography;
 
 pub use frames::{
     FrameError, Point2, Pose2, Pose3, Pose3Params, Similarity2, Vector2, fit_rigid2,
@@ -37,4 +40,8 @@ pub use frames::{
 pub use geodesy::{
     GeodesyError, Hemisphere, LocalEnu, Utm, Wgs84, ecef_to_geodetic, geodetic_to_ecef,
     utm_to_wgs84, utm_zone, wgs84_to_utm, wgs84_to_utm_in_zone,
+};
+pub use homography::{
+    Conditioner, HoldoutReport, Homography, HomographyConfig, HomographyError, HomographyFit,
+    RansacConfig, fit_dlt, fit_homography, fit_homography_with_holdout,
 };
