@@ -31,10 +31,12 @@
 //! ```
 
 pub mod assign;
+pub mod debias;
 pub mod eval;
 pub mod frames;
 pub mod gnss;
 pub mod mot;
+pub mod plots;
 pub mod reference;
 pub mod synth;
 
