@@ -13,6 +13,7 @@
 //!   index over reference-line chords.
 //! - [`enrich`]: fills [`trajx_core::TrajectoryPoint::lane`] of a trajectory given the
 //!   Setup -> Map transform, and returns lane changes and off-map samples.
+//! - [`render_png`] / [`render_svg`]: lanes filled by type, road marks, trajectories on top.
 //!
 //! ```
 //! use trajx_map::{Map, Side, parse_str};
@@ -42,6 +43,7 @@ mod error;
 mod index;
 pub mod model;
 mod parse;
+pub mod render;
 mod road;
 
 pub use curve::{CurvePose, Geometry, GeometryKind, PRange};
@@ -50,6 +52,7 @@ pub use error::MapError;
 pub use index::{IndexConfig, Location, Map};
 pub use model::{LaneType, OpenDrive, Road};
 pub use parse::parse_str;
+pub use render::{Overlay, RenderOptions, render_png, render_svg};
 pub use road::{LaneHit, Side};
 
 /// `a` wrapped to `(-pi, pi]`.

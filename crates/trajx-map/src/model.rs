@@ -106,6 +106,24 @@ pub fn eval_records(records: &[Cubic], s: f64) -> (f64, f64) {
     (r.value(ds), r.slope(ds))
 }
 
+/// Like [`eval_records`], but at a record's start it takes the record before (the limit from
+/// the left). Used at the end of a lane section, where some tools (RoadRunner) start a new lane
+/// offset with a jump exactly at the next section's start.
+#[must_use]
+#[inline]
+pub fn eval_records_left(records: &[Cubic], s: f64) -> (f64, f64) {
+    let i = records.partition_point(|r| r.start_m < s);
+    let r = match i {
+        0 => match records.first() {
+            Some(r) => r,
+            None => return (0.0, 0.0),
+        },
+        _ => &records[i - 1],
+    };
+    let ds = s - r.start_m;
+    (r.value(ds), r.slope(ds))
+}
+
 /// Traffic rule of a road.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum TrafficRule {

@@ -75,6 +75,19 @@ impl Road {
         eval_records(&self.lane_offsets, s_m)
     }
 
+    /// The lane offset and its slope at `s_m` as seen from lane section `section`: at the
+    /// section's end the offset record in force before it (the limit from the left), so that a
+    /// section is drawn with its own offset up to its end even where the next section starts
+    /// with a jump (RoadRunner writes such jumps together with renumbered lanes).
+    #[must_use]
+    pub fn lane_offset_in(&self, section: &LaneSection, s_m: f64) -> (f64, f64) {
+        if s_m >= section.s_end_m && s_m > section.s_m {
+            crate::model::eval_records_left(&self.lane_offsets, s_m)
+        } else {
+            self.lane_offset(s_m)
+        }
+    }
+
     /// Index of the lane section that holds `s_m` (the last one starting at or before it; the
     /// first one before the road start). `None` for a road without lane sections.
     #[must_use]
