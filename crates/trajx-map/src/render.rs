@@ -372,11 +372,12 @@ fn scene(map: &Map, overlays: &[Overlay], opts: &RenderOptions) -> Scene {
         lo = [0.0, 0.0];
         hi = [1.0, 1.0];
     }
-    if let Some((wl, wh)) = opts.window_m {
-        if wl[0] < wh[0] && wl[1] < wh[1] {
-            lo = wl;
-            hi = wh;
-        }
+    if let Some((wl, wh)) = opts.window_m
+        && wl[0] < wh[0]
+        && wl[1] < wh[1]
+    {
+        lo = wl;
+        hi = wh;
     }
     let m = opts.margin_m.max(0.0);
     let x = (lo[0] - m, hi[0] + m);
