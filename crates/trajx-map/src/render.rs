@@ -103,7 +103,8 @@ pub struct MarkLine {
     pub road: usize,
     /// `s` range it covers, metres.
     pub s_range_m: (f64, f64),
-    /// Elevation of the reference line in its middle, metres.
+    /// Elevation of the reference line in the middle of its lane section, metres (the layer of
+    /// the lanes it lies on).
     pub z_m: f64,
     /// The points, map frame, metres.
     pub points_m: Vec<[f64; 2]>,
@@ -252,7 +253,8 @@ pub fn mark_lines(map: &Map, step_m: f64) -> Vec<MarkLine> {
                                 out.push(MarkLine {
                                     road: ri,
                                     s_range_m: (ra, rb),
-                                    z_m: road.elevation_m(0.5 * (ra + rb)),
+                                    // the section's layer, like its lanes
+                                    z_m: road.elevation_m(0.5 * (sec.s_m + sec.s_end_m)),
                                     points_m: pts,
                                     color: mark.color,
                                     width_m: width,
@@ -441,7 +443,7 @@ fn draw<DB: DrawingBackend>(
         chart
             .draw_series(sc.marks[mi..m_end].iter().map(|m| {
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let w = (m.width_m * sc.px_per_m).round().max(1.0) as u32;
+                let w = (m.width_m * sc.px_per_m).round().max(2.0) as u32;
                 PathElement::new(
                     m.points_m.iter().map(tup).collect::<Vec<_>>(),
                     mark_rgb(m.color).stroke_width(w),
