@@ -1,0 +1,414 @@
+//! Pre-processing: resize (stretch or letterbox), colour order and scaling into a planar
+//! `[1, 3, H, W]` float tensor.
+//!
+//! The resampling is separable, with per-axis weight tables that are cached for the last frame
+//! size (video frames keep their size, so the tables are built once). `Area` follows OpenCV's
+//! `INTER_AREA`: exact pixel-coverage weights when neither axis is enlarged, otherwise OpenCV's
+//! two-tap emulation (`fx = (i + 1) - (floor(i * s) + 1) / s`) on both axes; `Bilinear` follows
+//! `INTER_LINEAR` (half-pixel centres). Two-tap weights are quantised to OpenCV's 11 bits. As in
+//! OpenCV, the resized image is rounded to 8 bits before scaling. OpenCV's SIMD kernels round
+//! the vertical pass slightly differently, so single pixels may differ by one grey level (on
+//! FastestDet's `3.jpg`: 11 % of the values, never more than 1).
+
+use image::RgbImage;
+
+use crate::config::{ColourOrder, InputSpec, ResizeFilter, ResizeMode};
+
+/// How model-input pixels map back to original-image pixels:
+/// `input = original * scale + pad`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputTransform {
+    /// Horizontal scale, input pixels per original pixel.
+    pub scale_x: f64,
+    /// Vertical scale, input pixels per original pixel.
+    pub scale_y: f64,
+    /// Left padding, input pixels.
+    pub pad_x_px: f64,
+    /// Top padding, input pixels.
+    pub pad_y_px: f64,
+    /// Original image width, pixels.
+    pub original_width_px: u32,
+    /// Original image height, pixels.
+    pub original_height_px: u32,
+}
+
+impl InputTransform {
+    /// A model-input point `[x, y]` in original-image pixels.
+    #[must_use]
+    pub fn to_original(&self, x_in: f64, y_in: f64) -> [f64; 2] {
+        [
+            (x_in - self.pad_x_px) / self.scale_x,
+            (y_in - self.pad_y_px) / self.scale_y,
+        ]
+    }
+}
+
+/// Resampling weights along one axis: output `i` is `sum_k w[k] * src[first[i] + k]` over
+/// `k in 0..len(i)`.
+#[derive(Debug, Clone, Default)]
+struct AxisWeights {
+    first: Vec<usize>,
+    offsets: Vec<usize>,
+    weights: Vec<f32>,
+}
+
+impl AxisWeights {
+    fn push(&mut self, taps: &[(usize, f64)]) {
+        let first = taps.first().map_or(0, |t| t.0);
+        self.first.push(first);
+        // Taps are contiguous and ascending by construction.
+        self.weights.extend(taps.iter().map(|t| {
+            #[allow(clippy::cast_possible_truncation)]
+            let w = t.1 as f32;
+            w
+        }));
+        self.offsets.push(self.weights.len());
+    }
+
+    fn taps(&self, i: usize) -> (usize, &[f32]) {
+        let start = if i == 0 { 0 } else { self.offsets[i - 1] };
+        (self.first[i], &self.weights[start..self.offsets[i]])
+    }
+
+    fn len(&self) -> usize {
+        self.first.len()
+    }
+
+    /// OpenCV's two-tap interpolation with its 11-bit fixed-point weights: `INTER_LINEAR`
+    /// (half-pixel centres) or, with `area_mode`, the variant OpenCV's `INTER_AREA` falls back to
+    /// when one axis is enlarged.
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
+    fn two_tap(src: usize, dst: usize, area_mode: bool) -> Self {
+        let mut out = Self::default();
+        let scale = src as f64 / dst as f64;
+        let inv_scale = dst as f64 / src as f64;
+        let quantise = |w: f64| (w * 2048.0).round() / 2048.0;
+        for i in 0..dst {
+            let (mut s, mut frac) = if area_mode {
+                let s = (i as f64 * scale).floor();
+                let f = (i as f64 + 1.0) - (s + 1.0) * inv_scale;
+                (s as i64, if f <= 0.0 { 0.0 } else { f - f.floor() })
+            } else {
+                let f = (i as f64 + 0.5) * scale - 0.5;
+                let s = f.floor();
+                (s as i64, f - s)
+            };
+            if s < 0 {
+                s = 0;
+                frac = 0.0;
+            }
+            if s >= src as i64 - 1 {
+                s = src as i64 - 1;
+                frac = 0.0;
+            }
+            let s = s as usize;
+            let (w0, w1) = (quantise(1.0 - frac), quantise(frac));
+            if w1 > 0.0 {
+                out.push(&[(s, w0), (s + 1, w1)]);
+            } else {
+                out.push(&[(s, w0)]);
+            }
+        }
+        out
+    }
+
+    /// OpenCV `INTER_AREA` taps for shrinking (pixel-coverage averaging); `dst <= src`.
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+    #[allow(clippy::cast_sign_loss)]
+    fn area(src: usize, dst: usize) -> Self {
+        let mut out = Self::default();
+        let scale = src as f64 / dst as f64;
+        let mut taps = Vec::with_capacity(scale.ceil() as usize + 2);
+        for i in 0..dst {
+            taps.clear();
+            let f1 = i as f64 * scale;
+            let f2 = f1 + scale;
+            let s1 = f1.ceil() as usize;
+            let s2 = (f2.floor() as usize).min(src);
+            let cell = scale.min(src as f64 - f1);
+            if s1 as f64 - f1 > 1e-3 {
+                taps.push((s1 - 1, (s1 as f64 - f1) / cell));
+            }
+            for s in s1..s2 {
+                taps.push((s, 1.0 / cell));
+            }
+            if f2 - s2 as f64 > 1e-3 && s2 < src {
+                taps.push((s2, (f2 - s2 as f64).min(1.0).min(cell) / cell));
+            }
+            out.push(&taps);
+        }
+        out
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Plan {
+    src: [usize; 2],
+    dst: [usize; 2],
+    filter: ResizeFilter,
+    x: AxisWeights,
+    y: AxisWeights,
+    rows_needed: Vec<bool>,
+}
+
+/// Turns frames into model input, reusing its buffers and weight tables between frames.
+#[derive(Debug, Clone)]
+pub struct Preprocessor {
+    spec: InputSpec,
+    input_size_px: [usize; 2],
+    plan: Option<Plan>,
+    horizontal: Vec<f32>,
+    row: Vec<f32>,
+    lut: [[f32; 256]; 3],
+}
+
+impl Preprocessor {
+    /// A pre-processor for a model input of `input_size_px = [width, height]`.
+    #[must_use]
+    pub fn new(spec: &InputSpec, input_size_px: [usize; 2]) -> Self {
+        let mut lut = [[0.0f32; 256]; 3];
+        for (plane, table) in lut.iter_mut().enumerate() {
+            for (v, slot) in table.iter_mut().enumerate() {
+                #[allow(clippy::cast_precision_loss)]
+                let value = v as f32;
+                *slot = (value * spec.scale - spec.mean[plane]) / spec.std[plane];
+            }
+        }
+        Self {
+            spec: spec.clone(),
+            input_size_px,
+            plan: None,
+            horizontal: Vec::new(),
+            row: Vec::new(),
+            lut,
+        }
+    }
+
+    /// Number of floats of the input tensor (`3 * width * height`).
+    #[must_use]
+    pub fn tensor_len(&self) -> usize {
+        3 * self.input_size_px[0] * self.input_size_px[1]
+    }
+
+    /// Fills `out` (length [`Preprocessor::tensor_len`], planar `[3, H, W]`) from `image` and
+    /// returns the mapping back to original pixels. `image` must be non-empty (the detector
+    /// checks).
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+    #[allow(clippy::cast_sign_loss)]
+    pub fn run(&mut self, image: &RgbImage, out: &mut [f32]) -> InputTransform {
+        let (src_w, src_h) = (image.width() as usize, image.height() as usize);
+        let [in_w, in_h] = self.input_size_px;
+        let (content, offset, transform) = match self.spec.resize {
+            ResizeMode::Stretch => (
+                [in_w, in_h],
+                [0, 0],
+                InputTransform {
+                    scale_x: in_w as f64 / src_w as f64,
+                    scale_y: in_h as f64 / src_h as f64,
+                    pad_x_px: 0.0,
+                    pad_y_px: 0.0,
+                    original_width_px: image.width(),
+                    original_height_px: image.height(),
+                },
+            ),
+            ResizeMode::Letterbox { .. } => {
+                // Ultralytics `LetterBox`: gain r, content round(size * r), centred with the
+                // odd pixel of padding on the right / bottom.
+                let r = (in_w as f64 / src_w as f64).min(in_h as f64 / src_h as f64);
+                let cw = ((src_w as f64 * r).round() as usize).clamp(1, in_w);
+                let ch = ((src_h as f64 * r).round() as usize).clamp(1, in_h);
+                let left = ((in_w - cw) as f64 / 2.0 - 0.1).round().max(0.0) as usize;
+                let top = ((in_h - ch) as f64 / 2.0 - 0.1).round().max(0.0) as usize;
+                (
+                    [cw, ch],
+                    [left, top],
+                    InputTransform {
+                        scale_x: r,
+                        scale_y: r,
+                        pad_x_px: left as f64,
+                        pad_y_px: top as f64,
+                        original_width_px: image.width(),
+                        original_height_px: image.height(),
+                    },
+                )
+            }
+        };
+        let plane_len = in_w * in_h;
+        let planes = match self.spec.colour {
+            ColourOrder::Rgb => [0usize, 1, 2],
+            ColourOrder::Bgr => [2, 1, 0],
+        };
+        if let ResizeMode::Letterbox { pad_value } = self.spec.resize {
+            for (p, lut) in self.lut.iter().enumerate() {
+                out[p * plane_len..(p + 1) * plane_len].fill(lut[pad_value as usize]);
+            }
+        }
+        self.ensure_plan([src_w, src_h], content);
+        let Some(plan) = self.plan.as_ref() else {
+            return transform;
+        };
+        let [cw, ch] = content;
+        let src = image.as_raw();
+        // Horizontal pass over the rows the vertical pass reads.
+        self.horizontal.resize(src_h * cw * 3, 0.0);
+        for y in 0..src_h {
+            if !plan.rows_needed[y] {
+                continue;
+            }
+            let src_row = &src[y * src_w * 3..(y + 1) * src_w * 3];
+            let dst_row = &mut self.horizontal[y * cw * 3..(y + 1) * cw * 3];
+            for ox in 0..cw {
+                let (first, w) = plan.x.taps(ox);
+                let mut acc = [0.0f32; 3];
+                for (k, &wk) in w.iter().enumerate() {
+                    let px = &src_row[(first + k) * 3..(first + k) * 3 + 3];
+                    acc[0] += wk * f32::from(px[0]);
+                    acc[1] += wk * f32::from(px[1]);
+                    acc[2] += wk * f32::from(px[2]);
+                }
+                dst_row[ox * 3..ox * 3 + 3].copy_from_slice(&acc);
+            }
+        }
+        // Vertical pass, rounding to 8 bits, then the per-plane lookup into the tensor.
+        self.row.resize(cw * 3, 0.0);
+        for oy in 0..ch {
+            self.row.fill(0.0);
+            let (first, w) = plan.y.taps(oy);
+            for (k, &wk) in w.iter().enumerate() {
+                let h_row = &self.horizontal[(first + k) * cw * 3..(first + k + 1) * cw * 3];
+                for (acc, &v) in self.row.iter_mut().zip(h_row) {
+                    *acc += wk * v;
+                }
+            }
+            let base = (oy + offset[1]) * in_w + offset[0];
+            for (p, &c) in planes.iter().enumerate() {
+                let lut = &self.lut[p];
+                let dst = &mut out[p * plane_len + base..p * plane_len + base + cw];
+                for (ox, slot) in dst.iter_mut().enumerate() {
+                    let v = self.row[ox * 3 + c].round().clamp(0.0, 255.0) as usize;
+                    *slot = lut[v];
+                }
+            }
+        }
+        transform
+    }
+
+    fn ensure_plan(&mut self, src: [usize; 2], dst: [usize; 2]) {
+        let filter = self.spec.filter;
+        if self
+            .plan
+            .as_ref()
+            .is_some_and(|p| p.src == src && p.dst == dst && p.filter == filter)
+        {
+            return;
+        }
+        // As OpenCV: true area averaging only when neither axis is enlarged; otherwise its
+        // two-tap emulation on both axes.
+        let (x, y) = match filter {
+            ResizeFilter::Area if src[0] >= dst[0] && src[1] >= dst[1] => (
+                AxisWeights::area(src[0], dst[0]),
+                AxisWeights::area(src[1], dst[1]),
+            ),
+            ResizeFilter::Area => (
+                AxisWeights::two_tap(src[0], dst[0], true),
+                AxisWeights::two_tap(src[1], dst[1], true),
+            ),
+            ResizeFilter::Bilinear => (
+                AxisWeights::two_tap(src[0], dst[0], false),
+                AxisWeights::two_tap(src[1], dst[1], false),
+            ),
+        };
+        let mut rows_needed = vec![false; src[1]];
+        for i in 0..y.len() {
+            let (first, w) = y.taps(i);
+            for k in 0..w.len() {
+                rows_needed[first + k] = true;
+            }
+        }
+        self.plan = Some(Plan {
+            src,
+            dst,
+            filter,
+            x,
+            y,
+            rows_needed,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sums(a: &AxisWeights) -> Vec<f32> {
+        (0..a.len()).map(|i| a.taps(i).1.iter().sum()).collect()
+    }
+
+    #[test]
+    fn weights_are_partitions_of_unity() {
+        for (s, d) in [
+            (500, 352),
+            (1920, 352),
+            (335, 352),
+            (7, 3),
+            (3, 7),
+            (1080, 640),
+        ] {
+            let mut all = vec![
+                AxisWeights::two_tap(s, d, false),
+                AxisWeights::two_tap(s, d, true),
+            ];
+            if d <= s {
+                all.push(AxisWeights::area(s, d));
+            }
+            for a in all {
+                assert_eq!(a.len(), d);
+                for (i, sum) in sums(&a).into_iter().enumerate() {
+                    assert!((sum - 1.0).abs() < 1e-3, "{s}->{d} output {i}: {sum}");
+                }
+                for i in 0..a.len() {
+                    let (first, w) = a.taps(i);
+                    assert!(first + w.len() <= s);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn area_of_integer_factor_is_the_block_mean() {
+        let a = AxisWeights::area(6, 3);
+        for i in 0..3 {
+            let (first, w) = a.taps(i);
+            assert_eq!(first, 2 * i);
+            assert_eq!(w, &[0.5, 0.5]);
+        }
+    }
+
+    #[test]
+    fn letterbox_pads_and_maps_back() {
+        let spec = InputSpec::ultralytics();
+        let mut p = Preprocessor::new(&spec, [64, 64]);
+        let img = RgbImage::from_pixel(128, 64, image::Rgb([255, 0, 0]));
+        let mut out = vec![0.0; p.tensor_len()];
+        let t = p.run(&img, &mut out);
+        assert!((t.scale_x - 0.5).abs() < 1e-12);
+        assert!((t.pad_y_px - 16.0).abs() < 1e-12);
+        // Top rows are padding (114/255 in every plane), the middle is pure red in RGB order.
+        assert!((out[0] - 114.0 / 255.0).abs() < 1e-6);
+        assert!((out[32 * 64 + 10] - 1.0).abs() < 1e-6);
+        assert!(out[64 * 64 + 32 * 64 + 10].abs() < 1e-6);
+        let [x, y] = t.to_original(32.0, 32.0);
+        assert!((x - 64.0).abs() < 1e-9 && (y - 32.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bgr_swaps_planes() {
+        let mut p = Preprocessor::new(&InputSpec::fastestdet(), [4, 4]);
+        let img = RgbImage::from_pixel(8, 8, image::Rgb([255, 0, 51]));
+        let mut out = vec![0.0; p.tensor_len()];
+        p.run(&img, &mut out);
+        assert!((out[0] - 0.2).abs() < 1e-6, "blue plane first");
+        assert!((out[32] - 1.0).abs() < 1e-6, "red plane last");
+    }
+}
