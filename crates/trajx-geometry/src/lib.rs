@@ -7,6 +7,9 @@
 //!   Krueger series), for dGPS ground truth and georeferenced maps.
 //! * [`homography`]: [`Homography`] (`road_from_image`), normalised DLT, RANSAC and
 //!   Levenberg-Marquardt fits ([`fit_homography`]), Jacobian and covariance propagation.
+//! * [`camera`]: pinhole + Brown-Conrady [`CameraModel`], undistortion with a convergence check,
+//!   [`RemapTable`] for whole `u8` images, extrinsics and projection ([`PinholeCamera`]),
+//!   calibration files ([`CameraCalibration`]: TOML, JSON, ROS `camera_info` YAML).
 //!
 //! Transforms are named `b_from_a` and applied as `p_b = b_from_a * p_a` (see
 //! `ARCHITECTURE.md`).
@@ -29,10 +32,15 @@
 // `!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod camera;
 pub mod frames;
 pub mod geodesy;
 pub mod homography;
 
+pub use camera::{
+    CameraCalibration, CameraError, CameraModel, Distortion, Intrinsics, PinholeCamera, RemapTable,
+    UndistortConfig,
+};
 pub use frames::{
     FrameError, Point2, Pose2, Pose3, Pose3Params, Similarity2, Vector2, fit_rigid2,
     fit_similarity2, rms_residual_m, rotate_cov2, wrap_angle,

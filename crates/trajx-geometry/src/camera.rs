@@ -1,0 +1,1120 @@
+//! The camera model: pinhole intrinsics, Brown-Conrady distortion, extrinsics, projection,
+//! back-projection onto the road, an image remap table, and calibration files.
+//!
+//! Conventions:
+//! * Pixels `[u, v]`: `u` right, `v` down, the centre of the top-left pixel at `(0, 0)` (OpenCV).
+//! * The camera frame is OpenCV's optical frame: `x` right, `y` down, `z` along the optical axis.
+//! * Distortion is OpenCV's `plumb_bob` model with coefficients `(k1, k2, p1, p2, k3)` acting on
+//!   normalised coordinates `x = X / Z, y = Y / Z`:
+//!   `x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2)`, and symmetrically for
+//!   `y_d` with `p1 (r^2 + 2 y^2) + 2 p2 x y`.
+//! * Recorded ("distorted") pixels are `K * distort(x)`; undistorted pixels are `K * x` with the
+//!   same `K` unless a remap table is built for a different output camera.
+//! * The undistortion (inverse of the distortion) is solved by Newton's method with the
+//!   analytic 2x2 Jacobian, stopping when the re-distorted point is within
+//!   [`UndistortConfig::tolerance_px`] of the input (a convergence check, not a fixed iteration
+//!   count as in OpenCV's `undistortPoints`); non-convergence is an error.
+//! * Extrinsics `camera_from_setup` ([`Pose3`]) put the camera in the Setup frame (`x` down the
+//!   road, `y` left, `z` up). The road is the plane `z = 0` of the Setup frame: put the Setup
+//!   origin on the ground below the mount and the mount height into the extrinsics.
+
+use serde::{Deserialize, Serialize};
+
+use crate::frames::Pose3;
+
+/// Errors of the camera model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    /// A parameter or input that must be finite is not.
+    #[error("{what} is not finite: {value}")]
+    NotFinite {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A focal length or image size that must be positive is not.
+    #[error("{what} must be positive, got {value}")]
+    NotPositive {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// The iterative undistortion did not converge.
+    #[error(
+        "undistortion of pixel ({u_px}, {v_px}) did not converge in {iterations} iterations \
+         (residual {residual_px:e} px)"
+    )]
+    NoConvergence {
+        /// The pixel, u.
+        u_px: f64,
+        /// The pixel, v.
+        v_px: f64,
+        /// Iterations run.
+        iterations: usize,
+        /// Remaining residual, pixels.
+        residual_px: f64,
+    },
+    /// An image buffer of the wrong size.
+    #[error("image buffer has {got} bytes, expected {expected} ({width} x {height} x {channels})")]
+    BufferSize {
+        /// Bytes given.
+        got: usize,
+        /// Bytes expected.
+        expected: usize,
+        /// Width, pixels.
+        width: usize,
+        /// Height, pixels.
+        height: usize,
+        /// Channels.
+        channels: usize,
+    },
+    /// A calibration file that could not be parsed.
+    #[error("cannot parse {format} calibration: {detail}")]
+    Parse {
+        /// `"toml"`, `"json"` or `"camera_info yaml"`.
+        format: &'static str,
+        /// The parser's message.
+        detail: String,
+    },
+    /// A calibration file that could not be written.
+    #[error("cannot write {format} calibration: {detail}")]
+    Serialize {
+        /// The format.
+        format: &'static str,
+        /// The serialiser's message.
+        detail: String,
+    },
+    /// A camera_info feature this model does not support.
+    #[error("unsupported camera_info: {detail}")]
+    Unsupported {
+        /// What.
+        detail: String,
+    },
+}
+
+fn finite(what: &'static str, value: f64) -> Result<(), CameraError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(CameraError::NotFinite { what, value })
+    }
+}
+
+/// Pinhole intrinsics in pixels (zero skew).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    /// Focal length along `u`, pixels.
+    pub fx_px: f64,
+    /// Focal length along `v`, pixels.
+    pub fy_px: f64,
+    /// Principal point `u`, pixels.
+    pub cx_px: f64,
+    /// Principal point `v`, pixels.
+    pub cy_px: f64,
+}
+
+impl Intrinsics {
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// [`CameraError::NotFinite`], [`CameraError::NotPositive`] for focal lengths.
+    pub fn validate(&self) -> Result<(), CameraError> {
+        finite("fx_px", self.fx_px)?;
+        finite("fy_px", self.fy_px)?;
+        finite("cx_px", self.cx_px)?;
+        finite("cy_px", self.cy_px)?;
+        for (what, v) in [("fx_px", self.fx_px), ("fy_px", self.fy_px)] {
+            if !(v > 0.0) {
+                return Err(CameraError::NotPositive { what, value: v });
+            }
+        }
+        Ok(())
+    }
+
+    /// Normalised coordinates of a pixel (no distortion involved).
+    #[must_use]
+    #[inline]
+    pub fn normalise(&self, p_px: [f64; 2]) -> [f64; 2] {
+        [
+            (p_px[0] - self.cx_px) / self.fx_px,
+            (p_px[1] - self.cy_px) / self.fy_px,
+        ]
+    }
+
+    /// Pixel of normalised coordinates.
+    #[must_use]
+    #[inline]
+    pub fn denormalise(&self, x: [f64; 2]) -> [f64; 2] {
+        [
+            self.fx_px * x[0] + self.cx_px,
+            self.fy_px * x[1] + self.cy_px,
+        ]
+    }
+}
+
+/// Brown-Conrady distortion coefficients, OpenCV order and meaning (dimensionless, acting on
+/// normalised coordinates).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Distortion {
+    /// Radial, `r^2`.
+    pub k1: f64,
+    /// Radial, `r^4`.
+    pub k2: f64,
+    /// Tangential 1.
+    pub p1: f64,
+    /// Tangential 2.
+    pub p2: f64,
+    /// Radial, `r^6`.
+    pub k3: f64,
+}
+
+impl Distortion {
+    /// As OpenCV's `distCoeffs` vector `[k1, k2, p1, p2, k3]`.
+    #[must_use]
+    pub const fn to_opencv(&self) -> [f64; 5] {
+        [self.k1, self.k2, self.p1, self.p2, self.k3]
+    }
+
+    /// From OpenCV's `[k1, k2, p1, p2, k3]`.
+    #[must_use]
+    pub const fn from_opencv(d: [f64; 5]) -> Self {
+        Self {
+            k1: d[0],
+            k2: d[1],
+            p1: d[2],
+            p2: d[3],
+            k3: d[4],
+        }
+    }
+
+    /// Whether all coefficients are zero.
+    #[must_use]
+    pub fn is_zero(&self) -> bool {
+        self.to_opencv().iter().all(|c| *c == 0.0)
+    }
+
+    /// Distorts normalised coordinates.
+    #[must_use]
+    #[inline]
+    pub fn distort(&self, p: [f64; 2]) -> [f64; 2] {
+        let [x, y] = p;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        [
+            x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x),
+            y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y,
+        ]
+    }
+
+    /// Distorted point and the Jacobian `d distorted / d undistorted` (row-major).
+    #[must_use]
+    #[inline]
+    pub fn distort_with_jacobian(&self, p: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+        let [x, y] = p;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        let dr = 2.0 * self.k1 + r2 * (4.0 * self.k2 + 6.0 * self.k3 * r2);
+        let d = [
+            x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x),
+            y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y,
+        ];
+        let cross = dr * x * y + 2.0 * self.p1 * x + 2.0 * self.p2 * y;
+        let j = [
+            [
+                radial + dr * x * x + 2.0 * self.p1 * y + 6.0 * self.p2 * x,
+                cross,
+            ],
+            [
+                cross,
+                radial + dr * y * y + 6.0 * self.p1 * y + 2.0 * self.p2 * x,
+            ],
+        ];
+        (d, j)
+    }
+}
+
+/// Settings of the iterative undistortion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UndistortConfig {
+    /// Iteration limit (default 20; Newton needs 3-5 for ordinary lenses).
+    pub max_iterations: usize,
+    /// Convergence: the re-distorted point is this close to the input, pixels (default 1e-9).
+    pub tolerance_px: f64,
+}
+
+impl Default for UndistortConfig {
+    fn default() -> Self {
+        Self {
+            max_iterations: 20,
+            tolerance_px: 1e-9,
+        }
+    }
+}
+
+/// Intrinsics and distortion of one camera, for one image size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraModel {
+    /// Image width, pixels.
+    pub width_px: u32,
+    /// Image height, pixels.
+    pub height_px: u32,
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Lens distortion.
+    pub distortion: Distortion,
+}
+
+impl CameraModel {
+    /// A checked model.
+    ///
+    /// # Errors
+    /// As [`Intrinsics::validate`]; [`CameraError::NotFinite`] for distortion coefficients;
+    /// [`CameraError::NotPositive`] for a zero image size.
+    pub fn new(
+        width_px: u32,
+        height_px: u32,
+        intrinsics: Intrinsics,
+        distortion: Distortion,
+    ) -> Result<Self, CameraError> {
+        let m = Self {
+            width_px,
+            height_px,
+            intrinsics,
+            distortion,
+        };
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// Checks the values (use after deserialising).
+    ///
+    /// # Errors
+    /// As [`CameraModel::new`].
+    pub fn validate(&self) -> Result<(), CameraError> {
+        self.intrinsics.validate()?;
+        for (what, v) in [
+            ("k1", self.distortion.k1),
+            ("k2", self.distortion.k2),
+            ("p1", self.distortion.p1),
+            ("p2", self.distortion.p2),
+            ("k3", self.distortion.k3),
+        ] {
+            finite(what, v)?;
+        }
+        for (what, v) in [("width_px", self.width_px), ("height_px", self.height_px)] {
+            if v == 0 {
+                return Err(CameraError::NotPositive {
+                    what,
+                    value: f64::from(v),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Recorded (distorted) pixel of an ideal pinhole (undistorted) pixel.
+    #[must_use]
+    #[inline]
+    pub fn distort_pixel(&self, p_px: [f64; 2]) -> [f64; 2] {
+        let k = &self.intrinsics;
+        k.denormalise(self.distortion.distort(k.normalise(p_px)))
+    }
+
+    /// Undistorted normalised coordinates of a recorded pixel.
+    ///
+    /// # Errors
+    /// [`CameraError::NotFinite`] for NaN input, [`CameraError::NoConvergence`] when Newton's
+    /// method does not reach the tolerance (far outside the image with strong distortion).
+    pub fn undistort_normalised(
+        &self,
+        p_px: [f64; 2],
+        cfg: &UndistortConfig,
+    ) -> Result<[f64; 2], CameraError> {
+        finite("u_px", p_px[0])?;
+        finite("v_px", p_px[1])?;
+        let k = &self.intrinsics;
+        let target = k.normalise(p_px);
+        if self.distortion.is_zero() {
+            return Ok(target);
+        }
+        // Convergence measured in pixels: scale the normalised residual by the focal lengths.
+        let tol_x = cfg.tolerance_px / k.fx_px;
+        let tol_y = cfg.tolerance_px / k.fy_px;
+        let mut x = target;
+        let mut residual = [f64::INFINITY; 2];
+        for _ in 0..cfg.max_iterations {
+            let (d, j) = self.distortion.distort_with_jacobian(x);
+            residual = [d[0] - target[0], d[1] - target[1]];
+            if residual[0].abs() <= tol_x && residual[1].abs() <= tol_y {
+                return Ok(x);
+            }
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            if !(det.abs() > 1e-12) || !det.is_finite() {
+                break;
+            }
+            let dx = (j[1][1] * residual[0] - j[0][1] * residual[1]) / det;
+            let dy = (-j[1][0] * residual[0] + j[0][0] * residual[1]) / det;
+            x = [x[0] - dx, x[1] - dy];
+        }
+        let (d, _) = self.distortion.distort_with_jacobian(x);
+        let res = [(d[0] - target[0]) * k.fx_px, (d[1] - target[1]) * k.fy_px];
+        if res[0].abs() <= cfg.tolerance_px && res[1].abs() <= cfg.tolerance_px {
+            return Ok(x);
+        }
+        let _ = residual;
+        Err(CameraError::NoConvergence {
+            u_px: p_px[0],
+            v_px: p_px[1],
+            iterations: cfg.max_iterations,
+            residual_px: res[0].hypot(res[1]),
+        })
+    }
+
+    /// Undistorted (ideal pinhole) pixel of a recorded pixel, same intrinsics.
+    ///
+    /// # Errors
+    /// As [`CameraModel::undistort_normalised`].
+    pub fn undistort_pixel(
+        &self,
+        p_px: [f64; 2],
+        cfg: &UndistortConfig,
+    ) -> Result<[f64; 2], CameraError> {
+        Ok(self
+            .intrinsics
+            .denormalise(self.undistort_normalised(p_px, cfg)?))
+    }
+
+    /// Undistorts many pixels into `out` (cleared first). Points that do not converge become NaN
+    /// and are counted in the return value.
+    pub fn undistort_pixels(
+        &self,
+        pts: &[[f64; 2]],
+        cfg: &UndistortConfig,
+        out: &mut Vec<[f64; 2]>,
+    ) -> usize {
+        out.clear();
+        out.reserve(pts.len());
+        let mut failed = 0;
+        out.extend(pts.iter().map(|p| {
+            self.undistort_pixel(*p, cfg).unwrap_or_else(|_| {
+                failed += 1;
+                [f64::NAN; 2]
+            })
+        }));
+        failed
+    }
+
+    /// Projects a point of the camera frame to a recorded pixel; `None` when it is not in front
+    /// of the camera (`z <= 1e-9` m).
+    #[must_use]
+    pub fn project_camera(&self, p_cam: [f64; 3]) -> Option<[f64; 2]> {
+        if !(p_cam[2] > 1e-9) {
+            return None;
+        }
+        let x = [p_cam[0] / p_cam[2], p_cam[1] / p_cam[2]];
+        let out = self.intrinsics.denormalise(self.distortion.distort(x));
+        (out[0].is_finite() && out[1].is_finite()).then_some(out)
+    }
+
+    /// A remap table that undistorts whole images of this camera (see [`RemapTable`]).
+    #[must_use]
+    pub fn undistort_remap(&self) -> RemapTable {
+        RemapTable::undistort(self, self.intrinsics, self.width_px, self.height_px)
+    }
+}
+
+/// A camera with its pose: `camera_from_setup`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PinholeCamera {
+    /// Intrinsics and distortion.
+    pub model: CameraModel,
+    /// Extrinsics: Setup frame to the camera's optical frame.
+    pub camera_from_setup: Pose3,
+}
+
+impl PinholeCamera {
+    /// The rotation from a forward-left-up body frame to the optical frame (`x` right, `y` down,
+    /// `z` forward).
+    #[must_use]
+    pub fn optical_from_body() -> Pose3 {
+        // Rows: optical x = -body y, optical y = -body z, optical z = body x.
+        Pose3::from_rotation_translation(
+            [[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]],
+            [0.0; 3],
+        )
+        .unwrap_or_default()
+    }
+
+    /// A camera mounted at `(x_m, y_m, z_m)` in the Setup frame, looking along its body `x`
+    /// after yaw, pitch (positive looks down) and roll (`Rz(yaw) Ry(pitch) Rx(roll)` as in
+    /// [`Pose3`]).
+    #[must_use]
+    pub fn from_mount(model: CameraModel, setup_from_body: &Pose3) -> Self {
+        let camera_from_setup = Self::optical_from_body() * setup_from_body.inverse();
+        Self {
+            model,
+            camera_from_setup,
+        }
+    }
+
+    /// Projects a Setup-frame point `[x, y, z]` (metres) to a recorded (distorted) pixel `[u, v]`;
+    /// `None` behind the camera.
+    #[must_use]
+    pub fn project_point_setup(&self, p_setup: [f64; 3]) -> Option<[f64; 2]> {
+        self.model
+            .project_camera(self.camera_from_setup.transform_point(p_setup))
+    }
+
+    /// Back-projects a recorded pixel onto the road plane `z = 0` of the Setup frame. `None`
+    /// when the ray does not hit the plane in front of the camera (at or above the horizon).
+    ///
+    /// # Errors
+    /// As [`CameraModel::undistort_normalised`].
+    pub fn backproject_to_ground(
+        &self,
+        p_px: [f64; 2],
+        cfg: &UndistortConfig,
+    ) -> Result<Option<[f64; 2]>, CameraError> {
+        let x = self.model.undistort_normalised(p_px, cfg)?;
+        let setup_from_camera = self.camera_from_setup.inverse();
+        let o = setup_from_camera.translation();
+        let d = setup_from_camera.transform_vector([x[0], x[1], 1.0]);
+        if !(d[2] < -1e-12) || !(o[2] > 0.0) {
+            return Ok(None);
+        }
+        let t = -o[2] / d[2];
+        Ok(Some([o[0] + t * d[0], o[1] + t * d[1]]))
+    }
+}
+
+/// Fixed-point bits of the remap weights: the four weights of a pixel sum to `1 << 14`.
+const REMAP_BITS: u32 = 14;
+
+/// A precomputed bilinear remap from a source image to an output image of fixed size, e.g. to
+/// undistort the detector's input. Works on plain interleaved `u8` buffers (gray, RGB, ...)
+/// without an image crate. Output pixels whose source lies outside the image are set to 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemapTable {
+    src_width: usize,
+    src_height: usize,
+    out_width: usize,
+    out_height: usize,
+    /// Source pixel index (`y * w + x`) of the top-left neighbour, `u32::MAX` outside.
+    index: Vec<u32>,
+    /// Weights of the four neighbours (top-left, top-right, bottom-left, bottom-right).
+    weights: Vec<[u16; 4]>,
+}
+
+impl RemapTable {
+    /// A table from a map `out pixel -> source pixel` (`None` = outside).
+    #[must_use]
+    pub fn from_fn(
+        src_width: usize,
+        src_height: usize,
+        out_width: usize,
+        out_height: usize,
+        map: impl Fn([f64; 2]) -> Option<[f64; 2]>,
+    ) -> Self {
+        let n = out_width * out_height;
+        let mut index = Vec::with_capacity(n);
+        let mut weights = Vec::with_capacity(n);
+        let one = f64::from(1u32 << REMAP_BITS);
+        #[allow(clippy::cast_precision_loss)]
+        let (wmax, hmax) = (
+            src_width.saturating_sub(1) as f64,
+            src_height.saturating_sub(1) as f64,
+        );
+        for v in 0..out_height {
+            for u in 0..out_width {
+                #[allow(clippy::cast_precision_loss)]
+                let src = map([u as f64, v as f64]);
+                let inside = src.filter(|s| {
+                    src_width >= 2
+                        && src_height >= 2
+                        && s[0] >= 0.0
+                        && s[1] >= 0.0
+                        && s[0] <= wmax
+                        && s[1] <= hmax
+                });
+                let Some([sx, sy]) = inside else {
+                    index.push(u32::MAX);
+                    weights.push([0; 4]);
+                    continue;
+                };
+                // Clamp the cell so the bottom/right neighbour exists; the fraction may be 1.
+                let x0 = sx.floor().min(wmax - 1.0);
+                let y0 = sy.floor().min(hmax - 1.0);
+                let (fx, fy) = (sx - x0, sy - y0);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let q = |w: f64| (w * one).round() as u32;
+                let w11 = q(fx * fy);
+                let w01 = q(fx * (1.0 - fy));
+                let w10 = q((1.0 - fx) * fy);
+                let w00 = (1u32 << REMAP_BITS).saturating_sub(w11 + w01 + w10);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let idx = (y0 as usize) * src_width + x0 as usize;
+                index.push(u32::try_from(idx).unwrap_or(u32::MAX));
+                #[allow(clippy::cast_possible_truncation)]
+                weights.push([w00 as u16, w01 as u16, w10 as u16, w11 as u16]);
+            }
+        }
+        Self {
+            src_width,
+            src_height,
+            out_width,
+            out_height,
+            index,
+            weights,
+        }
+    }
+
+    /// The table that undistorts images of `model` into an ideal pinhole image with intrinsics
+    /// `out` and size `out_width x out_height` (pass the model's own intrinsics and size to
+    /// keep the geometry).
+    #[must_use]
+    pub fn undistort(
+        model: &CameraModel,
+        out: Intrinsics,
+        out_width: u32,
+        out_height: u32,
+    ) -> Self {
+        Self::from_fn(
+            model.width_px as usize,
+            model.height_px as usize,
+            out_width as usize,
+            out_height as usize,
+            |p| {
+                let x = out.normalise(p);
+                let s = model.intrinsics.denormalise(model.distortion.distort(x));
+                (s[0].is_finite() && s[1].is_finite()).then_some(s)
+            },
+        )
+    }
+
+    /// Output size `(width, height)`, pixels.
+    #[must_use]
+    pub const fn out_size(&self) -> (usize, usize) {
+        (self.out_width, self.out_height)
+    }
+
+    /// Source size `(width, height)`, pixels.
+    #[must_use]
+    pub const fn src_size(&self) -> (usize, usize) {
+        (self.src_width, self.src_height)
+    }
+
+    /// Remaps an interleaved image with `channels` bytes per pixel from `src` into `dst`.
+    ///
+    /// # Errors
+    /// [`CameraError::BufferSize`] when a buffer does not match the table's sizes.
+    pub fn remap(&self, src: &[u8], channels: usize, dst: &mut [u8]) -> Result<(), CameraError> {
+        let expect_src = self.src_width * self.src_height * channels;
+        if src.len() != expect_src {
+            return Err(CameraError::BufferSize {
+                got: src.len(),
+                expected: expect_src,
+                width: self.src_width,
+                height: self.src_height,
+                channels,
+            });
+        }
+        let expect_dst = self.out_width * self.out_height * channels;
+        if dst.len() != expect_dst || channels == 0 {
+            return Err(CameraError::BufferSize {
+                got: dst.len(),
+                expected: expect_dst,
+                width: self.out_width,
+                height: self.out_height,
+                channels,
+            });
+        }
+        let stride = self.src_width * channels;
+        let round = 1u32 << (REMAP_BITS - 1);
+        for ((out, &idx), w) in dst
+            .chunks_exact_mut(channels)
+            .zip(&self.index)
+            .zip(&self.weights)
+        {
+            if idx == u32::MAX {
+                out.fill(0);
+                continue;
+            }
+            let base = idx as usize * channels;
+            let (w00, w01, w10, w11) = (
+                u32::from(w[0]),
+                u32::from(w[1]),
+                u32::from(w[2]),
+                u32::from(w[3]),
+            );
+            let row0 = &src[base..base + 2 * channels];
+            let row1 = &src[base + stride..base + stride + 2 * channels];
+            for c in 0..channels {
+                let v = u32::from(row0[c]) * w00
+                    + u32::from(row0[c + channels]) * w01
+                    + u32::from(row1[c]) * w10
+                    + u32::from(row1[c + channels]) * w11;
+                #[allow(clippy::cast_possible_truncation)]
+                {
+                    out[c] = ((v + round) >> REMAP_BITS).min(255) as u8;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A camera calibration as stored in TOML or JSON files.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraCalibration {
+    /// Intrinsics, distortion, image size.
+    pub model: CameraModel,
+    /// Extrinsics, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_from_setup: Option<Pose3>,
+    /// RMS reprojection error of the calibration that produced it, pixels, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_reprojection_px: Option<f64>,
+}
+
+impl CameraCalibration {
+    /// Parses TOML.
+    ///
+    /// # Errors
+    /// [`CameraError::Parse`], or a validation error of the values.
+    pub fn from_toml(text: &str) -> Result<Self, CameraError> {
+        let c: Self = toml::from_str(text).map_err(|e| CameraError::Parse {
+            format: "toml",
+            detail: e.to_string(),
+        })?;
+        c.model.validate()?;
+        Ok(c)
+    }
+
+    /// Writes TOML.
+    ///
+    /// # Errors
+    /// [`CameraError::Serialize`].
+    pub fn to_toml(&self) -> Result<String, CameraError> {
+        toml::to_string_pretty(self).map_err(|e| CameraError::Serialize {
+            format: "toml",
+            detail: e.to_string(),
+        })
+    }
+
+    /// Parses JSON.
+    ///
+    /// # Errors
+    /// [`CameraError::Parse`], or a validation error of the values.
+    pub fn from_json(text: &str) -> Result<Self, CameraError> {
+        let c: Self = serde_json::from_str(text).map_err(|e| CameraError::Parse {
+            format: "json",
+            detail: e.to_string(),
+        })?;
+        c.model.validate()?;
+        Ok(c)
+    }
+
+    /// Writes JSON (pretty).
+    ///
+    /// # Errors
+    /// [`CameraError::Serialize`].
+    pub fn to_json(&self) -> Result<String, CameraError> {
+        serde_json::to_string_pretty(self).map_err(|e| CameraError::Serialize {
+            format: "json",
+            detail: e.to_string(),
+        })
+    }
+
+    /// Imports the ROS `camera_info` YAML layout (as written by `camera_calibration` and read by
+    /// `camera_calibration_parsers`): `image_width`, `image_height`, `camera_matrix.data` (3x3
+    /// row-major), `distortion_model` (`plumb_bob`, or `rational_polynomial` with
+    /// `k4 = k5 = k6 = 0`), `distortion_coefficients.data` (`k1 k2 p1 p2 k3`).
+    ///
+    /// # Errors
+    /// [`CameraError::Parse`] for malformed YAML or matrices of the wrong size,
+    /// [`CameraError::Unsupported`] for skew or other distortion models.
+    pub fn from_camera_info_yaml(text: &str) -> Result<Self, CameraError> {
+        let info: CameraInfoYaml = serde_yaml::from_str(text).map_err(|e| CameraError::Parse {
+            format: "camera_info yaml",
+            detail: e.to_string(),
+        })?;
+        let k = &info.camera_matrix.data;
+        if k.len() != 9 {
+            return Err(CameraError::Parse {
+                format: "camera_info yaml",
+                detail: format!("camera_matrix has {} entries, expected 9", k.len()),
+            });
+        }
+        if k[1] != 0.0 {
+            return Err(CameraError::Unsupported {
+                detail: format!("skew {} in camera_matrix", k[1]),
+            });
+        }
+        let d = &info.distortion_coefficients.data;
+        let model = info.distortion_model.as_deref().unwrap_or("plumb_bob");
+        let coeffs = match model {
+            "plumb_bob" | "rational_polynomial" => {
+                if d.len() > 5 && d[5..].iter().any(|c| *c != 0.0) {
+                    return Err(CameraError::Unsupported {
+                        detail: format!(
+                            "{model} coefficients beyond k3 are non-zero: {:?}",
+                            &d[5..]
+                        ),
+                    });
+                }
+                let mut c = [0.0; 5];
+                for (dst, src) in c.iter_mut().zip(d) {
+                    *dst = *src;
+                }
+                c
+            }
+            other => {
+                return Err(CameraError::Unsupported {
+                    detail: format!("distortion_model {other}"),
+                });
+            }
+        };
+        let m = CameraModel::new(
+            info.image_width,
+            info.image_height,
+            Intrinsics {
+                fx_px: k[0],
+                fy_px: k[4],
+                cx_px: k[2],
+                cy_px: k[5],
+            },
+            Distortion::from_opencv(coeffs),
+        )?;
+        Ok(Self {
+            model: m,
+            camera_from_setup: None,
+            rms_reprojection_px: None,
+        })
+    }
+
+    /// Writes the ROS `camera_info` YAML layout (identity rectification, projection `[K | 0]`).
+    ///
+    /// # Errors
+    /// [`CameraError::Serialize`].
+    pub fn to_camera_info_yaml(&self, camera_name: &str) -> Result<String, CameraError> {
+        let k = &self.model.intrinsics;
+        let info = CameraInfoYaml {
+            image_width: self.model.width_px,
+            image_height: self.model.height_px,
+            camera_name: Some(camera_name.to_owned()),
+            camera_matrix: YamlMatrix {
+                rows: 3,
+                cols: 3,
+                data: vec![k.fx_px, 0.0, k.cx_px, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 1.0],
+            },
+            distortion_model: Some("plumb_bob".to_owned()),
+            distortion_coefficients: YamlMatrix {
+                rows: 1,
+                cols: 5,
+                data: self.model.distortion.to_opencv().to_vec(),
+            },
+            rectification_matrix: Some(YamlMatrix {
+                rows: 3,
+                cols: 3,
+                data: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            }),
+            projection_matrix: Some(YamlMatrix {
+                rows: 3,
+                cols: 4,
+                data: vec![
+                    k.fx_px, 0.0, k.cx_px, 0.0, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 0.0, 1.0, 0.0,
+                ],
+            }),
+        };
+        serde_yaml::to_string(&info).map_err(|e| CameraError::Serialize {
+            format: "camera_info yaml",
+            detail: e.to_string(),
+        })
+    }
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct YamlMatrix {
+    rows: u32,
+    cols: u32,
+    data: Vec<f64>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct CameraInfoYaml {
+    image_width: u32,
+    image_height: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    camera_name: Option<String>,
+    camera_matrix: YamlMatrix,
+    #[serde(default)]
+    distortion_model: Option<String>,
+    distortion_coefficients: YamlMatrix,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rectification_matrix: Option<YamlMatrix>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    projection_matrix: Option<YamlMatrix>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1920x1080 roadside camera with noticeable barrel distortion.
+    pub(crate) fn model() -> CameraModel {
+        CameraModel::new(
+            1920,
+            1080,
+            Intrinsics {
+                fx_px: 1400.0,
+                fy_px: 1395.0,
+                cx_px: 965.0,
+                cy_px: 538.0,
+            },
+            Distortion {
+                k1: -0.32,
+                k2: 0.12,
+                p1: 0.0009,
+                p2: -0.0006,
+                k3: -0.02,
+            },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn undistortion_round_trip_below_a_micro_pixel() {
+        let m = model();
+        let cfg = UndistortConfig::default();
+        let mut worst = 0.0f64;
+        for v in (0..=1080).step_by(20) {
+            for u in (0..=1920).step_by(20) {
+                let p = [f64::from(u), f64::from(v)];
+                let und = m.undistort_pixel(p, &cfg).unwrap();
+                let back = m.distort_pixel(und);
+                worst = worst.max((back[0] - p[0]).hypot(back[1] - p[1]));
+            }
+        }
+        assert!(worst < 1e-6, "worst round trip {worst} px");
+        // The distortion is not negligible: the corner moves by tens of pixels.
+        let c = m.undistort_pixel([0.0, 0.0], &cfg).unwrap();
+        assert!(c[0].hypot(c[1]) > 50.0, "{c:?}");
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let d = model().distortion;
+        for p in [[0.3, -0.2], [-0.6, 0.35], [0.01, 0.02]] {
+            let (_, j) = d.distort_with_jacobian(p);
+            let eps = 1e-7;
+            for k in 0..2 {
+                let (mut a, mut b) = (p, p);
+                a[k] += eps;
+                b[k] -= eps;
+                let (da, db) = (d.distort(a), d.distort(b));
+                for r in 0..2 {
+                    let fd = (da[r] - db[r]) / (2.0 * eps);
+                    assert!(
+                        (fd - j[r][k]).abs() < 1e-6,
+                        "J[{r}][{k}] {fd} vs {}",
+                        j[r][k]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn errors_are_typed() {
+        let m = model();
+        assert!(matches!(
+            m.undistort_pixel([f64::NAN, 0.0], &UndistortConfig::default()),
+            Err(CameraError::NotFinite { .. })
+        ));
+        let mut bad = m;
+        bad.intrinsics.fx_px = 0.0;
+        assert!(matches!(
+            bad.validate(),
+            Err(CameraError::NotPositive { what: "fx_px", .. })
+        ));
+        // Far outside the image, the barrel model folds over: no convergence, an error.
+        let r = m.undistort_pixel([-40_000.0, -30_000.0], &UndistortConfig::default());
+        assert!(matches!(r, Err(CameraError::NoConvergence { .. })), "{r:?}");
+        let table = m.undistort_remap();
+        let mut dst = vec![0u8; 10];
+        assert!(matches!(
+            table.remap(&[0u8; 5], 1, &mut dst),
+            Err(CameraError::BufferSize { .. })
+        ));
+    }
+
+    #[test]
+    fn projection_and_ground_back_projection() {
+        // 8 m up, looking down the road pitched 12 degrees down.
+        let setup_from_body = Pose3::from_xyz_rpy(0.0, 0.0, 8.0, 0.0, 12f64.to_radians(), 0.0);
+        let cam = PinholeCamera::from_mount(model(), &setup_from_body);
+        let p = [40.0, -2.5, 0.0];
+        let px = cam.project_point_setup(p).unwrap();
+        assert!(
+            px[0] > 965.0,
+            "a point on the right of the road is right of centre: {px:?}"
+        );
+        let back = cam
+            .backproject_to_ground(px, &UndistortConfig::default())
+            .unwrap()
+            .unwrap();
+        assert!(
+            (back[0] - 40.0).abs() < 1e-6 && (back[1] + 2.5).abs() < 1e-6,
+            "{back:?}"
+        );
+        assert!(
+            cam.project_point_setup([-10.0, 0.0, 0.0]).is_none(),
+            "behind"
+        );
+        // The optical axis hits the ground at 8 / tan(12 deg) and projects to the principal point
+        // (distortion is zero there).
+        let d = 8.0 / 12f64.to_radians().tan();
+        let c = cam.project_point_setup([d, 0.0, 0.0]).unwrap();
+        assert!(
+            (c[0] - 965.0).abs() < 1e-6 && (c[1] - 538.0).abs() < 1e-6,
+            "{c:?}"
+        );
+        // A pixel above the horizon does not hit the ground.
+        assert!(
+            cam.backproject_to_ground([960.0, 0.0], &UndistortConfig::default())
+                .unwrap()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn remap_matches_direct_bilinear_sampling() {
+        // A smooth synthetic RGB image (gradients), so bilinear interpolation is exact up to
+        // rounding.
+        let m = CameraModel::new(
+            320,
+            240,
+            Intrinsics {
+                fx_px: 250.0,
+                fy_px: 250.0,
+                cx_px: 160.0,
+                cy_px: 120.0,
+            },
+            model().distortion,
+        )
+        .unwrap();
+        let (w, h) = (320usize, 240usize);
+        let mut src = vec![0u8; w * h * 3];
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) * 3;
+                #[allow(clippy::cast_possible_truncation)]
+                {
+                    src[i] = (x * 255 / (w - 1)) as u8;
+                    src[i + 1] = (y * 255 / (h - 1)) as u8;
+                    src[i + 2] = 77;
+                }
+            }
+        }
+        let t = m.undistort_remap();
+        let mut dst = vec![0u8; w * h * 3];
+        t.remap(&src, 3, &mut dst).unwrap();
+        let mut checked = 0;
+        for v in (0..h).step_by(7) {
+            for u in (0..w).step_by(7) {
+                #[allow(clippy::cast_precision_loss)]
+                let s = m.distort_pixel([u as f64, v as f64]);
+                let i = (v * w + u) * 3;
+                if s[0] < 0.0 || s[1] < 0.0 || s[0] > 319.0 || s[1] > 239.0 {
+                    assert_eq!(&dst[i..i + 3], &[0, 0, 0]);
+                    continue;
+                }
+                // Bilinear sampling of the actual bytes, in f64.
+                let sample = |c: usize| {
+                    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                    let (x0, y0) = (
+                        (s[0].floor() as usize).min(w - 2),
+                        (s[1].floor() as usize).min(h - 2),
+                    );
+                    #[allow(clippy::cast_precision_loss)]
+                    let (fx, fy) = (s[0] - x0 as f64, s[1] - y0 as f64);
+                    let at = |x: usize, y: usize| f64::from(src[(y * w + x) * 3 + c]);
+                    (1.0 - fy) * ((1.0 - fx) * at(x0, y0) + fx * at(x0 + 1, y0))
+                        + fy * ((1.0 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1))
+                };
+                for c in 0..2 {
+                    let e = sample(c);
+                    assert!(
+                        (f64::from(dst[i + c]) - e).abs() <= 0.51,
+                        "{u},{v},{c}: {} vs {e}",
+                        dst[i + c]
+                    );
+                }
+                assert_eq!(dst[i + 2], 77);
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000);
+    }
+
+    #[test]
+    fn calibration_files_round_trip() {
+        let c = CameraCalibration {
+            model: model(),
+            camera_from_setup: Some(Pose3::from_xyz_rpy(1.0, 2.0, 3.0, 0.1, 0.2, 0.3)),
+            rms_reprojection_px: Some(0.21),
+        };
+        let t = c.to_toml().unwrap();
+        let back = CameraCalibration::from_toml(&t).unwrap();
+        assert_eq!(back.model, c.model);
+        let j = c.to_json().unwrap();
+        let back = CameraCalibration::from_json(&j).unwrap();
+        assert_eq!(back.model, c.model);
+        assert!(back.camera_from_setup.is_some());
+        let y = c.to_camera_info_yaml("cam0").unwrap();
+        let back = CameraCalibration::from_camera_info_yaml(&y).unwrap();
+        assert_eq!(back.model, c.model);
+        assert!(matches!(
+            CameraCalibration::from_toml("model = 3"),
+            Err(CameraError::Parse { format: "toml", .. })
+        ));
+    }
+
+    #[test]
+    fn imports_ros_camera_info_layout() {
+        // The layout written by ROS camera_calibration (ost.yaml).
+        let yaml = "image_width: 640
+image_height: 480
+camera_name: narrow_stereo
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [612.5, 0, 318.2, 0, 611.9, 241.7, 0, 0, 1]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.41, 0.19, 0.0012, -0.0007, 0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [520.1, 0, 317.0, 0, 0, 560.2, 240.9, 0, 0, 0, 1, 0]
+";
+        let c = CameraCalibration::from_camera_info_yaml(yaml).unwrap();
+        assert_eq!(c.model.width_px, 640);
+        assert!((c.model.intrinsics.fy_px - 611.9).abs() < 1e-12);
+        assert!((c.model.intrinsics.cy_px - 241.7).abs() < 1e-12);
+        assert!((c.model.distortion.p1 - 0.0012).abs() < 1e-12);
+        let other = yaml.replace("plumb_bob", "equidistant");
+        assert!(matches!(
+            CameraCalibration::from_camera_info_yaml(&other),
+            Err(CameraError::Unsupported { .. })
+        ));
+    }
+}
