@@ -16,6 +16,11 @@ impl<'a> Reader<'a> {
         Self { buf, pos, what }
     }
 
+    /// The current offset.
+    pub(crate) fn offset(&self) -> usize {
+        self.pos
+    }
+
     /// Takes the next `n` bytes.
     pub(crate) fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
         let end = self.pos.checked_add(n).filter(|&e| e <= self.buf.len());

@@ -41,8 +41,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod ars408;
 pub mod ars548;
 mod bytes;
 mod error;
+pub mod mount;
 
 pub use error::{DecodeError, EncodeError};
+pub use mount::{MeasurementConfig, MountError, RadarMount, radar_measurement};
