@@ -294,3 +294,28 @@ fn resample(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trimmed_mean_drops_the_extremes_and_weights_the_rest() {
+        let mut v: Vec<(f64, f64)> = (0..10).map(|i| (1.8, 1.0 + f64::from(i))).collect();
+        v.push((10.0, 100.0));
+        v.push((-5.0, 100.0));
+        // 12 values, trim 0.1 -> one dropped at each end: the two outliers
+        assert!((trimmed_weighted_mean(&mut v, 0.1).unwrap() - 1.8).abs() < 1e-12);
+        let mut w = vec![(1.0, 3.0), (2.0, 1.0)];
+        assert!((trimmed_weighted_mean(&mut w, 0.1).unwrap() - 1.25).abs() < 1e-12);
+        assert!(trimmed_weighted_mean(&mut [], 0.1).is_none());
+    }
+
+    #[test]
+    fn range_weight_halves_at_the_half_range() {
+        let w = RangeWeight::new(50.0);
+        assert!((w.weight(0.0) - 1.0).abs() < 1e-12);
+        assert!((w.weight(50.0) - 0.5).abs() < 1e-12);
+        assert!(w.weight(200.0) < w.weight(100.0));
+    }
+}

@@ -200,7 +200,20 @@ impl Gaussian {
     /// # Errors
     /// As [`Gaussian::update`].
     pub fn update_full(&self, z: &StateVec, r: &StateMat) -> Result<(Self, f64), TrackError> {
-        self.update(&StateMat::identity(), z, r)
+        // the general update with H = I, written without the identity products
+        let s = symmetrise(&(self.p + r));
+        let chol = s.cholesky().ok_or_else(|| TrackError::Numerical {
+            operation: "Kalman update",
+            detail: format!("innovation covariance not positive definite: {s:?}"),
+        })?;
+        let y = z - self.x;
+        // K = P S^-1  <=>  S K^T = P  (P symmetric)
+        let k = chol.solve(&self.p).transpose();
+        let x = self.x + k * y;
+        let i_k = StateMat::identity() - k;
+        let p = symmetrise(&(i_k * self.p * i_k.transpose() + k * r * k.transpose()));
+        let nis = y.dot(&chol.solve(&y));
+        Ok((Self { x, p }, nis))
     }
 }
 
@@ -230,6 +243,23 @@ mod tests {
         let (b1, _) = g.predict(&m, 0.1);
         let (b2, _) = b1.predict(&m, 0.2);
         assert!((b2.p - a.p).abs().max() < 1e-12, "{:?} vs {:?}", b2.p, a.p);
+    }
+
+    #[test]
+    fn full_update_matches_the_general_form() {
+        let g = Gaussian {
+            x: StateVec::new(1.0, 2.0, 3.0, 4.0),
+            p: StateMat::new(
+                2.0, 0.1, 0.3, 0.0, 0.1, 1.0, 0.0, 0.2, 0.3, 0.0, 4.0, 0.1, 0.0, 0.2, 0.1, 3.0,
+            ),
+        };
+        let r = StateMat::from_diagonal(&StateVec::new(0.5, 0.6, 0.1, 0.2));
+        let z = StateVec::new(1.5, 1.0, 2.0, 5.0);
+        let (a, na) = g.update_full(&z, &r).unwrap();
+        let (b, nb) = g.update(&StateMat::identity(), &z, &r).unwrap();
+        assert!((a.x - b.x).abs().max() < 1e-12);
+        assert!((a.p - b.p).abs().max() < 1e-12);
+        assert!((na - nb).abs() < 1e-12);
     }
 
     #[test]

@@ -30,12 +30,11 @@ pub struct SmoothedSample {
 }
 
 fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, TrackError> {
-    let chol = symmetrise(p_pred)
-        .cholesky()
-        .ok_or_else(|| TrackError::Numerical {
-            operation: "RTS gain",
-            detail: format!("predicted covariance not positive definite: {p_pred:?}"),
-        })?;
+    // stored predictions are exactly symmetric (symmetrised when made)
+    let chol = p_pred.cholesky().ok_or_else(|| TrackError::Numerical {
+        operation: "RTS gain",
+        detail: format!("predicted covariance not positive definite: {p_pred:?}"),
+    })?;
     // J = P F^T Pp^-1  <=>  Pp J^T = F P   (P, Pp symmetric)
     Ok(chol.solve(&(f * p_k)).transpose())
 }
@@ -73,14 +72,15 @@ pub fn smooth_steps(
         }
     }
     let n = steps.len();
-    let mut out = Vec::with_capacity(n);
-    out.push(SmoothedSample {
+    let end = SmoothedSample {
         t: last.t,
         smoothed: last.filtered,
         filtered: last.filtered,
         kind: last.kind,
         sensors: last.sensors,
-    });
+    };
+    // filled back to front
+    let mut out = vec![end; n];
     let mut next = last.filtered;
     for k in (0..n - 1).rev() {
         let s = &steps[k];
@@ -89,15 +89,14 @@ pub fn smooth_steps(
         let x = s.filtered.x + j * (next.x - nx.predicted.x);
         let p = symmetrise(&(s.filtered.p + j * (next.p - nx.predicted.p) * j.transpose()));
         next = Gaussian { x, p };
-        out.push(SmoothedSample {
+        out[k] = SmoothedSample {
             t: s.t,
             smoothed: next,
             filtered: s.filtered,
             kind: s.kind,
             sensors: s.sensors,
-        });
+        };
     }
-    out.reverse();
     Ok(out)
 }
 
@@ -119,4 +118,100 @@ pub fn interpolate(
     let x = at.x + j * (b.smoothed.x - bt.x);
     let p = symmetrise(&(at.p + j * (b.smoothed.p - bt.p) * j.transpose()));
     Ok(Gaussian { x, p })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kalman::StateVec;
+    use nalgebra::{Matrix2, Vector2};
+    use trajx_core::{SensorId, TrackId};
+
+    fn step(
+        t_secs: f64,
+        est: &mut Gaussian,
+        model: &CvModel,
+        dt: f64,
+        z: Option<[f64; 2]>,
+    ) -> FilterStep {
+        let (pred, f) = est.predict(model, dt);
+        let post = match z {
+            Some(z) => {
+                pred.update_position(&Vector2::from(z), &Matrix2::new(0.5, 0.1, 0.1, 0.2))
+                    .unwrap()
+                    .0
+            }
+            None => pred,
+        };
+        *est = post;
+        FilterStep {
+            t: Timestamp::from_secs_f64(t_secs),
+            sensor: SensorId(0),
+            transition: f,
+            predicted: pred,
+            filtered: post,
+            kind: if z.is_some() {
+                SampleKind::Measured
+            } else {
+                SampleKind::Predicted
+            },
+            sensors: Sensors::NONE,
+            observation: None,
+        }
+    }
+
+    #[test]
+    fn interpolation_equals_a_prediction_only_step() {
+        let model = CvModel::default();
+        let start = Gaussian {
+            x: StateVec::new(0.0, 0.0, 10.0, 1.0),
+            p: StateMat::from_diagonal(&StateVec::new(1.0, 1.0, 4.0, 4.0)),
+        };
+        let zs = [[1.1, 0.0], [2.0, 0.3], [3.2, 0.2], [3.9, 0.5]];
+        // without and with a prediction-only step at 0.25 s, between 0.2 s and 0.3 s
+        let build = |with_mid: bool| {
+            let mut est = start;
+            let mut steps = vec![FilterStep {
+                t: Timestamp::from_secs_f64(0.0),
+                sensor: SensorId(0),
+                transition: StateMat::identity(),
+                predicted: start,
+                filtered: start,
+                kind: SampleKind::Measured,
+                sensors: Sensors::NONE,
+                observation: None,
+            }];
+            let mut t = 0.0;
+            for (k, z) in zs.iter().enumerate() {
+                let tk = 0.1 * (k + 1) as f64;
+                if with_mid && k == 2 {
+                    steps.push(step(0.25, &mut est, &model, 0.25 - t, None));
+                    t = 0.25;
+                }
+                steps.push(step(tk, &mut est, &model, tk - t, Some(*z)));
+                t = tk;
+            }
+            FinishedTrack {
+                track_id: TrackId(1),
+                model,
+                steps,
+                max_score: 1.0,
+                hits: 5,
+            }
+        };
+        let plain = smooth(&build(false)).unwrap();
+        let with_mid = smooth(&build(true)).unwrap();
+        let g = interpolate(&model, &plain[2], &plain[3], Timestamp::from_secs_f64(0.25)).unwrap();
+        let m = &with_mid[3];
+        assert!(
+            (g.x - m.smoothed.x).abs().max() < 1e-9,
+            "{} vs {}",
+            g.x,
+            m.smoothed.x
+        );
+        assert!((g.p - m.smoothed.p).abs().max() < 1e-9);
+        // and the other samples are unaffected by the extra step
+        assert!((plain[4].smoothed.x - with_mid[5].smoothed.x).abs().max() < 1e-9);
+        assert!((plain[1].smoothed.x - with_mid[1].smoothed.x).abs().max() < 1e-9);
+    }
 }
