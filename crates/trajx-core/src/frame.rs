@@ -113,3 +113,34 @@ pub struct TrackState {
     /// Width estimate so far, metres.
     pub width_m: Option<f64>,
 }
+
+/// A raw sensor record as received, logged and replayed: one camera frame's detections or one
+/// radar cycle's object list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum RawRecord {
+    /// A camera detection frame.
+    Camera(DetectionFrame),
+    /// A radar object list.
+    Radar(RadarFrame),
+}
+
+impl RawRecord {
+    /// The measurement time.
+    #[must_use]
+    pub fn t(&self) -> Timestamp {
+        match self {
+            Self::Camera(f) => f.t,
+            Self::Radar(f) => f.t,
+        }
+    }
+
+    /// The sensor it came from.
+    #[must_use]
+    pub fn sensor(&self) -> SensorId {
+        match self {
+            Self::Camera(f) => f.sensor,
+            Self::Radar(f) => f.sensor,
+        }
+    }
+}

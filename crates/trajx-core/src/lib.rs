@@ -37,7 +37,7 @@ mod trajectory;
 
 pub use bbox::BBox;
 pub use class::ObjectClass;
-pub use frame::{DetectionFrame, RadarFrame, SensorFrame, TrackState};
+pub use frame::{DetectionFrame, RadarFrame, RawRecord, SensorFrame, TrackState};
 pub use ids::{SensorId, SensorKind, TrackId};
 pub use measurement::{
     CameraDetection, CameraMeasurement, Measurement, RadarMeasurement, RadarObject, ReferencePoint,
