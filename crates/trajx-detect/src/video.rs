@@ -17,7 +17,8 @@ use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
-use openh264::decoder::{DecodedYUV, Decoder};
+use openh264::OpenH264API;
+use openh264::decoder::{DecodedYUV, Decoder, DecoderConfig, Flush};
 use openh264::formats::YUVSource;
 use trajx_core::Timestamp;
 
@@ -122,7 +123,13 @@ impl VideoFileSource {
             parameter_sets.extend_from_slice(ps);
         }
         let sample_count = track.sample_count();
-        let decoder = Decoder::new().map_err(|e| container(format!("OpenH264: {e}")))?;
+        // No flush after each packet: with B-frames OpenH264 must hold pictures back until their
+        // display turn; the rest is flushed at the end.
+        let decoder = Decoder::with_api_config(
+            OpenH264API::from_source(),
+            DecoderConfig::new().flush_after_decode(Flush::NoFlush),
+        )
+        .map_err(|e| container(format!("OpenH264: {e}")))?;
         tracing::debug!(path = %path.display(), sample_count, timescale, "video opened");
         Ok(Self {
             path: path.to_path_buf(),
