@@ -19,14 +19,10 @@
 //! moves the horizontal position by millimetres.
 
 use serde::{Deserialize, Serialize};
+use trajx_geometry::geodesy::{GeodesyError, LocalEnu, Wgs84};
 
 use crate::gnss::{GnssEpoch, GnssLog};
 use crate::reference::{ReferenceSample, ReferenceTrack, wrap_pi};
-
-/// WGS84 semi-major axis, metres.
-const WGS84_A_M: f64 = 6_378_137.0;
-/// WGS84 flattening.
-const WGS84_F: f64 = 1.0 / 298.257_223_563;
 
 /// Failures of the frame transforms.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -36,6 +32,13 @@ pub enum FrameError {
     NoPositions {
         /// Epochs in the log.
         epochs: usize,
+    },
+    /// A geodetic conversion failed (non-finite or out-of-range coordinates).
+    #[error("geodesy: {source}")]
+    Geodesy {
+        /// The cause.
+        #[from]
+        source: GeodesyError,
     },
     /// A setup pose with a non-finite or out-of-range value.
     #[error("setup pose {field} = {value} is not usable")]
@@ -115,90 +118,50 @@ impl SetupPose {
         [xy[0] * c - xy[1] * s, xy[0] * s + xy[1] * c]
     }
 
+    /// The local ENU frame at the Setup origin.
+    ///
+    /// # Errors
+    /// [`FrameError::BadPose`] / [`FrameError::Geodesy`] for an unusable pose.
+    pub fn local_enu(&self) -> Result<LocalEnu, FrameError> {
+        self.validate()?;
+        Ok(LocalEnu::new(Wgs84::new(
+            self.lat_deg,
+            self.lon_deg,
+            self.height_m,
+        )?))
+    }
+
+    /// A WGS84 point in the Setup frame `[x, y]`, metres (with the ENU frame of
+    /// [`SetupPose::local_enu`]).
+    #[must_use]
+    pub fn setup_from_wgs84_in(&self, enu: &LocalEnu, p: &Wgs84) -> [f64; 2] {
+        let e = enu.enu_from_wgs84(p);
+        self.setup_from_enu_vector([e[0], e[1]])
+    }
+
     /// A WGS84 point in the Setup frame `[x, y]`, metres.
-    #[must_use]
-    pub fn setup_from_wgs84(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> [f64; 2] {
-        let enu = enu_from_wgs84(
-            [self.lat_deg, self.lon_deg, self.height_m],
-            [lat_deg, lon_deg, height_m],
-        );
-        self.setup_from_enu_vector([enu[0], enu[1]])
+    ///
+    /// # Errors
+    /// [`FrameError`] for an unusable pose or point.
+    pub fn setup_from_wgs84(
+        &self,
+        lat_deg: f64,
+        lon_deg: f64,
+        height_m: f64,
+    ) -> Result<[f64; 2], FrameError> {
+        let enu = self.local_enu()?;
+        Ok(self.setup_from_wgs84_in(&enu, &Wgs84::new(lat_deg, lon_deg, height_m)?))
     }
 
-    /// The WGS84 `[lat_deg, lon_deg, height_m]` of a Setup point at `up_m` above the Setup
-    /// plane (the inverse of [`SetupPose::setup_from_wgs84`]; used by simulators and tests).
-    #[must_use]
-    pub fn wgs84_from_setup(&self, xy: [f64; 2], up_m: f64) -> [f64; 3] {
+    /// The WGS84 position of a Setup point at `up_m` above the Setup plane (the inverse of
+    /// [`SetupPose::setup_from_wgs84`]; used by simulators and tests).
+    ///
+    /// # Errors
+    /// [`FrameError`] for an unusable pose.
+    pub fn wgs84_from_setup(&self, xy: [f64; 2], up_m: f64) -> Result<Wgs84, FrameError> {
         let en = self.enu_from_setup_vector(xy);
-        wgs84_from_enu(
-            [self.lat_deg, self.lon_deg, self.height_m],
-            [en[0], en[1], up_m],
-        )
+        Ok(self.local_enu()?.wgs84_from_enu([en[0], en[1], up_m])?)
     }
-}
-
-/// ECEF `[x, y, z]` metres of a WGS84 `[lat_deg, lon_deg, height_m]`.
-#[must_use]
-pub fn ecef_from_wgs84(llh: [f64; 3]) -> [f64; 3] {
-    let e2 = WGS84_F * (2.0 - WGS84_F);
-    let (lat, lon) = (llh[0].to_radians(), llh[1].to_radians());
-    let n = WGS84_A_M / (1.0 - e2 * lat.sin().powi(2)).sqrt();
-    [
-        (n + llh[2]) * lat.cos() * lon.cos(),
-        (n + llh[2]) * lat.cos() * lon.sin(),
-        (n * (1.0 - e2) + llh[2]) * lat.sin(),
-    ]
-}
-
-/// WGS84 `[lat_deg, lon_deg, height_m]` of an ECEF point (iterative, converged to well below a
-/// micrometre for points near the surface).
-#[must_use]
-pub fn wgs84_from_ecef(p: [f64; 3]) -> [f64; 3] {
-    let e2 = WGS84_F * (2.0 - WGS84_F);
-    let lon = p[1].atan2(p[0]);
-    let r = p[0].hypot(p[1]);
-    let mut lat = p[2].atan2(r * (1.0 - e2));
-    let mut h = 0.0;
-    for _ in 0..10 {
-        let n = WGS84_A_M / (1.0 - e2 * lat.sin().powi(2)).sqrt();
-        h = if lat.cos().abs() > 1e-9 {
-            r / lat.cos() - n
-        } else {
-            p[2].abs() - n * (1.0 - e2)
-        };
-        lat = p[2].atan2(r * (1.0 - e2 * n / (n + h)));
-    }
-    [lat.to_degrees(), lon.to_degrees(), h]
-}
-
-/// ENU `[e, n, u]` metres of `point` (WGS84 lat, lon, height) at `origin`.
-#[must_use]
-pub fn enu_from_wgs84(origin: [f64; 3], point: [f64; 3]) -> [f64; 3] {
-    let o = ecef_from_wgs84(origin);
-    let p = ecef_from_wgs84(point);
-    let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
-    let (slat, clat) = origin[0].to_radians().sin_cos();
-    let (slon, clon) = origin[1].to_radians().sin_cos();
-    [
-        -slon * d[0] + clon * d[1],
-        -slat * clon * d[0] - slat * slon * d[1] + clat * d[2],
-        clat * clon * d[0] + clat * slon * d[1] + slat * d[2],
-    ]
-}
-
-/// WGS84 `[lat_deg, lon_deg, height_m]` of an ENU point at `origin`.
-#[must_use]
-pub fn wgs84_from_enu(origin: [f64; 3], enu: [f64; 3]) -> [f64; 3] {
-    let o = ecef_from_wgs84(origin);
-    let (slat, clat) = origin[0].to_radians().sin_cos();
-    let (slon, clon) = origin[1].to_radians().sin_cos();
-    let [e, n, u] = enu;
-    let d = [
-        -slon * e - slat * clon * n + clat * clon * u,
-        clon * e - slat * slon * n + clat * slon * u,
-        clat * n + slat * u,
-    ];
-    wgs84_from_ecef([o[0] + d[0], o[1] + d[1], o[2] + d[2]])
 }
 
 /// Where the dGPS antenna sits on the test vehicle, relative to the track reference point (the
@@ -251,7 +214,7 @@ pub fn reference_from_gnss(
     pose: &SetupPose,
     antenna: &AntennaOffset,
 ) -> Result<ReferenceTrack, FrameError> {
-    pose.validate()?;
+    let enu = pose.local_enu()?;
     let epochs: Vec<&GnssEpoch> = log.positions().collect();
     if epochs.is_empty() {
         return Err(FrameError::NoPositions {
@@ -263,17 +226,20 @@ pub fn reference_from_gnss(
         .iter()
         .filter_map(|e| e.heading_deg.map(|h| (e.t, h)))
         .collect();
-    let pos: Vec<[f64; 2]> = epochs
-        .iter()
-        .map(|e| {
-            let h = match (e.alt_msl_m, e.geoid_sep_m) {
-                (Some(a), Some(s)) => a + s,
-                (Some(a), None) => a,
-                _ => pose.height_m,
-            };
-            pose.setup_from_wgs84(e.lat_deg.unwrap_or(0.0), e.lon_deg.unwrap_or(0.0), h)
-        })
-        .collect();
+    let mut pos: Vec<[f64; 2]> = Vec::with_capacity(epochs.len());
+    for e in &epochs {
+        let h = match (e.alt_msl_m, e.geoid_sep_m) {
+            (Some(a), Some(s)) => a + s,
+            (Some(a), None) => a,
+            _ => pose.height_m,
+        };
+        let p = Wgs84::new(
+            e.lat_deg.unwrap_or(f64::NAN),
+            e.lon_deg.unwrap_or(f64::NAN),
+            h,
+        )?;
+        pos.push(pose.setup_from_wgs84_in(&enu, &p));
+    }
     let n = epochs.len();
     let diff_vel = |k: usize| -> [f64; 2] {
         let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
@@ -341,22 +307,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn geodesy_round_trips() {
-        let origin = [42.0955, -88.034, 188.0];
-        for enu in [
-            [0.0, 0.0, 0.0],
-            [150.0, -30.0, 2.0],
-            [-1000.0, 2500.0, -10.0],
-        ] {
-            let llh = wgs84_from_enu(origin, enu);
-            let back = enu_from_wgs84(origin, llh);
-            for i in 0..3 {
-                assert!((back[i] - enu[i]).abs() < 1e-6, "{back:?} vs {enu:?}");
+    fn a_degree_of_latitude_is_about_111_km() {
+        let pose = SetupPose {
+            lat_deg: 45.0,
+            lon_deg: 7.0,
+            height_m: 0.0,
+            boresight_heading_deg: 0.0,
+        };
+        let d = pose.setup_from_wgs84(46.0, 7.0, 0.0).unwrap();
+        assert!((d[0] - 111_141.0).abs() < 100.0, "{d:?}");
+        assert!(matches!(
+            SetupPose {
+                lat_deg: 95.0,
+                ..pose
             }
-        }
-        // A degree of latitude is about 111 km.
-        let d = enu_from_wgs84([45.0, 7.0, 0.0], [46.0, 7.0, 0.0]);
-        assert!((d[1] - 111_141.0).abs() < 100.0, "{d:?}");
+            .local_enu(),
+            Err(FrameError::BadPose {
+                field: "lat_deg",
+                ..
+            })
+        ));
     }
 
     #[test]
@@ -373,8 +343,10 @@ mod tests {
         // Heading north (0 deg) is +90 deg in Setup.
         assert!((pose.setup_heading_rad(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((pose.compass_heading_deg(std::f64::consts::FRAC_PI_2)).abs() < 1e-9);
-        let p = pose.wgs84_from_setup([100.0, -5.0], 0.0);
-        let back = pose.setup_from_wgs84(p[0], p[1], p[2]);
+        let p = pose.wgs84_from_setup([100.0, -5.0], 0.0).unwrap();
+        let back = pose
+            .setup_from_wgs84(p.lat_deg, p.lon_deg, p.height_m)
+            .unwrap();
         assert!((back[0] - 100.0).abs() < 1e-6 && (back[1] + 5.0).abs() < 1e-6);
     }
 }

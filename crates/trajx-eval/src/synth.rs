@@ -293,10 +293,12 @@ pub fn synthetic_runs(n: usize, seed: u64, cfg: &SynthConfig) -> Vec<SynthRun> {
             let en = cfg.pose.enu_from_setup_vector(va);
             let course = en[0].atan2(en[1]).to_degrees();
             let (_, _, yaw) = path.state(tau);
-            let llh = cfg.pose.wgs84_from_setup(a, 1.2);
+            let Ok(llh) = cfg.pose.wgs84_from_setup(a, 1.2) else {
+                continue;
+            };
             nmea.push_str(&nmea_epoch(
                 t,
-                llh,
+                [llh.lat_deg, llh.lon_deg, llh.height_m],
                 va[0].hypot(va[1]),
                 course,
                 cfg.pose.compass_heading_deg(yaw),

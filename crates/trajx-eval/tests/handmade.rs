@@ -52,13 +52,13 @@ fn gnss_log() -> GnssLog {
             let (p, v) = truth(tau);
             // heading pi: the antenna at p + R(pi) * offset = p - offset.
             let a = [p[0] - ANTENNA.forward_m, p[1] - ANTENNA.left_m];
-            let llh = POSE.wgs84_from_setup(a, 1.4);
+            let llh = POSE.wgs84_from_setup(a, 1.4).unwrap();
             let en = POSE.enu_from_setup_vector(v);
             GnssEpoch {
                 t: t0().add_nanos(i64::from(k) * 1_000_000),
-                lat_deg: Some(llh[0]),
-                lon_deg: Some(llh[1]),
-                alt_msl_m: Some(llh[2]),
+                lat_deg: Some(llh.lat_deg),
+                lon_deg: Some(llh.lon_deg),
+                alt_msl_m: Some(llh.height_m),
                 geoid_sep_m: Some(0.0),
                 speed_mps: Some(v[0].hypot(v[1])),
                 course_deg: Some(en[0].atan2(en[1]).to_degrees()),
