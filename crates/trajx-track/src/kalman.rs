@@ -112,6 +112,75 @@ pub fn spd2_inverse(s: &Matrix2<f64>) -> Option<Matrix2<f64>> {
     Some(Matrix2::new(d, -b, -b, a) / det)
 }
 
+/// The Cholesky factor `L` (`A = L L^T`) of a 4x4 symmetric positive-definite matrix, written
+/// out for the fixed size (the generic factorisation dominated the tracker's profile).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chol4 {
+    l: [[f64; 4]; 4],
+}
+
+impl Chol4 {
+    /// Factors `a` (its lower triangle is read); `None` when it is not positive definite or
+    /// not finite.
+    #[must_use]
+    pub fn new(a: &StateMat) -> Option<Self> {
+        let mut l = [[0.0; 4]; 4];
+        for j in 0..4 {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= l[j][k] * l[j][k];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return None;
+            }
+            let djj = d.sqrt();
+            l[j][j] = djj;
+            for i in j + 1..4 {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                l[i][j] = s / djj;
+            }
+        }
+        Some(Self { l })
+    }
+
+    /// Solves `A x = b`.
+    #[must_use]
+    pub fn solve_vec(&self, b: &StateVec) -> StateVec {
+        let l = &self.l;
+        let mut y = [0.0; 4];
+        for i in 0..4 {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        let mut x = [0.0; 4];
+        for i in (0..4).rev() {
+            let mut s = y[i];
+            for k in i + 1..4 {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s / l[i][i];
+        }
+        StateVec::from(x)
+    }
+
+    /// Solves `A X = B`, column by column.
+    #[must_use]
+    pub fn solve_mat(&self, b: &StateMat) -> StateMat {
+        let mut x = StateMat::zeros();
+        for c in 0..4 {
+            let col = self.solve_vec(&b.column(c).into_owned());
+            x.set_column(c, &col);
+        }
+        x
+    }
+}
+
 impl Gaussian {
     /// Predicts over `dt_secs` (must be `>= 0`); also returns the transition matrix used.
     #[must_use]
@@ -149,11 +218,9 @@ impl Gaussian {
     /// degrees of freedom).
     #[must_use]
     pub fn full_nis(&self, z: &StateVec, r: &StateMat) -> Option<f64> {
-        let s = self.p + r;
-        let chol = s.cholesky()?;
+        let chol = Chol4::new(&(self.p + r))?;
         let y = z - self.x;
-        let w = chol.solve(&y);
-        Some(y.dot(&w))
+        Some(y.dot(&chol.solve_vec(&y)))
     }
 
     /// The Kalman update with a linear measurement `z = H x + v`, `v ~ N(0, R)`; Joseph-form
@@ -192,7 +259,25 @@ impl Gaussian {
         z: &Vector2<f64>,
         r: &Matrix2<f64>,
     ) -> Result<(Self, f64), TrackError> {
-        self.update(&position_h(), z, r)
+        // the general update with H = [I 0], written without the selection products; the 2x2
+        // innovation covariance is inverted in closed form after a positive-definiteness check
+        let s = symmetrise(&(self.p.fixed_view::<2, 2>(0, 0) + r));
+        let s_inv = spd2_inverse(&s).ok_or_else(|| TrackError::Numerical {
+            operation: "Kalman update",
+            detail: format!("innovation covariance not positive definite: {s:?}"),
+        })?;
+        let y = z - self.x.fixed_rows::<2>(0);
+        let k = self.p.fixed_columns::<2>(0) * s_inv;
+        let x = self.x + k * y;
+        let mut i_kh = StateMat::identity();
+        for r in 0..4 {
+            for c in 0..2 {
+                i_kh[(r, c)] -= k[(r, c)];
+            }
+        }
+        let p = symmetrise(&(i_kh * self.p * i_kh.transpose() + k * r * k.transpose()));
+        let nis = (y.transpose() * s_inv * y)[(0, 0)];
+        Ok((Self { x, p }, nis))
     }
 
     /// Position and velocity update (radar).
@@ -202,17 +287,17 @@ impl Gaussian {
     pub fn update_full(&self, z: &StateVec, r: &StateMat) -> Result<(Self, f64), TrackError> {
         // the general update with H = I, written without the identity products
         let s = symmetrise(&(self.p + r));
-        let chol = s.cholesky().ok_or_else(|| TrackError::Numerical {
+        let chol = Chol4::new(&s).ok_or_else(|| TrackError::Numerical {
             operation: "Kalman update",
             detail: format!("innovation covariance not positive definite: {s:?}"),
         })?;
         let y = z - self.x;
         // K = P S^-1  <=>  S K^T = P  (P symmetric)
-        let k = chol.solve(&self.p).transpose();
+        let k = chol.solve_mat(&self.p).transpose();
         let x = self.x + k * y;
         let i_k = StateMat::identity() - k;
         let p = symmetrise(&(i_k * self.p * i_k.transpose() + k * r * k.transpose()));
-        let nis = y.dot(&chol.solve(&y));
+        let nis = y.dot(&chol.solve_vec(&y));
         Ok((Self { x, p }, nis))
     }
 }
@@ -243,6 +328,37 @@ mod tests {
         let (b1, _) = g.predict(&m, 0.1);
         let (b2, _) = b1.predict(&m, 0.2);
         assert!((b2.p - a.p).abs().max() < 1e-12, "{:?} vs {:?}", b2.p, a.p);
+    }
+
+    #[test]
+    fn position_update_matches_the_general_form() {
+        let g = Gaussian {
+            x: StateVec::new(1.0, 2.0, 3.0, 4.0),
+            p: StateMat::new(
+                2.0, 0.1, 0.3, 0.0, 0.1, 1.0, 0.0, 0.2, 0.3, 0.0, 4.0, 0.1, 0.0, 0.2, 0.1, 3.0,
+            ),
+        };
+        let r = Matrix2::new(0.5, 0.1, 0.1, 0.2);
+        let z = Vector2::new(1.5, 1.0);
+        let (a, na) = g.update_position(&z, &r).unwrap();
+        let (b, nb) = g.update(&position_h(), &z, &r).unwrap();
+        assert!((a.x - b.x).abs().max() < 1e-12);
+        assert!((a.p - b.p).abs().max() < 1e-12);
+        assert!((na - nb).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cholesky_solves() {
+        let a = StateMat::new(
+            4.0, 1.0, 0.5, 0.0, 1.0, 3.0, 0.2, 0.1, 0.5, 0.2, 2.0, 0.3, 0.0, 0.1, 0.3, 1.0,
+        );
+        let c = Chol4::new(&a).unwrap();
+        let b = StateMat::new(
+            1.0, 2.0, 3.0, 4.0, 0.0, 1.0, 0.0, 1.0, 5.0, 0.0, 1.0, 0.0, 2.0, 2.0, 2.0, 2.0,
+        );
+        assert!((a * c.solve_mat(&b) - b).abs().max() < 1e-12);
+        assert!(Chol4::new(&(-a)).is_none());
+        assert!(Chol4::new(&StateMat::from_element(f64::NAN)).is_none());
     }
 
     #[test]

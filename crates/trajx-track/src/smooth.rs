@@ -12,7 +12,7 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
-use crate::kalman::{CvModel, Gaussian, StateMat, symmetrise};
+use crate::kalman::{Chol4, CvModel, Gaussian, StateMat, symmetrise};
 
 /// One smoothed sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,12 +31,12 @@ pub struct SmoothedSample {
 
 fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, TrackError> {
     // stored predictions are exactly symmetric (symmetrised when made)
-    let chol = p_pred.cholesky().ok_or_else(|| TrackError::Numerical {
+    let chol = Chol4::new(p_pred).ok_or_else(|| TrackError::Numerical {
         operation: "RTS gain",
         detail: format!("predicted covariance not positive definite: {p_pred:?}"),
     })?;
     // J = P F^T Pp^-1  <=>  Pp J^T = F P   (P, Pp symmetric)
-    Ok(chol.solve(&(f * p_k)).transpose())
+    Ok(chol.solve_mat(&(f * p_k)).transpose())
 }
 
 /// Smooths a finished track.
