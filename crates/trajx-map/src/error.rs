@@ -51,6 +51,12 @@ pub enum MapError {
         /// The backend's message.
         detail: String,
     },
+    /// A geodetic conversion failed (point outside what the projection covers).
+    #[error("geodetic conversion failed: {source}")]
+    Geodesy {
+        /// The geodesy error.
+        source: trajx_geometry::geodesy::GeodesyError,
+    },
     /// The map has no usable `geoReference`.
     #[error("geoReference {proj:?} is not supported: {detail}")]
     GeoReference {

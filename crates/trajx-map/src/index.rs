@@ -290,6 +290,14 @@ impl Map {
         &self.doc.roads
     }
 
+    /// The map's geo-reference (projection and header offset).
+    ///
+    /// # Errors
+    /// [`MapError::GeoReference`] when the header has none or it is not supported.
+    pub fn geo_reference(&self) -> Result<crate::GeoReference, MapError> {
+        crate::GeoReference::from_header(&self.doc.header)
+    }
+
     /// Number of reference-line chords in the index.
     #[must_use]
     pub fn segment_count(&self) -> usize {

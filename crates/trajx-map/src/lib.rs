@@ -13,6 +13,8 @@
 //!   index over reference-line chords.
 //! - [`enrich`]: fills [`trajx_core::TrajectoryPoint::lane`] of a trajectory given the
 //!   Setup -> Map transform, and returns lane changes and off-map samples.
+//! - [`GeoReference`]: map frame <-> WGS84 through the header's `geoReference` (UTM and
+//!   transverse Mercator) and `<offset>`.
 //! - [`render_png`] / [`render_svg`]: lanes filled by type, road marks, trajectories on top.
 //!
 //! ```
@@ -40,6 +42,7 @@
 pub mod curve;
 mod enrich;
 mod error;
+mod georef;
 mod index;
 pub mod model;
 mod parse;
@@ -49,6 +52,7 @@ mod road;
 pub use curve::{CurvePose, Geometry, GeometryKind, PRange};
 pub use enrich::{Direction, Enrichment, LaneEvent, LaneEventKind, LaneKey, enrich};
 pub use error::MapError;
+pub use georef::{GeoReference, Projection};
 pub use index::{IndexConfig, Location, Map};
 pub use model::{LaneType, OpenDrive, Road};
 pub use parse::parse_str;

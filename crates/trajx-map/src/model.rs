@@ -44,8 +44,8 @@ pub struct Header {
     pub offset: Option<HeaderOffset>,
 }
 
-/// The header `<offset>`: inertial (map) coordinates are the projected coordinates minus this
-/// offset, rotated by `-hdg_rad` (ASAM OpenDRIVE 1.6, 2.3.3).
+/// The header `<offset>` (OpenDRIVE 1.6+): a map point goes to projected coordinates by a
+/// rotation by `hdg_rad` followed by adding `(x_m, y_m, z_m)` (see [`crate::GeoReference`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct HeaderOffset {
     /// Offset along the projected x (easting), metres.
