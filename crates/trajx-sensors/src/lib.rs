@@ -44,8 +44,11 @@
 pub mod ars408;
 pub mod ars548;
 mod bytes;
+mod decoder;
 mod error;
+pub mod generic;
 pub mod mount;
 
+pub use decoder::{RadarDecoder, RadarFormat};
 pub use error::{DecodeError, EncodeError};
 pub use mount::{MeasurementConfig, MountError, RadarMount, radar_measurement};
