@@ -322,8 +322,11 @@ impl Homography {
     }
 
     /// The homogeneous scale `w` of the conditioned map at `p`: its sign tells on which side of
-    /// the vanishing line `p` lies (for `road_from_image`, `w > 0` below the horizon for the
-    /// fitted orientation), zero on it.
+    /// the vanishing line `p` lies, zero on it. The core is normalised with `core[2][2] > 0` and
+    /// the conditioned origin is the centroid of the fitted points, so `w > 0` on the side where
+    /// the fit points lie: for `road_from_image`, below the horizon. For
+    /// [`Homography::from_matrix`] it is the side of the point `(0, 0)` (where `w` equals the
+    /// normalised, non-negative `[2][2]` entry).
     #[must_use]
     pub fn w_at(&self, p: [f64; 2]) -> f64 {
         self.core_apply(self.input.forward(p)).2

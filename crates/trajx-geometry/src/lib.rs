@@ -10,6 +10,8 @@
 //! * [`camera`]: pinhole + Brown-Conrady [`CameraModel`], undistortion with a convergence check,
 //!   [`RemapTable`] for whole `u8` images, extrinsics and projection ([`PinholeCamera`]),
 //!   calibration files ([`CameraCalibration`]: TOML, JSON, ROS `camera_info` YAML).
+//! * [`footpoint`](mod@footpoint): the lower front centre of a vehicle from its box with the paper's angle
+//!   correction, and [`camera_measurement`] (Setup position, covariance, width).
 //!
 //! Transforms are named `b_from_a` and applied as `p_b = b_from_a * p_a` (see
 //! `ARCHITECTURE.md`).
@@ -33,6 +35,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod camera;
+pub mod footpoint;
 pub mod frames;
 pub mod geodesy;
 pub mod homography;
@@ -40,6 +43,10 @@ pub mod homography;
 pub use camera::{
     CameraCalibration, CameraError, CameraModel, Distortion, Intrinsics, PinholeCamera, RemapTable,
     UndistortConfig,
+};
+pub use footpoint::{
+    Footpoint, FootpointError, FootpointModel, PixelNoise, camera_measurement,
+    camera_measurement_with, footpoint,
 };
 pub use frames::{
     FrameError, Point2, Pose2, Pose3, Pose3Params, Similarity2, Vector2, fit_rigid2,
