@@ -117,14 +117,17 @@ pub fn spd2_inverse(s: &Matrix2<f64>) -> Option<Matrix2<f64>> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Chol4 {
     l: [[f64; 4]; 4],
+    inv_diag: [f64; 4],
 }
 
+#[allow(clippy::needless_range_loop)] // index-based triangular loops read best here
 impl Chol4 {
     /// Factors `a` (its lower triangle is read); `None` when it is not positive definite or
     /// not finite.
     #[must_use]
     pub fn new(a: &StateMat) -> Option<Self> {
         let mut l = [[0.0; 4]; 4];
+        let mut inv_diag = [0.0; 4];
         for j in 0..4 {
             let mut d = a[(j, j)];
             for k in 0..j {
@@ -135,37 +138,41 @@ impl Chol4 {
             }
             let djj = d.sqrt();
             l[j][j] = djj;
+            inv_diag[j] = 1.0 / djj;
             for i in j + 1..4 {
                 let mut s = a[(i, j)];
                 for k in 0..j {
                     s -= l[i][k] * l[j][k];
                 }
-                l[i][j] = s / djj;
+                l[i][j] = s * inv_diag[j];
             }
         }
-        Some(Self { l })
+        Some(Self { l, inv_diag })
+    }
+
+    fn solve_in_place(&self, x: &mut [f64; 4]) {
+        let l = &self.l;
+        for i in 0..4 {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= l[i][k] * x[k];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
+        for i in (0..4).rev() {
+            let mut s = x[i];
+            for k in i + 1..4 {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s * self.inv_diag[i];
+        }
     }
 
     /// Solves `A x = b`.
     #[must_use]
     pub fn solve_vec(&self, b: &StateVec) -> StateVec {
-        let l = &self.l;
-        let mut y = [0.0; 4];
-        for i in 0..4 {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= l[i][k] * y[k];
-            }
-            y[i] = s / l[i][i];
-        }
-        let mut x = [0.0; 4];
-        for i in (0..4).rev() {
-            let mut s = y[i];
-            for k in i + 1..4 {
-                s -= l[k][i] * x[k];
-            }
-            x[i] = s / l[i][i];
-        }
+        let mut x = [b[0], b[1], b[2], b[3]];
+        self.solve_in_place(&mut x);
         StateVec::from(x)
     }
 
@@ -174,8 +181,11 @@ impl Chol4 {
     pub fn solve_mat(&self, b: &StateMat) -> StateMat {
         let mut x = StateMat::zeros();
         for c in 0..4 {
-            let col = self.solve_vec(&b.column(c).into_owned());
-            x.set_column(c, &col);
+            let mut col = [b[(0, c)], b[(1, c)], b[(2, c)], b[(3, c)]];
+            self.solve_in_place(&mut col);
+            for r in 0..4 {
+                x[(r, c)] = col[r];
+            }
         }
         x
     }
