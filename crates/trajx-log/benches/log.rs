@@ -83,12 +83,19 @@ fn bytes_per_sample() {
     cfg.foxglove = false;
     let w = LogWriter::spawn(cfg).unwrap();
     let tx = w.sender();
-    // 50 copies of the real set, so the fixed file overhead (schema, summary) is amortised.
+    // 50 copies of the real set, so the fixed file overhead (schema, summary) is amortised;
+    // each copy shifted by 1.37 m and 3.1 s so that its digits differ (identical copies would
+    // compress unrealistically well).
     let mut n = 0;
     for copy in 0..50u64 {
         for t in &trajs {
             let mut t = t.clone();
             t.track_id = TrackId(copy * 1000 + t.track_id.0);
+            for p in &mut t.points {
+                p.position_m[0] += 1.37 * copy as f64;
+                p.position_m[1] -= 1.37 * copy as f64;
+                p.t = p.t.add_nanos(i64::try_from(copy).unwrap() * 3_100_000_000);
+            }
             tx.send(LogRecord::Trajectory(TrajectoryRecord::new(t)), None)
                 .unwrap();
             n += 1;
