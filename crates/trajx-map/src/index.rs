@@ -323,6 +323,15 @@ impl Map {
     /// junctions). Clears `out` first.
     pub fn locate_all(&self, p: [f64; 2], out: &mut Vec<Location>) {
         out.clear();
+        self.visit(p, |loc| out.push(loc));
+    }
+
+    /// Calls `f` with the location on every road that holds `p`, once per road (without
+    /// allocating: the roads already reported are kept in a small array; past 16 of them a
+    /// road may be reported twice, which only costs time).
+    fn visit(&self, p: [f64; 2], mut f: impl FnMut(Location)) {
+        let mut seen = [u32::MAX; 16];
+        let mut n_seen = 0;
         for &si in self.cell_items(p) {
             let seg = &self.segments[si as usize];
             let d = [p[0] - seg.p0[0], p[1] - seg.p0[1]];
@@ -334,10 +343,10 @@ impl Map {
             if perp.abs() > seg.reach {
                 continue;
             }
-            let road_idx = seg.road as usize;
-            if out.iter().any(|l| l.road == road_idx) {
+            if seen[..n_seen].contains(&seg.road) {
                 continue;
             }
+            let road_idx = seg.road as usize;
             let road = &self.doc.roads[road_idx];
             let s_init = if seg.len > 0.0 {
                 seg.s0 + (u / seg.len).clamp(0.0, 1.0) * (seg.s1 - seg.s0)
@@ -348,7 +357,11 @@ impl Map {
                 continue;
             };
             if let Some(hit) = road.lane_at(s, t) {
-                out.push(make_location(road_idx, road, s, t, &pose, &hit));
+                if n_seen < seen.len() {
+                    seen[n_seen] = seg.road;
+                    n_seen += 1;
+                }
+                f(make_location(road_idx, road, s, t, &pose, &hit));
             }
         }
     }
@@ -367,14 +380,12 @@ impl Map {
     #[must_use]
     pub fn locate_with_heading(&self, p: [f64; 2], heading_rad: Option<f64>) -> Option<Location> {
         let mut best: Option<(f64, Location)> = None;
-        let mut scratch = Vec::new();
-        self.locate_all(p, &mut scratch);
-        for loc in scratch {
+        self.visit(p, |loc| {
             let score = self.score(&loc, heading_rad);
             if best.as_ref().is_none_or(|(b, _)| score < *b) {
                 best = Some((score, loc));
             }
-        }
+        });
         best.map(|(_, l)| l)
     }
 
