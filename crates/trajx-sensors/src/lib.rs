@@ -48,6 +48,8 @@ mod decoder;
 mod error;
 pub mod generic;
 pub mod mount;
+#[cfg(feature = "udp")]
+pub mod udp;
 
 pub use decoder::{RadarDecoder, RadarFormat};
 pub use error::{DecodeError, EncodeError};

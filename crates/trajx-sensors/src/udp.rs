@@ -1,0 +1,336 @@
+//! The UDP receiver (feature `udp`): one socket per radar, unicast or multicast, decoding with a
+//! [`RadarDecoder`] and handing [`ReceivedFrame`]s to a bounded tokio channel.
+//!
+//! - **Socket**: built with `socket2` (address reuse, so several receivers can join one
+//!   multicast group), receive buffer [`ReceiverConfig::recv_buffer_bytes`] (default 4 MiB:
+//!   ~100 ARS548 detection lists of 35 kB; Linux caps it at `net.core.rmem_max`, and
+//!   [`Receiver::recv_buffer_bytes`] reports what the kernel granted), datagrams up to 64 kB.
+//! - **Multicast**: joins [`MulticastConfig::group`] on [`MulticastConfig::interface`] (the
+//!   ARS548 sends to 224.0.2.2:42102; bind to `0.0.0.0:42102`).
+//! - **Allow-list**: datagrams from a source address not in
+//!   [`ReceiverConfig::allowed_sources`] (when non-empty) are counted as `rejected` and dropped
+//!   before decoding.
+//! - **Time**: every datagram is stamped at receipt (system clock, UTC). The frame's `t` is the
+//!   sensor's time where the format has one ([`RadarDecoder`]); the offset receipt - sensor of
+//!   the last datagram, and its minimum and maximum, are kept in [`ReceiverStats`] (network
+//!   latency plus clock offset; a jump reveals a resynchronised or unsynchronised sensor).
+//! - **Overflow policy**: the channel is bounded; when it is full the newest frame is dropped
+//!   and counted as `dropped` (the receive loop never blocks on a slow consumer, so the kernel
+//!   buffer keeps draining and old frames already queued are delivered in order). When the
+//!   consumer closes the channel, the receiver stops.
+//! - **Counters** ([`ReceiverStats`], atomics readable while running): datagrams `received`,
+//!   `rejected` (source), `malformed` (decode errors), frames `delivered` and `dropped`.
+
+use std::future::Future;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
+use socket2::{Domain, Protocol, Socket, Type};
+use tokio::net::UdpSocket;
+use tokio::sync::mpsc;
+use trajx_core::{RadarFrame, SensorId, Timestamp};
+
+use crate::{RadarDecoder, RadarFormat};
+
+/// Multicast membership of a receiver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MulticastConfig {
+    /// The group, e.g. 224.0.2.2 for the ARS548.
+    pub group: Ipv4Addr,
+    /// The local interface address to join on (`0.0.0.0`: the kernel's choice).
+    pub interface: Ipv4Addr,
+}
+
+/// Configuration of one radar receiver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReceiverConfig {
+    /// Local address to bind (e.g. `0.0.0.0:42102`; port 0 picks a free port).
+    pub bind: SocketAddr,
+    /// Multicast group to join, if any.
+    pub multicast: Option<MulticastConfig>,
+    /// Accepted source addresses; empty accepts every source.
+    pub allowed_sources: Vec<IpAddr>,
+    /// Requested `SO_RCVBUF`, bytes (default 4 MiB).
+    pub recv_buffer_bytes: usize,
+    /// The radar's wire format.
+    pub format: RadarFormat,
+    /// The radar's id, stamped on every frame.
+    pub sensor: SensorId,
+}
+
+impl ReceiverConfig {
+    /// The ARS548 default: bind `0.0.0.0:42102`, join 224.0.2.2, accept every source.
+    #[must_use]
+    pub fn ars548(sensor: SensorId) -> Self {
+        let [a, b, c, d] = crate::ars548::MULTICAST_GROUP;
+        Self {
+            bind: SocketAddr::from(([0, 0, 0, 0], crate::ars548::PORT)),
+            multicast: Some(MulticastConfig {
+                group: Ipv4Addr::new(a, b, c, d),
+                interface: Ipv4Addr::UNSPECIFIED,
+            }),
+            allowed_sources: Vec::new(),
+            recv_buffer_bytes: DEFAULT_RECV_BUFFER_BYTES,
+            format: RadarFormat::Ars548,
+            sensor,
+        }
+    }
+}
+
+/// Default `SO_RCVBUF` request, bytes.
+pub const DEFAULT_RECV_BUFFER_BYTES: usize = 4 * 1024 * 1024;
+/// Largest datagram read.
+pub const MAX_DATAGRAM_BYTES: usize = 65_536;
+
+/// Counters and time offsets of a receiver, updated while it runs.
+#[derive(Debug, Default)]
+pub struct ReceiverStats {
+    received: AtomicU64,
+    rejected: AtomicU64,
+    malformed: AtomicU64,
+    delivered: AtomicU64,
+    dropped: AtomicU64,
+    offset_last_ns: AtomicI64,
+    offset_min_ns: AtomicI64,
+    offset_max_ns: AtomicI64,
+    offsets_seen: AtomicU64,
+}
+
+/// A copy of the counters at one moment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct StatsSnapshot {
+    /// Datagrams read from the socket.
+    pub received: u64,
+    /// Datagrams from a source outside the allow-list.
+    pub rejected: u64,
+    /// Datagrams that failed to decode.
+    pub malformed: u64,
+    /// Frames handed to the channel.
+    pub delivered: u64,
+    /// Frames dropped because the channel was full.
+    pub dropped: u64,
+    /// Receipt minus frame time of the last frame, ns (`None` before the first frame).
+    pub offset_last_ns: Option<i64>,
+    /// Smallest such offset, ns.
+    pub offset_min_ns: Option<i64>,
+    /// Largest such offset, ns.
+    pub offset_max_ns: Option<i64>,
+}
+
+impl ReceiverStats {
+    /// The current values.
+    #[must_use]
+    pub fn snapshot(&self) -> StatsSnapshot {
+        let seen = self.offsets_seen.load(Ordering::Relaxed) > 0;
+        let opt = |a: &AtomicI64| seen.then(|| a.load(Ordering::Relaxed));
+        StatsSnapshot {
+            received: self.received.load(Ordering::Relaxed),
+            rejected: self.rejected.load(Ordering::Relaxed),
+            malformed: self.malformed.load(Ordering::Relaxed),
+            delivered: self.delivered.load(Ordering::Relaxed),
+            dropped: self.dropped.load(Ordering::Relaxed),
+            offset_last_ns: opt(&self.offset_last_ns),
+            offset_min_ns: opt(&self.offset_min_ns),
+            offset_max_ns: opt(&self.offset_max_ns),
+        }
+    }
+
+    fn record_offset(&self, ns: i64) {
+        self.offset_last_ns.store(ns, Ordering::Relaxed);
+        if self.offsets_seen.fetch_add(1, Ordering::Relaxed) == 0 {
+            self.offset_min_ns.store(ns, Ordering::Relaxed);
+            self.offset_max_ns.store(ns, Ordering::Relaxed);
+        } else {
+            self.offset_min_ns.fetch_min(ns, Ordering::Relaxed);
+            self.offset_max_ns.fetch_max(ns, Ordering::Relaxed);
+        }
+    }
+}
+
+/// One radar cycle as received.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReceivedFrame {
+    /// The cycle (sensor time where the format has one).
+    pub frame: RadarFrame,
+    /// When the datagram completing it arrived (system clock, UTC).
+    pub received: Timestamp,
+    /// Who sent it.
+    pub source: SocketAddr,
+}
+
+/// Why a receiver could not start or had to stop.
+#[derive(Debug, thiserror::Error)]
+pub enum ReceiverError {
+    /// Creating, configuring or binding the socket failed.
+    #[error("radar socket {bind}: {step}: {source}")]
+    Socket {
+        /// The bind address.
+        bind: SocketAddr,
+        /// Which step.
+        step: &'static str,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Reading from the socket failed.
+    #[error("radar socket {bind}: receive failed: {source}")]
+    Receive {
+        /// The bind address.
+        bind: SocketAddr,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// A bound receiver, ready to [`Receiver::run`].
+#[derive(Debug)]
+pub struct Receiver {
+    socket: UdpSocket,
+    config: ReceiverConfig,
+    stats: Arc<ReceiverStats>,
+    recv_buffer_bytes: usize,
+}
+
+/// The current system time as a [`Timestamp`].
+#[must_use]
+pub fn now() -> Timestamp {
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    Timestamp::from_nanos(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+}
+
+impl Receiver {
+    /// Creates, configures and binds the socket (must be called inside a tokio runtime).
+    ///
+    /// # Errors
+    /// [`ReceiverError::Socket`] naming the failed step.
+    pub fn bind(config: ReceiverConfig) -> Result<Self, ReceiverError> {
+        let bind = config.bind;
+        let err = |step| move |source| ReceiverError::Socket { bind, step, source };
+        let socket = Socket::new(Domain::for_address(bind), Type::DGRAM, Some(Protocol::UDP))
+            .map_err(err("create"))?;
+        socket
+            .set_reuse_address(true)
+            .map_err(err("SO_REUSEADDR"))?;
+        socket
+            .set_recv_buffer_size(config.recv_buffer_bytes)
+            .map_err(err("SO_RCVBUF"))?;
+        socket.bind(&bind.into()).map_err(err("bind"))?;
+        if let Some(m) = config.multicast {
+            socket
+                .join_multicast_v4(&m.group, &m.interface)
+                .map_err(err("join multicast group"))?;
+        }
+        socket.set_nonblocking(true).map_err(err("non-blocking"))?;
+        let recv_buffer_bytes = socket.recv_buffer_size().map_err(err("read SO_RCVBUF"))?;
+        let socket = UdpSocket::from_std(socket.into()).map_err(err("register with tokio"))?;
+        tracing::info!(%bind, recv_buffer_bytes, format = ?config.format, "radar receiver bound");
+        Ok(Self {
+            socket,
+            config,
+            stats: Arc::new(ReceiverStats::default()),
+            recv_buffer_bytes,
+        })
+    }
+
+    /// The counters, shared with the running receiver.
+    #[must_use]
+    pub fn stats(&self) -> Arc<ReceiverStats> {
+        Arc::clone(&self.stats)
+    }
+
+    /// The bound address (useful with port 0).
+    ///
+    /// # Errors
+    /// The OS error.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
+    /// The receive buffer the kernel granted, bytes (Linux reports twice the usable size).
+    #[must_use]
+    pub fn recv_buffer_bytes(&self) -> usize {
+        self.recv_buffer_bytes
+    }
+
+    /// Receives until `shutdown` completes or the consumer closes `tx`.
+    ///
+    /// # Errors
+    /// [`ReceiverError::Receive`] when reading the socket fails.
+    pub async fn run(
+        self,
+        tx: mpsc::Sender<ReceivedFrame>,
+        shutdown: impl Future,
+    ) -> Result<(), ReceiverError> {
+        let Self {
+            socket,
+            config,
+            stats,
+            ..
+        } = self;
+        let mut decoder = RadarDecoder::new(config.format, config.sensor);
+        let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
+        tokio::pin!(shutdown);
+        loop {
+            let (len, source) = tokio::select! {
+                () = async { (&mut shutdown).await; } => break,
+                r = socket.recv_from(&mut buf) => r.map_err(|source| ReceiverError::Receive {
+                    bind: config.bind,
+                    source,
+                })?,
+            };
+            let received = now();
+            stats.received.fetch_add(1, Ordering::Relaxed);
+            if !config.allowed_sources.is_empty() && !config.allowed_sources.contains(&source.ip())
+            {
+                stats.rejected.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(%source, "radar datagram from a source outside the allow-list");
+                continue;
+            }
+            let frames = match decoder.push(&buf[..len], received) {
+                Ok(f) => f,
+                Err(e) => {
+                    stats.malformed.fetch_add(1, Ordering::Relaxed);
+                    tracing::debug!(%source, len, error = %e, "malformed radar datagram");
+                    continue;
+                }
+            };
+            for frame in frames {
+                stats.record_offset(received.nanos_since(frame.t));
+                match tx.try_send(ReceivedFrame {
+                    frame,
+                    received,
+                    source,
+                }) {
+                    Ok(()) => {
+                        stats.delivered.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(mpsc::error::TrySendError::Full(_)) => {
+                        stats.dropped.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!(sensor = %config.sensor, "radar channel full, frame dropped");
+                    }
+                    Err(mpsc::error::TrySendError::Closed(_)) => {
+                        tracing::info!(sensor = %config.sensor, "radar consumer gone, receiver stops");
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Binds a receiver for `config` and runs it until `shutdown` (the mini-redis shape). Use
+/// [`Receiver::bind`] + [`Receiver::stats`] + [`Receiver::run`] to read the counters.
+///
+/// # Errors
+/// As [`Receiver::bind`] and [`Receiver::run`].
+pub async fn run(
+    config: ReceiverConfig,
+    tx: mpsc::Sender<ReceivedFrame>,
+    shutdown: impl Future,
+) -> Result<(), ReceiverError> {
+    Receiver::bind(config)?.run(tx, shutdown).await
+}
