@@ -1,10 +1,14 @@
 //! Criterion benchmarks: one camera frame and one radar frame with 10, 50 and 200 tracked
 //! vehicles; RTS smoothing (and full finalisation) of a 300-sample track; the IoU baseline over
-//! the OTVision test sequence (the detections the Python side-by-side script uses).
+//! the OTVision test sequence (the detections the Python side-by-side script uses). The frame
+//! and smoothing benches are repeated with thread CPU time (groups `*_cpu`), because the
+//! machine is shared and wall time includes waiting for a core.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use cpu_time::ThreadTime;
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use trajx_core::{
@@ -113,61 +117,179 @@ fn warmed(n: usize) -> (FusionTracker, f64) {
     (tr, last)
 }
 
+/// Thread CPU time: the time this thread actually ran. The benches run on a machine shared
+/// with other builds; wall time there includes time the thread waited for a core, CPU time
+/// does not. Both groups are reported.
+pub struct ThreadCpu;
+
+/// Formats nanosecond values.
+pub struct NanosFormatter;
+
+impl ValueFormatter for NanosFormatter {
+    fn scale_values(&self, typical_value: f64, values: &mut [f64]) -> &'static str {
+        let (div, unit) = if typical_value < 1e3 {
+            (1.0, "ns")
+        } else if typical_value < 1e6 {
+            (1e3, "µs")
+        } else if typical_value < 1e9 {
+            (1e6, "ms")
+        } else {
+            (1e9, "s")
+        };
+        for v in values {
+            *v /= div;
+        }
+        unit
+    }
+
+    fn scale_throughputs(
+        &self,
+        _typical_value: f64,
+        throughput: &Throughput,
+        values: &mut [f64],
+    ) -> &'static str {
+        let n = match throughput {
+            Throughput::Bytes(n) | Throughput::BytesDecimal(n) | Throughput::Elements(n) => {
+                *n as f64
+            }
+        };
+        for v in values {
+            *v = n * 1e9 / *v;
+        }
+        "elem/s"
+    }
+
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = ThreadTime;
+    type Value = Duration;
+
+    fn start(&self) -> ThreadTime {
+        ThreadTime::now()
+    }
+    fn end(&self, i: ThreadTime) -> Duration {
+        i.elapsed()
+    }
+    fn add(&self, v1: &Duration, v2: &Duration) -> Duration {
+        *v1 + *v2
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, value: &Duration) -> f64 {
+        value.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NanosFormatter
+    }
+}
+
+/// A clock for the timed blocks: wall or thread CPU.
+#[derive(Clone, Copy)]
+enum Clock {
+    Wall,
+    Cpu,
+}
+
+impl Clock {
+    fn time(self, f: impl FnOnce()) -> Duration {
+        match self {
+            Self::Wall => {
+                let t = Instant::now();
+                f();
+                t.elapsed()
+            }
+            Self::Cpu => {
+                let t = ThreadTime::now();
+                f();
+                t.elapsed()
+            }
+        }
+    }
+}
+
 /// Steady-state cost of one frame: a tracker holding `n` tracks is fed a stream of frames of one
-/// sensor (25 Hz camera or 20 Hz radar); only `process` is timed. Every 200 frames a fresh
-/// warmed tracker is built (untimed) so that the histories stay bounded.
-fn stream(n: usize, camera: bool, iters: u64) -> Duration {
+/// sensor (25 Hz camera or 20 Hz radar). Blocks of up to 100 frames are generated and a fresh
+/// warmed tracker is built before each block (untimed, so that histories stay bounded); only
+/// the `process` calls of the block are timed.
+fn stream(clock: Clock, n: usize, camera: bool, iters: u64) -> Duration {
     let period = if camera { 0.04 } else { 0.05 };
     let mut total = Duration::ZERO;
-    let mut tr = None;
-    let mut t = 0.0;
-    for i in 0..iters {
-        if i % 200 == 0 {
-            let (w, last) = warmed(n);
-            tr = Some(w);
-            t = last;
-        }
-        t += period;
-        let f = if camera {
-            camera_frame(n, t)
-        } else {
-            radar_frame(n, t)
-        };
-        let Some(tracker) = tr.as_mut() else { break };
-        let start = Instant::now();
-        let out = tracker.process(&f).unwrap();
-        total += start.elapsed();
-        black_box(out);
+    let mut left = iters;
+    while left > 0 {
+        let block = left.min(100);
+        left -= block;
+        let (mut tr, last) = warmed(n);
+        let frames: Vec<SensorFrame> = (1..=block)
+            .map(|k| {
+                let t = last + period * k as f64;
+                if camera {
+                    camera_frame(n, t)
+                } else {
+                    radar_frame(n, t)
+                }
+            })
+            .collect();
+        let mut outs = Vec::with_capacity(frames.len());
+        total += clock.time(|| {
+            for f in &frames {
+                outs.push(tr.process(f).unwrap());
+            }
+        });
+        black_box(outs);
     }
     total
 }
 
-fn bench_frames(c: &mut Criterion) {
-    let mut g = c.benchmark_group("fusion_frame");
+fn check_streams(n: usize) {
+    // sanity: every measurement of a stream is matched, no new track
+    let (mut tr, last) = warmed(n);
+    for k in 1..=100 {
+        let out = tr
+            .process(&camera_frame(n, last + 0.04 * f64::from(k)))
+            .unwrap();
+        assert_eq!(out.updated.len(), n);
+    }
+    assert_eq!(tr.live_count(), n);
+    let (mut tr, last) = warmed(n);
+    for k in 1..=100 {
+        tr.process(&radar_frame(n, last + 0.05 * f64::from(k)))
+            .unwrap();
+    }
+    assert_eq!(tr.live_count(), n);
+}
+
+fn frames_group<M: Measurement<Value = Duration>>(c: &mut Criterion<M>, name: &str, clock: Clock) {
+    let mut g = c.benchmark_group(name);
     for n in [10usize, 50, 200] {
-        // sanity: every measurement of a stream is matched, no new track
-        let (mut tr, last) = warmed(n);
-        for k in 1..=50 {
-            let out = tr
-                .process(&camera_frame(n, last + 0.04 * f64::from(k)))
-                .unwrap();
-            assert_eq!(out.updated.len(), n);
-        }
-        assert_eq!(tr.live_count(), n);
-        let (mut tr, last) = warmed(n);
-        for k in 1..=50 {
-            tr.process(&radar_frame(n, last + 0.05 * f64::from(k)))
-                .unwrap();
-        }
-        assert_eq!(tr.live_count(), n);
+        check_streams(n);
         g.bench_with_input(BenchmarkId::new("camera", n), &n, |b, &n| {
-            b.iter_custom(|iters| stream(n, true, iters));
+            b.iter_custom(|iters| stream(clock, n, true, iters));
         });
         g.bench_with_input(BenchmarkId::new("radar", n), &n, |b, &n| {
-            b.iter_custom(|iters| stream(n, false, iters));
+            b.iter_custom(|iters| stream(clock, n, false, iters));
         });
     }
     g.finish();
+}
+
+fn bench_frames(c: &mut Criterion) {
+    frames_group(c, "fusion_frame", Clock::Wall);
+}
+
+fn bench_frames_cpu(c: &mut Criterion<ThreadCpu>) {
+    frames_group(c, "fusion_frame_cpu", Clock::Cpu);
+}
+
+fn bench_smoothing_cpu(c: &mut Criterion<ThreadCpu>) {
+    let track = track_300();
+    c.bench_function("rts_smooth_300_cpu", |b| {
+        b.iter(|| black_box(smooth(&track).unwrap()));
+    });
 }
 
 /// A 300-step track: 25 Hz camera and 20 Hz radar interleaved, one vehicle.
@@ -248,4 +370,9 @@ fn bench_iou_otvision(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_frames, bench_smoothing, bench_iou_otvision);
-criterion_main!(benches);
+criterion_group! {
+    name = cpu_benches;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = bench_frames_cpu, bench_smoothing_cpu
+}
+criterion_main!(benches, cpu_benches);
