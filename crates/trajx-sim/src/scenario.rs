@@ -209,9 +209,9 @@ impl Default for RoadConfig {
             lane_width_m: 3.66,
             lane0_centre_y_m: -1.83,
             start_x_m: 380.0,
-            end_x_m: -60.0,
+            end_x_m: -120.0,
             accel_lane_start_x_m: 150.0,
-            accel_lane_end_x_m: -10.0,
+            accel_lane_end_x_m: -60.0,
             ramp_angle_deg: 4.0,
             guard_rail_y_m: 7.8,
         }
@@ -385,9 +385,10 @@ pub struct TestRun {
     /// next safe gap), metres.
     #[serde(default = "default_merge_x")]
     pub merge_at_x_m: f64,
-    /// Scripted acceleration phases; after the last one the vehicle holds its speed. The
-    /// commanded acceleration is capped by IDM towards the vehicle ahead, so the script never
-    /// causes a collision.
+    /// Scripted acceleration phases. The commanded acceleration is capped by IDM towards the
+    /// vehicle ahead (and the end of the acceleration lane), so the script never causes a
+    /// collision; after the last phase the driver follows IDM with the speed reached (at least
+    /// 22 m/s) as its desired speed.
     pub profile: Vec<ProfilePhase>,
 }
 

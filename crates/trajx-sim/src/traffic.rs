@@ -339,8 +339,18 @@ impl Traffic {
         };
         let mut a = idm_accel(&v.idm, v.v, v.idm.v0_mps, gap, dv);
         if lane == self.road.accel_lane() {
-            let end_gap = self.road.accel_end_s() - v.s;
-            a = a.min(idm_accel(&v.idm, v.v, v.idm.v0_mps, end_gap, v.v));
+            // The lane's end: brake only when stopping before it (5 m margin) needs the
+            // comfortable deceleration; IDM's standing-obstacle term would make every
+            // driver brake 150 m ahead of the end, which merging drivers do not do.
+            let end_gap = self.road.accel_end_s() - v.s - 5.0;
+            if end_gap <= 0.0 {
+                a = a.min(-9.0);
+            } else {
+                let need = v.v * v.v / (2.0 * end_gap);
+                if need > v.idm.decel_mps2 {
+                    a = a.min(-need);
+                }
+            }
         }
         a
     }
@@ -493,14 +503,24 @@ impl Traffic {
             }
             if let Some(sc) = &v.script {
                 let since = t_secs - sc.start_secs;
-                let cmd = sc
-                    .phases
-                    .iter()
-                    .find(|(end, _)| since < *end)
-                    .map_or(0.0, |p| p.1);
-                ai = ai.min(cmd);
+                if let Some(p) = sc.phases.iter().find(|(end, _)| since < *end) {
+                    ai = ai.min(p.1);
+                }
             }
             *a = ai;
+        }
+        for v in &mut self.vehicles {
+            if let Some(sc) = &v.script
+                && sc
+                    .phases
+                    .last()
+                    .is_none_or(|p| t_secs - sc.start_secs >= p.0)
+                && v.idm.v0_mps > 59.0
+            {
+                // After the script the driver keeps the speed reached (at least 22 m/s) as
+                // IDM's desired speed, so it follows traffic instead of crawling behind it.
+                v.idm.v0_mps = v.v.max(22.0);
+            }
         }
         for (v, a) in self.vehicles.iter_mut().zip(acc) {
             let v_new = (v.v + a * dt_secs).max(0.0);
