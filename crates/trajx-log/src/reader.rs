@@ -99,6 +99,7 @@ pub struct LogReader {
     attachments: Vec<LogAttachment>,
     schemas: BTreeMap<String, (String, Vec<u8>)>,
     recovery: Recovery,
+    files: Vec<Recovery>,
 }
 
 struct ChannelInfo {
@@ -243,6 +244,7 @@ impl LogReader {
             stopped_by = Some("file ends before its footer".into());
         }
         out.recovery.stopped_by = stopped_by;
+        out.files = vec![out.recovery.clone()];
         if !out.recovery.complete {
             tracing::warn!(
                 path = %path.display(),
@@ -254,10 +256,74 @@ impl LogReader {
         Ok(out)
     }
 
-    /// What was recovered.
+    /// Reads the files of one recording (e.g. a writer's rotated files) as one log: messages
+    /// concatenated in the order of `paths`, metadata of every file, attachments once per name
+    /// (every file repeats them). [`LogReader::raw_measurements`] then orders across files.
+    ///
+    /// # Errors
+    /// As [`LogReader::open`], for the first file that cannot be read.
+    pub fn open_all<P: AsRef<Path>>(paths: &[P]) -> Result<Self, LogError> {
+        let mut out = Self::default();
+        for path in paths {
+            let one = Self::open(path)?;
+            out.messages.extend(one.messages);
+            out.metadata.extend(one.metadata);
+            for a in one.attachments {
+                if !out.attachments.iter().any(|b| b.name == a.name) {
+                    out.attachments.push(a);
+                }
+            }
+            for (k, v) in one.schemas {
+                out.schemas.entry(k).or_insert(v);
+            }
+            out.files.push(one.recovery);
+        }
+        let r = &mut out.recovery;
+        r.path = out
+            .files
+            .first()
+            .map(|f| f.path.clone())
+            .unwrap_or_default();
+        r.complete = out.files.iter().all(|f| f.complete);
+        r.file_bytes = out.files.iter().map(|f| f.file_bytes).sum();
+        r.messages = out.files.iter().map(|f| f.messages).sum();
+        r.message_bytes = out.files.iter().map(|f| f.message_bytes).sum();
+        r.last_log_time = out.files.iter().filter_map(|f| f.last_log_time).max();
+        r.stopped_by = out.files.iter().find_map(|f| {
+            f.stopped_by
+                .as_ref()
+                .map(|s| format!("{}: {s}", f.path.display()))
+        });
+        Ok(out)
+    }
+
+    /// Reads every file of `dir` whose name is a log file of a writer with `prefix`
+    /// ([`crate::is_log_file`]), in name order (opening time, then sequence number).
+    ///
+    /// # Errors
+    /// [`LogError::Io`] when the folder or a file cannot be read.
+    pub fn open_recording(dir: impl AsRef<Path>, prefix: &str) -> Result<Self, LogError> {
+        let dir = dir.as_ref();
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| LogError::io(dir, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| crate::is_log_file(p, prefix))
+            .collect();
+        paths.sort();
+        Self::open_all(&paths)
+    }
+
+    /// What was recovered (summed over the files for [`LogReader::open_all`]: complete only if
+    /// every file is).
     #[must_use]
     pub fn recovery(&self) -> &Recovery {
         &self.recovery
+    }
+
+    /// What was recovered from each file, in reading order.
+    #[must_use]
+    pub fn file_recoveries(&self) -> &[Recovery] {
+        &self.files
     }
 
     /// Every message, in file order.

@@ -212,6 +212,15 @@ fn rotates_by_size_with_predictable_names_and_loses_nothing() {
         last_end = f.last_log_time;
     }
     assert_eq!(total, u64::try_from(n).unwrap());
+    // the recording read as one, in log-time order across its files
+    let all = LogReader::open_recording(dir.path(), "site7").unwrap();
+    assert_eq!(all.file_recoveries().len(), s.files.len());
+    assert!(all.recovery().complete);
+    let raw: Vec<RawRecord> = all.raw_measurements().collect::<Result<_, _>>().unwrap();
+    assert_eq!(raw.len(), 200);
+    for (k, r) in raw.iter().enumerate() {
+        assert_eq!(r.t(), t0.add_nanos(i64::try_from(k).unwrap() * 50_000_000));
+    }
     let mut names: Vec<_> = s.files.iter().map(|f| f.path.clone()).collect();
     names.sort();
     assert_eq!(
@@ -228,13 +237,20 @@ fn rotates_by_duration() {
     let writer = LogWriter::spawn(cfg).unwrap();
     let tx = writer.sender();
     let cams = common::otvision_detection_frames();
+    let start = Instant::now();
     for f in &cams {
         tx.send(LogRecord::Detections(f.clone()), None).unwrap();
         std::thread::sleep(Duration::from_millis(20));
     }
+    let elapsed = start.elapsed().as_secs_f64();
     let s = writer.finish().unwrap();
-    // 60 frames over ~1.2 s of wall time in 0.3 s files.
-    assert!((3..=6).contains(&s.files.len()), "{} files", s.files.len());
+    // 60 frames over >= 1.2 s of wall time in 0.3 s files (a file opens at the first record
+    // after the previous one expired, so the count lies between these bounds).
+    let n = s.files.len() as f64;
+    assert!(
+        n >= (elapsed / 0.3).floor() - 1.0 && n <= (elapsed / 0.3).ceil() + 1.0 && n >= 3.0,
+        "{n} files in {elapsed:.2} s"
+    );
     assert_eq!(s.files.iter().map(|f| f.messages).sum::<u64>(), 60);
     for f in &s.files {
         let log = LogReader::open(&f.path).unwrap();
@@ -272,4 +288,35 @@ fn try_send_counts_what_it_drops() {
         Err(SendFailure::WriterGone)
     );
     assert_eq!(clone.dropped(), refused + 1);
+}
+
+#[test]
+fn flushes_on_the_timer_and_on_request_while_open() {
+    let dir = tempfile::tempdir().unwrap();
+    let writer = LogWriter::spawn(LogConfig::new(dir.path())).unwrap();
+    let tx = writer.sender();
+    let cams = common::otvision_detection_frames();
+    tx.send(LogRecord::Detections(cams[0].clone()), None)
+        .unwrap();
+    // the 0.5 s flush timer closes the chunk; the file is still open
+    std::thread::sleep(Duration::from_millis(900));
+    let path = std::fs::read_dir(dir.path())
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let open = LogReader::open(&path).unwrap();
+    assert!(!open.recovery().complete);
+    assert_eq!(open.recovery().messages, 1);
+    // an explicit flush makes everything queued before it readable
+    for f in &cams[1..10] {
+        tx.send(LogRecord::Detections(f.clone()), None).unwrap();
+    }
+    writer.flush().unwrap();
+    let open = LogReader::open(&path).unwrap();
+    assert_eq!(open.recovery().messages, 10);
+    let s = writer.finish().unwrap();
+    assert!(s.flushes >= 2, "{} flushes", s.flushes);
+    assert!(LogReader::open(&path).unwrap().recovery().complete);
 }
