@@ -75,6 +75,12 @@ pub enum LogError {
         /// Samples in the trajectory.
         expected: usize,
     },
+    /// A trajectory without samples has no time to be logged at.
+    #[error("trajectory {track_id} has no samples")]
+    EmptyTrajectory {
+        /// The track.
+        track_id: u64,
+    },
     /// A configuration value is out of range.
     #[error("invalid configuration: {field} = {value}: {reason}")]
     Config {

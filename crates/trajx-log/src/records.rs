@@ -58,13 +58,16 @@ impl TrajectoryRecord {
         }
     }
 
-    /// Checks that the side arrays have one entry per sample.
+    /// Checks that the trajectory has samples and the side arrays one entry per sample.
     ///
     /// # Errors
-    /// [`LogError::LengthMismatch`] naming the array.
+    /// [`LogError::EmptyTrajectory`], or [`LogError::LengthMismatch`] naming the array.
     pub fn check(&self) -> Result<(), LogError> {
         let expected = self.trajectory.points.len();
         let track_id = self.trajectory.track_id.0;
+        if expected == 0 {
+            return Err(LogError::EmptyTrajectory { track_id });
+        }
         if let Some(m) = &self.map_positions_m
             && m.len() != expected
         {

@@ -145,7 +145,7 @@ pub enum LogRecord {
     Radar(RadarFrame),
     /// The live tracks after a tracker step (log time: the step time).
     Tracks(TrackStates),
-    /// A finished trajectory (log time: its last sample).
+    /// A finished trajectory (log time: its last sample; one without samples is rejected).
     Trajectory(TrajectoryRecord),
     /// Diagnostics (log time: the report time).
     Diagnostics(Diagnostics),
@@ -506,7 +506,9 @@ impl WriterThread {
                     }
                 }
                 Ok(Command::Flush(ack)) => {
-                    if let Err(e) = self.flush() {
+                    if self.error.is_none()
+                        && let Err(e) = self.flush()
+                    {
                         self.fail(e);
                     }
                     next_flush = Instant::now() + flush_every;
@@ -515,7 +517,7 @@ impl WriterThread {
                 Ok(Command::Finish) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {}
             }
-            if Instant::now() >= next_flush {
+            if Instant::now() >= next_flush && self.error.is_none() {
                 if let Err(e) = self.flush() {
                     self.fail(e);
                 }

@@ -355,12 +355,15 @@ fn invalid_records_are_rejected_not_written() {
     let mut tr = TrajectoryRecord::new(common::otvision_utm_trajectories().remove(0));
     tr.wgs84 = Some(vec![]);
     tx.send(LogRecord::Trajectory(tr), None).unwrap();
+    let mut empty = TrajectoryRecord::new(common::otvision_utm_trajectories().remove(1));
+    empty.trajectory.points.clear();
+    tx.send(LogRecord::Trajectory(empty), None).unwrap();
     tx.send(
         LogRecord::Detections(common::otvision_detection_frames().remove(1)),
         None,
     )
     .unwrap();
     let s = writer.finish().unwrap();
-    assert_eq!(s.rejected, 3);
+    assert_eq!(s.rejected, 4);
     assert_eq!(s.messages(), 1);
 }

@@ -86,10 +86,8 @@ fn sigkilled_writer_loses_at_most_about_one_second() {
         assert!(Instant::now() < deadline, "child never got ready");
     }
     std::thread::sleep(Duration::from_millis(3300));
-    let pid = i32::try_from(proc.id()).unwrap();
-    // SIGKILL: no destructor, no flush, no summary.
-    let rc = unsafe_free_kill(pid);
-    assert_eq!(rc, 0, "kill failed");
+    // SIGKILL (what `Child::kill` sends on Unix): no destructor, no flush, no summary.
+    proc.kill().unwrap();
     let status = proc.wait().unwrap();
     assert!(!status.success());
     reader.join().unwrap();
@@ -142,15 +140,6 @@ fn sigkilled_writer_loses_at_most_about_one_second() {
         log.topic(topics::CAMERA_DETECTIONS).count(),
         log.topic(topics::RADAR_OBJECTS).count()
     );
-}
-
-/// `kill -9 pid` through the `kill` command (the crate forbids unsafe code, so no libc call).
-fn unsafe_free_kill(pid: i32) -> i32 {
-    Command::new("kill")
-        .args(["-9", &pid.to_string()])
-        .status()
-        .map(|s| s.code().unwrap_or(-1))
-        .unwrap_or(-1)
 }
 
 #[test]
@@ -319,4 +308,31 @@ fn flushes_on_the_timer_and_on_request_while_open() {
     let s = writer.finish().unwrap();
     assert!(s.flushes >= 2, "{} flushes", s.flushes);
     assert!(LogReader::open(&path).unwrap().recovery().complete);
+}
+
+#[test]
+fn dropping_the_writer_only_warns_and_the_thread_still_finishes_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let writer = LogWriter::spawn(LogConfig::new(dir.path())).unwrap();
+    let tx = writer.sender();
+    tx.send(LogRecord::Radar(common::ars548_radar_frame()), None)
+        .unwrap();
+    drop(writer);
+    // the thread finishes once the last sender is gone
+    drop(tx);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let files: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        if let Some(f) = files.first()
+            && LogReader::open(f).unwrap().recovery().complete
+        {
+            assert_eq!(LogReader::open(f).unwrap().recovery().messages, 1);
+            break;
+        }
+        assert!(Instant::now() < deadline, "file never finished");
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
