@@ -10,6 +10,7 @@
 //! * [`camera`]: pinhole + Brown-Conrady [`CameraModel`], undistortion with a convergence check,
 //!   [`RemapTable`] for whole `u8` images, extrinsics and projection ([`PinholeCamera`]),
 //!   calibration files ([`CameraCalibration`]: TOML, JSON, ROS `camera_info` YAML).
+//! * [`calibration`]: Zhang's method ([`calibrate`]) with joint Levenberg-Marquardt refinement.
 //! * [`footpoint`](mod@footpoint): the lower front centre of a vehicle from its box with the paper's angle
 //!   correction, and [`camera_measurement`] (Setup position, covariance, width).
 //!
@@ -34,12 +35,16 @@
 // `!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod calibration;
 pub mod camera;
 pub mod footpoint;
 pub mod frames;
 pub mod geodesy;
 pub mod homography;
 
+pub use calibration::{
+    Calibration, CalibrationConfig, CalibrationError, CalibrationView, calibrate,
+};
 pub use camera::{
     CameraCalibration, CameraError, CameraModel, Distortion, Intrinsics, PinholeCamera, RemapTable,
     UndistortConfig,
