@@ -176,19 +176,74 @@ impl Chol4 {
         StateVec::from(x)
     }
 
-    /// Solves `A X = B`, column by column.
+    /// Solves `A X = B`. The four right-hand sides are carried together row by row, so the
+    /// inner loops run across independent columns.
     #[must_use]
     pub fn solve_mat(&self, b: &StateMat) -> StateMat {
-        let mut x = StateMat::zeros();
-        for c in 0..4 {
-            let mut col = [b[(0, c)], b[(1, c)], b[(2, c)], b[(3, c)]];
-            self.solve_in_place(&mut col);
-            for r in 0..4 {
-                x[(r, c)] = col[r];
+        let l = &self.l;
+        let mut x = [[0.0; 4]; 4];
+        for (i, row) in x.iter_mut().enumerate() {
+            for c in 0..4 {
+                row[c] = b[(i, c)];
             }
         }
-        x
+        for i in 0..4 {
+            let mut acc = x[i];
+            for k in 0..i {
+                let lik = l[i][k];
+                for c in 0..4 {
+                    acc[c] -= lik * x[k][c];
+                }
+            }
+            for v in &mut acc {
+                *v *= self.inv_diag[i];
+            }
+            x[i] = acc;
+        }
+        for i in (0..4).rev() {
+            let mut acc = x[i];
+            for k in i + 1..4 {
+                let lki = l[k][i];
+                for c in 0..4 {
+                    acc[c] -= lki * x[k][c];
+                }
+            }
+            for v in &mut acc {
+                *v *= self.inv_diag[i];
+            }
+            x[i] = acc;
+        }
+        StateMat::from_fn(|r, c| x[r][c])
     }
+}
+
+/// `F P` where `F` has the constant-velocity form `I + dt (e_02 + e_13)` (checked), else the
+/// general product.
+#[must_use]
+pub fn transition_times(f: &StateMat, p: &StateMat) -> StateMat {
+    let dt = f[(0, 2)];
+    let cv_form = f[(1, 3)] == dt
+        && (0..4).all(|r| {
+            (0..4).all(|c| {
+                let expect = if r == c {
+                    1.0
+                } else if (r, c) == (0, 2) || (r, c) == (1, 3) {
+                    dt
+                } else {
+                    0.0
+                };
+                f[(r, c)] == expect
+            })
+        });
+    if !cv_form {
+        return f * p;
+    }
+    let mut fp = *p;
+    for c in 0..4 {
+        fp[(0, c)] += dt * p[(2, c)];
+        fp[(1, c)] += dt * p[(3, c)];
+    }
+    fp
 }
 
 impl Gaussian {
@@ -367,6 +422,14 @@ mod tests {
             1.0, 2.0, 3.0, 4.0, 0.0, 1.0, 0.0, 1.0, 5.0, 0.0, 1.0, 0.0, 2.0, 2.0, 2.0, 2.0,
         );
         assert!((a * c.solve_mat(&b) - b).abs().max() < 1e-12);
+        let x = c.solve_vec(&StateVec::new(1.0, 2.0, 3.0, 4.0));
+        assert!((a * x - StateVec::new(1.0, 2.0, 3.0, 4.0)).abs().max() < 1e-12);
+        let m = CvModel::default();
+        let f = m.transition(0.3);
+        assert!((transition_times(&f, &b) - f * b).abs().max() < 1e-12);
+        let mut g = f;
+        g[(2, 0)] = 0.5;
+        assert_eq!(transition_times(&g, &b), g * b);
         assert!(Chol4::new(&(-a)).is_none());
         assert!(Chol4::new(&StateMat::from_element(f64::NAN)).is_none());
     }

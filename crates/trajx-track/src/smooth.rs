@@ -12,7 +12,7 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
-use crate::kalman::{Chol4, CvModel, Gaussian, StateMat, symmetrise};
+use crate::kalman::{Chol4, CvModel, Gaussian, StateMat, symmetrise, transition_times};
 
 /// One smoothed sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,7 +36,7 @@ fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, Tra
         detail: format!("predicted covariance not positive definite: {p_pred:?}"),
     })?;
     // J = P F^T Pp^-1  <=>  Pp J^T = F P   (P, Pp symmetric)
-    Ok(chol.solve_mat(&(f * p_k)).transpose())
+    Ok(chol.solve_mat(&transition_times(f, p_k)).transpose())
 }
 
 /// Smooths a finished track.
