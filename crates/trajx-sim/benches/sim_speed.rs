@@ -4,8 +4,9 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use trajx_sim::{RadarOutput, Scenario, Simulation};
 
-/// Simulated span per iteration, seconds.
-const SPAN_SECS: f64 = 60.0;
+/// Simulated span per iteration, seconds: the whole scene (5 min, including the first ~25 s in
+/// which the empty road fills up).
+const SPAN_SECS: f64 = 300.0;
 
 fn scene() -> Scenario {
     let path = trajx_core::support::fixture("scenarios/traffic_long.toml");
@@ -22,12 +23,12 @@ fn bench(c: &mut Criterion) {
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
     let frames = scene();
-    g.bench_function("60s_frames_only", |b| {
+    g.bench_function("300s_frames_only", |b| {
         b.iter(|| Simulation::new(&frames).unwrap().run_to_end());
     });
     let mut both = scene();
     both.radar.output = RadarOutput::Both;
-    g.bench_function("60s_frames_and_ars548_datagrams", |b| {
+    g.bench_function("300s_frames_and_ars548_datagrams", |b| {
         b.iter(|| Simulation::new(&both).unwrap().run_to_end());
     });
     g.finish();

@@ -2,10 +2,12 @@
 //!
 //! Geometry: a pinhole camera with Brown-Conrady distortion (OpenCV's `k1, k2, p1, p2, k3`
 //! convention, camera axes `x` right, `y` down, `z` forward), at a height above the road with a
-//! pitch below the horizon. Each vehicle's 3-D box (footprint x height) is projected corner by
-//! corner and the tight axis-aligned box of the eight distorted corners is the clean detection.
-//! For an oncoming vehicle the box's lower edge is the front bumper at the road, so its
-//! bottom-centre is the vehicle's lower front centre, the point the pipeline maps to the road.
+//! pitch below the horizon. Each vehicle's outline ([`VehicleState::outline_points`]: the body
+//! box from its ground clearance to the roof, and the tyre contact points) is projected point by
+//! point, and the tight axis-aligned box of the distorted points is the clean detection. For an
+//! oncoming vehicle the box's lower edge is the front tyres' contact with the road, so the
+//! pipeline's footpoint (the bottom centre, paper III-B) lands about one front overhang behind
+//! the front centre: a systematic camera bias, as in the paper's Table I.
 //!
 //! Detector model (defaults in [`CameraConfig`], sources in SENSOR-MODELS.md):
 //! - Vehicles inside `hidden_region_m` (the on-ramp beyond 140 m by default) are not seen.
@@ -180,7 +182,7 @@ impl PinholeCamera {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        for c in v.box_corners() {
+        for c in v.outline_points() {
             let [u, w] = self.project(c)?;
             b[0] = b[0].min(u);
             b[1] = b[1].min(w);

@@ -10,7 +10,8 @@
 //! - The vehicle's receiver reports its antenna, which sits at `antenna_offset_m` from the front
 //!   centre in the vehicle frame; the front centre is what the pipeline tracks.
 //! - Position errors are first-order Gauss-Markov per axis (east, north, up) with correlation
-//!   time `error_correlation_secs` and the configured stationary standard deviations: DGPS
+//!   time `error_correlation_secs` and stationary standard deviations from the configuration
+//!   (horizontal from its 2DRMS figure): DGPS
 //!   errors wander slowly rather than jitter at 100 Hz. Heading and speed carry white noise.
 //! - The vehicle's clock runs `clock_offset_secs + clock_drift * t` ahead of the setup's (NTP);
 //!   fixes are stamped with the vehicle's clock, as a logger in the car would stamp them.
@@ -231,11 +232,8 @@ impl DgpsModel {
         rng: &mut ChaCha8Rng,
     ) -> DgpsFix {
         let c = &self.cfg;
-        let sig = [
-            c.horizontal_sigma_m,
-            c.horizontal_sigma_m,
-            c.vertical_sigma_m,
-        ];
+        let h = c.horizontal_2drms_m / (2.0 * std::f64::consts::SQRT_2);
+        let sig = [h, h, c.vertical_sigma_m];
         let tau = c.error_correlation_secs.max(1e-6);
         let dt = (t_secs - self.last_t).max(0.0);
         let phi = (-dt / tau).exp();

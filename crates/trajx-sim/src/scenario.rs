@@ -630,9 +630,14 @@ impl Default for RadarConfig {
 pub struct DgpsConfig {
     /// Output rate of the test vehicle's receiver, Hz (paper: 100 Hz).
     pub rate_hz: f64,
-    /// Horizontal standard deviation per axis (east, north), metres (paper: about 0.2 m).
-    pub horizontal_sigma_m: f64,
-    /// Vertical standard deviation, metres (E: 1.5x horizontal).
+    /// Horizontal accuracy as 2DRMS (twice the RMS radial error, about the 95 % radius),
+    /// metres; the per-axis standard deviation is `horizontal_2drms_m / (2 sqrt 2)`. Default
+    /// 0.2 m: the paper says "a localization accuracy of about 20 cm" and "the radial inaccuracy
+    /// should be below 20 cm", and its camera `y` standard deviation of 0.10 m (Table I, which
+    /// includes the dGPS error) leaves no room for 0.2 m per axis, so 20 cm is read as a 95 %
+    /// radial bound (0.071 m per axis).
+    pub horizontal_2drms_m: f64,
+    /// Vertical standard deviation, metres (E: about twice the per-axis horizontal one).
     pub vertical_sigma_m: f64,
     /// Correlation time of the position error (first-order Gauss-Markov), seconds (E: DGPS
     /// errors wander over seconds; they are not white at 100 Hz).
@@ -668,8 +673,8 @@ impl Default for DgpsConfig {
     fn default() -> Self {
         Self {
             rate_hz: 100.0,
-            horizontal_sigma_m: 0.2,
-            vertical_sigma_m: 0.3,
+            horizontal_2drms_m: 0.2,
+            vertical_sigma_m: 0.15,
             error_correlation_secs: 5.0,
             heading_sigma_deg: 0.1,
             speed_sigma_mps: 0.014,

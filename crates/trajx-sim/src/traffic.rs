@@ -83,6 +83,42 @@ impl VehicleState {
         out
     }
 
+    /// The visible outline the camera sees, Setup `[x, y, z]`: the body as a box from
+    /// [`ground_clearance_m`] to the roof (8 corners), plus the four tyre contact points on the
+    /// road, inset by 0.1 m from the sides, at [`front_overhang_m`] behind the front and as far
+    /// in front of the rear. For an oncoming vehicle seen from above, the lowest image point is
+    /// the front tyres' contact, not the bumper, so the lower box edge maps to a road point
+    /// about the front overhang behind the front centre: the source of a camera footpoint bias
+    /// like the paper's (Table I: camera x bias -0.56 m).
+    #[must_use]
+    pub fn outline_points(&self) -> [[f64; 3]; 12] {
+        let hw = self.width_m / 2.0;
+        let clear = ground_clearance_m(self.class);
+        let oh = front_overhang_m(self.class).min(self.length_m / 3.0);
+        let tw = (hw - 0.1).max(0.1);
+        let mut out = [[0.0; 3]; 12];
+        let body = [
+            self.point_from_front(0.0, hw),
+            self.point_from_front(0.0, -hw),
+            self.point_from_front(-self.length_m, -hw),
+            self.point_from_front(-self.length_m, hw),
+        ];
+        for (i, p) in body.iter().enumerate() {
+            out[i] = [p[0], p[1], clear];
+            out[i + 4] = [p[0], p[1], self.height_m];
+        }
+        let wheels = [
+            self.point_from_front(-oh, tw),
+            self.point_from_front(-oh, -tw),
+            self.point_from_front(-self.length_m + oh, -tw),
+            self.point_from_front(-self.length_m + oh, tw),
+        ];
+        for (i, p) in wheels.iter().enumerate() {
+            out[i + 8] = [p[0], p[1], 0.0];
+        }
+        out
+    }
+
     /// Speed over ground, m/s.
     #[must_use]
     pub fn speed_mps(&self) -> f64 {
@@ -142,6 +178,29 @@ struct Vehicle {
     merge_s: f64,
     next_decision_secs: f64,
     script: Option<Script>,
+}
+
+/// Height of the body's lower edge above the road, metres (E: cars 0.2 m, motorcycles 0.15 m,
+/// trucks and buses 0.45 m, from typical ground clearances and bumper heights).
+#[must_use]
+pub fn ground_clearance_m(class: ObjectClass) -> f64 {
+    match class {
+        ObjectClass::Truck | ObjectClass::Bus => 0.45,
+        ObjectClass::Motorcycle => 0.15,
+        ObjectClass::Car | ObjectClass::Unknown => 0.2,
+    }
+}
+
+/// Distance from the front to the front axle, metres (E: cars about 0.9 m, e.g. BMW 7 Series
+/// G11 0.86 m; buses 2.7 m; trucks 1.4 m; motorcycles 0.3 m).
+#[must_use]
+pub fn front_overhang_m(class: ObjectClass) -> f64 {
+    match class {
+        ObjectClass::Truck => 1.4,
+        ObjectClass::Bus => 2.7,
+        ObjectClass::Motorcycle => 0.3,
+        ObjectClass::Car | ObjectClass::Unknown => 0.9,
+    }
 }
 
 /// Samples realistic dimensions `(length, width, height)` for a class (EU limits from Dir.

@@ -116,7 +116,12 @@ fn camera_boxes_reproject_to_the_truth() {
                 };
                 let clean = obs.truth[0].clean_bbox.unwrap();
                 let p0 = cam.pixel_to_road(clean.bottom_centre_px()).unwrap();
-                assert!((p0[0] - v.position_m[0]).abs() < 0.05, "{p0:?} vs {v:?}");
+                // the lower edge is the front tyres' contact line, one overhang behind the front
+                let oh = trajx_sim::traffic::front_overhang_m(v.class);
+                assert!(
+                    (p0[0] - (v.position_m[0] + oh)).abs() < 0.05,
+                    "{p0:?} vs {v:?}"
+                );
                 assert!((p0[1] - v.position_m[1]).abs() < 0.25, "{p0:?} vs {v:?}");
                 // noisy: the bottom edge moved by e * h pixels; its ground error over the
                 // ground error of one configured sigma must be ~N(0, 1)

@@ -182,13 +182,13 @@ fn paper_experiment_has_its_ten_runs_through_the_evaluation_interval() {
         .count();
     assert_eq!((entries, s.test_vehicle.runs.len()), (7, 10));
     let mut sim = Simulation::new(&s).unwrap();
-    let mut fixes = vec![0usize; 10];
+    let mut fixes = [0usize; 10];
     for ev in sim.by_ref() {
         if let SimEventKind::Dgps(f) = ev.kind {
             fixes[f.run] += 1;
         }
     }
-    for run in 0..10 {
+    for (run, n_fixes) in fixes.iter().enumerate() {
         let v = sim
             .ground_truth()
             .iter()
@@ -217,7 +217,7 @@ fn paper_experiment_has_its_ten_runs_through_the_evaluation_interval() {
         );
         // dGPS at 100 Hz while on the road
         let secs = v.samples.last().unwrap().t.secs_since(v.samples[0].t);
-        assert!((fixes[run] as f64 - 100.0 * secs).abs() < 3.0, "run {run}");
+        assert!((*n_fixes as f64 - 100.0 * secs).abs() < 3.0, "run {run}");
         if s.test_vehicle.runs[run].kind == RunKind::HighwayEntry {
             assert_eq!(v.samples[0].lane, 2);
             assert_ne!(v.samples.last().unwrap().lane, 2, "run {run} merged");
@@ -266,11 +266,15 @@ fn dgps_errors_match_the_configuration_and_clock_offset() {
     }
     assert!(errs.len() > 1000, "{}", errs.len());
     // Gauss-Markov errors with 5 s correlation: over ~40 s of runs the sample sd is rough;
-    // check the magnitude (0.2 m configured per axis)
+    // check the magnitude (0.2 m 2DRMS configured: 0.071 m per axis)
     let rms =
         (errs.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / errs.len() as f64 / 2.0)
             .sqrt();
-    assert!((0.08..0.4).contains(&rms), "rms per axis {rms}");
+    let sigma = s.dgps.horizontal_2drms_m / (2.0 * std::f64::consts::SQRT_2);
+    assert!(
+        (0.5 * sigma..1.6 * sigma).contains(&rms),
+        "rms per axis {rms} vs {sigma}"
+    );
 }
 
 #[test]
