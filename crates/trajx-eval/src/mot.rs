@@ -815,6 +815,55 @@ mod tests {
         assert!((s.motp - (0.1 + 0.1 + 0.2) / 3.0).abs() < 1e-12);
     }
 
+    /// Random sequences of well separated points (at least 10 m apart within a frame).
+    fn arb_seq() -> impl proptest::strategy::Strategy<Value = MotSequence> {
+        use proptest::prelude::*;
+        proptest::collection::vec(proptest::collection::btree_set(0u64..6, 0..5), 1..12).prop_map(
+            |frames| {
+                let mut seq = MotSequence::new();
+                for (f, ids) in frames.iter().enumerate() {
+                    for &id in ids {
+                        #[allow(clippy::cast_precision_loss)]
+                        seq.push(f as i64, obj(id, id as f64 * 10.0));
+                    }
+                }
+                seq
+            },
+        )
+    }
+
+    proptest::proptest! {
+        /// Law: a tracker that reproduces the ground truth is perfect.
+        #[test]
+        fn ground_truth_against_itself_is_perfect(gt in arb_seq()) {
+            let m = Matching::Distance { max_distance_m: 1.0 };
+            let s = evaluate(&gt, &gt, m).unwrap();
+            proptest::prop_assert_eq!(s.num_misses + s.num_false_positives + s.num_switches, 0);
+            proptest::prop_assert_eq!(s.idfn + s.idfp, 0);
+            if s.num_objects > 0 {
+                proptest::prop_assert!((s.mota - 1.0).abs() < 1e-12);
+                proptest::prop_assert!((s.idf1 - 1.0).abs() < 1e-12);
+                proptest::prop_assert!(s.motp.abs() < 1e-12);
+            }
+        }
+
+        /// Law: renaming hypothesis ids (injectively) changes no metric.
+        #[test]
+        fn hypothesis_ids_are_only_names(gt in arb_seq(), test in arb_seq(), k in 1u64..1000) {
+            let m = Matching::Distance { max_distance_m: 1.0 };
+            let mut renamed = MotSequence::new();
+            for (&f, hs) in test.frames() {
+                for h in hs {
+                    renamed.push(f, MotObject { id: h.id * 7 + k, ..h.clone() });
+                }
+            }
+            let a = evaluate(&gt, &test, m).unwrap();
+            let b = evaluate(&gt, &renamed, m).unwrap();
+            // NaN ratios (no entries) compare equal through JSON's null.
+            proptest::prop_assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+        }
+    }
+
     #[test]
     fn rejects_bad_threshold_and_missing_boxes() {
         let mut gt = MotSequence::new();

@@ -31,10 +31,7 @@ fn tud_campus_matches_published_motmetrics_values() {
     assert_eq!(s.num_switches, 7);
 }
 
-/// Every metric against py-motmetrics 1.4.0 itself, run in the test Python
-/// (`crates/trajx-eval/requirements.txt`).
-#[test]
-fn tud_campus_matches_motmetrics_run_live() {
+fn oracle(args: &[&str]) -> serde_json::Value {
     let py = test_python().expect("test python");
     let script = env!("CARGO_MANIFEST_DIR").to_string() + "/tests/motmetrics_oracle.py";
     let gt = shared_data("mot/tud-campus/gt.txt").expect("gt");
@@ -43,39 +40,41 @@ fn tud_campus_matches_motmetrics_run_live() {
         .arg(script)
         .arg(gt)
         .arg(ts)
+        .args(args)
         .output()
         .expect("run python");
     assert!(
         out.status.success(),
-        "motmetrics oracle failed: {}",
+        "motmetrics oracle failed (pip install -r crates/trajx-eval/requirements.txt): {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let s = summary();
-    let ours = serde_json::to_value(&s).expect("to json");
-    let counts = [
-        ("num_objects", "num_objects"),
-        ("num_predictions", "num_predictions"),
-        ("num_matches", "num_matches"),
-        ("num_switches", "num_switches"),
-        ("num_false_positives", "num_false_positives"),
-        ("num_misses", "num_misses"),
-        ("num_fragmentations", "num_fragmentations"),
-        ("num_transfer", "num_transfer"),
-        ("num_ascend", "num_ascend"),
-        ("num_migrate", "num_migrate"),
-        ("mostly_tracked", "mostly_tracked"),
-        ("partially_tracked", "partially_tracked"),
-        ("mostly_lost", "mostly_lost"),
-        ("num_unique_objects", "num_unique_objects"),
-        ("idtp", "idtp"),
-        ("idfp", "idfp"),
-        ("idfn", "idfn"),
-    ];
-    for (py_name, our_name) in counts {
-        let want = v[py_name].as_f64().expect(py_name);
-        let got = ours[our_name].as_f64().expect(our_name);
-        assert_eq!(got, want, "{our_name}");
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+fn compare_all(s: &mot::MotSummary, v: &serde_json::Value) {
+    let ours = serde_json::to_value(s).expect("to json");
+    for name in [
+        "num_objects",
+        "num_predictions",
+        "num_matches",
+        "num_switches",
+        "num_false_positives",
+        "num_misses",
+        "num_fragmentations",
+        "num_transfer",
+        "num_ascend",
+        "num_migrate",
+        "mostly_tracked",
+        "partially_tracked",
+        "mostly_lost",
+        "num_unique_objects",
+        "idtp",
+        "idfp",
+        "idfn",
+    ] {
+        let want = v[name].as_f64().expect(name);
+        let got = ours[name].as_f64().expect(name);
+        assert_eq!(got, want, "{name}");
     }
     for name in ["mota", "motp", "idf1", "idp", "idr", "recall", "precision"] {
         let want = v[name].as_f64().expect(name);
@@ -84,5 +83,48 @@ fn tud_campus_matches_motmetrics_run_live() {
             (got - want).abs() < 1e-12,
             "{name}: ours {got} motmetrics {want}"
         );
+    }
+}
+
+/// Every metric against py-motmetrics 1.4.0 itself, run in the test Python
+/// (`crates/trajx-eval/requirements.txt`).
+#[test]
+fn tud_campus_matches_motmetrics_run_live() {
+    compare_all(&summary(), &oracle(&["iou"]));
+}
+
+/// Distance matching against py-motmetrics' Euclidean matching, on the boxes' top-left corners
+/// taken as points, at several gates.
+#[test]
+fn tud_campus_distance_matching_matches_motmetrics() {
+    let as_points = |seq: mot::MotSequence| {
+        let mut out = mot::MotSequence::new();
+        for (&f, objs) in seq.frames() {
+            for o in objs {
+                let b = o.bbox.expect("box");
+                out.push(
+                    f,
+                    mot::MotObject {
+                        id: o.id,
+                        bbox: None,
+                        point_m: Some([b.x_min_px, b.y_min_px]),
+                        confidence: o.confidence,
+                    },
+                );
+            }
+        }
+        out
+    };
+    let (gt, ts) = (as_points(load("gt.txt")), as_points(load("test.txt")));
+    for gate in [10.0, 25.0, 60.0] {
+        let s = mot::evaluate(
+            &gt,
+            &ts,
+            Matching::Distance {
+                max_distance_m: gate,
+            },
+        )
+        .expect("evaluate");
+        compare_all(&s, &oracle(&["euc", &gate.to_string()]));
     }
 }
