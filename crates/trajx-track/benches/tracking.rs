@@ -325,7 +325,7 @@ fn bench_smoothing(c: &mut Criterion) {
     });
 }
 
-fn bench_iou_otvision(c: &mut Criterion) {
+fn otvision_frames() -> Vec<(u64, Vec<CameraDetection>)> {
     let path =
         trajx_core::support::shared_data("mot/otvision-cars-cyclist/track/input.detections.json")
             .expect("OTVision detections");
@@ -356,7 +356,12 @@ fn bench_iou_otvision(c: &mut Criterion) {
         })
         .collect();
     frames.sort_by_key(|(n, _)| *n);
-    c.bench_function("iou_otvision_60_frames", |b| {
+    frames
+}
+
+fn iou_bench<M: Measurement + 'static>(c: &mut Criterion<M>, name: &str) {
+    let frames = otvision_frames();
+    c.bench_function(name, |b| {
         b.iter(|| {
             black_box(
                 track_iou(
@@ -369,10 +374,18 @@ fn bench_iou_otvision(c: &mut Criterion) {
     });
 }
 
+fn bench_iou_otvision(c: &mut Criterion) {
+    iou_bench(c, "iou_otvision_60_frames");
+}
+
+fn bench_iou_otvision_cpu(c: &mut Criterion<ThreadCpu>) {
+    iou_bench(c, "iou_otvision_60_frames_cpu");
+}
+
 criterion_group!(benches, bench_frames, bench_smoothing, bench_iou_otvision);
 criterion_group! {
     name = cpu_benches;
     config = Criterion::default().with_measurement(ThreadCpu);
-    targets = bench_frames_cpu, bench_smoothing_cpu
+    targets = bench_frames_cpu, bench_smoothing_cpu, bench_iou_otvision_cpu
 }
 criterion_main!(benches, cpu_benches);

@@ -52,13 +52,17 @@ def load_frames(sigma_l=0.27):
     return frames
 
 
+CLOCK = time.thread_time
+
+
 def best_of(fn, repeats):
-    """Median of `repeats` runs of fn(), seconds."""
+    """Median of `repeats` runs of fn(), seconds of this thread's CPU time (the machine may be
+    shared; the Rust side uses its thread-CPU-time bench groups to match)."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return statistics.median(times)
 
 
@@ -142,15 +146,23 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--criterion", default=os.path.join(ROOT, "target-track", "criterion"))
     ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--wall", action="store_true",
+                    help="compare wall time (Rust groups without _cpu) instead of CPU time")
     args = ap.parse_args()
+    global CLOCK
+    suffix = "_cpu"
+    if args.wall:
+        CLOCK = time.perf_counter
+        suffix = ""
+    print(f"clock: {'wall' if args.wall else 'thread CPU time'}")
 
     frames = load_frames()
     n_frames = len(frames)
     n_dets = sum(len(f) for f in frames)
     print(f"OTVision sequence: {n_frames} frames, {n_dets} detections >= 0.27")
-    rust_iou = criterion_ns(args.criterion, "iou_otvision_60_frames")
-    rust_cam10 = criterion_ns(args.criterion, os.path.join("fusion_frame", "camera", "10"))
-    rust_rts = criterion_ns(args.criterion, "rts_smooth_300")
+    rust_iou = criterion_ns(args.criterion, "iou_otvision_60_frames" + suffix)
+    rust_cam10 = criterion_ns(args.criterion, os.path.join("fusion_frame" + suffix, "camera", "10"))
+    rust_rts = criterion_ns(args.criterion, "rts_smooth_300" + suffix)
     if rust_iou is None or rust_rts is None:
         sys.exit(f"criterion results missing under {args.criterion}: run the Rust benches first")
     rust_iou_us = rust_iou / 1e3 / n_frames

@@ -176,43 +176,52 @@ impl Chol4 {
         StateVec::from(x)
     }
 
-    /// Solves `A X = B`. The four right-hand sides are carried together row by row, so the
-    /// inner loops run across independent columns.
+    /// Solves `A X = B`. The four right-hand sides are carried together row by row
+    /// (unrolled), so the arithmetic runs across independent columns.
     #[must_use]
     pub fn solve_mat(&self, b: &StateMat) -> StateMat {
-        let l = &self.l;
-        let mut x = [[0.0; 4]; 4];
-        for (i, row) in x.iter_mut().enumerate() {
+        #[inline(always)]
+        fn axpy(acc: &mut [f64; 4], a: f64, x: &[f64; 4]) {
             for c in 0..4 {
-                row[c] = b[(i, c)];
+                acc[c] -= a * x[c];
             }
         }
-        for i in 0..4 {
-            let mut acc = x[i];
-            for k in 0..i {
-                let lik = l[i][k];
-                for c in 0..4 {
-                    acc[c] -= lik * x[k][c];
-                }
+        #[inline(always)]
+        fn scale(acc: &mut [f64; 4], d: f64) {
+            for v in acc.iter_mut() {
+                *v *= d;
             }
-            for v in &mut acc {
-                *v *= self.inv_diag[i];
-            }
-            x[i] = acc;
         }
-        for i in (0..4).rev() {
-            let mut acc = x[i];
-            for k in i + 1..4 {
-                let lki = l[k][i];
-                for c in 0..4 {
-                    acc[c] -= lki * x[k][c];
-                }
-            }
-            for v in &mut acc {
-                *v *= self.inv_diag[i];
-            }
-            x[i] = acc;
-        }
+        let l = &self.l;
+        let d = &self.inv_diag;
+        let row = |i: usize| [b[(i, 0)], b[(i, 1)], b[(i, 2)], b[(i, 3)]];
+        // forward: L Y = B
+        let mut y0 = row(0);
+        scale(&mut y0, d[0]);
+        let mut y1 = row(1);
+        axpy(&mut y1, l[1][0], &y0);
+        scale(&mut y1, d[1]);
+        let mut y2 = row(2);
+        axpy(&mut y2, l[2][0], &y0);
+        axpy(&mut y2, l[2][1], &y1);
+        scale(&mut y2, d[2]);
+        let mut y3 = row(3);
+        axpy(&mut y3, l[3][0], &y0);
+        axpy(&mut y3, l[3][1], &y1);
+        axpy(&mut y3, l[3][2], &y2);
+        scale(&mut y3, d[3]);
+        // backward: L^T X = Y
+        scale(&mut y3, d[3]);
+        axpy(&mut y2, l[3][2], &y3);
+        scale(&mut y2, d[2]);
+        axpy(&mut y1, l[2][1], &y2);
+        axpy(&mut y1, l[3][1], &y3);
+        scale(&mut y1, d[1]);
+        axpy(&mut y0, l[1][0], &y1);
+        axpy(&mut y0, l[2][0], &y2);
+        axpy(&mut y0, l[3][0], &y3);
+        scale(&mut y0, d[0]);
+        let x = [y0, y1, y2, y3];
         StateMat::from_fn(|r, c| x[r][c])
     }
 }
