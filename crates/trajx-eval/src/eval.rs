@@ -549,8 +549,13 @@ fn estimate_clock(
     mode: Mode,
 ) -> ClockEstimate {
     let f = |x: f64| clock_objective(chosen, x);
-    let step = search.grid_step_secs.max(1e-6);
-    let max = search.max_abs_secs.abs();
+    let max = if search.max_abs_secs.is_finite() {
+        search.max_abs_secs.abs()
+    } else {
+        0.0
+    };
+    // At most 20 001 grid points, whatever the configuration.
+    let step = search.grid_step_secs.max(1e-6).max(max / 10_000.0);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = (max / step).ceil() as i64;
     let mut best = (0.0, f(0.0));

@@ -360,7 +360,25 @@ pub fn parse_nmea(bytes: &[u8], cfg: &NmeaConfig) -> GnssLog {
             Decoded::FieldError => report.field_errors += 1,
         }
     }
-    finish(parts, report, cfg)
+    let log = finish(parts, report, cfg);
+    let r = &log.report;
+    tracing::debug!(
+        epochs = log.epochs.len(),
+        lines = r.lines,
+        checksum_errors = r.checksum_errors,
+        garbage = r.garbage_lines,
+        gaps = r.gaps.len(),
+        "NMEA log decoded"
+    );
+    if r.checksum_errors + r.garbage_lines + r.field_errors > 0 {
+        tracing::warn!(
+            checksum_errors = r.checksum_errors,
+            garbage = r.garbage_lines,
+            field_errors = r.field_errors,
+            "NMEA log has unusable lines (skipped)"
+        );
+    }
+    log
 }
 
 enum Decoded {

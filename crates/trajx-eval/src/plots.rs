@@ -56,6 +56,8 @@ pub struct PlotConfig {
     pub font_paths: Vec<PathBuf>,
     /// Modes to plot single runs for (Figs. 5-6). Default fused only.
     pub run_modes: Vec<Mode>,
+    /// Runs to plot singly, by name; empty (the default) plots the first run with results.
+    pub run_names: Vec<String>,
 }
 
 impl Default for PlotConfig {
@@ -74,6 +76,7 @@ impl Default for PlotConfig {
             .map(PathBuf::from)
             .collect(),
             run_modes: vec![Mode::Fused],
+            run_names: Vec::new(),
         }
     }
 }
@@ -285,7 +288,8 @@ fn sanitize(name: &str) -> String {
 }
 
 /// Writes the figures into `dir` (created if needed): `run_<name>_<mode>.{png,svg}` for the
-/// first run with results of each mode in [`PlotConfig::run_modes`] (Figs. 5-6) and
+/// runs of [`PlotConfig::run_names`] (default: the first run with results) in each mode of
+/// [`PlotConfig::run_modes`] (Figs. 5-6) and
 /// `mean_<mode>.{png,svg}` for every mode (Fig. 7). Returns the files written.
 ///
 /// # Errors
@@ -304,35 +308,46 @@ pub fn write_plots(
     let (w, h) = (cfg.size_px[0], cfg.size_px[1]);
     let mut written = Vec::new();
     for &mode in &cfg.run_modes {
-        let Some(run) = report.runs.iter().position(|r| {
+        let has = |r: &crate::eval::RunReport| {
             r.modes
                 .get(&mode)
                 .is_some_and(|m| m.errors.iter().any(Option::is_some))
-        }) else {
-            continue;
         };
-        let stem = format!(
-            "run_{}_{}",
-            sanitize(&report.runs[run].name),
-            mode.title().to_lowercase()
-        );
-        let png = dir.join(format!("{stem}.png"));
-        draw_run_panels(
-            &BitMapBackend::new(&png, (w, h)).into_drawing_area(),
-            report,
-            run,
-            mode,
-        )
-        .map_err(|e| draw_err(&png, e))?;
-        let svg = dir.join(format!("{stem}.svg"));
-        draw_run_panels(
-            &SVGBackend::new(&svg, (w, h)).into_drawing_area(),
-            report,
-            run,
-            mode,
-        )
-        .map_err(|e| draw_err(&svg, e))?;
-        written.extend([png, svg]);
+        let chosen: Vec<usize> = if cfg.run_names.is_empty() {
+            report.runs.iter().position(has).into_iter().collect()
+        } else {
+            report
+                .runs
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| cfg.run_names.contains(&r.name) && has(r))
+                .map(|(i, _)| i)
+                .collect()
+        };
+        for run in chosen {
+            let stem = format!(
+                "run_{}_{}",
+                sanitize(&report.runs[run].name),
+                mode.title().to_lowercase()
+            );
+            let png = dir.join(format!("{stem}.png"));
+            draw_run_panels(
+                &BitMapBackend::new(&png, (w, h)).into_drawing_area(),
+                report,
+                run,
+                mode,
+            )
+            .map_err(|e| draw_err(&png, e))?;
+            let svg = dir.join(format!("{stem}.svg"));
+            draw_run_panels(
+                &SVGBackend::new(&svg, (w, h)).into_drawing_area(),
+                report,
+                run,
+                mode,
+            )
+            .map_err(|e| draw_err(&svg, e))?;
+            written.extend([png, svg]);
+        }
     }
     for &mode in report.modes.keys() {
         let stem = format!("mean_{}", mode.title().to_lowercase());

@@ -181,3 +181,33 @@ fn debiasing_drives_the_mean_bias_towards_zero() {
         }
     }
 }
+
+#[test]
+fn plots_for_a_named_run_in_every_mode() {
+    let (synth, runs) = setup();
+    let report = trajx_eval::evaluate(&runs, &eval_cfg(&synth)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = trajx_eval::plots::PlotConfig {
+        run_modes: Mode::ALL.to_vec(),
+        run_names: vec!["run08-straight".into()],
+        ..Default::default()
+    };
+    let files = trajx_eval::plots::write_plots(&report, dir.path(), &cfg).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(files.len(), 12, "{names:?}");
+    assert!(
+        names.contains(&"run_run08-straight_radar.svg".to_string()),
+        "{names:?}"
+    );
+    let svg = std::fs::read_to_string(dir.path().join("run_run08-straight_camera.svg")).unwrap();
+    assert!(svg.contains("reference distance [m]") && svg.contains("run08-straight Camera"));
+    if let Ok(keep) = std::env::var("TRAJX_EVAL_KEEP_PLOTS") {
+        std::fs::create_dir_all(&keep).unwrap();
+        for f in &files {
+            std::fs::copy(f, std::path::Path::new(&keep).join(f.file_name().unwrap())).unwrap();
+        }
+    }
+}
