@@ -772,6 +772,248 @@ pub fn accumulate(
     Ok(acc)
 }
 
+/// HOTA (Luiten et al., IJCV 2021) for one sequence, as TrackEval computes it.
+///
+/// Per localisation threshold `alpha` in `0.05, 0.10, ..., 0.95`: detections are matched per
+/// frame by an optimal assignment maximising `similarity x global alignment` (our
+/// [`linear_sum_assignment`]); pairs with similarity at least `alpha` count. The similarity is
+/// the IoU for [`Matching::Iou`] (its `min_iou` is not used: HOTA integrates over thresholds)
+/// and `max(0, 1 - distance / max_distance_m)` for [`Matching::Distance`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct HotaSummary {
+    /// The thresholds `alpha`.
+    pub alphas: Vec<f64>,
+    /// HOTA per threshold.
+    pub hota: Vec<f64>,
+    /// Detection accuracy per threshold.
+    pub det_a: Vec<f64>,
+    /// Association accuracy per threshold.
+    pub ass_a: Vec<f64>,
+    /// Detection recall per threshold.
+    pub det_re: Vec<f64>,
+    /// Detection precision per threshold.
+    pub det_pr: Vec<f64>,
+    /// Association recall per threshold.
+    pub ass_re: Vec<f64>,
+    /// Association precision per threshold.
+    pub ass_pr: Vec<f64>,
+    /// Localisation accuracy per threshold.
+    pub loc_a: Vec<f64>,
+    /// True positives per threshold.
+    pub tp: Vec<usize>,
+    /// False negatives per threshold.
+    pub fn_: Vec<usize>,
+    /// False positives per threshold.
+    pub fp: Vec<usize>,
+    /// Mean of HOTA over the thresholds (the headline number).
+    pub hota_mean: f64,
+    /// Mean of DetA over the thresholds.
+    pub det_a_mean: f64,
+    /// Mean of AssA over the thresholds.
+    pub ass_a_mean: f64,
+    /// Mean of LocA over the thresholds.
+    pub loc_a_mean: f64,
+}
+
+fn similarity(
+    matching: Matching,
+    frame: i64,
+    o: &MotObject,
+    h: &MotObject,
+) -> Result<f64, MotError> {
+    match matching {
+        Matching::Iou { .. } => {
+            let a = o.bbox.ok_or(MotError::MissingBox { frame, id: o.id })?;
+            let b = h.bbox.ok_or(MotError::MissingBox { frame, id: h.id })?;
+            Ok(a.iou(&b))
+        }
+        Matching::Distance { max_distance_m } => {
+            let a = o
+                .point_m
+                .ok_or(MotError::MissingPoint { frame, id: o.id })?;
+            let b = h
+                .point_m
+                .ok_or(MotError::MissingPoint { frame, id: h.id })?;
+            let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+            Ok(if max_distance_m > 0.0 {
+                (1.0 - d / max_distance_m).max(0.0)
+            } else {
+                f64::from(u8::from(d == 0.0))
+            })
+        }
+    }
+}
+
+/// HOTA of a tracker output against ground truth; see [`HotaSummary`].
+///
+/// # Errors
+/// As [`evaluate`].
+#[allow(clippy::too_many_lines, clippy::cast_precision_loss)]
+pub fn hota(
+    gt: &MotSequence,
+    test: &MotSequence,
+    matching: Matching,
+) -> Result<HotaSummary, MotError> {
+    matching.validate()?;
+    let alphas: Vec<f64> = (1..=19).map(|k| f64::from(k) * 0.05).collect();
+    let na = alphas.len();
+    let index = |seq: &MotSequence| {
+        let mut ids: Vec<u64> = seq.frames.values().flatten().map(|o| o.id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids.into_iter()
+            .enumerate()
+            .map(|(i, id)| (id, i))
+            .collect::<HashMap<u64, usize>>()
+    };
+    let (gidx, tidx) = (index(gt), index(test));
+    let (ng, nt) = (gidx.len(), tidx.len());
+    let mut out = HotaSummary {
+        alphas: alphas.clone(),
+        ..HotaSummary::default()
+    };
+    let keys: std::collections::BTreeSet<i64> = gt
+        .frames
+        .keys()
+        .chain(test.frames.keys())
+        .copied()
+        .collect();
+    let empty = Vec::new();
+    // Per frame: gt indices, tracker indices, similarity matrix.
+    let mut frames = Vec::with_capacity(keys.len());
+    for f in keys {
+        let objs = gt.frames.get(&f).unwrap_or(&empty);
+        let hyps = test.frames.get(&f).unwrap_or(&empty);
+        let mut sim = CostMatrix::forbidden(objs.len(), hyps.len());
+        for (i, o) in objs.iter().enumerate() {
+            for (j, h) in hyps.iter().enumerate() {
+                sim.set(i, j, similarity(matching, f, o, h)?);
+            }
+        }
+        let gi: Vec<usize> = objs
+            .iter()
+            .filter_map(|o| gidx.get(&o.id).copied())
+            .collect();
+        let ti: Vec<usize> = hyps
+            .iter()
+            .filter_map(|h| tidx.get(&h.id).copied())
+            .collect();
+        frames.push((gi, ti, sim));
+    }
+    let total_gt: usize = frames.iter().map(|f| f.0.len()).sum();
+    let total_tr: usize = frames.iter().map(|f| f.1.len()).sum();
+    let mut tp = vec![0usize; na];
+    let mut fnc = vec![0usize; na];
+    let mut fpc = vec![0usize; na];
+    let mut loc = vec![0.0f64; na];
+    let mut matches = vec![vec![0.0f64; ng * nt]; na];
+    let mut gcount = vec![0.0f64; ng];
+    let mut tcount = vec![0.0f64; nt];
+    if total_tr > 0 && total_gt > 0 {
+        let mut potential = vec![0.0f64; ng * nt];
+        for (gi, ti, sim) in &frames {
+            let rows: Vec<f64> = (0..gi.len())
+                .map(|i| (0..ti.len()).map(|j| sim.get(i, j)).sum())
+                .collect();
+            let cols: Vec<f64> = (0..ti.len())
+                .map(|j| (0..gi.len()).map(|i| sim.get(i, j)).sum())
+                .collect();
+            for (i, &g) in gi.iter().enumerate() {
+                for (j, &t) in ti.iter().enumerate() {
+                    let s = sim.get(i, j);
+                    let denom = cols[j] + rows[i] - s;
+                    if denom > f64::EPSILON {
+                        potential[g * nt + t] += s / denom;
+                    }
+                }
+            }
+            for &g in gi {
+                gcount[g] += 1.0;
+            }
+            for &t in ti {
+                tcount[t] += 1.0;
+            }
+        }
+        let align: Vec<f64> = (0..ng * nt)
+            .map(|k| {
+                let (g, t) = (k / nt, k % nt);
+                potential[k] / (gcount[g] + tcount[t] - potential[k])
+            })
+            .collect();
+        for (gi, ti, sim) in &frames {
+            if gi.is_empty() || ti.is_empty() {
+                for a in 0..na {
+                    fpc[a] += ti.len();
+                    fnc[a] += gi.len();
+                }
+                continue;
+            }
+            let mut score = CostMatrix::forbidden(gi.len(), ti.len());
+            for (i, &g) in gi.iter().enumerate() {
+                for (j, &t) in ti.iter().enumerate() {
+                    score.set(i, j, -(align[g * nt + t] * sim.get(i, j)));
+                }
+            }
+            let pairs = linear_sum_assignment(&score);
+            for (a, &alpha) in alphas.iter().enumerate() {
+                let ok: Vec<(usize, usize)> = pairs
+                    .iter()
+                    .copied()
+                    .filter(|&(i, j)| sim.get(i, j) >= alpha - f64::EPSILON)
+                    .collect();
+                tp[a] += ok.len();
+                fnc[a] += gi.len() - ok.len();
+                fpc[a] += ti.len() - ok.len();
+                for &(i, j) in &ok {
+                    loc[a] += sim.get(i, j);
+                    matches[a][gi[i] * nt + ti[j]] += 1.0;
+                }
+            }
+        }
+    } else {
+        fnc = vec![total_gt; na];
+        fpc = vec![total_tr; na];
+    }
+    let f = |v: usize| v as f64;
+    for a in 0..na {
+        let m = &matches[a];
+        let (mut ass_a, mut ass_re, mut ass_pr) = (0.0, 0.0, 0.0);
+        for (k, &mk) in m.iter().enumerate() {
+            if mk == 0.0 {
+                continue;
+            }
+            let (g, t) = (k / nt, k % nt);
+            ass_a += mk * mk / (gcount[g] + tcount[t] - mk).max(1.0);
+            ass_re += mk * mk / gcount[g].max(1.0);
+            ass_pr += mk * mk / tcount[t].max(1.0);
+        }
+        let tpf = f(tp[a]).max(1.0);
+        let (ass_a, ass_re, ass_pr) = (ass_a / tpf, ass_re / tpf, ass_pr / tpf);
+        let det_a = f(tp[a]) / f(tp[a] + fnc[a] + fpc[a]).max(1.0);
+        out.det_re.push(f(tp[a]) / f(tp[a] + fnc[a]).max(1.0));
+        out.det_pr.push(f(tp[a]) / f(tp[a] + fpc[a]).max(1.0));
+        out.hota.push((det_a * ass_a).sqrt());
+        out.det_a.push(det_a);
+        out.ass_a.push(ass_a);
+        out.ass_re.push(ass_re);
+        out.ass_pr.push(ass_pr);
+        out.loc_a.push(if total_tr == 0 || total_gt == 0 {
+            1.0
+        } else {
+            loc[a].max(1e-10) / f(tp[a]).max(1e-10)
+        });
+    }
+    out.tp = tp;
+    out.fn_ = fnc;
+    out.fp = fpc;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    out.hota_mean = mean(&out.hota);
+    out.det_a_mean = mean(&out.det_a);
+    out.ass_a_mean = mean(&out.ass_a);
+    out.loc_a_mean = mean(&out.loc_a);
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -128,3 +128,86 @@ fn tud_campus_distance_matching_matches_motmetrics() {
         compare_all(&s, &oracle(&["euc", &gate.to_string()]));
     }
 }
+
+/// HOTA against TrackEval 1.3.0: the values it gives for this pair (box IoU), hard-coded, and
+/// every per-threshold field from a live run of it.
+#[test]
+fn tud_campus_hota_matches_trackeval() {
+    let h = mot::hota(
+        &load("gt.txt"),
+        &load("test.txt"),
+        Matching::Iou { min_iou: 0.5 },
+    )
+    .expect("hota");
+    // TrackEval 1.3.0, HOTA().eval_sequence on this pair, means over the 19 thresholds.
+    assert!(
+        (h.hota_mean - 0.391_397_437_845_113_9).abs() < 1e-9,
+        "HOTA {}",
+        h.hota_mean
+    );
+    assert!(
+        (h.det_a_mean - 0.418_047_030_142_763).abs() < 1e-9,
+        "DetA {}",
+        h.det_a_mean
+    );
+    assert!(
+        (h.ass_a_mean - 0.369_120_681_208_328_36).abs() < 1e-9,
+        "AssA {}",
+        h.ass_a_mean
+    );
+    assert!(
+        (h.loc_a_mean - 0.770_052_227_022_172_1).abs() < 1e-9,
+        "LocA {}",
+        h.loc_a_mean
+    );
+
+    let py = test_python().expect("test python");
+    let script = env!("CARGO_MANIFEST_DIR").to_string() + "/tests/hota_oracle.py";
+    let out = std::process::Command::new(py)
+        .arg(script)
+        .arg(shared_data("mot/tud-campus/gt.txt").expect("gt"))
+        .arg(shared_data("mot/tud-campus/test.txt").expect("test"))
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "TrackEval oracle failed (pip install -r crates/trajx-eval/requirements.txt): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let fields: [(&str, &Vec<f64>); 8] = [
+        ("HOTA", &h.hota),
+        ("DetA", &h.det_a),
+        ("AssA", &h.ass_a),
+        ("DetRe", &h.det_re),
+        ("DetPr", &h.det_pr),
+        ("AssRe", &h.ass_re),
+        ("AssPr", &h.ass_pr),
+        ("LocA", &h.loc_a),
+    ];
+    for (name, ours) in fields {
+        let want: Vec<f64> = v[name]
+            .as_array()
+            .expect(name)
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect();
+        assert_eq!(want.len(), ours.len(), "{name}");
+        for (a, (w, o)) in want.iter().zip(ours).enumerate() {
+            assert!(
+                (w - o).abs() < 1e-12,
+                "{name}[{a}]: TrackEval {w}, ours {o}"
+            );
+        }
+    }
+    for (name, ours) in [("HOTA_TP", &h.tp), ("HOTA_FN", &h.fn_), ("HOTA_FP", &h.fp)] {
+        let want: Vec<f64> = v[name]
+            .as_array()
+            .expect(name)
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect();
+        let ours: Vec<f64> = ours.iter().map(|&c| c as f64).collect();
+        assert_eq!(want, ours, "{name}");
+    }
+}
