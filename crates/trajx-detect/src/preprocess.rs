@@ -149,7 +149,6 @@ struct Plan {
     filter: ResizeFilter,
     x: AxisWeights,
     y: AxisWeights,
-    rows_needed: Vec<bool>,
 }
 
 /// Turns frames into model input, reusing its buffers and weight tables between frames.
@@ -250,44 +249,38 @@ impl Preprocessor {
         };
         let [cw, ch] = content;
         let src = image.as_raw();
-        // Horizontal pass over the rows the vertical pass reads.
-        self.horizontal.resize(src_h * cw * 3, 0.0);
-        for y in 0..src_h {
-            if !plan.rows_needed[y] {
-                continue;
-            }
-            let src_row = &src[y * src_w * 3..(y + 1) * src_w * 3];
-            let dst_row = &mut self.horizontal[y * cw * 3..(y + 1) * cw * 3];
-            for ox in 0..cw {
-                let (first, w) = plan.x.taps(ox);
-                let mut acc = [0.0f32; 3];
-                for (k, &wk) in w.iter().enumerate() {
-                    let px = &src_row[(first + k) * 3..(first + k) * 3 + 3];
-                    acc[0] += wk * f32::from(px[0]);
-                    acc[1] += wk * f32::from(px[1]);
-                    acc[2] += wk * f32::from(px[2]);
-                }
-                dst_row[ox * 3..ox * 3 + 3].copy_from_slice(&acc);
-            }
-        }
-        // Vertical pass, rounding to 8 bits, then the per-plane lookup into the tensor.
-        self.row.resize(cw * 3, 0.0);
+        // Per output row: the vertical pass over whole source rows (contiguous, vectorisable),
+        // then the horizontal pass, rounding to 8 bits, then the per-plane lookup.
+        self.row.resize(src_w * 3, 0.0);
+        self.horizontal.resize(cw * 3, 0.0);
         for oy in 0..ch {
             self.row.fill(0.0);
             let (first, w) = plan.y.taps(oy);
             for (k, &wk) in w.iter().enumerate() {
-                let h_row = &self.horizontal[(first + k) * cw * 3..(first + k + 1) * cw * 3];
-                for (acc, &v) in self.row.iter_mut().zip(h_row) {
-                    *acc += wk * v;
+                let src_row = &src[(first + k) * src_w * 3..(first + k + 1) * src_w * 3];
+                for (acc, &v) in self.row.iter_mut().zip(src_row) {
+                    *acc += wk * f32::from(v);
                 }
+            }
+            for ox in 0..cw {
+                let (first, w) = plan.x.taps(ox);
+                let px = &self.row[first * 3..(first + w.len()) * 3];
+                let mut acc = [0.0f32; 3];
+                for (wk, p) in w.iter().zip(px.chunks_exact(3)) {
+                    acc[0] += wk * p[0];
+                    acc[1] += wk * p[1];
+                    acc[2] += wk * p[2];
+                }
+                self.horizontal[ox * 3..ox * 3 + 3].copy_from_slice(&acc);
             }
             let base = (oy + offset[1]) * in_w + offset[0];
             for (p, &c) in planes.iter().enumerate() {
                 let lut = &self.lut[p];
                 let dst = &mut out[p * plane_len + base..p * plane_len + base + cw];
-                for (ox, slot) in dst.iter_mut().enumerate() {
-                    let v = self.row[ox * 3 + c].round().clamp(0.0, 255.0) as usize;
-                    *slot = lut[v];
+                for (slot, v) in dst.iter_mut().zip(self.horizontal.chunks_exact(3)) {
+                    // Round half up (OpenCV's fixed-point rounding); `f32::round` would be a
+                    // libm call per value on baseline x86-64.
+                    *slot = lut[(v[c] + 0.5).clamp(0.0, 255.0) as usize];
                 }
             }
         }
@@ -319,20 +312,12 @@ impl Preprocessor {
                 AxisWeights::two_tap(src[1], dst[1], false),
             ),
         };
-        let mut rows_needed = vec![false; src[1]];
-        for i in 0..y.len() {
-            let (first, w) = y.taps(i);
-            for k in 0..w.len() {
-                rows_needed[first + k] = true;
-            }
-        }
         self.plan = Some(Plan {
             src,
             dst,
             filter,
             x,
             y,
-            rows_needed,
         });
     }
 }

@@ -407,3 +407,109 @@ impl<S: FrameSource, F: FnMut() -> Result<S, SourceError> + Send> FrameSource fo
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    /// A stream that yields `frames` frames and then dies with an error.
+    struct Flaky {
+        left: u32,
+        t_ns: i64,
+    }
+
+    impl FrameSource for Flaky {
+        fn next_frame(&mut self) -> Result<Option<Frame>, SourceError> {
+            if self.left == 0 {
+                return Err(SourceError::Config {
+                    field: "stream",
+                    detail: "connection reset".into(),
+                });
+            }
+            self.left -= 1;
+            self.t_ns += 50;
+            Ok(Some(Frame {
+                t: Timestamp::from_nanos(self.t_ns),
+                index: 0,
+                image: RgbImage::new(2, 2),
+            }))
+        }
+
+        fn describe(&self) -> String {
+            "flaky".into()
+        }
+    }
+
+    #[test]
+    fn restarting_reopens_a_dying_stream_and_counts_on() {
+        let opens = Arc::new(AtomicU32::new(0));
+        let o = Arc::clone(&opens);
+        let open = move || {
+            let n = o.fetch_add(1, Ordering::SeqCst);
+            // The second reopen attempt fails (camera still rebooting), the third works.
+            if n == 2 {
+                return Err(SourceError::Config {
+                    field: "stream",
+                    detail: "refused".into(),
+                });
+            }
+            Ok(Flaky {
+                left: 2,
+                t_ns: i64::from(n) * 1000,
+            })
+        };
+        let mut src = Restarting::new(open, RestartPolicy::default()).with_sleep(|_| {});
+        let mut got = Vec::new();
+        for _ in 0..6 {
+            let f = src
+                .next_frame()
+                .expect("never an error")
+                .expect("never ends");
+            got.push((f.index, f.t.as_nanos()));
+        }
+        assert_eq!(
+            got,
+            [
+                (0, 50),
+                (1, 100),
+                (2, 1050),
+                (3, 1100),
+                (4, 3050),
+                (5, 3100)
+            ]
+        );
+        assert_eq!(opens.load(Ordering::SeqCst), 4);
+        assert_eq!(src.restarts(), 2);
+    }
+
+    #[test]
+    fn restarting_gives_up_after_max_attempts() {
+        let open = || -> Result<Flaky, SourceError> {
+            Err(SourceError::Config {
+                field: "stream",
+                detail: "no route".into(),
+            })
+        };
+        let policy = RestartPolicy {
+            max_attempts: Some(3),
+            ..RestartPolicy::default()
+        };
+        let mut src = Restarting::new(open, policy).with_sleep(|_| {});
+        assert!(matches!(src.next_frame(), Err(SourceError::Config { .. })));
+    }
+
+    #[test]
+    fn backoff_doubles_up_to_the_cap() {
+        let open = || -> Result<Flaky, SourceError> { Ok(Flaky { left: 0, t_ns: 0 }) };
+        let mut src = Restarting::new(open, RestartPolicy::default());
+        let waits: Vec<f64> = (1..=8)
+            .map(|f| {
+                src.failures = f;
+                src.backoff()
+            })
+            .collect();
+        assert_eq!(waits, [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 30.0, 30.0]);
+    }
+}

@@ -1,0 +1,150 @@
+#!/usr/bin/env python3
+"""FastestDet through Python onnxruntime, stage by stage, beside trajx-detect's criterion results.
+
+Times the upstream Python pipeline (cv2.resize INTER_AREA + /255 pre-processing, one
+onnxruntime session with the same intra-op thread count, the upstream per-cell decoding and NMS)
+on the same two frame sizes as `benches/detect.rs` (352x352 from FastestDet's 3.jpg, 1920x1080
+from the Laurier intersection frame), then reads criterion's estimates and prints the ratios:
+
+  inference  rust / python   (target: within 5 %)
+  (pre + post) / inference   for rust (target: below 10 %)
+
+Run `cargo bench -p trajx-detect --bench detect` first (same TRAJX_BENCH_THREADS).
+Usage: bench_compare.py [--threads N] [--criterion DIR] [--data DIR]
+Needs: onnxruntime, opencv-python-headless, numpy (see ../requirements.txt).
+"""
+
+import argparse
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import onnxruntime
+
+HERE = Path(__file__).resolve().parent
+WORKSPACE = HERE.parents[2]
+
+
+def sigmoid(x):
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+def tanh(x):
+    return 2.0 / (1.0 + np.exp(-2.0 * x)) - 1.0
+
+
+def preprocess(img, w, h):
+    out = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+    return (out.transpose(2, 0, 1).reshape(1, 3, h, w) / 255).astype("float32")
+
+
+def postprocess(out, W, H, thresh=0.65, nms_thresh=0.45):
+    fmap = out[0].transpose(1, 2, 0)
+    gh, gw = fmap.shape[0], fmap.shape[1]
+    pred = []
+    for r in range(gh):
+        for c in range(gw):
+            v = fmap[r][c]
+            score = (v[0] ** 0.6) * (v[5:].max() ** 0.4)
+            if score > thresh:
+                k = np.argmax(v[5:])
+                cx, cy = (c + tanh(v[1])) / gw, (r + tanh(v[2])) / gh
+                bw, bh = sigmoid(v[3]), sigmoid(v[4])
+                pred.append([int((cx - 0.5 * bw) * W), int((cy - 0.5 * bh) * H),
+                             int((cx + 0.5 * bw) * W), int((cy + 0.5 * bh) * H), score, k])
+    if not pred:
+        return []
+    d = np.array(pred, dtype=np.float64)
+    x1, y1, x2, y2, s = d[:, 0], d[:, 1], d[:, 2], d[:, 3], d[:, 4]
+    areas = (x2 - x1 + 1) * (y2 - y1 + 1)
+    order = s.argsort()[::-1]
+    keep = []
+    while order.size > 0:
+        i = order[0]
+        keep.append(i)
+        xx1 = np.maximum(x1[i], x1[order[1:]])
+        yy1 = np.maximum(y1[i], y1[order[1:]])
+        xx2 = np.minimum(x2[i], x2[order[1:]])
+        yy2 = np.minimum(y2[i], y2[order[1:]])
+        inter = np.maximum(0.0, xx2 - xx1 + 1) * np.maximum(0.0, yy2 - yy1 + 1)
+        order = order[np.where(inter / (areas[i] + areas[order[1:]] - inter) <= nms_thresh)[0] + 1]
+    return [pred[i] for i in keep]
+
+
+def timeit(fn, min_secs=3.0, min_runs=20):
+    for _ in range(3):
+        fn()
+    samples = []
+    start = time.perf_counter()
+    while len(samples) < min_runs or time.perf_counter() - start < min_secs:
+        t0 = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples)
+
+
+def criterion_ns(base, stage, name):
+    for d in (f"{stage}_{name}", f"{stage}/{name}"):
+        p = base / "fastestdet" / d / "new" / "estimates.json"
+        if p.exists():
+            e = json.loads(p.read_text())
+            return e["median"]["point_estimate"]
+    return None
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--threads", type=int, default=int(os.environ.get("TRAJX_BENCH_THREADS", "1")))
+    target = os.environ.get("CARGO_TARGET_DIR", str(WORKSPACE / "target"))
+    ap.add_argument("--criterion", default=str(Path(target) / "criterion"))
+    ap.add_argument("--data", default=os.environ.get("TRAJX_SHARED_DATA", str(WORKSPACE.parent / "shared" / "data")))
+    args = ap.parse_args()
+    data = Path(args.data)
+    model = data / "detector/FastestDet/FastestDet.onnx"
+    opts = onnxruntime.SessionOptions()
+    opts.intra_op_num_threads = args.threads
+    opts.inter_op_num_threads = 1
+    opts.graph_optimization_level = onnxruntime.GraphOptimizationLevel.ORT_ENABLE_ALL
+    sess = onnxruntime.InferenceSession(str(model), opts, providers=["CPUExecutionProvider"])
+    name = sess.get_inputs()[0].name
+    sample = cv2.imread(str(data / "detector/FastestDet/3.jpg"))
+    street = cv2.imread(str(data / "imagery/laurier-frame-27.png"))
+    frames = {
+        "352x352": cv2.resize(sample, (352, 352), interpolation=cv2.INTER_LINEAR),
+        "1920x1080": cv2.resize(street, (1920, 1080), interpolation=cv2.INTER_LINEAR),
+    }
+    base = Path(args.criterion)
+    print(f"threads {args.threads}; onnxruntime {onnxruntime.__version__}; opencv {cv2.__version__}")
+    print(f"criterion results from {base}")
+    print(f"{'frame':>10} {'stage':>11} {'python ms':>10} {'rust ms':>9} {'rust/python':>11}")
+    for fname, img in frames.items():
+        H, W = img.shape[:2]
+        x = preprocess(img, 352, 352)
+        out = sess.run(None, {name: x})[0]
+        py = {
+            "preprocess": timeit(lambda: preprocess(img, 352, 352)),
+            "inference": timeit(lambda: sess.run(None, {name: x})),
+            "postprocess": timeit(lambda: postprocess(out, W, H)),
+        }
+        rs = {k: criterion_ns(base, k, fname) for k in py}
+        for k, v in py.items():
+            r = rs[k]
+            rtxt = f"{r / 1e6:9.3f}" if r is not None else "      n/a"
+            ratio = f"{(r / 1e9) / v:11.3f}" if r is not None else "        n/a"
+            print(f"{fname:>10} {k:>11} {v * 1e3:10.3f} {rtxt} {ratio}")
+        if all(v is not None for v in rs.values()):
+            inf_ratio = rs["inference"] / 1e9 / py["inference"]
+            overhead = (rs["preprocess"] + rs["postprocess"]) / rs["inference"]
+            py_overhead = (py["preprocess"] + py["postprocess"]) / py["inference"]
+            print(f"{fname:>10} inference rust/python {inf_ratio:.3f} "
+                  f"({'within' if abs(inf_ratio - 1) <= 0.05 else 'NOT within'} 5 %); "
+                  f"rust (pre+post)/inference {overhead * 100:.1f} % "
+                  f"({'below' if overhead < 0.10 else 'NOT below'} 10 %); python's {py_overhead * 100:.1f} %")
+
+
+if __name__ == "__main__":
+    main()
