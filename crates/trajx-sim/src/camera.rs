@@ -1,7 +1,7 @@
 //! The overpass camera and its object detector.
 //!
-//! Geometry: a pinhole camera with Brown-Conrady distortion (OpenCV's `k1, k2, p1, p2, k3`
-//! convention, camera axes `x` right, `y` down, `z` forward), at a height above the road with a
+//! Geometry: trajx-geometry's pinhole camera with Brown-Conrady distortion (OpenCV's `k1, k2,
+//! p1, p2, k3` convention, camera axes `x` right, `y` down, `z` forward), at a height above the road with a
 //! pitch below the horizon. Each vehicle's outline ([`VehicleState::outline_points`]: the body
 //! box from its ground clearance to the roof, and the tyre contact points) is projected point by
 //! point, and the tight axis-aligned box of the distorted points is the clean detection. For an
@@ -35,24 +35,22 @@ use rand_distr::{Beta, Distribution, Poisson, StandardNormal};
 use serde::{Deserialize, Serialize};
 use trajx_core::{BBox, CameraDetection, DetectionFrame, ObjectClass, SensorId, Timestamp};
 
-use crate::CameraConfig;
-use crate::traffic::VehicleState;
+use trajx_geometry::camera::{
+    CameraModel as GeoCameraModel, Distortion, Intrinsics, PinholeCamera as GeoCamera,
+    UndistortConfig,
+};
+use trajx_geometry::frames::Pose3;
 
-/// Intrinsics and pose of the simulated camera (what the site description exports).
+use crate::traffic::VehicleState;
+use crate::{CameraConfig, SimError};
+
+/// The simulated camera: trajx-geometry's [`trajx_geometry::PinholeCamera`] (intrinsics,
+/// Brown-Conrady distortion, `camera_from_setup`) built from the scenario's mount parameters,
+/// which are kept alongside for the site description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PinholeCamera {
-    /// Focal length in x, pixels.
-    pub fx_px: f64,
-    /// Focal length in y, pixels.
-    pub fy_px: f64,
-    /// Principal point x, pixels.
-    pub cx_px: f64,
-    /// Principal point y, pixels.
-    pub cy_px: f64,
-    /// Brown-Conrady `[k1, k2, p1, p2, k3]`.
-    pub distortion: [f64; 5],
-    /// Image size `[width, height]`, pixels.
-    pub image_size_px: [u32; 2],
+pub struct SiteCamera {
+    /// The camera model and extrinsics, as trajx-geometry uses them.
+    pub geometry: GeoCamera,
     /// Optical centre in Setup `[x, y, z]`, metres.
     pub position_m: [f64; 3],
     /// Yaw from Setup `x`, radians (counter-clockwise).
@@ -61,82 +59,57 @@ pub struct PinholeCamera {
     pub pitch_rad: f64,
     /// Roll about the optical axis, radians.
     pub roll_rad: f64,
-    /// Rotation camera-from-Setup, rows are the camera axes (right, down, forward) in Setup.
-    pub camera_from_setup: [[f64; 3]; 3],
 }
 
-impl PinholeCamera {
+impl SiteCamera {
     /// From the scenario's camera configuration (principal point at the image centre).
-    #[must_use]
-    pub fn from_config(cfg: &CameraConfig) -> Self {
+    ///
+    /// # Errors
+    /// [`SimError::InvalidScenario`] when trajx-geometry rejects the intrinsics or distortion.
+    pub fn from_config(cfg: &CameraConfig) -> Result<Self, SimError> {
+        let [w, h] = cfg.image_size_px;
+        let model = GeoCameraModel::new(
+            w,
+            h,
+            Intrinsics {
+                fx_px: cfg.focal_px,
+                fy_px: cfg.focal_px,
+                cx_px: f64::from(w) / 2.0,
+                cy_px: f64::from(h) / 2.0,
+            },
+            Distortion::from_opencv(cfg.distortion),
+        )
+        .map_err(|e| SimError::InvalidScenario {
+            field: "camera",
+            value: e.to_string(),
+        })?;
         let (yaw, pitch, roll) = (
             cfg.yaw_deg.to_radians(),
             cfg.pitch_deg.to_radians(),
             cfg.roll_deg.to_radians(),
         );
-        let (sy, cy) = yaw.sin_cos();
-        let (sp, cp) = pitch.sin_cos();
-        let fwd = [cp * cy, cp * sy, -sp];
-        let up = [sp * cy, sp * sy, cp];
-        let right = [sy, -cy, 0.0];
-        let down = [-up[0], -up[1], -up[2]];
-        let (sr, cr) = roll.sin_cos();
-        let r2 = [0, 1, 2].map(|k| cr * right[k] + sr * down[k]);
-        let d2 = [0, 1, 2].map(|k| -sr * right[k] + cr * down[k]);
-        Self {
-            fx_px: cfg.focal_px,
-            fy_px: cfg.focal_px,
-            cx_px: f64::from(cfg.image_size_px[0]) / 2.0,
-            cy_px: f64::from(cfg.image_size_px[1]) / 2.0,
-            distortion: cfg.distortion,
-            image_size_px: cfg.image_size_px,
-            position_m: [cfg.position_m[0], cfg.position_m[1], cfg.height_m],
+        let position_m = [cfg.position_m[0], cfg.position_m[1], cfg.height_m];
+        let mount = Pose3::from_xyz_rpy(
+            position_m[0],
+            position_m[1],
+            position_m[2],
+            roll,
+            pitch,
+            yaw,
+        );
+        Ok(Self {
+            geometry: GeoCamera::from_mount(model, &mount),
+            position_m,
             yaw_rad: yaw,
             pitch_rad: pitch,
             roll_rad: roll,
-            camera_from_setup: [r2, d2, fwd],
-        }
+        })
     }
 
     /// A Setup point in camera coordinates (`x` right, `y` down, `z` forward), metres.
     #[must_use]
     pub fn to_camera(&self, p: [f64; 3]) -> [f64; 3] {
-        let d = [
-            p[0] - self.position_m[0],
-            p[1] - self.position_m[1],
-            p[2] - self.position_m[2],
-        ];
-        self.camera_from_setup
-            .map(|row| row[0] * d[0] + row[1] * d[1] + row[2] * d[2])
-    }
-
-    /// Applies the lens distortion to normalised image coordinates.
-    #[must_use]
-    pub fn distort(&self, x: f64, y: f64) -> [f64; 2] {
-        let [k1, k2, p1, p2, k3] = self.distortion;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        [
-            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
-        ]
-    }
-
-    /// Inverts [`PinholeCamera::distort`] by fixed-point iteration (converges for the mild
-    /// distortion of a long lens).
-    #[must_use]
-    pub fn undistort(&self, xd: f64, yd: f64) -> [f64; 2] {
-        let [k1, k2, p1, p2, k3] = self.distortion;
-        let (mut x, mut y) = (xd, yd);
-        for _ in 0..30 {
-            let r2 = x * x + y * y;
-            let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-            let dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-            let dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-            x = (xd - dx) / radial;
-            y = (yd - dy) / radial;
-        }
-        [x, y]
+        self.geometry.camera_from_setup.transform_point(p)
     }
 
     /// Projects a Setup point to distorted pixels; `None` when it is less than 0.5 m in front of
@@ -147,33 +120,21 @@ impl PinholeCamera {
         if c[2] < 0.5 {
             return None;
         }
-        let [xd, yd] = self.distort(c[0] / c[2], c[1] / c[2]);
-        Some([self.fx_px * xd + self.cx_px, self.fy_px * yd + self.cy_px])
+        self.geometry.model.project_camera(c)
     }
 
     /// Back-projects a distorted pixel onto the road plane `z = 0`: Setup `[x, y]`; `None` for
-    /// pixels above the horizon.
+    /// pixels at or above the horizon or where the undistortion does not converge.
     #[must_use]
     pub fn pixel_to_road(&self, px: [f64; 2]) -> Option<[f64; 2]> {
-        let [x, y] = self.undistort(
-            (px[0] - self.cx_px) / self.fx_px,
-            (px[1] - self.cy_px) / self.fy_px,
-        );
-        let r = self.camera_from_setup;
-        // ray in Setup = R^T * [x, y, 1]
-        let dir = [0, 1, 2].map(|k| r[0][k] * x + r[1][k] * y + r[2][k]);
-        if dir[2] >= -1e-9 {
-            return None;
-        }
-        let lambda = -self.position_m[2] / dir[2];
-        Some([
-            self.position_m[0] + lambda * dir[0],
-            self.position_m[1] + lambda * dir[1],
-        ])
+        self.geometry
+            .backproject_to_ground(px, &UndistortConfig::default())
+            .ok()
+            .flatten()
     }
 
-    /// The tight box of a vehicle's projected 3-D box, unclipped `[u_min, v_min, u_max, v_max]`;
-    /// `None` when any corner is behind the camera.
+    /// The tight box of a vehicle's projected outline ([`VehicleState::outline_points`]),
+    /// unclipped `[u_min, v_min, u_max, v_max]`; `None` when any point is behind the camera.
     #[must_use]
     pub fn vehicle_box(&self, v: &VehicleState) -> Option<[f64; 4]> {
         let mut b = [
@@ -226,7 +187,7 @@ struct TrackNoise {
 #[derive(Debug, Clone)]
 pub struct CameraModel {
     cfg: CameraConfig,
-    camera: PinholeCamera,
+    camera: SiteCamera,
     state: HashMap<u64, TrackNoise>,
     score: Option<Beta<f64>>,
     fp_score: Option<Beta<f64>>,
@@ -261,20 +222,22 @@ pub fn confusable(c: ObjectClass, rng: &mut ChaCha8Rng) -> ObjectClass {
 
 impl CameraModel {
     /// A model for the configuration.
-    #[must_use]
-    pub fn new(cfg: &CameraConfig) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// As [`SiteCamera::from_config`].
+    pub fn new(cfg: &CameraConfig) -> Result<Self, SimError> {
+        Ok(Self {
             cfg: cfg.clone(),
-            camera: PinholeCamera::from_config(cfg),
+            camera: SiteCamera::from_config(cfg)?,
             state: HashMap::new(),
             score: beta_with(cfg.score_mean, cfg.score_sigma),
             fp_score: beta_with(0.6, 0.12),
-        }
+        })
     }
 
     /// The camera geometry.
     #[must_use]
-    pub fn camera(&self) -> &PinholeCamera {
+    pub fn camera(&self) -> &SiteCamera {
         &self.camera
     }
 
@@ -481,7 +444,7 @@ mod tests {
 
     #[test]
     fn project_and_back_project_agree() {
-        let cam = PinholeCamera::from_config(&CameraConfig::default());
+        let cam = SiteCamera::from_config(&CameraConfig::default()).unwrap();
         for p in [[35.0, 2.0], [80.0, -1.8], [135.0, 5.5]] {
             let px = cam.project([p[0], p[1], 0.0]).unwrap();
             let q = cam.pixel_to_road(px).unwrap();

@@ -3,8 +3,7 @@
 //! - The Setup frame is anchored at a WGS84 point (`origin_*`) with its `x` axis at
 //!   `setup_azimuth_deg` clockwise from true north, and `z` along the ellipsoid normal, so
 //!   `east = x sin(az) - y cos(az)`, `north = x cos(az) + y sin(az)` in the local ENU tangent
-//!   plane, which is then mapped exactly to ECEF and to geodetic coordinates (WGS84, Bowring's
-//!   closed form, sub-millimetre at these heights). Over a few hundred metres the tangent plane
+//!   plane, which trajx-geometry's geodesy maps exactly to ECEF and geodetic coordinates. Over a few hundred metres the tangent plane
 //!   departs from the ellipsoid by millimetres; the evaluation must use the same anchor (it is
 //!   exported in the site description).
 //! - The vehicle's receiver reports its antenna, which sits at `antenna_offset_m` from the front
@@ -24,82 +23,41 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use trajx_core::Timestamp;
 
-use crate::DgpsConfig;
+use trajx_geometry::geodesy::{LocalEnu, Wgs84};
 
-const WGS84_A: f64 = 6_378_137.0;
-const WGS84_F: f64 = 1.0 / 298.257_223_563;
+use crate::{DgpsConfig, SimError};
 
-/// A geodetic position on WGS84.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Geodetic {
-    /// Latitude, degrees north.
-    pub lat_deg: f64,
-    /// Longitude, degrees east.
-    pub lon_deg: f64,
-    /// Ellipsoidal height, metres.
-    pub height_m: f64,
-}
-
-fn e2() -> f64 {
-    WGS84_F * (2.0 - WGS84_F)
-}
-
-/// Geodetic to ECEF, metres.
-#[must_use]
-pub fn ecef_from_geodetic(g: &Geodetic) -> [f64; 3] {
-    let (sl, cl) = g.lat_deg.to_radians().sin_cos();
-    let (so, co) = g.lon_deg.to_radians().sin_cos();
-    let n = WGS84_A / (1.0 - e2() * sl * sl).sqrt();
-    [
-        (n + g.height_m) * cl * co,
-        (n + g.height_m) * cl * so,
-        (n * (1.0 - e2()) + g.height_m) * sl,
-    ]
-}
-
-/// ECEF to geodetic (Bowring's method, two refinements).
-#[must_use]
-pub fn geodetic_from_ecef(p: [f64; 3]) -> Geodetic {
-    let b = WGS84_A * (1.0 - WGS84_F);
-    let ep2 = (WGS84_A * WGS84_A - b * b) / (b * b);
-    let r = p[0].hypot(p[1]);
-    let lon = p[1].atan2(p[0]);
-    let mut lat = (p[2] / r * (1.0 + ep2 * b / p[2].hypot(r))).atan();
-    for _ in 0..3 {
-        let beta = ((1.0 - WGS84_F) * lat.tan()).atan();
-        lat = (p[2] + ep2 * b * beta.sin().powi(3)).atan2(r - e2() * WGS84_A * beta.cos().powi(3));
-    }
-    let sl = lat.sin();
-    let n = WGS84_A / (1.0 - e2() * sl * sl).sqrt();
-    let h = r * lat.cos() + p[2] * sl - WGS84_A * WGS84_A / n;
-    Geodetic {
-        lat_deg: lat.to_degrees(),
-        lon_deg: lon.to_degrees(),
-        height_m: h,
-    }
-}
-
-/// Maps between the Setup frame and WGS84 through the site's anchor.
+/// Maps between the Setup frame and WGS84 through the site's anchor (trajx-geometry's
+/// [`LocalEnu`] and ECEF conversions).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SiteGeo {
     /// The Setup origin.
-    pub origin: Geodetic,
+    pub origin: Wgs84,
     /// Azimuth of Setup `x`, degrees clockwise from true north.
     pub setup_azimuth_deg: f64,
 }
 
+fn geo_err(e: impl std::fmt::Display) -> SimError {
+    SimError::Geodesy {
+        detail: e.to_string(),
+    }
+}
+
 impl SiteGeo {
     /// From the dGPS configuration.
-    #[must_use]
-    pub fn from_config(cfg: &DgpsConfig) -> Self {
-        Self {
-            origin: Geodetic {
-                lat_deg: cfg.origin_lat_deg,
-                lon_deg: cfg.origin_lon_deg,
-                height_m: cfg.origin_height_m,
-            },
+    ///
+    /// # Errors
+    /// [`SimError::Geodesy`] for an invalid origin.
+    pub fn from_config(cfg: &DgpsConfig) -> Result<Self, SimError> {
+        Ok(Self {
+            origin: Wgs84::new(cfg.origin_lat_deg, cfg.origin_lon_deg, cfg.origin_height_m)
+                .map_err(geo_err)?,
             setup_azimuth_deg: cfg.setup_azimuth_deg,
-        }
+        })
+    }
+
+    fn enu(&self) -> LocalEnu {
+        LocalEnu::new(self.origin)
     }
 
     /// Setup `[x, y, z]` to local ENU `[e, n, u]` at the origin.
@@ -109,36 +67,6 @@ impl SiteGeo {
         [p[0] * s - p[1] * c, p[0] * c + p[1] * s, p[2]]
     }
 
-    /// Local ENU to geodetic.
-    #[must_use]
-    pub fn geodetic_from_enu(&self, enu: [f64; 3]) -> Geodetic {
-        let o = ecef_from_geodetic(&self.origin);
-        let (sl, cl) = self.origin.lat_deg.to_radians().sin_cos();
-        let (so, co) = self.origin.lon_deg.to_radians().sin_cos();
-        let [e, n, u] = enu;
-        let d = [
-            -so * e - sl * co * n + cl * co * u,
-            co * e - sl * so * n + cl * so * u,
-            cl * n + sl * u,
-        ];
-        geodetic_from_ecef([o[0] + d[0], o[1] + d[1], o[2] + d[2]])
-    }
-
-    /// Geodetic to local ENU.
-    #[must_use]
-    pub fn enu_from_geodetic(&self, g: &Geodetic) -> [f64; 3] {
-        let o = ecef_from_geodetic(&self.origin);
-        let p = ecef_from_geodetic(g);
-        let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
-        let (sl, cl) = self.origin.lat_deg.to_radians().sin_cos();
-        let (so, co) = self.origin.lon_deg.to_radians().sin_cos();
-        [
-            -so * d[0] + co * d[1],
-            -sl * co * d[0] - sl * so * d[1] + cl * d[2],
-            cl * co * d[0] + cl * so * d[1] + sl * d[2],
-        ]
-    }
-
     /// Local ENU to Setup.
     #[must_use]
     pub fn setup_from_enu(&self, enu: [f64; 3]) -> [f64; 3] {
@@ -146,10 +74,32 @@ impl SiteGeo {
         [enu[0] * s + enu[1] * c, -enu[0] * c + enu[1] * s, enu[2]]
     }
 
-    /// Setup point to geodetic.
+    /// Local ENU to geodetic.
+    ///
+    /// # Errors
+    /// [`SimError::Geodesy`] for non-finite input.
+    pub fn geodetic_from_enu(&self, enu: [f64; 3]) -> Result<Wgs84, SimError> {
+        self.enu().wgs84_from_enu(enu).map_err(geo_err)
+    }
+
+    /// Geodetic to local ENU.
     #[must_use]
-    pub fn geodetic_from_setup(&self, p: [f64; 3]) -> Geodetic {
+    pub fn enu_from_geodetic(&self, g: &Wgs84) -> [f64; 3] {
+        self.enu().enu_from_wgs84(g)
+    }
+
+    /// Setup point to geodetic.
+    ///
+    /// # Errors
+    /// As [`SiteGeo::geodetic_from_enu`].
+    pub fn geodetic_from_setup(&self, p: [f64; 3]) -> Result<Wgs84, SimError> {
         self.geodetic_from_enu(self.enu_from_setup(p))
+    }
+
+    /// Geodetic to Setup.
+    #[must_use]
+    pub fn setup_from_geodetic(&self, g: &Wgs84) -> [f64; 3] {
+        self.setup_from_enu(self.enu_from_geodetic(g))
     }
 
     /// A Setup heading (counter-clockwise from `x`, radians) as a course over ground, degrees
@@ -170,7 +120,7 @@ pub struct DgpsFix {
     /// Test-vehicle run index.
     pub run: usize,
     /// Measured antenna position.
-    pub position: Geodetic,
+    pub position: Wgs84,
     /// Course / heading, degrees clockwise from true north.
     pub heading_deg: f64,
     /// Speed over ground, m/s.
@@ -182,7 +132,7 @@ pub struct DgpsFix {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SetupDgpsPose {
     /// Measured antenna position.
-    pub antenna: Geodetic,
+    pub antenna: Wgs84,
     /// Where the antenna is in the Setup frame `[x, y, z]`, metres.
     pub antenna_in_setup_m: [f64; 3],
     /// Measured azimuth of Setup `x`, degrees clockwise from true north.
@@ -201,15 +151,17 @@ pub struct DgpsModel {
 
 impl DgpsModel {
     /// A receiver for the configuration.
-    #[must_use]
-    pub fn new(cfg: &DgpsConfig) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// As [`SiteGeo::from_config`].
+    pub fn new(cfg: &DgpsConfig) -> Result<Self, SimError> {
+        Ok(Self {
             cfg: cfg.clone(),
-            geo: SiteGeo::from_config(cfg),
+            geo: SiteGeo::from_config(cfg)?,
             err: [0.0; 3],
             initialised: false,
             last_t: 0.0,
-        }
+        })
     }
 
     /// The anchor.
@@ -221,6 +173,9 @@ impl DgpsModel {
     #[allow(clippy::too_many_arguments)]
     /// A fix at true time `t_true` (seconds since the simulation start `t0`) of an antenna at
     /// Setup position `antenna_setup_m` moving with Setup `heading_rad` and speed.
+    ///
+    /// # Errors
+    /// [`SimError::Geodesy`] for non-finite positions.
     pub fn fix(
         &mut self,
         t0: Timestamp,
@@ -230,7 +185,7 @@ impl DgpsModel {
         heading_rad: f64,
         speed_mps: f64,
         rng: &mut ChaCha8Rng,
-    ) -> DgpsFix {
+    ) -> Result<DgpsFix, SimError> {
         let c = &self.cfg;
         let h = c.horizontal_2drms_m / (2.0 * std::f64::consts::SQRT_2);
         let sig = [h, h, c.vertical_sigma_m];
@@ -256,20 +211,23 @@ impl DgpsModel {
         let hn: f64 = rng.sample(StandardNormal);
         let vn: f64 = rng.sample(StandardNormal);
         let t_true = t0.add_secs(t_secs);
-        DgpsFix {
+        Ok(DgpsFix {
             t: t_true.add_secs(c.clock_offset_secs + c.clock_drift * t_secs),
             t_true,
             run,
-            position: self.geo.geodetic_from_enu(noisy),
+            position: self.geo.geodetic_from_enu(noisy)?,
             heading_deg: (self.geo.course_deg_from_setup_heading(heading_rad)
                 + c.heading_sigma_deg * hn)
                 .rem_euclid(360.0),
             speed_mps: (speed_mps + c.speed_sigma_mps * vn).max(0.0),
-        }
+        })
     }
 
     /// The setup's surveyed pose (with survey noise).
-    pub fn setup_pose(&self, rng: &mut ChaCha8Rng) -> SetupDgpsPose {
+    ///
+    /// # Errors
+    /// [`SimError::Geodesy`] for non-finite positions.
+    pub fn setup_pose(&self, rng: &mut ChaCha8Rng) -> Result<SetupDgpsPose, SimError> {
         let c = &self.cfg;
         let a = c.setup_antenna_m;
         let mut enu = self.geo.enu_from_setup(a);
@@ -278,11 +236,11 @@ impl DgpsModel {
             *e += c.setup_position_sigma_m * n;
         }
         let n: f64 = rng.sample(StandardNormal);
-        SetupDgpsPose {
-            antenna: self.geo.geodetic_from_enu(enu),
+        Ok(SetupDgpsPose {
+            antenna: self.geo.geodetic_from_enu(enu)?,
             antenna_in_setup_m: a,
             setup_azimuth_deg: c.setup_azimuth_deg + c.setup_heading_sigma_deg * n,
-        }
+        })
     }
 }
 
@@ -406,9 +364,9 @@ mod tests {
 
     #[test]
     fn setup_geodetic_round_trip() {
-        let geo = SiteGeo::from_config(&DgpsConfig::default());
+        let geo = SiteGeo::from_config(&DgpsConfig::default()).unwrap();
         for p in [[0.0, 0.0, 0.0], [135.0, 5.5, 1.4], [-50.0, -3.0, 0.0]] {
-            let g = geo.geodetic_from_setup(p);
+            let g = geo.geodetic_from_setup(p).unwrap();
             let back = geo.setup_from_enu(geo.enu_from_geodetic(&g));
             for k in 0..3 {
                 assert!((back[k] - p[k]).abs() < 1e-6, "{p:?} {back:?}");

@@ -80,6 +80,12 @@ pub enum SimError {
         /// The OS message.
         detail: String,
     },
+    /// A geodetic conversion failed (non-finite or out-of-range coordinates).
+    #[error("geodesy: {detail}")]
+    Geodesy {
+        /// trajx-geometry's message.
+        detail: String,
+    },
     /// A network operation of the live stream failed.
     #[error("live stream network error: {detail}")]
     Network {

@@ -182,10 +182,10 @@ impl Simulation {
         Ok(Self {
             scenario: scenario.clone(),
             t0: Timestamp::from_nanos(scenario.start_unix_secs.saturating_mul(1_000_000_000)),
-            camera: CameraModel::new(&scenario.camera),
+            camera: CameraModel::new(&scenario.camera)?,
             radar: RadarModel::new(&scenario.radar, scenario.road.guard_rail_y_m),
-            dgps: DgpsModel::new(&scenario.dgps),
-            site: SiteDescription::build(scenario, &mut rng_survey),
+            dgps: DgpsModel::new(&scenario.dgps)?,
+            site: SiteDescription::build(scenario, &mut rng_survey)?,
             traffic,
             rng_traffic,
             rng_camera,
@@ -380,7 +380,7 @@ impl Simulation {
                 let Some(run) = v.test_run else { continue };
                 let a = self.scenario.test_vehicle.antenna_offset_m;
                 let p = v.point_from_front(a[0], a[1]);
-                let fix = self.dgps.fix(
+                match self.dgps.fix(
                     self.t0,
                     ts,
                     run,
@@ -388,8 +388,10 @@ impl Simulation {
                     v.heading_rad,
                     v.speed_mps(),
                     &mut self.rng_dgps,
-                );
-                events.push((fix.t_true, 2, SimEventKind::Dgps(fix)));
+                ) {
+                    Ok(fix) => events.push((fix.t_true, 2, SimEventKind::Dgps(fix))),
+                    Err(e) => tracing::warn!(error = %e, "dGPS fix skipped"),
+                }
             }
             self.next_dgps_secs += 1.0 / self.scenario.dgps.rate_hz;
         }

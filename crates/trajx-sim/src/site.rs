@@ -13,10 +13,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::camera::PinholeCamera;
+use crate::camera::SiteCamera;
 use crate::dgps::{DgpsModel, SetupDgpsPose, SiteGeo};
 use crate::road::Road;
-use crate::{RoadConfig, Scenario};
+use crate::{RoadConfig, Scenario, SimError};
 
 /// How the homography points are surveyed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,7 +70,7 @@ pub struct SiteDescription {
     /// Camera id.
     pub camera_sensor_id: u16,
     /// Camera intrinsics, distortion and pose (the truth; a real site would calibrate it).
-    pub camera: PinholeCamera,
+    pub camera: SiteCamera,
     /// Surveyed pixel <-> road pairs for the homography.
     pub homography_points: Vec<SurveyPoint>,
     /// Radar mount.
@@ -87,8 +87,11 @@ pub struct SiteDescription {
 
 impl SiteDescription {
     /// Builds the description of a scenario's site (noise drawn from `rng`).
-    pub fn build(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Self {
-        let camera = PinholeCamera::from_config(&scenario.camera);
+    ///
+    /// # Errors
+    /// As [`SiteCamera::from_config`].
+    pub fn build(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Result<Self, SimError> {
+        let camera = SiteCamera::from_config(&scenario.camera)?;
         let road = Road::new(&scenario.road);
         let sv = &scenario.survey;
         let mut points = Vec::new();
@@ -117,8 +120,8 @@ impl SiteDescription {
                 x += sv.spacing_m;
             }
         }
-        let dgps = DgpsModel::new(&scenario.dgps);
-        Self {
+        let dgps = DgpsModel::new(&scenario.dgps)?;
+        Ok(Self {
             camera_sensor_id: scenario.camera.sensor_id,
             camera,
             homography_points: points,
@@ -128,9 +131,9 @@ impl SiteDescription {
                 yaw_rad: scenario.radar.yaw_deg.to_radians(),
             },
             geo: dgps.geo().clone(),
-            setup_dgps: dgps.setup_pose(rng),
             test_vehicle_antenna_offset_m: scenario.test_vehicle.antenna_offset_m,
+            setup_dgps: dgps.setup_pose(rng)?,
             road: scenario.road.clone(),
-        }
+        })
     }
 }

@@ -4,7 +4,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use trajx_core::{ObjectClass, Timestamp};
-use trajx_sim::camera::{CameraModel, PinholeCamera};
+use trajx_sim::camera::{CameraModel, SiteCamera};
 use trajx_sim::radar::{RadarModel, RadarObjectKind};
 use trajx_sim::{CameraConfig, RadarConfig, Scenario, Simulation, VehicleState};
 
@@ -102,8 +102,8 @@ fn camera_boxes_reproject_to_the_truth() {
         false_positives_per_frame: 0.0,
         ..CameraConfig::default()
     };
-    let cam = PinholeCamera::from_config(&cfg);
-    let mut model = CameraModel::new(&cfg);
+    let cam = SiteCamera::from_config(&cfg).unwrap();
+    let mut model = CameraModel::new(&cfg).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut normalised = Vec::new();
     for (i, x) in (40..=130).step_by(5).enumerate() {
@@ -147,7 +147,7 @@ fn camera_sees_nothing_outside_its_field_of_view() {
         miss_start_prob: 0.0,
         ..CameraConfig::default()
     };
-    let mut model = CameraModel::new(&cfg);
+    let mut model = CameraModel::new(&cfg).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     // behind the camera, under it, too far, off to the side, on the hidden ramp
     let outside = [
@@ -178,7 +178,7 @@ fn occluded_vehicles_are_not_detected() {
         miss_start_prob: 0.0,
         ..CameraConfig::default()
     };
-    let mut model = CameraModel::new(&cfg);
+    let mut model = CameraModel::new(&cfg).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // a truck right in front of a car in the same lane, seen from behind the truck's front
     let mut truck = car(1, 70.0, 1.83);

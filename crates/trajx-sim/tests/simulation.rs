@@ -229,7 +229,7 @@ fn paper_experiment_has_its_ten_runs_through_the_evaluation_interval() {
 fn dgps_errors_match_the_configuration_and_clock_offset() {
     let mut s = scene("paper_experiment");
     s.duration_secs = 100.0;
-    let geo = SiteGeo::from_config(&s.dgps);
+    let geo = SiteGeo::from_config(&s.dgps).unwrap();
     let mut sim = Simulation::new(&s).unwrap();
     let fixes: Vec<_> = sim
         .by_ref()
