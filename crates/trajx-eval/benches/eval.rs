@@ -1,6 +1,6 @@
 //! Benchmarks: evaluating 10 runs against their dGPS reference logs (NMEA at 100 Hz, decoded,
 //! put into the Setup frame, associated, errors against 101 distances, Table I), with a fixed
-//! and with an estimated clock offset; and the MOT metrics on TUD-Campus.
+//! and with an estimated clock offset; and the MOT metrics and HOTA on TUD-Campus.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
@@ -62,6 +62,9 @@ fn bench_mot(c: &mut Criterion) {
     let (gt, ts) = (load("gt.txt"), load("test.txt"));
     c.bench_function("mot_tud_campus_iou", |b| {
         b.iter(|| mot::evaluate(&gt, &ts, Matching::Iou { min_iou: 0.5 }).unwrap());
+    });
+    c.bench_function("hota_tud_campus_iou", |b| {
+        b.iter(|| mot::hota(&gt, &ts, Matching::Iou { min_iou: 0.5 }).unwrap());
     });
 }
 

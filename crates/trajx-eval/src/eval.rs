@@ -830,6 +830,37 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
     })
 }
 
+impl RunInput {
+    /// A run whose reference is a dGPS log file: CSV when the name ends in `.csv`, NMEA
+    /// otherwise (see [`crate::gnss`]); the log's problems are in its report.
+    ///
+    /// # Errors
+    /// [`crate::gnss::GnssError`] when the file cannot be read (or a CSV header is unusable).
+    pub fn from_gnss_file(
+        name: impl Into<String>,
+        path: impl AsRef<std::path::Path>,
+        pose: crate::frames::SetupPose,
+        antenna: crate::frames::AntennaOffset,
+        tracks: BTreeMap<Mode, Vec<Trajectory>>,
+    ) -> Result<Self, crate::gnss::GnssError> {
+        let path = path.as_ref();
+        let cfg = crate::gnss::NmeaConfig::default();
+        let is_csv = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        let log = if is_csv {
+            crate::gnss::read_csv(path, &cfg)?
+        } else {
+            crate::gnss::read_nmea(path, &cfg)?
+        };
+        Ok(Self {
+            name: name.into(),
+            reference: ReferenceInput::Gnss { log, pose, antenna },
+            tracks,
+        })
+    }
+}
+
 impl EvalReport {
     /// The Table I cell of a mode and quantity.
     #[must_use]
@@ -903,6 +934,42 @@ impl EvalReport {
             }
         }
         s
+    }
+
+    /// Writes everything into `dir` (created if needed): `table1.md`, `eval_report.json`, a
+    /// de-bias profile `debias_<mode>.json` per mode and the plots ([`EvalReport::write_plots`]).
+    /// Returns the files written.
+    ///
+    /// # Errors
+    /// [`EvalError::Write`] naming the file that failed.
+    pub fn write_outputs(
+        &self,
+        dir: impl AsRef<std::path::Path>,
+    ) -> Result<Vec<std::path::PathBuf>, EvalError> {
+        let dir = dir.as_ref();
+        let werr = |path: &std::path::Path, e: &dyn std::fmt::Display| EvalError::Write {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        };
+        std::fs::create_dir_all(dir).map_err(|e| werr(dir, &e))?;
+        let mut files = Vec::new();
+        for (name, text) in [
+            ("table1.md", self.to_markdown()),
+            ("eval_report.json", self.to_json()),
+        ] {
+            let p = dir.join(name);
+            std::fs::write(&p, text).map_err(|e| werr(&p, &e))?;
+            files.push(p);
+        }
+        for &mode in self.modes.keys() {
+            let p = dir.join(format!("debias_{}.json", mode.title().to_lowercase()));
+            crate::debias::BiasProfile::from_report(self, mode)
+                .and_then(|b| b.save(&p))
+                .map_err(|e| werr(&p, &e))?;
+            files.push(p);
+        }
+        files.extend(self.write_plots(dir).map_err(|e| werr(dir, &e))?);
+        Ok(files)
     }
 
     /// The whole report as pretty JSON (NaN and infinities become `null`).

@@ -10,8 +10,10 @@
 //!   track, and a clock-offset estimate.
 //! * [`debias`]: a bias profile against distance as a JSON file, applied to trajectories.
 //! * [`plots`]: the paper's Figs. 5-7 as PNG and SVG.
-//! * [`mot`]: CLEAR MOT and identity metrics (MOTA, MOTP, IDF1, ...) matching py-motmetrics,
-//!   with its own optimal assignment ([`assign`]): the grader shares no code with the tracker.
+//! * [`mot`]: CLEAR MOT and identity metrics (MOTA, MOTP, IDF1, ...) equal to py-motmetrics',
+//!   and HOTA equal to TrackEval's, with box-IoU or road-point distance matching and
+//!   MOTChallenge input; its optimal assignment ([`assign`]) is our own: the grader shares no
+//!   code with the tracker.
 //! * [`synth`]: a synthetic version of the paper's experiment with known errors.
 //!
 //! ```
@@ -29,6 +31,10 @@
 //! assert!(cell.mean_bias.abs() < 0.2 && cell.mean_std < 0.3);
 //! assert!(report.to_markdown().contains("| y [m] |"));
 //! ```
+//!
+//! For the daemon: [`RunInput::from_gnss_file`] builds a run from a dGPS log,
+//! [`evaluate`] gives the [`EvalReport`], and [`EvalReport::write_outputs`] writes Table I
+//! (Markdown), the full report (JSON), one de-bias file per mode and the figures.
 
 pub mod assign;
 pub mod debias;

@@ -211,3 +211,52 @@ fn plots_for_a_named_run_in_every_mode() {
         }
     }
 }
+
+#[test]
+fn all_outputs_and_a_run_from_a_log_file() {
+    let synth = SynthConfig::default();
+    let runs = synthetic_runs(3, 5, &synth);
+    let dir = tempfile::tempdir().unwrap();
+    // The same runs, their references read back from NMEA files.
+    let from_files: Vec<RunInput> = runs
+        .iter()
+        .map(|r| {
+            let path = dir.path().join(format!("{}.nmea", r.input.name));
+            std::fs::write(&path, &r.nmea).unwrap();
+            RunInput::from_gnss_file(
+                &r.input.name,
+                &path,
+                synth.pose,
+                synth.antenna,
+                r.input.tracks.clone(),
+            )
+            .unwrap()
+        })
+        .collect();
+    let a = trajx_eval::evaluate(&from_files, &eval_cfg(&synth)).unwrap();
+    let b = trajx_eval::evaluate(
+        &runs.into_iter().map(|r| r.input).collect::<Vec<_>>(),
+        &eval_cfg(&synth),
+    )
+    .unwrap();
+    assert_eq!(a.to_json(), b.to_json());
+    let files = a.write_outputs(dir.path().join("out")).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for want in [
+        "table1.md",
+        "eval_report.json",
+        "debias_camera.json",
+        "debias_radar.json",
+        "debias_fused.json",
+        "mean_fused.png",
+        "run_run01-entry_fused.svg",
+    ] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
+    }
+}
