@@ -70,6 +70,7 @@ impl AxisWeights {
         (self.first[i], &self.weights[start..self.offsets[i]])
     }
 
+    #[cfg(test)]
     fn len(&self) -> usize {
         self.first.len()
     }
