@@ -232,8 +232,8 @@ pub struct FilterStep {
     pub observation: Option<Observation>,
 }
 
-/// A finished track: its whole filter history, ready for [`crate::smooth`] and
-/// [`crate::finalise`].
+/// A finished track: its whole filter history, ready for [`crate::smooth()`] and
+/// [`crate::finalise()`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct FinishedTrack {
     /// The track.

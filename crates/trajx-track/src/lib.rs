@@ -7,8 +7,8 @@
 //!   camera frame and radar cycle ([`trajx_core::SensorFrame`]) is associated globally at its own
 //!   time (Hungarian over gated pairs: IoU + Mahalanobis for the camera, Mahalanobis for the
 //!   radar), with time-based keep-alive; [`SensorMode`] restricts it to one sensor.
-//! * [`smooth`]: RTS smoothing of a [`FinishedTrack`]'s whole mixed sequence;
-//!   [`finalise`]: class vote, dimensions, heading, optional resampling, into a
+//! * [`smooth()`]: RTS smoothing of a [`FinishedTrack`]'s whole mixed sequence;
+//!   [`finalise()`]: class vote, dimensions, heading, optional resampling, into a
 //!   [`trajx_core::Trajectory`].
 //!
 //! ```
