@@ -3,8 +3,8 @@
 //!
 //! The index samples every road's reference line into chords (at most
 //! [`IndexConfig::segment_max_m`] long and turning at most [`IndexConfig::segment_max_turn_rad`]),
-//! widens each chord's bounding box by the road's lateral reach plus a margin, and files the chord
-//! under every cell of a uniform grid that box touches. A lookup visits the chords of one cell,
+//! gives each chord the lateral band `[t_lo, t_hi]` its road's lanes cover there (plus a margin),
+//! and files the chord under every cell of a uniform grid that the band's bounding box touches. A lookup visits the chords of one cell,
 //! drops those whose perpendicular band cannot hold the point, projects onto the chord for a first
 //! `s`, refines it by Newton's method on the true reference line (the foot of the perpendicular),
 //! and asks the road which lane holds the resulting `t`.
@@ -19,21 +19,21 @@ use crate::road::LaneHit;
 /// Tuning of the spatial index.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IndexConfig {
-    /// Grid cell edge, metres (default 8 m).
+    /// Grid cell edge, metres (default 4 m).
     pub cell_m: f64,
     /// Longest chord of a reference line, metres (default 2 m).
     pub segment_max_m: f64,
     /// Largest heading change along one chord, radians (default 0.05 rad).
     pub segment_max_turn_rad: f64,
-    /// Extra lateral margin around a road's reach, metres (default 1 m), covering width changes
-    /// between the samples the reach is taken at.
+    /// Extra lateral margin around a road's lanes, metres (default 1 m), covering width changes
+    /// between the samples the band is taken at and the chord's sagitta.
     pub margin_m: f64,
 }
 
 impl Default for IndexConfig {
     fn default() -> Self {
         Self {
-            cell_m: 8.0,
+            cell_m: 4.0,
             segment_max_m: 2.0,
             segment_max_turn_rad: 0.05,
             margin_m: 1.0,
@@ -71,9 +71,11 @@ struct Segment {
     p0: [f64; 2],
     dir: [f64; 2],
     len: f64,
-    reach: f64,
+    /// Lateral band (signed distance from the chord, positive left) the road's lanes cover.
+    t_lo: f64,
+    t_hi: f64,
     /// Along-chord slack: on the outside of a bend the perpendicular bands of neighbouring
-    /// chords leave a wedge `reach * turn` wide that neither covers exactly.
+    /// chords leave a wedge `|t| * turn` wide that neither covers exactly.
     slack: f64,
 }
 
@@ -94,7 +96,7 @@ pub struct Map {
 /// Newton iterations for the foot of the perpendicular.
 const NEWTON_ITERS: usize = 20;
 /// Along-track residual below which the foot has converged, metres.
-const NEWTON_TOL_M: f64 = 1e-9;
+const NEWTON_TOL_M: f64 = 1e-10;
 /// Along-track residual a foot clamped to a road end may keep and still count as on the road,
 /// metres.
 const END_TOL_M: f64 = 1e-3;
@@ -180,11 +182,13 @@ impl Map {
                     let (s, c) = p0.hdg_rad.sin_cos();
                     [c, s]
                 };
-                let reach = road
-                    .reach_m(s0)
-                    .max(road.reach_m(s1))
-                    .max(road.reach_m(0.5 * (s0 + s1)))
-                    + margin;
+                let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for sm in [s0, 0.5 * (s0 + s1), s1] {
+                    let off = road.lane_offset(sm).0;
+                    t_hi = t_hi.max(off + road.side_width(sm, crate::Side::Left));
+                    t_lo = t_lo.min(off - road.side_width(sm, crate::Side::Right));
+                }
+                let (t_lo, t_hi) = (t_lo - margin, t_hi + margin);
                 let turn = crate::wrap_angle(p1.hdg_rad - p0.hdg_rad).abs();
                 segments.push(Segment {
                     road: ri,
@@ -193,8 +197,9 @@ impl Map {
                     p0: [p0.x_m, p0.y_m],
                     dir,
                     len,
-                    reach,
-                    slack: reach * turn + 0.05 * len + 1e-6,
+                    t_lo,
+                    t_hi,
+                    slack: t_lo.abs().max(t_hi.abs()) * turn + 0.05 * len + 1e-6,
                 });
             }
         }
@@ -203,9 +208,19 @@ impl Map {
         let boxes: Vec<([f64; 2], [f64; 2])> = segments
             .iter()
             .map(|g| {
-                let p1 = [g.p0[0] + g.dir[0] * g.len, g.p0[1] + g.dir[1] * g.len];
-                let bl = [g.p0[0].min(p1[0]) - g.reach, g.p0[1].min(p1[1]) - g.reach];
-                let bh = [g.p0[0].max(p1[0]) + g.reach, g.p0[1].max(p1[1]) + g.reach];
+                // the band's corners, with the along-chord slack
+                let (a, b) = (-g.slack, g.len + g.slack);
+                let n = [-g.dir[1], g.dir[0]];
+                let (mut bl, mut bh) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for u in [a, b] {
+                    for t in [g.t_lo, g.t_hi] {
+                        for k in 0..2 {
+                            let c = g.p0[k] + g.dir[k] * u + n[k] * t;
+                            bl[k] = bl[k].min(c);
+                            bh[k] = bh[k].max(c);
+                        }
+                    }
+                }
                 for k in 0..2 {
                     lo[k] = lo[k].min(bl[k]);
                     hi[k] = hi[k].max(bh[k]);
@@ -340,7 +355,7 @@ impl Map {
                 continue;
             }
             let perp = seg.dir[0] * d[1] - seg.dir[1] * d[0];
-            if perp.abs() > seg.reach {
+            if perp < seg.t_lo || perp > seg.t_hi {
                 continue;
             }
             if seen[..n_seen].contains(&seg.road) {
@@ -429,7 +444,7 @@ fn make_location(
     road: &Road,
     s: f64,
     t: f64,
-    _pose: &CurvePose,
+    pose: &CurvePose,
     hit: &LaneHit,
 ) -> Location {
     Location {
@@ -438,7 +453,7 @@ fn make_location(
         lane_id: hit.lane_id,
         s_m: s,
         t_m: t,
-        lane_heading_rad: road.lane_heading(s, hit),
+        lane_heading_rad: road.lane_heading_at(pose, hit),
         offset_from_center_m: t - hit.center_t_m(),
         lane_width_m: hit.width_m(),
     }
@@ -450,28 +465,30 @@ fn make_location(
 fn foot(road: &Road, p: [f64; 2], s_init: f64) -> Option<(f64, f64, CurvePose)> {
     let mut s = s_init;
     let mut pose = road.reference_pose(s);
-    for _ in 0..NEWTON_ITERS {
+    let (mut along, mut lat);
+    let mut iters = 0;
+    loop {
         let (sh, ch) = pose.hdg_rad.sin_cos();
         let d = [p[0] - pose.x_m, p[1] - pose.y_m];
-        let along = d[0] * ch + d[1] * sh;
-        let lat = -d[0] * sh + d[1] * ch;
+        along = d[0] * ch + d[1] * sh;
+        lat = -d[0] * sh + d[1] * ch;
+        if along.abs() < NEWTON_TOL_M || iters == NEWTON_ITERS {
+            break;
+        }
+        iters += 1;
         let denom = 1.0 - pose.curvature * lat;
         let step = if denom > 0.1 { along / denom } else { along };
         let next = (s + step).clamp(0.0, road.length_m);
-        let moved = (next - s).abs();
-        s = next;
-        pose = road.reference_pose(s);
-        if moved < NEWTON_TOL_M {
+        if next == s {
+            // clamped at an end: the foot lies beyond it
             break;
         }
+        s = next;
+        pose = road.reference_pose(s);
     }
-    let (sh, ch) = pose.hdg_rad.sin_cos();
-    let d = [p[0] - pose.x_m, p[1] - pose.y_m];
-    let along = d[0] * ch + d[1] * sh;
     let at_end = s <= 0.0 || s >= road.length_m;
     if along.abs() > if at_end { END_TOL_M } else { KINK_TOL_M } {
         return None;
     }
-    let t = -d[0] * sh + d[1] * ch;
-    Some((s, t, pose))
+    Some((s, lat, pose))
 }

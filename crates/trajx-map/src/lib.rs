@@ -17,6 +17,13 @@
 //!   transverse Mercator) and `<offset>`.
 //! - [`render_png`] / [`render_svg`]: lanes filled by type, road marks, trajectories on top.
 //!
+//! Why a parser of our own on `roxmltree`: of the OpenDRIVE crates on crates.io, `opendrive`
+//! (0.1, xml-rs) models 1.7 strictly, carries no geometry and gives no file positions; `xodr`
+//! (0.8) bakes maps into f32 polylines and meshes, which loses the analytic `s` / `t` frame and
+//! millimetre accuracy that lane lookup and the geometry laws need. `roxmltree` gives a DOM with
+//! byte positions (so malformed elements are reported as `line:column`) and lets the model keep
+//! only what trajectories need.
+//!
 //! ```
 //! use trajx_map::{Map, Side, parse_str};
 //!

@@ -225,10 +225,16 @@ impl Road {
     #[must_use]
     #[inline]
     pub fn lane_heading(&self, s_m: f64, hit: &LaneHit) -> f64 {
-        let p = self.reference_pose(s_m);
+        self.lane_heading_at(&self.reference_pose(s_m), hit)
+    }
+
+    /// [`Road::lane_heading`] with the reference pose at `s` already evaluated.
+    #[must_use]
+    #[inline]
+    pub fn lane_heading_at(&self, pose: &CurvePose, hit: &LaneHit) -> f64 {
         let tc = hit.center_t_m();
-        let along = 1.0 - p.curvature * tc;
-        let mut h = p.hdg_rad + hit.center_slope.atan2(along);
+        let along = 1.0 - pose.curvature * tc;
+        let mut h = pose.hdg_rad + hit.center_slope.atan2(along);
         let forward = match self.rule {
             TrafficRule::RightHand => hit.lane_id < 0,
             TrafficRule::LeftHand => hit.lane_id > 0,
