@@ -13,7 +13,8 @@
 //! the grid (distances no run covers are skipped and counted).
 //!
 //! **Association.** The paper picked the test vehicle's track by hand. Here, per run and mode,
-//! every candidate trajectory is compared with the reference on the grid: its mean position
+//! every candidate trajectory in the Setup frame (others are ignored and noted) is compared with
+//! the reference on the grid: its mean position
 //! distance and its coverage (share of grid distances it spans in time). Candidates within
 //! [`AssociationConfig::max_mean_distance_m`] and [`AssociationConfig::min_coverage`] are
 //! admissible; the closest wins, and any other admissible candidate within
@@ -30,7 +31,7 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
-use trajx_core::{Timestamp, TrackId, Trajectory};
+use trajx_core::{Timestamp, TrackId, Trajectory, TrajectoryFrame};
 
 use crate::reference::{ReferenceSample, ReferenceTrack, wrap_pi};
 
@@ -463,6 +464,7 @@ fn associate(
     let mut adm: Vec<(usize, Candidate)> = tracks
         .iter()
         .enumerate()
+        .filter(|(_, tr)| tr.frame == TrajectoryFrame::Setup)
         .filter_map(|(i, tr)| {
             let (mean, cov, _) = fit(at_d, tr, offset_ns);
             (mean <= cfg.max_mean_distance_m && cov >= cfg.min_coverage).then_some((
@@ -704,6 +706,17 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
     for p in &prepared {
         let mut modes = BTreeMap::new();
         for (&mode, tracks) in p.tracks {
+            let other_frame = tracks
+                .iter()
+                .filter(|t| t.frame != TrajectoryFrame::Setup)
+                .count();
+            if other_frame > 0 {
+                notes.push(format!(
+                    "run {} {}: {other_frame} trajectories not in the Setup frame were ignored",
+                    p.name,
+                    mode.title()
+                ));
+            }
             let (association, idx) = associate(&p.at_d, tracks, off_ns, &cfg.association);
             if association.ambiguous {
                 let others: Vec<String> = association

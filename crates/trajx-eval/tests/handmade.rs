@@ -219,4 +219,19 @@ fn association_rejects_decoys_and_reports_ambiguity() {
         report.notes
     );
     assert!(report.to_markdown().contains("ambiguous"));
+    // A trajectory in another frame is never chosen, and the notes say so.
+    let mut in_map = measured(9, 0.0);
+    in_map.frame = TrajectoryFrame::Map;
+    let report = trajx_eval::evaluate(&[run(ANTENNA, vec![in_map])], &cfg(false)).unwrap();
+    let a = &report.runs[0].modes[&Mode::Fused].association;
+    assert!(a.chosen.is_none());
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("not in the Setup frame")),
+        "{:?}",
+        report.notes
+    );
+    assert!(report.cell(Mode::Fused, Quantity::X).is_none());
 }
