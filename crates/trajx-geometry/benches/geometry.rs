@@ -1,17 +1,143 @@
-//! Criterion benchmarks of trajx-geometry.
+//! Criterion benchmarks of trajx-geometry's hot paths, on inputs that
+//! `scripts/bench_vs_opencv.py` rebuilds identically for OpenCV (keep the two in step):
+//!
+//! * `homography_apply_1m`: 1 M points (a 1000 x 1000 grid over a 1920 x 1080 image) through a
+//!   road_from_image homography (`cv2.perspectiveTransform`).
+//! * `undistort_1m`: the same points undistorted (`cv2.undistortPoints` with `P = K`).
+//! * `remap_rgb_1920x1080`: undistorting a 1920 x 1080 RGB image with a precomputed table
+//!   (`cv2.remap` with `cv2.initUndistortRectifyMap` fixed-point maps, bilinear).
+//! * `ransac_100_pairs_30pct`: a RANSAC homography fit of 100 pairs, 30 of them outliers
+//!   (`cv2.findHomography(..., cv2.RANSAC, 0.05)`).
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
-use trajx_geometry::Pose2;
+use std::hint::black_box;
 
-fn pose2(c: &mut Criterion) {
-    let t = Pose2::new(3.0, -2.0, 0.7);
-    let pts: Vec<[f64; 2]> = (0..1000).map(|i| [f64::from(i), -f64::from(i)]).collect();
-    c.bench_function("pose2_transform_1k_points", |b| {
-        b.iter(|| pts.iter().map(|p| t.transform_point(*p)[0]).sum::<f64>());
-    });
-    let _ = black_box(0);
+use criterion::{Criterion, criterion_group, criterion_main};
+use trajx_geometry::{
+    CameraModel, Distortion, Homography, HomographyConfig, Intrinsics, RansacConfig,
+    UndistortConfig, fit_homography,
+};
+
+const W: usize = 1920;
+const H: usize = 1080;
+
+fn homography() -> Homography {
+    Homography::from_matrix([
+        [0.0123, -0.0021, 3.1],
+        [0.0004, -0.0951, 101.0],
+        [0.00002, -0.0021, 1.0],
+    ])
+    .unwrap()
 }
 
-criterion_group!(benches, pose2);
-criterion_main!(benches);
+fn camera() -> CameraModel {
+    CameraModel::new(
+        1920,
+        1080,
+        Intrinsics {
+            fx_px: 1400.0,
+            fy_px: 1395.0,
+            cx_px: 965.0,
+            cy_px: 538.0,
+        },
+        Distortion {
+            k1: -0.32,
+            k2: 0.12,
+            p1: 0.0009,
+            p2: -0.0006,
+            k3: -0.02,
+        },
+    )
+    .unwrap()
+}
+
+#[allow(clippy::cast_precision_loss)]
+fn grid_1m() -> Vec<[f64; 2]> {
+    (0..1_000_000usize)
+        .map(|i| [(i % 1000) as f64 * 1.92, (i / 1000) as f64 * 1.08])
+        .collect()
+}
+
+#[allow(clippy::cast_possible_truncation)]
+fn image_rgb() -> Vec<u8> {
+    let mut img = vec![0u8; W * H * 3];
+    for y in 0..H {
+        for x in 0..W {
+            let i = (y * W + x) * 3;
+            img[i] = ((x * 7 + y * 3) % 256) as u8;
+            img[i + 1] = ((x ^ y) % 256) as u8;
+            img[i + 2] = ((x * y) % 256) as u8;
+        }
+    }
+    img
+}
+
+#[allow(clippy::cast_precision_loss)]
+fn ransac_pairs() -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let h = homography();
+    let (mut src, mut dst) = (Vec::new(), Vec::new());
+    for i in 0..100usize {
+        let p = [
+            ((i * 7919) % 1920) as f64,
+            600.0 + ((i * 104_729) % 480) as f64,
+        ];
+        let q = h.apply(p).unwrap();
+        let fi = i as f64;
+        let d = if i % 10 < 3 {
+            [q[0] + 5.0 + (i % 7) as f64, q[1] - 4.0 - (i % 5) as f64]
+        } else {
+            [q[0] + 0.005 * fi.sin(), q[1] + 0.005 * (1.3 * fi).cos()]
+        };
+        src.push(p);
+        dst.push(d);
+    }
+    (src, dst)
+}
+
+fn benches(c: &mut Criterion) {
+    let pts = grid_1m();
+    let h = homography();
+    let mut out = Vec::with_capacity(pts.len());
+    let mut g = c.benchmark_group("geometry");
+    g.sample_size(20);
+    g.bench_function("homography_apply_1m", |b| {
+        b.iter(|| {
+            h.apply_many(black_box(&pts), &mut out);
+            black_box(out.len())
+        });
+    });
+
+    let cam = camera();
+    let cfg = UndistortConfig::default();
+    g.bench_function("undistort_1m", |b| {
+        b.iter(|| black_box(cam.undistort_pixels(black_box(&pts), &cfg, &mut out)));
+    });
+
+    let table = cam.undistort_remap();
+    let img = image_rgb();
+    let mut dst = vec![0u8; img.len()];
+    g.bench_function("remap_rgb_1920x1080", |b| {
+        b.iter(|| {
+            table.remap(black_box(&img), 3, &mut dst).unwrap();
+            black_box(dst[12345])
+        });
+    });
+
+    let (src, dstp) = ransac_pairs();
+    let hcfg = HomographyConfig {
+        ransac: Some(RansacConfig {
+            threshold: 0.05,
+            max_iterations: 2000,
+            confidence: 0.995,
+            seed: 1,
+        }),
+        ..HomographyConfig::default()
+    };
+    g.bench_function("ransac_100_pairs_30pct", |b| {
+        b.iter(|| black_box(fit_homography(black_box(&src), black_box(&dstp), &hcfg).unwrap()));
+    });
+    g.finish();
+}
+
+criterion_group!(geometry, benches);
+criterion_main!(geometry);

@@ -161,19 +161,34 @@ pub struct Calibration {
 
 const N_INTR: usize = 9;
 
-fn project(params: &[f64], pose: &[f64], board: [f64; 2]) -> [f64; 2] {
+/// Projects the corners of one view with the parameters `params` (intrinsics) and `pose`
+/// (Rodrigues vector, translation), calling `each(corner index, projected pixel)`.
+fn project_view(
+    params: &[f64],
+    pose: &[f64],
+    board: &[[f64; 2]],
+    mut each: impl FnMut(usize, [f64; 2]),
+) {
     let rot = Rotation3::from_scaled_axis(Vector3::new(pose[0], pose[1], pose[2]));
-    let p = rot * Vector3::new(board[0], board[1], 0.0) + Vector3::new(pose[3], pose[4], pose[5]);
-    let x = [p.x / p.z, p.y / p.z];
-    let d = Distortion {
+    let r = rot.matrix();
+    let dist = Distortion {
         k1: params[4],
         k2: params[5],
         p1: params[6],
         p2: params[7],
         k3: params[8],
+    };
+    for (i, b) in board.iter().enumerate() {
+        // Board points have z = 0: only the first two rotation columns matter.
+        let px = r[(0, 0)] * b[0] + r[(0, 1)] * b[1] + pose[3];
+        let py = r[(1, 0)] * b[0] + r[(1, 1)] * b[1] + pose[4];
+        let pz = r[(2, 0)] * b[0] + r[(2, 1)] * b[1] + pose[5];
+        let d = dist.distort([px / pz, py / pz]);
+        each(
+            i,
+            [params[0] * d[0] + params[2], params[1] * d[1] + params[3]],
+        );
     }
-    .distort(x);
-    [params[0] * d[0] + params[2], params[1] * d[1] + params[3]]
 }
 
 /// Calibrates a camera from checkerboard views (see the module docs).
@@ -313,10 +328,10 @@ pub fn calibrate(
     for (i, v) in views.iter().enumerate() {
         let pose = &params[N_INTR + 6 * i..N_INTR + 6 * i + 6];
         let mut sum = 0.0;
-        for (b, m) in v.object_points.iter().zip(&v.image_points) {
-            let p = project(&params, pose, *b);
+        project_view(&params, pose, &v.object_points, |k, p| {
+            let m = v.image_points[k];
             sum += (p[0] - m[0]).powi(2) + (p[1] - m[1]).powi(2);
-        }
+        });
         total += sum;
         count += v.object_points.len();
         #[allow(clippy::cast_precision_loss)]
@@ -480,11 +495,11 @@ fn residuals(views: &[CalibrationView], params: &[f64], out: &mut Vec<f64>) {
     out.clear();
     for (i, v) in views.iter().enumerate() {
         let pose = &params[N_INTR + 6 * i..N_INTR + 6 * i + 6];
-        for (b, m) in v.object_points.iter().zip(&v.image_points) {
-            let p = project(params, pose, *b);
+        project_view(params, pose, &v.object_points, |k, p| {
+            let m = v.image_points[k];
             out.push(p[0] - m[0]);
             out.push(p[1] - m[1]);
-        }
+        });
     }
 }
 

@@ -342,11 +342,19 @@ impl CameraModel {
         // Convergence measured in pixels: scale the normalised residual by the focal lengths.
         let tol_x = cfg.tolerance_px / k.fx_px;
         let tol_y = cfg.tolerance_px / k.fy_px;
-        let mut x = target;
-        let mut residual = [f64::INFINITY; 2];
+        // Start from one fixed-point step of the radial part (x = x_d / radial(x_d)), which
+        // saves a Newton iteration for ordinary lenses; fall back to x_d if it is not usable.
+        let dd = &self.distortion;
+        let r2 = target[0] * target[0] + target[1] * target[1];
+        let radial = 1.0 + r2 * (dd.k1 + r2 * (dd.k2 + r2 * dd.k3));
+        let mut x = if radial > 0.2 && radial < 5.0 {
+            [target[0] / radial, target[1] / radial]
+        } else {
+            target
+        };
         for _ in 0..cfg.max_iterations {
-            let (d, j) = self.distortion.distort_with_jacobian(x);
-            residual = [d[0] - target[0], d[1] - target[1]];
+            let (d, j) = dd.distort_with_jacobian(x);
+            let residual = [d[0] - target[0], d[1] - target[1]];
             if residual[0].abs() <= tol_x && residual[1].abs() <= tol_y {
                 return Ok(x);
             }
@@ -354,8 +362,9 @@ impl CameraModel {
             if !(det.abs() > 1e-12) || !det.is_finite() {
                 break;
             }
-            let dx = (j[1][1] * residual[0] - j[0][1] * residual[1]) / det;
-            let dy = (-j[1][0] * residual[0] + j[0][0] * residual[1]) / det;
+            let inv_det = 1.0 / det;
+            let dx = (j[1][1] * residual[0] - j[0][1] * residual[1]) * inv_det;
+            let dy = (j[0][0] * residual[1] - j[1][0] * residual[0]) * inv_det;
             x = [x[0] - dx, x[1] - dy];
         }
         let (d, _) = self.distortion.distort_with_jacobian(x);
@@ -363,7 +372,6 @@ impl CameraModel {
         if res[0].abs() <= cfg.tolerance_px && res[1].abs() <= cfg.tolerance_px {
             return Ok(x);
         }
-        let _ = residual;
         Err(CameraError::NoConvergence {
             u_px: p_px[0],
             v_px: p_px[1],
@@ -489,12 +497,16 @@ impl PinholeCamera {
     }
 }
 
-/// Fixed-point bits of the remap weights: the four weights of a pixel sum to `1 << 14`.
-const REMAP_BITS: u32 = 14;
+/// Sub-pixel resolution of the remap table: source positions are quantised to 1/256 pixel
+/// (OpenCV's fixed-point maps use 1/32).
+const REMAP_FRAC_BITS: u32 = 8;
+const REMAP_ONE: u32 = 1 << REMAP_FRAC_BITS;
 
 /// A precomputed bilinear remap from a source image to an output image of fixed size, e.g. to
-/// undistort the detector's input. Works on plain interleaved `u8` buffers (gray, RGB, ...)
-/// without an image crate. Output pixels whose source lies outside the image are set to 0.
+/// undistort the detector's input. Works on plain interleaved `u8` buffers (gray, RGB, RGBA, any
+/// channel count) without an image crate. Output pixels whose source lies outside the image are
+/// set to 0. Source positions are stored to 1/256 pixel; the interpolation is exact integer
+/// arithmetic with rounding.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RemapTable {
     src_width: usize,
@@ -503,8 +515,8 @@ pub struct RemapTable {
     out_height: usize,
     /// Source pixel index (`y * w + x`) of the top-left neighbour, `u32::MAX` outside.
     index: Vec<u32>,
-    /// Weights of the four neighbours (top-left, top-right, bottom-left, bottom-right).
-    weights: Vec<[u16; 4]>,
+    /// Sub-pixel fractions `(fx, fy)` in 1/256 pixel, 0..=256.
+    frac: Vec<[u16; 2]>,
 }
 
 impl RemapTable {
@@ -519,45 +531,36 @@ impl RemapTable {
     ) -> Self {
         let n = out_width * out_height;
         let mut index = Vec::with_capacity(n);
-        let mut weights = Vec::with_capacity(n);
-        let one = f64::from(1u32 << REMAP_BITS);
+        let mut frac = Vec::with_capacity(n);
+        let one = f64::from(REMAP_ONE);
         #[allow(clippy::cast_precision_loss)]
         let (wmax, hmax) = (
             src_width.saturating_sub(1) as f64,
             src_height.saturating_sub(1) as f64,
         );
+        let usable =
+            src_width >= 2 && src_height >= 2 && src_width * src_height < u32::MAX as usize;
         for v in 0..out_height {
             for u in 0..out_width {
                 #[allow(clippy::cast_precision_loss)]
                 let src = map([u as f64, v as f64]);
                 let inside = src.filter(|s| {
-                    src_width >= 2
-                        && src_height >= 2
-                        && s[0] >= 0.0
-                        && s[1] >= 0.0
-                        && s[0] <= wmax
-                        && s[1] <= hmax
+                    usable && s[0] >= 0.0 && s[1] >= 0.0 && s[0] <= wmax && s[1] <= hmax
                 });
                 let Some([sx, sy]) = inside else {
                     index.push(u32::MAX);
-                    weights.push([0; 4]);
+                    frac.push([0; 2]);
                     continue;
                 };
                 // Clamp the cell so the bottom/right neighbour exists; the fraction may be 1.
                 let x0 = sx.floor().min(wmax - 1.0);
                 let y0 = sy.floor().min(hmax - 1.0);
-                let (fx, fy) = (sx - x0, sy - y0);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let q = |w: f64| (w * one).round() as u32;
-                let w11 = q(fx * fy);
-                let w01 = q(fx * (1.0 - fy));
-                let w10 = q((1.0 - fx) * fy);
-                let w00 = (1u32 << REMAP_BITS).saturating_sub(w11 + w01 + w10);
+                let q = |f: f64| ((f * one).round() as u16).min(256);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let idx = (y0 as usize) * src_width + x0 as usize;
                 index.push(u32::try_from(idx).unwrap_or(u32::MAX));
-                #[allow(clippy::cast_possible_truncation)]
-                weights.push([w00 as u16, w01 as u16, w10 as u16, w11 as u16]);
+                frac.push([q(sx - x0), q(sy - y0)]);
             }
         }
         Self {
@@ -566,7 +569,7 @@ impl RemapTable {
             out_width,
             out_height,
             index,
-            weights,
+            frac,
         }
     }
 
@@ -611,7 +614,7 @@ impl RemapTable {
     /// [`CameraError::BufferSize`] when a buffer does not match the table's sizes.
     pub fn remap(&self, src: &[u8], channels: usize, dst: &mut [u8]) -> Result<(), CameraError> {
         let expect_src = self.src_width * self.src_height * channels;
-        if src.len() != expect_src {
+        if src.len() != expect_src || channels == 0 {
             return Err(CameraError::BufferSize {
                 got: src.len(),
                 expected: expect_src,
@@ -621,7 +624,7 @@ impl RemapTable {
             });
         }
         let expect_dst = self.out_width * self.out_height * channels;
-        if dst.len() != expect_dst || channels == 0 {
+        if dst.len() != expect_dst {
             return Err(CameraError::BufferSize {
                 got: dst.len(),
                 expected: expect_dst,
@@ -630,38 +633,86 @@ impl RemapTable {
                 channels,
             });
         }
-        let stride = self.src_width * channels;
-        let round = 1u32 << (REMAP_BITS - 1);
-        for ((out, &idx), w) in dst
-            .chunks_exact_mut(channels)
-            .zip(&self.index)
-            .zip(&self.weights)
-        {
+        match channels {
+            1 => self.remap_n::<1>(src, dst),
+            3 => self.remap_n::<3>(src, dst),
+            4 => self.remap_n::<4>(src, dst),
+            _ => self.remap_any(src, channels, dst),
+        }
+        Ok(())
+    }
+
+    /// Bilinear weights of a pixel, summing to `REMAP_ONE^2`.
+    #[inline]
+    fn weights(f: [u16; 2]) -> [u32; 4] {
+        let (fx, fy) = (u32::from(f[0]), u32::from(f[1]));
+        let (gx, gy) = (REMAP_ONE - fx, REMAP_ONE - fy);
+        [gx * gy, fx * gy, gx * fy, fx * fy]
+    }
+
+    fn remap_n<const C: usize>(&self, src: &[u8], dst: &mut [u8]) {
+        let stride = self.src_width * C;
+        let round = 1u32 << (2 * REMAP_FRAC_BITS - 1);
+        for ((out, &idx), &f) in dst.chunks_exact_mut(C).zip(&self.index).zip(&self.frac) {
             if idx == u32::MAX {
                 out.fill(0);
                 continue;
             }
-            let base = idx as usize * channels;
-            let (w00, w01, w10, w11) = (
-                u32::from(w[0]),
-                u32::from(w[1]),
-                u32::from(w[2]),
-                u32::from(w[3]),
-            );
-            let row0 = &src[base..base + 2 * channels];
-            let row1 = &src[base + stride..base + stride + 2 * channels];
-            for c in 0..channels {
-                let v = u32::from(row0[c]) * w00
-                    + u32::from(row0[c + channels]) * w01
-                    + u32::from(row1[c]) * w10
-                    + u32::from(row1[c + channels]) * w11;
+            let base = idx as usize * C;
+            let (Some(r0), Some(r1)) = (
+                src.get(base..base + 2 * C),
+                src.get(base + stride..base + stride + 2 * C),
+            ) else {
+                out.fill(0);
+                continue;
+            };
+            let w = Self::weights(f);
+            for c in 0..C {
+                let v = u32::from(r0[c]) * w[0]
+                    + u32::from(r0[c + C]) * w[1]
+                    + u32::from(r1[c]) * w[2]
+                    + u32::from(r1[c + C]) * w[3];
                 #[allow(clippy::cast_possible_truncation)]
                 {
-                    out[c] = ((v + round) >> REMAP_BITS).min(255) as u8;
+                    out[c] = ((v + round) >> (2 * REMAP_FRAC_BITS)) as u8;
                 }
             }
         }
-        Ok(())
+    }
+
+    fn remap_any(&self, src: &[u8], channels: usize, dst: &mut [u8]) {
+        let stride = self.src_width * channels;
+        let round = 1u32 << (2 * REMAP_FRAC_BITS - 1);
+        for ((out, &idx), &f) in dst
+            .chunks_exact_mut(channels)
+            .zip(&self.index)
+            .zip(&self.frac)
+        {
+            let base = idx as usize * channels;
+            let rows = (idx != u32::MAX)
+                .then(|| {
+                    Some((
+                        src.get(base..base + 2 * channels)?,
+                        src.get(base + stride..base + stride + 2 * channels)?,
+                    ))
+                })
+                .flatten();
+            let Some((r0, r1)) = rows else {
+                out.fill(0);
+                continue;
+            };
+            let w = Self::weights(f);
+            for c in 0..channels {
+                let v = u32::from(r0[c]) * w[0]
+                    + u32::from(r0[c + channels]) * w[1]
+                    + u32::from(r1[c]) * w[2]
+                    + u32::from(r1[c + channels]) * w[3];
+                #[allow(clippy::cast_possible_truncation)]
+                {
+                    out[c] = ((v + round) >> (2 * REMAP_FRAC_BITS)) as u8;
+                }
+            }
+        }
     }
 }
 
@@ -1057,6 +1108,45 @@ mod tests {
             }
         }
         assert!(checked > 1000);
+    }
+
+    #[test]
+    fn remap_channel_counts_agree() {
+        let m = CameraModel::new(
+            64,
+            48,
+            Intrinsics {
+                fx_px: 50.0,
+                fy_px: 50.0,
+                cx_px: 32.0,
+                cy_px: 24.0,
+            },
+            model().distortion,
+        )
+        .unwrap();
+        let t = m.undistort_remap();
+        let n = 64 * 48;
+        // Channel k of pixel i is a pseudo-random byte.
+        let byte =
+            |i: usize, k: usize| u8::try_from((i * 31 + k * 17 + (i * i) % 7) % 256).unwrap();
+        let mut outs = Vec::new();
+        for ch in 1..=5usize {
+            let src: Vec<u8> = (0..n * ch).map(|j| byte(j / ch, j % ch)).collect();
+            let mut dst = vec![0u8; n * ch];
+            t.remap(&src, ch, &mut dst).unwrap();
+            outs.push(dst);
+        }
+        // Channel 0 of every layout is the same image, so it must come out the same.
+        for (ch, out) in outs.iter().enumerate().skip(1) {
+            for i in 0..n {
+                assert_eq!(
+                    out[i * (ch + 1)],
+                    outs[0][i],
+                    "pixel {i} with {} channels",
+                    ch + 1
+                );
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,120 @@
+"""Side-by-side timing of trajx-geometry's criterion benches against OpenCV on the same inputs.
+
+First run the Rust benches, then this script with the same target directory:
+
+    CARGO_TARGET_DIR=target-geometry cargo bench -p trajx-geometry --bench geometry
+    .venv/bin/python crates/trajx-geometry/scripts/bench_vs_opencv.py target-geometry
+
+It rebuilds the inputs of `benches/geometry.rs` (keep the two in step), times OpenCV's
+equivalent with `time.perf_counter` (median of repeated runs, after a warm-up), reads criterion's
+mean estimate for each Rust bench from `<target>/criterion/geometry/<name>/new/estimates.json`,
+and prints `opencv / rust` ratios (> 1 means trajx-geometry is faster). OpenCV is timed both
+single-threaded (`cv2.setNumThreads(1)`, like the Rust code) and with its default thread pool.
+Installs opencv-python-headless from PyPI into the running Python if it is missing.
+"""
+
+import importlib
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+
+def need(module, package):
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        subprocess.check_call([sys.executable, "-m", "pip", "install", package])
+        return importlib.import_module(module)
+
+
+cv2 = need("cv2", "opencv-python-headless")
+np = need("numpy", "numpy")
+
+W, H = 1920, 1080
+HOM = np.array([[0.0123, -0.0021, 3.1], [0.0004, -0.0951, 101.0], [0.00002, -0.0021, 1.0]])
+K = np.array([[1400.0, 0.0, 965.0], [0.0, 1395.0, 538.0], [0.0, 0.0, 1.0]])
+DIST = np.array([-0.32, 0.12, 0.0009, -0.0006, -0.02])
+
+
+def grid_1m():
+    i = np.arange(1_000_000)
+    return np.stack([(i % 1000) * 1.92, (i // 1000) * 1.08], axis=1).astype(np.float64)
+
+
+def image_rgb():
+    y, x = np.mgrid[0:H, 0:W]
+    img = np.empty((H, W, 3), np.uint8)
+    img[..., 0] = (x * 7 + y * 3) % 256
+    img[..., 1] = (x ^ y) % 256
+    img[..., 2] = (x * y) % 256
+    return img
+
+
+def ransac_pairs():
+    src, dst = [], []
+    for i in range(100):
+        p = np.array([float((i * 7919) % 1920), 600.0 + float((i * 104729) % 480)])
+        q = HOM @ np.array([p[0], p[1], 1.0])
+        q = q[:2] / q[2]
+        if i % 10 < 3:
+            d = [q[0] + 5.0 + (i % 7), q[1] - 4.0 - (i % 5)]
+        else:
+            d = [q[0] + 0.005 * math.sin(i), q[1] + 0.005 * math.cos(1.3 * i)]
+        src.append(p)
+        dst.append(d)
+    return np.array(src), np.array(dst)
+
+
+def timeit(fn, min_runs=10, min_secs=1.0):
+    fn()
+    times = []
+    start = time.perf_counter()
+    while len(times) < min_runs or time.perf_counter() - start < min_secs:
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def rust_mean_secs(target, name):
+    path = os.path.join(target, "criterion", "geometry", name, "new", "estimates.json")
+    with open(path) as f:
+        return json.load(f)["mean"]["point_estimate"] * 1e-9
+
+
+def main(target):
+    pts = grid_1m().reshape(-1, 1, 2)
+    img = image_rgb()
+    map1, map2 = cv2.initUndistortRectifyMap(K, DIST, None, K, (W, H), cv2.CV_16SC2)
+    src, dst = ransac_pairs()
+
+    cases = {
+        "homography_apply_1m": ("cv2.perspectiveTransform (float64)", lambda: cv2.perspectiveTransform(pts, HOM)),
+        "undistort_1m": ("cv2.undistortPoints (P=K, default 5 iterations)", lambda: cv2.undistortPoints(pts, K, DIST, P=K)),
+        "remap_rgb_1920x1080": ("cv2.remap (CV_16SC2 maps, INTER_LINEAR)", lambda: cv2.remap(img, map1, map2, cv2.INTER_LINEAR)),
+        "ransac_100_pairs_30pct": ("cv2.findHomography (RANSAC, 0.05, 2000, 0.995)", lambda: cv2.findHomography(src, dst, cv2.RANSAC, 0.05, maxIters=2000, confidence=0.995)),
+    }
+    # Sanity: OpenCV's RANSAC finds the 70 inliers on these inputs too.
+    _, mask = cv2.findHomography(src, dst, cv2.RANSAC, 0.05, maxIters=2000, confidence=0.995)
+    print(f"OpenCV {cv2.__version__}, numpy {np.__version__}; OpenCV RANSAC inliers: {int(mask.sum())}/100")
+    print(f"{'bench':26} {'rust':>10} {'cv 1 thr':>10} {'ratio':>7} {'cv default':>11} {'ratio':>7}  opencv call")
+    default_threads = cv2.getNumThreads()
+    for name, (label, fn) in cases.items():
+        rust = rust_mean_secs(target, name)
+        cv2.setNumThreads(1)
+        one = timeit(fn)
+        cv2.setNumThreads(default_threads)
+        many = timeit(fn)
+        print(
+            f"{name:26} {rust * 1e3:8.3f}ms {one * 1e3:8.3f}ms {one / rust:7.2f} {many * 1e3:9.3f}ms {many / rust:7.2f}  {label}"
+        )
+    cv2.setNumThreads(default_threads)
+    print(f"(OpenCV default threads: {default_threads}; ratio = opencv / rust, > 1 means rust is faster)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "target")
