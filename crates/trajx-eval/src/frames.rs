@@ -50,17 +50,24 @@ pub enum FrameError {
     },
 }
 
-/// Where the Setup frame sits on the globe: its dGPS antenna and boresight heading.
+/// Where the Setup frame sits on the globe: the setup's dGPS antenna (its WGS84 position and
+/// where it is mounted in the Setup frame) and the boresight heading.
+///
+/// The local ENU frame is anchored at the antenna; a point is in Setup at
+/// `R(boresight) * enu + antenna_in_setup_m` (horizontal part).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SetupPose {
-    /// Latitude of the Setup origin, degrees (WGS84).
+    /// Latitude of the setup's dGPS antenna, degrees (WGS84).
     pub lat_deg: f64,
-    /// Longitude of the Setup origin, degrees (WGS84).
+    /// Longitude of the setup's dGPS antenna, degrees (WGS84).
     pub lon_deg: f64,
-    /// Ellipsoidal height of the Setup origin, metres.
+    /// Ellipsoidal height of the setup's dGPS antenna, metres.
     pub height_m: f64,
     /// Heading of the Setup `x` axis (the boresight), degrees clockwise from true north.
     pub boresight_heading_deg: f64,
+    /// The antenna's position in the Setup frame `[x, y, z]`, metres (default: at the origin).
+    #[serde(default)]
+    pub antenna_in_setup_m: [f64; 3],
 }
 
 impl SetupPose {
@@ -136,7 +143,11 @@ impl SetupPose {
     #[must_use]
     pub fn setup_from_wgs84_in(&self, enu: &LocalEnu, p: &Wgs84) -> [f64; 2] {
         let e = enu.enu_from_wgs84(p);
-        self.setup_from_enu_vector([e[0], e[1]])
+        let v = self.setup_from_enu_vector([e[0], e[1]]);
+        [
+            v[0] + self.antenna_in_setup_m[0],
+            v[1] + self.antenna_in_setup_m[1],
+        ]
     }
 
     /// A WGS84 point in the Setup frame `[x, y]`, metres.
@@ -159,8 +170,11 @@ impl SetupPose {
     /// # Errors
     /// [`FrameError`] for an unusable pose.
     pub fn wgs84_from_setup(&self, xy: [f64; 2], up_m: f64) -> Result<Wgs84, FrameError> {
-        let en = self.enu_from_setup_vector(xy);
-        Ok(self.local_enu()?.wgs84_from_enu([en[0], en[1], up_m])?)
+        let a = self.antenna_in_setup_m;
+        let en = self.enu_from_setup_vector([xy[0] - a[0], xy[1] - a[1]]);
+        Ok(self
+            .local_enu()?
+            .wgs84_from_enu([en[0], en[1], up_m - a[2]])?)
     }
 }
 
@@ -313,6 +327,7 @@ mod tests {
             lon_deg: 7.0,
             height_m: 0.0,
             boresight_heading_deg: 0.0,
+            antenna_in_setup_m: [0.0; 3],
         };
         let d = pose.setup_from_wgs84(46.0, 7.0, 0.0).unwrap();
         assert!((d[0] - 111_141.0).abs() < 100.0, "{d:?}");
@@ -330,6 +345,30 @@ mod tests {
     }
 
     #[test]
+    fn antenna_mounted_off_the_origin() {
+        let pose = SetupPose {
+            lat_deg: 37.0,
+            lon_deg: -122.0,
+            height_m: 30.0,
+            boresight_heading_deg: 200.0,
+            antenna_in_setup_m: [0.5, -1.5, 2.0],
+        };
+        // The antenna itself sits at its mount point.
+        let a = pose.setup_from_wgs84(37.0, -122.0, 30.0).unwrap();
+        assert!(
+            (a[0] - 0.5).abs() < 1e-9 && (a[1] + 1.5).abs() < 1e-9,
+            "{a:?}"
+        );
+        // The Setup origin on the ground is 2 m below the antenna.
+        let o = pose.wgs84_from_setup([0.0, 0.0], 0.0).unwrap();
+        assert!((o.height_m - 28.0).abs() < 1e-3, "{o:?}");
+        let back = pose
+            .setup_from_wgs84(o.lat_deg, o.lon_deg, o.height_m)
+            .unwrap();
+        assert!(back[0].abs() < 1e-6 && back[1].abs() < 1e-6, "{back:?}");
+    }
+
+    #[test]
     fn setup_axes_follow_the_boresight() {
         // Boresight due east: Setup x = east, y = north.
         let pose = SetupPose {
@@ -337,6 +376,7 @@ mod tests {
             lon_deg: 11.0,
             height_m: 500.0,
             boresight_heading_deg: 90.0,
+            antenna_in_setup_m: [0.0; 3],
         };
         let v = pose.setup_from_enu_vector([1.0, 2.0]);
         assert!((v[0] - 1.0).abs() < 1e-12 && (v[1] - 2.0).abs() < 1e-12);

@@ -99,6 +99,7 @@ impl Default for SynthConfig {
                 lon_deg: -121.970_1,
                 height_m: 10.0,
                 boresight_heading_deg: 200.0,
+                antenna_in_setup_m: [0.4, -0.3, 1.5],
             },
             antenna: AntennaOffset {
                 forward_m: -2.5,

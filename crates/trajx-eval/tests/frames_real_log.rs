@@ -12,6 +12,7 @@ const POSE: SetupPose = SetupPose {
     lon_deg: -88.0341,
     height_m: 188.0,
     boresight_heading_deg: 60.0,
+    antenna_in_setup_m: [0.0; 3],
 };
 
 /// At the RMC epochs the front-centre velocity built from speed, course and the rigid-body

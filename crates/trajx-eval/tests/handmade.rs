@@ -18,6 +18,7 @@ const POSE: SetupPose = SetupPose {
     lon_deg: 11.575,
     height_m: 520.0,
     boresight_heading_deg: 30.0,
+    antenna_in_setup_m: [1.2, -0.7, 2.0],
 };
 const ANTENNA: AntennaOffset = AntennaOffset {
     forward_m: -2.0,
