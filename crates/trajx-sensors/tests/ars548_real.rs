@@ -364,3 +364,41 @@ fn real_detection_list_matches_ground_truth() {
     expected[used_end..35301].fill(0);
     same_bytes(&ars548::encode_detection_list(&list).unwrap(), &expected);
 }
+
+#[test]
+fn real_objects_become_setup_measurements() {
+    use trajx_sensors::{RadarMount, radar_measurement};
+    let bytes = read("radar/ars548/ars548_objectlist_method329.bin");
+    let list = ars548::decode_object_list(&bytes).unwrap();
+    let mount = RadarMount {
+        x_m: 0.5,
+        y_m: -1.0,
+        yaw_rad: 0.1,
+        ..RadarMount::default()
+    };
+    for (i, o) in list.radar_objects(SensorId(1)).iter().enumerate() {
+        let m = radar_measurement(o, &mount).unwrap_or_else(|e| panic!("object {i}: {e}"));
+        // The front centre is where the reported point plus the box offset along the
+        // reported orientation says, rotated and shifted by the mount.
+        let h = o.heading_rad.unwrap();
+        let [fx, fy] = o.reference_point.offset_fraction();
+        let (l, w) = (o.length_m.unwrap(), o.width_m.unwrap());
+        let dx = (0.5 - fx) * l;
+        let dy = -fy * w;
+        let p = [
+            o.position_m[0] + dx * h.cos() - dy * h.sin(),
+            o.position_m[1] + dx * h.sin() + dy * h.cos(),
+        ];
+        let (s, c) = 0.1f64.sin_cos();
+        let expected = [0.5 + c * p[0] - s * p[1], -1.0 + s * p[0] + c * p[1]];
+        assert!(
+            (m.position_m[0] - expected[0]).abs() < 1e-9
+                && (m.position_m[1] - expected[1]).abs() < 1e-9,
+            "object {i}: {:?} vs {expected:?}",
+            m.position_m
+        );
+        trajx_core::check_cov2("position", &m.position_cov).unwrap();
+        let tr = m.position_cov[0][0] + m.position_cov[1][1];
+        close("trace", tr, o.position_cov[0][0] + o.position_cov[1][1]);
+    }
+}
