@@ -259,6 +259,8 @@ impl EvalConfig {
 }
 
 /// Where the reference of a run comes from.
+// One value per run, built once: the size difference between the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ReferenceInput {
