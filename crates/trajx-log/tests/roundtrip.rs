@@ -329,7 +329,20 @@ fn every_channel_round_trips_through_our_reader_and_python_mcap() {
 #[test]
 fn f64_survives_json_bit_for_bit() {
     use proptest::prelude::*;
-    let mut runner = proptest::test_runner::TestRunner::default();
+    for x in [
+        -0.0,
+        f64::MIN_POSITIVE,
+        5e-324,
+        -f64::MAX,
+        f64::MAX,
+        0.1 + 0.2,
+        1.0 / 3.0,
+        f64::EPSILON,
+    ] {
+        let y: f64 = serde_json::from_str(&serde_json::to_string(&x).unwrap()).unwrap();
+        assert_eq!(x.to_bits(), y.to_bits(), "{x:e}");
+    }
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(20_000));
     runner
         .run(&any::<f64>(), |x| {
             prop_assume!(x.is_finite());

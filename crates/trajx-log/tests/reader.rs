@@ -1,0 +1,63 @@
+//! The reader on files cut at any byte: never an error or a panic, and what it recovers is a
+//! prefix of the complete file's messages, growing with the length kept.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use proptest::prelude::*;
+use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter};
+
+fn full_log(dir: &std::path::Path) -> (Vec<u8>, LogReader) {
+    let mut cfg = LogConfig::new(dir);
+    // small chunks, so a cut falls between many complete chunks
+    cfg.chunk_size_bytes = 8 * 1024;
+    let w = LogWriter::spawn(cfg).unwrap();
+    let tx = w.sender();
+    let radar = common::ars548_radar_frame();
+    for (k, f) in common::otvision_detection_frames().into_iter().enumerate() {
+        let t = f.t;
+        tx.send(LogRecord::Detections(f), None).unwrap();
+        if k % 2 == 0 {
+            tx.send(LogRecord::Radar(common::radar_at(&radar, t)), None)
+                .unwrap();
+        }
+    }
+    let s = w.finish().unwrap();
+    let path = &s.files[0].path;
+    (std::fs::read(path).unwrap(), LogReader::open(path).unwrap())
+}
+
+#[test]
+fn truncated_files_yield_prefixes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bytes, full) = full_log(dir.path());
+    assert!(full.recovery().complete);
+    let n_full = full.messages().len();
+    assert_eq!(n_full, 90);
+    let cut_path = dir.path().join("cut.mcap");
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(48));
+    runner
+        .run(&(0..bytes.len(), 0..bytes.len()), |(a, b)| {
+            let (short, long) = (a.min(b), a.max(b));
+            let mut got = Vec::new();
+            for len in [short, long] {
+                std::fs::write(&cut_path, &bytes[..len]).unwrap();
+                let r = LogReader::open(&cut_path).unwrap();
+                prop_assert!(!r.recovery().complete);
+                prop_assert!(r.recovery().stopped_by.is_some());
+                prop_assert_eq!(r.recovery().file_bytes, len as u64);
+                let m = r.messages();
+                prop_assert!(m.len() <= n_full);
+                prop_assert!(m == &full.messages()[..m.len()], "not a prefix at {}", len);
+                got.push(m.len());
+            }
+            prop_assert!(got[0] <= got[1]);
+            Ok(())
+        })
+        .unwrap();
+    // cutting only the footer and end magic keeps every message
+    std::fs::write(&cut_path, &bytes[..bytes.len() - 8]).unwrap();
+    let r = LogReader::open(&cut_path).unwrap();
+    assert_eq!(r.messages().len(), n_full);
+    assert!(!r.recovery().complete);
+}
