@@ -16,7 +16,8 @@
 //!   Camera measurements below [`FusionConfig::sigma_l`] are ignored, as in the baseline.
 //! * **Radar**: the squared Mahalanobis distance of the position + velocity innovation
 //!   (4 degrees of freedom) within [`FusionConfig::radar_gate_chi2`]; cost `d^2`.
-//! * Measurements nobody took start tentative tracks; a track is confirmed after
+//! * Measurements nobody took start tentative tracks, except camera detections that overlap a
+//!   matched detection of the same frame by [`FusionConfig::duplicate_iou`] (double detections); a track is confirmed after
 //!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
 //!   than [`FusionConfig::keep_alive_secs`] (checked at each frame's time), and it is reported
 //!   as finished only if it was confirmed, its best score reached `sigma_h` (a radar
@@ -92,6 +93,10 @@ pub struct FusionConfig {
     pub box_max_age_secs: f64,
     /// Weight of the IoU term in the camera cost, `[0, 1]` (default 0.5).
     pub iou_weight: f64,
+    /// An unmatched camera detection whose box overlaps a matched detection of the same frame
+    /// with at least this IoU is a double detection and starts no track, `[0, 1]` (default
+    /// 0.7; 1 disables it for all but identical boxes).
+    pub duplicate_iou: f64,
     /// Gate on the squared Mahalanobis distance of a camera position innovation (2 degrees of
     /// freedom; default 13.8, the 99.9 % quantile of chi^2(2)).
     pub camera_gate_chi2: f64,
@@ -126,6 +131,7 @@ impl Default for FusionConfig {
             sigma_iou: 0.3,
             box_max_age_secs: 0.1,
             iou_weight: 0.5,
+            duplicate_iou: 0.7,
             camera_gate_chi2: 13.8,
             radar_gate_chi2: 18.5,
             initial_speed_std_mps: 20.0,
@@ -289,6 +295,8 @@ pub struct TrackerStats {
     pub invalid_measurements: u64,
     /// Measurements of late frames rejected.
     pub stale_measurements: u64,
+    /// Unmatched camera detections dropped as double detections of a matched object.
+    pub duplicate_detections: u64,
     /// Updates that failed numerically (skipped).
     pub numerical_failures: u64,
     /// Tracks started.
@@ -500,6 +508,25 @@ fn validate_radar(t: Timestamp, index: usize, m: &RadarMeasurement) -> Result<()
     check_finite(t, index, "velocity_mps[1]", m.velocity_mps[1])?;
     check_cov(t, index, "position_cov", &m.position_cov)?;
     check_cov(t, index, "velocity_cov", &m.velocity_cov)
+}
+
+/// True when unmatched camera measurement `valid[vi]` overlaps, with IoU `>= duplicate_iou`, a
+/// measurement of the same frame that updated a track or already started one (a double
+/// detection of one object, e.g. "car" and "truck" boxes on the same vehicle; the first in
+/// detection order wins).
+fn is_duplicate(
+    meas: &[CameraMeasurement],
+    valid: &[usize],
+    taken: &[bool],
+    vi: usize,
+    duplicate_iou: f64,
+) -> bool {
+    let b = &meas[valid[vi]].detection.bbox;
+    valid
+        .iter()
+        .zip(taken)
+        .enumerate()
+        .any(|(vj, (&j, &tk))| tk && vj != vi && meas[j].detection.bbox.iou(b) >= duplicate_iou)
 }
 
 fn range_of(p: [f64; 2]) -> f64 {
@@ -809,6 +836,8 @@ impl FusionTracker {
         }
         let assignment = self.assign(valid.len());
         let mut matched = vec![false; self.cands.len()];
+        // measurements that updated or started a track (for double-detection suppression)
+        let mut taken: Vec<bool> = assignment.iter().map(Option::is_some).collect();
         for (vi, a) in assignment.iter().enumerate() {
             let i = valid[vi];
             let m = &meas[i];
@@ -851,7 +880,12 @@ impl FusionTracker {
                     }
                 }
                 None if late => self.reject_stale(t, i, out),
+                None if is_duplicate(meas, &valid, &taken, vi, cfg.duplicate_iou) => {
+                    self.stats.duplicate_detections += 1;
+                    tracing::debug!(index = i, "duplicate camera detection dropped");
+                }
                 None => {
+                    taken[vi] = true;
                     let mut p = StateMat::zeros();
                     p.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
                     let v2 = cfg.initial_speed_std_mps * cfg.initial_speed_std_mps;
