@@ -351,4 +351,73 @@ mod tests {
             assert!((p.hdg_rad - a * ds * ds).abs() < 1e-12);
         }
     }
+
+    #[test]
+    fn param_poly3_ranges_agree_and_heading_is_the_derivative_direction() {
+        // the same cubic curve written with both parameter ranges
+        let len = 80.0_f64;
+        let (u, v) = ([0.0, 1.0, 0.0, -1e-5], [0.0, 0.0, 2e-3, -1e-5]);
+        let scale = |c: [f64; 4]| [c[0], c[1] * len, c[2] * len * len, c[3] * len.powi(3)];
+        let arc = Geometry::new(
+            0.0,
+            5.0,
+            -3.0,
+            0.4,
+            len,
+            GeometryKind::ParamPoly3 {
+                u,
+                v,
+                p_range: PRange::ArcLength,
+            },
+        );
+        let norm = Geometry::new(
+            0.0,
+            5.0,
+            -3.0,
+            0.4,
+            len,
+            GeometryKind::ParamPoly3 {
+                u: scale(u),
+                v: scale(v),
+                p_range: PRange::Normalized,
+            },
+        );
+        let poly3 = Geometry::new(
+            0.0,
+            5.0,
+            -3.0,
+            0.4,
+            len,
+            GeometryKind::Poly3 {
+                a: 0.0,
+                b: 0.0,
+                c: 2e-3,
+                d: -1e-5,
+            },
+        );
+        for i in 0..=80 {
+            let ds = f64::from(i);
+            let (a, b) = (arc.eval(ds), norm.eval(ds));
+            assert!(
+                (a.x_m - b.x_m).abs() < 1e-9 && (a.y_m - b.y_m).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+            assert!((a.hdg_rad - b.hdg_rad).abs() < 1e-12);
+            assert!((a.curvature - b.curvature).abs() < 1e-12);
+            // heading = direction of the finite-difference derivative, for both kinds
+            for g in [&arc, &poly3] {
+                let h = 1e-5;
+                let (p, q) = (g.eval((ds - h).max(0.0)), g.eval((ds + h).min(len)));
+                let dir = (q.y_m - p.y_m).atan2(q.x_m - p.x_m);
+                let mid = g.eval(0.5 * ((ds - h).max(0.0) + (ds + h).min(len)));
+                assert!((dir - mid.hdg_rad).abs() < 1e-6, "{:?} at {ds}", g.kind);
+            }
+        }
+        // poly3: v(u) in the local frame, rotated by hdg about the start
+        let p = poly3.eval(10.0);
+        let v10 = 2e-3 * 100.0 - 1e-5 * 1000.0;
+        let (s, c) = 0.4_f64.sin_cos();
+        assert!((p.x_m - (5.0 + c * 10.0 - s * v10)).abs() < 1e-12);
+        assert!((p.y_m - (-3.0 + s * 10.0 + c * v10)).abs() < 1e-12);
+    }
 }

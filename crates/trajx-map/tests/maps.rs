@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use trajx_core::support::shared_data;
-use trajx_map::{GeometryKind, Map, Side};
+use trajx_map::{GeometryKind, LaneType, Map, Side};
 
 fn map_path(name: &str) -> PathBuf {
     shared_data(&format!("opendrive/{name}")).expect("the shared OpenDRIVE maps must be present")
@@ -137,6 +137,72 @@ fn esmini_highway_exit_lane_widths() {
     }
     let got = road.lane_width(80.0, -2).expect("lane -2");
     assert!((got - 3.0).abs() < 1e-3, "lane -2 at s=80: {got}");
+}
+
+/// Lane types, road marks, offsets and links as written in the files.
+#[test]
+fn lane_attributes_and_links_are_read() {
+    use trajx_map::model::{ContactPoint, ElementType, RoadMarkColor, RoadMarkType};
+    let map = load("four_lanes_with_offset.xodr");
+    let road = map.doc().road("1").expect("road 1");
+    assert_eq!(road.lane_offsets.len(), 1);
+    assert!((road.lane_offsets[0].a - 5.0).abs() < 1e-12);
+    let sec = &road.lane_sections[0];
+    let ids: Vec<i32> = sec.right.iter().map(|l| l.id).collect();
+    assert_eq!(ids, vec![-1, -2, -3, -4]);
+    let types: Vec<&LaneType> = sec.right.iter().map(|l| &l.lane_type).collect();
+    assert_eq!(
+        types,
+        vec![
+            &LaneType::Shoulder,
+            &LaneType::Driving,
+            &LaneType::Driving,
+            &LaneType::Shoulder
+        ]
+    );
+    assert_eq!(sec.right[1].road_marks[0].mark_type, RoadMarkType::Broken);
+    assert_eq!(sec.right[0].road_marks[0].mark_type, RoadMarkType::Solid);
+    assert_eq!(sec.right[0].road_marks[0].width_m, Some(0.2));
+    assert_eq!(sec.center.as_ref().map(|c| c.id), Some(0));
+
+    // Town04's first road (id 0): links to junctions, yellow centre marks, elevation records
+    let town = load("Town04.xodr");
+    let r = &town.doc().roads[0];
+    assert!(!r.elevation.is_empty());
+    let yellow = r
+        .lane_sections
+        .iter()
+        .filter_map(|s| s.center.as_ref())
+        .flat_map(|c| &c.road_marks)
+        .any(|m| m.color == RoadMarkColor::Yellow);
+    assert!(yellow, "Town04 road {} has a yellow centre line", r.id);
+    // road 343 (a connecting road of junction 317) runs from the end of road 1
+    let r343 = town.doc().road("343").expect("road 343");
+    assert_eq!(r343.junction.as_deref(), Some("317"));
+    let pred = r343.predecessor.as_ref().expect("predecessor");
+    assert_eq!(
+        (
+            pred.element_type,
+            pred.element_id.as_str(),
+            pred.contact_point
+        ),
+        (ElementType::Road, "1", Some(ContactPoint::End))
+    );
+    let j = town
+        .doc()
+        .junctions
+        .iter()
+        .find(|j| j.id == "317")
+        .expect("junction 317");
+    assert!(j.connections.iter().any(|c| c.connecting_road == "343"));
+    // lane links inside connections
+    assert!(
+        town.doc()
+            .junctions
+            .iter()
+            .flat_map(|j| &j.connections)
+            .any(|c| !c.lane_links.is_empty())
+    );
 }
 
 /// esmini's own unit-test values: four_lanes_with_offset.xodr road 1.
