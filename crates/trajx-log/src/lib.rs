@@ -11,8 +11,11 @@
 //!   and counts drops), chunked zstd MCAP with indexes, a flush at least every
 //!   [`LogConfig::flush_interval_secs`], rotation by size and duration with predictable names,
 //!   and an explicit [`LogWriter::finish`].
-//! - [`LogReader`]: reads a file back, complete or truncated (a killed writer), says what it
-//!   recovered ([`Recovery`]), and yields the raw measurements in log-time order for replay.
+//! - [`LogReader`]: reads a file (or a rotated recording, [`LogReader::open_recording`]) back,
+//!   complete or truncated (a killed writer), says what it recovered ([`Recovery`]), and yields
+//!   the raw measurements in log-time order for replay.
+//! - [`foxglove`]: the Foxglove messages (`SceneUpdate`, `FrameTransforms`, `LocationFix`)
+//!   the writer derives from tracks and trajectories.
 //! - [`export`]: highD-style CSV (`tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv`) and a
 //!   plain per-sample CSV.
 //!

@@ -501,8 +501,14 @@ impl WriterThread {
                         self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
                         continue;
                     }
-                    if let Err(e) = self.handle(&record, received) {
-                        self.fail(e);
+                    match self.handle(&record, received) {
+                        Ok(()) => {}
+                        // A record serde cannot encode is refused; the file is intact.
+                        Err(e @ LogError::Encode { .. }) => {
+                            tracing::warn!(error = %e, "log record rejected");
+                            self.summary.rejected += 1;
+                        }
+                        Err(e) => self.fail(e),
                     }
                 }
                 Ok(Command::Flush(ack)) => {
