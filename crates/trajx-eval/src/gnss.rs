@@ -171,6 +171,36 @@ pub struct GnssLog {
 }
 
 impl GnssLog {
+    /// Splits the log where the time between consecutive epochs exceeds `min_gap_secs` (a log
+    /// holding several drives past the setup); each part keeps a copy of the report with only
+    /// its own gaps.
+    #[must_use]
+    pub fn split_at_gaps(&self, min_gap_secs: f64) -> Vec<Self> {
+        let mut parts: Vec<Vec<GnssEpoch>> = Vec::new();
+        for e in &self.epochs {
+            match parts.last_mut() {
+                Some(p)
+                    if p.last()
+                        .is_some_and(|l| e.t.secs_since(l.t) <= min_gap_secs) =>
+                {
+                    p.push(e.clone());
+                }
+                _ => parts.push(vec![e.clone()]),
+            }
+        }
+        parts
+            .into_iter()
+            .map(|epochs| {
+                let (a, b) = (epochs.first().map(|e| e.t), epochs.last().map(|e| e.t));
+                let mut report = self.report.clone();
+                report
+                    .gaps
+                    .retain(|g| a.is_some_and(|a| g.from >= a) && b.is_some_and(|b| g.to <= b));
+                Self { epochs, report }
+            })
+            .collect()
+    }
+
     /// The epochs with a position.
     pub fn positions(&self) -> impl Iterator<Item = &GnssEpoch> {
         self.epochs
@@ -680,9 +710,11 @@ pub fn read_nmea(path: impl AsRef<Path>, cfg: &NmeaConfig) -> Result<GnssLog, Gn
 /// | column | accepted names | unit |
 /// |---|---|---|
 /// | time | `time`, `t`, `timestamp`, `time_s`, `unix_time` | seconds since the Unix epoch (UTC), or RFC 3339 `2019-04-12T00:39:56.5Z` |
+/// | time | `t_ns`, `time_ns` (instead) | integer nanoseconds since the Unix epoch (UTC) |
 /// | latitude | `lat`, `latitude`, `lat_deg` | degrees |
 /// | longitude | `lon`, `lng`, `longitude`, `lon_deg` | degrees |
-/// | altitude | `alt`, `altitude`, `alt_m`, `height` (optional) | metres |
+/// | altitude | `alt`, `altitude`, `alt_m`, `height`, `height_m` (optional) | metres, used as the ellipsoidal height |
+/// | run | `run` (optional, see [`parse_csv_runs`]) | a run label |
 /// | heading | `heading`, `heading_deg`, `yaw_deg` (optional) | degrees clockwise from north |
 /// | speed | `speed`, `speed_mps` (optional) | m/s |
 ///
@@ -691,6 +723,28 @@ pub fn read_nmea(path: impl AsRef<Path>, cfg: &NmeaConfig) -> Result<GnssLog, Gn
 /// # Errors
 /// [`GnssError::MissingColumn`] when time, latitude or longitude are missing from the header.
 pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
+    let mut logs = parse_csv_inner(text, cfg, false)?;
+    Ok(logs.remove("").unwrap_or_default())
+}
+
+/// Like [`parse_csv`] for a file holding several runs told apart by a `run` column (as the
+/// simulator writes it): one log per run label. Without a `run` column everything is run `""`.
+///
+/// # Errors
+/// As [`parse_csv`].
+pub fn parse_csv_runs(
+    text: &str,
+    cfg: &NmeaConfig,
+) -> Result<BTreeMap<String, GnssLog>, GnssError> {
+    parse_csv_inner(text, cfg, true)
+}
+
+#[allow(clippy::too_many_lines)]
+fn parse_csv_inner(
+    text: &str,
+    cfg: &NmeaConfig,
+    by_run: bool,
+) -> Result<BTreeMap<String, GnssLog>, GnssError> {
     let mut report = NmeaReport::default();
     let mut lines = text.lines();
     let mut header = String::new();
@@ -715,11 +769,16 @@ pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
             accepted,
         })
     };
-    let it = col(
-        "time",
-        &["time", "t", "timestamp", "time_s", "unix_time"],
-        "time, t, timestamp, time_s, unix_time",
-    )?;
+    let it_ns = find(&["t_ns", "time_ns"]);
+    let it = match it_ns {
+        Some(i) => i,
+        None => col(
+            "time",
+            &["time", "t", "timestamp", "time_s", "unix_time"],
+            "time, t, timestamp, time_s, unix_time, t_ns, time_ns",
+        )?,
+    };
+    let irun = if by_run { find(&["run"]) } else { None };
     let ilat = col(
         "lat",
         &["lat", "latitude", "lat_deg"],
@@ -730,10 +789,10 @@ pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
         &["lon", "lng", "longitude", "lon_deg"],
         "lon, lng, longitude, lon_deg",
     )?;
-    let ialt = find(&["alt", "altitude", "alt_m", "height"]);
+    let ialt = find(&["alt", "altitude", "alt_m", "height", "height_m"]);
     let ihdg = find(&["heading", "heading_deg", "yaw_deg"]);
     let ispd = find(&["speed", "speed_mps"]);
-    let mut epochs = Vec::new();
+    let mut runs: BTreeMap<String, Vec<GnssEpoch>> = BTreeMap::new();
     for line in lines {
         report.lines += 1;
         let l = line.trim();
@@ -744,7 +803,13 @@ pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
         let f: Vec<&str> = l.split(sep).map(str::trim).collect();
         let num = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok());
         let opt = |i: Option<usize>| i.and_then(num);
-        let t = f.get(it).and_then(|s| parse_time(s));
+        let t = f.get(it).and_then(|s| {
+            if it_ns.is_some() {
+                s.parse::<i64>().ok().map(Timestamp::from_nanos)
+            } else {
+                parse_time(s)
+            }
+        });
         let (Some(t), Some(lat), Some(lon)) = (t, num(ilat), num(ilon)) else {
             report.garbage_lines += 1;
             continue;
@@ -753,7 +818,10 @@ pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
             report.garbage_lines += 1;
             continue;
         }
-        epochs.push(GnssEpoch {
+        let run = irun
+            .and_then(|i| f.get(i))
+            .map_or_else(String::new, |r| (*r).to_string());
+        runs.entry(run).or_default().push(GnssEpoch {
             t,
             lat_deg: Some(lat),
             lon_deg: Some(lon),
@@ -762,12 +830,20 @@ pub fn parse_csv(text: &str, cfg: &NmeaConfig) -> Result<GnssLog, GnssError> {
             speed_mps: opt(ispd),
             ..GnssEpoch::default()
         });
-        *report.decoded.entry("CSV".to_string()).or_default() += 1;
     }
-    report.time_reversals = epochs.windows(2).filter(|w| w[1].t < w[0].t).count();
-    epochs.sort_by_key(|e| e.t);
-    report.gaps = find_gaps(&epochs, cfg.gap_factor);
-    Ok(GnssLog { epochs, report })
+    if runs.is_empty() {
+        runs.insert(String::new(), Vec::new());
+    }
+    let mut out = BTreeMap::new();
+    for (run, mut epochs) in runs {
+        let mut r = report.clone();
+        r.time_reversals = epochs.windows(2).filter(|w| w[1].t < w[0].t).count();
+        epochs.sort_by_key(|e| e.t);
+        r.gaps = find_gaps(&epochs, cfg.gap_factor);
+        r.decoded = BTreeMap::from([("CSV".to_string(), epochs.len())]);
+        out.insert(run, GnssLog { epochs, report: r });
+    }
+    Ok(out)
 }
 
 /// Reads a CSV ground-truth file; see [`parse_csv`].
@@ -857,6 +933,21 @@ $GPGSV,1,1,01,05,06,110,19*43\n";
         assert!((g.report.gaps[0].gap_secs - 4.8).abs() < 1e-9);
         let e = parse_csv("t,latitude\n", &NmeaConfig::default()).unwrap_err();
         assert!(matches!(e, GnssError::MissingColumn { column: "lon", .. }));
+        // The simulator's layout: several runs, integer nanoseconds, ellipsoidal height.
+        let sim = "run,t_ns,t_true_ns,lat_deg,lon_deg,height_m,heading_deg,speed_mps\n\
+1,1000000000,1000000000,37.0,-122.0,10.0,200.0,20.0\n\
+1,1010000000,1010000000,37.0,-122.00001,10.0,200.0,20.0\n\
+2,9000000000,9000000000,37.0,-122.0,10.0,200.0,20.0\n";
+        let runs = parse_csv_runs(sim, &NmeaConfig::default()).unwrap();
+        assert_eq!(runs.len(), 2);
+        assert_eq!(runs["1"].epochs.len(), 2);
+        assert_eq!(runs["1"].epochs[1].t, Timestamp::from_nanos(1_010_000_000));
+        assert_eq!(runs["2"].epochs[0].alt_msl_m, Some(10.0));
+        let all = parse_csv(sim, &NmeaConfig::default()).unwrap();
+        assert_eq!(all.epochs.len(), 3);
+        let parts = all.split_at_gaps(1.0);
+        assert_eq!(parts.len(), 2);
+        assert_eq!(parts[0].epochs.len(), 2);
         let iso = parse_time("2019-04-12T00:39:56.5Z").unwrap();
         assert_eq!(civil_from_timestamp(iso), (2019, 4, 12));
         assert_eq!(
