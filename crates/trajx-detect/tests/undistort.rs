@@ -1,0 +1,147 @@
+//! Undistortion before detection: FastestDet's sample is put through a strong barrel
+//! distortion (the recorded frame of a wide-angle camera), then undistorted with
+//! `trajx-geometry`'s remap table by the source wrapper. The undistorted frame must give back
+//! the boxes of the undistorted original much better than the distorted frame does.
+
+use std::path::PathBuf;
+
+use image::RgbImage;
+use trajx_core::BBox;
+use trajx_core::support::shared_data;
+use trajx_detect::source::{FolderTiming, FrameSource, ImageFolderSource, decode_image_file};
+use trajx_detect::undistort::{RemapTable, Undistorting, undistort_image};
+use trajx_detect::{Detector, DetectorConfig, NmsMode};
+use trajx_geometry::{CameraModel, Distortion, Intrinsics, UndistortConfig};
+
+fn data(rel: &str) -> PathBuf {
+    shared_data(&format!("detector/FastestDet/{rel}")).expect("FastestDet shared data is required")
+}
+
+fn camera() -> CameraModel {
+    CameraModel::new(
+        500,
+        335,
+        Intrinsics {
+            fx_px: 420.0,
+            fy_px: 420.0,
+            cx_px: 250.0,
+            cy_px: 167.5,
+        },
+        Distortion::from_opencv([-0.3, 0.08, 0.0, 0.0, 0.0]),
+    )
+    .expect("valid camera")
+}
+
+/// What this camera would have recorded of the ideal image `ideal`.
+fn distort(ideal: &RgbImage, cam: &CameraModel) -> RgbImage {
+    let cfg = UndistortConfig::default();
+    let table = RemapTable::from_fn(500, 335, 500, 335, |p| cam.undistort_pixel(p, &cfg).ok());
+    undistort_image(&table, ideal).expect("sizes match")
+}
+
+fn mean_abs_diff(a: &RgbImage, b: &RgbImage, margin: u32) -> f64 {
+    let (mut sum, mut n) = (0.0, 0.0);
+    for y in margin..a.height() - margin {
+        for x in margin..a.width() - margin {
+            for c in 0..3 {
+                sum += (f64::from(a.get_pixel(x, y)[c]) - f64::from(b.get_pixel(x, y)[c])).abs();
+                n += 1.0;
+            }
+        }
+    }
+    sum / n
+}
+
+fn boxes(det: &mut Detector, img: &RgbImage) -> Vec<BBox> {
+    det.detect_image(img)
+        .expect("detects")
+        .into_iter()
+        .map(|d| d.bbox)
+        .collect()
+}
+
+/// Mean over `reference` of the best IoU with any of `found`.
+fn mean_best_iou(found: &[BBox], reference: &[BBox]) -> f64 {
+    reference
+        .iter()
+        .map(|r| found.iter().map(|f| f.iou(r)).fold(0.0, f64::max))
+        .sum::<f64>()
+        / reference.len() as f64
+}
+
+#[test]
+fn undistorting_source_restores_the_detections() {
+    let cam = camera();
+    let ideal = decode_image_file(&data("3.jpg")).expect("decodes");
+    let recorded = distort(&ideal, &cam);
+    // The recorded frame goes through a real folder source wrapped for the camera.
+    let dir = tempfile::tempdir().expect("temp dir");
+    recorded
+        .save(dir.path().join("frame.png"))
+        .expect("write PNG");
+    let timing = FolderTiming::Rate {
+        start: trajx_core::Timestamp::EPOCH,
+        rate_hz: 1.0,
+    };
+    let mut src = Undistorting::for_camera(
+        ImageFolderSource::open(dir.path(), &timing).expect("opens"),
+        &cam,
+    );
+    assert!(src.is_active());
+    let restored = src.next_frame().expect("ok").expect("frame").image;
+    assert!(src.next_frame().expect("end").is_none());
+
+    let before = mean_abs_diff(&recorded, &ideal, 40);
+    let after = mean_abs_diff(&restored, &ideal, 40);
+    println!(
+        "mean abs difference to the ideal image: recorded {before:.2}, undistorted {after:.2}"
+    );
+    assert!(
+        after < before / 3.0,
+        "recorded {before}, undistorted {after}"
+    );
+
+    let mut c = DetectorConfig::fastestdet(&data("FastestDet.onnx"), &data("coco.names"));
+    c.keep_classes = None;
+    c.nms_mode = NmsMode::ClassAgnostic;
+    c.intra_op_threads = 1;
+    let mut det = Detector::new(c).expect("detector builds");
+    let reference = boxes(&mut det, &ideal);
+    assert_eq!(reference.len(), 4);
+    let on_recorded = mean_best_iou(&boxes(&mut det, &recorded), &reference);
+    let on_restored = mean_best_iou(&boxes(&mut det, &restored), &reference);
+    println!(
+        "mean best IoU with the ideal image's boxes: recorded {on_recorded:.3}, undistorted {on_restored:.3}"
+    );
+    assert!(on_restored > 0.85, "undistorted frame: {on_restored}");
+    assert!(
+        on_restored > on_recorded + 0.05,
+        "{on_restored} vs {on_recorded}"
+    );
+}
+
+#[test]
+fn camera_without_distortion_passes_frames_through() {
+    let mut cam = camera();
+    cam.distortion = Distortion::from_opencv([0.0; 5]);
+    let timing = FolderTiming::Rate {
+        start: trajx_core::Timestamp::EPOCH,
+        rate_hz: 1.0,
+    };
+    let dir = data("");
+    let inner = ImageFolderSource::open(&dir, &timing).expect("opens");
+    let mut src = Undistorting::for_camera(inner, &cam);
+    assert!(!src.is_active());
+    let f = src.next_frame().expect("ok").expect("frame");
+    assert_eq!(f.image, decode_image_file(&data("3.jpg")).expect("decodes"));
+}
+
+#[test]
+fn wrong_frame_size_is_a_typed_error() {
+    let table = camera().undistort_remap();
+    let e = undistort_image(&table, &RgbImage::new(64, 48)).expect_err("size mismatch");
+    assert!(
+        matches!(e, trajx_detect::SourceError::Undistort { .. }),
+        "{e}"
+    );
+}
