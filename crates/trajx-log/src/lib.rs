@@ -51,7 +51,7 @@ pub mod utc;
 mod writer;
 
 pub use error::LogError;
-pub use reader::{LogReader, LoggedMessage, Recovery};
+pub use reader::{LogReader, LoggedMessage, RawStream, Recovery};
 pub use records::{
     ClockOffset, Diagnostics, GeoPosition, HealthStatus, LogAttachment, RawRecord, SITE_METADATA,
     SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,

@@ -414,3 +414,91 @@ impl LogReader {
         self.topic(topics::DIAGNOSTICS).map(LoggedMessage::decode)
     }
 }
+
+/// Streams the raw measurements of a file in file order without holding the file in memory
+/// (memory is one chunk): for replaying long recordings. File order is the order the writer
+/// received the records, which for the pipeline is time order up to its jitter window; use
+/// [`LogReader::raw_measurements`] for strict log-time order of a file that fits in memory.
+///
+/// A truncated or damaged file ends the stream at the last complete chunk (chunk CRCs are
+/// checked first); [`RawStream::stopped_by`] then says why. Messages of other channels are
+/// skipped.
+pub struct RawStream {
+    inner: mcap::io::MessageReader<std::io::BufReader<File>>,
+    path: PathBuf,
+    stopped_by: Option<String>,
+    done: bool,
+}
+
+impl std::fmt::Debug for RawStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RawStream")
+            .field("path", &self.path)
+            .field("stopped_by", &self.stopped_by)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RawStream {
+    /// Opens `path`.
+    ///
+    /// # Errors
+    /// [`LogError::Io`] when it cannot be opened.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
+        let path = path.as_ref();
+        let file = File::open(path).map_err(|e| LogError::io(path, e))?;
+        Ok(Self {
+            inner: mcap::io::MessageReader::new_with_options(
+                std::io::BufReader::with_capacity(1 << 20, file),
+                LinearReaderOptions::default().with_prevalidate_chunk_crcs(true),
+            ),
+            path: path.to_path_buf(),
+            stopped_by: None,
+            done: false,
+        })
+    }
+
+    /// Why the stream ended early (a truncated or damaged file), once it has ended.
+    #[must_use]
+    pub fn stopped_by(&self) -> Option<&str> {
+        self.stopped_by.as_deref()
+    }
+}
+
+impl Iterator for RawStream {
+    type Item = Result<RawRecord, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while !self.done {
+            match self.inner.next() {
+                None => self.done = true,
+                Some(Err(e)) => {
+                    tracing::warn!(path = %self.path.display(), error = %e, "log stream ended early");
+                    self.stopped_by = Some(e.to_string());
+                    self.done = true;
+                }
+                Some(Ok(m)) => {
+                    let topic = m.channel.topic.as_str();
+                    if topic != topics::CAMERA_DETECTIONS && topic != topics::RADAR_OBJECTS {
+                        continue;
+                    }
+                    let decode = |e: serde_json::Error| LogError::Decode {
+                        topic: topic.to_owned(),
+                        log_time_ns: m.log_time,
+                        source: e,
+                    };
+                    return Some(if topic == topics::CAMERA_DETECTIONS {
+                        serde_json::from_slice::<DetectionFrame>(&m.data)
+                            .map(RawRecord::Camera)
+                            .map_err(decode)
+                    } else {
+                        serde_json::from_slice::<RadarFrame>(&m.data)
+                            .map(RawRecord::Radar)
+                            .map_err(decode)
+                    });
+                }
+            }
+        }
+        None
+    }
+}

@@ -5,7 +5,7 @@
 mod common;
 
 use proptest::prelude::*;
-use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter};
+use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, RawRecord, RawStream};
 
 fn full_log(dir: &std::path::Path) -> (Vec<u8>, LogReader) {
     let mut cfg = LogConfig::new(dir);
@@ -49,6 +49,12 @@ fn truncated_files_yield_prefixes() {
                 let m = r.messages();
                 prop_assert!(m.len() <= n_full);
                 prop_assert!(m == &full.messages()[..m.len()], "not a prefix at {}", len);
+                // the streaming reader recovers the same raw records
+                let streamed: Vec<RawRecord> = RawStream::open(&cut_path)
+                    .unwrap()
+                    .map(Result::unwrap)
+                    .collect();
+                prop_assert_eq!(streamed.len(), r.raw_measurements().count());
                 got.push(m.len());
             }
             prop_assert!(got[0] <= got[1]);
@@ -60,4 +66,23 @@ fn truncated_files_yield_prefixes() {
     let r = LogReader::open(&cut_path).unwrap();
     assert_eq!(r.messages().len(), n_full);
     assert!(!r.recovery().complete);
+}
+
+#[test]
+fn streamed_raw_records_equal_the_in_memory_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, full) = full_log(dir.path());
+    let path = std::fs::read_dir(dir.path())
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let mut stream = RawStream::open(&path).unwrap();
+    let streamed: Vec<RawRecord> = stream.by_ref().map(Result::unwrap).collect();
+    assert!(stream.stopped_by().is_none());
+    let in_memory: Vec<RawRecord> = full.raw_measurements().map(Result::unwrap).collect();
+    assert_eq!(streamed.len(), 90);
+    // written in time order, so file order is log-time order here
+    assert!(streamed == in_memory);
 }
