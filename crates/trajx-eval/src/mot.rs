@@ -1106,6 +1106,64 @@ mod tests {
         }
     }
 
+    fn line(id: u64, y_m: f64, t0_s: f64, t1_s: f64) -> Trajectory {
+        use trajx_core::{
+            ObjectClass, SampleKind, Sensors, TrackId, TrajectoryFrame, TrajectoryPoint,
+        };
+        let pt = |t: f64| TrajectoryPoint {
+            t: Timestamp::from_secs_f64(t),
+            position_m: [100.0 - 20.0 * t, y_m],
+            velocity_mps: [-20.0, 0.0],
+            heading_rad: std::f64::consts::PI,
+            covariance: [[0.0; 4]; 4],
+            kind: SampleKind::Measured,
+            sensors: Sensors::RADAR,
+            lane: None,
+        };
+        Trajectory {
+            track_id: TrackId(id),
+            class: ObjectClass::Car,
+            length_m: None,
+            width_m: None,
+            height_m: None,
+            frame: TrajectoryFrame::Setup,
+            points: vec![pt(t0_s), pt(t1_s)],
+        }
+    }
+
+    #[test]
+    fn trajectories_sampled_on_a_common_grid() {
+        // Two cars in two lanes; the tracker follows the first with one track and breaks the
+        // second into two tracks at t = 2 s (one switch), and misses nothing.
+        let truth = [line(1, 0.0, 0.0, 4.0), line(2, 3.5, 0.0, 4.0)];
+        let tracks = [
+            line(10, 0.1, 0.0, 4.0),
+            line(20, 3.4, 0.0, 1.95),
+            line(21, 3.4, 2.0, 4.0),
+        ];
+        let times: Vec<Timestamp> = (0..=40)
+            .map(|k| Timestamp::from_secs_f64(f64::from(k) * 0.1))
+            .collect();
+        let gt = MotSequence::from_trajectories(&truth, &times);
+        let ts = MotSequence::from_trajectories(&tracks, &times);
+        assert_eq!(gt.num_entries(), 82);
+        assert_eq!(ts.num_entries(), 82);
+        let s = evaluate(
+            &gt,
+            &ts,
+            Matching::Distance {
+                max_distance_m: 1.0,
+            },
+        )
+        .unwrap();
+        assert_eq!(s.num_switches, 1);
+        assert_eq!(s.num_misses + s.num_false_positives, 0);
+        assert_eq!(s.num_fragmentations, 0);
+        assert!((s.motp - 0.1).abs() < 1e-9, "{}", s.motp);
+        // IDF1: car 2's 41 samples split 20 / 21 over two ids.
+        assert_eq!(s.idtp, 41 + 21);
+    }
+
     #[test]
     fn rejects_bad_threshold_and_missing_boxes() {
         let mut gt = MotSequence::new();

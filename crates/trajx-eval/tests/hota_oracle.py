@@ -1,6 +1,8 @@
 """Independent oracle: TrackEval's HOTA on a MOTChallenge gt/test pair (box IoU), as JSON.
 
-usage: hota_oracle.py GT TEST
+usage: hota_oracle.py GT TEST [iou | euc THRESHOLD]
+  iou: box IoU similarity; euc: similarity max(0, 1 - d / THRESHOLD) of the top-left corners
+  (shifted by -1 like py-motmetrics' loader; the shift cancels in the distance).
 """
 import json
 import sys
@@ -25,9 +27,14 @@ for f in frames:
     t = tr[tr[:, 0].astype(int) == f]
     data["gt_ids"].append(np.array([gt_ids[int(i)] for i in g[:, 1]], dtype=int))
     data["tracker_ids"].append(np.array([tr_ids[int(i)] for i in t[:, 1]], dtype=int))
-    data["similarity_scores"].append(
-        _BaseDataset._calculate_box_ious(g[:, 2:6], t[:, 2:6], box_format="xywh")
-    )
+    if len(sys.argv) > 3 and sys.argv[3] == "euc":
+        th = float(sys.argv[4])
+        d = np.sqrt(((g[:, None, 2:4] - t[None, :, 2:4]) ** 2).sum(-1))
+        data["similarity_scores"].append(np.maximum(0.0, 1.0 - d / th))
+    else:
+        data["similarity_scores"].append(
+            _BaseDataset._calculate_box_ious(g[:, 2:6], t[:, 2:6], box_format="xywh")
+        )
 data["num_gt_ids"] = len(gt_ids)
 data["num_tracker_ids"] = len(tr_ids)
 data["num_gt_dets"] = len(gt)

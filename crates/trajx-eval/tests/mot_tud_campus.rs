@@ -161,12 +161,17 @@ fn tud_campus_hota_matches_trackeval() {
         h.loc_a_mean
     );
 
+    compare_hota(&h, &hota_oracle(&[]));
+}
+
+fn hota_oracle(args: &[&str]) -> serde_json::Value {
     let py = test_python().expect("test python");
     let script = env!("CARGO_MANIFEST_DIR").to_string() + "/tests/hota_oracle.py";
     let out = std::process::Command::new(py)
         .arg(script)
         .arg(shared_data("mot/tud-campus/gt.txt").expect("gt"))
         .arg(shared_data("mot/tud-campus/test.txt").expect("test"))
+        .args(args)
         .output()
         .expect("run python");
     assert!(
@@ -174,7 +179,10 @@ fn tud_campus_hota_matches_trackeval() {
         "TrackEval oracle failed (pip install -r crates/trajx-eval/requirements.txt): {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+fn compare_hota(h: &mot::HotaSummary, v: &serde_json::Value) {
     let fields: [(&str, &Vec<f64>); 8] = [
         ("HOTA", &h.hota),
         ("DetA", &h.det_a),
@@ -210,4 +218,38 @@ fn tud_campus_hota_matches_trackeval() {
         let ours: Vec<f64> = ours.iter().map(|&c| c as f64).collect();
         assert_eq!(want, ours, "{name}");
     }
+}
+
+/// HOTA with distance similarity `max(0, 1 - d / gate)` against TrackEval fed the same
+/// similarities (top-left corners as points).
+#[test]
+fn tud_campus_hota_distance_matches_trackeval() {
+    let as_points = |seq: mot::MotSequence| {
+        let mut out = mot::MotSequence::new();
+        for (&f, objs) in seq.frames() {
+            for o in objs {
+                let b = o.bbox.expect("box");
+                out.push(
+                    f,
+                    mot::MotObject {
+                        id: o.id,
+                        bbox: None,
+                        point_m: Some([b.x_min_px, b.y_min_px]),
+                        confidence: o.confidence,
+                    },
+                );
+            }
+        }
+        out
+    };
+    let (gt, ts) = (as_points(load("gt.txt")), as_points(load("test.txt")));
+    let h = mot::hota(
+        &gt,
+        &ts,
+        Matching::Distance {
+            max_distance_m: 40.0,
+        },
+    )
+    .expect("hota");
+    compare_hota(&h, &hota_oracle(&["euc", "40"]));
 }
