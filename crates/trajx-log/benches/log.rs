@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use trajx_core::{TrackId, TrackState, Trajectory};
-use trajx_log::{LogConfig, LogRecord, LogWriter, TrackStates, TrajectoryRecord};
+use trajx_log::{LogCompression, LogConfig, LogRecord, LogWriter, TrackStates, TrajectoryRecord};
 
 /// The OTVision trajectories with at least 10 samples.
 fn real_trajectories() -> Vec<Trajectory> {
@@ -78,41 +78,49 @@ fn bytes_per_sample() {
                 .len()
         })
         .sum();
-    let dir = tempfile::tempdir().unwrap();
-    let mut cfg = LogConfig::new(dir.path());
-    cfg.foxglove = false;
-    let w = LogWriter::spawn(cfg).unwrap();
-    let tx = w.sender();
-    // 50 copies of the real set, so the fixed file overhead (schema, summary) is amortised;
-    // each copy shifted by 1.37 m and 3.1 s so that its digits differ (identical copies would
-    // compress unrealistically well).
-    let mut n = 0;
-    for copy in 0..50u64 {
-        for t in &trajs {
-            let mut t = t.clone();
-            t.track_id = TrackId(copy * 1000 + t.track_id.0);
-            for p in &mut t.points {
-                p.position_m[0] += 1.37 * copy as f64;
-                p.position_m[1] -= 1.37 * copy as f64;
-                p.t = p.t.add_nanos(i64::try_from(copy).unwrap() * 3_100_000_000);
-            }
-            tx.send(LogRecord::Trajectory(TrajectoryRecord::new(t)), None)
-                .unwrap();
-            n += 1;
-        }
-    }
-    let s = w.finish().unwrap();
-    let file_bytes: u64 = s.files.iter().map(|f| f.bytes).sum();
     eprintln!(
-        "trajectory channel: {} trajectories, {} samples; JSON {:.1} bytes/sample; \
-         zstd MCAP file {:.1} bytes/sample ({} messages, {} bytes)",
+        "trajectory channel: {} real trajectories, {} samples; JSON {:.1} bytes/sample",
         trajs.len(),
         samples,
-        json as f64 / samples as f64,
-        file_bytes as f64 / (50 * samples) as f64,
-        n,
-        file_bytes
+        json as f64 / samples as f64
     );
+    for compression in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut cfg = LogConfig::new(dir.path());
+        cfg.foxglove = false;
+        cfg.compression = compression;
+        let w = LogWriter::spawn(cfg).unwrap();
+        let tx = w.sender();
+        // 50 copies of the real set, so the fixed file overhead (schema, summary) is
+        // amortised; each copy shifted by 1.37 m and 3.1 s so that its digits differ
+        // (identical copies would compress unrealistically well).
+        let mut n = 0;
+        for copy in 0..50u64 {
+            for t in &trajs {
+                let mut t = t.clone();
+                t.track_id = TrackId(copy * 1000 + t.track_id.0);
+                for p in &mut t.points {
+                    p.position_m[0] += 1.37 * copy as f64;
+                    p.position_m[1] -= 1.37 * copy as f64;
+                    p.t = p.t.add_nanos(i64::try_from(copy).unwrap() * 3_100_000_000);
+                }
+                tx.send(LogRecord::Trajectory(TrajectoryRecord::new(t)), None)
+                    .unwrap();
+                n += 1;
+            }
+        }
+        let s = w.finish().unwrap();
+        let file_bytes: u64 = s.files.iter().map(|f| f.bytes).sum();
+        eprintln!(
+            "  {compression:?} MCAP file: {:.1} bytes/sample ({n} messages, {} samples, {file_bytes} bytes)",
+            file_bytes as f64 / (50 * samples) as f64,
+            50 * samples,
+        );
+    }
 }
 
 /// utime + stime of this process, seconds (Linux /proc).
