@@ -89,6 +89,27 @@ pub fn symmetrise<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> 
     (m + m.transpose()) * 0.5
 }
 
+/// `base + J D J^T` for symmetric `base` and `D`, computing only the upper triangle of the
+/// product and mirroring it (exactly symmetric, about a third fewer operations than two full
+/// products).
+#[must_use]
+pub fn add_congruence(base: &StateMat, j: &StateMat, d: &StateMat) -> StateMat {
+    let m = j * d;
+    let mut out = *base;
+    for r in 0..4 {
+        for c in r..4 {
+            let mut acc = 0.0;
+            for k in 0..4 {
+                acc += m[(r, k)] * j[(c, k)];
+            }
+            let v = (base[(r, c)] + base[(c, r)]) * 0.5 + acc;
+            out[(r, c)] = v;
+            out[(c, r)] = v;
+        }
+    }
+    out
+}
+
 /// A state covariance as a row-major array.
 #[must_use]
 pub fn cov4_from(m: &StateMat) -> Cov4 {

@@ -12,7 +12,9 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
-use crate::kalman::{Chol4, CvModel, Gaussian, StateMat, symmetrise, transition_times};
+use crate::kalman::{
+    Chol4, CvModel, Gaussian, StateMat, add_congruence, symmetrise, transition_times,
+};
 
 /// One smoothed sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,7 +89,7 @@ pub fn smooth_steps(
         let nx = &steps[k + 1];
         let j = gain(&s.filtered.p, &nx.transition, &nx.predicted.p)?;
         let x = s.filtered.x + j * (next.x - nx.predicted.x);
-        let p = symmetrise(&(s.filtered.p + j * (next.p - nx.predicted.p) * j.transpose()));
+        let p = add_congruence(&s.filtered.p, &j, &(next.p - nx.predicted.p));
         next = Gaussian { x, p };
         out[k] = SmoothedSample {
             t: s.t,
