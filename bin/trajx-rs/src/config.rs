@@ -122,6 +122,9 @@ pub struct RadarSection {
     /// Accept datagrams only from these addresses (empty: from anyone).
     #[serde(default)]
     pub allowed_sources: Vec<IpAddr>,
+    /// ARS408 over cannelloni only: the radar's CAN sensor id (0..=7).
+    #[serde(default)]
+    pub can_sensor_id: u8,
     /// Mount pose of the radar in Setup.
     #[serde(default)]
     pub mount: MountSection,
@@ -206,21 +209,23 @@ pub struct PointPair {
     pub road_m: [f64; 2],
 }
 
-/// Pixel noise model of the box edges.
+/// Pixel noise model of the box edges (see `trajx_geometry::PixelNoise`).
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PixelNoiseSection {
-    /// Edge sigma as a fraction of the box size (default 0.03: the paper's mean IoU 0.89).
+    /// Edge sigma as a fraction of the box size (default 0.02: an IoU of about 0.9 against the
+    /// truth, as the paper reports).
     pub edge_sigma_fraction: f64,
-    /// Floor of the edge sigma, pixels (default 0.5 px).
-    pub edge_sigma_floor_px: f64,
+    /// Floor of the edge sigma, pixels (default 1.0 px: boxes are quantised to pixels).
+    pub floor_px: f64,
 }
 
 impl Default for PixelNoiseSection {
     fn default() -> Self {
+        let d = trajx_geometry::PixelNoise::default();
         Self {
-            edge_sigma_fraction: 0.03,
-            edge_sigma_floor_px: 0.5,
+            edge_sigma_fraction: d.edge_sigma_fraction,
+            floor_px: d.floor_px,
         }
     }
 }
@@ -302,6 +307,12 @@ impl SiteConfig {
                 bail!("at `radar[{i}].id`: sensor id {} is used twice", r.id);
             }
             check_mount(&format!("radar[{i}].mount"), &r.mount)?;
+            if r.can_sensor_id > 7 {
+                bail!(
+                    "at `radar[{i}].can_sensor_id`: must be 0..=7, got {}",
+                    r.can_sensor_id
+                );
+            }
         }
         for (i, c) in self.camera.iter().enumerate() {
             if !ids.insert(c.id) {
@@ -328,8 +339,8 @@ impl SiteConfig {
             if !(n.edge_sigma_fraction.is_finite() && n.edge_sigma_fraction >= 0.0) {
                 bail!("at `camera[{i}].pixel_noise.edge_sigma_fraction`: must be >= 0");
             }
-            if !(n.edge_sigma_floor_px.is_finite() && n.edge_sigma_floor_px > 0.0) {
-                bail!("at `camera[{i}].pixel_noise.edge_sigma_floor_px`: must be > 0");
+            if !(n.floor_px.is_finite() && n.floor_px > 0.0) {
+                bail!("at `camera[{i}].pixel_noise.floor_px`: must be > 0");
             }
             if let Some(roi) = &c.roi
                 && roi.len() < 3

@@ -2,6 +2,11 @@
 //! algorithm of its own.
 
 mod config;
+mod daemon;
+mod demo;
+mod replay;
+mod shutdown;
+mod site;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -22,12 +27,80 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run the daemon on a site: sensors, tracker, MCAP recording, until SIGINT / SIGTERM.
+    Run {
+        /// The site configuration (TOML).
+        #[arg(long)]
+        config: PathBuf,
+        /// Stop by itself after this many seconds (default: run until a signal).
+        #[arg(long)]
+        duration_secs: Option<f64>,
+    },
+    /// Run the simulator's highway-merge scene as live sensors on loopback through the daemon,
+    /// then print vehicles, trajectories and accuracy against the simulator's ground truth.
+    Demo {
+        /// Scenario file (TOML).
+        #[arg(long, default_value = "fixtures/scenarios/merge_short.toml")]
+        scenario: PathBuf,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 8.0)]
+        speed: f64,
+        /// Output folder (recording, configuration, table, plots).
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+    },
+    /// Re-run tracking and smoothing offline from a recording's raw measurements.
+    Replay {
+        /// Recording file(s), in order.
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        /// Site configuration (default: the one stored in the recording).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Tracker sensor mode.
+        #[arg(long, value_enum, default_value_t = ModeArg::Fused)]
+        mode: ModeArg,
+        /// Override the keep-alive time, seconds.
+        #[arg(long)]
+        keep_alive_secs: Option<f64>,
+        /// Output folder of the new recording.
+        #[arg(long, default_value = "out/replay")]
+        out: PathBuf,
+    },
     /// Validate a site configuration without starting anything.
     CheckConfig {
         /// The site configuration (TOML).
         #[arg(long)]
         config: PathBuf,
     },
+}
+
+/// Which sensors the tracker uses.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ModeArg {
+    /// Camera and radar.
+    Fused,
+    /// Camera only.
+    Camera,
+    /// Radar only.
+    Radar,
+}
+
+impl From<ModeArg> for trajx_track::SensorMode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Fused => Self::Fused,
+            ModeArg::Camera => Self::CameraOnly,
+            ModeArg::Radar => Self::RadarOnly,
+        }
+    }
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the async runtime: {e}"))
 }
 
 fn main() -> ExitCode {
@@ -53,6 +126,57 @@ fn init_logging(filter: &str) {
 
 fn run(command: Command) -> Result<()> {
     match command {
+        Command::Run {
+            config,
+            duration_secs,
+        } => {
+            let cfg = config::SiteConfig::load(&config)?;
+            runtime()?.block_on(async move {
+                let (trigger, listener) = shutdown::channel();
+                shutdown::on_signals(trigger.clone());
+                if let Some(secs) = duration_secs {
+                    let t = trigger.clone();
+                    tokio::spawn(async move {
+                        tokio::time::sleep(std::time::Duration::from_secs_f64(secs)).await;
+                        t.fire();
+                    });
+                }
+                let s = daemon::run(cfg, listener, None).await?;
+                for f in &s.files {
+                    println!("wrote {}", f.display());
+                }
+                println!("{} trajectories", s.stats.trajectories);
+                Ok(())
+            })
+        }
+        Command::Demo {
+            scenario,
+            speed,
+            out,
+        } => {
+            if !(speed.is_finite() && speed > 0.0) {
+                anyhow::bail!("--speed must be a positive number, got {speed}");
+            }
+            runtime()?.block_on(demo::demo(&demo::DemoOptions {
+                scenario,
+                speed,
+                out,
+            }))
+        }
+        Command::Replay {
+            recordings,
+            config,
+            mode,
+            keep_alive_secs,
+            out,
+        } => replay::replay(
+            &recordings,
+            config.as_deref(),
+            mode.into(),
+            keep_alive_secs,
+            &out,
+        )
+        .map(|_| ()),
         Command::CheckConfig { config } => {
             let cfg = config::SiteConfig::load(&config)?;
             println!(

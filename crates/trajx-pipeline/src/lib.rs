@@ -14,7 +14,14 @@
 //! assert_eq!(due.iter().map(|f| f.t.as_nanos()).collect::<Vec<_>>(), [950_000_000, 1_000_000_000]);
 //! ```
 
+pub mod pipeline;
 pub mod reorder;
+pub mod site;
+
+pub use pipeline::{Output, Pipeline, PipelineConfig, PipelineError, PipelineStats};
+pub use site::{CameraSite, RadarSite, point_in_polygon};
+pub use trajx_core::RawRecord;
+pub use trajx_geometry::PixelNoise;
 
 impl reorder::Timed for trajx_core::RadarFrame {
     fn t(&self) -> trajx_core::Timestamp {

@@ -1,0 +1,585 @@
+//! The live daemon: one task per sensor, a time-ordering pipeline task in front of the tracker,
+//! the MCAP writer on its own thread, bounded channels everywhere, graceful shutdown.
+//!
+//! Shape (after mini-redis): [`run`] takes the configuration and a [`Shutdown`] listener and
+//! returns when the listener fires and every open track has been finished, smoothed and
+//! written.
+
+use std::collections::BTreeMap;
+use std::future::Future;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::{Context, Result};
+use tokio::net::UdpSocket;
+use tokio::sync::{mpsc, oneshot};
+use trajx_core::{DetectionFrame, SensorId, SensorKind, Timestamp};
+use trajx_log::{
+    ClockOffset, Diagnostics, HealthStatus, LogConfig, LogRecord, LogSender, LogWriter,
+    SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord, WriteSummary,
+};
+use trajx_pipeline::{Output, Pipeline, PipelineConfig, PipelineStats, RawRecord};
+use trajx_sensors::RadarDecoder;
+
+use crate::config::{CameraSource, RadarFormatName, SiteConfig};
+use crate::shutdown::Shutdown;
+
+/// The addresses the sensors listen on, once bound (useful with port 0).
+#[derive(Debug, Clone, Default)]
+pub struct Ready {
+    /// Radar id and its bound address.
+    pub radars: Vec<(SensorId, SocketAddr)>,
+    /// Camera id and its bound address.
+    pub cameras: Vec<(SensorId, SocketAddr)>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// Files written.
+    pub files: Vec<std::path::PathBuf>,
+    /// Pipeline counters.
+    pub stats: PipelineStats,
+    /// Records dropped because the pipeline channel was full.
+    pub channel_drops: u64,
+    /// Records the log writer dropped.
+    pub log_drops: u64,
+    /// Malformed datagrams, per sensor id.
+    pub malformed: BTreeMap<u16, u64>,
+    /// Datagrams received, per sensor id.
+    pub received: BTreeMap<u16, u64>,
+    /// Processing latency from datagram receipt to the tracker step that consumed it:
+    /// median and 99th percentile, seconds (includes the time-ordering window).
+    pub latency_p50_secs: f64,
+    /// See `latency_p50_secs`.
+    pub latency_p99_secs: f64,
+}
+
+/// One record from a sensor task, stamped at receipt.
+struct Ingest {
+    record: RawRecord,
+    received: Timestamp,
+    arrived: Instant,
+}
+
+/// Per-sensor counters shared with the health reporter.
+#[derive(Debug)]
+struct SensorCounters {
+    kind: SensorKind,
+    received: AtomicU64,
+    malformed: AtomicU64,
+    dropped: AtomicU64,
+    restarts: AtomicU64,
+    /// Data time of the last frame, ns (0: none yet).
+    last_frame_ns: AtomicI64,
+    /// Sensor time minus receipt time of the last frame, ns.
+    clock_offset_ns: AtomicI64,
+}
+
+impl SensorCounters {
+    fn new(kind: SensorKind) -> Self {
+        Self {
+            kind,
+            received: AtomicU64::new(0),
+            malformed: AtomicU64::new(0),
+            dropped: AtomicU64::new(0),
+            restarts: AtomicU64::new(0),
+            last_frame_ns: AtomicI64::new(0),
+            clock_offset_ns: AtomicI64::new(0),
+        }
+    }
+}
+
+fn now() -> Timestamp {
+    let ns = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX));
+    Timestamp::from_nanos(ns)
+}
+
+/// Runs the daemon until `shutdown` fires.
+///
+/// # Errors
+/// When the site cannot be set up (homography fit, sockets, output folder); errors of a running
+/// sensor are logged and the sensor restarted instead.
+pub async fn run(
+    cfg: SiteConfig,
+    mut shutdown: Shutdown,
+    ready: Option<oneshot::Sender<Ready>>,
+) -> Result<RunSummary> {
+    let (cameras, radars) = crate::site::sites(&cfg)?;
+    let mut pipeline = Pipeline::new(
+        &PipelineConfig {
+            reorder_window_secs: cfg.pipeline.reorder_window_secs,
+            tracker: cfg.tracker,
+            finalise: cfg.finalise,
+        },
+        cameras,
+        radars,
+    )
+    .context("cannot set up the pipeline")?;
+
+    let mut log_cfg = LogConfig::new(&cfg.output.dir);
+    log_cfg.prefix.clone_from(&cfg.output.prefix);
+    log_cfg.max_file_bytes = cfg.output.rotate_bytes;
+    log_cfg.max_file_duration_secs = cfg.output.rotate_secs;
+    log_cfg.site = SiteMetadata {
+        site_name: cfg.site.clone(),
+        software_version: format!("trajx-rs {}", env!("CARGO_PKG_VERSION")),
+        entries: BTreeMap::from([(
+            "config_toml".to_owned(),
+            toml::to_string(&cfg).unwrap_or_default(),
+        )]),
+    };
+    let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
+    let log = writer.sender();
+
+    let (tx, mut rx) = mpsc::channel::<Ingest>(cfg.pipeline.channel_capacity);
+    let mut counters: BTreeMap<u16, Arc<SensorCounters>> = BTreeMap::new();
+    let mut bound = Ready::default();
+    let mut tasks = Vec::new();
+    let backoff = (
+        Duration::from_secs_f64(cfg.pipeline.restart_backoff_initial_secs),
+        Duration::from_secs_f64(cfg.pipeline.restart_backoff_max_secs),
+    );
+
+    for r in &cfg.radar {
+        let socket = bind(r.listen, r.multicast_group).await?;
+        let addr = socket.local_addr()?;
+        bound.radars.push((SensorId(r.id), addr));
+        let c = Arc::new(SensorCounters::new(SensorKind::Radar));
+        counters.insert(r.id, Arc::clone(&c));
+        let tx = tx.clone();
+        let (format, id, allowed, group) = (
+            radar_format(r.format, r.can_sensor_id),
+            SensorId(r.id),
+            r.allowed_sources.clone(),
+            r.multicast_group,
+        );
+        tasks.push(tokio::spawn(supervise(
+            format!("radar {}", r.id),
+            shutdown.clone(),
+            backoff,
+            Arc::clone(&c),
+            Some(socket),
+            move |socket: Option<UdpSocket>, shutdown| {
+                let tx = tx.clone();
+                let c = Arc::clone(&c);
+                let allowed = allowed.clone();
+                async move {
+                    let socket = match socket {
+                        Some(s) => s,
+                        None => bind(addr, group).await?,
+                    };
+                    radar_task(socket, format, id, allowed, tx, c, shutdown).await
+                }
+            },
+        )));
+    }
+    for cam in &cfg.camera {
+        let CameraSource::DetectionsUdp { listen } = &cam.source;
+        let socket = bind(*listen, None).await?;
+        let addr = socket.local_addr()?;
+        bound.cameras.push((SensorId(cam.id), addr));
+        let c = Arc::new(SensorCounters::new(SensorKind::Camera));
+        counters.insert(cam.id, Arc::clone(&c));
+        let id = SensorId(cam.id);
+        let tx = tx.clone();
+        tasks.push(tokio::spawn(supervise(
+            format!("camera {}", cam.id),
+            shutdown.clone(),
+            backoff,
+            Arc::clone(&c),
+            Some(socket),
+            move |socket: Option<UdpSocket>, shutdown| {
+                let tx = tx.clone();
+                let c = Arc::clone(&c);
+                async move {
+                    let socket = match socket {
+                        Some(s) => s,
+                        None => bind(addr, None).await?,
+                    };
+                    detections_task(socket, id, tx, c, shutdown).await
+                }
+            },
+        )));
+    }
+    drop(tx);
+    if let Some(ready) = ready {
+        let _ = ready.send(bound);
+    }
+    tracing::info!(
+        radars = cfg.radar.len(),
+        cameras = cfg.camera.len(),
+        "daemon running"
+    );
+
+    let mut health =
+        tokio::time::interval(Duration::from_secs_f64(cfg.pipeline.health_interval_secs));
+    health.tick().await;
+    let mut reporter = Health {
+        interval_secs: cfg.pipeline.health_interval_secs,
+        previous: BTreeMap::new(),
+    };
+    let mut arrivals: BTreeMap<(Timestamp, SensorId), Instant> = BTreeMap::new();
+    let mut latencies = Latencies::default();
+    loop {
+        tokio::select! {
+            biased;
+            () = shutdown.requested() => break,
+            msg = rx.recv() => {
+                let Some(ingest) = msg else { break };
+                handle(&mut pipeline, ingest, &log, &mut arrivals, &mut latencies);
+            }
+            _ = health.tick() => reporter.report(&pipeline, &counters, &log, &latencies),
+        }
+    }
+    tracing::info!("shutting down: finishing open tracks");
+    for t in tasks {
+        let _ = t.await;
+    }
+    while let Ok(ingest) = rx.try_recv() {
+        handle(&mut pipeline, ingest, &log, &mut arrivals, &mut latencies);
+    }
+    let outputs = pipeline.finish();
+    route(outputs, &log, &mut arrivals, &mut latencies);
+    reporter.report(&pipeline, &counters, &log, &latencies);
+    let log_drops = log.dropped();
+    let WriteSummary { files, .. } = writer.finish().context("cannot finish the MCAP file")?;
+    let summary = RunSummary {
+        files: files.into_iter().map(|f| f.path).collect(),
+        stats: pipeline.stats().clone(),
+        channel_drops: counters
+            .values()
+            .map(|c| c.dropped.load(Ordering::Relaxed))
+            .sum(),
+        log_drops,
+        malformed: counters
+            .iter()
+            .map(|(k, c)| (*k, c.malformed.load(Ordering::Relaxed)))
+            .collect(),
+        received: counters
+            .iter()
+            .map(|(k, c)| (*k, c.received.load(Ordering::Relaxed)))
+            .collect(),
+        latency_p50_secs: latencies.quantile(0.5),
+        latency_p99_secs: latencies.quantile(0.99),
+    };
+    tracing::info!(trajectories = summary.stats.trajectories, "daemon stopped");
+    Ok(summary)
+}
+
+fn handle(
+    pipeline: &mut Pipeline,
+    ingest: Ingest,
+    log: &LogSender,
+    arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
+    latencies: &mut Latencies,
+) {
+    arrivals.insert((ingest.record.t(), ingest.record.sensor()), ingest.arrived);
+    let _ = ingest.received; // receipt time is logged as the publish time below
+    let outputs = pipeline.push(ingest.record);
+    route(outputs, log, arrivals, latencies);
+}
+
+fn route(
+    outputs: Vec<Output>,
+    log: &LogSender,
+    arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
+    latencies: &mut Latencies,
+) {
+    for o in outputs {
+        let sent = match o {
+            Output::Consumed(r) => {
+                if let Some(a) = arrivals.remove(&(r.t(), r.sensor())) {
+                    latencies.push(a.elapsed().as_secs_f64());
+                }
+                match r {
+                    RawRecord::Camera(f) => log.try_send(LogRecord::Detections(f)),
+                    RawRecord::Radar(f) => log.try_send(LogRecord::Radar(f)),
+                }
+            }
+            Output::Late(r) => {
+                arrivals.remove(&(r.t(), r.sensor()));
+                Ok(())
+            }
+            Output::States { t, states } => {
+                log.try_send(LogRecord::Tracks(TrackStates { t, tracks: states }))
+            }
+            Output::Trajectory(tr) => {
+                log.try_send(LogRecord::Trajectory(TrajectoryRecord::new(tr)))
+            }
+        };
+        if let Err(e) = sent {
+            tracing::warn!(error = %e, "log record dropped");
+        }
+    }
+}
+
+struct Health {
+    interval_secs: f64,
+    previous: BTreeMap<u16, u64>,
+}
+
+impl Health {
+    fn report(
+        &mut self,
+        pipeline: &Pipeline,
+        counters: &BTreeMap<u16, Arc<SensorCounters>>,
+        log: &LogSender,
+        latencies: &Latencies,
+    ) {
+        let s = pipeline.stats();
+        let mut d = Diagnostics {
+            t: now(),
+            ..Diagnostics::default()
+        };
+        d.counters.insert("pipeline.late".into(), s.reorder.late);
+        d.counters
+            .insert("pipeline.released".into(), s.reorder.released);
+        d.counters
+            .insert("pipeline.unknown_sensor".into(), s.unknown_sensor);
+        d.counters
+            .insert("pipeline.trajectories".into(), s.trajectories);
+        d.counters
+            .insert("pipeline.tracker_errors".into(), s.tracker_errors);
+        d.counters
+            .insert("pipeline.finalise_errors".into(), s.finalise_errors);
+        d.counters.insert("log.dropped".into(), log.dropped());
+        #[allow(clippy::cast_precision_loss)]
+        d.gauges
+            .insert("tracker.live_tracks".into(), pipeline.live_tracks() as f64);
+        d.gauges
+            .insert("pipeline.latency_p50_secs".into(), latencies.quantile(0.5));
+        d.gauges
+            .insert("pipeline.latency_p99_secs".into(), latencies.quantile(0.99));
+        let mut rates = Vec::new();
+        for (id, c) in counters {
+            let received = c.received.load(Ordering::Relaxed);
+            let malformed = c.malformed.load(Ordering::Relaxed);
+            let dropped = c.dropped.load(Ordering::Relaxed);
+            for (k, v) in [
+                ("received", received),
+                ("malformed", malformed),
+                ("dropped", dropped),
+                ("restarts", c.restarts.load(Ordering::Relaxed)),
+                (
+                    "rejected_measurements",
+                    s.rejected_measurements.get(id).copied().unwrap_or(0),
+                ),
+            ] {
+                d.counters.insert(format!("sensor.{id}.{k}"), v);
+            }
+            let before = self.previous.insert(*id, received).unwrap_or(0);
+            #[allow(clippy::cast_precision_loss)]
+            let rate_hz = (received - before) as f64 / self.interval_secs;
+            let last = c.last_frame_ns.load(Ordering::Relaxed);
+            let status = if rate_hz <= 0.0 {
+                HealthStatus::Lost
+            } else if malformed > 0 || dropped > 0 {
+                HealthStatus::Degraded
+            } else {
+                HealthStatus::Ok
+            };
+            rates.push(format!("{id}:{rate_hz:.1}Hz"));
+            d.sensors.push(SensorHealth {
+                sensor: SensorId(*id),
+                kind: c.kind,
+                status,
+                last_frame: (last != 0).then(|| Timestamp::from_nanos(last)),
+                rate_hz: Some(rate_hz),
+                detail: format!("received {received}, malformed {malformed}, dropped {dropped}"),
+            });
+            if last != 0 {
+                #[allow(clippy::cast_precision_loss)]
+                d.clock_offsets.push(ClockOffset {
+                    sensor: SensorId(*id),
+                    offset_secs: c.clock_offset_ns.load(Ordering::Relaxed) as f64 * 1e-9,
+                });
+            }
+        }
+        tracing::info!(
+            live_tracks = pipeline.live_tracks(),
+            trajectories = s.trajectories,
+            late = s.reorder.late,
+            log_dropped = log.dropped(),
+            latency_p99_ms = latencies.quantile(0.99) * 1e3,
+            rates = %rates.join(" "),
+            "health"
+        );
+        let _ = log.try_send(LogRecord::Diagnostics(d));
+    }
+}
+
+/// Keeps the latest latency samples for quantiles.
+#[derive(Debug, Default)]
+struct Latencies {
+    samples: std::collections::VecDeque<f64>,
+}
+
+impl Latencies {
+    const KEEP: usize = 100_000;
+    fn push(&mut self, secs: f64) {
+        if self.samples.len() == Self::KEEP {
+            self.samples.pop_front();
+        }
+        self.samples.push_back(secs);
+    }
+    fn quantile(&self, q: f64) -> f64 {
+        if self.samples.is_empty() {
+            return 0.0;
+        }
+        let mut v: Vec<f64> = self.samples.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            clippy::cast_precision_loss
+        )]
+        let i = ((v.len() - 1) as f64 * q).round() as usize;
+        v[i.min(v.len() - 1)]
+    }
+}
+
+async fn bind(addr: SocketAddr, group: Option<std::net::Ipv4Addr>) -> Result<UdpSocket> {
+    let socket = UdpSocket::bind(addr)
+        .await
+        .with_context(|| format!("cannot bind {addr}"))?;
+    if let Some(g) = group {
+        socket
+            .join_multicast_v4(g, std::net::Ipv4Addr::UNSPECIFIED)
+            .with_context(|| format!("cannot join multicast group {g} on {addr}"))?;
+    }
+    Ok(socket)
+}
+
+/// Runs a sensor task, restarting it with exponential back-off when it fails, until shutdown.
+async fn supervise<F, Fut>(
+    name: String,
+    shutdown: Shutdown,
+    (initial, max): (Duration, Duration),
+    counters: Arc<SensorCounters>,
+    first_socket: Option<UdpSocket>,
+    task: F,
+) where
+    F: Fn(Option<UdpSocket>, Shutdown) -> Fut,
+    Fut: Future<Output = Result<()>>,
+{
+    let mut socket = first_socket;
+    let mut delay = initial;
+    loop {
+        let result = task(socket.take(), shutdown.clone()).await;
+        if shutdown.is_requested() {
+            return;
+        }
+        match result {
+            Ok(()) => tracing::warn!(sensor = %name, "sensor task ended; restarting"),
+            Err(e) => {
+                tracing::error!(sensor = %name, error = %format!("{e:#}"), "sensor task failed; restarting");
+            }
+        }
+        counters.restarts.fetch_add(1, Ordering::Relaxed);
+        let mut s = shutdown.clone();
+        tokio::select! {
+            () = tokio::time::sleep(delay) => {}
+            () = s.requested() => return,
+        }
+        delay = (delay * 2).min(max);
+    }
+}
+
+fn send(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, record: RawRecord, received: Timestamp) {
+    let t = record.t();
+    c.last_frame_ns.store(t.as_nanos(), Ordering::Relaxed);
+    c.clock_offset_ns
+        .store(t.nanos_since(received), Ordering::Relaxed);
+    let ingest = Ingest {
+        record,
+        received,
+        arrived: Instant::now(),
+    };
+    if tx.try_send(ingest).is_err() {
+        // Overflow policy: drop the newest and count it; the tracker must not fall behind.
+        c.dropped.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+async fn radar_task(
+    socket: UdpSocket,
+    format: trajx_sensors::RadarFormat,
+    sensor: SensorId,
+    allowed: Vec<std::net::IpAddr>,
+    tx: mpsc::Sender<Ingest>,
+    c: Arc<SensorCounters>,
+    mut shutdown: Shutdown,
+) -> Result<()> {
+    let mut decoder = RadarDecoder::new(format, sensor);
+    let mut buf = vec![0u8; 65_536];
+    loop {
+        let (n, from) = tokio::select! {
+            r = socket.recv_from(&mut buf) => r.context("radar socket")?,
+            () = shutdown.requested() => return Ok(()),
+        };
+        let received = now();
+        c.received.fetch_add(1, Ordering::Relaxed);
+        if !allowed.is_empty() && !allowed.contains(&from.ip()) {
+            c.malformed.fetch_add(1, Ordering::Relaxed);
+            tracing::debug!(%from, "datagram from a source not on the allow-list");
+            continue;
+        }
+        match decoder.push(&buf[..n], received) {
+            Ok(frames) => {
+                for f in frames {
+                    send(&tx, &c, RawRecord::Radar(f), received);
+                }
+            }
+            Err(e) => {
+                c.malformed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(%sensor, %from, bytes = n, error = %e, "malformed radar datagram");
+            }
+        }
+    }
+}
+
+fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFormat {
+    match f {
+        RadarFormatName::Ars548 => trajx_sensors::RadarFormat::Ars548,
+        RadarFormatName::Ars408Cannelloni => {
+            trajx_sensors::RadarFormat::Ars408Cannelloni { can_sensor_id }
+        }
+        RadarFormatName::Generic => trajx_sensors::RadarFormat::Generic,
+    }
+}
+
+async fn detections_task(
+    socket: UdpSocket,
+    sensor: SensorId,
+    tx: mpsc::Sender<Ingest>,
+    c: Arc<SensorCounters>,
+    mut shutdown: Shutdown,
+) -> Result<()> {
+    let mut buf = vec![0u8; 65_536];
+    loop {
+        let (n, from) = tokio::select! {
+            r = socket.recv_from(&mut buf) => r.context("camera socket")?,
+            () = shutdown.requested() => return Ok(()),
+        };
+        let received = now();
+        c.received.fetch_add(1, Ordering::Relaxed);
+        match serde_json::from_slice::<DetectionFrame>(&buf[..n]) {
+            Ok(mut f) => {
+                f.sensor = sensor;
+                for d in &mut f.detections {
+                    d.sensor = sensor;
+                }
+                send(&tx, &c, RawRecord::Camera(f), received);
+            }
+            Err(e) => {
+                c.malformed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(%sensor, %from, bytes = n, error = %e, "malformed detection datagram");
+            }
+        }
+    }
+}

@@ -1,0 +1,362 @@
+//! `trajx-rs demo`: the simulator's highway-merge scene as live sensors on loopback (ARS548
+//! datagrams and camera detection frames over UDP), the daemon on it, then an accuracy summary
+//! against the simulator's ground truth: MOT metrics over all vehicles and the paper's Table I
+//! from the test vehicle's dGPS, with camera-only and radar-only replays of the same recording.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use tokio::net::UdpSocket;
+use trajx_core::{SensorId, Timestamp, Trajectory};
+use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, ReferenceInput, RunInput};
+use trajx_eval::frames::{AntennaOffset, SetupPose};
+use trajx_eval::mot::{Matching, MotSequence};
+use trajx_sim::dgps::DgpsFix;
+use trajx_sim::{Scenario, SimEventKind, Simulation, SiteDescription};
+use trajx_track::SensorMode;
+
+use crate::config::{
+    CameraSection, CameraSource, HomographySection, MountSection, OutputSection, PipelineSection,
+    PixelNoiseSection, PointPair, RadarFormatName, RadarSection, SiteConfig,
+};
+use crate::{daemon, replay, shutdown};
+
+/// Options of the demo.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Scenario file.
+    pub scenario: PathBuf,
+    /// Simulated seconds per wall-clock second.
+    pub speed: f64,
+    /// Output folder.
+    pub out: PathBuf,
+}
+
+/// The site configuration the daemon gets for a simulated site: the simulator's surveyed
+/// homography points and radar mount, sensors on loopback with ephemeral ports.
+pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
+    SiteConfig {
+        site: "simulated-overpass".into(),
+        pipeline: PipelineSection::default(),
+        tracker: trajx_track::FusionConfig::default(),
+        finalise: trajx_track::FinaliseConfig::default(),
+        output: OutputSection {
+            dir: mcap_dir.to_path_buf(),
+            prefix: "demo".into(),
+            rotate_bytes: None,
+            rotate_secs: None,
+        },
+        radar: vec![RadarSection {
+            id: site.radar.sensor_id,
+            name: "ars548".into(),
+            format: RadarFormatName::Ars548,
+            listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            multicast_group: None,
+            allowed_sources: vec![std::net::Ipv4Addr::LOCALHOST.into()],
+            can_sensor_id: 0,
+            mount: MountSection {
+                x_m: site.radar.position_m[0],
+                y_m: site.radar.position_m[1],
+                z_m: 0.0,
+                yaw_rad: site.radar.yaw_rad,
+            },
+        }],
+        camera: vec![CameraSection {
+            id: site.camera_sensor_id,
+            name: "overpass camera".into(),
+            source: CameraSource::DetectionsUdp {
+                listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            },
+            homography: HomographySection {
+                pairs: site
+                    .homography_points
+                    .iter()
+                    .map(|p| PointPair {
+                        pixel_px: p.pixel_px,
+                        road_m: p.road_m,
+                    })
+                    .collect(),
+                pairs_csv: None,
+                ransac_threshold_m: 0.5,
+                setup_from_road: MountSection::default(),
+            },
+            pixel_noise: PixelNoiseSection::default(),
+            roi: None,
+        }],
+    }
+}
+
+/// What the scene streamer sent.
+struct Streamed {
+    radar_datagrams: u64,
+    camera_frames: u64,
+    dgps: Vec<DgpsFix>,
+    wall_secs: f64,
+    sim_secs: f64,
+}
+
+async fn stream_scene(sim: &mut Simulation, ready: &daemon::Ready, speed: f64) -> Result<Streamed> {
+    let socket = UdpSocket::bind("127.0.0.1:0")
+        .await
+        .context("cannot bind the sender")?;
+    let radar_addr: BTreeMap<SensorId, SocketAddr> = ready.radars.iter().copied().collect();
+    let camera_addr: BTreeMap<SensorId, SocketAddr> = ready.cameras.iter().copied().collect();
+    let t0 = sim.start_time();
+    let start = Instant::now();
+    let mut s = Streamed {
+        radar_datagrams: 0,
+        camera_frames: 0,
+        dgps: Vec::new(),
+        wall_secs: 0.0,
+        sim_secs: 0.0,
+    };
+    for ev in sim.by_ref() {
+        let due = Duration::from_secs_f64((ev.t.secs_since(t0) / speed).max(0.0));
+        tokio::time::sleep_until((start + due).into()).await;
+        match ev.kind {
+            SimEventKind::RadarDatagram { sensor, bytes } => {
+                if let Some(addr) = radar_addr.get(&sensor) {
+                    socket
+                        .send_to(&bytes, addr)
+                        .await
+                        .context("radar datagram")?;
+                    s.radar_datagrams += 1;
+                }
+            }
+            SimEventKind::CameraFrame(frame) => {
+                if let Some(addr) = camera_addr.get(&frame.sensor) {
+                    let bytes = serde_json::to_vec(&frame)?;
+                    socket
+                        .send_to(&bytes, addr)
+                        .await
+                        .context("camera datagram")?;
+                    s.camera_frames += 1;
+                }
+            }
+            SimEventKind::Dgps(fix) => s.dgps.push(fix),
+            SimEventKind::RadarFrame(_) => {} // the typed twin of the datagram
+        }
+        s.sim_secs = ev.t.secs_since(t0);
+    }
+    s.wall_secs = start.elapsed().as_secs_f64();
+    Ok(s)
+}
+
+/// The evaluation's Setup pose: the setup's own dGPS antenna fix and where it is mounted.
+fn setup_pose(site: &SiteDescription) -> SetupPose {
+    let d = &site.setup_dgps;
+    SetupPose {
+        lat_deg: d.antenna.lat_deg,
+        lon_deg: d.antenna.lon_deg,
+        height_m: d.antenna.height_m,
+        boresight_heading_deg: d.setup_azimuth_deg,
+        antenna_in_setup_m: d.antenna_in_setup_m,
+    }
+}
+
+/// Runs the demo.
+pub async fn demo(opts: &DemoOptions) -> Result<()> {
+    let mut scenario = Scenario::load(&opts.scenario)
+        .with_context(|| format!("cannot load scenario {}", opts.scenario.display()))?;
+    // the radar goes over the wire as real ARS548 datagrams
+    scenario.radar.output = trajx_sim::RadarOutput::Both;
+    let mut sim = Simulation::new(&scenario).context("cannot start the simulator")?;
+    let site = sim.site().clone();
+    let mcap_dir = opts.out.join("mcap");
+    if mcap_dir.exists() {
+        std::fs::remove_dir_all(&mcap_dir)
+            .with_context(|| format!("cannot clear {}", mcap_dir.display()))?;
+    }
+    std::fs::create_dir_all(&opts.out)?;
+    let cfg = demo_config(&site, &mcap_dir);
+    std::fs::write(opts.out.join("site.toml"), toml::to_string(&cfg)?)?;
+
+    println!(
+        "trajx-rs demo: scenario `{}` ({:.0} s simulated, seed {}), streamed at {}x real time",
+        scenario.name, scenario.duration_secs, scenario.seed, opts.speed
+    );
+    let (trigger, listener) = shutdown::channel();
+    shutdown::on_signals(trigger.clone());
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+    let daemon = tokio::spawn(daemon::run(cfg.clone(), listener, Some(ready_tx)));
+    let Ok(ready) = ready_rx.await else {
+        return Err(daemon
+            .await?
+            .err()
+            .unwrap_or_else(|| anyhow::anyhow!("daemon did not start")));
+    };
+    let streamed = stream_scene(&mut sim, &ready, opts.speed).await?;
+    // let the last datagrams land, then stop the daemon as SIGTERM would
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    trigger.fire();
+    let run = daemon.await.context("daemon task")??;
+
+    let (raw, _) = replay::read_recording(&run.files)?;
+    let fused = read_trajectories(&run.files)?;
+    let camera = replay::run_offline(&cfg, SensorMode::CameraOnly, raw.clone(), None, || {})?;
+    let radar = replay::run_offline(&cfg, SensorMode::RadarOnly, raw, None, || {})?;
+
+    // MOT over every vehicle, on road points, where camera and radar both see (35-135 m)
+    let truth: Vec<Trajectory> = sim
+        .ground_truth()
+        .iter()
+        .map(|v| clip(&v.to_trajectory()))
+        .collect();
+    let vehicles_in_view = truth.iter().filter(|t| !t.points.is_empty()).count();
+    let times = grid_times(sim.start_time(), scenario.duration_secs, 10.0);
+    let gt_seq = MotSequence::from_trajectories(&truth, &times);
+    let matching = Matching::Distance {
+        max_distance_m: 2.0,
+    };
+    let mut mot = BTreeMap::new();
+    for (mode, trs) in [
+        (Mode::Fused, &fused),
+        (Mode::Camera, &camera),
+        (Mode::Radar, &radar),
+    ] {
+        let clipped: Vec<Trajectory> = trs.iter().map(clip).collect();
+        let seq = MotSequence::from_trajectories(&clipped, &times);
+        mot.insert(mode, trajx_eval::mot::evaluate(&gt_seq, &seq, matching)?);
+    }
+
+    // the paper's Table I from the test vehicle's dGPS runs
+    let pose = setup_pose(&site);
+    let [fwd, left, _] = site.test_vehicle_antenna_offset_m;
+    let antenna = AntennaOffset {
+        forward_m: fwd,
+        left_m: left,
+    };
+    let mut runs = Vec::new();
+    let mut by_run: BTreeMap<usize, Vec<DgpsFix>> = BTreeMap::new();
+    for f in streamed.dgps {
+        by_run.entry(f.run).or_default().push(f);
+    }
+    for (k, fixes) in &by_run {
+        let path = opts.out.join(format!("dgps_run{k}.nmea"));
+        trajx_sim::output::write_dgps_nmea(&path, fixes, 0.0)?;
+        let log = trajx_eval::gnss::read_nmea(&path, &trajx_eval::gnss::NmeaConfig::default())?;
+        runs.push(RunInput {
+            name: format!("run{k}"),
+            reference: ReferenceInput::Gnss { log, pose, antenna },
+            tracks: BTreeMap::from([
+                (Mode::Fused, fused.clone()),
+                (Mode::Camera, camera.clone()),
+                (Mode::Radar, radar.clone()),
+            ]),
+        });
+    }
+    let report = if runs.is_empty() {
+        None
+    } else {
+        let r = trajx_eval::evaluate(
+            &runs,
+            &EvalConfig {
+                clock_search: Some(ClockSearch::default()),
+                ..EvalConfig::default()
+            },
+        )?;
+        std::fs::write(opts.out.join("table1.md"), r.to_markdown())?;
+        std::fs::write(opts.out.join("table1.json"), r.to_json())?;
+        r.write_plots(opts.out.join("plots"))?;
+        Some(r)
+    };
+
+    println!();
+    println!(
+        "streamed {:.0} simulated seconds in {:.1} s: {} radar datagrams (ARS548), {} camera frames",
+        streamed.sim_secs, streamed.wall_secs, streamed.radar_datagrams, streamed.camera_frames
+    );
+    let malformed: u64 = run.malformed.values().sum();
+    let received: u64 = run.received.values().sum();
+    println!(
+        "daemon: {received} datagrams received, {} trajectories, {} late, {} malformed, {} channel drops, {} log drops; \
+         latency datagram -> track p50 {:.2} ms, p99 {:.2} ms (includes the {} s ordering window)",
+        run.stats.trajectories,
+        run.stats.reorder.late,
+        malformed,
+        run.channel_drops,
+        run.log_drops,
+        run.latency_p50_secs * 1e3,
+        run.latency_p99_secs * 1e3,
+        cfg.pipeline.reorder_window_secs
+    );
+    println!("vehicles in view (35-135 m): {vehicles_in_view}");
+    println!();
+    println!(
+        "| tracks | trajectories | MOTA | IDF1 | ID switches | fragmentations | mostly tracked |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (mode, trs) in [
+        (Mode::Fused, &fused),
+        (Mode::Camera, &camera),
+        (Mode::Radar, &radar),
+    ] {
+        let m = &mot[&mode];
+        println!(
+            "| {} | {} | {:.3} | {:.3} | {} | {} | {}/{} |",
+            mode.title(),
+            trs.len(),
+            m.mota,
+            m.idf1,
+            m.num_switches,
+            m.num_fragmentations,
+            m.mostly_tracked,
+            m.num_unique_objects
+        );
+    }
+    if let Some(r) = &report {
+        println!();
+        println!(
+            "Accuracy of the test vehicle against its dGPS over 35-135 m ({} runs):",
+            runs.len()
+        );
+        println!("{}", r.to_markdown());
+    }
+    println!(
+        "recording: {}",
+        run.files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("config:    {}", opts.out.join("site.toml").display());
+    if report.is_some() {
+        println!("table:     {}", opts.out.join("table1.md").display());
+        println!("plots:     {}", opts.out.join("plots").display());
+    }
+    Ok(())
+}
+
+/// Trajectories from the recording's trajectory channel.
+pub fn read_trajectories(files: &[PathBuf]) -> Result<Vec<Trajectory>> {
+    let mut out = Vec::new();
+    for f in files {
+        let log = trajx_log::LogReader::open(f)?;
+        for r in log.trajectories() {
+            out.push(r?.trajectory);
+        }
+    }
+    Ok(out)
+}
+
+/// The part of a trajectory inside the evaluation zone: 35-135 m down the road, where the
+/// camera and the radar both see (paper IV).
+fn clip(t: &Trajectory) -> Trajectory {
+    let mut c = t.clone();
+    c.points
+        .retain(|p| (35.0..=135.0).contains(&p.position_m[0]));
+    c
+}
+
+fn grid_times(start: Timestamp, duration_secs: f64, rate_hz: f64) -> Vec<Timestamp> {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (duration_secs * rate_hz).floor() as u64;
+    #[allow(clippy::cast_precision_loss)]
+    (0..=n)
+        .map(|k| start.add_secs(k as f64 / rate_hz))
+        .collect()
+}

@@ -1,0 +1,107 @@
+//! Builds the pipeline's per-sensor sites from the configuration: fits each camera's homography
+//! and reports its residuals, turns mount sections into radar mounts.
+
+use anyhow::{Context, Result, bail};
+use trajx_core::SensorId;
+use trajx_geometry::{HomographyConfig, Pose2, RansacConfig, fit_homography};
+use trajx_pipeline::{CameraSite, PixelNoise, RadarSite};
+use trajx_sensors::RadarMount;
+
+use crate::config::{CameraSection, HomographySection, PointPair, RadarSection, SiteConfig};
+
+/// Reads a homography's point pairs: inline, or from a `u_px,v_px,x_m,y_m` CSV (a header line
+/// and `#` comments are skipped).
+pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
+    let mut pairs = h.pairs.clone();
+    if let Some(path) = &h.pairs_csv {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read point pairs {}", path.display()))?;
+        for (n, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let vals: Vec<&str> = line.split(',').map(str::trim).collect();
+            let parsed: Result<Vec<f64>, _> = vals.iter().map(|v| v.parse::<f64>()).collect();
+            match parsed {
+                Ok(v) if v.len() == 4 => {
+                    pairs.push(PointPair {
+                        pixel_px: [v[0], v[1]],
+                        road_m: [v[2], v[3]],
+                    });
+                }
+                _ if n == 0 => {} // header
+                _ => bail!(
+                    "{}:{}: expected 4 numbers `u_px,v_px,x_m,y_m`, got `{line}`",
+                    path.display(),
+                    n + 1
+                ),
+            }
+        }
+    }
+    Ok(pairs)
+}
+
+/// Fits `road_from_image` for a camera, with RANSAC at the configured threshold.
+pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
+    let pairs = point_pairs(&c.homography)?;
+    let src: Vec<[f64; 2]> = pairs.iter().map(|p| p.pixel_px).collect();
+    let dst: Vec<[f64; 2]> = pairs.iter().map(|p| p.road_m).collect();
+    let fit = fit_homography(
+        &src,
+        &dst,
+        &HomographyConfig {
+            ransac: Some(RansacConfig {
+                threshold: c.homography.ransac_threshold_m,
+                ..RansacConfig::default()
+            }),
+            ..HomographyConfig::default()
+        },
+    )
+    .with_context(|| format!("at `camera[{i}].homography`: the fit failed"))?;
+    let outliers = fit.inliers.iter().filter(|k| !**k).count();
+    tracing::info!(
+        camera = c.id,
+        pairs = pairs.len(),
+        outliers,
+        rms_m = fit.rms_inlier_residual,
+        "homography fitted"
+    );
+    let m = &c.homography.setup_from_road;
+    Ok(CameraSite {
+        sensor: SensorId(c.id),
+        road_from_image: fit.homography,
+        setup_from_road: Pose2::new(m.x_m, m.y_m, m.yaw_rad),
+        noise: PixelNoise {
+            edge_sigma_fraction: c.pixel_noise.edge_sigma_fraction,
+            floor_px: c.pixel_noise.floor_px,
+        },
+        roi: c.roi.clone(),
+    })
+}
+
+/// A radar's mount.
+pub fn radar_site(r: &RadarSection) -> RadarSite {
+    RadarSite {
+        sensor: SensorId(r.id),
+        mount: RadarMount {
+            x_m: r.mount.x_m,
+            y_m: r.mount.y_m,
+            height_m: r.mount.z_m,
+            yaw_rad: r.mount.yaw_rad,
+            ..RadarMount::default()
+        },
+    }
+}
+
+/// All sites of a configuration.
+pub fn sites(cfg: &SiteConfig) -> Result<(Vec<CameraSite>, Vec<RadarSite>)> {
+    let cams = cfg
+        .camera
+        .iter()
+        .enumerate()
+        .map(|(i, c)| camera_site(i, c))
+        .collect::<Result<_>>()?;
+    let radars = cfg.radar.iter().map(radar_site).collect();
+    Ok((cams, radars))
+}
