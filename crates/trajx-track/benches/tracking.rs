@@ -374,6 +374,66 @@ fn iou_bench<M: Measurement + 'static>(c: &mut Criterion<M>, name: &str) {
     });
 }
 
+/// OTVision's detections with OTVision's own UTM positions (`transform/utm-reference.csv`), as
+/// camera frames for the fused tracker (isotropic 0.5 m standard deviation assumed).
+fn otvision_utm_frames() -> Vec<SensorFrame> {
+    let path =
+        trajx_core::support::shared_data("mot/otvision-cars-cyclist/transform/utm-reference.csv")
+            .expect("OTVision UTM reference");
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut by_frame: std::collections::BTreeMap<u64, Vec<CameraMeasurement>> =
+        std::collections::BTreeMap::new();
+    let mut origin = None;
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| f[i].parse::<f64>().unwrap();
+        let frame: u64 = f[0].parse().unwrap();
+        let (e0, n0) = *origin.get_or_insert((num(8), num(9)));
+        let t = Timestamp::from_nanos(frame as i64 * 50_000_000);
+        by_frame.entry(frame).or_default().push(CameraMeasurement {
+            detection: CameraDetection {
+                t,
+                sensor: CAM,
+                bbox: BBox::from_centre_size(num(4), num(5), num(6), num(7)).unwrap(),
+                class: ObjectClass::from_name(f[2]),
+                score: num(3),
+            },
+            position_m: [num(8) - e0, num(9) - n0],
+            position_cov: [[0.25, 0.0], [0.0, 0.25]],
+            width_m: None,
+        });
+    }
+    by_frame
+        .into_iter()
+        .map(|(frame, measurements)| SensorFrame::Camera {
+            t: Timestamp::from_nanos(frame as i64 * 50_000_000),
+            sensor: CAM,
+            measurements,
+        })
+        .collect()
+}
+
+fn fused_otvision_bench<M: Measurement + 'static>(c: &mut Criterion<M>, name: &str) {
+    let frames = otvision_utm_frames();
+    let cfg = FusionConfig {
+        mode: trajx_track::SensorMode::CameraOnly,
+        ..FusionConfig::default()
+    };
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            let mut tr = FusionTracker::new(cfg).unwrap();
+            for f in &frames {
+                black_box(tr.process(f).unwrap());
+            }
+            black_box(tr.finish_all())
+        });
+    });
+}
+
+fn bench_fused_otvision_cpu(c: &mut Criterion<ThreadCpu>) {
+    fused_otvision_bench(c, "fused_otvision_60_frames_cpu");
+}
+
 fn bench_iou_otvision(c: &mut Criterion) {
     iou_bench(c, "iou_otvision_60_frames");
 }
@@ -386,6 +446,6 @@ criterion_group!(benches, bench_frames, bench_smoothing, bench_iou_otvision);
 criterion_group! {
     name = cpu_benches;
     config = Criterion::default().with_measurement(ThreadCpu);
-    targets = bench_frames_cpu, bench_smoothing_cpu, bench_iou_otvision_cpu
+    targets = bench_frames_cpu, bench_smoothing_cpu, bench_iou_otvision_cpu, bench_fused_otvision_cpu
 }
 criterion_main!(benches, cpu_benches);

@@ -12,8 +12,10 @@ from ../shared/data/mot/otvision-cars-cyclist/track/input.detections.json), the 
 Rust `iou_otvision_60_frames` bench reads. Every tracker gets the detections scoring >= 0.27.
 The Python trackers are not the same algorithm as ours (SORT / ByteTrack / motpy / norfair run a
 Kalman filter per image box): the ratios compare the cost of tracking this sequence, not
-equal work. The RTS comparison is the same work: 300 steps of a 4-state CV model with the
-same time steps as the Rust bench (25 Hz camera and 20 Hz radar interleaved).
+equal work; the closest to equal work is `trajx-track fused, OTVision`: our fused tracker in
+camera-only mode on the same detections with OTVision's own UTM positions
+(`transform/utm-reference.csv`), a Kalman filter per track like SORT. The RTS comparison is
+the same work: 300 steps of a 4-state CV model with the same time steps as the Rust bench (25 Hz camera and 20 Hz radar interleaved).
 
 Requires (PyPI): numpy, filterpy, motpy, ioutrack-rs (see ../requirements.txt); norfair is
 optional (it pins numpy<2; install it with --no-deps).
@@ -163,6 +165,7 @@ def main():
     rust_iou = criterion_ns(args.criterion, "iou_otvision_60_frames" + suffix)
     rust_cam10 = criterion_ns(args.criterion, os.path.join("fusion_frame" + suffix, "camera", "10"))
     rust_rts = criterion_ns(args.criterion, "rts_smooth_300" + suffix)
+    rust_fused = criterion_ns(args.criterion, "fused_otvision_60_frames_cpu") if not args.wall else None
     if rust_iou is None or rust_rts is None:
         sys.exit(f"criterion results missing under {args.criterion}: run the Rust benches first")
     rust_iou_us = rust_iou / 1e3 / n_frames
@@ -172,6 +175,10 @@ def main():
     if rust_cam10:
         print(f"{'trajx-track fused, 10 veh':28} {rust_cam10 / 1e3:10.2f}"
               f" {rust_cam10 / 1e3 / rust_iou_us:13.1f} {1.0:23.1f}")
+    if rust_fused:
+        us = rust_fused / 1e3 / n_frames
+        print(f"{'trajx-track fused, OTVision':28} {us:10.2f} {us / rust_iou_us:13.1f}"
+              + (f" {us / (rust_cam10 / 1e3):23.2f}" if rust_cam10 else ""))
     for name, fn in [
         ("motpy 0.0.10", run_motpy),
         ("norfair (iou)", run_norfair),
