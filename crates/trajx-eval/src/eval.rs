@@ -47,6 +47,22 @@ pub enum Mode {
     Fused,
 }
 
+impl std::str::FromStr for Mode {
+    type Err = String;
+
+    /// `camera`, `radar` or `fused` (case-insensitive).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "camera" => Ok(Self::Camera),
+            "radar" => Ok(Self::Radar),
+            "fused" => Ok(Self::Fused),
+            other => Err(format!(
+                "unknown mode {other:?}: expected camera, radar or fused"
+            )),
+        }
+    }
+}
+
 impl Mode {
     /// All modes, in Table I order.
     pub const ALL: [Self; 3] = [Self::Camera, Self::Radar, Self::Fused];
@@ -152,6 +168,7 @@ pub enum EvalError {
 
 /// Association gates (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct AssociationConfig {
     /// Largest mean position distance between a candidate and the reference, metres.
     /// Default 3.0 (a lane width; Table I errors are tenths of a metre).
@@ -175,6 +192,7 @@ impl Default for AssociationConfig {
 
 /// Search for the clock offset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ClockSearch {
     /// Search `[-max_abs_secs, max_abs_secs]`. Default 0.5 s (NTP over the Internet is good to
     /// tens of milliseconds, paper IV).
@@ -198,6 +216,7 @@ impl Default for ClockSearch {
 
 /// Evaluation settings (paper defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct EvalConfig {
     /// First reference distance, metres. Default 35 (paper: the vehicle stops being fully
     /// visible just under 35 m).

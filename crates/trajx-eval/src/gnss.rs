@@ -138,6 +138,7 @@ pub struct NmeaReport {
 
 /// Reader options.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct NmeaConfig {
     /// Keep sentences whose checksum is wrong. Default false.
     pub accept_bad_checksum: bool,

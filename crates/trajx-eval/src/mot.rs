@@ -149,6 +149,7 @@ impl MotSequence {
 
 /// How MOTChallenge text is read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct MotChallengeOptions {
     /// Subtract 1 from `bb_left` and `bb_top` (the files use MATLAB's 1-based pixels;
     /// py-motmetrics' loader does this). Default true.

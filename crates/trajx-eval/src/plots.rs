@@ -49,6 +49,7 @@ pub enum PlotError {
 
 /// Plot settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PlotConfig {
     /// Image size `[width, height]`, pixels. Default 1000 x 800.
     pub size_px: [u32; 2],

@@ -46,6 +46,7 @@ pub struct ModeErrorModel {
 
 /// Settings of the synthetic experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SynthConfig {
     /// The setup pose (default: a site in California, boresight 200 deg).
     pub pose: SetupPose,

@@ -260,3 +260,16 @@ fn all_outputs_and_a_run_from_a_log_file() {
         );
     }
 }
+
+#[test]
+fn configuration_reads_from_partial_json() {
+    let cfg: EvalConfig =
+        serde_json::from_str(r#"{"d_max_m": 180.0, "clock_search": {"mode": "radar"}}"#).unwrap();
+    assert_eq!(cfg.d_min_m, 35.0);
+    assert_eq!(cfg.d_max_m, 180.0);
+    let search = cfg.clock_search.unwrap();
+    assert_eq!(search.mode, Mode::Radar);
+    assert_eq!(search.max_abs_secs, 0.5);
+    assert_eq!("Fused".parse::<Mode>().unwrap(), Mode::Fused);
+    assert!("lidar".parse::<Mode>().is_err());
+}
