@@ -7,6 +7,10 @@
 
 use crate::RoadConfig;
 
+/// Length of the blend from the slanted ramp into the parallel acceleration lane, metres (E: a
+/// 4 deg heading change over 80 m, a curve of about 1.1 km radius).
+pub const RAMP_BLEND_M: f64 = 80.0;
+
 /// Road geometry derived from a [`RoadConfig`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Road {
@@ -79,24 +83,33 @@ impl Road {
     }
 
     /// Setup `y` of the centre of `lane` at road coordinate `s_m`: the ramp is slanted upstream of
-    /// the acceleration lane, every other lane is straight.
+    /// the acceleration lane, every other lane is straight. The ramp joins the acceleration lane
+    /// through a parabolic blend over [`RAMP_BLEND_M`] (continuous heading: a kink would give the
+    /// vehicles an instantaneous yaw step).
     #[must_use]
     pub fn centre_y(&self, lane: u8, s_m: f64) -> f64 {
         let y = self.lane_centre_y(lane);
-        if lane == self.accel_lane() && s_m < self.accel_start_s() {
-            y + (self.accel_start_s() - s_m) * self.ramp_slope
+        let d = self.accel_start_s() - s_m;
+        if lane != self.accel_lane() || d <= 0.0 {
+            return y;
+        }
+        if d < RAMP_BLEND_M {
+            y + self.ramp_slope * d * d / (2.0 * RAMP_BLEND_M)
         } else {
-            y
+            y + self.ramp_slope * (d - RAMP_BLEND_M / 2.0)
         }
     }
 
-    /// `dy/ds` of the lane centre at `s_m` (non-zero only on the slanted ramp).
+    /// `dy/ds` of the lane centre at `s_m` (non-zero only on the ramp).
     #[must_use]
     pub fn centre_dy_ds(&self, lane: u8, s_m: f64) -> f64 {
-        if lane == self.accel_lane() && s_m < self.accel_start_s() {
-            -self.ramp_slope
-        } else {
+        let d = self.accel_start_s() - s_m;
+        if lane != self.accel_lane() || d <= 0.0 {
             0.0
+        } else if d < RAMP_BLEND_M {
+            -self.ramp_slope * d / RAMP_BLEND_M
+        } else {
+            -self.ramp_slope
         }
     }
 
@@ -118,8 +131,19 @@ mod tests {
         let acc = road.accel_lane();
         let s0 = road.accel_start_s();
         assert!((road.centre_y(acc, s0) - road.lane_centre_y(acc)).abs() < 1e-12);
-        // upstream the ramp lies further right (+y)
-        assert!(road.centre_y(acc, s0 - 100.0) > road.lane_centre_y(acc) + 5.0);
+        // upstream the ramp lies further right (+y), joining smoothly
+        assert!(road.centre_y(acc, s0 - 150.0) > road.lane_centre_y(acc) + 5.0);
+        for d in [1.0, 40.0, 79.999, 80.001, 120.0] {
+            let h = 1e-6;
+            let num = (road.centre_y(acc, s0 - d + h) - road.centre_y(acc, s0 - d - h)) / (2.0 * h);
+            assert!((num - road.centre_dy_ds(acc, s0 - d)).abs() < 1e-6, "{d}");
+        }
+        assert!(
+            (road.centre_y(acc, s0 - RAMP_BLEND_M + 1e-9)
+                - road.centre_y(acc, s0 - RAMP_BLEND_M - 1e-9))
+            .abs()
+                < 1e-9
+        );
         assert!((road.x_of_s(road.s_of_x(42.0)) - 42.0).abs() < 1e-12);
         // lanes are ordered left (small y) to right
         assert!(road.lane_centre_y(0) < road.lane_centre_y(1));

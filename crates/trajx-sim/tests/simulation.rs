@@ -329,3 +329,29 @@ fn scenario_files_round_trip_through_toml() {
     assert!(Scenario::from_toml_str("seed = 1\nno_such_field = 2").is_err());
     assert!(Scenario::from_toml_str("duration_secs = -1.0").is_err());
 }
+
+#[test]
+fn file_outputs_pass_an_independent_python_check() {
+    let python = trajx_core::support::test_python().expect("test Python (make setup)");
+    let mut s = scene("merge_short");
+    s.duration_secs = 30.0;
+    let dir = tempfile::tempdir().unwrap();
+    let files =
+        trajx_sim::output::write_scene(Simulation::new(&s).unwrap(), dir.path(), true).unwrap();
+    assert!(files.frames_jsonl.as_ref().is_some_and(|p| p.exists()));
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/check_outputs.py");
+    let out = std::process::Command::new(python)
+        .arg(&script)
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(summary["ok"], true);
+    assert!(summary["fixes"].as_u64().unwrap() > 1000, "{summary}");
+}
