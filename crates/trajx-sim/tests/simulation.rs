@@ -355,3 +355,36 @@ fn file_outputs_pass_an_independent_python_check() {
     assert_eq!(summary["ok"], true);
     assert!(summary["fixes"].as_u64().unwrap() > 1000, "{summary}");
 }
+
+#[test]
+fn surveyed_points_give_a_homography_that_maps_footpoints_to_the_road() {
+    // What the pipeline does with the site description: undistort the clicked pixels with the
+    // camera model, fit a homography (trajx-geometry's DLT) to the surveyed road points, then map
+    // pixels of road points it has not seen.
+    let s = scene("merge_short");
+    let sim = Simulation::new(&s).unwrap();
+    let site = sim.site();
+    assert!(site.homography_points.len() >= 20, "{}", site.homography_points.len());
+    let cfg = trajx_geometry::camera::UndistortConfig::default();
+    let model = &site.camera.geometry.model;
+    let src: Vec<[f64; 2]> = site
+        .homography_points
+        .iter()
+        .map(|p| model.undistort_pixel(p.pixel_px, &cfg).unwrap())
+        .collect();
+    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
+    let h = trajx_geometry::homography::fit_dlt(&src, &dst).unwrap();
+    let mut worst: f64 = 0.0;
+    for x in [40.0, 70.0, 100.0, 130.0] {
+        for y in [-1.83, 1.83, 5.49] {
+            let px = site.camera.project([x, y, 0.0]).unwrap();
+            let q = h.apply(model.undistort_pixel(px, &cfg).unwrap()).unwrap();
+            // error grows with range: survey noise 2 cm, clicks 0.5 px (0.2 m/px along x at 130 m)
+            let tol = 0.02 + 0.3 * (x / 130.0_f64).powi(2);
+            let e = (q[0] - x).hypot(q[1] - y);
+            assert!(e < tol, "({x}, {y}) -> {q:?}: {e} m");
+            worst = worst.max(e);
+        }
+    }
+    assert!(worst > 0.0);
+}
