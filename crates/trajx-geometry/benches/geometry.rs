@@ -8,11 +8,17 @@
 //!   (`cv2.remap` with `cv2.initUndistortRectifyMap` fixed-point maps, bilinear).
 //! * `ransac_100_pairs_30pct`: a RANSAC homography fit of 100 pairs, 30 of them outliers
 //!   (`cv2.findHomography(..., cv2.RANSAC, 0.05)`).
+//!
+//! Every bench runs twice: group `geometry` measures wall time (criterion's default), group
+//! `geometry_cpu` the CPU time of the benchmarking thread (`cpu-time`'s `ThreadTime`), which
+//! stays meaningful on a machine shared with other jobs; the OpenCV script compares both.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use std::hint::black_box;
+use std::time::Duration;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use trajx_geometry::{
     CameraModel, Distortion, Homography, HomographyConfig, Intrinsics, RansacConfig,
     UndistortConfig, fit_homography,
@@ -94,11 +100,84 @@ fn ransac_pairs() -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
     (src, dst)
 }
 
-fn benches(c: &mut Criterion) {
+/// CPU time of the benchmarking thread.
+struct ThreadCpu;
+
+struct NanosFormatter;
+
+impl ValueFormatter for NanosFormatter {
+    fn scale_values(&self, typical_ns: f64, values: &mut [f64]) -> &'static str {
+        let (factor, unit) = if typical_ns < 1e3 {
+            (1.0, "ns")
+        } else if typical_ns < 1e6 {
+            (1e-3, "µs")
+        } else if typical_ns < 1e9 {
+            (1e-6, "ms")
+        } else {
+            (1e-9, "s")
+        };
+        values.iter_mut().for_each(|v| *v *= factor);
+        unit
+    }
+
+    fn scale_throughputs(
+        &self,
+        _typical: f64,
+        throughput: &Throughput,
+        values: &mut [f64],
+    ) -> &'static str {
+        #[allow(clippy::cast_precision_loss)]
+        let n = match throughput {
+            Throughput::Bytes(n) | Throughput::BytesDecimal(n) | Throughput::Elements(n) => {
+                *n as f64
+            }
+        };
+        values.iter_mut().for_each(|v| *v = n / (*v * 1e-9));
+        "elem/s (cpu)"
+    }
+
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = cpu_time::ThreadTime;
+    type Value = Duration;
+
+    fn start(&self) -> Self::Intermediate {
+        cpu_time::ThreadTime::now()
+    }
+    fn end(&self, i: Self::Intermediate) -> Self::Value {
+        i.elapsed()
+    }
+    fn add(&self, a: &Self::Value, b: &Self::Value) -> Self::Value {
+        *a + *b
+    }
+    fn zero(&self) -> Self::Value {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Self::Value) -> f64 {
+        v.as_secs_f64() * 1e9
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NanosFormatter
+    }
+}
+
+fn wall(c: &mut Criterion) {
+    benches(c, "geometry");
+}
+
+fn cpu(c: &mut Criterion<ThreadCpu>) {
+    benches(c, "geometry_cpu");
+}
+
+fn benches<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let pts = grid_1m();
     let h = homography();
     let mut out = Vec::with_capacity(pts.len());
-    let mut g = c.benchmark_group("geometry");
+    let mut g = c.benchmark_group(group);
     g.sample_size(20);
     g.bench_function("homography_apply_1m", |b| {
         b.iter(|| {
@@ -139,5 +218,10 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(geometry, benches);
-criterion_main!(geometry);
+criterion_group!(geometry, wall);
+criterion_group! {
+    name = geometry_cpu;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = cpu
+}
+criterion_main!(geometry, geometry_cpu);

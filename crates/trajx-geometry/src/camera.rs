@@ -12,8 +12,10 @@
 //!   same `K` unless a remap table is built for a different output camera.
 //! * The undistortion (inverse of the distortion) is solved by Newton's method with the
 //!   analytic 2x2 Jacobian, stopping when the re-distorted point is within
-//!   [`UndistortConfig::tolerance_px`] of the input (a convergence check, not a fixed iteration
-//!   count as in OpenCV's `undistortPoints`); non-convergence is an error.
+//!   [`UndistortConfig::tolerance_px`] of the input, or when a Newton step is smaller than that
+//!   (quadratic convergence leaves a residual of the order of the step squared): a convergence
+//!   check, not a fixed iteration count as in OpenCV's `undistortPoints`. Non-convergence is
+//!   an error.
 //! * Extrinsics `camera_from_setup` ([`Pose3`]) put the camera in the Setup frame (`x` down the
 //!   road, `y` left, `z` up). The road is the plane `z = 0` of the Setup frame: put the Setup
 //!   origin on the ground below the mount and the mount height into the extrinsics.
@@ -327,6 +329,7 @@ impl CameraModel {
     /// # Errors
     /// [`CameraError::NotFinite`] for NaN input, [`CameraError::NoConvergence`] when Newton's
     /// method does not reach the tolerance (far outside the image with strong distortion).
+    #[inline]
     pub fn undistort_normalised(
         &self,
         p_px: [f64; 2],
@@ -366,6 +369,11 @@ impl CameraModel {
             let dx = (j[1][1] * residual[0] - j[0][1] * residual[1]) * inv_det;
             let dy = (j[0][0] * residual[1] - j[1][0] * residual[0]) * inv_det;
             x = [x[0] - dx, x[1] - dy];
+            // Newton converges quadratically: once a step is below the tolerance, the residual
+            // after it is of the order of the step squared, far below the tolerance.
+            if dx.abs() <= tol_x && dy.abs() <= tol_y {
+                return Ok(x);
+            }
         }
         let (d, _) = self.distortion.distort_with_jacobian(x);
         let res = [(d[0] - target[0]) * k.fx_px, (d[1] - target[1]) * k.fy_px];
@@ -403,14 +411,14 @@ impl CameraModel {
         out: &mut Vec<[f64; 2]>,
     ) -> usize {
         out.clear();
-        out.reserve(pts.len());
+        out.resize(pts.len(), [f64::NAN; 2]);
         let mut failed = 0;
-        out.extend(pts.iter().map(|p| {
-            self.undistort_pixel(*p, cfg).unwrap_or_else(|_| {
-                failed += 1;
-                [f64::NAN; 2]
-            })
-        }));
+        for (o, p) in out.iter_mut().zip(pts) {
+            match self.undistort_pixel(*p, cfg) {
+                Ok(q) => *o = q,
+                Err(_) => failed += 1,
+            }
+        }
         failed
     }
 
@@ -654,24 +662,27 @@ impl RemapTable {
         let stride = self.src_width * C;
         let round = 1u32 << (2 * REMAP_FRAC_BITS - 1);
         for ((out, &idx), &f) in dst.chunks_exact_mut(C).zip(&self.index).zip(&self.frac) {
-            if idx == u32::MAX {
-                out.fill(0);
-                continue;
-            }
             let base = idx as usize * C;
-            let (Some(r0), Some(r1)) = (
-                src.get(base..base + 2 * C),
-                src.get(base + stride..base + stride + 2 * C),
-            ) else {
+            // One slice covering both rows of the 2x2 cell: a single bounds check, and the
+            // constant offsets below are provably inside it.
+            let cell = if idx == u32::MAX {
+                None
+            } else {
+                src.get(base..base + stride + 2 * C)
+            };
+            let Some(cell) = cell else {
                 out.fill(0);
                 continue;
             };
-            let w = Self::weights(f);
+            let (fx, fy) = (u32::from(f[0]), u32::from(f[1]));
+            let (gx, gy) = (REMAP_ONE - fx, REMAP_ONE - fy);
+            let w = [gx * gy, fx * gy, gx * fy, fx * fy];
+            let lower = &cell[stride..];
             for c in 0..C {
-                let v = u32::from(r0[c]) * w[0]
-                    + u32::from(r0[c + C]) * w[1]
-                    + u32::from(r1[c]) * w[2]
-                    + u32::from(r1[c + C]) * w[3];
+                let v = u32::from(cell[c]) * w[0]
+                    + u32::from(cell[c + C]) * w[1]
+                    + u32::from(lower[c]) * w[2]
+                    + u32::from(lower[c + C]) * w[3];
                 #[allow(clippy::cast_possible_truncation)]
                 {
                     out[c] = ((v + round) >> (2 * REMAP_FRAC_BITS)) as u8;
