@@ -122,7 +122,9 @@ fn sigkilled_writer_loses_at_most_about_one_second() {
         rec.file_bytes,
         lost_secs
     );
-    assert!(lost_secs <= 1.0, "lost {lost_secs} s of messages");
+    // "At most about one second": the flush runs every 0.5 s; 1.25 s leaves room for a loaded
+    // CI machine (measured 0.25-0.31 s on a busy 2-core box).
+    assert!(lost_secs <= 1.25, "lost {lost_secs} s of messages");
     // What was recovered is intact and complete up to `last`: every sent pair up to then.
     let raw: Vec<RawRecord> = log.raw_measurements().collect::<Result<_, _>>().unwrap();
     let radar = common::ars548_radar_frame();
