@@ -32,9 +32,12 @@
 //! remote frames carry no data bytes. FD, remote and error frames are stepped over and dropped
 //! (the ARS408 is classical CAN).
 //!
-//! SocketCAN: not implemented. The Linux SocketCAN crates need `unsafe` socket calls (the
-//! workspace forbids `unsafe_code`) or system libraries; use the cannelloni tunnel (or run
-//! `cannelloni` on the CAN host) instead.
+//! SocketCAN: not implemented. The natural choice is the `socketcan` crate (MIT, pure Rust
+//! over libc, no system libraries; its `unsafe` stays inside it), but this build machine has no
+//! `vcan` kernel module, so a SocketCAN reader could not be tested here and is left out rather
+//! than shipped untested. On a CAN host, `cannelloni` forwards the bus to this crate's UDP path;
+//! a SocketCAN reader only has to turn each frame into a [`CanFrame`] and feed an
+//! [`Ars408Assembler`].
 
 use std::collections::BTreeMap;
 
