@@ -345,6 +345,60 @@ mod tests {
     }
 
     #[test]
+    fn heading_falls_back_to_course_then_to_motion() {
+        let pose = SetupPose {
+            lat_deg: 48.0,
+            lon_deg: 11.0,
+            height_m: 500.0,
+            boresight_heading_deg: 90.0,
+            antenna_in_setup_m: [0.0; 3],
+        };
+        // Driving north at 10 m/s: Setup +y (boresight east), heading +90 deg in Setup.
+        let epochs = |course: bool| -> GnssLog {
+            let epochs = (0..5)
+                .map(|k| {
+                    let p = pose.wgs84_from_setup([0.0, f64::from(k)], 0.0).unwrap();
+                    GnssEpoch {
+                        t: trajx_core::Timestamp::from_nanos(i64::from(k) * 100_000_000),
+                        lat_deg: Some(p.lat_deg),
+                        lon_deg: Some(p.lon_deg),
+                        alt_msl_m: Some(p.height_m),
+                        speed_mps: course.then_some(10.0),
+                        course_deg: course.then_some(0.0),
+                        ..GnssEpoch::default()
+                    }
+                })
+                .collect();
+            GnssLog {
+                epochs,
+                report: crate::gnss::NmeaReport::default(),
+            }
+        };
+        for with_course in [true, false] {
+            let r = reference_from_gnss(&epochs(with_course), &pose, &AntennaOffset::default())
+                .unwrap();
+            for s in &r.samples {
+                assert!(
+                    (s.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
+                    "course {with_course}: {}",
+                    s.heading_rad
+                );
+                assert!(
+                    (s.velocity_mps[1] - 10.0).abs() < 1e-6,
+                    "{:?}",
+                    s.velocity_mps
+                );
+                assert!(s.velocity_mps[0].abs() < 1e-6);
+            }
+        }
+        let empty = GnssLog::default();
+        assert!(matches!(
+            reference_from_gnss(&empty, &pose, &AntennaOffset::default()),
+            Err(FrameError::NoPositions { epochs: 0 })
+        ));
+    }
+
+    #[test]
     fn antenna_mounted_off_the_origin() {
         let pose = SetupPose {
             lat_deg: 37.0,
