@@ -138,9 +138,14 @@ fn sigkilled_writer_loses_at_most_about_one_second() {
             assert!(*f == common::radar_at(&radar, f.t));
         }
     }
-    assert_eq!(
+    // pairs are whole, except that a flush may fall between a pair's camera and radar record
+    let (cams, radars) = (
         log.topic(topics::CAMERA_DETECTIONS).count(),
-        log.topic(topics::RADAR_OBJECTS).count()
+        log.topic(topics::RADAR_OBJECTS).count(),
+    );
+    assert!(
+        cams == radars || cams == radars + 1,
+        "{cams} camera, {radars} radar"
     );
 }
 
@@ -289,17 +294,24 @@ fn flushes_on_the_timer_and_on_request_while_open() {
     let cams = common::otvision_detection_frames();
     tx.send(LogRecord::Detections(cams[0].clone()), None)
         .unwrap();
-    // the 0.5 s flush timer closes the chunk; the file is still open
-    std::thread::sleep(Duration::from_millis(900));
-    let path = std::fs::read_dir(dir.path())
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
+    // the 0.5 s flush timer closes the chunk while the file stays open (polled, so a loaded
+    // machine does not fail the test; the SIGKILL test bounds the delay)
+    let start = Instant::now();
+    let path = loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let path = std::fs::read_dir(dir.path())
+            .unwrap()
+            .next()
+            .map(|e| e.unwrap().path());
+        if let Some(path) = path
+            && LogReader::open(&path).unwrap().recovery().messages == 1
+        {
+            break path;
+        }
+        assert!(start.elapsed() < Duration::from_secs(5), "no timer flush");
+    };
     let open = LogReader::open(&path).unwrap();
     assert!(!open.recovery().complete);
-    assert_eq!(open.recovery().messages, 1);
     // an explicit flush makes everything queued before it readable
     for f in &cams[1..10] {
         tx.send(LogRecord::Detections(f.clone()), None).unwrap();
