@@ -40,6 +40,7 @@ fn benches(c: &mut Criterion) {
                 recv_buffer_bytes: trajx_sensors::udp::DEFAULT_RECV_BUFFER_BYTES,
                 format: RadarFormat::Ars548,
                 sensor: SensorId(1),
+                invalid_objects: trajx_sensors::InvalidObjectPolicy::RejectDatagram,
             };
             let r = Receiver::bind(cfg).unwrap();
             addr_tx.send((r.local_addr().unwrap(), r.stats())).unwrap();

@@ -1286,6 +1286,30 @@ fn write_list_prefix(
 /// [`DecodeError::BadCount`] when `NumOfObjects` exceeds the slots, [`DecodeError::OutOfRange`]
 /// for a valid object with a value outside its range.
 pub fn decode_object_list(datagram: &[u8]) -> Result<Ars548ObjectList, DecodeError> {
+    let (list, rejected) = decode_objects(datagram, false)?;
+    match rejected.into_iter().next() {
+        Some(e) => Err(e),
+        None => Ok(list),
+    }
+}
+
+/// Decodes an object list, leaving out the objects that fail validation instead of rejecting
+/// the datagram: returns the list of the good objects and the error of each object left out
+/// (the ARS548's validity-flag bytes are undocumented, so a real sensor may well send an
+/// object with, say, a NaN standard deviation next to 49 good ones).
+///
+/// # Errors
+/// As [`decode_object_list`] for everything but the per-object range checks.
+pub fn decode_object_list_lenient(
+    datagram: &[u8],
+) -> Result<(Ars548ObjectList, Vec<DecodeError>), DecodeError> {
+    decode_objects(datagram, true)
+}
+
+fn decode_objects(
+    datagram: &[u8],
+    lenient: bool,
+) -> Result<(Ars548ObjectList, Vec<DecodeError>), DecodeError> {
     let variant = match datagram.len() {
         OBJECT_LIST_LEN => ObjectListVariant::Slots50,
         OBJECT_LIST_200_LEN => ObjectListVariant::Slots200,
@@ -1309,21 +1333,32 @@ pub fn decode_object_list(datagram: &[u8]) -> Result<Ars548ObjectList, DecodeErr
         });
     }
     let mut objects = Vec::with_capacity(count);
+    let mut rejected = Vec::new();
     let mut r = Reader::at(datagram, OBJECT_LIST_HEADER_LEN, "ARS548 object record");
     for i in 0..count {
         let o = Ars548Object::read(&mut r)?;
-        o.validate(i)?;
-        objects.push(o);
+        match o.validate(i) {
+            Ok(()) => objects.push(o),
+            Err(e) => {
+                rejected.push(e);
+                if !lenient {
+                    break;
+                }
+            }
+        }
     }
-    Ok(Ars548ObjectList {
-        someip,
-        e2e,
-        time,
-        event_data_qualifier,
-        extended_qualifier,
-        variant,
-        objects,
-    })
+    Ok((
+        Ars548ObjectList {
+            someip,
+            e2e,
+            time,
+            event_data_qualifier,
+            extended_qualifier,
+            variant,
+            objects,
+        },
+        rejected,
+    ))
 }
 
 /// Encodes an object list into a full datagram (9401 bytes, or 37452 for the 200-slot

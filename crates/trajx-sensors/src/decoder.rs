@@ -23,6 +23,20 @@ pub enum RadarFormat {
     Generic,
 }
 
+/// What to do with an object that fails its range checks (ARS548 only: the generic format and
+/// the ARS408 signals cannot hold out-of-range values except by corruption, which the CRC or
+/// the frame structure catches).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InvalidObjectPolicy {
+    /// Reject the whole datagram (the default: nothing questionable reaches the tracker).
+    #[default]
+    RejectDatagram,
+    /// Leave the object out, keep the rest of the cycle, count it
+    /// ([`RadarDecoder::skipped_objects`]).
+    SkipObject,
+}
+
 /// Stateful decoder of one radar's datagrams.
 ///
 /// Time stamps: ARS548 cycles carry the sensor's time when its sync status is OK (1), else the
@@ -35,6 +49,8 @@ pub struct RadarDecoder {
     assembler: Option<Ars408Assembler>,
     last_status: Option<Ars548Status>,
     last_sensor_time: Option<Timestamp>,
+    policy: InvalidObjectPolicy,
+    skipped_objects: u64,
 }
 
 impl RadarDecoder {
@@ -53,7 +69,22 @@ impl RadarDecoder {
             assembler,
             last_status: None,
             last_sensor_time: None,
+            policy: InvalidObjectPolicy::default(),
+            skipped_objects: 0,
         }
+    }
+
+    /// The same decoder with `policy` for objects that fail their range checks.
+    #[must_use]
+    pub fn with_policy(mut self, policy: InvalidObjectPolicy) -> Self {
+        self.policy = policy;
+        self
+    }
+
+    /// Objects left out under [`InvalidObjectPolicy::SkipObject`] so far.
+    #[must_use]
+    pub fn skipped_objects(&self) -> u64 {
+        self.skipped_objects
     }
 
     /// The format.
@@ -75,6 +106,21 @@ impl RadarDecoder {
         self.last_sensor_time
     }
 
+    fn decode_ars548(&mut self, datagram: &[u8]) -> Result<Ars548Message, DecodeError> {
+        let is_list = datagram.len() >= 4
+            && u16::from_be_bytes([datagram[2], datagram[3]]) == ars548::METHOD_OBJECT_LIST;
+        if self.policy == InvalidObjectPolicy::SkipObject && is_list {
+            let (list, rejected) = ars548::decode_object_list_lenient(datagram)?;
+            for e in &rejected {
+                tracing::warn!(sensor = %self.sensor, error = %e, "ARS548 object left out");
+            }
+            self.skipped_objects += rejected.len() as u64;
+            Ok(Ars548Message::ObjectList(list))
+        } else {
+            ars548::decode(datagram)
+        }
+    }
+
     /// Decodes one datagram received at `received`; returns the cycles it completes (ARS548
     /// detection lists and status messages complete none).
     ///
@@ -87,7 +133,7 @@ impl RadarDecoder {
         received: Timestamp,
     ) -> Result<Vec<RadarFrame>, DecodeError> {
         match self.format {
-            RadarFormat::Ars548 => match ars548::decode(datagram)? {
+            RadarFormat::Ars548 => match self.decode_ars548(datagram)? {
                 Ars548Message::ObjectList(list) => {
                     let sensor_t = list.time.timestamp();
                     self.last_sensor_time = Some(sensor_t);

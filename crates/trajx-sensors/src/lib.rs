@@ -73,6 +73,6 @@ pub mod mount;
 #[cfg(feature = "udp")]
 pub mod udp;
 
-pub use decoder::{RadarDecoder, RadarFormat};
+pub use decoder::{InvalidObjectPolicy, RadarDecoder, RadarFormat};
 pub use error::{DecodeError, EncodeError};
 pub use mount::{MeasurementConfig, MountError, RadarMount, radar_measurement};

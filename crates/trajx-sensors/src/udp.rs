@@ -32,7 +32,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 use trajx_core::{RadarFrame, SensorId, Timestamp};
 
-use crate::{RadarDecoder, RadarFormat};
+use crate::{InvalidObjectPolicy, RadarDecoder, RadarFormat};
 
 /// Multicast membership of a receiver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -58,6 +58,9 @@ pub struct ReceiverConfig {
     pub format: RadarFormat,
     /// The radar's id, stamped on every frame.
     pub sensor: SensorId,
+    /// What to do with an object that fails its range checks.
+    #[serde(default)]
+    pub invalid_objects: InvalidObjectPolicy,
 }
 
 impl ReceiverConfig {
@@ -75,6 +78,7 @@ impl ReceiverConfig {
             recv_buffer_bytes: DEFAULT_RECV_BUFFER_BYTES,
             format: RadarFormat::Ars548,
             sensor,
+            invalid_objects: InvalidObjectPolicy::RejectDatagram,
         }
     }
 }
@@ -270,7 +274,8 @@ impl Receiver {
             stats,
             ..
         } = self;
-        let mut decoder = RadarDecoder::new(config.format, config.sensor);
+        let mut decoder =
+            RadarDecoder::new(config.format, config.sensor).with_policy(config.invalid_objects);
         let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
         tokio::pin!(shutdown);
         loop {

@@ -343,6 +343,36 @@ fn tv_548_4_negative_cases() {
 }
 
 #[test]
+fn lenient_decoding_leaves_out_only_the_bad_object() {
+    let mut list = ars548::decode_object_list(&tv1()).unwrap();
+    let good = list.objects[0];
+    list.objects = vec![good, good, good];
+    let mut bytes = ars548::encode_object_list(&list).unwrap();
+    // Object 1's x std becomes NaN on the wire.
+    let at = 51 + 187 + 17;
+    bytes[at..at + 4].copy_from_slice(&f32::NAN.to_be_bytes());
+    assert!(matches!(
+        ars548::decode_object_list(&bytes),
+        Err(DecodeError::OutOfRange {
+            field: "position_x_std",
+            index: Some(1),
+            ..
+        })
+    ));
+    let (kept, rejected) = ars548::decode_object_list_lenient(&bytes).unwrap();
+    assert_eq!(kept.objects.len(), 2);
+    assert_eq!(rejected.len(), 1);
+    let mut d = trajx_sensors::RadarDecoder::new(trajx_sensors::RadarFormat::Ars548, SensorId(0));
+    assert!(d.push(&bytes, Timestamp::EPOCH).is_err());
+    let mut d = d.with_policy(trajx_sensors::InvalidObjectPolicy::SkipObject);
+    let frames = d.push(&bytes, Timestamp::EPOCH).unwrap();
+    assert_eq!(frames[0].objects.len(), 2);
+    assert_eq!(d.skipped_objects(), 1);
+    // Header errors stay errors.
+    assert!(ars548::decode_object_list_lenient(&bytes[..9000]).is_err());
+}
+
+#[test]
 fn the_200_slot_variant_round_trips() {
     let mut list = ars548::decode_object_list(&tv1()).unwrap();
     list.variant = ars548::ObjectListVariant::Slots200;

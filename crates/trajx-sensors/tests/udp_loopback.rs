@@ -49,6 +49,7 @@ fn config(format: RadarFormat, allowed: Vec<IpAddr>) -> ReceiverConfig {
         recv_buffer_bytes: trajx_sensors::udp::DEFAULT_RECV_BUFFER_BYTES,
         format,
         sensor: SensorId(7),
+        invalid_objects: trajx_sensors::InvalidObjectPolicy::RejectDatagram,
     }
 }
 
