@@ -19,6 +19,24 @@
 //! - [`export`]: highD-style CSV (`tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv`) and a
 //!   plain per-sample CSV.
 //!
+//! # Channels
+//!
+//! | topic | schema | one message | log time |
+//! |---|---|---|---|
+//! | `/camera/detections` | `trajx.DetectionFrame` | a camera frame's raw detections | capture time |
+//! | `/radar/objects` | `trajx.RadarFrame` | a radar cycle's raw object list | measurement time |
+//! | `/tracks` | `trajx.TrackStates` | every live track after a tracker step | step time |
+//! | `/trajectories` | `trajx.TrajectoryRecord` | a finished trajectory (Setup; Map and WGS84 per sample when given) | last sample |
+//! | `/diagnostics` | `trajx.Diagnostics` | counters, gauges, sensor health, clock offsets | report time |
+//! | `/foxglove/tracks` | `foxglove.SceneUpdate` | a box and label per live track (replaces the previous) | step time |
+//! | `/foxglove/trajectories` | `foxglove.SceneUpdate` | a line strip per finished trajectory (kept) | last sample |
+//! | `/tf` | `foxglove.FrameTransforms` | the site's static frames (setup, road, map) at each file start | first message |
+//! | `/foxglove/location` | `foxglove.LocationFix` | a WGS84 trajectory sample | sample time |
+//!
+//! Metadata record `site` ([`SiteMetadata`]) and the configured attachments
+//! ([`LogAttachment`]: calibration, homography, map files) are written to every file, so each
+//! rotated file stands alone. A file carries the schemas of the channels it uses only.
+//!
 //! Log time is the measurement time of the record; publish time is the wall-clock receipt time
 //! when the caller provides it, else the log time. Floats go through JSON exactly
 //! (`serde_json` with `float_roundtrip`), so raw records replay bit for bit.
