@@ -45,6 +45,7 @@ pub enum MountError {
 
 /// Typical vehicle sizes `[length_m, width_m]` per class, used where the radar sends none.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ClassSizes {
     /// Car, default 4.5 x 1.8 m.
     pub car_m: [f64; 2],
@@ -87,6 +88,7 @@ impl ClassSizes {
 /// Tuning of the object-to-measurement step. The paper gives no numbers; the defaults are
 /// typical of 77 GHz traffic radars.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct MeasurementConfig {
     /// Line-of-sight range sigma when the radar sends no position std, m (default 0.25).
     pub range_sigma_m: f64,
@@ -119,6 +121,7 @@ impl Default for MeasurementConfig {
 
 /// Where a radar sits in the Setup frame, and how its objects become measurements.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
 pub struct RadarMount {
     /// Radar position `x` in Setup, m.
     pub x_m: f64,
@@ -381,6 +384,19 @@ mod tests {
         );
         assert!((m.velocity_cov[1][1] - 0.01).abs() < 1e-12);
         assert!((m.velocity_cov[0][0] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn configs_deserialise_with_defaults() {
+        let m: RadarMount = serde_json::from_str(r#"{"x_m": 1.5, "yaw_rad": 0.1}"#).unwrap();
+        assert_eq!((m.x_m, m.y_m, m.yaw_rad), (1.5, 0.0, 0.1));
+        assert_eq!(m.config, MeasurementConfig::default());
+        let c: MeasurementConfig =
+            serde_json::from_str(r#"{"range_sigma_m": 0.5, "class_sizes": {"car_m": [4.0, 1.7]}}"#)
+                .unwrap();
+        assert_eq!(c.range_sigma_m, 0.5);
+        assert_eq!(c.class_sizes.car_m, [4.0, 1.7]);
+        assert_eq!(c.class_sizes.bus_m, ClassSizes::default().bus_m);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use trajx_core::{SensorId, Timestamp};
-use trajx_sensors::{RadarDecoder, RadarFormat, ars408, ars548, generic};
+use trajx_sensors::{InvalidObjectPolicy, RadarDecoder, RadarFormat, ars408, ars548, generic};
 
 fn with_header(data: &[u8]) -> Vec<u8> {
     let Some((&sel, rest)) = data.split_first() else {
@@ -38,8 +38,13 @@ fuzz_target!(|data: &[u8]| {
             RadarFormat::Ars408Cannelloni { can_sensor_id: 0 },
             RadarFormat::Generic,
         ] {
-            let mut d = RadarDecoder::new(format, SensorId(0));
-            let _ = d.push(&bytes, Timestamp::EPOCH);
+            for policy in [
+                InvalidObjectPolicy::RejectDatagram,
+                InvalidObjectPolicy::SkipObject,
+            ] {
+                let mut d = RadarDecoder::new(format, SensorId(0)).with_policy(policy);
+                let _ = d.push(&bytes, Timestamp::EPOCH);
+            }
         }
     }
     if let Ok((_, frames)) = ars408::decode_cannelloni(data) {
