@@ -649,8 +649,8 @@ fn write_file(path: &Path, text: &str) -> Result<(), LogError> {
 }
 
 /// Writes `tracks.csv`, `tracksMeta.csv` and `recordingMeta.csv` into `dir` (created if
-/// missing), prefixed like highD's `01_tracks.csv` when `config.recording_id` should show:
-/// the names are `<id:02>_tracks.csv` and so on.
+/// missing), named as highD names them, with the two-digit recording id in front:
+/// `<id:02>_tracks.csv`, `<id:02>_tracksMeta.csv`, `<id:02>_recordingMeta.csv`.
 ///
 /// # Errors
 /// [`LogError::Config`] for a bad frame rate, [`LogError::Io`] when a file cannot be written.

@@ -248,7 +248,9 @@ impl LogSender {
     }
 
     /// Queues a record, waiting while the queue is full (for offline use such as replay, where
-    /// nothing may be dropped).
+    /// nothing may be dropped). Once the writer has stopped writing after an I/O error, queued
+    /// records are discarded and counted in [`WriteSummary::dropped_writer_gone`], and
+    /// [`LogWriter::finish`] returns the error.
     ///
     /// # Errors
     /// [`SendFailure::WriterGone`] when the writer has stopped (counted as dropped).
