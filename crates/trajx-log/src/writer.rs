@@ -249,7 +249,7 @@ impl LogSender {
 
     /// Queues a record, waiting while the queue is full (for offline use such as replay, where
     /// nothing may be dropped). Once the writer has stopped writing after an I/O error, queued
-    /// records are discarded and counted in [`WriteSummary::dropped_writer_gone`], and
+    /// records are discarded and counted ([`LogSender::dropped`]), and
     /// [`LogWriter::finish`] returns the error.
     ///
     /// # Errors
