@@ -89,6 +89,33 @@ pub fn symmetrise<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> 
     (m + m.transpose()) * 0.5
 }
 
+/// The inverse of a 4x4 symmetric positive-definite matrix by 2x2 blocks (Schur complement):
+/// `A^-1`, `S = D - B^T A^-1 B`, `S^-1` in closed form. Only two divisions lie on the critical
+/// path (the Cholesky route has four square roots and four divisions in series, which made it
+/// the smoother's bottleneck). `None` when a leading block or the Schur complement is not
+/// positive definite, i.e. when the matrix is not. For the covariances met here (condition
+/// numbers well under 1e8) this is accurate to ~1e-8 relative; the RTS property tests check the
+/// smoother's laws on random ill-scaled covariances.
+#[must_use]
+pub fn spd4_inverse(m: &StateMat) -> Option<StateMat> {
+    let a = m.fixed_view::<2, 2>(0, 0).into_owned();
+    let b = m.fixed_view::<2, 2>(0, 2).into_owned();
+    let d = m.fixed_view::<2, 2>(2, 2).into_owned();
+    let a_inv = spd2_inverse(&symmetrise(&a))?;
+    let x = a_inv * b;
+    let s = symmetrise(&(d - b.transpose() * x));
+    let s_inv = spd2_inverse(&s)?;
+    let xs = x * s_inv;
+    let top_left = symmetrise(&(a_inv + xs * x.transpose()));
+    let mut out = StateMat::zeros();
+    out.fixed_view_mut::<2, 2>(0, 0).copy_from(&top_left);
+    out.fixed_view_mut::<2, 2>(0, 2).copy_from(&(-xs));
+    out.fixed_view_mut::<2, 2>(2, 0)
+        .copy_from(&(-xs.transpose()));
+    out.fixed_view_mut::<2, 2>(2, 2).copy_from(&s_inv);
+    Some(out)
+}
+
 /// `base + J D J^T` for symmetric `base` and `D`, computing only the upper triangle of the
 /// product and mirroring it (exactly symmetric, about a third fewer operations than two full
 /// products).
@@ -461,6 +488,10 @@ mod tests {
         g[(2, 0)] = 0.5;
         assert_eq!(transition_times(&g, &b), g * b);
         assert!(Chol4::new(&(-a)).is_none());
+        let inv = spd4_inverse(&a).unwrap();
+        assert!((a * inv - StateMat::identity()).abs().max() < 1e-12);
+        assert_eq!(inv, inv.transpose());
+        assert!(spd4_inverse(&(-a)).is_none());
         assert!(Chol4::new(&StateMat::from_element(f64::NAN)).is_none());
     }
 

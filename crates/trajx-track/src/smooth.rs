@@ -4,8 +4,10 @@
 //! For step `k` (filtered `x_k, P_k`) and the next step's stored prediction
 //! `x_{k+1|k}, P_{k+1|k}` and transition `F_{k+1}`:
 //! `J = P_k F^T P_{k+1|k}^-1`, `x^s_k = x_k + J (x^s_{k+1} - x_{k+1|k})`,
-//! `P^s_k = P_k + J (P^s_{k+1} - P_{k+1|k}) J^T`. The gain is computed with a Cholesky solve,
-//! never an explicit inverse, and every covariance is symmetrised. Mathematically
+//! `P^s_k = P_k + J (P^s_{k+1} - P_{k+1|k}) J^T`. The gain uses the inverse of the predicted
+//! covariance by 2x2 blocks ([`crate::kalman::spd4_inverse`], with positive-definiteness
+//! checks; chosen over a Cholesky solve for speed, see there), and every covariance is exactly
+//! symmetric. Mathematically
 //! `P^s_k <= P_k`; the property tests check it numerically.
 
 use trajx_core::{SampleKind, Sensors, Timestamp};
@@ -13,7 +15,7 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
 use crate::kalman::{
-    Chol4, CvModel, Gaussian, StateMat, add_congruence, symmetrise, transition_times,
+    CvModel, Gaussian, StateMat, add_congruence, spd4_inverse, symmetrise, transition_times,
 };
 
 /// One smoothed sample.
@@ -32,13 +34,12 @@ pub struct SmoothedSample {
 }
 
 fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, TrackError> {
-    // stored predictions are exactly symmetric (symmetrised when made)
-    let chol = Chol4::new(p_pred).ok_or_else(|| TrackError::Numerical {
+    let inv = spd4_inverse(p_pred).ok_or_else(|| TrackError::Numerical {
         operation: "RTS gain",
         detail: format!("predicted covariance not positive definite: {p_pred:?}"),
     })?;
-    // J = P F^T Pp^-1  <=>  Pp J^T = F P   (P, Pp symmetric)
-    Ok(chol.solve_mat(&transition_times(f, p_k)).transpose())
+    // J = P F^T Pp^-1 = (Pp^-1 F P)^T   (P, Pp symmetric)
+    Ok((inv * transition_times(f, p_k)).transpose())
 }
 
 /// Smooths a finished track.
