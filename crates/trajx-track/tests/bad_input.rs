@@ -291,3 +291,70 @@ proptest! {
         }
     }
 }
+
+/// The assignment is global: greedy nearest-neighbour would give the first measurement to the
+/// nearer track B and leave the second without a track (starting a duplicate); the optimal
+/// assignment updates both tracks.
+#[test]
+fn association_is_solved_globally() {
+    let mut tr = FusionTracker::new(FusionConfig::default()).unwrap();
+    let cov = [[0.16, 0.0], [0.0, 0.16]];
+    let mk = |t: Timestamp, x: f64| {
+        let mut m = radar(t, x, cov);
+        m.velocity_mps = [0.0, 0.0];
+        m.object.velocity_mps = [0.0, 0.0];
+        m
+    };
+    for k in 0..10 {
+        let ts = t(f64::from(k) * 0.05);
+        tr.process(&rframe(ts, vec![mk(ts, 50.0), mk(ts, 52.0)]))
+            .unwrap();
+    }
+    assert_eq!(tr.live_count(), 2);
+    let ts = t(0.5);
+    let out = tr
+        .process(&rframe(ts, vec![mk(ts, 51.2), mk(ts, 53.5)]))
+        .unwrap();
+    assert_eq!(
+        tr.live_count(),
+        2,
+        "no new track: both measurements assigned"
+    );
+    assert_eq!(out.updated.len(), 2);
+    let a = out.updated.iter().find(|s| s.track_id.0 == 1).unwrap();
+    let b = out.updated.iter().find(|s| s.track_id.0 == 2).unwrap();
+    assert!(a.position_m[0] > 50.05, "A took 51.2: {:?}", a.position_m);
+    assert!(b.position_m[0] > 52.05, "B took 53.5: {:?}", b.position_m);
+}
+
+/// An IoU gate on a fresh box: a camera detection whose box does not overlap the track's box
+/// from the previous frame starts a new track even inside the Kalman gate; once the box is
+/// stale (missed detections), the Kalman gate alone decides.
+#[test]
+fn fresh_boxes_gate_by_iou_stale_boxes_do_not() {
+    let cfg = FusionConfig::default();
+    let mut tr = FusionTracker::new(cfg).unwrap();
+    let cam = |ts: Timestamp, x0: f64| {
+        let mut m = camera(ts, 40.0, GOOD);
+        m.detection.bbox = BBox::new(x0, 100.0, x0 + 50.0, 140.0).unwrap();
+        SensorFrame::Camera {
+            t: ts,
+            sensor: SensorId(1),
+            measurements: vec![m],
+        }
+    };
+    for k in 0..5 {
+        tr.process(&cam(t(f64::from(k) * 0.04), 100.0)).unwrap();
+    }
+    assert_eq!(tr.live_count(), 1);
+    // same place on the road, box jumped by 200 px: fresh box, IoU 0 -> new track
+    tr.process(&cam(t(0.2), 300.0)).unwrap();
+    assert_eq!(tr.live_count(), 2);
+    // a new tracker, then a 0.2 s gap: the box is stale, the Kalman gate alone matches
+    let mut tr = FusionTracker::new(cfg).unwrap();
+    for k in 0..5 {
+        tr.process(&cam(t(f64::from(k) * 0.04), 100.0)).unwrap();
+    }
+    tr.process(&cam(t(0.36), 300.0)).unwrap();
+    assert_eq!(tr.live_count(), 1);
+}
