@@ -15,7 +15,8 @@ Kalman filter per image box): the ratios compare the cost of tracking this seque
 equal work; the closest to equal work is `trajx-track fused, OTVision`: our fused tracker in
 camera-only mode on the same detections with OTVision's own UTM positions
 (`transform/utm-reference.csv`), a Kalman filter per track like SORT. The RTS comparison is
-the same work: 300 steps of a 4-state CV model with the same time steps as the Rust bench (25 Hz camera and 20 Hz radar interleaved).
+the same work: 300 steps of a 4-state CV model with the same time steps as the Rust bench
+(25 Hz camera and 20 Hz radar interleaved).
 
 Requires (PyPI): numpy, filterpy, motpy, ioutrack-rs (see ../requirements.txt); norfair is
 optional (it pins numpy<2; install it with --no-deps).

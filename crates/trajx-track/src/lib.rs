@@ -11,6 +11,21 @@
 //!   [`finalise()`]: class vote, dimensions, heading, optional resampling, into a
 //!   [`trajx_core::Trajectory`].
 //!
+//! Typical use (the daemon, replay): feed every time-ordered [`trajx_core::SensorFrame`] to
+//! [`FusionTracker::process`], log [`StepOutput::updated`], pass each
+//! [`StepOutput::finished`] track (and, at shutdown, [`FusionTracker::finish_all`]'s) to
+//! [`finalise()`].
+//!
+//! Choices where the paper and the issue leave room (each documented at its item):
+//! the camera IoU gate only applies against a *fresh* box of the same camera
+//! ([`FusionConfig::box_max_age_secs`]), otherwise the Kalman gate alone decides; the radar gate
+//! uses position and velocity (4 degrees of freedom); a radar measurement's score for `sigma_h`
+//! is its existence probability (1 if unreported); `t_min` counts updates of either sensor;
+//! late frames within [`FusionConfig::time_tolerance_secs`] update only tracks not newer than
+//! them and never start tracks; double camera detections of a matched object start no track
+//! ([`FusionConfig::duplicate_iou`]); predicted samples are recorded only when the sensor that
+//! updated a track last misses it; dimension weights are `1 / (1 + (range / 50 m)^2)`.
+//!
 //! ```
 //! use trajx_core::{
 //!     ObjectClass, RadarMeasurement, RadarObject, ReferencePoint, SensorFrame, SensorId,
