@@ -20,9 +20,10 @@
 //!   lens, hence the paper's visible range on the entry lane).
 //! - Missed detections come in bursts: each frame a detected vehicle starts a burst with
 //!   `miss_start_prob`, of a length uniform in `1..=max_miss_frames`.
-//! - Each of the four edges carries its own AR(1) noise (`edge_noise_rho` per frame), with a
-//!   stationary standard deviation of `edge_noise_frac` times the box's width (left and right
-//!   edges) or height (top and bottom edges).
+//! - Each of the four edges carries its own noise, the sum of a fast AR(1) part
+//!   (`edge_noise_rho` per frame, stationary standard deviation `edge_noise_frac`) and a slow
+//!   Gauss-Markov part (`edge_noise_slow_frac`, correlation time `edge_noise_slow_secs`), in
+//!   units of the box's width (left and right edges) or height (top and bottom edges).
 //! - Class confusion with the most similar class; scores from a Beta distribution with the
 //!   configured mean and spread; false positives as a Poisson number per frame of boxes of random
 //!   size on the road part of the image, with lower scores (Beta around 0.6).
@@ -179,6 +180,7 @@ pub struct CameraObservation {
 #[derive(Debug, Clone, Copy, Default)]
 struct TrackNoise {
     edges: [f64; 4],
+    slow: [f64; 4],
     miss_left: u32,
     initialised: bool,
 }
@@ -280,6 +282,10 @@ impl CameraModel {
         let mut dets: Vec<(CameraDetection, DetectionTruth)> = Vec::new();
         let rho = cfg.edge_noise_rho.clamp(0.0, 0.999);
         let innov = (1.0 - rho * rho).sqrt();
+        let rho_slow = (-1.0 / (cfg.rate_hz * cfg.edge_noise_slow_secs.max(1e-6)))
+            .exp()
+            .clamp(0.0, 0.9999);
+        let innov_slow = (1.0 - rho_slow * rho_slow).sqrt();
         for (k, &(_, i, b)) in boxes.iter().enumerate() {
             let v = &states[i];
             let area = (b[2] - b[0]) * (b[3] - b[1]);
@@ -296,13 +302,16 @@ impl CameraModel {
             }
             // Noise state evolves for every vehicle in the image, detected or not.
             let st = self.state.entry(v.id).or_default();
-            for e in &mut st.edges {
+            for (e, slow) in st.edges.iter_mut().zip(&mut st.slow) {
                 let n: f64 = rng.sample(StandardNormal);
-                *e = if st.initialised {
-                    rho * *e + innov * n
+                let m: f64 = rng.sample(StandardNormal);
+                if st.initialised {
+                    *e = rho * *e + innov * n;
+                    *slow = rho_slow * *slow + innov_slow * m;
                 } else {
-                    n
-                };
+                    *e = n;
+                    *slow = m;
+                }
             }
             st.initialised = true;
             // Occlusion by nearer boxes.
@@ -327,13 +336,14 @@ impl CameraModel {
                 st.miss_left = rng.gen_range(1..=cfg.max_miss_frames) - 1;
                 continue;
             }
-            let sd = cfg.edge_noise_frac;
-            let e = st.edges;
+            let e: [f64; 4] = std::array::from_fn(|k| {
+                cfg.edge_noise_frac * st.edges[k] + cfg.edge_noise_slow_frac * st.slow[k]
+            });
             let noisy = BBox::new(
-                clip[0] + sd * cw * e[0],
-                clip[1] + sd * ch * e[1],
-                clip[2] + sd * cw * e[2],
-                clip[3] + sd * ch * e[3],
+                clip[0] + cw * e[0],
+                clip[1] + ch * e[1],
+                clip[2] + cw * e[2],
+                clip[3] + ch * e[3],
             );
             let Ok(bbox) = noisy else { continue };
             let class = if rng.r#gen::<f64>() < cfg.class_confusion_prob {

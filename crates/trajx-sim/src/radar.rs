@@ -9,9 +9,9 @@
 //! - Errors are polar: range (precise) and azimuth (imprecise: the lateral error grows with
 //!   range as `range x azimuth sigma`), range rate (precise) and tangential velocity (from the
 //!   radar's tracker, worse); length, width, optional height and heading estimates have their own
-//!   noise. All errors of an object are AR(1) from cycle to cycle with `error_rho`, because an
-//!   object list is the output of the radar's own tracker; the stationary standard deviations
-//!   are the configured ones. The reported covariances are those standard deviations rotated
+//!   noise. All errors of an object are AR(1) from cycle to cycle with correlation time
+//!   `error_correlation_secs`, because an object list is the output of the radar's own tracker;
+//!   the stationary standard deviations are the configured ones. The reported covariances are those standard deviations rotated
 //!   from polar to Cartesian.
 //! - Drop-outs in bursts (`dropout_start_prob`, up to `max_dropout_cycles`), multipath ghosts
 //!   (a real object mirrored at the guard rail, Poisson births, geometric lifetimes), and splits
@@ -85,6 +85,7 @@ struct Errors {
 
 impl Errors {
     fn advance(&mut self, rho: f64, rng: &mut ChaCha8Rng) {
+        let rho = rho.clamp(0.0, 0.9999);
         let innov = (1.0 - rho * rho).sqrt();
         for x in &mut self.e {
             let n: f64 = rng.sample(StandardNormal);
@@ -306,7 +307,9 @@ impl RadarModel {
         states: &[VehicleState],
         rng: &mut ChaCha8Rng,
     ) -> RadarObservation {
-        let rho = self.cfg.error_rho.clamp(0.0, 0.999);
+        let rho = (-self.cfg.cycle_secs / self.cfg.error_correlation_secs.max(1e-6))
+            .exp()
+            .clamp(0.0, 0.9999);
         let yaw = self.cfg.yaw_deg.to_radians();
         let mut out: Vec<(RadarObject, RadarTruth)> = Vec::new();
         let mut seen: Vec<u64> = Vec::new();

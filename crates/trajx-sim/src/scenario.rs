@@ -452,11 +452,22 @@ pub struct CameraConfig {
     pub yaw_deg: f64,
     /// Roll, degrees.
     pub roll_deg: f64,
-    /// Box-edge noise standard deviation as a fraction of the box dimension (suggested 2-3 %;
-    /// reproduces the paper's mean IoU 0.89).
+    /// Fast part of the box-edge noise: stationary standard deviation as a fraction of the box
+    /// dimension, AR(1) with `edge_noise_rho` per frame. Together with the slow part the total
+    /// is `sqrt(0.020^2 + 0.015^2) = 2.5 %` of the box size (suggested 2-3 %, which reproduces
+    /// the paper's mean IoU of 0.89).
     pub edge_noise_frac: f64,
-    /// AR(1) correlation of the edge noise from frame to frame (suggested 0.7).
+    /// AR(1) correlation of the fast edge noise from frame to frame (suggested 0.7).
     pub edge_noise_rho: f64,
+    /// Slow part of the box-edge noise, fraction of the box dimension (E): a detector's box for
+    /// one vehicle is biased in a way that changes only as its appearance does (aspect, shadow,
+    /// occluding edges), over seconds. Without it, a smoothing tracker averages the camera's
+    /// error away far below the paper's camera column (Table I: x sd 0.50 m); with 1.5 % and
+    /// 2 s the camera-only tracked x sd over 35-135 m came out at 0.46 m against the
+    /// simulator's truth (example `tracked_errors`, paper experiment, trajx-pipeline defaults).
+    pub edge_noise_slow_frac: f64,
+    /// Correlation time of the slow edge noise (first-order Gauss-Markov), seconds (E).
+    pub edge_noise_slow_secs: f64,
     /// Probability per frame that a visible vehicle starts a run of missed detections (E).
     pub miss_start_prob: f64,
     /// Longest run of missed frames (paper V: never more than 0.3 s, i.e. 7 frames at 25 Hz).
@@ -503,8 +514,10 @@ impl Default for CameraConfig {
             pitch_deg: 6.0,
             yaw_deg: 0.0,
             roll_deg: 0.0,
-            edge_noise_frac: 0.025,
+            edge_noise_frac: 0.020,
             edge_noise_rho: 0.7,
+            edge_noise_slow_frac: 0.015,
+            edge_noise_slow_secs: 2.0,
             miss_start_prob: 0.015,
             max_miss_frames: 7,
             min_box_height_px: 40.0,
@@ -560,9 +573,14 @@ pub struct RadarConfig {
     /// Tangential velocity standard deviation, m/s (E: derived by the radar's tracker from
     /// azimuth changes, so much worse than the range rate).
     pub tangential_velocity_sigma_mps: f64,
-    /// AR(1) correlation of all object errors from cycle to cycle (E: the object list is the
-    /// output of the radar's own tracker, so its errors are not white).
-    pub error_rho: f64,
+    /// Correlation time of all object errors (first-order Gauss-Markov, so the per-cycle
+    /// correlation is `exp(-cycle_secs / error_correlation_secs)`), seconds (E: an object list is
+    /// the output of the radar's own tracker, whose position follows the dominant scatterer of
+    /// the body as the aspect changes, so errors wander over seconds rather than jitter; with
+    /// 2 s the radar-only tracked x sd over 35-135 m came out at 0.21 m against the simulator's
+    /// truth, paper 0.29 m including its dGPS and clock errors; with a correlation of 0.8 per
+    /// cycle (0.27 s) it was 0.09 m).
+    pub error_correlation_secs: f64,
     /// Length estimate standard deviation, metres (suggested 0.5 m).
     pub length_sigma_m: f64,
     /// Width estimate standard deviation, metres (E).
@@ -606,7 +624,7 @@ impl Default for RadarConfig {
             azimuth_sigma_deg: 0.15,
             range_rate_sigma_mps: 0.1,
             tangential_velocity_sigma_mps: 0.3,
-            error_rho: 0.8,
+            error_correlation_secs: 2.0,
             length_sigma_m: 0.5,
             width_sigma_m: 0.2,
             report_height: true,

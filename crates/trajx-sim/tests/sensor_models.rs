@@ -73,23 +73,32 @@ fn camera_edge_noise_matches_its_configuration() {
         }
     }
     assert!(errs[0].len() > 1000, "{} detections", errs[0].len());
+    let (vf, vs) = (
+        cfg.edge_noise_frac.powi(2),
+        cfg.edge_noise_slow_frac.powi(2),
+    );
+    let total = (vf + vs).sqrt();
     for e in &errs {
         let (m, sd) = mean_sd(e);
-        assert!(m.abs() < 0.15 * cfg.edge_noise_frac, "mean {m}");
+        // the slow part (2 s) makes the mean of ~13 vehicles wander: 3 sigma of its average
         assert!(
-            (sd / cfg.edge_noise_frac - 1.0).abs() < 0.12,
-            "sd {sd} vs configured {}",
-            cfg.edge_noise_frac
+            m.abs() < 3.0 * cfg.edge_noise_slow_frac / 13f64.sqrt(),
+            "mean {m}"
+        );
+        assert!(
+            (sd / total - 1.0).abs() < 0.15,
+            "sd {sd} vs configured {total}"
         );
     }
     let (ma, sa) = mean_sd(&pairs.iter().map(|p| p.0).collect::<Vec<_>>());
     let (mb, sb) = mean_sd(&pairs.iter().map(|p| p.1).collect::<Vec<_>>());
     let cov = pairs.iter().map(|p| (p.0 - ma) * (p.1 - mb)).sum::<f64>() / pairs.len() as f64;
     let rho = cov / (sa * sb);
+    let rho_slow = (-1.0 / (cfg.rate_hz * cfg.edge_noise_slow_secs)).exp();
+    let want = (cfg.edge_noise_rho * vf + rho_slow * vs) / (vf + vs);
     assert!(
-        (rho - cfg.edge_noise_rho).abs() < 0.1,
-        "lag-1 correlation {rho} vs configured {}",
-        cfg.edge_noise_rho
+        (rho - want).abs() < 0.08,
+        "lag-1 correlation {rho} vs configured {want}"
     );
 }
 
@@ -100,6 +109,8 @@ fn camera_boxes_reproject_to_the_truth() {
     let cfg = CameraConfig {
         miss_start_prob: 0.0,
         false_positives_per_frame: 0.0,
+        // white-ish noise so that 20 frames per position give a fair sample
+        edge_noise_slow_frac: 0.0,
         ..CameraConfig::default()
     };
     let cam = SiteCamera::from_config(&cfg).unwrap();

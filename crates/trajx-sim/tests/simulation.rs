@@ -364,7 +364,11 @@ fn surveyed_points_give_a_homography_that_maps_footpoints_to_the_road() {
     let s = scene("merge_short");
     let sim = Simulation::new(&s).unwrap();
     let site = sim.site();
-    assert!(site.homography_points.len() >= 20, "{}", site.homography_points.len());
+    assert!(
+        site.homography_points.len() >= 20,
+        "{}",
+        site.homography_points.len()
+    );
     let cfg = trajx_geometry::camera::UndistortConfig::default();
     let model = &site.camera.geometry.model;
     let src: Vec<[f64; 2]> = site
