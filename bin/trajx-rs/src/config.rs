@@ -160,9 +160,25 @@ pub struct CameraSection {
     /// Pixel noise of the box edges, for the measurement covariance.
     #[serde(default)]
     pub pixel_noise: PixelNoiseSection,
+    /// Standard deviation of the footpoint model's error along the line of sight, metres
+    /// (default 1.0: the lower box edge images the tyre contact or the bumper; see
+    /// `trajx_pipeline::CameraSite::footpoint_sigma_m`).
+    #[serde(default = "default_footpoint_sigma")]
+    pub footpoint_sigma_m: f64,
+    /// Where the camera stands in Setup `[x, y]`, metres (default the origin).
+    #[serde(default)]
+    pub camera_position_m: [f64; 2],
     /// Region of interest in image pixels; detections whose footpoint lies outside are dropped.
     #[serde(default)]
     pub roi: Option<Vec<[f64; 2]>>,
+    /// Intrinsics and lens distortion inline (`trajx_geometry::CameraModel`); boxes and
+    /// homography pixels are undistorted with it.
+    #[serde(default)]
+    pub model: Option<trajx_geometry::CameraModel>,
+    /// Or a calibration file (`trajx-rs calibrate camera` output: TOML or JSON; or an OpenCV /
+    /// ROS `camera_info` YAML), relative to the config file.
+    #[serde(default)]
+    pub calibration: Option<PathBuf>,
 }
 
 /// Where a camera's detections come from.
@@ -193,6 +209,10 @@ pub struct HomographySection {
     /// Rigid transform from the Road frame to Setup (default identity).
     #[serde(default)]
     pub setup_from_road: MountSection,
+}
+
+fn default_footpoint_sigma() -> f64 {
+    1.0
 }
 
 fn default_ransac_threshold() -> f64 {
@@ -247,6 +267,11 @@ impl SiteConfig {
                 && csv.is_relative()
             {
                 cam.homography.pairs_csv = Some(base.join(csv));
+            }
+            if let Some(c) = &cam.calibration
+                && c.is_relative()
+            {
+                cam.calibration = Some(base.join(c));
             }
         }
         Ok(cfg)
@@ -341,6 +366,16 @@ impl SiteConfig {
             }
             if !(n.floor_px.is_finite() && n.floor_px > 0.0) {
                 bail!("at `camera[{i}].pixel_noise.floor_px`: must be > 0");
+            }
+            if !(c.footpoint_sigma_m.is_finite() && c.footpoint_sigma_m >= 0.0) {
+                bail!("at `camera[{i}].footpoint_sigma_m`: must be finite and >= 0");
+            }
+            if c.model.is_some() && c.calibration.is_some() {
+                bail!("at `camera[{i}]`: give `model` or `calibration`, not both");
+            }
+            if let Some(m) = &c.model {
+                m.validate()
+                    .map_err(|e| anyhow::anyhow!("at `camera[{i}].model`: {e}"))?;
             }
             if let Some(roi) = &c.roi
                 && roi.len() < 3

@@ -271,6 +271,48 @@ pub async fn run(
     Ok(summary)
 }
 
+/// `trajx-rs run`: the daemon until SIGINT / SIGTERM (or `duration_secs`), writing the bound
+/// addresses to `ready_file` once the sensors listen.
+///
+/// # Errors
+/// As [`run`], and when the ready file cannot be written.
+pub async fn run_until_signal(
+    cfg: SiteConfig,
+    duration_secs: Option<f64>,
+    ready_file: Option<std::path::PathBuf>,
+) -> Result<()> {
+    let (trigger, listener) = crate::shutdown::channel();
+    crate::shutdown::on_signals(trigger.clone());
+    if let Some(secs) = duration_secs {
+        let t = trigger.clone();
+        tokio::spawn(async move {
+            tokio::time::sleep(Duration::from_secs_f64(secs)).await;
+            t.fire();
+        });
+    }
+    let (ready_tx, ready_rx) = oneshot::channel::<Ready>();
+    let daemon = tokio::spawn(run(cfg, listener, Some(ready_tx)));
+    if let Ok(ready) = ready_rx.await
+        && let Some(path) = ready_file
+    {
+        let addrs = |v: &[(SensorId, SocketAddr)]| -> BTreeMap<String, String> {
+            v.iter()
+                .map(|(id, a)| (id.0.to_string(), a.to_string()))
+                .collect()
+        };
+        let json =
+            serde_json::json!({ "radars": addrs(&ready.radars), "cameras": addrs(&ready.cameras) });
+        std::fs::write(&path, json.to_string())
+            .with_context(|| format!("cannot write the ready file {}", path.display()))?;
+    }
+    let s = daemon.await.context("daemon task")??;
+    for f in &s.files {
+        println!("wrote {}", f.display());
+    }
+    println!("{} trajectories", s.stats.trajectories);
+    Ok(())
+}
+
 fn handle(
     pipeline: &mut Pipeline,
     ingest: Ingest,

@@ -84,21 +84,44 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
                 setup_from_road: MountSection::default(),
             },
             pixel_noise: PixelNoiseSection::default(),
-            roi: None,
+            footpoint_sigma_m: 1.0,
+            camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+            roi: demo_roi(site),
+            // a real site calibrates its camera (`trajx-rs calibrate camera`); the simulator
+            // knows its lens
+            model: Some(site.camera.geometry.model),
+            calibration: None,
         }],
     }
 }
 
-/// What the scene streamer sent.
-struct Streamed {
-    radar_datagrams: u64,
-    camera_frames: u64,
-    dgps: Vec<DgpsFix>,
-    wall_secs: f64,
-    sim_secs: f64,
+/// The region of interest of the simulated camera: the road from 30 m to 160 m in front of the
+/// mount, over every lane and the ramp, projected into the image (paper III-B: detections
+/// outside a predefined area are dropped; beyond about 160 m a 7 m high camera sees the road at
+/// under 2.5 degrees and a pixel spans metres).
+fn demo_roi(site: &SiteDescription) -> Option<Vec<[f64; 2]>> {
+    let corners = [[30.0, -8.0], [160.0, -8.0], [160.0, 22.0], [30.0, 22.0]];
+    corners
+        .iter()
+        .map(|&[x, y]| site.camera.geometry.project_point_setup([x, y, 0.0]))
+        .collect()
 }
 
-async fn stream_scene(sim: &mut Simulation, ready: &daemon::Ready, speed: f64) -> Result<Streamed> {
+/// What the scene streamer sent.
+pub struct Streamed {
+    pub radar_datagrams: u64,
+    pub camera_frames: u64,
+    pub dgps: Vec<DgpsFix>,
+    pub wall_secs: f64,
+    pub sim_secs: f64,
+}
+
+/// Streams a scene to the daemon's sockets at `speed` times real time.
+pub async fn stream_scene(
+    sim: &mut Simulation,
+    ready: &daemon::Ready,
+    speed: f64,
+) -> Result<Streamed> {
     let socket = UdpSocket::bind("127.0.0.1:0")
         .await
         .context("cannot bind the sender")?;

@@ -6,6 +6,7 @@ mod daemon;
 mod demo;
 mod replay;
 mod shutdown;
+mod simcmd;
 mod site;
 
 use std::path::PathBuf;
@@ -35,6 +36,10 @@ enum Command {
         /// Stop by itself after this many seconds (default: run until a signal).
         #[arg(long)]
         duration_secs: Option<f64>,
+        /// Once the sensors are bound, write their addresses here as JSON (for tools and tests
+        /// that start the daemon with port 0).
+        #[arg(long)]
+        ready_file: Option<PathBuf>,
     },
     /// Run the simulator's highway-merge scene as live sensors on loopback through the daemon,
     /// then print vehicles, trajectories and accuracy against the simulator's ground truth.
@@ -67,11 +72,47 @@ enum Command {
         #[arg(long, default_value = "out/replay")]
         out: PathBuf,
     },
+    /// The simulator as a tool: site configurations and live streams of simulated scenes.
+    Sim {
+        #[command(subcommand)]
+        command: SimCommand,
+    },
     /// Validate a site configuration without starting anything.
     CheckConfig {
         /// The site configuration (TOML).
         #[arg(long)]
         config: PathBuf,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum SimCommand {
+    /// Write the site configuration of a scenario (sensors on loopback, ephemeral ports).
+    Config {
+        /// Scenario file (TOML).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Where to write the configuration.
+        #[arg(long)]
+        out: PathBuf,
+        /// Recording folder the configuration points the daemon to.
+        #[arg(long, default_value = "out/run")]
+        mcap_dir: PathBuf,
+    },
+    /// Stream a scenario's radar datagrams and camera detections to a running daemon.
+    Stream {
+        /// Scenario file (TOML).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// The daemon's ready file (`trajx-rs run --ready-file`).
+        #[arg(long)]
+        ready: PathBuf,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Write the ground truth (JSON) here.
+        #[arg(long)]
+        truth: Option<PathBuf>,
     },
 }
 
@@ -129,25 +170,10 @@ fn run(command: Command) -> Result<()> {
         Command::Run {
             config,
             duration_secs,
+            ready_file,
         } => {
             let cfg = config::SiteConfig::load(&config)?;
-            runtime()?.block_on(async move {
-                let (trigger, listener) = shutdown::channel();
-                shutdown::on_signals(trigger.clone());
-                if let Some(secs) = duration_secs {
-                    let t = trigger.clone();
-                    tokio::spawn(async move {
-                        tokio::time::sleep(std::time::Duration::from_secs_f64(secs)).await;
-                        t.fire();
-                    });
-                }
-                let s = daemon::run(cfg, listener, None).await?;
-                for f in &s.files {
-                    println!("wrote {}", f.display());
-                }
-                println!("{} trajectories", s.stats.trajectories);
-                Ok(())
-            })
+            runtime()?.block_on(daemon::run_until_signal(cfg, duration_secs, ready_file))
         }
         Command::Demo {
             scenario,
@@ -177,6 +203,28 @@ fn run(command: Command) -> Result<()> {
             &out,
         )
         .map(|_| ()),
+        Command::Sim {
+            command:
+                SimCommand::Config {
+                    scenario,
+                    out,
+                    mcap_dir,
+                },
+        } => simcmd::write_config(&scenario, &out, &mcap_dir),
+        Command::Sim {
+            command:
+                SimCommand::Stream {
+                    scenario,
+                    ready,
+                    speed,
+                    truth,
+                },
+        } => {
+            if !(speed.is_finite() && speed > 0.0) {
+                anyhow::bail!("--speed must be a positive number, got {speed}");
+            }
+            runtime()?.block_on(simcmd::stream(&scenario, &ready, speed, truth.as_deref()))
+        }
         Command::CheckConfig { config } => {
             let cfg = config::SiteConfig::load(&config)?;
             println!(

@@ -3,8 +3,10 @@
 
 use anyhow::{Context, Result, bail};
 use trajx_core::SensorId;
-use trajx_geometry::{HomographyConfig, Pose2, RansacConfig, fit_homography};
-use trajx_pipeline::{CameraSite, PixelNoise, RadarSite};
+use trajx_geometry::{
+    CameraCalibration, CameraModel, HomographyConfig, Pose2, RansacConfig, fit_homography,
+};
+use trajx_pipeline::{CameraSite, PixelNoise, RadarSite, undistort_point};
 use trajx_sensors::RadarMount;
 
 use crate::config::{CameraSection, HomographySection, PointPair, RadarSection, SiteConfig};
@@ -42,10 +44,40 @@ pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
     Ok(pairs)
 }
 
-/// Fits `road_from_image` for a camera, with RANSAC at the configured threshold.
+/// The camera model of a camera section: inline, or from its calibration file.
+pub fn camera_model(i: usize, c: &CameraSection) -> Result<Option<CameraModel>> {
+    if let Some(m) = c.model {
+        return Ok(Some(m));
+    }
+    let Some(path) = &c.calibration else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(path).with_context(|| {
+        format!(
+            "at `camera[{i}].calibration`: cannot read {}",
+            path.display()
+        )
+    })?;
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let cal = match ext {
+        "json" => CameraCalibration::from_json(&text),
+        "yaml" | "yml" => CameraCalibration::from_camera_info_yaml(&text),
+        _ => CameraCalibration::from_toml(&text),
+    }
+    .with_context(|| format!("at `camera[{i}].calibration`: {}", path.display()))?;
+    Ok(Some(cal.model))
+}
+
+/// Fits `road_from_image` for a camera (on undistorted pixels when the camera has a model),
+/// with RANSAC at the configured threshold.
 pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
     let pairs = point_pairs(&c.homography)?;
-    let src: Vec<[f64; 2]> = pairs.iter().map(|p| p.pixel_px).collect();
+    let model = camera_model(i, c)?;
+    let src: Vec<[f64; 2]> = pairs
+        .iter()
+        .map(|p| undistort_point(model.as_ref(), p.pixel_px))
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("at `camera[{i}].homography`: cannot undistort a pixel"))?;
     let dst: Vec<[f64; 2]> = pairs.iter().map(|p| p.road_m).collect();
     let fit = fit_homography(
         &src,
@@ -77,6 +109,9 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
             floor_px: c.pixel_noise.floor_px,
         },
         roi: c.roi.clone(),
+        model,
+        footpoint_sigma_m: c.footpoint_sigma_m,
+        camera_position_m: c.camera_position_m,
     })
 }
 

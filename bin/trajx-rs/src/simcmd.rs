@@ -1,0 +1,64 @@
+//! `trajx-rs sim`: the simulator as a tool: write a site configuration for a scenario, and stream
+//! a scenario's sensors to a running daemon over UDP (ARS548 datagrams and detection frames).
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use trajx_core::SensorId;
+use trajx_sim::{Scenario, Simulation};
+
+use crate::daemon::Ready;
+use crate::demo::{demo_config, stream_scene};
+
+fn load(scenario: &Path) -> Result<Scenario> {
+    let mut s = Scenario::load(scenario)
+        .with_context(|| format!("cannot load scenario {}", scenario.display()))?;
+    s.radar.output = trajx_sim::RadarOutput::Both;
+    Ok(s)
+}
+
+/// Writes the site configuration of a scenario (sensors on loopback, port 0).
+pub fn write_config(scenario: &Path, out: &Path, mcap_dir: &Path) -> Result<()> {
+    let sim = Simulation::new(&load(scenario)?)?;
+    let cfg = demo_config(sim.site(), mcap_dir);
+    std::fs::write(out, toml::to_string(&cfg)?)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Streams a scenario to the addresses in a daemon's ready file; writes the ground truth.
+pub async fn stream(
+    scenario: &Path,
+    ready_file: &Path,
+    speed: f64,
+    truth: Option<&Path>,
+) -> Result<()> {
+    let text = std::fs::read_to_string(ready_file)
+        .with_context(|| format!("cannot read the ready file {}", ready_file.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).context("ready file is not JSON")?;
+    let parse = |key: &str| -> Result<Vec<(SensorId, SocketAddr)>> {
+        let map: BTreeMap<String, String> = serde_json::from_value(v[key].clone())
+            .with_context(|| format!("ready file: `{key}`"))?;
+        map.into_iter()
+            .map(|(id, a)| Ok((SensorId(id.parse()?), a.parse()?)))
+            .collect()
+    };
+    let ready = Ready {
+        radars: parse("radars")?,
+        cameras: parse("cameras")?,
+    };
+    let mut sim = Simulation::new(&load(scenario)?)?;
+    let s = stream_scene(&mut sim, &ready, speed).await?;
+    println!(
+        "streamed {:.1} simulated seconds in {:.1} s: {} radar datagrams, {} camera frames",
+        s.sim_secs, s.wall_secs, s.radar_datagrams, s.camera_frames
+    );
+    if let Some(path) = truth {
+        trajx_sim::output::write_ground_truth_json(path, sim.ground_truth())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
