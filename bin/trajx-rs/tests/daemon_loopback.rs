@@ -67,6 +67,10 @@ fn fit(tr: &Trajectory, truth: &VehicleTruth) -> (f64, f64) {
     (sum / n as f64, n as f64 / zone.len() as f64)
 }
 
+/// A vehicle id, its matching trajectories `(track id, mean distance m, coverage)`, how many
+/// cover over 90 % and over 50 % of it.
+type VehicleMatch = (u64, Vec<(u64, f64, f64)>, usize, usize);
+
 struct LiveRun {
     dir: tempfile::TempDir,
     files: Vec<PathBuf>,
@@ -166,7 +170,7 @@ fn live_run() -> LiveRun {
 /// For each vehicle that crossed the view: the trajectories that follow it (mean distance
 /// under 2 m over more than 10 % of its visible part), and how many cover over 90 % and over
 /// 50 % of it.
-fn matches(run: &LiveRun) -> Vec<(u64, Vec<(u64, f64, f64)>, usize, usize)> {
+fn matches(run: &LiveRun) -> Vec<VehicleMatch> {
     run.crossed
         .iter()
         .map(|v| {
