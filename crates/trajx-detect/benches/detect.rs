@@ -11,8 +11,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use image::RgbImage;
 use image::imageops::{FilterType, resize};
 use trajx_core::support::shared_data;
+use trajx_detect::preprocess::Preprocessor;
 use trajx_detect::source::decode_image_file;
-use trajx_detect::{Detector, DetectorConfig, NmsMode};
+use trajx_detect::{Detector, DetectorConfig, InputSpec, NmsMode, ResizeFilter};
 
 fn threads() -> usize {
     std::env::var("TRAJX_BENCH_THREADS")
@@ -54,6 +55,26 @@ fn bench(c: &mut Criterion) {
         det.infer().unwrap();
         group.bench_function(format!("postprocess/{name}"), |b| {
             b.iter(|| det.postprocess(std::hint::black_box(&transform)).unwrap());
+        });
+    }
+    group.finish();
+
+    // The resampling filter decides the cost of a 1080p frame: area averaging reads every source
+    // pixel, bilinear only two source rows per output row.
+    let (_, hd) = frames().remove(1);
+    let mut group = c.benchmark_group("resize_filter_1920x1080");
+    for (name, filter) in [
+        ("area", ResizeFilter::Area),
+        ("bilinear", ResizeFilter::Bilinear),
+    ] {
+        let spec = InputSpec {
+            filter,
+            ..InputSpec::fastestdet()
+        };
+        let mut pre = Preprocessor::new(&spec, [352, 352]);
+        let mut out = vec![0.0; pre.tensor_len()];
+        group.bench_function(name, |b| {
+            b.iter(|| pre.run(std::hint::black_box(&hd), &mut out));
         });
     }
     group.finish();

@@ -75,24 +75,30 @@ def postprocess(out, W, H, thresh=0.65, nms_thresh=0.45):
     return [pred[i] for i in keep]
 
 
-def timeit(fn, min_secs=3.0, min_runs=20):
+def timeit(fn, stat, min_secs=5.0, min_samples=20, batch=10):
+    """Seconds per call, like criterion: samples of `batch` calls each, per-call mean of each
+    sample, then the median or the minimum over the samples."""
     for _ in range(3):
         fn()
     samples = []
     start = time.perf_counter()
-    while len(samples) < min_runs or time.perf_counter() - start < min_secs:
+    while len(samples) < min_samples or time.perf_counter() - start < min_secs:
         t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
+        for _ in range(batch):
+            fn()
+        samples.append((time.perf_counter() - t0) / batch)
+    return statistics.median(samples) if stat == "median" else min(samples)
 
 
-def criterion_ns(base, stage, name):
+def criterion_ns(base, stage, name, stat):
+    """Nanoseconds per iteration from criterion: its median estimate, or the fastest sample."""
     for d in (f"{stage}_{name}", f"{stage}/{name}"):
-        p = base / "fastestdet" / d / "new" / "estimates.json"
-        if p.exists():
-            e = json.loads(p.read_text())
-            return e["median"]["point_estimate"]
+        p = base / "fastestdet" / d / "new"
+        if stat == "median" and (p / "estimates.json").exists():
+            return json.loads((p / "estimates.json").read_text())["median"]["point_estimate"]
+        if stat == "min" and (p / "sample.json").exists():
+            s = json.loads((p / "sample.json").read_text())
+            return min(t / n for t, n in zip(s["times"], s["iters"]))
     return None
 
 
@@ -101,6 +107,8 @@ def main():
     ap.add_argument("--threads", type=int, default=int(os.environ.get("TRAJX_BENCH_THREADS", "1")))
     target = os.environ.get("CARGO_TARGET_DIR", str(WORKSPACE / "target"))
     ap.add_argument("--criterion", default=str(Path(target) / "criterion"))
+    ap.add_argument("--stat", choices=["median", "min"], default="median",
+                    help="median (default) or min: the fastest sample, steadier on a loaded machine")
     ap.add_argument("--data", default=os.environ.get("TRAJX_SHARED_DATA", str(WORKSPACE.parent / "shared" / "data")))
     args = ap.parse_args()
     data = Path(args.data)
@@ -118,7 +126,7 @@ def main():
         "1920x1080": cv2.resize(street, (1920, 1080), interpolation=cv2.INTER_LINEAR),
     }
     base = Path(args.criterion)
-    print(f"threads {args.threads}; onnxruntime {onnxruntime.__version__}; opencv {cv2.__version__}")
+    print(f"statistic {args.stat}; threads {args.threads}; onnxruntime {onnxruntime.__version__}; opencv {cv2.__version__}")
     print(f"criterion results from {base}")
     print(f"{'frame':>10} {'stage':>11} {'python ms':>10} {'rust ms':>9} {'rust/python':>11}")
     for fname, img in frames.items():
@@ -126,11 +134,11 @@ def main():
         x = preprocess(img, 352, 352)
         out = sess.run(None, {name: x})[0]
         py = {
-            "preprocess": timeit(lambda: preprocess(img, 352, 352)),
-            "inference": timeit(lambda: sess.run(None, {name: x})),
-            "postprocess": timeit(lambda: postprocess(out, W, H)),
+            "preprocess": timeit(lambda: preprocess(img, 352, 352), args.stat),
+            "inference": timeit(lambda: sess.run(None, {name: x}), args.stat),
+            "postprocess": timeit(lambda: postprocess(out, W, H), args.stat),
         }
-        rs = {k: criterion_ns(base, k, fname) for k in py}
+        rs = {k: criterion_ns(base, k, fname, args.stat) for k in py}
         for k, v in py.items():
             r = rs[k]
             rtxt = f"{r / 1e6:9.3f}" if r is not None else "      n/a"

@@ -205,7 +205,7 @@ impl Detector {
         };
         let mut builder = Session::builder(&env)
             .map_err(|e| model_err(e.to_string()))?
-            .with_optimization_level(GraphOptimizationLevel::Level3)
+            .with_optimization_level(GraphOptimizationLevel::All)
             .map_err(|e| model_err(e.to_string()))?
             .with_intra_threads(config.intra_op_threads)
             .map_err(|e| model_err(e.to_string()))?;

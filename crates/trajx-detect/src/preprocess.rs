@@ -244,12 +244,27 @@ impl Preprocessor {
                 out[p * plane_len..(p + 1) * plane_len].fill(lut[pad_value as usize]);
             }
         }
+        let [cw, ch] = content;
+        let src = image.as_raw();
+        if [src_w, src_h] == content {
+            // Already at the model's size: no resampling, only the lookup into the planes.
+            for (p, &c) in planes.iter().enumerate() {
+                let lut = &self.lut[p];
+                for y in 0..ch {
+                    let base = p * plane_len + (y + offset[1]) * in_w + offset[0];
+                    let dst = &mut out[base..base + cw];
+                    let row = &src[y * src_w * 3..(y + 1) * src_w * 3];
+                    for (slot, px) in dst.iter_mut().zip(row.chunks_exact(3)) {
+                        *slot = lut[usize::from(px[c])];
+                    }
+                }
+            }
+            return transform;
+        }
         self.ensure_plan([src_w, src_h], content);
         let Some(plan) = self.plan.as_ref() else {
             return transform;
         };
-        let [cw, ch] = content;
-        let src = image.as_raw();
         // Per output row: the vertical pass over whole source rows (contiguous, vectorisable),
         // then the horizontal pass, rounding to 8 bits, then the per-plane lookup.
         self.row.resize(src_w * 3, 0.0);
@@ -386,6 +401,29 @@ mod tests {
         assert!(out[64 * 64 + 32 * 64 + 10].abs() < 1e-6);
         let [x, y] = t.to_original(32.0, 32.0);
         assert!((x - 64.0).abs() < 1e-9 && (y - 32.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn same_size_is_a_plain_lookup() {
+        let img = RgbImage::from_fn(5, 4, |x, y| image::Rgb([(x * 50) as u8, (y * 60) as u8, 9]));
+        for spec in [InputSpec::fastestdet(), InputSpec::ultralytics()] {
+            let mut p = Preprocessor::new(&spec, [5, 4]);
+            let mut out = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut out);
+            // Same size: every value is its pixel's channel, scaled.
+            for y in 0..4u32 {
+                for x in 0..5u32 {
+                    let px = img.get_pixel(x, y);
+                    let (first, last) = match spec.colour {
+                        ColourOrder::Rgb => (px[0], px[2]),
+                        ColourOrder::Bgr => (px[2], px[0]),
+                    };
+                    let i = (y * 5 + x) as usize;
+                    assert!((out[i] - f32::from(first) / 255.0).abs() < 1e-6);
+                    assert!((out[2 * 20 + i] - f32::from(last) / 255.0).abs() < 1e-6);
+                }
+            }
+        }
     }
 
     #[test]
