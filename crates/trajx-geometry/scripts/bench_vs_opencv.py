@@ -111,14 +111,14 @@ def main(target):
     cases = {
         "homography_apply_1m": ("cv2.perspectiveTransform (float64)", lambda: cv2.perspectiveTransform(pts, HOM)),
         "undistort_1m": ("cv2.undistortPoints (P=K, default 5 iterations)", lambda: cv2.undistortPoints(pts, K, DIST, P=K)),
-        "undistort_1m ": ("cv2.undistortPointsIter (P=K, to 1e-9 px or 20 iterations)", lambda: cv2.undistortPointsIter(pts, K, DIST, None, K, ITER_CRITERIA)),
+        "undistort_1m ": ("cv2.undistortPoints (P=K, criteria 1e-9 or 20 iterations)", lambda: cv2.undistortPoints(pts, K, DIST, None, None, K, ITER_CRITERIA)),
         "remap_rgb_1920x1080": ("cv2.remap (CV_16SC2 maps, INTER_LINEAR)", lambda: cv2.remap(img, map1, map2, cv2.INTER_LINEAR)),
         "ransac_100_pairs_30pct": ("cv2.findHomography (RANSAC, 0.05, 2000, 0.995)", lambda: cv2.findHomography(src, dst, cv2.RANSAC, 0.05, maxIters=2000, confidence=0.995)),
     }
     flat = pts.reshape(-1, 2)
     for label, und in [
         ("undistortPoints", cv2.undistortPoints(pts, K, DIST, P=K)),
-        ("undistortPointsIter", cv2.undistortPointsIter(pts, K, DIST, None, K, ITER_CRITERIA)),
+        ("undistortPoints, criteria 1e-9 or 20 its", cv2.undistortPoints(pts, K, DIST, None, None, K, ITER_CRITERIA)),
     ]:
         err = np.abs(distort_px(und.reshape(-1, 2)) - flat).max()
         print(f"OpenCV {label}: worst round-trip error {err:.3e} px on the 1 M grid")

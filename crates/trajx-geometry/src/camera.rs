@@ -505,16 +505,35 @@ impl PinholeCamera {
     }
 }
 
-/// Sub-pixel resolution of the remap table: source positions are quantised to 1/256 pixel
-/// (OpenCV's fixed-point maps use 1/32).
-const REMAP_FRAC_BITS: u32 = 8;
-const REMAP_ONE: u32 = 1 << REMAP_FRAC_BITS;
+/// Sub-pixel resolution of the remap table: source positions are quantised to 1/32 pixel, as
+/// in OpenCV's fixed-point maps (`INTER_BITS = 5`).
+const REMAP_FRAC_BITS: u32 = 5;
+const REMAP_TAB: usize = 1 << REMAP_FRAC_BITS;
+/// Fixed-point bits of the bilinear weights (they sum to `1 << REMAP_WEIGHT_BITS`). 13 bits
+/// keep `255 * 2^13` below `2^21`, so three channels can be interpolated at once in the 21-bit
+/// lanes of one `u64` (one multiplication per neighbour instead of three); the weights' rounding
+/// error stays below 0.07 grey levels.
+const REMAP_WEIGHT_BITS: u32 = 13;
+/// Per-lane rounding constant of the packed interpolation.
+const REMAP_LANE_ROUND: u64 = (1 << (REMAP_WEIGHT_BITS - 1))
+    | (1 << (REMAP_WEIGHT_BITS - 1 + 21))
+    | (1 << (REMAP_WEIGHT_BITS - 1 + 42));
+
+/// Three bytes in the 21-bit lanes of a `u64`.
+#[inline]
+fn pack3(b: &[u8]) -> u64 {
+    match b {
+        [r, g, bl, ..] => u64::from(*r) | (u64::from(*g) << 21) | (u64::from(*bl) << 42),
+        _ => 0,
+    }
+}
 
 /// A precomputed bilinear remap from a source image to an output image of fixed size, e.g. to
 /// undistort the detector's input. Works on plain interleaved `u8` buffers (gray, RGB, RGBA, any
 /// channel count) without an image crate. Output pixels whose source lies outside the image are
-/// set to 0. Source positions are stored to 1/256 pixel; the interpolation is exact integer
-/// arithmetic with rounding.
+/// set to 0. Source positions are stored to 1/32 pixel (as OpenCV's fixed-point maps); the
+/// bilinear weights of each of the 32 x 32 sub-pixel cells are tabulated with 15 fractional
+/// bits and the interpolation is integer arithmetic with rounding.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RemapTable {
     src_width: usize,
@@ -523,8 +542,10 @@ pub struct RemapTable {
     out_height: usize,
     /// Source pixel index (`y * w + x`) of the top-left neighbour, `u32::MAX` outside.
     index: Vec<u32>,
-    /// Sub-pixel fractions `(fx, fy)` in 1/256 pixel, 0..=256.
-    frac: Vec<[u16; 2]>,
+    /// Sub-pixel cell `fy * 32 + fx` of each output pixel, indexing `weights`.
+    cell: Vec<u16>,
+    /// Bilinear weights (top-left, top-right, bottom-left, bottom-right) of each sub-pixel cell.
+    weights: Vec<[u32; 4]>,
 }
 
 impl RemapTable {
@@ -539,8 +560,9 @@ impl RemapTable {
     ) -> Self {
         let n = out_width * out_height;
         let mut index = Vec::with_capacity(n);
-        let mut frac = Vec::with_capacity(n);
-        let one = f64::from(REMAP_ONE);
+        let mut cell = Vec::with_capacity(n);
+        #[allow(clippy::cast_precision_loss)]
+        let tab = REMAP_TAB as f64;
         #[allow(clippy::cast_precision_loss)]
         let (wmax, hmax) = (
             src_width.saturating_sub(1) as f64,
@@ -557,27 +579,43 @@ impl RemapTable {
                 });
                 let Some([sx, sy]) = inside else {
                     index.push(u32::MAX);
-                    frac.push([0; 2]);
+                    cell.push(0);
                     continue;
                 };
-                // Clamp the cell so the bottom/right neighbour exists; the fraction may be 1.
-                let x0 = sx.floor().min(wmax - 1.0);
-                let y0 = sy.floor().min(hmax - 1.0);
+                // Quantise to 1/32 px first, then split into the integer cell and the fraction;
+                // clamp the cell so the bottom/right neighbour exists (the fraction is then 1,
+                // which the table cannot hold: such edge pixels take the last sub-pixel step).
+                let (qx, qy) = ((sx * tab).round(), (sy * tab).round());
+                let x0 = (qx / tab).floor().min(wmax - 1.0);
+                let y0 = (qy / tab).floor().min(hmax - 1.0);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let q = |f: f64| ((f * one).round() as u16).min(256);
+                let f = |q: f64, c: f64| ((q - c * tab) as usize).min(REMAP_TAB - 1);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let idx = (y0 as usize) * src_width + x0 as usize;
                 index.push(u32::try_from(idx).unwrap_or(u32::MAX));
-                frac.push([q(sx - x0), q(sy - y0)]);
+                #[allow(clippy::cast_possible_truncation)]
+                cell.push((f(qy, y0) * REMAP_TAB + f(qx, x0)) as u16);
             }
         }
+        let one = f64::from(1u32 << REMAP_WEIGHT_BITS);
+        let weights = (0..REMAP_TAB * REMAP_TAB)
+            .map(|k| {
+                #[allow(clippy::cast_precision_loss)]
+                let (fx, fy) = ((k % REMAP_TAB) as f64 / tab, (k / REMAP_TAB) as f64 / tab);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let q = |w: f64| (w * one).round() as u32;
+                let (w01, w10, w11) = (q(fx * (1.0 - fy)), q((1.0 - fx) * fy), q(fx * fy));
+                [(1u32 << REMAP_WEIGHT_BITS) - w01 - w10 - w11, w01, w10, w11]
+            })
+            .collect();
         Self {
             src_width,
             src_height,
             out_width,
             out_height,
             index,
-            frac,
+            cell,
+            weights,
         }
     }
 
@@ -643,25 +681,49 @@ impl RemapTable {
         }
         match channels {
             1 => self.remap_n::<1>(src, dst),
-            3 => self.remap_n::<3>(src, dst),
+            3 => self.remap_rgb(src, dst),
             4 => self.remap_n::<4>(src, dst),
             _ => self.remap_any(src, channels, dst),
         }
         Ok(())
     }
 
-    /// Bilinear weights of a pixel, summing to `REMAP_ONE^2`.
-    #[inline]
-    fn weights(f: [u16; 2]) -> [u32; 4] {
-        let (fx, fy) = (u32::from(f[0]), u32::from(f[1]));
-        let (gx, gy) = (REMAP_ONE - fx, REMAP_ONE - fy);
-        [gx * gy, fx * gy, gx * fy, fx * fy]
+    /// Three channels: both rows of the 2x2 cell as fixed 6-byte slices, all three channels
+    /// interpolated at once in the lanes of a `u64`.
+    fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
+        let stride = self.src_width * 3;
+        let lanes = |b: &[u8], o: usize| {
+            u64::from(b[o]) | (u64::from(b[o + 1]) << 21) | (u64::from(b[o + 2]) << 42)
+        };
+        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(&self.index).zip(&self.cell) {
+            // `u32::MAX` (outside) makes both `get`s fail: no separate test needed.
+            let base = idx as usize * 3;
+            let (Some(up), Some(lo), Some(w)) = (
+                src.get(base..base + 6),
+                src.get(base + stride..base + stride + 6),
+                self.weights.get(usize::from(k)),
+            ) else {
+                out.fill(0);
+                continue;
+            };
+            let v = lanes(up, 0) * u64::from(w[0])
+                + lanes(up, 3) * u64::from(w[1])
+                + lanes(lo, 0) * u64::from(w[2])
+                + lanes(lo, 3) * u64::from(w[3])
+                + REMAP_LANE_ROUND;
+            #[allow(clippy::cast_possible_truncation)]
+            {
+                out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
+                out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
+                out[2] = (v >> (REMAP_WEIGHT_BITS + 42)) as u8;
+            }
+        }
     }
 
     fn remap_n<const C: usize>(&self, src: &[u8], dst: &mut [u8]) {
         let stride = self.src_width * C;
-        let round = 1u32 << (2 * REMAP_FRAC_BITS - 1);
-        for ((out, &idx), &f) in dst.chunks_exact_mut(C).zip(&self.index).zip(&self.frac) {
+        let round = 1u32 << (REMAP_WEIGHT_BITS - 1);
+        for ((out, &idx), &k) in dst.chunks_exact_mut(C).zip(&self.index).zip(&self.cell) {
             let base = idx as usize * C;
             // One slice covering both rows of the 2x2 cell: a single bounds check, and the
             // constant offsets below are provably inside it.
@@ -670,22 +732,40 @@ impl RemapTable {
             } else {
                 src.get(base..base + stride + 2 * C)
             };
-            let Some(cell) = cell else {
+            let (Some(cell), Some(w)) = (cell, self.weights.get(usize::from(k))) else {
                 out.fill(0);
                 continue;
             };
-            let (fx, fy) = (u32::from(f[0]), u32::from(f[1]));
-            let (gx, gy) = (REMAP_ONE - fx, REMAP_ONE - fy);
-            let w = [gx * gy, fx * gy, gx * fy, fx * fy];
-            let lower = &cell[stride..];
-            for c in 0..C {
-                let v = u32::from(cell[c]) * w[0]
-                    + u32::from(cell[c + C]) * w[1]
+            // Fixed-length views of the two rows: the compiler drops the index checks.
+            let (Some(upper), Some(lower)) = (cell.get(..2 * C), cell.get(stride..stride + 2 * C))
+            else {
+                out.fill(0);
+                continue;
+            };
+            // Channels in groups of three, packed (see `REMAP_WEIGHT_BITS`), the rest one by one.
+            let packed = if C >= 3 { 3 } else { 0 };
+            if packed == 3 {
+                let w64 = w.map(u64::from);
+                let v = pack3(upper) * w64[0]
+                    + pack3(&upper[C..]) * w64[1]
+                    + pack3(lower) * w64[2]
+                    + pack3(&lower[C..]) * w64[3]
+                    + REMAP_LANE_ROUND;
+                #[allow(clippy::cast_possible_truncation)]
+                {
+                    out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
+                    out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
+                    out[2] = (v >> (REMAP_WEIGHT_BITS + 42)) as u8;
+                }
+            }
+            for c in packed..C {
+                let v = u32::from(upper[c]) * w[0]
+                    + u32::from(upper[c + C]) * w[1]
                     + u32::from(lower[c]) * w[2]
                     + u32::from(lower[c + C]) * w[3];
                 #[allow(clippy::cast_possible_truncation)]
                 {
-                    out[c] = ((v + round) >> (2 * REMAP_FRAC_BITS)) as u8;
+                    out[c] = ((v + round) >> REMAP_WEIGHT_BITS) as u8;
                 }
             }
         }
@@ -693,11 +773,11 @@ impl RemapTable {
 
     fn remap_any(&self, src: &[u8], channels: usize, dst: &mut [u8]) {
         let stride = self.src_width * channels;
-        let round = 1u32 << (2 * REMAP_FRAC_BITS - 1);
-        for ((out, &idx), &f) in dst
+        let round = 1u32 << (REMAP_WEIGHT_BITS - 1);
+        for ((out, &idx), &k) in dst
             .chunks_exact_mut(channels)
             .zip(&self.index)
-            .zip(&self.frac)
+            .zip(&self.cell)
         {
             let base = idx as usize * channels;
             let rows = (idx != u32::MAX)
@@ -708,11 +788,10 @@ impl RemapTable {
                     ))
                 })
                 .flatten();
-            let Some((r0, r1)) = rows else {
+            let (Some((r0, r1)), Some(w)) = (rows, self.weights.get(usize::from(k))) else {
                 out.fill(0);
                 continue;
             };
-            let w = Self::weights(f);
             for c in 0..channels {
                 let v = u32::from(r0[c]) * w[0]
                     + u32::from(r0[c + channels]) * w[1]
@@ -720,7 +799,7 @@ impl RemapTable {
                     + u32::from(r1[c + channels]) * w[3];
                 #[allow(clippy::cast_possible_truncation)]
                 {
-                    out[c] = ((v + round) >> (2 * REMAP_FRAC_BITS)) as u8;
+                    out[c] = ((v + round) >> REMAP_WEIGHT_BITS) as u8;
                 }
             }
         }
@@ -1093,7 +1172,9 @@ mod tests {
                     assert_eq!(&dst[i..i + 3], &[0, 0, 0]);
                     continue;
                 }
-                // Bilinear sampling of the actual bytes, in f64.
+                // Bilinear sampling of the actual bytes, in f64, at the position quantised to
+                // 1/32 px as the table stores it.
+                let s = [(s[0] * 32.0).round() / 32.0, (s[1] * 32.0).round() / 32.0];
                 let sample = |c: usize| {
                     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                     let (x0, y0) = (
