@@ -8,6 +8,7 @@ mod replay;
 mod shutdown;
 mod simcmd;
 mod site;
+mod tools;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -77,6 +78,74 @@ enum Command {
         #[command(subcommand)]
         command: SimCommand,
     },
+    /// Evaluation: MOT metrics of MOTChallenge files.
+    Eval {
+        #[command(subcommand)]
+        command: EvalCommand,
+    },
+    /// highD-style `tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv` and a per-sample CSV from
+    /// a recording's trajectories.
+    Export {
+        /// Recording file(s).
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame rate of the highD frames, Hz.
+        #[arg(long, default_value_t = 25.0)]
+        frame_rate_hz: f64,
+    },
+    /// Apply a homography to a CSV of points (pixels to road / UTM, or back with --reverse).
+    Transform {
+        /// A homography file written by `calibrate homography`.
+        #[arg(long)]
+        homography: Option<PathBuf>,
+        /// Or fit one on the spot from point pairs (OTVision `.otrfpts`, or CSV `u,v,x,y`).
+        #[arg(long)]
+        pairs: Option<PathBuf>,
+        /// Input CSV (`x,y` first).
+        #[arg(long)]
+        input: PathBuf,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+        /// Map road to pixels instead.
+        #[arg(long)]
+        reverse: bool,
+    },
+    /// Calibration from point correspondences.
+    Calibrate {
+        #[command(subcommand)]
+        command: CalibrateCommand,
+    },
+    /// Offline tracking of a detection file (OpenTrafficCam `.otdet` or MOTChallenge
+    /// `det.txt`) with the baseline IoU tracker; MOTChallenge results out.
+    Track {
+        /// Detection file.
+        input: PathBuf,
+        /// Frame rate, Hz (frame times for the output; the IoU tracker counts frames).
+        #[arg(long, default_value_t = 20.0)]
+        fps: f64,
+        /// Minimum detection score.
+        #[arg(long, default_value_t = 0.27)]
+        sigma_l: f64,
+        /// A kept track's best score must reach this.
+        #[arg(long, default_value_t = 0.42)]
+        sigma_h: f64,
+        /// Minimum IoU to match.
+        #[arg(long, default_value_t = 0.38)]
+        sigma_iou: f64,
+        /// Minimum detections of a kept track.
+        #[arg(long, default_value_t = 5)]
+        t_min: usize,
+        /// Consecutive missed frames a track survives.
+        #[arg(long, default_value_t = 51)]
+        t_miss_max: usize,
+        /// MOTChallenge results file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Validate a site configuration without starting anything.
     CheckConfig {
         /// The site configuration (TOML).
@@ -113,6 +182,47 @@ enum SimCommand {
         /// Write the ground truth (JSON) here.
         #[arg(long)]
         truth: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum EvalCommand {
+    /// CLEAR MOT and IDF1 of MOTChallenge ground truth and results files.
+    Mot {
+        /// Ground truth (`gt.txt`).
+        #[arg(long)]
+        gt: PathBuf,
+        /// Tracker results.
+        #[arg(long)]
+        test: PathBuf,
+        /// Match road points (MOT 3-D columns) within this distance, metres, instead of boxes.
+        #[arg(long)]
+        distance_m: Option<f64>,
+        /// Minimum IoU of a box match.
+        #[arg(long, default_value_t = 0.5)]
+        min_iou: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum CalibrateCommand {
+    /// `road_from_image` from pixel / road point pairs, with residuals and hold-out errors.
+    Homography {
+        /// Point pairs (OTVision `.otrfpts`, or CSV `u_px,v_px,x,y`).
+        #[arg(long)]
+        pairs: PathBuf,
+        /// Hold-out pairs, not used in the fit, to report calibration quality.
+        #[arg(long)]
+        holdout: Option<PathBuf>,
+        /// RANSAC inlier threshold in road units (default: no RANSAC).
+        #[arg(long)]
+        ransac_threshold: Option<f64>,
+        /// Output file (JSON).
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -224,6 +334,62 @@ fn run(command: Command) -> Result<()> {
                 anyhow::bail!("--speed must be a positive number, got {speed}");
             }
             runtime()?.block_on(simcmd::stream(&scenario, &ready, speed, truth.as_deref()))
+        }
+        Command::Eval {
+            command:
+                EvalCommand::Mot {
+                    gt,
+                    test,
+                    distance_m,
+                    min_iou,
+                    json,
+                },
+        } => tools::eval_mot(&gt, &test, distance_m, min_iou, json),
+        Command::Export {
+            recordings,
+            out,
+            frame_rate_hz,
+        } => tools::export(&recordings, &out, frame_rate_hz),
+        Command::Transform {
+            homography,
+            pairs,
+            input,
+            out,
+            reverse,
+        } => tools::transform(
+            homography.as_deref(),
+            pairs.as_deref(),
+            &input,
+            &out,
+            reverse,
+        ),
+        Command::Calibrate {
+            command:
+                CalibrateCommand::Homography {
+                    pairs,
+                    holdout,
+                    ransac_threshold,
+                    out,
+                },
+        } => tools::calibrate_homography(&pairs, holdout.as_deref(), ransac_threshold, &out),
+        Command::Track {
+            input,
+            fps,
+            sigma_l,
+            sigma_h,
+            sigma_iou,
+            t_min,
+            t_miss_max,
+            out,
+        } => {
+            let cfg = trajx_track::IouConfig {
+                sigma_l,
+                sigma_h,
+                sigma_iou,
+                t_min,
+                t_miss_max,
+            };
+            tools::track(&input, fps, cfg, &out)
         }
         Command::CheckConfig { config } => {
             let cfg = config::SiteConfig::load(&config)?;

@@ -1,0 +1,350 @@
+//! The offline tools: `eval mot`, `export`, `transform`, `calibrate homography`, `track`.
+//! Each reads files, calls one library, writes files.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use trajx_core::{BBox, CameraDetection, ObjectClass, SensorId, Timestamp};
+use trajx_eval::mot::{Matching, MotChallengeOptions, read_motchallenge};
+use trajx_geometry::{
+    Homography, HomographyConfig, HomographyFit, RansacConfig, fit_homography_with_holdout,
+};
+use trajx_track::{IouConfig, IouTrack, track_iou};
+
+/// `trajx-rs eval mot`: CLEAR MOT and identity metrics of MOTChallenge files.
+pub fn eval_mot(
+    gt: &Path,
+    test: &Path,
+    distance_m: Option<f64>,
+    min_iou: f64,
+    json: bool,
+) -> Result<()> {
+    let opts = MotChallengeOptions {
+        world_points: distance_m.is_some(),
+        ..MotChallengeOptions::default()
+    };
+    let gt_seq =
+        read_motchallenge(gt, &opts).with_context(|| format!("ground truth {}", gt.display()))?;
+    let test_seq =
+        read_motchallenge(test, &opts).with_context(|| format!("results {}", test.display()))?;
+    let matching = match distance_m {
+        Some(d) => Matching::Distance { max_distance_m: d },
+        None => Matching::Iou { min_iou },
+    };
+    let s = trajx_eval::mot::evaluate(&gt_seq, &test_seq, matching)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "| IDF1 | IDP | IDR | Rcll | Prcn | GT | MT | PT | ML | FP | FN | IDs | FM | MOTA | MOTP |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!(
+            "| {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} | {} | {} | {} | {} | {} | {} | {} | {:.6} | {:.6} |",
+            s.idf1,
+            s.idp,
+            s.idr,
+            s.recall,
+            s.precision,
+            s.num_unique_objects,
+            s.mostly_tracked,
+            s.partially_tracked,
+            s.mostly_lost,
+            s.num_false_positives,
+            s.num_misses,
+            s.num_switches,
+            s.num_fragmentations,
+            s.mota,
+            s.motp
+        );
+    }
+    Ok(())
+}
+
+/// `trajx-rs export`: highD-style and per-sample CSV from a recording's trajectories.
+pub fn export(recordings: &[PathBuf], out: &Path, frame_rate_hz: f64) -> Result<()> {
+    let trajectories = crate::demo::read_trajectories(recordings)?;
+    let cfg = trajx_log::export::HighDConfig {
+        frame_rate_hz,
+        ..Default::default()
+    };
+    trajx_log::export::write_highd(&trajectories, &cfg, out)?;
+    let n = trajx_log::export::write_samples_csv(&trajectories, &out.join("samples.csv"))?;
+    println!(
+        "{} trajectories -> {} (highD-style), {n} samples -> samples.csv",
+        trajectories.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// Source and destination points of a pair file.
+type PointLists = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+/// A point pair file: OTVision `.otrfpts` (JSON), or CSV rows `u_px,v_px,x,y`.
+fn read_pairs(path: &Path) -> Result<PointLists> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut src = Vec::new();
+    let mut dst = Vec::new();
+    if path.extension().is_some_and(|e| e == "otrfpts") {
+        // {"1": {"x_px":..,"y_px":..,"lon_utm"|"x_utm":..,"lat_utm"|"y_utm":..}, ...}
+        let v: serde_json::Value = serde_json::from_str(&text).context("not JSON")?;
+        let obj = v
+            .as_object()
+            .context("an .otrfpts file is a JSON object of points")?;
+        for (k, p) in obj {
+            let num = |names: &[&str]| -> Result<f64> {
+                names
+                    .iter()
+                    .find_map(|n| p.get(*n).and_then(serde_json::Value::as_f64))
+                    .with_context(|| format!("point {k}: missing {}", names.join("/")))
+            };
+            src.push([num(&["x_px"])?, num(&["y_px"])?]);
+            dst.push([num(&["x_utm", "lon_utm"])?, num(&["y_utm", "lat_utm"])?]);
+        }
+    } else {
+        for (n, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
+            match v {
+                Ok(v) if v.len() >= 4 => {
+                    src.push([v[0], v[1]]);
+                    dst.push([v[2], v[3]]);
+                }
+                _ if n == 0 => {}
+                _ => bail!(
+                    "{}:{}: expected `u_px,v_px,x,y`, got `{line}`",
+                    path.display(),
+                    n + 1
+                ),
+            }
+        }
+    }
+    Ok((src, dst))
+}
+
+fn fit(
+    pairs: &Path,
+    holdout: Option<&Path>,
+    ransac_threshold: Option<f64>,
+) -> Result<HomographyFit> {
+    let (src, dst) = read_pairs(pairs)?;
+    let (hs, hd) = match holdout {
+        Some(h) => read_pairs(h)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let cfg = HomographyConfig {
+        ransac: ransac_threshold.map(|threshold| RansacConfig {
+            threshold,
+            ..RansacConfig::default()
+        }),
+        ..HomographyConfig::default()
+    };
+    fit_homography_with_holdout(&src, &dst, &hs, &hd, &cfg)
+        .with_context(|| format!("homography from {}", pairs.display()))
+}
+
+/// `trajx-rs calibrate homography`: fits `road_from_image`, reports residuals and hold-out errors,
+/// writes the homography as JSON.
+pub fn calibrate_homography(
+    pairs: &Path,
+    holdout: Option<&Path>,
+    ransac_threshold: Option<f64>,
+    out: &Path,
+) -> Result<()> {
+    let f = fit(pairs, holdout, ransac_threshold)?;
+    println!("pair  inlier  residual");
+    for (i, (r, inl)) in f.residuals.iter().zip(&f.inliers).enumerate() {
+        println!("{i:4}  {:6}  {r:.4}", if *inl { "yes" } else { "no" });
+    }
+    println!(
+        "rms inlier residual {:.4} (destination units)",
+        f.rms_inlier_residual
+    );
+    if let Some(h) = &f.holdout {
+        println!(
+            "hold-out: rms {:.4}, max {:.4} over {} points",
+            h.rms,
+            h.max,
+            h.residuals.len()
+        );
+    }
+    std::fs::write(out, serde_json::to_string_pretty(&f)?)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `trajx-rs transform`: applies a homography (a file written by `calibrate homography`, or one
+/// fitted on the spot from a point-pair file) to a CSV of points (`x,y` in the first two
+/// columns, a header line allowed), forwards or in reverse.
+pub fn transform(
+    homography: Option<&Path>,
+    pairs: Option<&Path>,
+    input: &Path,
+    out: &Path,
+    reverse: bool,
+) -> Result<()> {
+    let h: Homography = match (homography, pairs) {
+        (Some(p), None) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            let f: HomographyFit = serde_json::from_str(&text)
+                .with_context(|| format!("{} is not a homography file", p.display()))?;
+            f.homography
+        }
+        (None, Some(p)) => fit(p, None, None)?.homography,
+        _ => bail!("give exactly one of --homography and --pairs"),
+    };
+    let h = if reverse { h.inverse()? } else { h };
+    let text = std::fs::read_to_string(input)
+        .with_context(|| format!("cannot read {}", input.display()))?;
+    let mut csv = String::from("x_in,y_in,x_out,y_out\n");
+    let mut n = 0usize;
+    for (i, line) in text.lines().enumerate() {
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        let (Some(a), Some(b)) = (cols.first(), cols.get(1)) else {
+            continue;
+        };
+        let (Ok(x), Ok(y)) = (a.parse::<f64>(), b.parse::<f64>()) else {
+            if i == 0 {
+                continue; // header
+            }
+            bail!(
+                "{}:{}: expected two numbers first, got `{line}`",
+                input.display(),
+                i + 1
+            );
+        };
+        match h.apply([x, y]) {
+            Some([u, v]) => writeln!(csv, "{x},{y},{u},{v}")?,
+            None => writeln!(csv, "{x},{y},,")?, // on the vanishing line
+        }
+        n += 1;
+    }
+    std::fs::write(out, csv).with_context(|| format!("cannot write {}", out.display()))?;
+    println!("{n} points -> {}", out.display());
+    Ok(())
+}
+
+/// Detection frames of an OpenTrafficCam `.otdet` file (box centres and sizes, per frame) or a
+/// MOTChallenge `det.txt` (1-based pixels), with frame times from the frame number and rate.
+fn read_detections(path: &Path, fps: f64) -> Result<Vec<(u64, Vec<CameraDetection>)>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let at = |frame: u64| {
+        #[allow(clippy::cast_precision_loss)]
+        Timestamp::from_secs_f64(frame as f64 / fps)
+    };
+    let mut frames: BTreeMap<u64, Vec<CameraDetection>> = BTreeMap::new();
+    if text.trim_start().starts_with('{') {
+        let v: serde_json::Value = serde_json::from_str(&text).context("not JSON")?;
+        let data = v
+            .get("data")
+            .and_then(serde_json::Value::as_object)
+            .context("an .otdet file has a `data` object")?;
+        for (k, f) in data {
+            let frame: u64 = k.parse().with_context(|| format!("frame key `{k}`"))?;
+            let dets = f
+                .get("detections")
+                .or_else(|| f.get("classified"))
+                .and_then(serde_json::Value::as_array);
+            let list = frames.entry(frame).or_default();
+            for d in dets.into_iter().flatten() {
+                let num = |n: &str| {
+                    d.get(n)
+                        .and_then(serde_json::Value::as_f64)
+                        .with_context(|| format!("frame {k}: detection without `{n}`"))
+                };
+                let bbox = BBox::from_centre_size(num("x")?, num("y")?, num("w")?, num("h")?)?;
+                let class = ObjectClass::from_name(
+                    d.get("class")
+                        .and_then(serde_json::Value::as_str)
+                        .unwrap_or(""),
+                );
+                list.push(CameraDetection {
+                    t: at(frame),
+                    sensor: SensorId(0),
+                    bbox,
+                    class,
+                    score: num("confidence")?,
+                });
+            }
+        }
+    } else {
+        for (n, line) in text.lines().enumerate() {
+            let v: Vec<f64> = line
+                .split(',')
+                .filter_map(|s| s.trim().parse().ok())
+                .collect();
+            if v.len() < 7 {
+                if line.trim().is_empty() {
+                    continue;
+                }
+                bail!(
+                    "{}:{}: a MOTChallenge line has at least 7 fields",
+                    path.display(),
+                    n + 1
+                );
+            }
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let frame = v[0] as u64;
+            let bbox = BBox::new(v[2] - 1.0, v[3] - 1.0, v[2] - 1.0 + v[4], v[3] - 1.0 + v[5])?;
+            frames.entry(frame).or_default().push(CameraDetection {
+                t: at(frame),
+                sensor: SensorId(0),
+                bbox,
+                class: ObjectClass::Unknown,
+                score: v[6],
+            });
+        }
+    }
+    // frames without detections still count (the keep-alive counts missed frames)
+    if let (Some(&first), Some(&last)) = (frames.keys().next(), frames.keys().last()) {
+        for f in first..=last {
+            frames.entry(f).or_default();
+        }
+    }
+    Ok(frames.into_iter().collect())
+}
+
+/// `trajx-rs track`: the baseline IoU tracker (or the fusion tracker, camera-only, which needs a
+/// homography) over a detection file; writes MOTChallenge results.
+pub fn track(input: &Path, fps: f64, cfg: IouConfig, out: &Path) -> Result<()> {
+    let frames = read_detections(input, fps)?;
+    let tracks: Vec<IouTrack> = track_iou(cfg, frames.iter().map(|(f, d)| (*f, d.as_slice())))?;
+    let mut csv = String::new();
+    let mut rows = Vec::new();
+    for t in tracks.iter().filter(|t| cfg.keeps(t)) {
+        for h in &t.hits {
+            let b = h.detection.bbox;
+            rows.push((h.frame, t.id.0, b));
+        }
+    }
+    rows.sort_by_key(|r| (r.0, r.1));
+    for (frame, id, b) in &rows {
+        writeln!(
+            csv,
+            "{frame},{id},{:.3},{:.3},{:.3},{:.3},1,-1,-1,-1",
+            b.x_min_px + 1.0,
+            b.y_min_px + 1.0,
+            b.width_px(),
+            b.height_px()
+        )?;
+    }
+    std::fs::write(out, csv).with_context(|| format!("cannot write {}", out.display()))?;
+    println!(
+        "{} tracks kept of {}, {} boxes -> {}",
+        tracks.iter().filter(|t| cfg.keeps(t)).count(),
+        tracks.len(),
+        rows.len(),
+        out.display()
+    );
+    Ok(())
+}

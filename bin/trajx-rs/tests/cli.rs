@@ -1,0 +1,136 @@
+//! The offline commands on real third-party data, run as a user runs them.
+
+#![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
+
+use std::process::{Command, Output};
+
+use trajx_core::support::shared_data;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_trajx-rs"))
+        .args(["--log", "warn"])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+#[test]
+fn eval_mot_reproduces_py_motmetrics_on_tud_campus() {
+    let gt = shared_data("mot/tud-campus/gt.txt").expect("TUD-Campus ground truth");
+    let test = shared_data("mot/tud-campus/test.txt").expect("TUD-Campus results");
+    let o = run(&[
+        "eval",
+        "mot",
+        "--json",
+        "--gt",
+        gt.to_str().unwrap(),
+        "--test",
+        test.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    // py-motmetrics' published values for this sequence
+    assert!((v["idf1"].as_f64().unwrap() - 0.557659).abs() < 1e-6);
+    assert!((v["mota"].as_f64().unwrap() - 0.526462).abs() < 1e-6);
+    assert!((v["motp"].as_f64().unwrap() - 0.277201).abs() < 1e-6);
+    assert_eq!(v["num_false_positives"], 13);
+    assert_eq!(v["num_misses"], 150);
+    assert_eq!(v["num_switches"], 7);
+}
+
+#[test]
+fn transform_reproduces_otvision_utm_coordinates() {
+    let dir = tempfile::tempdir().unwrap();
+    let pairs = shared_data(
+        "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.otrfpts",
+    )
+    .expect("OTVision reference points");
+    let reference = shared_data("mot/otvision-cars-cyclist/transform/utm-reference.csv")
+        .expect("OTVision's transformed detections");
+    let text = std::fs::read_to_string(reference).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            [4, 5, 8, 9]
+                .iter()
+                .map(|&i| c[i].parse().unwrap())
+                .collect()
+        })
+        .collect();
+    let input = dir.path().join("px.csv");
+    let body: String = rows
+        .iter()
+        .map(|r| format!("{},{}\n", r[0], r[1]))
+        .collect();
+    std::fs::write(&input, format!("x_px,y_px\n{body}")).unwrap();
+    let out = dir.path().join("utm.csv");
+    stdout(&run(&[
+        "transform",
+        "--pairs",
+        pairs.to_str().unwrap(),
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let got = std::fs::read_to_string(out).unwrap();
+    let got: Vec<Vec<f64>> = got
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(got.len(), 475);
+    for (g, r) in got.iter().zip(&rows) {
+        assert!(
+            (g[2] - r[2]).abs() < 0.01 && (g[3] - r[3]).abs() < 0.01,
+            "{g:?} vs {r:?}"
+        );
+    }
+}
+
+#[test]
+fn track_runs_the_iou_baseline_on_an_otdet_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared_data("mot/otvision-cars-cyclist/track/input.detections.json")
+        .expect("OTVision detections");
+    let out = dir.path().join("res.txt");
+    let s = stdout(&run(&[
+        "track",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(s.contains("tracks kept"), "{s}");
+    let lines = std::fs::read_to_string(out).unwrap();
+    let ids: std::collections::BTreeSet<&str> = lines
+        .lines()
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert!(ids.len() >= 3, "{} tracks", ids.len());
+}
+
+#[test]
+fn bad_config_fails_with_the_key_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("site.toml");
+    std::fs::write(
+        &cfg,
+        "[output]\ndir = \"out\"\n[[radar]]\nid = 1\nformat = \"ars548\"\nlisten = \"127.0.0.1:0\"\n[tracker]\nkeep_alive_secs = -2.0\n",
+    )
+    .unwrap();
+    let o = run(&["check-config", "--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("keep_alive_secs"), "{err}");
+    assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
+}
