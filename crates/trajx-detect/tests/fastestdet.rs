@@ -308,3 +308,14 @@ fn folder_sidecar_timestamps() {
         }
     }
 }
+
+#[cfg(not(feature = "cuda"))]
+#[test]
+fn provider_not_compiled_in_is_a_typed_error() {
+    let mut c = upstream_config();
+    c.execution_providers = vec![trajx_detect::ExecutionProvider::Cuda { device_id: 0 }];
+    match Detector::new(c) {
+        Err(DetectError::ProviderNotCompiled { feature, .. }) => assert_eq!(feature, "cuda"),
+        other => panic!("{other:?}"),
+    }
+}
