@@ -345,34 +345,13 @@ impl CameraModel {
         // Convergence measured in pixels: scale the normalised residual by the focal lengths.
         let tol_x = cfg.tolerance_px / k.fx_px;
         let tol_y = cfg.tolerance_px / k.fy_px;
-        // Start from one fixed-point step of the radial part (x = x_d / radial(x_d)), which
-        // saves a Newton iteration for ordinary lenses; fall back to x_d if it is not usable.
         let dd = &self.distortion;
-        let r2 = target[0] * target[0] + target[1] * target[1];
-        let radial = 1.0 + r2 * (dd.k1 + r2 * (dd.k2 + r2 * dd.k3));
-        let mut x = if radial > 0.2 && radial < 5.0 {
-            [target[0] / radial, target[1] / radial]
-        } else {
-            target
-        };
+        let mut x = newton_start(dd, target);
         for _ in 0..cfg.max_iterations {
-            let (d, j) = dd.distort_with_jacobian(x);
-            let residual = [d[0] - target[0], d[1] - target[1]];
-            if residual[0].abs() <= tol_x && residual[1].abs() <= tol_y {
-                return Ok(x);
-            }
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            if !(det.abs() > 1e-12) || !det.is_finite() {
-                break;
-            }
-            let inv_det = 1.0 / det;
-            let dx = (j[1][1] * residual[0] - j[0][1] * residual[1]) * inv_det;
-            let dy = (j[0][0] * residual[1] - j[1][0] * residual[0]) * inv_det;
-            x = [x[0] - dx, x[1] - dy];
-            // Newton converges quadratically: once a step is below the tolerance, the residual
-            // after it is of the order of the step squared, far below the tolerance.
-            if dx.abs() <= tol_x && dy.abs() <= tol_y {
-                return Ok(x);
+            match newton_step(dd, x, target, [tol_x, tol_y]) {
+                Newton::Done(xn) => return Ok(xn),
+                Newton::Continue(xn) => x = xn,
+                Newton::Stuck => break,
             }
         }
         let (d, _) = self.distortion.distort_with_jacobian(x);
@@ -413,11 +392,69 @@ impl CameraModel {
         out.clear();
         out.resize(pts.len(), [f64::NAN; 2]);
         let mut failed = 0;
-        for (o, p) in out.iter_mut().zip(pts) {
-            match self.undistort_pixel(*p, cfg) {
-                Ok(q) => *o = q,
-                Err(_) => failed += 1,
+        let mut scalar = |o: &mut [f64; 2], p: &[f64; 2]| match self.undistort_pixel(*p, cfg) {
+            Ok(q) => *o = q,
+            Err(_) => failed += 1,
+        };
+        let k = &self.intrinsics;
+        let dd = &self.distortion;
+        if dd.is_zero() {
+            for (o, p) in out.iter_mut().zip(pts) {
+                scalar(o, p);
             }
+            return failed;
+        }
+        let tol = [cfg.tolerance_px / k.fx_px, cfg.tolerance_px / k.fy_px];
+        // Newton's iterations are a chain of dependent operations (and a division): run
+        // `LANES` independent points in lock-step so the processor overlaps their chains. Same
+        // arithmetic as `undistort_normalised`, so the results are identical.
+        const LANES: usize = 4;
+        let mut oc = out.chunks_exact_mut(LANES);
+        let mut pc = pts.chunks_exact(LANES);
+        for (o, p) in (&mut oc).zip(&mut pc) {
+            let mut target = [[0.0; 2]; LANES];
+            let mut x = [[0.0; 2]; LANES];
+            let mut state = [0u8; LANES]; // 0 running, 1 done, 2 needs the scalar path
+            for l in 0..LANES {
+                if p[l][0].is_finite() && p[l][1].is_finite() {
+                    target[l] = k.normalise(p[l]);
+                    x[l] = newton_start(dd, target[l]);
+                } else {
+                    state[l] = 2;
+                }
+            }
+            for _ in 0..cfg.max_iterations {
+                let mut running = false;
+                for l in 0..LANES {
+                    if state[l] != 0 {
+                        continue;
+                    }
+                    match newton_step(dd, x[l], target[l], tol) {
+                        Newton::Done(xn) => {
+                            x[l] = xn;
+                            state[l] = 1;
+                        }
+                        Newton::Continue(xn) => {
+                            x[l] = xn;
+                            running = true;
+                        }
+                        Newton::Stuck => state[l] = 2,
+                    }
+                }
+                if !running {
+                    break;
+                }
+            }
+            for l in 0..LANES {
+                if state[l] == 1 {
+                    o[l] = k.denormalise(x[l]);
+                } else {
+                    scalar(&mut o[l], &p[l]);
+                }
+            }
+        }
+        for (o, p) in oc.into_remainder().iter_mut().zip(pc.remainder()) {
+            scalar(o, p);
         }
         failed
     }
@@ -438,6 +475,55 @@ impl CameraModel {
     #[must_use]
     pub fn undistort_remap(&self) -> RemapTable {
         RemapTable::undistort(self, self.intrinsics, self.width_px, self.height_px)
+    }
+}
+
+/// One Newton update of the undistortion.
+enum Newton {
+    /// Converged at this point.
+    Done([f64; 2]),
+    /// Not yet: continue from this point.
+    Continue([f64; 2]),
+    /// Singular Jacobian: give up.
+    Stuck,
+}
+
+/// The starting point of the undistortion: one fixed-point step of the radial part,
+/// `x = x_d / radial(x_d)`, which saves a Newton iteration for ordinary lenses; `x_d` itself
+/// when that step is not usable.
+#[inline]
+fn newton_start(d: &Distortion, target: [f64; 2]) -> [f64; 2] {
+    let r2 = target[0] * target[0] + target[1] * target[1];
+    let radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+    if radial > 0.2 && radial < 5.0 {
+        [target[0] / radial, target[1] / radial]
+    } else {
+        target
+    }
+}
+
+/// One Newton step towards `distort(x) = target`. Converged when the residual is within `tol`
+/// (normalised units), or when the step is: Newton converges quadratically, so the residual after
+/// a step below the tolerance is of the order of the step squared.
+#[inline]
+fn newton_step(d: &Distortion, x: [f64; 2], target: [f64; 2], tol: [f64; 2]) -> Newton {
+    let (dx, j) = d.distort_with_jacobian(x);
+    let residual = [dx[0] - target[0], dx[1] - target[1]];
+    if residual[0].abs() <= tol[0] && residual[1].abs() <= tol[1] {
+        return Newton::Done(x);
+    }
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    if !(det.abs() > 1e-12) || !det.is_finite() {
+        return Newton::Stuck;
+    }
+    let inv_det = 1.0 / det;
+    let sx = (j[1][1] * residual[0] - j[0][1] * residual[1]) * inv_det;
+    let sy = (j[0][0] * residual[1] - j[1][0] * residual[0]) * inv_det;
+    let next = [x[0] - sx, x[1] - sy];
+    if sx.abs() <= tol[0] && sy.abs() <= tol[1] {
+        Newton::Done(next)
+    } else {
+        Newton::Continue(next)
     }
 }
 
@@ -1042,6 +1128,32 @@ mod tests {
         // The distortion is not negligible: the corner moves by tens of pixels.
         let c = m.undistort_pixel([0.0, 0.0], &cfg).unwrap();
         assert!(c[0].hypot(c[1]) > 50.0, "{c:?}");
+    }
+
+    #[test]
+    fn batched_undistortion_equals_the_single_point_path() {
+        let m = model();
+        let cfg = UndistortConfig::default();
+        let mut pts: Vec<[f64; 2]> = (0..=1080)
+            .step_by(9)
+            .flat_map(|v| {
+                (0..=1920)
+                    .step_by(13)
+                    .map(move |u| [f64::from(u), f64::from(v)])
+            })
+            .collect();
+        pts.insert(5, [f64::NAN, 3.0]);
+        pts.insert(17, [-40_000.0, -30_000.0]);
+        pts.push([1.0, 2.0]);
+        let mut out = Vec::new();
+        let failed = m.undistort_pixels(&pts, &cfg, &mut out);
+        assert_eq!(failed, 2);
+        for (p, q) in pts.iter().zip(&out) {
+            match m.undistort_pixel(*p, &cfg) {
+                Ok(r) => assert_eq!(r, *q, "{p:?}"),
+                Err(_) => assert!(q[0].is_nan() && q[1].is_nan()),
+            }
+        }
     }
 
     #[test]
