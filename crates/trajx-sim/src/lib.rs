@@ -15,6 +15,28 @@
 //! (ground truth as JSON / CSV, dGPS as NMEA / CSV) and, with the `live` feature, `live`
 //! (real-time streaming over UDP and a channel).
 //!
+//! # Calibration and assumptions
+//!
+//! Defaults start from `../shared/design/SENSOR-MODELS.md` and are documented field by field in
+//! [`scenario`]. Decisions that were not given there:
+//! - The camera's far limit is the detector's smallest box (40 px at 1080p, 13 px at YOLOv3's
+//!   608 px input) plus a hidden region on the on-ramp beyond 140 m (the paper's "visible at
+//!   just over 135 m" for entering vehicles, while straight traffic is seen farther).
+//! - The box's lower edge is the front tyres' contact with the road, not the bumper: the
+//!   footpoint lies about one front overhang (0.9 m for a car) behind the front centre, a camera
+//!   `x` bias of the same sign as the paper's (-0.56 m).
+//! - Box-edge noise is 2.5 % of the box size in total, split into a fast AR(1) part (2 %,
+//!   0.7 per frame) and a slow part (1.5 %, 2 s); radar errors wander with a 2 s correlation
+//!   time. Measured with the `tracked_errors` example through trajx-pipeline's defaults on the
+//!   paper experiment against the simulator's truth (so without the paper's dGPS and clock
+//!   errors), Table I style: camera x bias -1.10 m sd 0.46 m, y -0.14 / 0.18; radar x -0.04 /
+//!   0.21, y 0.02 / 0.22; fused x -0.09 / 0.20, y -0.05 / 0.09 (paper: camera -0.56 (0.50),
+//!   0.04 (0.10); radar 0.08 (0.29), -0.11 (0.24); fused -0.06 (0.29), -0.06 (0.11)). Without the
+//!   slow parts the tracked standard deviations were half to a third of the paper's, i.e. the
+//!   simulator flattered the tracker.
+//! - The paper's dGPS "about 20 cm" is read as a 95 % radial bound (2DRMS), 0.071 m per axis,
+//!   since its camera `y` sd of 0.10 m includes the dGPS error.
+//!
 //! ```
 //! use trajx_sim::{Scenario, SimEventKind, Simulation};
 //!
