@@ -340,9 +340,9 @@ impl Gaussian {
     /// degrees of freedom).
     #[must_use]
     pub fn full_nis(&self, z: &StateVec, r: &StateMat) -> Option<f64> {
-        let chol = Chol4::new(&(self.p + r))?;
+        let inv = spd4_inverse(&symmetrise(&(self.p + r)))?;
         let y = z - self.x;
-        Some(y.dot(&chol.solve_vec(&y)))
+        Some(y.dot(&(inv * y)))
     }
 
     /// The Kalman update with a linear measurement `z = H x + v`, `v ~ N(0, R)`; Joseph-form
@@ -408,18 +408,19 @@ impl Gaussian {
     /// As [`Gaussian::update`].
     pub fn update_full(&self, z: &StateVec, r: &StateMat) -> Result<(Self, f64), TrackError> {
         // the general update with H = I, written without the identity products
+        // S = P + R is at least R (floored upstream), so well conditioned: its block inverse
+        // (see `spd4_inverse`) is accurate and has a short dependency chain
         let s = symmetrise(&(self.p + r));
-        let chol = Chol4::new(&s).ok_or_else(|| TrackError::Numerical {
+        let s_inv = spd4_inverse(&s).ok_or_else(|| TrackError::Numerical {
             operation: "Kalman update",
             detail: format!("innovation covariance not positive definite: {s:?}"),
         })?;
         let y = z - self.x;
-        // K = P S^-1  <=>  S K^T = P  (P symmetric)
-        let k = chol.solve_mat(&self.p).transpose();
+        let k = self.p * s_inv;
         let x = self.x + k * y;
         let i_k = StateMat::identity() - k;
         let p = symmetrise(&(i_k * self.p * i_k.transpose() + k * r * k.transpose()));
-        let nis = y.dot(&chol.solve_vec(&y));
+        let nis = y.dot(&(s_inv * y));
         Ok((Self { x, p }, nis))
     }
 }
