@@ -357,3 +357,32 @@ fn radar_reports_ghosts_splits_and_dropouts_at_their_rates() {
     let miss = 1.0 - f64::from(real) / (2.0 * cycles as f64);
     assert!((0.02..0.10).contains(&miss), "drop-out fraction {miss}");
 }
+
+mod laws {
+    use proptest::prelude::*;
+    use trajx_sim::camera::SiteCamera;
+    use trajx_sim::dgps::SiteGeo;
+    use trajx_sim::{CameraConfig, DgpsConfig};
+
+    proptest! {
+        #[test]
+        fn camera_projection_and_ground_back_projection_are_inverse(
+            x in 30.0..300.0f64, y in -12.0..12.0f64, pitch in 3.0..10.0f64, k1 in -0.1..0.05f64,
+        ) {
+            let cfg = CameraConfig { pitch_deg: pitch, distortion: [k1, 0.0, 0.0, 0.0, 0.0], ..CameraConfig::default() };
+            let cam = SiteCamera::from_config(&cfg).unwrap();
+            if let Some(px) = cam.project([x, y, 0.0]) {
+                let q = cam.pixel_to_road(px).unwrap();
+                prop_assert!((q[0] - x).abs() < 1e-6 * x && (q[1] - y).abs() < 1e-6 * x, "{:?}", q);
+            }
+        }
+
+        #[test]
+        fn setup_wgs84_round_trip(x in -500.0..500.0f64, y in -500.0..500.0f64, z in -5.0..20.0f64, az in 0.0..360.0f64) {
+            let geo = SiteGeo::from_config(&DgpsConfig { setup_azimuth_deg: az, ..DgpsConfig::default() }).unwrap();
+            let g = geo.geodetic_from_setup([x, y, z]).unwrap();
+            let back = geo.setup_from_geodetic(&g);
+            prop_assert!((back[0] - x).abs() < 1e-6 && (back[1] - y).abs() < 1e-6 && (back[2] - z).abs() < 1e-6);
+        }
+    }
+}

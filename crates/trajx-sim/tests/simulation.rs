@@ -392,3 +392,41 @@ fn surveyed_points_give_a_homography_that_maps_footpoints_to_the_road() {
     }
     assert!(worst > 0.0);
 }
+
+#[test]
+fn camera_sees_entering_vehicles_from_about_135_m_to_35_m() {
+    // paper IV: "a vehicle entering the highway becomes visible at a distance of just over
+    // 135 m and stops being fully visible at just under 35 m"; straight traffic is seen farther
+    let mut s = scene("paper_experiment");
+    s.duration_secs = 160.0; // runs 0-3: entry, entry, straight, entry
+    let mut sim = Simulation::new(&s).unwrap().with_labels();
+    sim.run_to_end();
+    for run in 0..4 {
+        let v = sim
+            .ground_truth()
+            .iter()
+            .find(|v| v.test_run == Some(run))
+            .unwrap();
+        let traj = v.to_trajectory();
+        let xs: Vec<f64> = sim
+            .camera_observations()
+            .iter()
+            .filter(|o| o.truth.iter().any(|t| t.vehicle_id == Some(v.id)))
+            .filter_map(|o| traj.interpolate(o.frame.t).map(|p| p.position_m[0]))
+            .collect();
+        let far = xs.iter().copied().fold(f64::MIN, f64::max);
+        let near = xs.iter().copied().fold(f64::MAX, f64::min);
+        if s.test_vehicle.runs[run].kind == RunKind::HighwayEntry {
+            assert!(
+                (135.0..145.0).contains(&far),
+                "run {run}: first seen at {far} m"
+            );
+        } else {
+            assert!(far > 160.0, "run {run}: first seen at {far} m");
+        }
+        assert!(
+            (25.0..36.0).contains(&near),
+            "run {run}: last seen at {near} m"
+        );
+    }
+}
