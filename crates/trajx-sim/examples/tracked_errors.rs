@@ -69,7 +69,7 @@ fn main() {
         mount: RadarMount {
             x_m: site.radar.position_m[0],
             y_m: site.radar.position_m[1],
-            height_m: 6.8,
+            height_m: site.radar.height_m,
             yaw_rad: site.radar.yaw_rad,
             config: MeasurementConfig::default(),
         },

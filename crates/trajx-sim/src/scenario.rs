@@ -558,6 +558,9 @@ pub struct RadarConfig {
     pub position_m: [f64; 2],
     /// Mount yaw from Setup `x`, degrees.
     pub yaw_deg: f64,
+    /// Mount height above the road, metres (on the overpass beside the camera; the object list
+    /// is on the road plane, so the model does not use it: it is exported for the pipeline).
+    pub height_m: f64,
     /// Maximum range, metres (issue: up to 250 m).
     pub max_range_m: f64,
     /// Minimum range, metres (the radar looks down the road from the overpass).
@@ -617,6 +620,7 @@ impl Default for RadarConfig {
             cycle_jitter_secs: 0.0005,
             position_m: [0.0, -0.8],
             yaw_deg: 0.0,
+            height_m: 6.8,
             max_range_m: 250.0,
             min_range_m: 10.0,
             half_fov_deg: 30.0,

@@ -62,6 +62,8 @@ pub struct RadarMount {
     pub position_m: [f64; 2],
     /// Yaw from Setup `x`, radians.
     pub yaw_rad: f64,
+    /// Height above the road, metres.
+    pub height_m: f64,
 }
 
 /// Everything the pipeline and the evaluation need to know about the simulated site.
@@ -129,6 +131,7 @@ impl SiteDescription {
                 sensor_id: scenario.radar.sensor_id,
                 position_m: scenario.radar.position_m,
                 yaw_rad: scenario.radar.yaw_deg.to_radians(),
+                height_m: scenario.radar.height_m,
             },
             geo: dgps.geo().clone(),
             test_vehicle_antenna_offset_m: scenario.test_vehicle.antenna_offset_m,
