@@ -31,6 +31,34 @@
 //! let fitted = fit_rigid2(&setup, &map).unwrap();
 //! assert!((fitted.yaw_rad - map_from_setup.yaw_rad).abs() < 1e-12);
 //! ```
+//!
+//! From a detector box to the tracker's measurement: fit `road_from_image` on surveyed points,
+//! then map a detection's footpoint into the Setup frame with its covariance.
+//!
+//! ```
+//! use trajx_core::{BBox, CameraDetection, ObjectClass, SensorId, Timestamp};
+//! use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, camera_measurement, fit_homography};
+//!
+//! // Pixel -> road metres of five surveyed marks (a camera looking down a road).
+//! let px = [[412.0, 1010.0], [1530.0, 1002.0], [1088.0, 612.0], [801.0, 615.0], [960.0, 760.0]];
+//! let road = [[20.0, 4.0], [20.0, -4.0], [80.0, -4.0], [80.0, 4.0], [45.0, 0.0]];
+//! let fit = fit_homography(&px, &road, &HomographyConfig::default()).unwrap();
+//! let road_from_image = fit.homography;
+//! // The Setup frame is the Road frame turned by 2 degrees.
+//! let setup_from_road = Pose2::new(0.0, 0.0, 2f64.to_radians());
+//! let det = CameraDetection {
+//!     t: Timestamp::from_secs_f64(12.5),
+//!     sensor: SensorId(1),
+//!     bbox: BBox::new(900.0, 700.0, 1010.0, 790.0).unwrap(),
+//!     class: ObjectClass::Car,
+//!     score: 0.9,
+//! };
+//! let m = camera_measurement(&det, &road_from_image, &setup_from_road, &PixelNoise::default(), None)
+//!     .unwrap();
+//! assert!(m.position_m[0] > 20.0 && m.position_m[0] < 80.0);
+//! // Range is less certain than the lateral position.
+//! assert!(m.position_cov[0][0] > m.position_cov[1][1]);
+//! ```
 
 // `!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
