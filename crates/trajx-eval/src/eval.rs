@@ -22,11 +22,12 @@
 //! and the closest is still used).
 //!
 //! **Clock offset.** Either fixed ([`EvalConfig::clock_offset_secs`]) or estimated
-//! ([`EvalConfig::clock_search`]): the offset minimising, over all runs of one mode, the mean
-//! squared position error after removing each run's own mean error. Removing the mean keeps a
+//! ([`EvalConfig::clock_search`]): the offset that, over all runs of one mode, minimises the mean
+//! squared position error after removing each run's own mean error (by default found as the
+//! offset that leaves the demeaned errors uncorrelated with the reference velocity, see
+//! [`ClockMethod`]). Removing the mean keeps a
 //! constant bias from being mistaken for a time shift; with accelerating runs the two are
-//! separable (at constant speed they are not, and the objective is flat: see
-//! [`ClockEstimate::curvature_m2_per_s2`]).
+//! separable (at constant speed they are not: see [`ClockEstimate::std_error_secs`]).
 
 use std::collections::BTreeMap;
 
@@ -190,6 +191,23 @@ impl Default for AssociationConfig {
     }
 }
 
+/// How the clock offset is estimated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClockMethod {
+    /// Gauss-Newton on the linearised error model `e(d) = b_run - v_ref(d) * (offset - true)`:
+    /// starting from the best grid point, the offset is moved by the least-squares slope of the
+    /// run-demeaned position errors against the run-demeaned reference velocities until it
+    /// settles. Uses the noise-free reference velocity, so measurement noise does not steer it
+    /// (default).
+    #[default]
+    Regression,
+    /// The offset minimising the objective itself (grid, then golden section). With noisy
+    /// measurements the objective is wiggly at the scale of the sample period and this finds the
+    /// deepest wiggle.
+    MinimiseSpread,
+}
+
 /// Search for the clock offset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -202,6 +220,8 @@ pub struct ClockSearch {
     /// Mode whose tracks define the objective; when it has none, the first mode that does.
     /// Default fused.
     pub mode: Mode,
+    /// Estimator. Default [`ClockMethod::Regression`].
+    pub method: ClockMethod,
 }
 
 impl Default for ClockSearch {
@@ -210,6 +230,7 @@ impl Default for ClockSearch {
             max_abs_secs: 0.5,
             grid_step_secs: 0.01,
             mode: Mode::Fused,
+            method: ClockMethod::Regression,
         }
     }
 }
@@ -398,8 +419,9 @@ pub struct ClockEstimate {
     pub objective_m2: f64,
     /// The objective at zero offset, square metres.
     pub objective_at_zero_m2: f64,
-    /// Second derivative of the objective at the optimum, m^2/s^2 (near zero: unobservable).
-    pub curvature_m2_per_s2: f64,
+    /// Standard error of the offset from the regression (residual spread over the spread of the
+    /// reference velocities); `None` when the velocities do not vary (unobservable).
+    pub std_error_secs: Option<f64>,
     /// Mode used.
     pub mode: Mode,
 }
@@ -566,6 +588,91 @@ fn clock_objective(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], offset_
     }
 }
 
+/// Per run, the demeaned `(position error, reference velocity)` pairs at `offset_secs`.
+type Centred = Vec<([f64; 2], [f64; 2])>;
+
+fn centred_pairs(
+    chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
+    offset_secs: f64,
+) -> Vec<Centred> {
+    #[allow(clippy::cast_possible_truncation)]
+    let off = (offset_secs * 1e9).round() as i64;
+    chosen
+        .iter()
+        .filter_map(|(at_d, tr)| {
+            let pairs: Centred = at_d
+                .iter()
+                .flatten()
+                .filter_map(|r| {
+                    measured_at(tr, r.t.add_nanos(off)).map(|m| {
+                        (
+                            [
+                                r.position_m[0] - m.position_m[0],
+                                r.position_m[1] - m.position_m[1],
+                            ],
+                            r.velocity_mps,
+                        )
+                    })
+                })
+                .collect();
+            if pairs.len() < 2 {
+                return None;
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let k = pairs.len() as f64;
+            let mut m = [0.0; 4];
+            for (e, v) in &pairs {
+                m[0] += e[0] / k;
+                m[1] += e[1] / k;
+                m[2] += v[0] / k;
+                m[3] += v[1] / k;
+            }
+            Some(
+                pairs
+                    .into_iter()
+                    .map(|(e, v)| ([e[0] - m[0], e[1] - m[1]], [v[0] - m[2], v[1] - m[3]]))
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// Least-squares slope of the run-demeaned position errors against the run-demeaned reference
+/// velocities at clock offset `offset_secs`: the correction that makes them uncorrelated.
+fn regression_step(
+    chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
+    offset_secs: f64,
+) -> Option<f64> {
+    let (mut num, mut den) = (0.0, 0.0);
+    for run in centred_pairs(chosen, offset_secs) {
+        for (e, v) in run {
+            num += e[0] * v[0] + e[1] * v[1];
+            den += v[0] * v[0] + v[1] * v[1];
+        }
+    }
+    (den > 1e-12).then(|| num / den)
+}
+
+/// Standard error of the regression estimate at `offset_secs`.
+fn regression_std_error(
+    chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
+    offset_secs: f64,
+) -> Option<f64> {
+    let (mut den, mut sq, mut n, mut groups) = (0.0, 0.0, 0usize, 0usize);
+    for run in centred_pairs(chosen, offset_secs) {
+        n += 2 * run.len();
+        groups += 2;
+        for (e, v) in run {
+            den += v[0] * v[0] + v[1] * v[1];
+            sq += e[0] * e[0] + e[1] * e[1];
+        }
+    }
+    let dof = n.checked_sub(groups + 1).filter(|&d| d > 0)?;
+    #[allow(clippy::cast_precision_loss)]
+    let sigma2 = sq / dof as f64;
+    (den > 1e-12).then(|| (sigma2 / den).sqrt())
+}
+
 fn estimate_clock(
     chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
     search: &ClockSearch,
@@ -589,6 +696,27 @@ fn estimate_clock(
         if v < best.1 {
             best = (x, v);
         }
+    }
+    if search.method == ClockMethod::Regression {
+        let mut x = best.0;
+        for _ in 0..50 {
+            let Some(step) = regression_step(chosen, x) else {
+                break;
+            };
+            let next = (x + step).clamp(-max, max);
+            let done = (next - x).abs() < 1e-10;
+            x = next;
+            if done {
+                break;
+            }
+        }
+        return ClockEstimate {
+            offset_secs: x,
+            objective_m2: f(x),
+            objective_at_zero_m2: f(0.0),
+            std_error_secs: regression_std_error(chosen, x),
+            mode,
+        };
     }
     // Golden-section refinement in the bracket around the best grid point.
     let (mut a, mut b) = ((best.0 - step).max(-max), (best.0 + step).min(max));
@@ -617,13 +745,12 @@ fn estimate_clock(
     let x = (a + b) / 2.0;
     let fx = f(x);
     let (x, fx) = if fx <= best.1 { (x, fx) } else { best };
-    let h = 1e-3;
-    let curvature = (f(x + h) - 2.0 * fx + f(x - h)) / (h * h);
+
     ClockEstimate {
         offset_secs: x,
         objective_m2: fx,
         objective_at_zero_m2: f(0.0),
-        curvature_m2_per_s2: curvature,
+        std_error_secs: regression_std_error(chosen, x),
         mode,
     }
 }
@@ -924,10 +1051,13 @@ impl EvalReport {
              [{d0} m, {d1} m], {} runs, clock offset {:.4} s{}.\n",
             self.runs.len(),
             self.clock_offset_secs,
-            if self.clock_estimate.is_some() {
-                " (estimated)"
-            } else {
-                ""
+            match &self.clock_estimate {
+                Some(ClockEstimate {
+                    std_error_secs: Some(se),
+                    ..
+                }) => format!(" (estimated, standard error {se:.4} s)"),
+                Some(_) => " (estimated, not observable)".to_string(),
+                None => String::new(),
             }
         );
         let _ = write!(s, "| |");

@@ -9,7 +9,9 @@ use trajx_core::{
     ObjectClass, SampleKind, Sensors, Timestamp, TrackId, Trajectory, TrajectoryFrame,
     TrajectoryPoint,
 };
-use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, Quantity, ReferenceInput, RunInput};
+use trajx_eval::eval::{
+    ClockMethod, ClockSearch, EvalConfig, Mode, Quantity, ReferenceInput, RunInput,
+};
 use trajx_eval::frames::{AntennaOffset, SetupPose};
 use trajx_eval::gnss::{GnssEpoch, GnssLog};
 
@@ -161,6 +163,15 @@ fn known_clock_offset_is_estimated_and_bias_recovered() {
         est.objective_m2 < 1e-10 && est.objective_at_zero_m2 > 1e-3,
         "{est:?}"
     );
+    assert_bias(&report, WANT, 1e-6);
+    // The other estimator finds it too.
+    let mut c = cfg(true);
+    c.clock_search = Some(ClockSearch {
+        method: ClockMethod::MinimiseSpread,
+        ..ClockSearch::default()
+    });
+    let report = trajx_eval::evaluate(&[run(ANTENNA, vec![measured(7, 0.0)])], &c).unwrap();
+    assert!((report.clock_offset_secs - CLOCK_OFFSET_SECS).abs() < 1e-6);
     assert_bias(&report, WANT, 1e-6);
 }
 

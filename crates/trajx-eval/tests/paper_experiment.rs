@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use trajx_eval::debias::BiasProfile;
-use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, Quantity, RunInput};
+use trajx_eval::eval::{ClockMethod, ClockSearch, EvalConfig, Mode, Quantity, RunInput};
 use trajx_eval::synth::{SynthConfig, synthetic_runs};
 
 fn setup() -> (SynthConfig, Vec<RunInput>) {
@@ -25,10 +25,10 @@ fn eval_cfg(synth: &SynthConfig) -> EvalConfig {
     }
 }
 
-/// The clock-offset estimate on the noisy experiment is noise-limited: the objective's wiggles
-/// (white measurement noise of 0.1-0.5 m at 20-25 Hz) are comparable to the signal of a few
-/// tens of milliseconds at speeds varying by a few m/s, so it is only good to NTP accuracy
-/// here (the hand-made test checks it exactly on noise-free data).
+/// The clock-offset estimate on the noisy experiment (white measurement noise of 0.1-0.5 m at
+/// 20-25 Hz, speeds varying by a few m/s within a run) is good to a few milliseconds with the
+/// default regression estimator; minimising the wiggly objective directly is several times
+/// worse (the hand-made test checks both exactly on noise-free data).
 #[test]
 fn clock_offset_estimate_on_the_noisy_experiment() {
     let (synth, runs) = setup();
@@ -43,9 +43,24 @@ fn clock_offset_estimate_on_the_noisy_experiment() {
         synth.clock_offset_secs
     );
     assert!(
-        (est.offset_secs - synth.clock_offset_secs).abs() < 0.05,
+        (est.offset_secs - synth.clock_offset_secs).abs() < 0.01,
         "{est:?}"
     );
+    let spread = EvalConfig {
+        clock_search: Some(ClockSearch {
+            method: ClockMethod::MinimiseSpread,
+            ..ClockSearch::default()
+        }),
+        ..EvalConfig::default()
+    };
+    let by_spread = trajx_eval::evaluate(&runs, &spread)
+        .unwrap()
+        .clock_offset_secs;
+    println!("minimise-spread estimate {by_spread:.5} s");
+    // The reported standard error is of the size the spread over seeds shows (a few ms).
+    let se = est.std_error_secs.unwrap();
+    assert!(se > 5e-4 && se < 0.01, "{se}");
+    assert!((by_spread - synth.clock_offset_secs).abs() < 0.05);
     assert!(est.objective_m2 <= est.objective_at_zero_m2);
     // Without noise the estimate is within a millisecond (the distance-dependent biases,
     // correlated with speed in accelerating runs, pull it by about 0.6 ms).
