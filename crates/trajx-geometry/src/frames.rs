@@ -63,6 +63,12 @@ pub enum FrameError {
         /// Norm of the (normalised) cross-covariance that fixes the rotation.
         cross_norm: f64,
     },
+    /// A 3x3 matrix that is not (close to) a rotation: singular or a reflection.
+    #[error("not a rotation matrix: determinant {determinant}")]
+    NotARotation {
+        /// Its determinant (a rotation has +1).
+        determinant: f64,
+    },
     /// A similarity scale that is not strictly positive.
     #[error("similarity scale must be positive and finite, got {scale}")]
     BadScale {
@@ -378,7 +384,7 @@ impl Pose3 {
     /// (nearest rotation by SVD), so small rounding in the input is tolerated.
     ///
     /// # Errors
-    /// [`FrameError::NotFinite`] for NaN/infinite entries, [`FrameError::Degenerate`] when the
+    /// [`FrameError::NotFinite`] for NaN/infinite entries, [`FrameError::NotARotation`] when the
     /// matrix is singular or a reflection.
     pub fn from_rotation_translation(
         rotation: [[f64; 3]; 3],
@@ -393,10 +399,8 @@ impl Pose3 {
             check_finite(&format!("translation_m[{i}]"), *v)?;
         }
         let m = Matrix3::from_fn(|i, j| rotation[i][j]);
-        let r = nearest_rotation(&m).ok_or(FrameError::Degenerate {
-            src_spread_m: 0.0,
-            dst_spread_m: 0.0,
-            cross_norm: m.determinant(),
+        let r = nearest_rotation(&m).ok_or(FrameError::NotARotation {
+            determinant: m.determinant(),
         })?;
         Ok(Self {
             rotation: r,
@@ -858,9 +862,15 @@ mod tests {
             Err(FrameError::BadScale { .. })
         ));
         let singular = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]];
-        assert!(Pose3::from_rotation_translation(singular, [0.0; 3]).is_err());
+        assert!(matches!(
+            Pose3::from_rotation_translation(singular, [0.0; 3]),
+            Err(FrameError::NotARotation { .. })
+        ));
         let reflection = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]];
-        assert!(Pose3::from_rotation_translation(reflection, [0.0; 3]).is_err());
+        assert!(matches!(
+            Pose3::from_rotation_translation(reflection, [0.0; 3]),
+            Err(FrameError::NotARotation { .. })
+        ));
     }
 
     #[test]

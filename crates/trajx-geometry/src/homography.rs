@@ -54,7 +54,7 @@ pub enum HomographyError {
     /// A NaN or infinite coordinate.
     #[error("{side}[{index}] has a non-finite coordinate {value}")]
     NotFinite {
-        /// `"src"`, `"dst"`, `"matrix"` or `"point"`.
+        /// `"src"`, `"dst"`, `"holdout_src"`, `"holdout_dst"` or `"matrix"`.
         side: &'static str,
         /// Index of the point (or matrix entry, row-major).
         index: usize,
@@ -707,17 +707,18 @@ pub fn fit_homography_with_holdout(
             dst_len: holdout_dst.len(),
         });
     }
-    if let Some(v) = holdout_src
-        .iter()
-        .chain(holdout_dst)
-        .flatten()
-        .find(|v| !v.is_finite())
-    {
-        return Err(HomographyError::NotFinite {
-            side: "holdout",
-            index: 0,
-            value: *v,
-        });
+    for (side, pts) in [("holdout_src", holdout_src), ("holdout_dst", holdout_dst)] {
+        if let Some((index, v)) = pts
+            .iter()
+            .enumerate()
+            .find_map(|(i, p)| p.iter().find(|v| !v.is_finite()).map(|v| (i, *v)))
+        {
+            return Err(HomographyError::NotFinite {
+                side,
+                index,
+                value: v,
+            });
+        }
     }
     if config.ransac.is_none() {
         check_geometry("src", src)?;

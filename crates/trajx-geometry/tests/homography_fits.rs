@@ -4,7 +4,11 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use trajx_geometry::{Homography, HomographyConfig, RansacConfig, fit_homography};
+use trajx_core::{BBox, CameraDetection, ObjectClass, SensorId, Timestamp};
+use trajx_geometry::{
+    Homography, HomographyConfig, PixelNoise, Pose2, RansacConfig, camera_measurement,
+    fit_homography,
+};
 
 const OTV: &str = "mot/otvision-cars-cyclist";
 
@@ -74,6 +78,75 @@ fn otvision_box_centres_map_within_a_centimetre_of_opencv() {
         fit.rms_inlier_residual
     );
     assert!(worst < 0.01, "worst {worst} m");
+}
+
+#[test]
+fn otvision_detections_become_valid_measurements() {
+    // Every real detection of the clip through the footpoint and its covariance (Setup = UTM
+    // here): finite, a valid covariance, and far boxes (high in the image) less certain than
+    // near ones.
+    let (px, utm) = otvision_refpts();
+    let h = fit_homography(&px, &utm, &HomographyConfig::default())
+        .unwrap()
+        .homography;
+    let path = trajx_core::support::shared_data(&format!("{OTV}/transform/utm-reference.csv"))
+        .expect("OTVision UTM reference");
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut n = 0;
+    let mut worst_gap = 0.0f64;
+    let (mut far, mut near) = (Vec::new(), Vec::new());
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| f[i].parse::<f64>().unwrap();
+        let det = CameraDetection {
+            t: Timestamp::from_secs_f64(num(0) / 20.0),
+            sensor: SensorId(1),
+            bbox: BBox::from_centre_size(num(4), num(5), num(6), num(7)).unwrap(),
+            class: match f[2] {
+                "car" => ObjectClass::Car,
+                "truck" => ObjectClass::Truck,
+                "motorcycle" => ObjectClass::Motorcycle,
+                _ => ObjectClass::Unknown,
+            },
+            score: num(3),
+        };
+        let m =
+            camera_measurement(&det, &h, &Pose2::IDENTITY, &PixelNoise::default(), None).unwrap();
+        trajx_core::check_cov2("position_cov", &m.position_cov).unwrap();
+        let (sx, sy) = (m.position_cov[0][0].sqrt(), m.position_cov[1][1].sqrt());
+        assert!(
+            sx > 0.0 && sy > 0.0 && sx < 3.0 && sy < 3.0,
+            "{line}: sigma {sx} {sy}"
+        );
+        let major = (m.position_cov[0][0] + m.position_cov[1][1]).sqrt();
+        let bottom = det.bbox.y_max_px;
+        if bottom < 150.0 {
+            far.push(major);
+        } else if bottom > 300.0 {
+            near.push(major);
+        }
+        let gap = (m.position_m[0] - num(8)).hypot(m.position_m[1] - num(9));
+        worst_gap = worst_gap.max(gap);
+        assert!(
+            m.width_m.is_some_and(|w| w > 0.0 && w < 20.0),
+            "{line}: {m:?}"
+        );
+        n += 1;
+    }
+    assert_eq!(n, 475);
+    #[allow(clippy::cast_precision_loss)]
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "OTVision: {n} measurements; bottom-edge vs box-centre ground points up to {worst_gap:.2} m \
+         apart; mean position sigma {:.3} m for {} boxes ending above v = 150 px, {:.3} m for {} \
+         below v = 300 px",
+        mean(&far),
+        far.len(),
+        mean(&near),
+        near.len()
+    );
+    assert!(far.len() > 20 && near.len() > 20);
+    assert!(mean(&far) > mean(&near));
 }
 
 /// A road_from_image of a 1920x1080 camera (metres).
