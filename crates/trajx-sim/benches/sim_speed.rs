@@ -22,7 +22,8 @@ fn bench(c: &mut Criterion) {
     // real-time factor.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
-    let frames = scene();
+    let mut frames = scene();
+    frames.radar.output = RadarOutput::Frames;
     g.bench_function("300s_frames_only", |b| {
         b.iter(|| Simulation::new(&frames).unwrap().run_to_end());
     });

@@ -537,10 +537,10 @@ impl Default for CameraConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum RadarOutput {
-    /// Typed [`trajx_core::RadarFrame`]s only.
-    #[default]
+    /// Typed [`trajx_core::RadarFrame`]s only (a little faster when no one needs the bytes).
     Frames,
-    /// Typed frames and, where an encoder is available, wire datagrams.
+    /// Typed frames and the ARS548 object-list datagram of each cycle (the default).
+    #[default]
     Both,
 }
 
@@ -641,7 +641,7 @@ impl Default for RadarConfig {
             split_start_prob: 0.01,
             split_min_length_m: 8.0,
             split_mean_cycles: 10.0,
-            output: RadarOutput::Frames,
+            output: RadarOutput::Both,
         }
     }
 }
