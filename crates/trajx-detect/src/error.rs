@@ -161,6 +161,22 @@ pub enum SourceError {
         /// What is wrong.
         detail: String,
     },
+    /// A live stream failed: GStreamer could not start it, or posted an error.
+    #[error("stream {stream}: {detail}")]
+    Stream {
+        /// The pipeline's source description.
+        stream: String,
+        /// GStreamer's message.
+        detail: String,
+    },
+    /// A live stream delivered no frame within its timeout.
+    #[error("stream {stream} stalled: no frame for {waited_secs} s")]
+    Stalled {
+        /// The pipeline's source description.
+        stream: String,
+        /// How long it waited, seconds.
+        waited_secs: f64,
+    },
     /// A frame could not be undistorted.
     #[error("undistortion failed: {detail}")]
     Undistort {

@@ -55,6 +55,8 @@ pub mod config;
 pub mod decode;
 mod detector;
 mod error;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod nms;
 pub mod preprocess;
 pub mod source;

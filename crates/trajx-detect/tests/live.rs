@@ -1,0 +1,93 @@
+//! Live GStreamer streams (feature `live`): a live test source at 20 fps, its end, a stalled
+//! stream, a pipeline that does not parse, and the restart wrapper reopening a stream that ends.
+#![cfg(feature = "live")]
+
+use trajx_detect::SourceError;
+use trajx_detect::live::{LiveConfig, LiveSource};
+use trajx_detect::source::{FrameSource, RestartPolicy, Restarting};
+
+const TEST_SRC: &str = "videotestsrc is-live=true num-buffers=10 pattern=ball ! \
+                        video/x-raw,width=322,height=240,framerate=20/1";
+
+#[test]
+fn live_test_source_delivers_timed_rgb_frames_then_ends() {
+    let mut src = LiveSource::open(TEST_SRC, LiveConfig::default()).expect("pipeline plays");
+    let mut frames = Vec::new();
+    while let Some(f) = src.next_frame().expect("no stream error") {
+        frames.push(f);
+    }
+    assert_eq!(frames.len(), 10);
+    // 322 px: RGB rows padded to 4 bytes by GStreamer must be unpadded.
+    assert!(frames.iter().all(|f| f.image.dimensions() == (322, 240)));
+    for w in frames.windows(2) {
+        let dt = w[1].t.secs_since(w[0].t);
+        assert!((dt - 0.05).abs() < 1e-3, "frame spacing {dt}");
+        assert_eq!(w[1].index, w[0].index + 1);
+    }
+    let now = trajx_core::Timestamp::from_nanos(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .expect("clock")
+            .as_nanos() as i64,
+    );
+    let age = now.secs_since(frames[0].t);
+    assert!(
+        (0.0..30.0).contains(&age),
+        "first frame stamped {age} s ago"
+    );
+    // The ball moves: consecutive frames differ.
+    assert_ne!(frames[0].image, frames[5].image);
+}
+
+#[test]
+fn a_stalled_stream_is_reported() {
+    // One frame every 10 s: the second frame does not come within the 0.3 s timeout.
+    let cfg = LiveConfig {
+        stall_timeout_secs: 0.3,
+        ..LiveConfig::default()
+    };
+    let mut src = LiveSource::open(
+        "videotestsrc is-live=true ! video/x-raw,width=64,height=48,framerate=1/10",
+        cfg,
+    )
+    .expect("plays");
+    assert!(src.next_frame().expect("first frame").is_some());
+    match src.next_frame() {
+        Err(SourceError::Stalled { waited_secs, .. }) => assert!((waited_secs - 0.3).abs() < 1e-12),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_pipeline_that_does_not_parse_is_a_stream_error() {
+    match LiveSource::open("no_such_element_xyz", LiveConfig::default()) {
+        Err(SourceError::Stream { stream, .. }) => assert_eq!(stream, "no_such_element_xyz"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn restarting_reopens_an_ended_stream() {
+    let open = || {
+        LiveSource::open(
+            "videotestsrc is-live=true num-buffers=3 ! video/x-raw,width=32,height=24,framerate=50/1",
+            LiveConfig::default(),
+        )
+    };
+    let policy = RestartPolicy {
+        initial_backoff_secs: 0.01,
+        max_backoff_secs: 0.05,
+        max_attempts: None,
+    };
+    let mut src = Restarting::new(open, policy);
+    let mut last = None;
+    for i in 0..8u64 {
+        let f = src.next_frame().expect("ok").expect("a frame");
+        assert_eq!(f.index, i);
+        if let Some(t) = last {
+            assert!(f.t > t, "time goes forward across restarts");
+        }
+        last = Some(f.t);
+    }
+    assert_eq!(src.restarts(), 2);
+}
