@@ -11,8 +11,10 @@
 //!   YOLOv3 / v4 exports, chosen by [`OutputFormat`]; class-aware (or agnostic) NMS
 //!   ([`nms`]), a score threshold, a class filter (default COCO car, bus, truck, motorcycle)
 //!   and a region-of-interest polygon tested on each box's footpoint.
-//! - Frame sources ([`source`]): image folders, MP4 / H.264 files (feature `video`), and a
-//!   restart wrapper for live streams. They live here rather than in `trajx-sensors` (see the
+//! - Frame sources ([`source`]): image folders, MP4 / H.264 files (feature `video`, on by
+//!   default; OpenH264 is compiled from the crate's bundled source, so only a C/C++ compiler is
+//!   needed), live GStreamer streams (feature `live`, off by default), and a restart wrapper
+//!   for streams that die or stall. They live here rather than in `trajx-sensors` (see the
 //!   module docs).
 //! - Undistortion ([`undistort`]): a remap table applied to each frame before detection when the
 //!   camera has lens distortion.

@@ -13,13 +13,12 @@
 //! - `VideoFileSource` (cargo feature `video`, on by default): MP4 with H.264, demuxed by the
 //!   `mp4` crate and decoded by OpenH264 built from the source the `openh264` crate bundles
 //!   (needs a C/C++ compiler only, no system libraries);
+//! - `LiveSource` (cargo feature `live`, off by default): RTSP / V4L2 / any GStreamer pipeline,
+//!   with a stall timeout; needs Debian's `libgstreamer1.0-dev` and
+//!   `libgstreamer-plugins-base1.0-dev` to build (see the `live` module);
 //! - [`Restarting`]: wraps any source that can be reopened (a live stream) so that a source that
-//!   dies is reported in the log and reopened with a back-off instead of ending the pipeline.
-//!
-//! A live RTSP / V4L2 source through GStreamer is not built yet: it needs
-//! `libgstreamer1.0-dev`, `libgstreamer-plugins-base1.0-dev` and the good/bad/ugly plugin sets
-//! from Debian, which this machine lacks; it would implement [`FrameSource`] and be wrapped in
-//! [`Restarting`].
+//!   dies, stalls (`SourceError::Stalled`) or ends is reported in the log and reopened with a
+//!   back-off instead of ending the pipeline.
 
 use std::path::{Path, PathBuf};
 
