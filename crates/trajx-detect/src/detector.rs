@@ -333,6 +333,18 @@ impl Detector {
         })
     }
 
+    /// Detects on a frame of a [`crate::source::FrameSource`], stamped with its capture time.
+    ///
+    /// # Errors
+    /// As [`Detector::detect_image`].
+    pub fn detect_frame(
+        &mut self,
+        frame: &crate::source::Frame,
+        sensor: SensorId,
+    ) -> Result<DetectionFrame, DetectError> {
+        self.detect(&frame.image, frame.t, sensor)
+    }
+
     /// Detects on one frame: pre-processing, inference, post-processing. Boxes are in the
     /// image's pixels, best first.
     ///

@@ -146,6 +146,15 @@ fn boxes_are_the_rectangles_of_upstream_result_jpg() {
     assert_eq!(found.len(), 4, "result.jpg shows four people");
 }
 
+/// The daemon moves detectors and sources into worker threads.
+#[test]
+fn detector_and_sources_are_send() {
+    fn send<T: Send>() {}
+    send::<Detector>();
+    send::<ImageFolderSource>();
+    send::<Box<dyn FrameSource>>();
+}
+
 #[test]
 fn detect_stamps_the_frame_time_and_filters_vehicles() {
     let mut det = Detector::new(DetectorConfig::fastestdet(
@@ -158,6 +167,15 @@ fn detect_stamps_the_frame_time_and_filters_vehicles() {
     let frame = det.detect(&img, t, SensorId(3)).expect("runs");
     assert_eq!(frame.t, t);
     assert_eq!(frame.sensor, SensorId(3));
+    let as_frame = trajx_detect::source::Frame {
+        t,
+        index: 0,
+        image: img.clone(),
+    };
+    assert_eq!(
+        det.detect_frame(&as_frame, SensorId(3)).expect("runs"),
+        frame
+    );
     // The sample shows people only: the default vehicle filter leaves nothing.
     assert!(frame.detections.is_empty(), "{:?}", frame.detections);
 }
