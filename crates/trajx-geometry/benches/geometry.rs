@@ -5,7 +5,8 @@
 //!   road_from_image homography (`cv2.perspectiveTransform`).
 //! * `undistort_1m`: the same points undistorted (`cv2.undistortPoints` with `P = K`).
 //! * `remap_rgb_1920x1080`: undistorting a 1920 x 1080 RGB image with a precomputed table
-//!   (`cv2.remap` with `cv2.initUndistortRectifyMap` fixed-point maps, bilinear).
+//!   (`cv2.remap` with `cv2.initUndistortRectifyMap` fixed-point maps, bilinear); also on two
+//!   threads (`remap_rgb_1920x1080_2threads`, wall time only), against OpenCV's thread pool.
 //! * `ransac_100_pairs_30pct`: a RANSAC homography fit of 100 pairs, 30 of them outliers
 //!   (`cv2.findHomography(..., cv2.RANSAC, 0.05)`).
 //!
@@ -201,6 +202,17 @@ fn benches<M: Measurement>(c: &mut Criterion<M>, group: &str) {
             black_box(dst[12345])
         });
     });
+    if group == "geometry" {
+        // Wall time only: the CPU-time clock sees just the calling thread.
+        g.bench_function("remap_rgb_1920x1080_2threads", |b| {
+            b.iter(|| {
+                table
+                    .remap_parallel(black_box(&img), 3, &mut dst, 2)
+                    .unwrap();
+                black_box(dst[12345])
+            });
+        });
+    }
 
     let (src, dstp) = ransac_pairs();
     let hcfg = HomographyConfig {

@@ -144,6 +144,15 @@ def main(target):
             f"{name:24} | {ms(rust_cpu)} {ms(one_cpu)} {one_cpu / rust_cpu:6.2f} | {ms(rust_wall)} "
             f"{ms(one_wall)} {one_wall / rust_wall:6.2f} {ms(pool_wall)} {pool_wall / rust_wall:6.2f} | {label}"
         )
+    # Both sides on two threads, wall time.
+    rust2 = rust_mean_secs(target, "geometry", "remap_rgb_1920x1080_2threads")
+    cv2.setNumThreads(2)
+    cv2_two = timeit(cases["remap_rgb_1920x1080"][1], time.perf_counter)
+    print(
+        f"{'remap_rgb, 2 threads':24} | {'':>10} {'':>10} {'':>6} | {rust2 * 1e3:8.3f}ms "
+        f"{'':>10} {'':>6} {cv2_two * 1e3:8.3f}ms {cv2_two / rust2:6.2f} | cv2.remap, cv2.setNumThreads(2) "
+        "vs RemapTable::remap_parallel(.., 2)"
+    )
     cv2.setNumThreads(default_threads)
     print(
         f"(OpenCV pool: {default_threads} threads; ratio = opencv / rust, > 1 means rust is faster; "

@@ -765,29 +765,87 @@ impl RemapTable {
                 channels,
             });
         }
+        RemapBand {
+            table: self,
+            index: &self.index,
+            cell: &self.cell,
+        }
+        .run(src, channels, dst);
+        Ok(())
+    }
+
+    /// As [`RemapTable::remap`], splitting the output rows over `threads` scoped threads
+    /// (`threads <= 1` runs on the caller's thread). The result is identical.
+    ///
+    /// # Errors
+    /// As [`RemapTable::remap`].
+    pub fn remap_parallel(
+        &self,
+        src: &[u8],
+        channels: usize,
+        dst: &mut [u8],
+        threads: usize,
+    ) -> Result<(), CameraError> {
+        if threads <= 1 || self.out_height < 2 {
+            return self.remap(src, channels, dst);
+        }
+        // Validate sizes once, through the serial path's checks on an empty band.
+        let expect_dst = self.out_width * self.out_height * channels;
+        let expect_src = self.src_width * self.src_height * channels;
+        if src.len() != expect_src || channels == 0 || dst.len() != expect_dst {
+            return self.remap(src, channels, dst);
+        }
+        let rows = self.out_height.div_ceil(threads.min(self.out_height));
+        let band_px = rows * self.out_width;
+        std::thread::scope(|scope| {
+            for ((out, index), cell) in dst
+                .chunks_mut(band_px * channels)
+                .zip(self.index.chunks(band_px))
+                .zip(self.cell.chunks(band_px))
+            {
+                let band = RemapBand {
+                    table: self,
+                    index,
+                    cell,
+                };
+                scope.spawn(move || band.run(src, channels, out));
+            }
+        });
+        Ok(())
+    }
+}
+
+/// A horizontal band of a [`RemapTable`]'s output (the whole table for [`RemapTable::remap`]).
+struct RemapBand<'a> {
+    table: &'a RemapTable,
+    index: &'a [u32],
+    cell: &'a [u16],
+}
+
+impl RemapBand<'_> {
+    fn run(&self, src: &[u8], channels: usize, dst: &mut [u8]) {
         match channels {
             1 => self.remap_n::<1>(src, dst),
             3 => self.remap_rgb(src, dst),
             4 => self.remap_n::<4>(src, dst),
             _ => self.remap_any(src, channels, dst),
         }
-        Ok(())
     }
 
     /// Three channels: both rows of the 2x2 cell as fixed 6-byte slices, all three channels
     /// interpolated at once in the lanes of a `u64`.
     fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
-        let stride = self.src_width * 3;
+        let stride = self.table.src_width * 3;
         let lanes = |b: &[u8], o: usize| {
             u64::from(b[o]) | (u64::from(b[o + 1]) << 21) | (u64::from(b[o + 2]) << 42)
         };
-        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(&self.index).zip(&self.cell) {
+        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(self.index).zip(self.cell) {
             // `u32::MAX` (outside) makes both `get`s fail: no separate test needed.
             let base = idx as usize * 3;
             let (Some(up), Some(lo), Some(w)) = (
                 src.get(base..base + 6),
                 src.get(base + stride..base + stride + 6),
-                self.weights.get(usize::from(k)),
+                self.table.weights.get(usize::from(k)),
             ) else {
                 out.fill(0);
                 continue;
@@ -807,9 +865,9 @@ impl RemapTable {
     }
 
     fn remap_n<const C: usize>(&self, src: &[u8], dst: &mut [u8]) {
-        let stride = self.src_width * C;
+        let stride = self.table.src_width * C;
         let round = 1u32 << (REMAP_WEIGHT_BITS - 1);
-        for ((out, &idx), &k) in dst.chunks_exact_mut(C).zip(&self.index).zip(&self.cell) {
+        for ((out, &idx), &k) in dst.chunks_exact_mut(C).zip(self.index).zip(self.cell) {
             let base = idx as usize * C;
             // One slice covering both rows of the 2x2 cell: a single bounds check, and the
             // constant offsets below are provably inside it.
@@ -818,7 +876,7 @@ impl RemapTable {
             } else {
                 src.get(base..base + stride + 2 * C)
             };
-            let (Some(cell), Some(w)) = (cell, self.weights.get(usize::from(k))) else {
+            let (Some(cell), Some(w)) = (cell, self.table.weights.get(usize::from(k))) else {
                 out.fill(0);
                 continue;
             };
@@ -858,12 +916,12 @@ impl RemapTable {
     }
 
     fn remap_any(&self, src: &[u8], channels: usize, dst: &mut [u8]) {
-        let stride = self.src_width * channels;
+        let stride = self.table.src_width * channels;
         let round = 1u32 << (REMAP_WEIGHT_BITS - 1);
         for ((out, &idx), &k) in dst
             .chunks_exact_mut(channels)
-            .zip(&self.index)
-            .zip(&self.cell)
+            .zip(self.index)
+            .zip(self.cell)
         {
             let base = idx as usize * channels;
             let rows = (idx != u32::MAX)
@@ -874,7 +932,7 @@ impl RemapTable {
                     ))
                 })
                 .flatten();
-            let (Some((r0, r1)), Some(w)) = (rows, self.weights.get(usize::from(k))) else {
+            let (Some((r0, r1)), Some(w)) = (rows, self.table.weights.get(usize::from(k))) else {
                 out.fill(0);
                 continue;
             };
@@ -1312,6 +1370,25 @@ mod tests {
             }
         }
         assert!(checked > 1000);
+    }
+
+    #[test]
+    fn parallel_remap_is_identical() {
+        let m = model();
+        let t = m.undistort_remap();
+        let (w, h) = t.src_size();
+        let src: Vec<u8> = (0..w * h * 3)
+            .map(|i| u8::try_from((i * 7 + i / 5) % 256).unwrap())
+            .collect();
+        let mut a = vec![0u8; src.len()];
+        let mut b = vec![1u8; src.len()];
+        t.remap(&src, 3, &mut a).unwrap();
+        t.remap_parallel(&src, 3, &mut b, 3).unwrap();
+        assert!(a == b);
+        assert!(matches!(
+            t.remap_parallel(&src[1..], 3, &mut b, 2),
+            Err(CameraError::BufferSize { .. })
+        ));
     }
 
     #[test]
