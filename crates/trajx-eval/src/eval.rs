@@ -17,9 +17,10 @@
 //! the reference on the grid: its mean position
 //! distance and its coverage (share of grid distances it spans in time). Candidates within
 //! [`AssociationConfig::max_mean_distance_m`] and [`AssociationConfig::min_coverage`] are
-//! admissible; the closest wins, and any other admissible candidate within
-//! [`AssociationConfig::ambiguity_margin_m`] of it makes the association ambiguous (reported,
-//! and the closest is still used).
+//! admissible; the closest wins. Admissible candidates that do not overlap it in time are joined
+//! to it as fragments of the same vehicle (a track lost and re-found); any other admissible
+//! candidate within [`AssociationConfig::ambiguity_margin_m`] of it makes the association
+//! ambiguous (reported, and the closest is still used).
 //!
 //! **Clock offset.** Either fixed ([`EvalConfig::clock_offset_secs`]) or estimated
 //! ([`EvalConfig::clock_search`]): the offset that, over all runs of one mode, minimises the mean
@@ -179,6 +180,10 @@ pub struct AssociationConfig {
     /// Another admissible candidate within this many metres of the best mean distance makes the
     /// association ambiguous. Default 1.0.
     pub ambiguity_margin_m: f64,
+    /// Join fragments: admissible candidates whose time spans do not overlap the chosen track
+    /// (or each other) are taken as further pieces of the test vehicle's track (a tracker that
+    /// lost and re-found it), not as rivals. Default true.
+    pub join_fragments: bool,
 }
 
 impl Default for AssociationConfig {
@@ -187,6 +192,7 @@ impl Default for AssociationConfig {
             max_mean_distance_m: 3.0,
             min_coverage: 0.3,
             ambiguity_margin_m: 1.0,
+            join_fragments: true,
         }
     }
 }
@@ -347,7 +353,11 @@ pub struct Candidate {
 pub struct Association {
     /// The chosen trajectory, if any candidate was admissible.
     pub chosen: Option<Candidate>,
-    /// Other admissible candidates, closest first.
+    /// Further pieces of the vehicle's track joined to the chosen one (see
+    /// [`AssociationConfig::join_fragments`]).
+    #[serde(default)]
+    pub fragments: Vec<Candidate>,
+    /// Other admissible candidates (overlapping the chosen track in time), closest first.
     pub others: Vec<Candidate>,
     /// True when another admissible candidate is within the ambiguity margin.
     pub ambiguous: bool,
@@ -498,12 +508,13 @@ fn fit(at_d: &[Option<ReferenceSample>], tr: &Trajectory, offset_ns: i64) -> (f6
     (mean, cov, n)
 }
 
+/// The association and the indices of the chosen track and its fragments (best first).
 fn associate(
     at_d: &[Option<ReferenceSample>],
     tracks: &[Trajectory],
     offset_ns: i64,
     cfg: &AssociationConfig,
-) -> (Association, Option<usize>) {
+) -> (Association, Vec<usize>) {
     let mut adm: Vec<(usize, Candidate)> = tracks
         .iter()
         .enumerate()
@@ -526,25 +537,43 @@ fn associate(
         return (
             Association {
                 chosen: None,
+                fragments: Vec::new(),
                 others: Vec::new(),
                 ambiguous: false,
                 considered: tracks.len(),
             },
-            None,
+            Vec::new(),
         );
     };
-    let others: Vec<Candidate> = it.map(|(_, c)| c).collect();
+    let span = |i: usize| tracks[i].start().zip(tracks[i].end());
+    let mut chosen = vec![best_i];
+    let mut fragments = Vec::new();
+    let mut others = Vec::new();
+    for (i, c) in it {
+        let disjoint = span(i).is_some_and(|(a0, a1)| {
+            chosen
+                .iter()
+                .all(|&k| span(k).is_some_and(|(b0, b1)| a1 < b0 || b1 < a0))
+        });
+        if cfg.join_fragments && disjoint {
+            chosen.push(i);
+            fragments.push(c);
+        } else {
+            others.push(c);
+        }
+    }
     let ambiguous = others
         .iter()
         .any(|c| c.mean_distance_m <= best.mean_distance_m + cfg.ambiguity_margin_m);
     (
         Association {
             chosen: Some(best),
+            fragments,
             others,
             ambiguous,
             considered: tracks.len(),
         },
-        Some(best_i),
+        chosen,
     )
 }
 
@@ -827,10 +856,11 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
         if let Some(mode) = mode {
             let chosen: Vec<(&[Option<ReferenceSample>], &Trajectory)> = prepared
                 .iter()
-                .filter_map(|p| {
-                    let tracks = p.tracks.get(&mode)?;
-                    let (_, i) = associate(&p.at_d, tracks, fixed_ns, &cfg.association);
-                    Some((p.at_d.as_slice(), &tracks[i?]))
+                .flat_map(|p| {
+                    let tracks = p.tracks.get(&mode).map_or(&[][..], Vec::as_slice);
+                    let (_, idx) = associate(&p.at_d, tracks, fixed_ns, &cfg.association);
+                    idx.into_iter()
+                        .map(move |i| (p.at_d.as_slice(), &tracks[i]))
                 })
                 .collect();
             if chosen.is_empty() {
@@ -887,7 +917,7 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
                     others.join(", ")
                 ));
             }
-            if idx.is_none() {
+            if idx.is_empty() {
                 notes.push(format!(
                     "run {} {}: no trajectory within {} m of the reference ({} considered)",
                     p.name,
@@ -899,10 +929,10 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
             let mut measured = Vec::with_capacity(grid.len());
             let mut errors = Vec::with_capacity(grid.len());
             for r in &p.at_d {
-                let m = match (r, idx) {
-                    (Some(r), Some(i)) => measured_at(&tracks[i], r.t.add_nanos(off_ns)),
-                    _ => None,
-                };
+                let m = r.as_ref().and_then(|r| {
+                    idx.iter()
+                        .find_map(|&i| measured_at(&tracks[i], r.t.add_nanos(off_ns)))
+                });
                 errors.push(match (r, &m) {
                     (Some(r), Some(m)) => Some(error_of(r, m)),
                     _ => None,

@@ -231,6 +231,19 @@ fn association_rejects_decoys_and_reports_ambiguity() {
         report.notes
     );
     assert!(report.to_markdown().contains("ambiguous"));
+    // A track broken in two (lost and re-found) is joined, not reported as a rival.
+    let whole = measured(7, 0.0);
+    let cut = whole.points.len() / 2;
+    let mut first = whole.clone();
+    first.points.truncate(cut);
+    let mut second = whole.clone();
+    second.track_id = TrackId(70);
+    second.points.drain(..cut + 5);
+    let report = trajx_eval::evaluate(&[run(ANTENNA, vec![first, second])], &cfg(false)).unwrap();
+    let a = &report.runs[0].modes[&Mode::Fused].association;
+    assert!(!a.ambiguous, "{a:?}");
+    assert_eq!(a.fragments.len(), 1, "{a:?}");
+    assert_bias(&report, WANT, 1e-6);
     // A trajectory in another frame is never chosen, and the notes say so.
     let mut in_map = measured(9, 0.0);
     in_map.frame = TrajectoryFrame::Map;
