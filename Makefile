@@ -31,7 +31,7 @@ $(VENV)/.stamp: scripts/requirements.txt
 	touch $@
 
 demo: setup
-	cargo run --release --locked -p trajx-rs -- demo
+	cargo run --release --locked -p trajx-rs -- --log warn demo
 
 test: setup
 	cargo nextest run --workspace --locked --no-fail-fast

@@ -168,6 +168,10 @@ pub struct CameraSection {
     /// Where the camera stands in Setup `[x, y]`, metres (default the origin).
     #[serde(default)]
     pub camera_position_m: [f64; 2],
+    /// Drop boxes whose lower edge is this close to the image's bottom border, pixels
+    /// (default 2; needs the camera model for the image size).
+    #[serde(default = "default_border_margin")]
+    pub border_margin_px: f64,
     /// Region of interest in image pixels; detections whose footpoint lies outside are dropped.
     #[serde(default)]
     pub roi: Option<Vec<[f64; 2]>>,
@@ -209,6 +213,10 @@ pub struct HomographySection {
     /// Rigid transform from the Road frame to Setup (default identity).
     #[serde(default)]
     pub setup_from_road: MountSection,
+}
+
+fn default_border_margin() -> f64 {
+    2.0
 }
 
 fn default_footpoint_sigma() -> f64 {

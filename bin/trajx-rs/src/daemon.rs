@@ -21,7 +21,7 @@ use trajx_log::{
     SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord, WriteSummary,
 };
 use trajx_pipeline::{Output, Pipeline, PipelineConfig, PipelineStats, RawRecord};
-use trajx_sensors::RadarDecoder;
+use trajx_sensors::udp::{MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, StatsSnapshot};
 
 use crate::config::{CameraSource, RadarFormatName, SiteConfig};
 use crate::shutdown::Shutdown;
@@ -79,6 +79,21 @@ struct SensorCounters {
 }
 
 impl SensorCounters {
+    /// The received / malformed counts before a (re)started receiver, to add its own to.
+    fn snapshot_base(&self) -> (u64, u64) {
+        (
+            self.received.load(Ordering::Relaxed),
+            self.malformed.load(Ordering::Relaxed),
+        )
+    }
+
+    /// Mirrors a radar receiver's counters (rejected sources count as malformed input).
+    fn mirror(&self, base: (u64, u64), s: &StatsSnapshot) {
+        self.received.store(base.0 + s.received, Ordering::Relaxed);
+        self.malformed
+            .store(base.1 + s.malformed + s.rejected, Ordering::Relaxed);
+    }
+
     fn new(kind: SensorKind) -> Self {
         Self {
             kind,
@@ -146,41 +161,46 @@ pub async fn run(
     );
 
     for r in &cfg.radar {
-        let socket = bind(r.listen, r.multicast_group).await?;
-        let addr = socket.local_addr()?;
-        bound.radars.push((SensorId(r.id), addr));
+        let id = SensorId(r.id);
+        let mut rcfg = ReceiverConfig::ars548(id);
+        rcfg.bind = r.listen;
+        rcfg.multicast = r.multicast_group.map(|group| MulticastConfig {
+            group,
+            interface: std::net::Ipv4Addr::UNSPECIFIED,
+        });
+        rcfg.allowed_sources.clone_from(&r.allowed_sources);
+        rcfg.format = radar_format(r.format, r.can_sensor_id);
+        let receiver = Receiver::bind(rcfg.clone())
+            .with_context(|| format!("radar {}: cannot listen on {}", r.id, r.listen))?;
+        let addr = receiver.local_addr()?;
+        // a restart rebinds the address actually bound (an ephemeral port stays the same)
+        rcfg.bind = addr;
+        bound.radars.push((id, addr));
         let c = Arc::new(SensorCounters::new(SensorKind::Radar));
         counters.insert(r.id, Arc::clone(&c));
         let tx = tx.clone();
-        let (format, id, allowed, group) = (
-            radar_format(r.format, r.can_sensor_id),
-            SensorId(r.id),
-            r.allowed_sources.clone(),
-            r.multicast_group,
-        );
+        let capacity = cfg.pipeline.channel_capacity;
         tasks.push(tokio::spawn(supervise(
             format!("radar {}", r.id),
             shutdown.clone(),
             backoff,
             Arc::clone(&c),
-            Some(socket),
-            move |socket: Option<UdpSocket>, shutdown| {
-                let tx = tx.clone();
-                let c = Arc::clone(&c);
-                let allowed = allowed.clone();
+            Some(receiver),
+            move |receiver: Option<Receiver>, shutdown| {
+                let (tx, c, rcfg) = (tx.clone(), Arc::clone(&c), rcfg.clone());
                 async move {
-                    let socket = match socket {
-                        Some(s) => s,
-                        None => bind(addr, group).await?,
+                    let receiver = match receiver {
+                        Some(r) => r,
+                        None => Receiver::bind(rcfg)?,
                     };
-                    radar_task(socket, format, id, allowed, tx, c, shutdown).await
+                    radar_task(receiver, capacity, tx, c, shutdown).await
                 }
             },
         )));
     }
     for cam in &cfg.camera {
         let CameraSource::DetectionsUdp { listen } = &cam.source;
-        let socket = bind(*listen, None).await?;
+        let socket = bind(*listen).await?;
         let addr = socket.local_addr()?;
         bound.cameras.push((SensorId(cam.id), addr));
         let c = Arc::new(SensorCounters::new(SensorKind::Camera));
@@ -199,7 +219,7 @@ pub async fn run(
                 async move {
                     let socket = match socket {
                         Some(s) => s,
-                        None => bind(addr, None).await?,
+                        None => bind(addr).await?,
                     };
                     detections_task(socket, id, tx, c, shutdown).await
                 }
@@ -485,34 +505,30 @@ impl Latencies {
     }
 }
 
-async fn bind(addr: SocketAddr, group: Option<std::net::Ipv4Addr>) -> Result<UdpSocket> {
-    let socket = UdpSocket::bind(addr)
+async fn bind(addr: SocketAddr) -> Result<UdpSocket> {
+    UdpSocket::bind(addr)
         .await
-        .with_context(|| format!("cannot bind {addr}"))?;
-    if let Some(g) = group {
-        socket
-            .join_multicast_v4(g, std::net::Ipv4Addr::UNSPECIFIED)
-            .with_context(|| format!("cannot join multicast group {g} on {addr}"))?;
-    }
-    Ok(socket)
+        .with_context(|| format!("cannot bind {addr}"))
 }
 
 /// Runs a sensor task, restarting it with exponential back-off when it fails, until shutdown.
-async fn supervise<F, Fut>(
+/// The first run gets the resource bound at start-up (so bind errors surface before the daemon
+/// reports ready); restarts bind their own.
+async fn supervise<R, F, Fut>(
     name: String,
     shutdown: Shutdown,
     (initial, max): (Duration, Duration),
     counters: Arc<SensorCounters>,
-    first_socket: Option<UdpSocket>,
+    first: Option<R>,
     task: F,
 ) where
-    F: Fn(Option<UdpSocket>, Shutdown) -> Fut,
+    F: Fn(Option<R>, Shutdown) -> Fut,
     Fut: Future<Output = Result<()>>,
 {
-    let mut socket = first_socket;
+    let mut first = first;
     let mut delay = initial;
     loop {
-        let result = task(socket.take(), shutdown.clone()).await;
+        let result = task(first.take(), shutdown.clone()).await;
         if shutdown.is_requested() {
             return;
         }
@@ -548,40 +564,36 @@ fn send(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, record: RawRecord, receiv
     }
 }
 
+/// Forwards a radar receiver's frames (decoding, allow-list and socket handling live in
+/// `trajx_sensors::udp`) into the pipeline channel, mirroring its counters.
 async fn radar_task(
-    socket: UdpSocket,
-    format: trajx_sensors::RadarFormat,
-    sensor: SensorId,
-    allowed: Vec<std::net::IpAddr>,
+    receiver: Receiver,
+    capacity: usize,
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
     mut shutdown: Shutdown,
 ) -> Result<()> {
-    let mut decoder = RadarDecoder::new(format, sensor);
-    let mut buf = vec![0u8; 65_536];
+    let stats = receiver.stats();
+    let base = c.snapshot_base();
+    let (rtx, mut rrx) = mpsc::channel::<ReceivedFrame>(capacity);
+    let mut stop = shutdown.clone();
+    let mut run = tokio::spawn(receiver.run(rtx, async move { stop.requested().await }));
     loop {
-        let (n, from) = tokio::select! {
-            r = socket.recv_from(&mut buf) => r.context("radar socket")?,
-            () = shutdown.requested() => return Ok(()),
-        };
-        let received = now();
-        c.received.fetch_add(1, Ordering::Relaxed);
-        if !allowed.is_empty() && !allowed.contains(&from.ip()) {
-            c.malformed.fetch_add(1, Ordering::Relaxed);
-            tracing::debug!(%from, "datagram from a source not on the allow-list");
-            continue;
-        }
-        match decoder.push(&buf[..n], received) {
-            Ok(frames) => {
-                for f in frames {
-                    send(&tx, &c, RawRecord::Radar(f), received);
+        tokio::select! {
+            f = rrx.recv() => match f {
+                Some(f) => {
+                    c.mirror(base, &stats.snapshot());
+                    send(&tx, &c, RawRecord::Radar(f.frame), f.received);
                 }
-            }
-            Err(e) => {
-                c.malformed.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(%sensor, %from, bytes = n, error = %e, "malformed radar datagram");
-            }
+                None => break,
+            },
+            () = shutdown.requested() => break,
         }
+    }
+    c.mirror(base, &stats.snapshot());
+    match (&mut run).await {
+        Ok(r) => r.map_err(anyhow::Error::from),
+        Err(e) => Err(anyhow::anyhow!("radar receiver task: {e}")),
     }
 }
 

@@ -60,7 +60,7 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             mount: MountSection {
                 x_m: site.radar.position_m[0],
                 y_m: site.radar.position_m[1],
-                z_m: 0.0,
+                z_m: site.radar.height_m,
                 yaw_rad: site.radar.yaw_rad,
             },
         }],
@@ -86,6 +86,7 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             pixel_noise: PixelNoiseSection::default(),
             footpoint_sigma_m: 1.0,
             camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+            border_margin_px: 2.0,
             roi: demo_roi(site),
             // a real site calibrates its camera (`trajx-rs calibrate camera`); the simulator
             // knows its lens
@@ -194,7 +195,11 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
             .with_context(|| format!("cannot clear {}", mcap_dir.display()))?;
     }
     std::fs::create_dir_all(&opts.out)?;
-    let cfg = demo_config(&site, &mcap_dir);
+    let mut cfg = demo_config(&site, &mcap_dir);
+    // Streamed faster than real time, the scheduling jitter between the sensor sockets (a few
+    // milliseconds of wall time) is `speed` times longer in data time: widen the ordering window
+    // to match (0.05 s of data time per unit of speed, at least the default).
+    cfg.pipeline.reorder_window_secs = cfg.pipeline.reorder_window_secs.max(0.05 * opts.speed);
     std::fs::write(opts.out.join("site.toml"), toml::to_string(&cfg)?)?;
 
     println!(

@@ -4,6 +4,7 @@
 mod config;
 mod daemon;
 mod demo;
+mod detectcmd;
 mod replay;
 mod shutdown;
 mod simcmd;
@@ -46,10 +47,10 @@ enum Command {
     /// then print vehicles, trajectories and accuracy against the simulator's ground truth.
     Demo {
         /// Scenario file (TOML).
-        #[arg(long, default_value = "fixtures/scenarios/merge_short.toml")]
+        #[arg(long, default_value = "fixtures/scenarios/paper_experiment.toml")]
         scenario: PathBuf,
         /// Simulated seconds per wall-clock second.
-        #[arg(long, default_value_t = 8.0)]
+        #[arg(long, default_value_t = 20.0)]
         speed: f64,
         /// Output folder (recording, configuration, table, plots).
         #[arg(long, default_value = "out/demo")]
@@ -146,6 +147,33 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The camera path alone: detect vehicles in a video file or image folder with an ONNX model
+    /// and write the detections to MCAP (no image is stored).
+    Detect {
+        /// ONNX model.
+        #[arg(long)]
+        model: PathBuf,
+        /// Class names, one per line.
+        #[arg(long)]
+        names: PathBuf,
+        /// Output layout of the model.
+        #[arg(long, value_enum, default_value_t = FormatArg::Fastestdet)]
+        format: FormatArg,
+        /// Video file (MP4/H.264) or image folder.
+        input: PathBuf,
+        /// Frame rate of an image folder, Hz.
+        #[arg(long, default_value_t = 25.0)]
+        rate_hz: f64,
+        /// Score threshold.
+        #[arg(long, default_value_t = 0.5)]
+        score_threshold: f64,
+        /// Sensor id written into the detections.
+        #[arg(long, default_value_t = 1)]
+        sensor: u16,
+        /// Output folder.
+        #[arg(long, default_value = "out/detect")]
+        out: PathBuf,
+    },
     /// Validate a site configuration without starting anything.
     CheckConfig {
         /// The site configuration (TOML).
@@ -224,6 +252,19 @@ enum CalibrateCommand {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// Output layouts of detection models.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum FormatArg {
+    /// FastestDet.
+    Fastestdet,
+    /// Ultralytics YOLOv8 / YOLO11.
+    Yolov8,
+    /// Ultralytics YOLOv5.
+    Yolov5,
+    /// Darknet-style YOLOv3 exports.
+    Darknet,
 }
 
 /// Which sensors the tracker uses.
@@ -390,6 +431,33 @@ fn run(command: Command) -> Result<()> {
                 t_miss_max,
             };
             tools::track(&input, fps, cfg, &out)
+        }
+        Command::Detect {
+            model,
+            names,
+            format,
+            input,
+            rate_hz,
+            score_threshold,
+            sensor,
+            out,
+        } => {
+            let format = match format {
+                FormatArg::Fastestdet => trajx_detect::OutputFormat::FastestDet,
+                FormatArg::Yolov8 => trajx_detect::OutputFormat::Yolov8,
+                FormatArg::Yolov5 => trajx_detect::OutputFormat::Yolov5,
+                FormatArg::Darknet => trajx_detect::OutputFormat::Darknet,
+            };
+            detectcmd::detect(&detectcmd::DetectOptions {
+                model: &model,
+                names: &names,
+                format,
+                input: &input,
+                rate_hz,
+                score_threshold,
+                sensor,
+                out: &out,
+            })
         }
         Command::CheckConfig { config } => {
             let cfg = config::SiteConfig::load(&config)?;

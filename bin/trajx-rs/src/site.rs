@@ -112,6 +112,7 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
         model,
         footpoint_sigma_m: c.footpoint_sigma_m,
         camera_position_m: c.camera_position_m,
+        border_margin_px: c.border_margin_px,
     })
 }
 

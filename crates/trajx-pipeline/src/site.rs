@@ -70,6 +70,10 @@ pub struct CameraSite {
     /// Where the camera stands in Setup `[x, y]`, metres (the ray origin for
     /// `footpoint_sigma_m`; default the Setup origin).
     pub camera_position_m: [f64; 2],
+    /// Boxes whose lower edge lies within this many pixels of the image's bottom border are
+    /// cut off by the border: their lower edge is the border, not the vehicle's footpoint, so
+    /// they are dropped (needs the image size from `model`; default 2 px).
+    pub border_margin_px: f64,
 }
 
 /// Adds `sigma^2` along the unit ray from `origin` to `p` to `cov`.
@@ -137,6 +141,12 @@ impl CameraSite {
         for det in &frame.detections {
             if let Some(roi) = &self.roi
                 && !point_in_polygon(det.bbox.bottom_centre_px(), roi)
+            {
+                rejected += 1;
+                continue;
+            }
+            if let Some(m) = &self.model
+                && det.bbox.y_max_px >= f64::from(m.height_px) - self.border_margin_px
             {
                 rejected += 1;
                 continue;

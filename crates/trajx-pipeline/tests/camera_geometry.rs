@@ -34,6 +34,7 @@ fn errors(undistort: bool) -> Vec<(f64, [f64; 2])> {
         model,
         footpoint_sigma_m: 1.0,
         camera_position_m: [0.0, 0.0],
+        border_margin_px: 2.0,
     };
     let truth: BTreeMap<u64, trajx_core::Trajectory> = sim
         .ground_truth()

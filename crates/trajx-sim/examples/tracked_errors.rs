@@ -63,6 +63,7 @@ fn main() {
         // the pipeline's documented default: 1 m along the line of sight
         footpoint_sigma_m: 1.0,
         camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+        border_margin_px: 2.0,
     };
     let radar = trajx_pipeline::RadarSite {
         sensor: SensorId(site.radar.sensor_id),
