@@ -23,6 +23,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::frames::Pose3;
+use crate::homography::{Homography, HomographyError};
 
 /// Errors of the camera model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -567,6 +568,34 @@ impl PinholeCamera {
     pub fn project_point_setup(&self, p_setup: [f64; 3]) -> Option<[f64; 2]> {
         self.model
             .project_camera(self.camera_from_setup.transform_point(p_setup))
+    }
+
+    /// The exact `road_from_image` homography of this camera for the plane `z = 0` of the Setup
+    /// frame (Road = Setup), in *undistorted* pixels: `image ~ K [r1 r2 t] [x y 1]^T`, inverted.
+    /// Distorted (recorded) pixels must be undistorted first; with zero distortion they are the
+    /// same.
+    ///
+    /// # Errors
+    /// [`HomographyError::NearSingular`] when the camera sees the plane edge-on (its centre on
+    /// the plane).
+    pub fn road_from_undistorted_image(&self) -> Result<Homography, HomographyError> {
+        let k = &self.model.intrinsics;
+        let r = self.camera_from_setup.rotation();
+        let t = self.camera_from_setup.translation();
+        let kmat = [
+            [k.fx_px, 0.0, k.cx_px],
+            [0.0, k.fy_px, k.cy_px],
+            [0.0, 0.0, 1.0],
+        ];
+        // Columns r1, r2, t of the plane's projection.
+        let cols = [[r[0][0], r[1][0], r[2][0]], [r[0][1], r[1][1], r[2][1]], t];
+        let mut m = [[0.0; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, col) in cols.iter().enumerate() {
+                row[j] = (0..3).map(|a| kmat[i][a] * col[a]).sum();
+            }
+        }
+        Homography::from_matrix(m)?.inverse()
     }
 
     /// Back-projects a recorded pixel onto the road plane `z = 0` of the Setup frame. `None`
@@ -1292,6 +1321,19 @@ mod tests {
             (c[0] - 965.0).abs() < 1e-6 && (c[1] - 538.0).abs() < 1e-6,
             "{c:?}"
         );
+        // The exact homography of a distortion-free copy agrees with projection.
+        let mut ideal = cam;
+        ideal.model.distortion = Distortion::default();
+        let h = ideal.road_from_undistorted_image().unwrap();
+        for q in [[40.0, -2.5], [25.0, 6.0], [90.0, 0.5]] {
+            let px = ideal.project_point_setup([q[0], q[1], 0.0]).unwrap();
+            let r = h.apply(px).unwrap();
+            assert!(
+                (r[0] - q[0]).abs() < 1e-6 && (r[1] - q[1]).abs() < 1e-6,
+                "{r:?} vs {q:?}"
+            );
+            assert!(h.w_at(px) > 0.0, "in front of the camera is w > 0");
+        }
         // A pixel above the horizon does not hit the ground.
         assert!(
             cam.backproject_to_ground([960.0, 0.0], &UndistortConfig::default())

@@ -41,7 +41,10 @@
 //! exact (its uncertainty from the heading and the nominal aspect ratio is not propagated).
 //!
 //! The boxes must be in the pixel space the homography was fitted in (trajx-rs undistorts frames
-//! before detection, as the paper does).
+//! before detection, as the paper does). A box whose lower edge lies beyond the homography's
+//! vanishing line (`w <= 0`, see [`Homography::w_at`]) is refused as off-road: fitted
+//! homographies are oriented towards their fit points; orient one built from a plain matrix
+//! with [`Homography::oriented_towards`].
 
 use serde::{Deserialize, Serialize};
 use trajx_core::{BBox, CameraDetection, CameraMeasurement, ObjectClass};

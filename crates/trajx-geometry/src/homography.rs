@@ -235,17 +235,29 @@ pub const SINGULAR_RATIO: f64 = 1e-10;
 
 impl Homography {
     /// From a plain row-major 3x3 matrix (`p_dst ~ m * [x, y, 1]`), with identity conditioning.
+    /// The sign of `m` is kept, so [`Homography::w_at`] is positive where `m`'s own
+    /// `m[2] . [x, y, 1]` is; for a matrix from elsewhere (OpenCV normalises `m[2][2] = 1`, which
+    /// says nothing about the road side) call [`Homography::oriented_towards`] with a pixel known
+    /// to be on the road before using it for [`crate::footpoint`].
     ///
     /// # Errors
     /// [`HomographyError::NotFinite`], [`HomographyError::NearSingular`].
     pub fn from_matrix(m: [[f64; 3]; 3]) -> Result<Self, HomographyError> {
-        Self::from_parts(Conditioner::IDENTITY, to_m3(&m), Conditioner::IDENTITY)
+        Self::from_parts(
+            Conditioner::IDENTITY,
+            to_m3(&m),
+            Conditioner::IDENTITY,
+            false,
+        )
     }
 
+    /// `orient`: flip the sign so that `w > 0` at the conditioned origin (the fit points'
+    /// centroid); otherwise the sign of `core` is kept.
     fn from_parts(
         input: Conditioner,
         core: Matrix3<f64>,
         output: Conditioner,
+        orient: bool,
     ) -> Result<Self, HomographyError> {
         for (index, v) in core.transpose().iter().enumerate() {
             if !v.is_finite() {
@@ -261,7 +273,7 @@ impl Homography {
             return Err(HomographyError::NearSingular { ratio: 0.0 });
         }
         let mut core = core / norm;
-        if core[(2, 2)] < 0.0 {
+        if orient && core[(2, 2)] < 0.0 {
             core = -core;
         }
         let ratio = sv_ratio(&core);
@@ -298,7 +310,22 @@ impl Homography {
         from_m3(&m)
     }
 
-    /// The inverse map `src_from_dst`.
+    /// The same map with its sign chosen so that [`Homography::w_at`] is positive at `p` (a point
+    /// known to lie on the valid side of the vanishing line, e.g. a surveyed road pixel).
+    #[must_use]
+    pub fn oriented_towards(&self, p: [f64; 2]) -> Self {
+        if self.w_at(p) < 0.0 {
+            Self {
+                core: self.core.map(|row| row.map(|v| -v)),
+                ..*self
+            }
+        } else {
+            *self
+        }
+    }
+
+    /// The inverse map `src_from_dst` (sign-preserving: `w > 0` on the image of the side where
+    /// this map has `w > 0`).
     ///
     /// # Errors
     /// [`HomographyError::NearSingular`] (cannot happen for a homography built by this crate,
@@ -308,7 +335,7 @@ impl Homography {
         let inv = core
             .try_inverse()
             .ok_or(HomographyError::NearSingular { ratio: 0.0 })?;
-        Self::from_parts(self.output, inv, self.input)
+        Self::from_parts(self.output, inv, self.input, false)
     }
 
     #[inline]
@@ -322,11 +349,11 @@ impl Homography {
     }
 
     /// The homogeneous scale `w` of the conditioned map at `p`: its sign tells on which side of
-    /// the vanishing line `p` lies, zero on it. The core is normalised with `core[2][2] > 0` and
-    /// the conditioned origin is the centroid of the fitted points, so `w > 0` on the side where
-    /// the fit points lie: for `road_from_image`, below the horizon. For
-    /// [`Homography::from_matrix`] it is the side of the point `(0, 0)` (where `w` equals the
-    /// normalised, non-negative `[2][2]` entry).
+    /// the vanishing line `p` lies, zero on it. Fitted homographies are oriented so that `w > 0`
+    /// at the centroid of their (inlier) fit points, i.e. on the side where those points lie: for
+    /// `road_from_image`, below the horizon. [`Homography::inverse`] keeps the orientation;
+    /// [`Homography::from_matrix`] keeps the given matrix's sign (see
+    /// [`Homography::oriented_towards`]).
     #[must_use]
     pub fn w_at(&self, p: [f64; 2]) -> f64 {
         self.core_apply(self.input.forward(p)).2
@@ -658,7 +685,7 @@ pub fn fit_dlt(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Result<Homography, Homogra
     let (cs, cd) = conditioners(src, dst)?;
     let ns: Vec<_> = src.iter().map(|p| cs.forward(*p)).collect();
     let nd: Vec<_> = dst.iter().map(|p| cd.forward(*p)).collect();
-    Homography::from_parts(cs, dlt_core(&ns, &nd)?, cd)
+    Homography::from_parts(cs, dlt_core(&ns, &nd)?, cd, true)
 }
 
 fn conditioners(
@@ -764,7 +791,7 @@ pub fn fit_homography_with_holdout(
         core = c;
         refine_iterations = it;
     }
-    let homography = Homography::from_parts(cs, core, cd)?;
+    let homography = Homography::from_parts(cs, core, cd, true)?;
     let residuals = homography.residuals(src, dst);
     let rms_inlier_residual = rms(residuals
         .iter()
@@ -1112,6 +1139,31 @@ mod tests {
             let r = h.apply(*p).unwrap();
             assert!((r[0] - q[0]).abs() < 1e-9 && (r[1] - q[1]).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn orientation_marks_the_fitted_side() {
+        let h = truth();
+        // The vanishing line of `truth` is 0.00002 u - 0.0021 v + 1 = 0, near v = 476 + u / 105.
+        let road = [960.0, 900.0];
+        let sky = [960.0, 100.0];
+        let oriented = h.oriented_towards(road);
+        assert!(oriented.w_at(road) > 0.0 && oriented.w_at(sky) < 0.0);
+        assert_eq!(oriented.apply(road), h.apply(road));
+        let flipped = h.oriented_towards(sky);
+        assert!(flipped.w_at(road) < 0.0);
+        // Fits are oriented towards their points; the inverse keeps it.
+        let src = [
+            [200.0, 1000.0],
+            [1700.0, 1000.0],
+            [1100.0, 600.0],
+            [800.0, 620.0],
+        ];
+        let dst: Vec<_> = src.iter().map(|p| h.apply(*p).unwrap()).collect();
+        let fit = fit_dlt(&src, &dst).unwrap();
+        assert!(fit.w_at(road) > 0.0 && fit.w_at(sky) < 0.0);
+        let inv = fit.inverse().unwrap();
+        assert!(inv.w_at(fit.apply(road).unwrap()) > 0.0);
     }
 
     #[test]
