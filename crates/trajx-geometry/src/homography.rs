@@ -238,7 +238,7 @@ impl Homography {
     /// The sign of `m` is kept, so [`Homography::w_at`] is positive where `m`'s own
     /// `m[2] . [x, y, 1]` is; for a matrix from elsewhere (OpenCV normalises `m[2][2] = 1`, which
     /// says nothing about the road side) call [`Homography::oriented_towards`] with a pixel known
-    /// to be on the road before using it for [`crate::footpoint`].
+    /// to be on the road before using it for [`footpoint`](mod@crate::footpoint).
     ///
     /// # Errors
     /// [`HomographyError::NotFinite`], [`HomographyError::NearSingular`].
