@@ -150,6 +150,9 @@ struct Plan {
     filter: ResizeFilter,
     x: AxisWeights,
     y: AxisWeights,
+    /// Every output pixel reads at most 2x2 source pixels (two-tap filters): gather them
+    /// directly instead of filtering whole source rows.
+    two_tap: bool,
 }
 
 /// Turns frames into model input, reusing its buffers and weight tables between frames.
@@ -265,6 +268,32 @@ impl Preprocessor {
         let Some(plan) = self.plan.as_ref() else {
             return transform;
         };
+        if plan.two_tap {
+            let stride = src_w * 3;
+            for oy in 0..ch {
+                let (fy, wy) = plan.y.taps(oy);
+                let base = (oy + offset[1]) * in_w + offset[0];
+                for ox in 0..cw {
+                    let (fx, wx) = plan.x.taps(ox);
+                    let mut acc = [0.0f32; 3];
+                    for (ky, &wyk) in wy.iter().enumerate() {
+                        let row = (fy + ky) * stride;
+                        for (kx, &wxk) in wx.iter().enumerate() {
+                            let w = wyk * wxk;
+                            let px = &src[row + (fx + kx) * 3..row + (fx + kx) * 3 + 3];
+                            acc[0] += w * f32::from(px[0]);
+                            acc[1] += w * f32::from(px[1]);
+                            acc[2] += w * f32::from(px[2]);
+                        }
+                    }
+                    for (p, &c) in planes.iter().enumerate() {
+                        out[p * plane_len + base + ox] =
+                            self.lut[p][(acc[c] + 0.5).clamp(0.0, 255.0) as usize];
+                    }
+                }
+            }
+            return transform;
+        }
         // Per output row: the vertical pass over whole source rows (contiguous, vectorisable),
         // then the horizontal pass, rounding to 8 bits, then the per-plane lookup.
         self.row.resize(src_w * 3, 0.0);
@@ -328,12 +357,25 @@ impl Preprocessor {
                 AxisWeights::two_tap(src[1], dst[1], false),
             ),
         };
+        let max_taps = |a: &AxisWeights| {
+            a.offsets
+                .iter()
+                .scan(0, |prev, &o| {
+                    let n = o - *prev;
+                    *prev = o;
+                    Some(n)
+                })
+                .max()
+                .unwrap_or(0)
+        };
+        let two_tap = max_taps(&x) <= 2 && max_taps(&y) <= 2;
         self.plan = Some(Plan {
             src,
             dst,
             filter,
             x,
             y,
+            two_tap,
         });
     }
 }
@@ -422,6 +464,28 @@ mod tests {
                     assert!((out[i] - f32::from(first) / 255.0).abs() < 1e-6);
                     assert!((out[2 * 20 + i] - f32::from(last) / 255.0).abs() < 1e-6);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn two_tap_gather_equals_the_row_filter() {
+        let img = RgbImage::from_fn(97, 61, |x, y| {
+            image::Rgb([(x * 7 + y * 3) as u8, (x * y) as u8, ((x ^ y) * 4) as u8])
+        });
+        for spec in [InputSpec::fastestdet(), InputSpec::ultralytics()] {
+            // 97x61 -> 40x80: one axis enlarged, so both filters are two-tap.
+            let mut p = Preprocessor::new(&spec, [40, 80]);
+            let mut gathered = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut gathered);
+            assert!(p.plan.as_ref().is_some_and(|pl| pl.two_tap));
+            if let Some(plan) = p.plan.as_mut() {
+                plan.two_tap = false;
+            }
+            let mut filtered = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut filtered);
+            for (a, b) in gathered.iter().zip(&filtered) {
+                assert!((a - b).abs() <= 1.0 / 255.0 + 1e-6, "{a} vs {b}");
             }
         }
     }
