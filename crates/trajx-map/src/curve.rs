@@ -18,8 +18,17 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The longest quadrature step for spirals, metres.
+/// The longest quadrature step for spirals, metres (for spirals longer than
+/// [`SPIRAL_MAX_NODES`] steps the step grows so that the table stays bounded).
 pub const SPIRAL_STEP_M: f64 = 1.0;
+/// The most nodes a spiral's table holds.
+pub const SPIRAL_MAX_NODES: f64 = 100_000.0;
+
+/// The node spacing of a spiral of `length_m`.
+#[inline]
+fn spiral_step(length_m: f64) -> f64 {
+    SPIRAL_STEP_M.max(length_m / SPIRAL_MAX_NODES)
+}
 
 /// The kind of a geometry and its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -160,15 +169,18 @@ impl Geometry {
                     0.0
                 };
                 // Truncation is intended: the count of whole steps.
+                let step = spiral_step(length_m);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let n = (length_m.max(0.0) / SPIRAL_STEP_M).ceil() as usize;
+                let n = (length_m.max(0.0) / step)
+                    .ceil()
+                    .min(SPIRAL_MAX_NODES + 1.0) as usize;
                 let mut nodes = Vec::with_capacity(n + 1);
                 let mut p = [0.0, 0.0];
                 nodes.push(p);
                 for i in 0..n {
                     #[allow(clippy::cast_precision_loss)]
-                    let a = i as f64 * SPIRAL_STEP_M;
-                    let b = (a + SPIRAL_STEP_M).min(length_m);
+                    let a = i as f64 * step;
+                    let b = (a + step).min(length_m);
                     let d = spiral_integral(curv_start, dk, a, b);
                     p = [p[0] + d[0], p[1] + d[1]];
                     nodes.push(p);
@@ -219,10 +231,11 @@ impl Geometry {
                 } else {
                     0.0
                 };
+                let step = spiral_step(self.length_m);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let i = ((ds / SPIRAL_STEP_M).floor() as usize).min(nodes.len().saturating_sub(1));
+                let i = ((ds / step).floor() as usize).min(nodes.len().saturating_sub(1));
                 #[allow(clippy::cast_precision_loss)]
-                let a = i as f64 * SPIRAL_STEP_M;
+                let a = i as f64 * step;
                 let base = nodes.get(i).copied().unwrap_or([0.0, 0.0]);
                 let d = if ds > a {
                     spiral_integral(*curv_start, dk, a, ds)

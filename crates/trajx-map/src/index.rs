@@ -88,11 +88,21 @@ pub struct Map {
     cell_m: f64,
     nx: usize,
     ny: usize,
+    /// Chords not in the grid (see [`Map::with_config`]), visited by every lookup.
+    wide: Vec<u32>,
     /// CSR layout: the chords of cell `c` are `items[starts[c]..starts[c + 1]]`.
     starts: Vec<u32>,
     items: Vec<u32>,
 }
 
+/// The most grid cells an index holds (16 MB of cell starts).
+const MAX_CELLS: f64 = 4_000_000.0;
+/// The most grid cells one chord is filed under.
+const MAX_CELLS_PER_CHORD: usize = 4096;
+/// The most (cell, chord) entries of an index (256 MB).
+const MAX_ENTRIES: usize = 64_000_000;
+/// The most chords one geometry is cut into.
+const MAX_CHORDS_PER_GEOMETRY: f64 = 100_000.0;
 /// Newton iterations for the foot of the perpendicular.
 const NEWTON_ITERS: usize = 20;
 /// Along-track residual below which the foot has converged, metres.
@@ -163,7 +173,7 @@ impl Map {
                     seg_max
                 };
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let n = ((b - a) / step).ceil().clamp(1.0, 1e7) as usize;
+                let n = ((b - a) / step).ceil().clamp(1.0, MAX_CHORDS_PER_GEOMETRY) as usize;
                 for i in 0..n {
                     #[allow(clippy::cast_precision_loss)]
                     cuts.push(a + (b - a) * i as f64 / n as f64);
@@ -190,6 +200,13 @@ impl Map {
                 }
                 let (t_lo, t_hi) = (t_lo - margin, t_hi + margin);
                 let turn = crate::wrap_angle(p1.hdg_rad - p0.hdg_rad).abs();
+                let finite = [p0.x_m, p0.y_m, dir[0], dir[1], len, t_lo, t_hi, turn]
+                    .iter()
+                    .all(|v| v.is_finite());
+                if !finite {
+                    tracing::warn!(road = %road.id, s0, "skipping a chord with non-finite geometry");
+                    continue;
+                }
                 segments.push(Segment {
                     road: ri,
                     s0,
@@ -232,6 +249,9 @@ impl Map {
             lo = [0.0, 0.0];
             hi = [0.0, 0.0];
         }
+        // at most MAX_CELLS cells: a map spread far and wide gets coarser cells
+        let area = (hi[0] - lo[0]).max(0.0) * (hi[1] - lo[1]).max(0.0);
+        let cell_m = cell_m.max((area / MAX_CELLS).sqrt());
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let dims = |k: usize| (((hi[k] - lo[k]) / cell_m).floor() as usize + 1).min(1 << 14);
         let (nx, ny) = (dims(0), dims(1));
@@ -248,8 +268,22 @@ impl Map {
                 c(bh[1], lo[1], ny),
             )
         };
-        for (bl, bh) in &boxes {
+        // Chords whose band covers more than MAX_CELLS_PER_CHORD cells (absurd widths), and all
+        // chords once MAX_ENTRIES is spent, go to a list every lookup visits instead.
+        let mut wide = Vec::new();
+        let mut gridded = vec![false; boxes.len()];
+        let mut budget = MAX_ENTRIES;
+        for (si, (bl, bh)) in boxes.iter().enumerate() {
             let (x0, x1, y0, y1) = cell_range(*bl, *bh);
+            let cells = (x1.saturating_sub(x0) + 1).saturating_mul(y1.saturating_sub(y0) + 1);
+            if cells > MAX_CELLS_PER_CHORD || cells > budget {
+                if let Ok(si) = u32::try_from(si) {
+                    wide.push(si);
+                }
+                continue;
+            }
+            budget -= cells;
+            gridded[si] = true;
             for y in y0..=y1 {
                 for x in x0..=x1 {
                     counts[y * nx + x + 1] += 1;
@@ -264,6 +298,9 @@ impl Map {
         let mut fill = starts.clone();
         let mut items = vec![0u32; total];
         for (si, (bl, bh)) in boxes.iter().enumerate() {
+            if !gridded[si] {
+                continue;
+            }
             let Ok(si) = u32::try_from(si) else { break };
             let (x0, x1, y0, y1) = cell_range(*bl, *bh);
             for y in y0..=y1 {
@@ -273,6 +310,12 @@ impl Map {
                     fill[c] += 1;
                 }
             }
+        }
+        if !wide.is_empty() {
+            tracing::warn!(
+                chords = wide.len(),
+                "map index: chords with very wide lane bands are checked on every lookup"
+            );
         }
         tracing::debug!(
             roads = doc.roads.len(),
@@ -286,6 +329,7 @@ impl Map {
             segments,
             origin: lo,
             cell_m,
+            wide,
             nx,
             ny,
             starts,
@@ -347,7 +391,7 @@ impl Map {
     fn visit(&self, p: [f64; 2], mut f: impl FnMut(Location)) {
         let mut seen = [u32::MAX; 16];
         let mut n_seen = 0;
-        for &si in self.cell_items(p) {
+        for &si in self.cell_items(p).iter().chain(&self.wide) {
             let seg = &self.segments[si as usize];
             let d = [p[0] - seg.p0[0], p[1] - seg.p0[1]];
             let u = d[0] * seg.dir[0] + d[1] * seg.dir[1];

@@ -221,6 +221,9 @@ fn parse_road<'input>(cx: &Ctx<'_, 'input>, n: Node<'_, 'input>) -> Result<Road,
         .ok_or_else(|| cx.malformed(n, "missing required attribute id".to_owned()))?
         .to_owned();
     let length_m = cx.req_f64(n, "length")?;
+    if length_m < 0.0 {
+        return Err(cx.malformed(n, format!("negative road length {length_m}")));
+    }
     let junction = n
         .attribute("junction")
         .map(str::trim)

@@ -118,6 +118,10 @@ pub struct MarkLine {
 const DASH_ON_M: f64 = 3.0;
 /// Gap between dashes of a broken mark, metres.
 const DASH_OFF_M: f64 = 6.0;
+/// The most samples along one section or mark (longer ones are sampled more coarsely).
+const MAX_SAMPLES: f64 = 20_000.0;
+/// The most dashes of one broken mark (longer ones are drawn solid).
+const MAX_DASHES: f64 = 20_000.0;
 /// Width of marks that do not say, metres.
 const DEFAULT_MARK_WIDTH_M: f64 = 0.12;
 
@@ -127,7 +131,7 @@ fn samples(a: f64, b: f64, step: f64) -> Vec<f64> {
         return vec![a];
     }
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = ((b - a) / step).ceil().clamp(1.0, 1e6) as usize;
+    let n = ((b - a) / step).ceil().clamp(1.0, MAX_SAMPLES) as usize;
     #[allow(clippy::cast_precision_loss)]
     (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect()
 }
@@ -230,17 +234,18 @@ pub fn mark_lines(map: &Map, step_m: f64) -> Vec<MarkLine> {
                         .filter(|w| *w > 0.0)
                         .unwrap_or(DEFAULT_MARK_WIDTH_M);
                     for (k, dash) in lines.iter().zip(broken) {
-                        let ranges: Vec<(f64, f64)> = if *dash {
-                            let mut v = Vec::new();
-                            let mut x = a;
-                            while x < b {
-                                v.push((x, (x + DASH_ON_M).min(b)));
-                                x += DASH_ON_M + DASH_OFF_M;
-                            }
-                            v
-                        } else {
-                            vec![(a, b)]
-                        };
+                        let ranges: Vec<(f64, f64)> =
+                            if *dash && (b - a) / (DASH_ON_M + DASH_OFF_M) <= MAX_DASHES {
+                                let mut v = Vec::new();
+                                let mut x = a;
+                                while x < b {
+                                    v.push((x, (x + DASH_ON_M).min(b)));
+                                    x += DASH_ON_M + DASH_OFF_M;
+                                }
+                                v
+                            } else {
+                                vec![(a, b)]
+                            };
                         for (ra, rb) in ranges {
                             let pts: Vec<[f64; 2]> = samples(ra, rb, step)
                                 .into_iter()
