@@ -253,7 +253,11 @@ impl Map {
         let area = (hi[0] - lo[0]).max(0.0) * (hi[1] - lo[1]).max(0.0);
         let cell_m = cell_m.max((area / MAX_CELLS).sqrt());
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let dims = |k: usize| (((hi[k] - lo[k]) / cell_m).floor() as usize + 1).min(1 << 14);
+        let dims = |k: usize| {
+            (((hi[k] - lo[k]) / cell_m).floor() as usize)
+                .saturating_add(1)
+                .min(1 << 14)
+        };
         let (nx, ny) = (dims(0), dims(1));
         let mut counts = vec![0u32; nx * ny + 1];
         let cell_range = |bl: [f64; 2], bh: [f64; 2]| {
