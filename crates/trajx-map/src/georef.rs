@@ -20,8 +20,9 @@
 //! `hdg` and then adding `(x, y)` (ASAM OpenDRIVE 1.6; the same convention as OSI's
 //! `proj_frame_offset`).
 
+use trajx_geometry::Pose2;
 use trajx_geometry::geodesy::{
-    GeodesyError, Hemisphere, Utm, Wgs84, utm_central_meridian_deg, utm_to_wgs84,
+    GeodesyError, Hemisphere, LocalEnu, Utm, Wgs84, utm_central_meridian_deg, utm_to_wgs84,
     wgs84_to_utm_in_zone,
 };
 
@@ -286,6 +287,40 @@ impl GeoReference {
             }
         };
         Ok(self.map_from_projected(e))
+    }
+}
+
+impl GeoReference {
+    /// The rigid transform `map_from_local` of a local frame (such as the Setup frame) surveyed
+    /// on the earth: its origin at `origin` and its x axis `yaw_from_east_rad` counter-clockwise
+    /// from east (its y axis then points `yaw + pi/2` from east, z up). The grid convergence of
+    /// the projection at `origin` is accounted for; its scale is not (a rigid transform has
+    /// none): for `k = 1` transverse Mercator near its meridian that is negligible, for UTM the
+    /// map metre is up to 0.04 % shorter or 0.1 % longer than the ground metre, which is 4 cm
+    /// to 10 cm at 100 m from the origin.
+    ///
+    /// # Errors
+    /// [`MapError::Geodesy`] when `origin` is outside what the projection covers.
+    pub fn map_from_local(
+        &self,
+        origin: &Wgs84,
+        yaw_from_east_rad: f64,
+    ) -> Result<Pose2, MapError> {
+        let p0 = self.map_from_wgs84(origin)?;
+        // the map direction of local east, 10 m out
+        let enu = LocalEnu::new(*origin);
+        let east = enu.wgs84_from_enu([10.0, 0.0, 0.0]).map_err(geodesy)?;
+        let pe = self.map_from_wgs84(&east)?;
+        let convergence = (pe[1] - p0[1]).atan2(pe[0] - p0[0]);
+        Pose2::try_new(
+            p0[0],
+            p0[1],
+            crate::wrap_angle(yaw_from_east_rad + convergence),
+        )
+        .map_err(|e| MapError::GeoReference {
+            proj: self.proj.clone(),
+            detail: format!("local frame pose: {e}"),
+        })
     }
 }
 

@@ -210,3 +210,27 @@ fn conversions_match_proj() {
     }
     eprintln!("worst difference to PROJ: {worst:.3e} m");
 }
+
+/// A Setup frame surveyed in WGS84 lands where its points do through ENU and the projection.
+#[test]
+fn surveyed_local_frame_to_map() {
+    use trajx_geometry::geodesy::LocalEnu;
+    let town = load("Town04.xodr").geo_reference().expect("Town04");
+    let origin = Wgs84::new(49.0012, 8.0021, 0.0).expect("valid");
+    let yaw = 0.5_f64;
+    let map_from_setup = town.map_from_local(&origin, yaw).expect("pose");
+    let enu = LocalEnu::new(origin);
+    let mut worst = 0.0_f64;
+    for p in [[0.0, 0.0], [80.0, -30.0], [-150.0, 60.0], [250.0, 10.0]] {
+        let (s, c) = yaw.sin_cos();
+        let e = [c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0];
+        let w = enu.wgs84_from_enu(e).expect("enu to wgs84");
+        let direct = town.map_from_wgs84(&w).expect("to map");
+        let via_pose = map_from_setup.transform_point(p);
+        let d = (direct[0] - via_pose[0]).hypot(direct[1] - via_pose[1]);
+        // scale 1 + x^2 / 2R^2 and the curvature of the earth under the ENU plane: < 0.1 mm here
+        assert!(d < 1e-4, "{p:?}: {direct:?} vs {via_pose:?} ({d} m)");
+        worst = worst.max(d);
+    }
+    eprintln!("worst local-frame vs direct difference {worst:.3e} m");
+}
