@@ -252,6 +252,10 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
 
     // the paper's Table I from the test vehicle's dGPS runs
     let pose = setup_pose(&site);
+    std::fs::write(
+        opts.out.join("setup_pose.json"),
+        serde_json::to_string_pretty(&pose)?,
+    )?;
     let [fwd, left, _] = site.test_vehicle_antenna_offset_m;
     let antenna = AntennaOffset {
         forward_m: fwd,
@@ -262,9 +266,11 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     for f in streamed.dgps {
         by_run.entry(f.run).or_default().push(f);
     }
+    let mut dgps_paths = Vec::new();
     for (k, fixes) in &by_run {
         let path = opts.out.join(format!("dgps_run{k}.nmea"));
         trajx_sim::output::write_dgps_nmea(&path, fixes, 0.0)?;
+        dgps_paths.push(path.display().to_string());
         let log = trajx_eval::gnss::read_nmea(&path, &trajx_eval::gnss::NmeaConfig::default())?;
         runs.push(RunInput {
             name: format!("run{k}"),
@@ -286,9 +292,8 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
                 ..EvalConfig::default()
             },
         )?;
-        std::fs::write(opts.out.join("table1.md"), r.to_markdown())?;
-        std::fs::write(opts.out.join("table1.json"), r.to_json())?;
-        r.write_plots(opts.out.join("plots"))?;
+        // table1.md, eval_report.json, a de-bias profile per mode, and the plots
+        r.write_outputs(&opts.out)?;
         Some(r)
     };
 
@@ -354,7 +359,19 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     println!("config:    {}", opts.out.join("site.toml").display());
     if report.is_some() {
         println!("table:     {}", opts.out.join("table1.md").display());
-        println!("plots:     {}", opts.out.join("plots").display());
+        println!(
+            "de-bias:   {}",
+            opts.out.join("debias_fused.json").display()
+        );
+        println!("plots:     {}", opts.out.display());
+        let files: Vec<String> = run.files.iter().map(|p| p.display().to_string()).collect();
+        println!(
+            "again:     trajx-rs eval table --recording {} --dgps {} --pose {} --antenna {fwd} {left} --out {}",
+            files.join(" "),
+            dgps_paths.join(" "),
+            opts.out.join("setup_pose.json").display(),
+            opts.out.join("eval").display()
+        );
     }
     Ok(())
 }

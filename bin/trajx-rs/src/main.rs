@@ -215,6 +215,25 @@ enum SimCommand {
 
 #[derive(Debug, Subcommand)]
 enum EvalCommand {
+    /// The paper's Table I (camera-only, radar-only, fused), plots and de-bias profiles from a
+    /// recording and the test vehicle's dGPS logs.
+    Table {
+        /// Recording file(s) of the run.
+        #[arg(long, required = true, num_args = 1..)]
+        recording: Vec<PathBuf>,
+        /// One dGPS log per test run (NMEA, or CSV `time,lat,lon,alt,heading,speed`).
+        #[arg(long, required = true, num_args = 1..)]
+        dgps: Vec<PathBuf>,
+        /// The setup's dGPS pose (JSON `trajx_eval::frames::SetupPose`).
+        #[arg(long)]
+        pose: PathBuf,
+        /// The test vehicle's antenna relative to its front centre: forward, left, metres.
+        #[arg(long, num_args = 2, value_names = ["FORWARD_M", "LEFT_M"], allow_negative_numbers = true)]
+        antenna: Vec<f64>,
+        /// Output folder.
+        #[arg(long, default_value = "out/eval")]
+        out: PathBuf,
+    },
     /// CLEAR MOT and IDF1 of MOTChallenge ground truth and results files.
     Mot {
         /// Ground truth (`gt.txt`).
@@ -386,6 +405,21 @@ fn run(command: Command) -> Result<()> {
                     json,
                 },
         } => tools::eval_mot(&gt, &test, distance_m, min_iou, json),
+        Command::Eval {
+            command:
+                EvalCommand::Table {
+                    recording,
+                    dgps,
+                    pose,
+                    antenna,
+                    out,
+                },
+        } => {
+            let [f, l] = antenna[..] else {
+                anyhow::bail!("--antenna takes two numbers")
+            };
+            tools::eval_table(&recording, &dgps, &pose, [f, l], &out)
+        }
         Command::Export {
             recordings,
             out,

@@ -348,3 +348,62 @@ pub fn track(input: &Path, fps: f64, cfg: IouConfig, out: &Path) -> Result<()> {
     );
     Ok(())
 }
+
+/// `trajx-rs eval table`: the paper's Table I, plots and de-bias profiles from a recording and
+/// the test vehicle's dGPS logs (one per run). The camera-only and radar-only columns come from
+/// replaying the recording's raw measurements in those modes.
+pub fn eval_table(
+    recordings: &[PathBuf],
+    dgps: &[PathBuf],
+    pose: &Path,
+    antenna: [f64; 2],
+    out: &Path,
+) -> Result<()> {
+    use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, RunInput};
+    let pose: trajx_eval::frames::SetupPose = serde_json::from_str(
+        &std::fs::read_to_string(pose)
+            .with_context(|| format!("cannot read {}", pose.display()))?,
+    )
+    .with_context(|| format!("{} is not a Setup pose (JSON)", pose.display()))?;
+    let antenna = trajx_eval::frames::AntennaOffset {
+        forward_m: antenna[0],
+        left_m: antenna[1],
+    };
+    let (raw, cfg) = crate::replay::read_recording(recordings)?;
+    let cfg = cfg.context("the recording holds no site configuration")?;
+    let fused = crate::demo::read_trajectories(recordings)?;
+    let camera = crate::replay::run_offline(
+        &cfg,
+        trajx_track::SensorMode::CameraOnly,
+        raw.clone(),
+        None,
+        || {},
+    )?;
+    let radar =
+        crate::replay::run_offline(&cfg, trajx_track::SensorMode::RadarOnly, raw, None, || {})?;
+    let tracks = BTreeMap::from([
+        (Mode::Fused, fused),
+        (Mode::Camera, camera),
+        (Mode::Radar, radar),
+    ]);
+    let runs = dgps
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            RunInput::from_gnss_file(format!("run{k}"), p, pose, antenna, tracks.clone())
+                .with_context(|| format!("dGPS log {}", p.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let report = trajx_eval::evaluate(
+        &runs,
+        &EvalConfig {
+            clock_search: Some(ClockSearch::default()),
+            ..EvalConfig::default()
+        },
+    )?;
+    for p in report.write_outputs(out)? {
+        println!("wrote {}", p.display());
+    }
+    println!("{}", report.to_markdown());
+    Ok(())
+}

@@ -101,7 +101,7 @@ pub struct PipelineStats {
 }
 
 /// The pipeline. See the [crate docs](crate).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Pipeline {
     reorder: ReorderBuffer<RawRecord>,
     tracker: FusionTracker,

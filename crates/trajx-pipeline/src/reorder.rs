@@ -45,7 +45,7 @@ pub struct ReorderStats {
 }
 
 /// The buffer. See the [module docs](self).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ReorderBuffer<T> {
     window_ns: i64,
     newest: Option<Timestamp>,

@@ -1,0 +1,83 @@
+//! Whole-pipeline benchmarks of trajx-rs (the per-crate benches live in each crate's
+//! `benches/`). This library builds the inputs: a simulated scene's raw records and the
+//! pipeline configured for its site, as the daemon configures itself.
+//!
+//! ```no_run
+//! let (pipeline, raw) = trajx_benches::scene("scenarios/merge_short.toml", 0.0).unwrap();
+//! assert!(!raw.is_empty());
+//! # drop(pipeline);
+//! ```
+
+use trajx_core::{RawRecord, SensorId};
+use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, fit_homography};
+use trajx_pipeline::{CameraSite, Pipeline, PipelineConfig, RadarSite, undistort_point};
+use trajx_sensors::RadarMount;
+use trajx_sim::{Scenario, SimEventKind, Simulation};
+
+/// Errors building a benchmark scene.
+pub type Error = Box<dyn std::error::Error + Send + Sync>;
+
+/// A pipeline for the simulated site of `scenario` (a path under `fixtures/`) with the given
+/// ordering window, and the scene's raw records (camera frames and radar object lists, decoded
+/// from the simulator's ARS548 datagrams) in time order.
+///
+/// # Errors
+/// When the scenario cannot be loaded, or the site's homography cannot be fitted.
+pub fn scene(
+    scenario: &str,
+    reorder_window_secs: f64,
+) -> Result<(Pipeline, Vec<RawRecord>), Error> {
+    let mut s = Scenario::load(&trajx_core::support::fixture(scenario))?;
+    s.radar.output = trajx_sim::RadarOutput::Both;
+    let sim = Simulation::new(&s)?;
+    let site = sim.site().clone();
+    let model = site.camera.geometry.model;
+    let src: Vec<[f64; 2]> = site
+        .homography_points
+        .iter()
+        .map(|p| undistort_point(Some(&model), p.pixel_px))
+        .collect::<Result<_, _>>()?;
+    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
+    let fit = fit_homography(&src, &dst, &HomographyConfig::default())?;
+    let camera = CameraSite {
+        sensor: SensorId(site.camera_sensor_id),
+        road_from_image: fit.homography,
+        setup_from_road: Pose2::IDENTITY,
+        noise: PixelNoise::default(),
+        roi: None,
+        model: Some(model),
+        footpoint_sigma_m: 1.0,
+        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+        border_margin_px: 2.0,
+    };
+    let radar = RadarSite {
+        sensor: SensorId(site.radar.sensor_id),
+        mount: RadarMount {
+            x_m: site.radar.position_m[0],
+            y_m: site.radar.position_m[1],
+            height_m: site.radar.height_m,
+            yaw_rad: site.radar.yaw_rad,
+            ..RadarMount::default()
+        },
+    };
+    let pipeline = Pipeline::new(
+        &PipelineConfig {
+            reorder_window_secs,
+            ..PipelineConfig::default()
+        },
+        vec![camera],
+        vec![radar],
+    )?;
+    let mut raw = Vec::new();
+    for ev in sim {
+        match ev.kind {
+            SimEventKind::CameraFrame(f) => raw.push(RawRecord::Camera(f)),
+            SimEventKind::RadarDatagram { sensor, bytes } => {
+                let list = trajx_sensors::ars548::decode_object_list(&bytes)?;
+                raw.push(RawRecord::Radar(list.to_radar_frame(sensor)));
+            }
+            SimEventKind::RadarFrame(_) | SimEventKind::Dgps(_) => {}
+        }
+    }
+    Ok((pipeline, raw))
+}
