@@ -425,6 +425,9 @@ fn draw<DB: DrawingBackend>(
         .build_cartesian_2d(sc.x.0..sc.x.1, sc.y.0..sc.y.1)
         .map_err(e)?;
     let tup = |p: &[f64; 2]| (p[0], p[1]);
+    // plotters draws 1-px polylines dotted, so marks get 2 px from 2 px/m on; coarser
+    // overviews keep 1 px so that the marks do not swamp the lanes
+    let min_mark_px = if sc.px_per_m >= 2.0 { 2.0 } else { 1.0 };
     // layer by layer: that layer's lanes, then its marks
     let (mut li, mut mi) = (0, 0);
     while li < sc.lanes.len() || mi < sc.marks.len() {
@@ -448,7 +451,7 @@ fn draw<DB: DrawingBackend>(
         chart
             .draw_series(sc.marks[mi..m_end].iter().map(|m| {
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let w = (m.width_m * sc.px_per_m).round().max(2.0) as u32;
+                let w = (m.width_m * sc.px_per_m).round().max(min_mark_px) as u32;
                 PathElement::new(
                     m.points_m.iter().map(tup).collect::<Vec<_>>(),
                     mark_rgb(m.color).stroke_width(w),
