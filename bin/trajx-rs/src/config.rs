@@ -35,6 +35,21 @@ pub struct SiteConfig {
     /// Cameras.
     #[serde(default)]
     pub camera: Vec<CameraSection>,
+    /// The site's OpenDRIVE map (optional): trajectories get road, lane, `s`, `t`, Map and
+    /// WGS84 coordinates.
+    #[serde(default)]
+    pub map: Option<MapSection>,
+}
+
+/// The site's map.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSection {
+    /// OpenDRIVE file (relative to the config file).
+    pub file: PathBuf,
+    /// Setup frame in the Map frame (`z_m` unused).
+    #[serde(default)]
+    pub map_from_setup: MountSection,
 }
 
 fn default_site_name() -> String {
@@ -270,6 +285,11 @@ impl SiteConfig {
         let mut cfg =
             Self::parse(&text).with_context(|| format!("in config {}", path.display()))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
+        if let Some(m) = &mut cfg.map
+            && m.file.is_relative()
+        {
+            m.file = base.join(&m.file);
+        }
         for cam in &mut cfg.camera {
             if let Some(csv) = &cam.homography.pairs_csv
                 && csv.is_relative()
@@ -390,6 +410,9 @@ impl SiteConfig {
             {
                 bail!("at `camera[{i}].roi`: a polygon needs at least 3 points");
             }
+        }
+        if let Some(m) = &self.map {
+            check_mount("map.map_from_setup", &m.map_from_setup)?;
         }
         if self.radar.is_empty() && self.camera.is_empty() {
             bail!("no sensor configured: add a [[radar]] or [[camera]] table");

@@ -18,9 +18,9 @@ use tokio::sync::{mpsc, oneshot};
 use trajx_core::{DetectionFrame, SensorId, SensorKind, Timestamp};
 use trajx_log::{
     ClockOffset, Diagnostics, HealthStatus, LogConfig, LogRecord, LogSender, LogWriter,
-    SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord, WriteSummary,
+    SensorHealth, SiteMetadata, TrackStates, WriteSummary,
 };
-use trajx_pipeline::{Output, Pipeline, PipelineConfig, PipelineStats, RawRecord};
+use trajx_pipeline::{Output, Pipeline, PipelineStats, RawRecord};
 use trajx_sensors::udp::{MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, StatsSnapshot};
 
 use crate::config::{CameraSource, RadarFormatName, SiteConfig};
@@ -124,17 +124,7 @@ pub async fn run(
     mut shutdown: Shutdown,
     ready: Option<oneshot::Sender<Ready>>,
 ) -> Result<RunSummary> {
-    let (cameras, radars) = crate::site::sites(&cfg)?;
-    let mut pipeline = Pipeline::new(
-        &PipelineConfig {
-            reorder_window_secs: cfg.pipeline.reorder_window_secs,
-            tracker: cfg.tracker,
-            finalise: cfg.finalise,
-        },
-        cameras,
-        radars,
-    )
-    .context("cannot set up the pipeline")?;
+    let (mut pipeline, map) = crate::site::pipeline(&cfg, cfg.tracker.mode)?;
 
     let mut log_cfg = LogConfig::new(&cfg.output.dir);
     log_cfg.prefix.clone_from(&cfg.output.prefix);
@@ -251,7 +241,7 @@ pub async fn run(
             () = shutdown.requested() => break,
             msg = rx.recv() => {
                 let Some(ingest) = msg else { break };
-                handle(&mut pipeline, ingest, &log, &mut arrivals, &mut latencies);
+                handle(&mut pipeline, ingest, &log, map.as_ref(), &mut arrivals, &mut latencies);
             }
             _ = health.tick() => reporter.report(&pipeline, &counters, &log, &latencies),
         }
@@ -261,10 +251,17 @@ pub async fn run(
         let _ = t.await;
     }
     while let Ok(ingest) = rx.try_recv() {
-        handle(&mut pipeline, ingest, &log, &mut arrivals, &mut latencies);
+        handle(
+            &mut pipeline,
+            ingest,
+            &log,
+            map.as_ref(),
+            &mut arrivals,
+            &mut latencies,
+        );
     }
     let outputs = pipeline.finish();
-    route(outputs, &log, &mut arrivals, &mut latencies);
+    route(outputs, &log, map.as_ref(), &mut arrivals, &mut latencies);
     reporter.report(&pipeline, &counters, &log, &latencies);
     let log_drops = log.dropped();
     let WriteSummary { files, .. } = writer.finish().context("cannot finish the MCAP file")?;
@@ -337,18 +334,20 @@ fn handle(
     pipeline: &mut Pipeline,
     ingest: Ingest,
     log: &LogSender,
+    map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
     latencies: &mut Latencies,
 ) {
     arrivals.insert((ingest.record.t(), ingest.record.sensor()), ingest.arrived);
     let _ = ingest.received; // receipt time is logged as the publish time below
     let outputs = pipeline.push(ingest.record);
-    route(outputs, log, arrivals, latencies);
+    route(outputs, log, map, arrivals, latencies);
 }
 
 fn route(
     outputs: Vec<Output>,
     log: &LogSender,
+    map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
     latencies: &mut Latencies,
 ) {
@@ -370,9 +369,9 @@ fn route(
             Output::States { t, states } => {
                 log.try_send(LogRecord::Tracks(TrackStates { t, tracks: states }))
             }
-            Output::Trajectory(tr) => {
-                log.try_send(LogRecord::Trajectory(TrajectoryRecord::new(tr)))
-            }
+            Output::Trajectory(tr) => log.try_send(LogRecord::Trajectory(
+                crate::site::trajectory_record(tr, map),
+            )),
         };
         if let Err(e) = sent {
             tracing::warn!(error = %e, "log record dropped");

@@ -93,6 +93,8 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             model: Some(site.camera.geometry.model),
             calibration: None,
         }],
+        // the simulator's road is parametric, not an OpenDRIVE map
+        map: None,
     }
 }
 

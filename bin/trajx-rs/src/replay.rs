@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use trajx_core::{RawRecord, Trajectory};
-use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, TrackStates, TrajectoryRecord};
-use trajx_pipeline::{Output, Pipeline, PipelineConfig};
+use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, TrackStates};
+use trajx_pipeline::Output;
 use trajx_track::SensorMode;
 
 use crate::config::SiteConfig;
@@ -58,32 +58,22 @@ pub fn run_offline(
     log: Option<&trajx_log::LogSender>,
     mut progress: impl FnMut(),
 ) -> Result<Vec<Trajectory>> {
-    let (cameras, radars) = crate::site::sites(cfg)?;
-    let mut tracker = cfg.tracker;
-    tracker.mode = mode;
-    let mut pipeline = Pipeline::new(
-        &PipelineConfig {
-            reorder_window_secs: cfg.pipeline.reorder_window_secs,
-            tracker,
-            finalise: cfg.finalise,
-        },
-        cameras,
-        radars,
-    )?;
+    let (mut pipeline, map) = crate::site::pipeline(cfg, mode)?;
     let mut out = Vec::new();
     for r in raw {
         let o = pipeline.push(r);
-        collect(o, log, &mut out)?;
+        collect(o, log, map.as_ref(), &mut out)?;
         progress();
     }
     let o = pipeline.finish();
-    collect(o, log, &mut out)?;
+    collect(o, log, map.as_ref(), &mut out)?;
     Ok(out)
 }
 
 fn collect(
     outputs: Vec<Output>,
     log: Option<&trajx_log::LogSender>,
+    map: Option<&trajx_pipeline::MapSite>,
     trajectories: &mut Vec<Trajectory>,
 ) -> Result<()> {
     for o in outputs {
@@ -98,7 +88,7 @@ fn collect(
             Output::States { t, states } => LogRecord::Tracks(TrackStates { t, tracks: states }),
             Output::Trajectory(tr) => {
                 trajectories.push(tr.clone());
-                LogRecord::Trajectory(TrajectoryRecord::new(tr))
+                LogRecord::Trajectory(crate::site::trajectory_record(tr, map))
             }
         };
         if let Some(log) = log {

@@ -130,6 +130,76 @@ pub fn radar_site(r: &RadarSection) -> RadarSite {
     }
 }
 
+/// The map of a configuration, loaded and indexed.
+pub fn map_site(cfg: &SiteConfig) -> Result<Option<trajx_pipeline::MapSite>> {
+    let Some(m) = &cfg.map else { return Ok(None) };
+    let map = trajx_map::Map::from_file(&m.file)
+        .with_context(|| format!("at `map.file`: cannot load {}", m.file.display()))?;
+    let p = &m.map_from_setup;
+    Ok(Some(trajx_pipeline::MapSite {
+        map: std::sync::Arc::new(map),
+        map_from_setup: Pose2::new(p.x_m, p.y_m, p.yaw_rad),
+    }))
+}
+
+/// The pipeline of a configuration, in the given tracker mode, with its map (also returned, for
+/// the Map / WGS84 coordinates of the logged trajectories).
+pub fn pipeline(
+    cfg: &SiteConfig,
+    mode: trajx_track::SensorMode,
+) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
+    let (cameras, radars) = sites(cfg)?;
+    let mut tracker = cfg.tracker;
+    tracker.mode = mode;
+    let mut p = trajx_pipeline::Pipeline::new(
+        &trajx_pipeline::PipelineConfig {
+            reorder_window_secs: cfg.pipeline.reorder_window_secs,
+            tracker,
+            finalise: cfg.finalise,
+        },
+        cameras,
+        radars,
+    )
+    .context("cannot set up the pipeline")?;
+    let map = map_site(cfg)?;
+    if let Some(m) = &map {
+        p = p.with_map(m.clone());
+    }
+    Ok((p, map))
+}
+
+/// The logged form of a trajectory: with Map coordinates, and WGS84 ones when the map is
+/// georeferenced.
+pub fn trajectory_record(
+    tr: trajx_core::Trajectory,
+    map: Option<&trajx_pipeline::MapSite>,
+) -> trajx_log::TrajectoryRecord {
+    let mut rec = trajx_log::TrajectoryRecord::new(tr);
+    if let Some(m) = map {
+        let pts: Vec<[f64; 2]> = rec
+            .trajectory
+            .points
+            .iter()
+            .map(|p| m.map_from_setup.transform_point(p.position_m))
+            .collect();
+        if let Ok(geo) = m.map.geo_reference() {
+            let wgs: Option<Vec<trajx_log::GeoPosition>> = pts
+                .iter()
+                .map(|p| {
+                    geo.wgs84_from_map(*p).ok().map(|w| trajx_log::GeoPosition {
+                        latitude_deg: w.lat_deg,
+                        longitude_deg: w.lon_deg,
+                        altitude_m: w.height_m,
+                    })
+                })
+                .collect();
+            rec.wgs84 = wgs;
+        }
+        rec.map_positions_m = Some(pts);
+    }
+    rec
+}
+
 /// All sites of a configuration.
 pub fn sites(cfg: &SiteConfig) -> Result<(Vec<CameraSite>, Vec<RadarSite>)> {
     let cams = cfg

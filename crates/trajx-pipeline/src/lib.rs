@@ -18,7 +18,7 @@ pub mod pipeline;
 pub mod reorder;
 pub mod site;
 
-pub use pipeline::{Output, Pipeline, PipelineConfig, PipelineError, PipelineStats};
+pub use pipeline::{MapSite, Output, Pipeline, PipelineConfig, PipelineError, PipelineStats};
 pub use site::{CameraSite, RadarSite, point_in_polygon, undistort_point};
 pub use trajx_core::RawRecord;
 pub use trajx_geometry::PixelNoise;

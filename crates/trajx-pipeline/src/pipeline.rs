@@ -95,6 +95,10 @@ pub struct PipelineStats {
     pub finalise_errors: u64,
     /// Trajectories produced.
     pub trajectories: u64,
+    /// Lane changes found on the map.
+    pub lane_changes: u64,
+    /// Trajectory samples that lie on no lane of the map.
+    pub off_map_samples: u64,
     /// The tracker's own counters.
     #[serde(skip)]
     pub tracker: TrackerStats,
@@ -108,7 +112,17 @@ pub struct Pipeline {
     finalise: FinaliseConfig,
     cameras: BTreeMap<SensorId, CameraSite>,
     radars: BTreeMap<SensorId, RadarSite>,
+    map: Option<MapSite>,
     stats: PipelineStats,
+}
+
+/// An OpenDRIVE map of the site and where the Setup frame lies on it.
+#[derive(Debug, Clone)]
+pub struct MapSite {
+    /// The map with its lane index.
+    pub map: std::sync::Arc<trajx_map::Map>,
+    /// Setup frame to Map frame (`trajx-rs calibrate map`, or surveyed).
+    pub map_from_setup: trajx_geometry::Pose2,
 }
 
 impl Pipeline {
@@ -142,8 +156,18 @@ impl Pipeline {
             finalise: cfg.finalise,
             cameras: cam_map,
             radars: radar_map,
+            map: None,
             stats: PipelineStats::default(),
         })
+    }
+
+    /// Places every finished trajectory on `map`: each sample gets its road, lane, `s`, `t` and
+    /// lane-relative heading (`TrajectoryPoint::lane`); lane changes and off-map samples are
+    /// counted.
+    #[must_use]
+    pub fn with_map(mut self, map: MapSite) -> Self {
+        self.map = Some(map);
+        self
     }
 
     /// Offers one raw record; returns what it set free, in order.
@@ -217,7 +241,12 @@ impl Pipeline {
     fn finalise_all(&mut self, finished: &[FinishedTrack], out: &mut Vec<Output>) {
         for track in finished {
             match finalise(track, &self.finalise) {
-                Ok(t) => {
+                Ok(mut t) => {
+                    if let Some(m) = &self.map {
+                        let e = trajx_map::enrich(&m.map, &mut t, &m.map_from_setup);
+                        self.stats.lane_changes += e.lane_changes().count() as u64;
+                        self.stats.off_map_samples += e.off_map.len() as u64;
+                    }
                     self.stats.trajectories += 1;
                     out.push(Output::Trajectory(t));
                 }
