@@ -28,6 +28,13 @@ pub struct IndexConfig {
     /// Extra lateral margin around a road's lanes, metres (default 1 m), covering width changes
     /// between the samples the band is taken at and the chord's sagitta.
     pub margin_m: f64,
+    /// Where roads overlap, the score [`Map::locate_with_heading`] adds per radian between the
+    /// vehicle heading and a lane's travel direction (default 2: a lane whose direction is
+    /// 0.5 rad off counts like one whose centre is a half lane width further away).
+    pub heading_weight_per_rad: f64,
+    /// The score added for a non-drivable lane (shoulder, sidewalk, ...; default 0.5 half
+    /// lane widths), so that a drivable lane wins where a shoulder of another road overlaps it.
+    pub non_drivable_penalty: f64,
 }
 
 impl Default for IndexConfig {
@@ -37,6 +44,8 @@ impl Default for IndexConfig {
             segment_max_m: 2.0,
             segment_max_turn_rad: 0.05,
             margin_m: 1.0,
+            heading_weight_per_rad: 2.0,
+            non_drivable_penalty: 0.5,
         }
     }
 }
@@ -86,6 +95,8 @@ pub struct Map {
     segments: Vec<Segment>,
     origin: [f64; 2],
     cell_m: f64,
+    heading_weight_per_rad: f64,
+    non_drivable_penalty: f64,
     nx: usize,
     ny: usize,
     /// Chords not in the grid (see [`Map::with_config`]), visited by every lookup.
@@ -333,6 +344,18 @@ impl Map {
             segments,
             origin: lo,
             cell_m,
+            heading_weight_per_rad: if cfg.heading_weight_per_rad.is_finite()
+                && cfg.heading_weight_per_rad >= 0.0
+            {
+                cfg.heading_weight_per_rad
+            } else {
+                def.heading_weight_per_rad
+            },
+            non_drivable_penalty: if cfg.non_drivable_penalty.is_finite() {
+                cfg.non_drivable_penalty
+            } else {
+                def.non_drivable_penalty
+            },
             wide,
             nx,
             ny,
@@ -430,16 +453,19 @@ impl Map {
     }
 
     /// The best lane for the map-frame point `p`: among the roads that hold it, the one whose
-    /// lane centre is nearest relative to the lane's width, preferring drivable lanes (a
-    /// penalty of 0.5 half-widths otherwise). `None` off the map.
+    /// lane centre is nearest in half lane widths, preferring drivable lanes (by
+    /// [`IndexConfig::non_drivable_penalty`]). `None` off the map. Elevation is not used: on a
+    /// bridge over another road both are candidates, and [`Map::locate_with_heading`] tells
+    /// them apart where they cross at an angle.
     #[must_use]
     pub fn locate(&self, p: [f64; 2]) -> Option<Location> {
         self.locate_with_heading(p, None)
     }
 
     /// Like [`Map::locate`], and when `heading_rad` is given, a lane whose travel direction
-    /// differs from it by `x` radians is also penalised by `x` (so a vehicle in a junction is
-    /// given the connecting road it is driving along).
+    /// differs from it by `x` radians is also penalised by
+    /// `x *` [`IndexConfig::heading_weight_per_rad`] (so a vehicle in a junction is given the
+    /// connecting road it is driving along).
     #[must_use]
     pub fn locate_with_heading(&self, p: [f64; 2], heading_rad: Option<f64>) -> Option<Location> {
         let mut best: Option<(f64, Location)> = None;
@@ -462,10 +488,11 @@ impl Map {
             .and_then(|r| r.lane(loc.section, loc.lane_id))
             .is_some_and(|l| l.lane_type.is_drivable());
         if !drivable {
-            score += 0.5;
+            score += self.non_drivable_penalty;
         }
         if let Some(h) = heading_rad {
-            score += crate::wrap_angle(h - loc.lane_heading_rad).abs();
+            score +=
+                self.heading_weight_per_rad * crate::wrap_angle(h - loc.lane_heading_rad).abs();
         }
         score
     }

@@ -6,7 +6,7 @@ use trajx_core::{
     TrajectoryPoint,
 };
 use trajx_geometry::Pose2;
-use trajx_map::{Direction, LaneEventKind, Map, enrich};
+use trajx_map::{Direction, LaneEventKind, LaneType, Map, enrich};
 
 fn load(name: &str) -> Map {
     let p = shared_data(&format!("opendrive/{name}"))
@@ -185,4 +185,89 @@ fn road_transition_on_town04() {
         (ra.id.as_str(), rb.id.as_str())
     );
     assert_eq!(tr_ev[0].index, 20);
+}
+
+/// Where connecting roads of a Town04 junction overlap, the vehicle's heading picks the one it
+/// drives along.
+#[test]
+fn heading_picks_the_connecting_road_in_town04_junctions() {
+    let map = load("Town04.xodr");
+    let mut found = Vec::new();
+    let mut checked = 0;
+    for (ri, road) in map.roads().iter().enumerate() {
+        if road.junction.is_none() {
+            continue;
+        }
+        for k in 1..10 {
+            let s = road.length_m * f64::from(k) / 10.0;
+            let Some(t) = road.lane_center_t(s, -1) else {
+                continue;
+            };
+            let p = road.point_at(s, t);
+            map.locate_all(p, &mut found);
+            let Some(mine) = found.iter().find(|l| l.road == ri).copied() else {
+                continue;
+            };
+            // another road's drivable lane here, well inside it (within 90 % of its half width),
+            // whose travel direction differs by more than 0.5 rad: with the default weight of
+            // 2 per radian the heading must outweigh the lateral offsets
+            let Some(other) = found
+                .iter()
+                .find(|l| {
+                    l.road != ri
+                        && trajx_map_wrap(l.lane_heading_rad - mine.lane_heading_rad).abs() > 0.5
+                        && map.lane_type(l).is_some_and(LaneType::is_drivable)
+                        && l.offset_from_center_m.abs() < 0.45 * l.lane_width_m
+                })
+                .copied()
+            else {
+                continue;
+            };
+            let a = map
+                .locate_with_heading(p, Some(mine.lane_heading_rad))
+                .expect("on the map");
+            let b = map
+                .locate_with_heading(p, Some(other.lane_heading_rad))
+                .expect("on the map");
+            assert_eq!(
+                a.road, ri,
+                "road {} s={s}: heading along it picks it",
+                road.id
+            );
+            // the other heading picks a road driven that way (several may overlap here)
+            assert_ne!(
+                b.road,
+                ri,
+                "road {} s={s}: the other heading must not pick it: {:?}",
+                road.id,
+                found
+                    .iter()
+                    .map(|l| (
+                        map.road_id(l),
+                        l.lane_id,
+                        l.lane_heading_rad,
+                        l.offset_from_center_m,
+                        l.lane_width_m,
+                        map.lane_type(l).cloned()
+                    ))
+                    .collect::<Vec<_>>()
+            );
+            assert!(
+                trajx_map_wrap(b.lane_heading_rad - other.lane_heading_rad).abs() < 0.5,
+                "road {} s={s}: picked road {} heading {} for heading {}",
+                road.id,
+                map.road_id(&b),
+                b.lane_heading_rad,
+                other.lane_heading_rad
+            );
+            checked += 1;
+        }
+    }
+    eprintln!("{checked} overlapping junction samples checked");
+    assert!(checked >= 20, "only {checked} overlapping junction samples");
+}
+
+fn trajx_map_wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (a + PI).rem_euclid(TAU) - PI
 }
