@@ -11,8 +11,14 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use trajx_core::RawRecord;
 
 fn latency(c: &mut Criterion) {
-    let (mut pipeline, raw) = trajx_benches::scene("scenarios/merge_short.toml", 0.0).unwrap();
-    // warm the tracker up to the busiest moment of the scene, then time radar frames there
+    // dense traffic (4x the paper's 20 vehicles per minute) so that 20 vehicles are in view
+    let (mut pipeline, raw) = trajx_benches::scene_with("scenarios/traffic_long.toml", 0.0, |s| {
+        s.duration_secs = 120.0;
+        s.traffic.main_inflow_veh_per_min *= 4.0;
+        s.traffic.ramp_inflow_veh_per_min *= 4.0;
+    })
+    .unwrap();
+    // warm the tracker up until 20 vehicles are tracked, then time the next radar frame there
     let mut i = 0;
     for (k, r) in raw.iter().enumerate() {
         pipeline.push(r.clone());
@@ -21,6 +27,11 @@ fn latency(c: &mut Criterion) {
             break;
         }
     }
+    assert!(
+        pipeline.live_tracks() >= 20,
+        "only {} live tracks",
+        pipeline.live_tracks()
+    );
     eprintln!(
         "live tracks at the timed frame: {} (record {i})",
         pipeline.live_tracks()
@@ -33,9 +44,9 @@ fn latency(c: &mut Criterion) {
     let mut g = c.benchmark_group("latency");
     g.bench_function("radar_frame_20_vehicles", |b| {
         // each iteration: a copy of the warmed-up pipeline (not timed) takes the next frame
-        b.iter_batched(
-            || (pipeline.clone(), next_radar.clone()),
-            |(mut p, r)| p.push(r),
+        b.iter_batched_ref(
+            || (pipeline.clone(), Some(next_radar.clone())),
+            |(p, r)| r.take().map(|r| p.push(r)),
             BatchSize::SmallInput,
         );
     });

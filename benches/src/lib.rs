@@ -27,7 +27,20 @@ pub fn scene(
     scenario: &str,
     reorder_window_secs: f64,
 ) -> Result<(Pipeline, Vec<RawRecord>), Error> {
+    scene_with(scenario, reorder_window_secs, |_| {})
+}
+
+/// As [`scene`], with the scenario adjusted by `edit` first (denser traffic, say).
+///
+/// # Errors
+/// As [`scene`].
+pub fn scene_with(
+    scenario: &str,
+    reorder_window_secs: f64,
+    edit: impl FnOnce(&mut Scenario),
+) -> Result<(Pipeline, Vec<RawRecord>), Error> {
     let mut s = Scenario::load(&trajx_core::support::fixture(scenario))?;
+    edit(&mut s);
     s.radar.output = trajx_sim::RadarOutput::Both;
     let sim = Simulation::new(&s)?;
     let site = sim.site().clone();
