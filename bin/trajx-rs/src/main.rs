@@ -256,6 +256,28 @@ enum EvalCommand {
 
 #[derive(Debug, Subcommand)]
 enum CalibrateCommand {
+    /// Camera intrinsics and distortion by Zhang's method from checkerboard corners (JSON:
+    /// `image_width_px`, `image_height_px`, `views[].object_points`, `views[].image_points`).
+    Camera {
+        /// Corner file.
+        #[arg(long)]
+        corners: PathBuf,
+        /// Calibration file to write (TOML).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// `map_from_setup` from point pairs (CSV `x_setup,y_setup,x_map,y_map`).
+    Map {
+        /// Point pairs.
+        #[arg(long)]
+        pairs: PathBuf,
+        /// Fit a scale too (similarity instead of rigid).
+        #[arg(long)]
+        similarity: bool,
+        /// Pose file to write (JSON).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// `road_from_image` from pixel / road point pairs, with residuals and hold-out errors.
     Homography {
         /// Point pairs (OTVision `.otrfpts`, or CSV `u_px,v_px,x,y`).
@@ -438,6 +460,17 @@ fn run(command: Command) -> Result<()> {
             &out,
             reverse,
         ),
+        Command::Calibrate {
+            command: CalibrateCommand::Camera { corners, out },
+        } => tools::calibrate_camera(&corners, &out),
+        Command::Calibrate {
+            command:
+                CalibrateCommand::Map {
+                    pairs,
+                    similarity,
+                    out,
+                },
+        } => tools::calibrate_map(&pairs, similarity, &out),
         Command::Calibrate {
             command:
                 CalibrateCommand::Homography {

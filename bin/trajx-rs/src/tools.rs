@@ -407,3 +407,79 @@ pub fn eval_table(
     println!("{}", report.to_markdown());
     Ok(())
 }
+
+/// Checkerboard corners of several views: image size and, per view, the board-plane corner
+/// positions and the detected pixels (the layout of `fixtures/geometry/checkerboard_opencv.json`;
+/// other fields are ignored).
+#[derive(Debug, serde::Deserialize)]
+struct CornerFile {
+    image_width_px: u32,
+    image_height_px: u32,
+    views: Vec<trajx_geometry::CalibrationView>,
+}
+
+/// `trajx-rs calibrate camera`: Zhang's method on checkerboard corners; writes a calibration
+/// file (TOML) the site configuration can point to.
+pub fn calibrate_camera(corners: &Path, out: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(corners)
+        .with_context(|| format!("cannot read {}", corners.display()))?;
+    let c: CornerFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: expected image_width_px, image_height_px, views",
+            corners.display()
+        )
+    })?;
+    let cal = trajx_geometry::calibrate(
+        &c.views,
+        c.image_width_px,
+        c.image_height_px,
+        &trajx_geometry::CalibrationConfig::default(),
+    )?;
+    let i = cal.model.intrinsics;
+    let d = cal.model.distortion;
+    println!(
+        "fx {:.3} fy {:.3} cx {:.3} cy {:.3} px; k1 {:.5} k2 {:.5} p1 {:.6} p2 {:.6} k3 {:.5}",
+        i.fx_px, i.fy_px, i.cx_px, i.cy_px, d.k1, d.k2, d.p1, d.p2, d.k3
+    );
+    println!(
+        "RMS reprojection error {:.4} px over {} views",
+        cal.rms_reprojection_px,
+        c.views.len()
+    );
+    let file = trajx_geometry::CameraCalibration {
+        model: cal.model,
+        camera_from_setup: None,
+        rms_reprojection_px: Some(cal.rms_reprojection_px),
+    };
+    std::fs::write(out, file.to_toml()?)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `trajx-rs calibrate map`: `map_from_setup` from point pairs (CSV `x_setup,y_setup,x_map,y_map`),
+/// rigid (Umeyama) or with scale; writes the pose as JSON and prints the residuals.
+pub fn calibrate_map(pairs: &Path, similarity: bool, out: &Path) -> Result<()> {
+    let (src, dst) = read_pairs(pairs)?;
+    let json = if similarity {
+        let s = trajx_geometry::fit_similarity2(&src, &dst)?;
+        let res: Vec<f64> = src
+            .iter()
+            .zip(&dst)
+            .map(|(a, b)| {
+                let p = s.transform_point(*a);
+                (p[0] - b[0]).hypot(p[1] - b[1])
+            })
+            .collect();
+        println!("residuals m: {res:.3?}");
+        serde_json::to_string_pretty(&s)?
+    } else {
+        let p = trajx_geometry::fit_rigid2(&src, &dst)?;
+        let rms = trajx_geometry::rms_residual_m(|q| p.transform_point(q), &src, &dst);
+        println!("rms residual {rms:.4} m");
+        serde_json::to_string_pretty(&p)?
+    };
+    std::fs::write(out, json).with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}

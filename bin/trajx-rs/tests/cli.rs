@@ -134,3 +134,30 @@ fn bad_config_fails_with_the_key_path() {
     assert!(err.contains("keep_alive_secs"), "{err}");
     assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
 }
+
+#[test]
+fn calibrate_camera_agrees_with_opencv_and_writes_a_usable_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let corners = trajx_core::support::fixture("geometry/checkerboard_opencv.json");
+    let out = dir.path().join("cam.toml");
+    stdout(&run(&[
+        "calibrate",
+        "camera",
+        "--corners",
+        corners.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&corners).unwrap()).unwrap();
+    let cal = trajx_geometry::CameraCalibration::from_toml(&std::fs::read_to_string(&out).unwrap())
+        .unwrap();
+    let fx_cv = fixture["opencv"]["fx_px"].as_f64().unwrap();
+    assert!(
+        (cal.model.intrinsics.fx_px - fx_cv).abs() < 1e-2,
+        "{} vs {fx_cv}",
+        cal.model.intrinsics.fx_px
+    );
+    let rms_cv = fixture["opencv"]["rms_px"].as_f64().unwrap();
+    assert!((cal.rms_reprojection_px.unwrap() - rms_cv).abs() < 1e-4);
+}
