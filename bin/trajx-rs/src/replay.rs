@@ -37,12 +37,7 @@ pub fn read_recording(files: &[PathBuf]) -> Result<(Vec<RawRecord>, Option<SiteC
             );
         }
         for r in log.raw_measurements() {
-            raw.push(
-                match r.with_context(|| format!("a raw record of {}", f.display()))? {
-                    trajx_log::RawRecord::Camera(f) => RawRecord::Camera(f),
-                    trajx_log::RawRecord::Radar(f) => RawRecord::Radar(f),
-                },
-            );
+            raw.push(r.with_context(|| format!("a raw record of {}", f.display()))?);
         }
     }
     raw.sort_by_key(|r| (r.t(), r.sensor()));

@@ -203,25 +203,8 @@ impl SiteMetadata {
     }
 }
 
-/// A raw measurement record, as read back for replay.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RawRecord {
-    /// A camera detection frame.
-    Camera(DetectionFrame),
-    /// A radar object list.
-    Radar(RadarFrame),
-}
-
-impl RawRecord {
-    /// The measurement time.
-    #[must_use]
-    pub fn t(&self) -> Timestamp {
-        match self {
-            Self::Camera(f) => f.t,
-            Self::Radar(f) => f.t,
-        }
-    }
-}
+/// A raw measurement record, as read back for replay (the workspace's one type for it).
+pub use trajx_core::RawRecord;
 
 fn finite(topic: &'static str, t: Timestamp, field: &'static str, v: f64) -> Result<(), LogError> {
     if v.is_finite() {
