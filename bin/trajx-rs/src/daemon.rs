@@ -17,8 +17,8 @@ use tokio::net::UdpSocket;
 use tokio::sync::{mpsc, oneshot};
 use trajx_core::{DetectionFrame, SensorId, SensorKind, Timestamp};
 use trajx_log::{
-    ClockOffset, Diagnostics, HealthStatus, LogConfig, LogRecord, LogSender, LogWriter,
-    SensorHealth, SiteMetadata, TrackStates, WriteSummary,
+    ClockOffset, Diagnostics, HealthStatus, LogRecord, LogSender, LogWriter, SensorHealth,
+    TrackStates, WriteSummary,
 };
 use trajx_pipeline::{Output, Pipeline, PipelineStats, RawRecord};
 use trajx_sensors::udp::{MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, StatsSnapshot};
@@ -126,19 +126,12 @@ pub async fn run(
 ) -> Result<RunSummary> {
     let (mut pipeline, map) = crate::site::pipeline(&cfg, cfg.tracker.mode)?;
 
-    let mut log_cfg = LogConfig::new(&cfg.output.dir);
-    log_cfg.prefix.clone_from(&cfg.output.prefix);
-    log_cfg.max_file_bytes = cfg.output.rotate_bytes;
-    log_cfg.max_file_duration_secs = cfg.output.rotate_secs;
-    log_cfg.site = SiteMetadata {
-        site_name: cfg.site.clone(),
-        software_version: format!("trajx-rs {}", env!("CARGO_PKG_VERSION")),
-        entries: BTreeMap::from([(
-            "config_toml".to_owned(),
-            toml::to_string(&cfg).unwrap_or_default(),
-        )]),
-    };
-    let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
+    let writer = LogWriter::spawn(crate::site::log_config(
+        &cfg,
+        &cfg.output.dir,
+        &cfg.output.prefix,
+    ))
+    .context("cannot start the MCAP writer")?;
     let log = writer.sender();
 
     let (tx, mut rx) = mpsc::channel::<Ingest>(cfg.pipeline.channel_capacity);

@@ -33,7 +33,50 @@ pub struct DemoOptions {
     pub speed: f64,
     /// Output folder.
     pub out: PathBuf,
+    /// Feed the pipeline in process instead of through the daemon and loopback UDP
+    /// (deterministic; the datagrams are still encoded and decoded).
+    pub offline: bool,
 }
+
+/// The demo without sockets: every ARS548 datagram is decoded as the receiver would and, with
+/// the camera frames, fed in time order through the same pipeline as the daemon's, recorded to
+/// MCAP. Returns the fused trajectories, the raw records, the dGPS fixes and the files.
+fn offline(sim: &mut Simulation, cfg: &SiteConfig, mcap_dir: &Path) -> Result<OfflineRun> {
+    let mut decoders: BTreeMap<SensorId, trajx_sensors::RadarDecoder> = BTreeMap::new();
+    let (mut raw, mut dgps) = (Vec::new(), Vec::new());
+    for ev in sim.by_ref() {
+        match ev.kind {
+            SimEventKind::RadarDatagram { sensor, bytes } => {
+                let d = decoders.entry(sensor).or_insert_with(|| {
+                    trajx_sensors::RadarDecoder::new(trajx_sensors::RadarFormat::Ars548, sensor)
+                });
+                raw.extend(
+                    d.push(&bytes, ev.t)?
+                        .into_iter()
+                        .map(trajx_core::RawRecord::Radar),
+                );
+            }
+            SimEventKind::CameraFrame(f) => raw.push(trajx_core::RawRecord::Camera(f)),
+            SimEventKind::Dgps(f) => dgps.push(f),
+            SimEventKind::RadarFrame(_) => {}
+        }
+    }
+    let writer = trajx_log::LogWriter::spawn(crate::site::log_config(cfg, mcap_dir, "demo"))?;
+    let sender = writer.sender();
+    let fused = replay::run_offline(cfg, SensorMode::Fused, raw.clone(), Some(&sender), || {})?;
+    let files = writer.finish()?.files.into_iter().map(|f| f.path).collect();
+    Ok((fused, raw, dgps, files, None))
+}
+
+/// What a demo run produced: fused trajectories, raw records, dGPS fixes, recording files, and
+/// for a live run what was streamed and the daemon's summary.
+type OfflineRun = (
+    Vec<Trajectory>,
+    Vec<trajx_core::RawRecord>,
+    Vec<DgpsFix>,
+    Vec<PathBuf>,
+    Option<(Streamed, daemon::RunSummary)>,
+);
 
 /// The site configuration the daemon gets for a simulated site: the simulator's surveyed
 /// homography points and radar mount, sensors on loopback with ephemeral ports.
@@ -204,28 +247,39 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     cfg.pipeline.reorder_window_secs = cfg.pipeline.reorder_window_secs.max(0.05 * opts.speed);
     std::fs::write(opts.out.join("site.toml"), toml::to_string(&cfg)?)?;
 
-    println!(
-        "trajx-rs demo: scenario `{}` ({:.0} s simulated, seed {}), streamed at {}x real time",
-        scenario.name, scenario.duration_secs, scenario.seed, opts.speed
-    );
-    let (trigger, listener) = shutdown::channel();
-    shutdown::on_signals(trigger.clone());
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let daemon = tokio::spawn(daemon::run(cfg.clone(), listener, Some(ready_tx)));
-    let Ok(ready) = ready_rx.await else {
-        return Err(daemon
-            .await?
-            .err()
-            .unwrap_or_else(|| anyhow::anyhow!("daemon did not start")));
+    let (fused, raw, dgps, files, live) = if opts.offline {
+        println!(
+            "trajx-rs demo: scenario `{}` ({:.0} s simulated, seed {}), offline",
+            scenario.name, scenario.duration_secs, scenario.seed
+        );
+        offline(&mut sim, &cfg, &mcap_dir)?
+    } else {
+        println!(
+            "trajx-rs demo: scenario `{}` ({:.0} s simulated, seed {}), streamed at {}x real time",
+            scenario.name, scenario.duration_secs, scenario.seed, opts.speed
+        );
+        let (trigger, listener) = shutdown::channel();
+        shutdown::on_signals(trigger.clone());
+        let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+        let daemon = tokio::spawn(daemon::run(cfg.clone(), listener, Some(ready_tx)));
+        let Ok(ready) = ready_rx.await else {
+            return Err(daemon
+                .await?
+                .err()
+                .unwrap_or_else(|| anyhow::anyhow!("daemon did not start")));
+        };
+        let mut streamed = stream_scene(&mut sim, &ready, opts.speed).await?;
+        // let the last datagrams land, then stop the daemon as SIGTERM would
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        trigger.fire();
+        let run = daemon.await.context("daemon task")??;
+        let (raw, _) = replay::read_recording(&run.files)?;
+        let fused = read_trajectories(&run.files)?;
+        let dgps = std::mem::take(&mut streamed.dgps);
+        let files = run.files.clone();
+        (fused, raw, dgps, files, Some((streamed, run)))
     };
-    let streamed = stream_scene(&mut sim, &ready, opts.speed).await?;
-    // let the last datagrams land, then stop the daemon as SIGTERM would
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    trigger.fire();
-    let run = daemon.await.context("daemon task")??;
-
-    let (raw, _) = replay::read_recording(&run.files)?;
-    let fused = read_trajectories(&run.files)?;
+    let live: Option<(Streamed, daemon::RunSummary)> = live;
     let camera = replay::run_offline(&cfg, SensorMode::CameraOnly, raw.clone(), None, || {})?;
     let radar = replay::run_offline(&cfg, SensorMode::RadarOnly, raw, None, || {})?;
 
@@ -265,7 +319,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     };
     let mut runs = Vec::new();
     let mut by_run: BTreeMap<usize, Vec<DgpsFix>> = BTreeMap::new();
-    for f in streamed.dgps {
+    for f in dgps {
         by_run.entry(f.run).or_default().push(f);
     }
     let mut dgps_paths = Vec::new();
@@ -300,24 +354,26 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     };
 
     println!();
-    println!(
-        "streamed {:.0} simulated seconds in {:.1} s: {} radar datagrams (ARS548), {} camera frames",
-        streamed.sim_secs, streamed.wall_secs, streamed.radar_datagrams, streamed.camera_frames
-    );
-    let malformed: u64 = run.malformed.values().sum();
-    let received: u64 = run.received.values().sum();
-    println!(
-        "daemon: {received} datagrams received, {} trajectories, {} late, {} malformed, {} channel drops, {} log drops; \
+    if let Some((streamed, run)) = &live {
+        println!(
+            "streamed {:.0} simulated seconds in {:.1} s: {} radar datagrams (ARS548), {} camera frames",
+            streamed.sim_secs, streamed.wall_secs, streamed.radar_datagrams, streamed.camera_frames
+        );
+        let malformed: u64 = run.malformed.values().sum();
+        let received: u64 = run.received.values().sum();
+        println!(
+            "daemon: {received} datagrams received, {} trajectories, {} late, {} malformed, {} channel drops, {} log drops; \
          latency datagram -> track p50 {:.2} ms, p99 {:.2} ms (includes the {} s ordering window)",
-        run.stats.trajectories,
-        run.stats.reorder.late,
-        malformed,
-        run.channel_drops,
-        run.log_drops,
-        run.latency_p50_secs * 1e3,
-        run.latency_p99_secs * 1e3,
-        cfg.pipeline.reorder_window_secs
-    );
+            run.stats.trajectories,
+            run.stats.reorder.late,
+            malformed,
+            run.channel_drops,
+            run.log_drops,
+            run.latency_p50_secs * 1e3,
+            run.latency_p99_secs * 1e3,
+            cfg.pipeline.reorder_window_secs
+        );
+    }
     println!("vehicles in view (35-135 m): {vehicles_in_view}");
     println!();
     println!(
@@ -352,7 +408,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     }
     println!(
         "recording: {}",
-        run.files
+        files
             .iter()
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
@@ -366,7 +422,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
             opts.out.join("debias_fused.json").display()
         );
         println!("plots:     {}", opts.out.display());
-        let files: Vec<String> = run.files.iter().map(|p| p.display().to_string()).collect();
+        let files: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
         println!(
             "again:     trajx-rs eval table --recording {} --dgps {} --pose {} --antenna {fwd} {left} --out {}",
             files.join(" "),

@@ -55,6 +55,9 @@ enum Command {
         /// Output folder (recording, configuration, table, plots).
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
+        /// Feed the pipeline in process, without the daemon and sockets (deterministic).
+        #[arg(long)]
+        offline: bool,
     },
     /// Re-run tracking and smoothing offline from a recording's raw measurements.
     Replay {
@@ -230,6 +233,13 @@ enum EvalCommand {
         /// The test vehicle's antenna relative to its front centre: forward, left, metres.
         #[arg(long, num_args = 2, value_names = ["FORWARD_M", "LEFT_M"], allow_negative_numbers = true)]
         antenna: Vec<f64>,
+        /// Apply this de-bias profile (written by an earlier run) to its mode's trajectories.
+        #[arg(long)]
+        debias: Option<PathBuf>,
+        /// Clock offset of the dGPS against the infrastructure, seconds
+        /// (`t_infra = t_ref + offset`; default: estimated from the data).
+        #[arg(long, allow_negative_numbers = true)]
+        clock_offset_secs: Option<f64>,
         /// Output folder.
         #[arg(long, default_value = "out/eval")]
         out: PathBuf,
@@ -371,6 +381,7 @@ fn run(command: Command) -> Result<()> {
             scenario,
             speed,
             out,
+            offline,
         } => {
             if !(speed.is_finite() && speed > 0.0) {
                 anyhow::bail!("--speed must be a positive number, got {speed}");
@@ -379,6 +390,7 @@ fn run(command: Command) -> Result<()> {
                 scenario,
                 speed,
                 out,
+                offline,
             }))
         }
         Command::Replay {
@@ -434,13 +446,23 @@ fn run(command: Command) -> Result<()> {
                     dgps,
                     pose,
                     antenna,
+                    debias,
+                    clock_offset_secs,
                     out,
                 },
         } => {
             let [f, l] = antenna[..] else {
                 anyhow::bail!("--antenna takes two numbers")
             };
-            tools::eval_table(&recording, &dgps, &pose, [f, l], &out)
+            tools::eval_table(
+                &recording,
+                &dgps,
+                &pose,
+                [f, l],
+                debias.as_deref(),
+                clock_offset_secs,
+                &out,
+            )
         }
         Command::Export {
             recordings,

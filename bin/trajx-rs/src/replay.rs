@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use trajx_core::{RawRecord, Trajectory};
-use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, TrackStates};
+use trajx_log::{LogReader, LogRecord, LogWriter, TrackStates};
 use trajx_pipeline::Output;
 use trajx_track::SensorMode;
 
@@ -114,8 +114,7 @@ pub fn replay(
         cfg.tracker.keep_alive_secs = k;
     }
     cfg.validate()?;
-    let mut log_cfg = LogConfig::new(out_dir);
-    log_cfg.prefix = "replay".into();
+    let mut log_cfg = crate::site::log_config(&cfg, out_dir, "replay");
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;

@@ -200,6 +200,24 @@ pub fn trajectory_record(
     rec
 }
 
+/// The MCAP writer settings of a site: its rotation, and the site configuration in the
+/// recording's metadata (so `replay` and `eval table` can re-create the pipeline).
+pub fn log_config(cfg: &SiteConfig, dir: &std::path::Path, prefix: &str) -> trajx_log::LogConfig {
+    let mut log_cfg = trajx_log::LogConfig::new(dir);
+    prefix.clone_into(&mut log_cfg.prefix);
+    log_cfg.max_file_bytes = cfg.output.rotate_bytes;
+    log_cfg.max_file_duration_secs = cfg.output.rotate_secs;
+    log_cfg.site = trajx_log::SiteMetadata {
+        site_name: cfg.site.clone(),
+        software_version: format!("trajx-rs {}", env!("CARGO_PKG_VERSION")),
+        entries: std::collections::BTreeMap::from([(
+            "config_toml".to_owned(),
+            toml::to_string(cfg).unwrap_or_default(),
+        )]),
+    };
+    log_cfg
+}
+
 /// All sites of a configuration.
 pub fn sites(cfg: &SiteConfig) -> Result<(Vec<CameraSite>, Vec<RadarSite>)> {
     let cams = cfg

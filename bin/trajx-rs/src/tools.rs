@@ -357,6 +357,8 @@ pub fn eval_table(
     dgps: &[PathBuf],
     pose: &Path,
     antenna: [f64; 2],
+    debias: Option<&Path>,
+    clock_offset_secs: Option<f64>,
     out: &Path,
 ) -> Result<()> {
     use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, RunInput};
@@ -381,11 +383,19 @@ pub fn eval_table(
     )?;
     let radar =
         crate::replay::run_offline(&cfg, trajx_track::SensorMode::RadarOnly, raw, None, || {})?;
-    let tracks = BTreeMap::from([
+    let mut tracks = BTreeMap::from([
         (Mode::Fused, fused),
         (Mode::Camera, camera),
         (Mode::Radar, radar),
     ]);
+    if let Some(path) = debias {
+        // a profile made for one mode corrects that mode's trajectories
+        let profile = trajx_eval::debias::BiasProfile::load(path)
+            .with_context(|| format!("de-bias profile {}", path.display()))?;
+        if let Some(trs) = tracks.get_mut(&profile.mode) {
+            *trs = trs.iter().map(|t| profile.apply(t)).collect();
+        }
+    }
     let runs = dgps
         .iter()
         .enumerate()
@@ -394,13 +404,17 @@ pub fn eval_table(
                 .with_context(|| format!("dGPS log {}", p.display()))
         })
         .collect::<Result<Vec<_>>>()?;
-    let report = trajx_eval::evaluate(
-        &runs,
-        &EvalConfig {
+    let cfg = match clock_offset_secs {
+        Some(c) => EvalConfig {
+            clock_offset_secs: c,
+            ..EvalConfig::default()
+        },
+        None => EvalConfig {
             clock_search: Some(ClockSearch::default()),
             ..EvalConfig::default()
         },
-    )?;
+    };
+    let report = trajx_eval::evaluate(&runs, &cfg)?;
     for p in report.write_outputs(out)? {
         println!("wrote {}", p.display());
     }
