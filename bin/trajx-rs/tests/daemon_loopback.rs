@@ -222,11 +222,8 @@ fn daemon_on_simulated_loopback_scene_then_replay() {
 }
 
 /// The bar: every vehicle that crossed the view has exactly one trajectory, and no
-/// trajectory is split. The fused tracker does not meet it yet on this scene (duplicate
-/// camera-born tracks beside radar tracks, see the tracking issue's note), so it is ignored
-/// until it does; run it with `cargo test -- --ignored`.
+/// trajectory is split.
 #[test]
-#[ignore = "the fused tracker still creates duplicate tracks on the simulated scene"]
 fn every_crossing_vehicle_has_exactly_one_trajectory() {
     let run = live_run();
     let failures: Vec<String> = matches(&run)

@@ -11,11 +11,19 @@
 //!   the same camera no older than [`FusionConfig::box_max_age_secs`], the IoU with that box is
 //!   at least [`FusionConfig::sigma_iou`]. An older box says little about where the vehicle is in
 //!   the image now (after missed detections), so then the Kalman gate alone decides, and a
-//!   track that has only been seen by radar so far is matched by the gate alone. Cost:
+//!   track that has only been seen by radar so far is matched by the gate alone. Against a
+//!   track a radar (or another camera) has updated, the gate's innovation covariance also
+//!   holds the registration error between the sensors ([`FusionConfig::cross_sensor_std_m`]):
+//!   the measurement covariances say how well each sensor repeats itself, not how well two
+//!   sensors agree, and without it the first camera detection of a vehicle the radar already
+//!   tracks failed the gate and started a duplicate track. Cost:
 //!   `(1 - iou_weight) * d^2 / gate + iou_weight * (1 - IoU)` (IoU 0 without a box).
 //!   Camera measurements below [`FusionConfig::sigma_l`] are ignored, as in the baseline.
 //! * **Radar**: the squared Mahalanobis distance of the position + velocity innovation
-//!   (4 degrees of freedom) within [`FusionConfig::radar_gate_chi2`]; cost `d^2`.
+//!   (4 degrees of freedom) within [`FusionConfig::radar_gate_chi2`]; cost `d^2`. Measurements
+//!   left over then get a second stage against the confirmed tracks no radar measurement of
+//!   the cycle updated, by position alone ([`FusionConfig::radar_position_gate_chi2`]), so
+//!   that a fused track whose velocity the camera pulled off is corrected, not duplicated.
 //! * Measurements nobody took start tentative tracks, except camera detections that overlap a
 //!   matched detection of the same frame by [`FusionConfig::duplicate_iou`] (double detections); a track is confirmed after
 //!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
@@ -100,9 +108,36 @@ pub struct FusionConfig {
     /// Gate on the squared Mahalanobis distance of a camera position innovation (2 degrees of
     /// freedom; default 13.8, the 99.9 % quantile of chi^2(2)).
     pub camera_gate_chi2: f64,
+    /// Standard deviation of the registration error between sensors, metres (default 0.5 m):
+    /// the disagreement of two sensors about where the same vehicle is that neither
+    /// measurement covariance describes (the relative calibration of the camera's homography
+    /// and the radar's mount, each sensor's time-correlated errors, the footpoint's and the
+    /// radar reference point's offsets from the front centre). It is added isotropically to the
+    /// innovation covariance when a camera measurement is gated against a track whose position
+    /// is not that camera's alone: a track a radar has updated (a fused track, a track seen
+    /// only by radar so far) or whose last box is another camera's. Tracks of this camera
+    /// alone are gated as before, so camera-only tracking is unchanged. It is used for the
+    /// gate and the cost only, never in the update. 0 disables it. The white-noise measurement models average the sensors'
+    /// time-correlated errors down, so a fused track's covariance (lateral std under 0.1 m)
+    /// soon claims more than either sensor knows; without this term the simulator's lateral
+    /// camera-radar offsets of 0.2-0.5 m failed the 99.9 % gate and each such camera detection
+    /// started a duplicate track beside the radar's.
+    pub cross_sensor_std_m: f64,
     /// Gate on the squared Mahalanobis distance of a radar position + velocity innovation
     /// (4 degrees of freedom; default 18.5, the 99.9 % quantile of chi^2(4)).
     pub radar_gate_chi2: f64,
+    /// Gate of the radar's second association stage, on the squared Mahalanobis distance of
+    /// the position innovation alone (2 degrees of freedom; default 13.8, the 99.9 % quantile
+    /// of chi^2(2)); 0 disables the stage. Radar measurements left unmatched by the
+    /// position + velocity gate are matched (Hungarian again) to *confirmed* tracks no radar
+    /// measurement of the cycle updated, by position, with [`Self::cross_sensor_std_m`] added
+    /// when a camera has updated the track, before any of them may start a track. A camera's
+    /// position-only updates at 25 Hz can pull a fused track's velocity several m/s off
+    /// (lateral jumps of a truck's box when its class or heading correction flips), so that
+    /// the next radar cycle of the same vehicle fails the velocity part of the gate; the
+    /// second stage lets the radar correct the velocity instead of starting a duplicate
+    /// track beside it.
+    pub radar_position_gate_chi2: f64,
     /// Standard deviation of the unknown velocity of a track started by a camera, m/s
     /// (default 20 m/s: covers highway speeds around a zero prior).
     pub initial_speed_std_mps: f64,
@@ -134,6 +169,8 @@ impl Default for FusionConfig {
             duplicate_iou: 0.7,
             camera_gate_chi2: 13.8,
             radar_gate_chi2: 18.5,
+            radar_position_gate_chi2: 13.8,
+            cross_sensor_std_m: 0.5,
             initial_speed_std_mps: 20.0,
             time_tolerance_secs: 0.1,
             min_measurement_std_m: 0.01,
@@ -177,6 +214,20 @@ impl FusionConfig {
         )?;
         check_positive("camera_gate_chi2", self.camera_gate_chi2)?;
         check_positive("radar_gate_chi2", self.radar_gate_chi2)?;
+        check_range(
+            "radar_position_gate_chi2",
+            self.radar_position_gate_chi2,
+            0.0,
+            f64::MAX,
+            "must be finite and >= 0",
+        )?;
+        check_range(
+            "cross_sensor_std_m",
+            self.cross_sensor_std_m,
+            0.0,
+            MAX_ABS_VALUE,
+            "must be finite and >= 0",
+        )?;
         check_positive("initial_speed_std_mps", self.initial_speed_std_mps)?;
         check_range(
             "time_tolerance_secs",
@@ -297,6 +348,10 @@ pub struct TrackerStats {
     pub stale_measurements: u64,
     /// Unmatched camera detections dropped as double detections of a matched object.
     pub duplicate_detections: u64,
+    /// Radar measurements matched by the second, position-only stage
+    /// ([`FusionConfig::radar_position_gate_chi2`]).
+    #[serde(default)]
+    pub radar_position_matches: u64,
     /// Updates that failed numerically (skipped).
     pub numerical_failures: u64,
     /// Tracks started.
@@ -334,6 +389,8 @@ struct Track {
     last_update_t: Timestamp,
     last_sensor: SensorId,
     hits: usize,
+    /// Updates by a radar (of `hits`).
+    radar_hits: usize,
     confirmed: bool,
     last_box: Option<(SensorId, BBox, Timestamp)>,
     max_score: f64,
@@ -797,39 +854,50 @@ impl FusionTracker {
         let cfg = self.cfg;
         let gate = cfg.camera_gate_chi2;
         let floor = cfg.min_measurement_std_m;
+        let cross2 = cfg.cross_sensor_std_m * cfg.cross_sensor_std_m;
         self.edges.clear();
         for (vi, &i) in valid.iter().enumerate() {
             let m = &meas[i];
             let z = Vector2::new(m.position_m[0], m.position_m[1]);
             let r = floored_cov2(&m.position_cov, floor);
-            let half = (gate * (self.max_pxx + r[(0, 0)])).sqrt();
+            // the same with the registration error between sensors (for tracks whose
+            // position comes from another sensor)
+            let r_cross = r + Matrix2::identity() * cross2;
+            let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
             for k in self.near_x(z[0], half) {
                 let ci = self.by_x[k].1;
                 let c = &self.cands[ci];
+                let tr = &self.tracks[c.track];
+                // (IoU with the track's box, whether that box is fresh)
+                let overlap = match tr.last_box {
+                    Some((s, b, bt)) if s == sensor => Some((
+                        b.iou(&m.detection.bbox),
+                        t.secs_since(bt) <= cfg.box_max_age_secs,
+                    )),
+                    _ => None,
+                };
+                let fresh = overlap.is_some_and(|(_, f)| f);
+                if fresh && overlap.is_some_and(|(iou, _)| iou < cfg.sigma_iou) {
+                    continue;
+                }
+                // the track's position is another sensor's (in part) once a radar or another
+                // camera has updated it
+                let other = tr.radar_hits > 0 || overlap.is_none();
+                let rg = if other { &r_cross } else { &r };
                 let dx = z[0] - c.pred.x[0];
                 let dy = z[1] - c.pred.x[1];
-                if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
-                    || dy * dy > gate * (c.pred.p[(1, 1)] + r[(1, 1)])
+                if dx * dx > gate * (c.pred.p[(0, 0)] + rg[(0, 0)])
+                    || dy * dy > gate * (c.pred.p[(1, 1)] + rg[(1, 1)])
                 {
                     continue;
                 }
-                let Some(d2) = c.pred.position_nis(&z, &r) else {
+                let Some(d2) = c.pred.position_nis(&z, rg) else {
                     continue;
                 };
                 if d2 > gate {
                     continue;
                 }
-                let tr = &self.tracks[c.track];
-                let iou = match tr.last_box {
-                    Some((s, b, bt)) if s == sensor => {
-                        let iou = b.iou(&m.detection.bbox);
-                        if t.secs_since(bt) <= cfg.box_max_age_secs && iou < cfg.sigma_iou {
-                            continue;
-                        }
-                        iou
-                    }
-                    _ => 0.0,
-                };
+                let iou = overlap.map_or(0.0, |(iou, _)| iou);
                 let cost = (1.0 - cfg.iou_weight) * d2 / gate + cfg.iou_weight * (1.0 - iou);
                 self.edges.push((vi, ci, cost));
             }
@@ -977,7 +1045,10 @@ impl FusionTracker {
                 }
             }
         }
-        let assignment = self.assign(valid.len());
+        let mut assignment = self.assign(valid.len());
+        if !late && cfg.radar_position_gate_chi2 > 0.0 {
+            self.radar_second_stage(&valid, meas, &mut assignment);
+        }
         let mut matched = vec![false; self.cands.len()];
         for (vi, a) in assignment.iter().enumerate() {
             let i = valid[vi];
@@ -1045,6 +1116,69 @@ impl FusionTracker {
         self.record_misses(t, sensor, &matched, late);
     }
 
+    /// The radar's second association stage (see [`FusionConfig::radar_position_gate_chi2`]):
+    /// fills `assignment` for measurements the first stage left unmatched, with confirmed
+    /// candidates it left unmatched, by position alone.
+    fn radar_second_stage(
+        &mut self,
+        valid: &[usize],
+        meas: &[RadarMeasurement],
+        assignment: &mut [Option<usize>],
+    ) {
+        let cfg = self.cfg;
+        let gate = cfg.radar_position_gate_chi2;
+        let cross2 = cfg.cross_sensor_std_m * cfg.cross_sensor_std_m;
+        let mut taken = vec![false; self.cands.len()];
+        for ci in assignment.iter().flatten() {
+            taken[*ci] = true;
+        }
+        self.edges.clear();
+        for (vi, &i) in valid.iter().enumerate() {
+            if assignment[vi].is_some() {
+                continue;
+            }
+            let m = &meas[i];
+            let z = Vector2::new(m.position_m[0], m.position_m[1]);
+            let r = floored_cov2(&m.position_cov, cfg.min_measurement_std_m);
+            let r_cross = r + Matrix2::identity() * cross2;
+            let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
+            for k in self.near_x(z[0], half) {
+                let ci = self.by_x[k].1;
+                let c = &self.cands[ci];
+                let tr = &self.tracks[c.track];
+                if taken[ci] || !tr.confirmed {
+                    continue;
+                }
+                // a camera's updates make the track's position partly the camera's
+                let rg = if tr.hits > tr.radar_hits {
+                    &r_cross
+                } else {
+                    &r
+                };
+                match c.pred.position_nis(&z, rg) {
+                    Some(d2) if d2 <= gate => self.edges.push((vi, ci, d2)),
+                    _ => {}
+                }
+            }
+        }
+        if self.edges.is_empty() {
+            return;
+        }
+        for (vi, a) in self.assign(valid.len()).into_iter().enumerate() {
+            if let Some(ci) = a
+                && assignment[vi].is_none()
+            {
+                tracing::debug!(
+                    track = %self.tracks[self.cands[ci].track].id,
+                    index = valid[vi],
+                    "radar measurement matched by position alone"
+                );
+                self.stats.radar_position_matches += 1;
+                assignment[vi] = Some(ci);
+            }
+        }
+    }
+
     fn reject_stale(&mut self, t: Timestamp, index: usize, out: &mut StepOutput) {
         self.stats.stale_measurements += 1;
         let error = TrackError::StaleMeasurement {
@@ -1101,6 +1235,7 @@ impl FusionTracker {
             last_update_t: t,
             last_sensor: sensor,
             hits: 1,
+            radar_hits: usize::from(sensors == Sensors::RADAR),
             confirmed: self.cfg.confirm_hits <= 1,
             last_box: None,
             max_score: score,
@@ -1152,6 +1287,9 @@ impl Track {
         self.last_update_t = t;
         self.last_sensor = sensor;
         self.hits += 1;
+        if sensors == Sensors::RADAR {
+            self.radar_hits += 1;
+        }
         self.confirmed |= self.hits >= confirm_hits;
         if score > self.max_score {
             self.max_score = score;

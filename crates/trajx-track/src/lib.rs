@@ -18,8 +18,12 @@
 //!
 //! Choices where the paper and the issue leave room (each documented at its item):
 //! the camera IoU gate only applies against a *fresh* box of the same camera
-//! ([`FusionConfig::box_max_age_secs`]), otherwise the Kalman gate alone decides; the radar gate
-//! uses position and velocity (4 degrees of freedom); a radar measurement's score for `sigma_h`
+//! ([`FusionConfig::box_max_age_secs`]), otherwise the Kalman gate alone decides; a camera
+//! measurement is gated against a track a radar has updated with the sensors' registration
+//! error added ([`FusionConfig::cross_sensor_std_m`], gate only, never the update); the radar
+//! gate uses position and velocity (4 degrees of freedom), then a second, position-only stage
+//! against confirmed tracks the cycle left unmatched
+//! ([`FusionConfig::radar_position_gate_chi2`]); a radar measurement's score for `sigma_h`
 //! is its existence probability (1 if unreported); `t_min` counts updates of either sensor;
 //! late frames within [`FusionConfig::time_tolerance_secs`] update only tracks not newer than
 //! them and never start tracks; double camera detections of a matched object start no track
