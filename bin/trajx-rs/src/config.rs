@@ -210,6 +210,41 @@ pub enum CameraSource {
         /// Local address to listen on.
         listen: SocketAddr,
     },
+    /// Frames from a video file (MP4/H.264) or an image folder, detected here with an ONNX model
+    /// (ONNX Runtime from `$ORT_DYLIB_PATH`). Frames are paced at their capture times; no image
+    /// leaves the camera task.
+    Frames {
+        /// Video file or image folder.
+        path: PathBuf,
+        /// Frame rate of an image folder, Hz (videos carry their own times).
+        #[serde(default = "default_rate")]
+        rate_hz: f64,
+        /// ONNX model.
+        model: PathBuf,
+        /// Class names, one per line.
+        names: PathBuf,
+        /// Output layout: `fastest_det`, `yolov8`, `yolov5` or `darknet`.
+        #[serde(default = "default_format")]
+        format: trajx_detect::OutputFormat,
+        /// Score threshold.
+        #[serde(default = "default_score")]
+        score_threshold: f64,
+        /// Play back as fast as the detector runs instead of at capture pace.
+        #[serde(default)]
+        as_fast_as_possible: bool,
+    },
+}
+
+fn default_rate() -> f64 {
+    25.0
+}
+
+fn default_format() -> trajx_detect::OutputFormat {
+    trajx_detect::OutputFormat::FastestDet
+}
+
+fn default_score() -> f64 {
+    0.5
 }
 
 /// The homography's point pairs.

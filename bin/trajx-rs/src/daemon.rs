@@ -182,7 +182,32 @@ pub async fn run(
         )));
     }
     for cam in &cfg.camera {
-        let CameraSource::DetectionsUdp { listen } = &cam.source;
+        let listen = match &cam.source {
+            CameraSource::DetectionsUdp { listen } => listen,
+            CameraSource::Frames { .. } => {
+                let c = Arc::new(SensorCounters::new(SensorKind::Camera));
+                counters.insert(cam.id, Arc::clone(&c));
+                let (id, source, tx) = (SensorId(cam.id), cam.source.clone(), tx.clone());
+                tasks.push(tokio::spawn(supervise(
+                    format!("camera {}", cam.id),
+                    shutdown.clone(),
+                    backoff,
+                    Arc::clone(&c),
+                    None::<()>,
+                    move |_: Option<()>, shutdown| {
+                        let (tx, c, source) = (tx.clone(), Arc::clone(&c), source.clone());
+                        async move {
+                            tokio::task::spawn_blocking(move || {
+                                frames_task(&source, id, &tx, &c, &shutdown)
+                            })
+                            .await
+                            .map_err(|e| anyhow::anyhow!("camera task: {e}"))?
+                        }
+                    },
+                )));
+                continue;
+            }
+        };
         let socket = bind(*listen).await?;
         let addr = socket.local_addr()?;
         bound.cameras.push((SensorId(cam.id), addr));
@@ -597,6 +622,60 @@ fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFo
         }
         RadarFormatName::Generic => trajx_sensors::RadarFormat::Generic,
     }
+}
+
+/// A camera with its detector, on a blocking thread: frames from a video file or image folder
+/// at their capture pace (or as fast as possible), detected, sent as detection frames. At the
+/// end of a file it idles until shutdown; a source that fails returns the error and the
+/// supervisor restarts it.
+fn frames_task(
+    source: &CameraSource,
+    sensor: SensorId,
+    tx: &mpsc::Sender<Ingest>,
+    c: &SensorCounters,
+    shutdown: &Shutdown,
+) -> Result<()> {
+    let CameraSource::Frames {
+        path,
+        rate_hz,
+        model,
+        names,
+        format,
+        score_threshold,
+        as_fast_as_possible,
+    } = source
+    else {
+        anyhow::bail!("not a frame source");
+    };
+    let mut detector = crate::detectcmd::detector(model, names, *format, *score_threshold)?;
+    let start = now();
+    let mut frames = crate::detectcmd::open_source(path, *rate_hz, start)?;
+    let wall = Instant::now();
+    while !shutdown.is_requested() {
+        let Some(frame) = frames.next_frame()? else {
+            // a file has ended: the camera is done, not dead; idle until shutdown
+            tracing::info!(%sensor, frames = c.received.load(Ordering::Relaxed), "camera source ended");
+            while !shutdown.is_requested() {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            return Ok(());
+        };
+        if !as_fast_as_possible {
+            let due = Duration::from_secs_f64(frame.t.secs_since(start).max(0.0));
+            if let Some(wait) = due.checked_sub(wall.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        c.received.fetch_add(1, Ordering::Relaxed);
+        match detector.detect_frame(&frame, sensor) {
+            Ok(d) => send(tx, c, RawRecord::Camera(d), now()),
+            Err(e) => {
+                c.malformed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(%sensor, error = %e, "detection failed on a frame");
+            }
+        }
+    }
+    Ok(())
 }
 
 async fn detections_task(

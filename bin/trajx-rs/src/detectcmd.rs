@@ -8,6 +8,7 @@ use trajx_core::{SensorId, Timestamp};
 use trajx_detect::source::{FolderTiming, FrameSource, ImageFolderSource};
 use trajx_detect::video::VideoFileSource;
 use trajx_detect::{Detector, DetectorConfig, OutputFormat};
+
 use trajx_log::{LogConfig, LogRecord, LogWriter};
 
 /// Options of the command.
@@ -31,31 +32,39 @@ pub struct DetectOptions<'a> {
     pub out: &'a Path,
 }
 
-/// Runs the command.
-pub fn detect(o: &DetectOptions<'_>) -> Result<()> {
-    let mut cfg = match o.format {
-        OutputFormat::FastestDet => DetectorConfig::fastestdet(o.model, o.names),
-        _ => DetectorConfig {
-            format: o.format,
-            ..DetectorConfig::fastestdet(o.model, o.names)
-        },
+/// A detector for a model of the given layout (the layout's preset input handling).
+pub fn detector(
+    model: &Path,
+    names: &Path,
+    format: OutputFormat,
+    score_threshold: f64,
+) -> Result<Detector> {
+    let mut cfg = match format {
+        OutputFormat::FastestDet => DetectorConfig::fastestdet(model, names),
+        OutputFormat::Yolov8 => DetectorConfig::yolov8(model, names),
+        OutputFormat::Yolov5 => DetectorConfig::yolov5(model, names),
+        OutputFormat::Darknet => DetectorConfig::darknet(model, names),
     };
-    if o.format != OutputFormat::FastestDet {
-        cfg.input = trajx_detect::InputSpec::ultralytics();
-    }
-    cfg.score_threshold = o.score_threshold;
-    let mut detector = Detector::new(cfg).context("cannot start the detector")?;
-    let mut source: Box<dyn FrameSource> = if o.input.is_dir() {
+    cfg.score_threshold = score_threshold;
+    Detector::new(cfg).context("cannot start the detector")
+}
+
+/// A frame source for a video file or an image folder, the first frame stamped `start`.
+pub fn open_source(path: &Path, rate_hz: f64, start: Timestamp) -> Result<Box<dyn FrameSource>> {
+    Ok(if path.is_dir() {
         Box::new(ImageFolderSource::open(
-            o.input,
-            &FolderTiming::Rate {
-                start: Timestamp::EPOCH,
-                rate_hz: o.rate_hz,
-            },
+            path,
+            &FolderTiming::Rate { start, rate_hz },
         )?)
     } else {
-        Box::new(VideoFileSource::open(o.input, Timestamp::EPOCH)?)
-    };
+        Box::new(VideoFileSource::open(path, start)?)
+    })
+}
+
+/// Runs the command.
+pub fn detect(o: &DetectOptions<'_>) -> Result<()> {
+    let mut detector = detector(o.model, o.names, o.format, o.score_threshold)?;
+    let mut source = open_source(o.input, o.rate_hz, Timestamp::EPOCH)?;
     let mut log_cfg = LogConfig::new(o.out);
     log_cfg.prefix = "detect".into();
     let writer = LogWriter::spawn(log_cfg)?;

@@ -161,3 +161,71 @@ fn calibrate_camera_agrees_with_opencv_and_writes_a_usable_file() {
     let rms_cv = fixture["opencv"]["rms_px"].as_f64().unwrap();
     assert!((cal.rms_reprojection_px.unwrap() - rms_cv).abs() < 1e-4);
 }
+
+/// The daemon with a real camera: the OpenTrafficCam clip decoded and detected with FastestDet
+/// on ONNX Runtime inside the daemon, its footpoints mapped to UTM with OTVision's reference
+/// points, tracked and recorded.
+#[test]
+fn daemon_runs_a_video_camera_with_the_onnx_detector() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = shared_data(
+        "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.mp4",
+    )
+    .expect("the OTVision clip");
+    let refpts = shared_data(
+        "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.otrfpts",
+    )
+    .expect("OTVision reference points");
+    let model = shared_data("detector/FastestDet/FastestDet.onnx").expect("FastestDet");
+    let names = shared_data("detector/FastestDet/coco.names").expect("COCO names");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(refpts).unwrap()).unwrap();
+    let mut csv = String::from("u_px,v_px,x_m,y_m\n");
+    for p in v.as_object().unwrap().values() {
+        // UTM shifted near the origin (a local road frame)
+        let e = p["lon_utm"].as_f64().unwrap() - 844_000.0;
+        let n = p["lat_utm"].as_f64().unwrap() - 5_673_000.0;
+        csv.push_str(&format!("{},{},{e},{n}\n", p["x_px"], p["y_px"]));
+    }
+    std::fs::write(dir.path().join("pairs.csv"), csv).unwrap();
+    let rec = dir.path().join("rec");
+    let cfg = format!(
+        "[output]\ndir = {rec:?}\n[[camera]]\nid = 1\nhomography = {{ pairs_csv = \"pairs.csv\", ransac_threshold_m = 1.0 }}\n\
+         source = {{ kind = \"frames\", path = {clip:?}, model = {model:?}, names = {names:?}, score_threshold = 0.4, as_fast_as_possible = true }}\n"
+    );
+    let cfg_path = dir.path().join("site.toml");
+    std::fs::write(&cfg_path, cfg).unwrap();
+    let o = run(&[
+        "run",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--duration-secs",
+        "8",
+    ]);
+    let s = stdout(&o);
+    assert!(s.contains("trajectories"), "{s}");
+    let files: Vec<_> = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let log = trajx_log::LogReader::open(&files[0]).unwrap();
+    assert!(log.recovery().complete);
+    let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
+    assert_eq!(
+        frames.len(),
+        60,
+        "every frame of the 3 s clip is detected and recorded"
+    );
+    let boxes: usize = frames
+        .iter()
+        .map(|r| match r {
+            trajx_core::RawRecord::Camera(f) => f.detections.len(),
+            trajx_core::RawRecord::Radar(_) => 0,
+        })
+        .sum();
+    assert!(boxes >= 60, "{boxes} vehicle boxes");
+    assert!(
+        log.trajectories().count() >= 1,
+        "the passing cars become trajectories"
+    );
+}
