@@ -192,7 +192,8 @@ fn matches(run: &LiveRun) -> Vec<VehicleMatch> {
 
 /// The daemon survives a real run: SIGTERM ends it cleanly, the recording is complete, every
 /// vehicle that crossed the view is followed by one trajectory over most of its visible path
-/// (the stricter bar is the ignored test below), and replaying the recording reproduces the live trajectories exactly.
+/// (the strict one-trajectory bar is the next test), and replaying the recording reproduces the
+/// live trajectories exactly.
 #[test]
 fn daemon_on_simulated_loopback_scene_then_replay() {
     let run = live_run();
