@@ -146,7 +146,8 @@ enum Command {
         /// Consecutive missed frames a track survives.
         #[arg(long, default_value_t = 51)]
         t_miss_max: usize,
-        /// MOTChallenge results file to write.
+        /// Results file to write: MOTChallenge text, or OpenTrafficCam `.ottrk` JSON when it
+        /// ends in `.json` or `.ottrk`.
         #[arg(long)]
         out: PathBuf,
     },

@@ -319,34 +319,82 @@ fn read_detections(path: &Path, fps: f64) -> Result<Vec<(u64, Vec<CameraDetectio
 pub fn track(input: &Path, fps: f64, cfg: IouConfig, out: &Path) -> Result<()> {
     let frames = read_detections(input, fps)?;
     let tracks: Vec<IouTrack> = track_iou(cfg, frames.iter().map(|(f, d)| (*f, d.as_slice())))?;
-    let mut csv = String::new();
-    let mut rows = Vec::new();
-    for t in tracks.iter().filter(|t| cfg.keeps(t)) {
-        for h in &t.hits {
-            let b = h.detection.bbox;
-            rows.push((h.frame, t.id.0, b));
+    let kept: Vec<&IouTrack> = tracks.iter().filter(|t| cfg.keeps(t)).collect();
+    let boxes: usize = kept.iter().map(|t| t.hits.len()).sum();
+    let text = if out.extension().is_some_and(|e| e == "json" || e == "ottrk") {
+        ottrk(input, fps, &cfg, &kept)?
+    } else {
+        let mut rows: Vec<(u64, u64, BBox)> = kept
+            .iter()
+            .flat_map(|t| t.hits.iter().map(|h| (h.frame, t.id.0, h.detection.bbox)))
+            .collect();
+        rows.sort_by_key(|r| (r.0, r.1));
+        let mut csv = String::new();
+        for (frame, id, b) in &rows {
+            writeln!(
+                csv,
+                "{frame},{id},{:.3},{:.3},{:.3},{:.3},1,-1,-1,-1",
+                b.x_min_px + 1.0,
+                b.y_min_px + 1.0,
+                b.width_px(),
+                b.height_px()
+            )?;
         }
-    }
-    rows.sort_by_key(|r| (r.0, r.1));
-    for (frame, id, b) in &rows {
-        writeln!(
-            csv,
-            "{frame},{id},{:.3},{:.3},{:.3},{:.3},1,-1,-1,-1",
-            b.x_min_px + 1.0,
-            b.y_min_px + 1.0,
-            b.width_px(),
-            b.height_px()
-        )?;
-    }
-    std::fs::write(out, csv).with_context(|| format!("cannot write {}", out.display()))?;
+        csv
+    };
+    std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
     println!(
-        "{} tracks kept of {}, {} boxes -> {}",
-        tracks.iter().filter(|t| cfg.keeps(t)).count(),
+        "{} tracks kept of {}, {boxes} boxes -> {}",
+        kept.len(),
         tracks.len(),
-        rows.len(),
         out.display()
     );
     Ok(())
+}
+
+/// OpenTrafficCam's `.ottrk` layout: the input's metadata (when it was an `.otdet`) plus the
+/// tracker's parameters, and every kept detection with `track-id`, `first`, `finished`, box
+/// centre and size, frame and occurrence time.
+fn ottrk(input: &Path, fps: f64, cfg: &IouConfig, kept: &[&IouTrack]) -> Result<String> {
+    let mut metadata = std::fs::read_to_string(input)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get("metadata").cloned())
+        .unwrap_or_else(|| serde_json::json!({}));
+    metadata["tracking"] = serde_json::json!({
+        "otvision_version": "trajx-rs",
+        "tracker": { "name": "IOU", "sigma_l": cfg.sigma_l, "sigma_h": cfg.sigma_h,
+                     "sigma_iou": cfg.sigma_iou, "t_min": cfg.t_min, "t_miss_max": cfg.t_miss_max },
+        "frame_rate_hz": fps,
+    });
+    let mut detections = Vec::new();
+    for t in kept {
+        for (k, h) in t.hits.iter().enumerate() {
+            let b = h.detection.bbox;
+            let [cx, cy] = b.centre_px();
+            detections.push((
+                h.frame,
+                t.id.0,
+                serde_json::json!({
+                    "class": h.detection.class.name(),
+                    "confidence": h.detection.score,
+                    "x": cx, "y": cy, "w": b.width_px(), "h": b.height_px(),
+                    "interpolated-detection": false,
+                    "first": k == 0,
+                    "finished": k + 1 == t.hits.len(),
+                    "track-id": t.id.0,
+                    "frame": h.frame,
+                    "occurrence": h.detection.t.as_secs_f64(),
+                }),
+            ));
+        }
+    }
+    detections.sort_by_key(|d| (d.0, d.1));
+    let doc = serde_json::json!({
+        "metadata": metadata,
+        "data": { "detections": detections.into_iter().map(|d| d.2).collect::<Vec<_>>() },
+    });
+    Ok(serde_json::to_string(&doc)?)
 }
 
 /// `trajx-rs eval table`: the paper's Table I, plots and de-bias profiles from a recording and

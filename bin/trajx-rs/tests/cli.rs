@@ -117,6 +117,28 @@ fn track_runs_the_iou_baseline_on_an_otdet_file() {
         .map(|l| l.split(',').nth(1).unwrap())
         .collect();
     assert!(ids.len() >= 3, "{} tracks", ids.len());
+    // the same as OpenTrafficCam's track file: one `track-id` per kept track
+    let ottrk = dir.path().join("res.ottrk");
+    stdout(&run(&[
+        "track",
+        input.to_str().unwrap(),
+        "--out",
+        ottrk.to_str().unwrap(),
+    ]));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ottrk).unwrap()).unwrap();
+    let dets = v["data"]["detections"].as_array().unwrap();
+    assert_eq!(dets.len(), lines.lines().count());
+    let ottrk_ids: std::collections::BTreeSet<u64> = dets
+        .iter()
+        .map(|d| d["track-id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ottrk_ids.len(), ids.len());
+    assert!(
+        v["metadata"]["tracking"]["tracker"]["sigma_iou"]
+            .as_f64()
+            .is_some()
+    );
 }
 
 #[test]
