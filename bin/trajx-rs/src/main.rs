@@ -146,6 +146,11 @@ enum Command {
         /// Consecutive missed frames a track survives.
         #[arg(long, default_value_t = 51)]
         t_miss_max: usize,
+        /// Use the fusion tracker (camera-only: IoU + Kalman gate on the road, time-based
+        /// keep-alive) instead of the IoU baseline, with a homography from these point pairs
+        /// (`.otrfpts` or CSV `u,v,x,y`).
+        #[arg(long)]
+        fusion_pairs: Option<PathBuf>,
         /// Results file to write: MOTChallenge text, or OpenTrafficCam `.ottrk` JSON when it
         /// ends in `.json` or `.ottrk`.
         #[arg(long)]
@@ -511,6 +516,7 @@ fn run(command: Command) -> Result<()> {
             sigma_iou,
             t_min,
             t_miss_max,
+            fusion_pairs,
             out,
         } => {
             let cfg = trajx_track::IouConfig {
@@ -520,7 +526,7 @@ fn run(command: Command) -> Result<()> {
                 t_min,
                 t_miss_max,
             };
-            tools::track(&input, fps, cfg, &out)
+            tools::track(&input, fps, cfg, fusion_pairs.as_deref(), &out)
         }
         Command::Detect {
             model,

@@ -11,7 +11,7 @@ use trajx_eval::mot::{Matching, MotChallengeOptions, read_motchallenge};
 use trajx_geometry::{
     Homography, HomographyConfig, HomographyFit, RansacConfig, fit_homography_with_holdout,
 };
-use trajx_track::{IouConfig, IouTrack, track_iou};
+use trajx_track::{IouConfig, track_iou};
 
 /// `trajx-rs eval mot`: CLEAR MOT and identity metrics of MOTChallenge files.
 pub fn eval_mot(
@@ -316,17 +316,41 @@ fn read_detections(path: &Path, fps: f64) -> Result<Vec<(u64, Vec<CameraDetectio
 
 /// `trajx-rs track`: the baseline IoU tracker (or the fusion tracker, camera-only, which needs a
 /// homography) over a detection file; writes MOTChallenge results.
-pub fn track(input: &Path, fps: f64, cfg: IouConfig, out: &Path) -> Result<()> {
+pub fn track(
+    input: &Path,
+    fps: f64,
+    cfg: IouConfig,
+    fusion_pairs: Option<&Path>,
+    out: &Path,
+) -> Result<()> {
     let frames = read_detections(input, fps)?;
-    let tracks: Vec<IouTrack> = track_iou(cfg, frames.iter().map(|(f, d)| (*f, d.as_slice())))?;
-    let kept: Vec<&IouTrack> = tracks.iter().filter(|t| cfg.keeps(t)).collect();
-    let boxes: usize = kept.iter().map(|t| t.hits.len()).sum();
+    let (tracks, total, name) = match fusion_pairs {
+        None => {
+            let all = track_iou(cfg, frames.iter().map(|(f, d)| (*f, d.as_slice())))?;
+            let total = all.len();
+            let kept = all
+                .iter()
+                .filter(|t| cfg.keeps(t))
+                .map(|t| OutTrack {
+                    id: t.id.0,
+                    hits: t.hits.iter().map(|h| (h.frame, h.detection)).collect(),
+                })
+                .collect();
+            (kept, total, "IOU")
+        }
+        Some(pairs) => {
+            let kept = track_fused_camera(&frames, fps, &cfg, pairs)?;
+            let total = kept.len();
+            (kept, total, "trajx-rs fusion (camera only)")
+        }
+    };
+    let boxes: usize = tracks.iter().map(|t| t.hits.len()).sum();
     let text = if out.extension().is_some_and(|e| e == "json" || e == "ottrk") {
-        ottrk(input, fps, &cfg, &kept)?
+        ottrk(input, fps, &cfg, name, &tracks)?
     } else {
-        let mut rows: Vec<(u64, u64, BBox)> = kept
+        let mut rows: Vec<(u64, u64, BBox)> = tracks
             .iter()
-            .flat_map(|t| t.hits.iter().map(|h| (h.frame, t.id.0, h.detection.bbox)))
+            .flat_map(|t| t.hits.iter().map(|(f, d)| (*f, t.id, d.bbox)))
             .collect();
         rows.sort_by_key(|r| (r.0, r.1));
         let mut csv = String::new();
@@ -344,18 +368,98 @@ pub fn track(input: &Path, fps: f64, cfg: IouConfig, out: &Path) -> Result<()> {
     };
     std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
     println!(
-        "{} tracks kept of {}, {boxes} boxes -> {}",
-        kept.len(),
+        "{} tracks kept of {total}, {boxes} boxes -> {}",
         tracks.len(),
         out.display()
     );
     Ok(())
 }
 
+/// A reported track: its id and its detections with their frame numbers.
+struct OutTrack {
+    id: u64,
+    hits: Vec<(u64, CameraDetection)>,
+}
+
+/// The fusion tracker in camera-only mode on image detections: footpoints mapped to the road
+/// with a homography fitted on `pairs`, tracked by IoU + Kalman gate with time-based keep-alive
+/// (`sigma_l`, `sigma_h`, `sigma_iou`, `t_min` from `cfg`); the reported tracks keep the boxes
+/// of their camera updates.
+fn track_fused_camera(
+    frames: &[(u64, Vec<CameraDetection>)],
+    fps: f64,
+    cfg: &IouConfig,
+    pairs: &Path,
+) -> Result<Vec<OutTrack>> {
+    let h = fit(pairs, None, None)?.homography;
+    let site = trajx_pipeline::CameraSite {
+        sensor: SensorId(0),
+        road_from_image: h,
+        setup_from_road: trajx_geometry::Pose2::IDENTITY,
+        noise: trajx_geometry::PixelNoise::default(),
+        roi: None,
+        model: None,
+        footpoint_sigma_m: 1.0,
+        camera_position_m: [0.0, 0.0],
+        border_margin_px: 0.0,
+    };
+    let mut tracker = trajx_track::FusionTracker::new(trajx_track::FusionConfig {
+        mode: trajx_track::SensorMode::CameraOnly,
+        sigma_l: cfg.sigma_l,
+        sigma_h: cfg.sigma_h,
+        sigma_iou: cfg.sigma_iou,
+        t_min: cfg.t_min,
+        ..trajx_track::FusionConfig::default()
+    })?;
+    let mut finished = Vec::new();
+    for (frame, dets) in frames {
+        #[allow(clippy::cast_precision_loss)]
+        let t = Timestamp::from_secs_f64(*frame as f64 / fps);
+        let df = trajx_core::DetectionFrame {
+            t,
+            sensor: SensorId(0),
+            detections: dets.clone(),
+        };
+        // no heading correction: the camera's position in this road frame is unknown
+        let (measurements, _) = site.measure(&df, &[]);
+        let step = tracker.process(&trajx_core::SensorFrame::Camera {
+            t,
+            sensor: SensorId(0),
+            measurements,
+        })?;
+        finished.extend(step.finished);
+    }
+    finished.extend(tracker.finish_all());
+    Ok(finished
+        .into_iter()
+        .map(|f| OutTrack {
+            id: f.track_id.0,
+            hits: f
+                .steps
+                .iter()
+                .filter_map(|s| match &s.observation {
+                    Some(trajx_track::Observation::Camera { measurement, .. }) => {
+                        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                        let frame = (s.t.as_secs_f64() * fps).round() as u64;
+                        Some((frame, measurement.detection))
+                    }
+                    _ => None,
+                })
+                .collect(),
+        })
+        .collect())
+}
+
 /// OpenTrafficCam's `.ottrk` layout: the input's metadata (when it was an `.otdet`) plus the
 /// tracker's parameters, and every kept detection with `track-id`, `first`, `finished`, box
 /// centre and size, frame and occurrence time.
-fn ottrk(input: &Path, fps: f64, cfg: &IouConfig, kept: &[&IouTrack]) -> Result<String> {
+fn ottrk(
+    input: &Path,
+    fps: f64,
+    cfg: &IouConfig,
+    tracker: &str,
+    kept: &[OutTrack],
+) -> Result<String> {
     let mut metadata = std::fs::read_to_string(input)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -363,28 +467,28 @@ fn ottrk(input: &Path, fps: f64, cfg: &IouConfig, kept: &[&IouTrack]) -> Result<
         .unwrap_or_else(|| serde_json::json!({}));
     metadata["tracking"] = serde_json::json!({
         "otvision_version": "trajx-rs",
-        "tracker": { "name": "IOU", "sigma_l": cfg.sigma_l, "sigma_h": cfg.sigma_h,
+        "tracker": { "name": tracker, "sigma_l": cfg.sigma_l, "sigma_h": cfg.sigma_h,
                      "sigma_iou": cfg.sigma_iou, "t_min": cfg.t_min, "t_miss_max": cfg.t_miss_max },
         "frame_rate_hz": fps,
     });
     let mut detections = Vec::new();
     for t in kept {
-        for (k, h) in t.hits.iter().enumerate() {
-            let b = h.detection.bbox;
+        for (k, (frame, d)) in t.hits.iter().enumerate() {
+            let b = d.bbox;
             let [cx, cy] = b.centre_px();
             detections.push((
-                h.frame,
-                t.id.0,
+                *frame,
+                t.id,
                 serde_json::json!({
-                    "class": h.detection.class.name(),
-                    "confidence": h.detection.score,
+                    "class": d.class.name(),
+                    "confidence": d.score,
                     "x": cx, "y": cy, "w": b.width_px(), "h": b.height_px(),
                     "interpolated-detection": false,
                     "first": k == 0,
                     "finished": k + 1 == t.hits.len(),
-                    "track-id": t.id.0,
-                    "frame": h.frame,
-                    "occurrence": h.detection.t.as_secs_f64(),
+                    "track-id": t.id,
+                    "frame": frame,
+                    "occurrence": d.t.as_secs_f64(),
                 }),
             ));
         }
