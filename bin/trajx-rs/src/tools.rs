@@ -391,7 +391,20 @@ fn track_fused_camera(
     cfg: &IouConfig,
     pairs: &Path,
 ) -> Result<Vec<OutTrack>> {
-    let h = fit(pairs, None, None)?.homography;
+    // the tracker works in a local metric frame: move projected (e.g. UTM) road points to their
+    // centroid so positions are metres near the origin
+    let (src, mut dst) = read_pairs(pairs)?;
+    #[allow(clippy::cast_precision_loss)]
+    let n = dst.len().max(1) as f64;
+    let c = dst
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
+    for p in &mut dst {
+        *p = [p[0] - c[0], p[1] - c[1]];
+    }
+    let h = trajx_geometry::fit_homography(&src, &dst, &HomographyConfig::default())
+        .with_context(|| format!("homography from {}", pairs.display()))?
+        .homography;
     let site = trajx_pipeline::CameraSite {
         sensor: SensorId(0),
         road_from_image: h,

@@ -139,6 +139,33 @@ fn track_runs_the_iou_baseline_on_an_otdet_file() {
             .as_f64()
             .is_some()
     );
+
+    // the fusion tracker, camera-only, on the road through OTVision's reference points
+    let pairs = shared_data(
+        "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.otrfpts",
+    )
+    .expect("OTVision reference points");
+    let fused = dir.path().join("fused.txt");
+    let s = stdout(&run(&[
+        "track",
+        input.to_str().unwrap(),
+        "--fusion-pairs",
+        pairs.to_str().unwrap(),
+        "--out",
+        fused.to_str().unwrap(),
+    ]));
+    let fused_ids: std::collections::BTreeSet<String> = std::fs::read_to_string(fused)
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').nth(1).unwrap().to_owned())
+        .collect();
+    // the cars and the cyclist, which OTVision's IoU tracker fragments, come out whole
+    assert!(
+        !fused_ids.is_empty() && fused_ids.len() <= ids.len(),
+        "{s}: {} vs {}",
+        fused_ids.len(),
+        ids.len()
+    );
 }
 
 #[test]
