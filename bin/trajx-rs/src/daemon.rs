@@ -57,6 +57,10 @@ pub struct RunSummary {
     pub latency_p99_secs: f64,
 }
 
+/// Arrival instant and receipt time of the records the ordering buffer holds, by
+/// `(time, sensor)`.
+type Arrivals = BTreeMap<(Timestamp, SensorId), (Instant, Timestamp)>;
+
 /// One record from a sensor task, stamped at receipt.
 struct Ingest {
     record: RawRecord,
@@ -251,7 +255,7 @@ pub async fn run(
         interval_secs: cfg.pipeline.health_interval_secs,
         previous: BTreeMap::new(),
     };
-    let mut arrivals: BTreeMap<(Timestamp, SensorId), Instant> = BTreeMap::new();
+    let mut arrivals: Arrivals = BTreeMap::new();
     let mut latencies = Latencies::default();
     loop {
         tokio::select! {
@@ -353,11 +357,13 @@ fn handle(
     ingest: Ingest,
     log: &LogSender,
     map: Option<&trajx_pipeline::MapSite>,
-    arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
+    arrivals: &mut Arrivals,
     latencies: &mut Latencies,
 ) {
-    arrivals.insert((ingest.record.t(), ingest.record.sensor()), ingest.arrived);
-    let _ = ingest.received; // receipt time is logged as the publish time below
+    arrivals.insert(
+        (ingest.record.t(), ingest.record.sensor()),
+        (ingest.arrived, ingest.received),
+    );
     let outputs = pipeline.push(ingest.record);
     route(outputs, log, map, arrivals, latencies);
 }
@@ -366,19 +372,24 @@ fn route(
     outputs: Vec<Output>,
     log: &LogSender,
     map: Option<&trajx_pipeline::MapSite>,
-    arrivals: &mut BTreeMap<(Timestamp, SensorId), Instant>,
+    arrivals: &mut Arrivals,
     latencies: &mut Latencies,
 ) {
     for o in outputs {
         let sent = match o {
             Output::Consumed(r) => {
-                if let Some(a) = arrivals.remove(&(r.t(), r.sensor())) {
-                    latencies.push(a.elapsed().as_secs_f64());
-                }
-                match r {
-                    RawRecord::Camera(f) => log.try_send(LogRecord::Detections(f)),
-                    RawRecord::Radar(f) => log.try_send(LogRecord::Radar(f)),
-                }
+                // the receipt time becomes the message's publish time
+                let received = arrivals
+                    .remove(&(r.t(), r.sensor()))
+                    .map(|(arrived, received)| {
+                        latencies.push(arrived.elapsed().as_secs_f64());
+                        received
+                    });
+                let record = match r {
+                    RawRecord::Camera(f) => LogRecord::Detections(f),
+                    RawRecord::Radar(f) => LogRecord::Radar(f),
+                };
+                log.try_send_received(record, received)
             }
             Output::Late(r) => {
                 arrivals.remove(&(r.t(), r.sensor()));
