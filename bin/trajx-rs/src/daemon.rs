@@ -320,6 +320,7 @@ pub async fn run_until_signal(
     duration_secs: Option<f64>,
     ready_file: Option<std::path::PathBuf>,
 ) -> Result<()> {
+    let reorder_window_secs = cfg.pipeline.reorder_window_secs;
     let (trigger, listener) = crate::shutdown::channel();
     crate::shutdown::on_signals(trigger.clone());
     if let Some(secs) = duration_secs {
@@ -348,7 +349,13 @@ pub async fn run_until_signal(
     for f in &s.files {
         println!("wrote {}", f.display());
     }
-    println!("{} trajectories", s.stats.trajectories);
+    println!(
+        "{} trajectories; datagram -> track latency p50 {:.3} ms, p99 {:.3} ms (ordering window {} s)",
+        s.stats.trajectories,
+        s.latency_p50_secs * 1e3,
+        s.latency_p99_secs * 1e3,
+        reorder_window_secs
+    );
     Ok(())
 }
 
