@@ -5,10 +5,10 @@
 //! (wall time then includes the time the thread waited for a core).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
-use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{BenchmarkId, Criterion, Throughput, black_box, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use trajx_benchutil::ThreadCpu;
 use trajx_core::support::shared_data;
 use trajx_map::{Map, Side};
 
@@ -57,89 +57,6 @@ fn box_points(map: &Map, n: usize, rng: &mut ChaCha8Rng) -> Vec<[f64; 2]> {
     (0..n)
         .map(|_| [rng.gen_range(lo[0]..hi[0]), rng.gen_range(lo[1]..hi[1])])
         .collect()
-}
-
-/// This thread's CPU time, nanoseconds.
-struct ThreadCpu;
-
-struct NsFormatter;
-
-impl ValueFormatter for NsFormatter {
-    fn scale_values(&self, typical_ns: f64, values: &mut [f64]) -> &'static str {
-        let (div, unit) = if typical_ns < 1e3 {
-            (1.0, "ns")
-        } else if typical_ns < 1e6 {
-            (1e3, "us")
-        } else if typical_ns < 1e9 {
-            (1e6, "ms")
-        } else {
-            (1e9, "s")
-        };
-        for v in values {
-            *v /= div;
-        }
-        unit
-    }
-
-    fn scale_throughputs(
-        &self,
-        typical_ns: f64,
-        throughput: &Throughput,
-        values: &mut [f64],
-    ) -> &'static str {
-        let n = match throughput {
-            Throughput::Elements(n) | Throughput::Bytes(n) | Throughput::BytesDecimal(n) => *n,
-        };
-        #[allow(clippy::cast_precision_loss)]
-        let per_s = |ns: f64| n as f64 * 1e9 / ns;
-        let typical = per_s(typical_ns);
-        let (div, unit) = if typical < 1e3 {
-            (1.0, "elem/s (CPU)")
-        } else if typical < 1e6 {
-            (1e3, "Kelem/s (CPU)")
-        } else {
-            (1e6, "Melem/s (CPU)")
-        };
-        for v in values {
-            *v = per_s(*v) / div;
-        }
-        unit
-    }
-
-    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
-        "ns"
-    }
-}
-
-impl Measurement for ThreadCpu {
-    type Intermediate = cpu_time::ThreadTime;
-    type Value = u64;
-
-    fn start(&self) -> Self::Intermediate {
-        cpu_time::ThreadTime::now()
-    }
-
-    fn end(&self, i: Self::Intermediate) -> Self::Value {
-        u64::try_from(i.elapsed().as_nanos()).unwrap_or(u64::MAX)
-    }
-
-    fn add(&self, v1: &u64, v2: &u64) -> u64 {
-        v1 + v2
-    }
-
-    fn zero(&self) -> u64 {
-        0
-    }
-
-    fn to_f64(&self, value: &u64) -> f64 {
-        #[allow(clippy::cast_precision_loss)]
-        let v = *value as f64;
-        v
-    }
-
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &NsFormatter
-    }
 }
 
 fn cpu_bench(c: &mut Criterion<ThreadCpu>) {
