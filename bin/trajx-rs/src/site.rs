@@ -108,7 +108,7 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
             edge_sigma_fraction: c.pixel_noise.edge_sigma_fraction,
             floor_px: c.pixel_noise.floor_px,
         },
-        roi: c.roi.clone(),
+        roi: c.roi.clone().map(trajx_geometry::Polygon::new),
         model,
         footpoint_sigma_m: c.footpoint_sigma_m,
         camera_position_m: c.camera_position_m,

@@ -46,40 +46,8 @@ pub fn nms(
     kept
 }
 
-/// A polygon in image pixels, for the region of interest.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Polygon {
-    vertices: Vec<[f64; 2]>,
-}
-
-impl Polygon {
-    /// A polygon from its vertices (closed implicitly; the caller checks there are >= 3).
-    #[must_use]
-    pub fn new(vertices: Vec<[f64; 2]>) -> Self {
-        Self { vertices }
-    }
-
-    /// Even-odd point-in-polygon test (crossing number with a half-open edge rule, so a point
-    /// is counted once where two edges meet; points exactly on an edge may fall either side).
-    #[must_use]
-    pub fn contains(&self, p: [f64; 2]) -> bool {
-        let n = self.vertices.len();
-        let mut inside = false;
-        let mut j = n.wrapping_sub(1);
-        for i in 0..n {
-            let [xi, yi] = self.vertices[i];
-            let [xj, yj] = self.vertices[j];
-            if (yi > p[1]) != (yj > p[1]) {
-                let x_cross = xi + (p[1] - yi) * (xj - xi) / (yj - yi);
-                if p[0] < x_cross {
-                    inside = !inside;
-                }
-            }
-            j = i;
-        }
-        inside
-    }
-}
+/// The region-of-interest polygon (it lives in trajx-geometry, shared with the pipeline).
+pub use trajx_geometry::Polygon;
 
 #[cfg(test)]
 mod tests {

@@ -69,6 +69,7 @@ pub mod footpoint;
 pub mod frames;
 pub mod geodesy;
 pub mod homography;
+pub mod polygon;
 
 pub use calibration::{
     Calibration, CalibrationConfig, CalibrationError, CalibrationView, calibrate,
@@ -93,3 +94,4 @@ pub use homography::{
     Conditioner, HoldoutReport, Homography, HomographyConfig, HomographyError, HomographyFit,
     RansacConfig, fit_dlt, fit_homography, fit_homography_with_holdout,
 };
+pub use polygon::Polygon;

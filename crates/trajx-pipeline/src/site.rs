@@ -5,7 +5,7 @@ use trajx_core::{
     SensorId, TrackState,
 };
 use trajx_geometry::{
-    CameraModel, Homography, PixelNoise, Pose2, UndistortConfig, camera_measurement,
+    CameraModel, Homography, PixelNoise, Polygon, Pose2, UndistortConfig, camera_measurement,
 };
 use trajx_sensors::{RadarMount, radar_measurement};
 
@@ -53,7 +53,7 @@ pub struct CameraSite {
     /// Pixel noise of the box edges.
     pub noise: PixelNoise,
     /// Region of interest in image pixels (footpoint inside), if any.
-    pub roi: Option<Vec<[f64; 2]>>,
+    pub roi: Option<Polygon>,
     /// The camera's intrinsics and lens distortion, when it has distortion: boxes are then
     /// undistorted before the homography (which must have been fitted on undistorted pixels, as
     /// [`undistort_point`] does for the survey points).
@@ -140,7 +140,7 @@ impl CameraSite {
         let mut out = Vec::with_capacity(frame.detections.len());
         for det in &frame.detections {
             if let Some(roi) = &self.roi
-                && !point_in_polygon(det.bbox.bottom_centre_px(), roi)
+                && !roi.contains(det.bbox.bottom_centre_px())
             {
                 rejected += 1;
                 continue;
@@ -205,22 +205,4 @@ fn heading_of_best_overlap(det: &CameraDetection, live: &[TrackState]) -> Option
     let (_, s) = best?;
     let [vx, vy] = s.velocity_mps;
     (vx.hypot(vy) > 1.0).then(|| vy.atan2(vx))
-}
-
-/// Even-odd point-in-polygon test (the polygon's vertices in order, closed implicitly).
-#[must_use]
-pub fn point_in_polygon(p: [f64; 2], polygon: &[[f64; 2]]) -> bool {
-    let mut inside = false;
-    let n = polygon.len();
-    let mut j = n.wrapping_sub(1);
-    for i in 0..n {
-        let (a, b) = (polygon[i], polygon[j]);
-        if (a[1] > p[1]) != (b[1] > p[1])
-            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
-        {
-            inside = !inside;
-        }
-        j = i;
-    }
-    inside
 }
