@@ -8,8 +8,10 @@
 //! Validation (decisions where the sheet is silent, after S2's assertions):
 //! - `ServiceID` must be 0; the datagram size must equal `8 + Length` and be the size of the
 //!   method (object list 9401, or 37452 for the 200-slot "fw40" variant whose one unexplained
-//!   trailing byte is ignored on decode and sent as 0; detection list 35336; status 84). The
-//!   legacy 69-byte status of early firmware is not supported (rejected as a wrong length).
+//!   trailing byte is ignored on decode and sent as 0; detection list 35336; status 84, or 69
+//!   for the legacy status of early firmware, told apart by `Length` 76 / 61 as section 6 of the
+//!   sheet suggests; the legacy status has no time stamp, software version, voltage,
+//!   temperature or blockage bytes, so [`Ars548Status::extension`] is `None` for it).
 //! - Counts may not exceed the slots (50 / 200 objects, 800 detections).
 //! - Only the first `NumOfObjects` / `NumOfDetections` records are read and checked; unused slots
 //!   are neither decoded nor validated. Checked: enums (measurement status 0..=2 or 255, movement
@@ -40,6 +42,10 @@ pub const OBJECT_LIST_200_LEN: usize = 37452;
 pub const DETECTION_LIST_LEN: usize = 35336;
 /// Size of the sensor-status datagram, bytes.
 pub const STATUS_LEN: usize = 84;
+/// Size of the legacy sensor-status datagram of early (2023) firmware, bytes: the 84-byte layout
+/// without the time stamp and software version (12 bytes at offsets 8..20) and without the
+/// voltage, temperature and blockage bytes at the end.
+pub const LEGACY_STATUS_LEN: usize = 69;
 /// Size of the filter-status datagram, bytes.
 pub const FILTER_STATUS_LEN: usize = 330;
 /// Object slots of the standard object list.
@@ -1079,13 +1085,28 @@ pub struct Ars548DetectionList {
     pub alignment_status: u8,
 }
 
-/// A decoded sensor status (method 380, 84 bytes).
+/// The fields of the current (84-byte) sensor status that the legacy 69-byte status lacks.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Ars548Status {
+pub struct Ars548StatusExtension {
     /// Sensor time.
     pub time: SensorTime,
     /// Firmware `[major, minor, patch]`.
     pub sw_version: [u8; 3],
+    /// Voltage bits: 0x01 under now, 0x02 under before, 0x04 over now, 0x08 over before.
+    pub voltage_status: u8,
+    /// Temperature bits, same pattern.
+    pub temperature_status: u8,
+    /// Low nibble blockage (0 blind .. 4 none), high nibble self-test (0 failed, 1 passed,
+    /// 2 ongoing).
+    pub blockage_status: u8,
+}
+
+/// A decoded sensor status (method 380): 84 bytes, or 69 for the legacy firmware.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Ars548Status {
+    /// Time stamp, software version, voltage, temperature and blockage: `Some` for the current
+    /// 84-byte status, `None` for the legacy 69-byte one, which has none of them.
+    pub extension: Option<Ars548StatusExtension>,
     /// Mounting position x (vehicle frame), m.
     pub longitudinal_m: f32,
     /// Mounting y, m.
@@ -1130,13 +1151,6 @@ pub struct Ars548Status {
     pub vdy_status: [u8; 7],
     /// 0 init, 1 OK, 2 invalid.
     pub radar_status: u8,
-    /// Voltage bits: 0x01 under now, 0x02 under before, 0x04 over now, 0x08 over before.
-    pub voltage_status: u8,
-    /// Temperature bits, same pattern.
-    pub temperature_status: u8,
-    /// Low nibble blockage (0 blind .. 4 none), high nibble self-test (0 failed, 1 passed,
-    /// 2 ongoing).
-    pub blockage_status: u8,
 }
 
 /// Any ARS548 message this crate reads.
@@ -1582,26 +1596,33 @@ pub fn encode_detection_list(list: &Ars548DetectionList) -> Result<Vec<u8>, Enco
     Ok(out)
 }
 
-/// Decodes a sensor status (method 380, 84 bytes).
+/// Decodes a sensor status (method 380): the current 84-byte layout, or the legacy 69-byte one
+/// (told apart by the size, which the header's `Length` must match).
 ///
 /// # Errors
-/// [`DecodeError::WrongLength`] unless 84 bytes, header errors as in [`decode`],
+/// [`DecodeError::WrongLength`] unless 84 or 69 bytes, header errors as in [`decode`],
 /// [`DecodeError::OutOfRange`] for time-stamp nanoseconds of 10^9 or more.
 pub fn decode_status(datagram: &[u8]) -> Result<Ars548Status, DecodeError> {
-    if datagram.len() != STATUS_LEN {
-        return Err(DecodeError::WrongLength {
-            format: "ARS548 sensor status",
-            expected: STATUS_LEN.to_string(),
-            actual: datagram.len(),
-        });
-    }
+    let legacy = match datagram.len() {
+        STATUS_LEN => false,
+        LEGACY_STATUS_LEN => true,
+        actual => {
+            return Err(DecodeError::WrongLength {
+                format: "ARS548 sensor status",
+                expected: format!("{STATUS_LEN} or {LEGACY_STATUS_LEN} (legacy)"),
+                actual,
+            });
+        }
+    };
     expect_method(datagram, METHOD_SENSOR_STATUS)?;
     let mut r = Reader::at(datagram, 8, "ARS548 sensor status");
-    let time = SensorTime::read(&mut r)?;
-    let sw_version = [r.u8()?, r.u8()?, r.u8()?];
-    Ok(Ars548Status {
-        time,
-        sw_version,
+    let head = if legacy {
+        None
+    } else {
+        Some((SensorTime::read(&mut r)?, [r.u8()?, r.u8()?, r.u8()?]))
+    };
+    let mut s = Ars548Status {
+        extension: None,
         longitudinal_m: r.f32()?,
         lateral_m: r.f32()?,
         vertical_m: r.f32()?,
@@ -1631,32 +1652,49 @@ pub fn decode_status(datagram: &[u8]) -> Result<Ars548Status, DecodeError> {
             r.u8()?,
         ],
         radar_status: r.u8()?,
-        voltage_status: r.u8()?,
-        temperature_status: r.u8()?,
-        blockage_status: r.u8()?,
-    })
+    };
+    if let Some((time, sw_version)) = head {
+        s.extension = Some(Ars548StatusExtension {
+            time,
+            sw_version,
+            voltage_status: r.u8()?,
+            temperature_status: r.u8()?,
+            blockage_status: r.u8()?,
+        });
+    }
+    Ok(s)
 }
 
-/// Encodes a sensor status into its 84-byte datagram.
+/// Encodes a sensor status into its 84-byte datagram, or the legacy 69-byte one when
+/// [`Ars548Status::extension`] is `None`.
 ///
 /// # Errors
 /// [`EncodeError::OutOfRange`] for time-stamp nanoseconds of 10^9 or more.
 pub fn encode_status(s: &Ars548Status) -> Result<Vec<u8>, EncodeError> {
-    if s.time.nanoseconds > 999_999_999 {
+    if let Some(e) = &s.extension
+        && e.time.nanoseconds > 999_999_999
+    {
         return Err(EncodeError::OutOfRange {
             field: "timestamp_nanoseconds",
             index: None,
-            value: f64::from(s.time.nanoseconds),
+            value: f64::from(e.time.nanoseconds),
             min: 0.0,
             max: 999_999_999.0,
         });
     }
-    let mut out = Vec::with_capacity(STATUS_LEN);
+    let len = if s.extension.is_some() {
+        STATUS_LEN
+    } else {
+        LEGACY_STATUS_LEN
+    };
+    let mut out = Vec::with_capacity(len);
     out.put_u16(0);
     out.put_u16(METHOD_SENSOR_STATUS);
-    out.put_u32(u32::try_from(STATUS_LEN - 8).unwrap_or(0));
-    s.time.write(&mut out);
-    out.extend_from_slice(&s.sw_version);
+    out.put_u32(u32::try_from(len - 8).unwrap_or(0));
+    if let Some(e) = &s.extension {
+        e.time.write(&mut out);
+        out.extend_from_slice(&e.sw_version);
+    }
     for v in [
         s.longitudinal_m,
         s.lateral_m,
@@ -1689,13 +1727,9 @@ pub fn encode_status(s: &Ars548Status) -> Result<Vec<u8>, EncodeError> {
     out.extend_from_slice(&s.sensor_ip_address_2);
     out.put_u8(s.configuration_counter);
     out.extend_from_slice(&s.vdy_status);
-    for v in [
-        s.radar_status,
-        s.voltage_status,
-        s.temperature_status,
-        s.blockage_status,
-    ] {
-        out.put_u8(v);
+    out.put_u8(s.radar_status);
+    if let Some(e) = &s.extension {
+        out.extend_from_slice(&[e.voltage_status, e.temperature_status, e.blockage_status]);
     }
     Ok(out)
 }

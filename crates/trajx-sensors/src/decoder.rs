@@ -147,7 +147,10 @@ impl RadarDecoder {
                     Ok(vec![frame])
                 }
                 Ars548Message::Status(s) => {
-                    self.last_sensor_time = Some(s.time.timestamp());
+                    // The legacy 69-byte status carries no sensor time.
+                    if let Some(ext) = &s.extension {
+                        self.last_sensor_time = Some(ext.time.timestamp());
+                    }
                     self.last_status = Some(s);
                     Ok(Vec::new())
                 }

@@ -174,11 +174,14 @@ fn tv_548_2_sensor_status() {
     let Ars548Message::Status(s) = ars548::decode(&bytes).unwrap() else {
         panic!("not a status");
     };
+    let ext = s
+        .extension
+        .expect("the 84-byte status has the extension fields");
     assert_eq!(
-        (s.time.seconds, s.time.nanoseconds, s.time.sync_status),
+        (ext.time.seconds, ext.time.nanoseconds, ext.time.sync_status),
         (1_700_000_000, 0, 1)
     );
-    assert_eq!(s.sw_version, [5, 48, 4]);
+    assert_eq!(ext.sw_version, [5, 48, 4]);
     assert_eq!(
         (
             s.longitudinal_m,
@@ -210,12 +213,66 @@ fn tv_548_2_sensor_status() {
     assert_eq!(s.configuration_counter, 3);
     assert_eq!(s.vdy_status, [0; 7]);
     assert_eq!(
-        (s.radar_status, s.voltage_status, s.temperature_status),
+        (s.radar_status, ext.voltage_status, ext.temperature_status),
         (1, 0, 0)
     );
-    assert_eq!(s.blockage_status & 0x0f, 4, "blockage none");
-    assert_eq!(s.blockage_status >> 4, 1, "self-test passed");
+    assert_eq!(ext.blockage_status & 0x0f, 4, "blockage none");
+    assert_eq!(ext.blockage_status >> 4, 1, "self-test passed");
     assert_eq!(ars548::encode_status(&s).unwrap(), bytes);
+}
+
+/// The legacy 69-byte status (sheet section 6, "Legacy 69-byte status"): built here from the
+/// sheet's offsets, independently of the encoder: `Longitudinal` at 8, `PlugOrientation` 28,
+/// vehicle `Length` 29, `MaximumDistance` 45, `SensorIPAddress_0` 52,
+/// `ConfigurationCounter` 60, `Status_RadarStatus` 68.
+#[test]
+fn legacy_69_byte_status_decodes_at_the_sheets_offsets() {
+    let mut bytes = vec![0u8; 69];
+    bytes[2..4].copy_from_slice(&380u16.to_be_bytes());
+    bytes[4..8].copy_from_slice(&61u32.to_be_bytes());
+    bytes[8..12].copy_from_slice(&3.875f32.to_be_bytes());
+    bytes[16..20].copy_from_slice(&0.5f32.to_be_bytes());
+    bytes[28] = 1;
+    bytes[29..33].copy_from_slice(&4.5f32.to_be_bytes());
+    bytes[41..45].copy_from_slice(&2.75f32.to_be_bytes());
+    bytes[45..47].copy_from_slice(&300u16.to_be_bytes());
+    bytes[47] = 2; // frequency slot
+    bytes[48] = 50; // cycle time
+    bytes[52..56].copy_from_slice(&[10, 13, 1, 113]);
+    bytes[60] = 7;
+    bytes[61] = 1; // longitudinal-velocity input not OK
+    bytes[68] = 1;
+    let Ars548Message::Status(s) = ars548::decode(&bytes).unwrap() else {
+        panic!("not a status");
+    };
+    assert_eq!(
+        s.extension, None,
+        "the legacy layout has no time stamp or version"
+    );
+    assert_eq!((s.longitudinal_m, s.vertical_m), (3.875, 0.5));
+    assert_eq!(
+        (s.plug_orientation, s.vehicle_length_m, s.wheelbase_m),
+        (1, 4.5, 2.75)
+    );
+    assert_eq!(
+        (s.maximum_distance_m, s.frequency_slot, s.cycle_time_ms),
+        (300, 2, 50)
+    );
+    assert_eq!(s.sensor_ip_address, [10, 13, 1, 113]);
+    assert_eq!(s.configuration_counter, 7);
+    assert_eq!(s.vdy_status, [1, 0, 0, 0, 0, 0, 0]);
+    assert_eq!(s.radar_status, 1);
+    assert_eq!(ars548::encode_status(&s).unwrap(), bytes);
+    // A `Length` that disagrees with the size is still an error naming both.
+    bytes[7] = 76;
+    let err = ars548::decode(&bytes).unwrap_err().to_string();
+    assert!(err.contains("76") && err.contains("69"), "{err}");
+    // Neither 84 nor 69 bytes: the error names both accepted sizes.
+    let mut odd = vec![0u8; 70];
+    odd[2..4].copy_from_slice(&380u16.to_be_bytes());
+    odd[4..8].copy_from_slice(&62u32.to_be_bytes());
+    let err = ars548::decode_status(&odd).unwrap_err().to_string();
+    assert!(err.contains("84 or 69"), "{err}");
 }
 
 #[test]
@@ -550,6 +607,15 @@ proptest! {
         if let Ok(s) = ars548::decode_status(&bytes) {
             prop_assert_eq!(ars548::encode_status(&s).unwrap(), bytes);
         }
+    }
+
+    #[test]
+    fn legacy_status_encode_decode_is_identity(body in proptest::collection::vec(any::<u8>(), 61)) {
+        // The legacy body has no time stamp to validate: every body decodes and re-encodes.
+        let mut bytes = vec![0, 0, 0x01, 0x7C, 0, 0, 0, 61];
+        bytes.extend_from_slice(&body);
+        let s = ars548::decode_status(&bytes).unwrap();
+        prop_assert_eq!(ars548::encode_status(&s).unwrap(), bytes);
     }
 
     #[test]

@@ -11,10 +11,11 @@ fn with_header(data: &[u8]) -> Vec<u8> {
     let Some((&sel, rest)) = data.split_first() else {
         return Vec::new();
     };
-    let (method, len): (u16, usize) = match sel % 4 {
+    let (method, len): (u16, usize) = match sel % 5 {
         0 => (ars548::METHOD_OBJECT_LIST, ars548::OBJECT_LIST_LEN),
         1 => (ars548::METHOD_DETECTION_LIST, ars548::DETECTION_LIST_LEN),
         2 => (ars548::METHOD_SENSOR_STATUS, ars548::STATUS_LEN),
+        3 => (ars548::METHOD_SENSOR_STATUS, ars548::LEGACY_STATUS_LEN),
         _ => return rest.to_vec(),
     };
     let mut out = vec![0u8; len];
