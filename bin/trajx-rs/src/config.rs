@@ -354,6 +354,30 @@ impl SiteConfig {
         Ok(cfg)
     }
 
+    /// This configuration with `key=value` overrides applied (the command line's `--set`), then
+    /// checked like a file. A key is a dotted path into the TOML layout, with `[i]` for the
+    /// i-th entry of an array: `tracker.keep_alive_secs=0.8`, `finalise.resample_hz=25`,
+    /// `radar[0].mount.yaw_rad=0.02`, `pipeline.reorder_window_secs=0`. The value is read as a
+    /// TOML value (number, boolean, string in quotes, array, inline table); anything that is
+    /// not valid TOML is taken as a bare string (`output.dir=out/x`). Overrides apply in order.
+    ///
+    /// # Errors
+    /// An override without `=`, a path through a value that is not a table or array, an array
+    /// index out of range, or a result the configuration rejects (unknown key, wrong type, value
+    /// out of range): each names the override.
+    pub fn with_overrides(&self, overrides: &[String]) -> Result<Self> {
+        if overrides.is_empty() {
+            return Ok(self.clone());
+        }
+        let mut root = toml::Value::try_from(self).context("cannot serialise the configuration")?;
+        for o in overrides {
+            apply_override(&mut root, o).with_context(|| format!("in override `{o}`"))?;
+        }
+        let text =
+            toml::to_string(&root).context("cannot serialise the overridden configuration")?;
+        Self::parse(&text).with_context(|| format!("after the overrides {overrides:?}"))
+    }
+
     /// Checks values the types cannot.
     ///
     /// # Errors
@@ -470,6 +494,76 @@ fn check_mount(key: &str, m: &MountSection) -> Result<()> {
     Ok(())
 }
 
+/// One `key.path[i].leaf=value` override into a TOML tree.
+fn apply_override(root: &mut toml::Value, spec: &str) -> Result<()> {
+    let Some((path, value)) = spec.split_once('=') else {
+        bail!("expected `key=value`");
+    };
+    let path = path.trim();
+    let value = value.trim();
+    let value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+    // Segments: `name` or `name[i]`.
+    let mut steps: Vec<(String, Option<usize>)> = Vec::new();
+    for seg in path.split('.') {
+        let (name, index) = match seg.split_once('[') {
+            Some((name, rest)) => {
+                let idx = rest
+                    .strip_suffix(']')
+                    .and_then(|i| i.parse::<usize>().ok())
+                    .with_context(|| format!("bad array index in `{seg}`"))?;
+                (name, Some(idx))
+            }
+            None => (seg, None),
+        };
+        if name.is_empty() {
+            bail!("empty key in `{path}`");
+        }
+        steps.push((name.to_owned(), index));
+    }
+    let last_step = steps.len() - 1;
+    let mut at = root;
+    let mut walked = String::new();
+    for (k, (name, index)) in steps.iter().enumerate() {
+        let is_last = k == last_step;
+        let table = at
+            .as_table_mut()
+            .with_context(|| format!("`{walked}` is not a table"))?;
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(name);
+        if is_last && index.is_none() {
+            table.insert(name.clone(), value);
+            return Ok(());
+        }
+        let entry = table
+            .entry(name.clone())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        at = match index {
+            Some(i) => {
+                let array = entry
+                    .as_array_mut()
+                    .with_context(|| format!("`{walked}` is not an array"))?;
+                let len = array.len();
+                let slot = array
+                    .get_mut(*i)
+                    .with_context(|| format!("`{walked}` has {len} entries, no [{i}]"))?;
+                walked.push_str(&format!("[{i}]"));
+                if is_last {
+                    *slot = value;
+                    return Ok(());
+                }
+                slot
+            }
+            None => entry,
+        };
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -512,5 +606,39 @@ mod tests {
         let text = MINIMAL.replace("127.0.0.1:42102", "not-an-address");
         let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
         assert!(e.contains("radar[0].listen"), "{e}");
+    }
+
+    #[test]
+    fn overrides_reach_any_key_and_are_checked() {
+        let cfg = SiteConfig::parse(MINIMAL).unwrap();
+        let o = cfg
+            .with_overrides(&[
+                "tracker.keep_alive_secs=0.8".to_owned(),
+                "radar[0].mount.yaw_rad = 0.02".to_owned(),
+                "pipeline.reorder_window_secs=0".to_owned(),
+                "output.dir=out/elsewhere".to_owned(),
+                "site=\"bridge 7\"".to_owned(),
+            ])
+            .unwrap();
+        assert!((o.tracker.keep_alive_secs - 0.8).abs() < 1e-12);
+        assert!((o.radar[0].mount.yaw_rad - 0.02).abs() < 1e-12);
+        assert!(o.pipeline.reorder_window_secs.abs() < 1e-12);
+        assert_eq!(o.output.dir, PathBuf::from("out/elsewhere"));
+        assert_eq!(o.site, "bridge 7");
+        // Everything else is untouched.
+        assert_eq!(o.radar[0].listen, cfg.radar[0].listen);
+        assert!((o.tracker.cross_sensor_std_m - cfg.tracker.cross_sensor_std_m).abs() < 1e-12);
+        for (bad, expect) in [
+            ("tracker.keep_alive_secs", "key=value"),
+            ("tracker.keep_alive=1", "keep_alive"),
+            ("tracker.keep_alive_secs=-1", "keep_alive_secs"),
+            ("tracker.keep_alive_secs=soon", "keep_alive_secs"),
+            ("radar[3].id=2", "no [3]"),
+            ("radar[x].id=2", "bad array index"),
+            ("site.name=1", "not a table"),
+        ] {
+            let e = format!("{:#}", cfg.with_overrides(&[bad.to_owned()]).unwrap_err());
+            assert!(e.contains(bad) && e.contains(expect), "{bad}: {e}");
+        }
     }
 }

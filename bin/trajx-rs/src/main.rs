@@ -42,6 +42,9 @@ enum Command {
         /// that start the daemon with port 0).
         #[arg(long)]
         ready_file: Option<PathBuf>,
+        /// Override any configuration value, `key=value` with a dotted key path (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
     },
     /// Run the simulator's highway-merge scene as live sensors on loopback through the daemon,
     /// then print vehicles, trajectories and accuracy against the simulator's ground truth.
@@ -73,6 +76,10 @@ enum Command {
         /// Override the keep-alive time, seconds.
         #[arg(long)]
         keep_alive_secs: Option<f64>,
+        /// Override any configuration value, `key=value` with a dotted key path (repeatable):
+        /// `--set tracker.cross_sensor_std_m=0.3 --set finalise.resample_hz=25`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
         /// Output folder of the new recording.
         #[arg(long, default_value = "out/replay")]
         out: PathBuf,
@@ -188,6 +195,9 @@ enum Command {
         /// The site configuration (TOML).
         #[arg(long)]
         config: PathBuf,
+        /// Check with these overrides applied, `key=value` (repeatable, as `run --set`).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
     },
 }
 
@@ -379,8 +389,9 @@ fn run(command: Command) -> Result<()> {
             config,
             duration_secs,
             ready_file,
+            overrides,
         } => {
-            let cfg = config::SiteConfig::load(&config)?;
+            let cfg = config::SiteConfig::load(&config)?.with_overrides(&overrides)?;
             runtime()?.block_on(daemon::run_until_signal(cfg, duration_secs, ready_file))
         }
         Command::Demo {
@@ -404,12 +415,14 @@ fn run(command: Command) -> Result<()> {
             config,
             mode,
             keep_alive_secs,
+            overrides,
             out,
         } => replay::replay(
             &recordings,
             config.as_deref(),
             mode.into(),
             keep_alive_secs,
+            &overrides,
             &out,
         )
         .map(|_| ()),
@@ -555,8 +568,8 @@ fn run(command: Command) -> Result<()> {
                 out: &out,
             })
         }
-        Command::CheckConfig { config } => {
-            let cfg = config::SiteConfig::load(&config)?;
+        Command::CheckConfig { config, overrides } => {
+            let cfg = config::SiteConfig::load(&config)?.with_overrides(&overrides)?;
             println!(
                 "{}: ok ({} radar(s), {} camera(s), keep-alive {} s)",
                 config.display(),

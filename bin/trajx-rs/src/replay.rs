@@ -101,6 +101,7 @@ pub fn replay(
     config: Option<&Path>,
     mode: SensorMode,
     keep_alive_secs: Option<f64>,
+    overrides: &[String],
     out_dir: &Path,
 ) -> Result<Vec<Trajectory>> {
     let (raw, stored) = read_recording(inputs)?;
@@ -113,7 +114,7 @@ pub fn replay(
     if let Some(k) = keep_alive_secs {
         cfg.tracker.keep_alive_secs = k;
     }
-    cfg.validate()?;
+    let cfg = cfg.with_overrides(overrides)?;
     let mut log_cfg = crate::site::log_config(&cfg, out_dir, "replay");
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;

@@ -220,6 +220,50 @@ fn daemon_on_simulated_loopback_scene_then_replay() {
     let replayed = trajectories(&mcaps(&out));
     assert_eq!(replayed.len(), live.len());
     assert_eq!(&replayed, live, "replay differs from the live run");
+
+    // Any configuration value can be overridden for a replay: resampling the finished
+    // trajectories at 10 Hz keeps the tracks and puts every sample on a 0.1 s grid.
+    let out = dir.path().join("replay-10hz");
+    let ok = Command::new(exe())
+        .args([
+            "--log",
+            "warn",
+            "replay",
+            "--set",
+            "finalise.resample_hz=10",
+            "--out",
+        ])
+        .arg(&out)
+        .args(files)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let resampled = trajectories(&mcaps(&out));
+    assert_eq!(resampled.len(), live.len());
+    for tr in &resampled {
+        for w in tr.points.windows(2) {
+            let dt = w[1].t.secs_since(w[0].t);
+            assert!((dt - 0.1).abs() < 1e-6, "track {:?}: step {dt} s", tr.track_id);
+        }
+    }
+    assert_ne!(&resampled, live);
+    // A bad override is refused before anything runs, naming the key.
+    let bad = Command::new(exe())
+        .args([
+            "--log",
+            "warn",
+            "replay",
+            "--set",
+            "tracker.keep_alive_secs=-2",
+            "--out",
+        ])
+        .arg(dir.path().join("replay-bad"))
+        .args(files)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("keep_alive_secs"), "{err}");
 }
 
 /// The bar: every vehicle that crossed the view has exactly one trajectory, and no
