@@ -210,12 +210,24 @@ pub enum CameraSource {
         /// Local address to listen on.
         listen: SocketAddr,
     },
-    /// Frames from a video file (MP4/H.264) or an image folder, detected here with an ONNX model
-    /// (ONNX Runtime from `$ORT_DYLIB_PATH`). Frames are paced at their capture times; no image
-    /// leaves the camera task.
+    /// Frames detected here with an ONNX model (ONNX Runtime from `$ORT_DYLIB_PATH`): from a
+    /// video file (MP4/H.264) or an image folder (`path`, paced at the capture times), or from a
+    /// live camera (`live`: RTSP, V4L2 or any GStreamer source; needs a `trajx-rs` built with
+    /// `--features live`). Give exactly one of `path` and `live`. No image leaves the camera
+    /// task. A live stream that ends, errs or stalls for `live_stall_timeout_secs` is reported
+    /// and reopened by the daemon's restart back-off.
     Frames {
         /// Video file or image folder.
-        path: PathBuf,
+        #[serde(default)]
+        path: Option<PathBuf>,
+        /// The source part of a GStreamer pipeline, e.g.
+        /// `rtspsrc location=rtsp://10.0.0.5/stream latency=100 ! decodebin` or
+        /// `v4l2src device=/dev/video0`; frames are stamped with the wall clock at capture.
+        #[serde(default)]
+        live: Option<String>,
+        /// A live stream without a frame for this long is stalled, seconds (default 5).
+        #[serde(default = "default_live_stall")]
+        live_stall_timeout_secs: f64,
         /// Frame rate of an image folder, Hz (videos carry their own times).
         #[serde(default = "default_rate")]
         rate_hz: f64,
@@ -237,6 +249,10 @@ pub enum CameraSource {
 
 fn default_rate() -> f64 {
     25.0
+}
+
+fn default_live_stall() -> f64 {
+    5.0
 }
 
 fn default_format() -> trajx_detect::OutputFormat {
@@ -429,6 +445,29 @@ impl SiteConfig {
         for (i, c) in self.camera.iter().enumerate() {
             if !ids.insert(c.id) {
                 bail!("at `camera[{i}].id`: sensor id {} is used twice", c.id);
+            }
+            if let CameraSource::Frames {
+                path,
+                live,
+                live_stall_timeout_secs,
+                ..
+            } = &c.source
+            {
+                match (path, live) {
+                    (Some(_), None) => {}
+                    (None, Some(_)) if cfg!(feature = "live") => {}
+                    (None, Some(_)) => bail!(
+                        "at `camera[{i}].source.live`: this trajx-rs was built without live \
+                         camera support; rebuild with `cargo build --release -p trajx-rs \
+                         --features live` (needs GStreamer, see the README)"
+                    ),
+                    _ => bail!("at `camera[{i}].source`: give exactly one of `path` and `live`"),
+                }
+                if !(live_stall_timeout_secs.is_finite() && *live_stall_timeout_secs > 0.0) {
+                    bail!(
+                        "at `camera[{i}].source.live_stall_timeout_secs`: must be > 0, got {live_stall_timeout_secs}"
+                    );
+                }
             }
             let h = &c.homography;
             if h.pairs.is_empty() && h.pairs_csv.is_none() {

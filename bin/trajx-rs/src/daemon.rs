@@ -655,6 +655,8 @@ fn frames_task(
 ) -> Result<()> {
     let CameraSource::Frames {
         path,
+        live,
+        live_stall_timeout_secs,
         rate_hz,
         model,
         names,
@@ -667,10 +669,22 @@ fn frames_task(
     };
     let mut detector = crate::detectcmd::detector(model, names, *format, *score_threshold)?;
     let start = now();
-    let mut frames = crate::detectcmd::open_source(path, *rate_hz, start)?;
+    let mut frames = match (path, live) {
+        (Some(path), None) => crate::detectcmd::open_source(path, *rate_hz, start)?,
+        (None, Some(pipeline)) => crate::detectcmd::open_live(pipeline, *live_stall_timeout_secs)?,
+        _ => anyhow::bail!("give exactly one of `path` and `live`"),
+    };
+    // A live stream paces itself and is stamped at capture; files are paced here.
+    let paced = !as_fast_as_possible && live.is_none();
     let wall = Instant::now();
     while !shutdown.is_requested() {
         let Some(frame) = frames.next_frame()? else {
+            if live.is_some() {
+                anyhow::bail!(
+                    "live stream ended after {} frames",
+                    c.received.load(Ordering::Relaxed)
+                );
+            }
             // a file has ended: the camera is done, not dead; idle until shutdown
             tracing::info!(%sensor, frames = c.received.load(Ordering::Relaxed), "camera source ended");
             while !shutdown.is_requested() {
@@ -678,7 +692,7 @@ fn frames_task(
             }
             return Ok(());
         };
-        if !as_fast_as_possible {
+        if paced {
             let due = Duration::from_secs_f64(frame.t.secs_since(start).max(0.0));
             if let Some(wait) = due.checked_sub(wall.elapsed()) {
                 std::thread::sleep(wait);

@@ -61,6 +61,33 @@ pub fn open_source(path: &Path, rate_hz: f64, start: Timestamp) -> Result<Box<dy
     })
 }
 
+/// A live GStreamer source (`--features live`), reporting a stall after `stall_timeout_secs`.
+///
+/// # Errors
+/// When the pipeline does not start, or always in a build without the `live` feature.
+#[cfg(feature = "live")]
+pub fn open_live(pipeline: &str, stall_timeout_secs: f64) -> Result<Box<dyn FrameSource>> {
+    let cfg = trajx_detect::live::LiveConfig {
+        stall_timeout_secs,
+        ..trajx_detect::live::LiveConfig::default()
+    };
+    Ok(Box::new(trajx_detect::live::LiveSource::open(
+        pipeline, cfg,
+    )?))
+}
+
+/// A live GStreamer source: not in this build.
+///
+/// # Errors
+/// Always: this build has no live camera support.
+#[cfg(not(feature = "live"))]
+pub fn open_live(pipeline: &str, _stall_timeout_secs: f64) -> Result<Box<dyn FrameSource>> {
+    anyhow::bail!(
+        "cannot open the live camera {pipeline:?}: this trajx-rs was built without the `live` \
+         feature (GStreamer)"
+    )
+}
+
 /// Runs the command.
 pub fn detect(o: &DetectOptions<'_>) -> Result<()> {
     let mut detector = detector(o.model, o.names, o.format, o.score_threshold)?;

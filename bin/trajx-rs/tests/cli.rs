@@ -2,12 +2,17 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use trajx_core::support::shared_data;
 
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_trajx-rs")
+}
+
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_trajx-rs"))
+    Command::new(exe())
         .args(["--log", "warn"])
         .args(args)
         .output()
@@ -211,16 +216,11 @@ fn calibrate_camera_agrees_with_opencv_and_writes_a_usable_file() {
     assert!((cal.rms_reprojection_px.unwrap() - rms_cv).abs() < 1e-4);
 }
 
-/// The daemon with a real camera: the OpenTrafficCam clip decoded and detected with FastestDet
-/// on ONNX Runtime inside the daemon, its footpoints mapped to UTM with OTVision's reference
-/// points, tracked and recorded.
-#[test]
-fn daemon_runs_a_video_camera_with_the_onnx_detector() {
-    let dir = tempfile::tempdir().unwrap();
-    let clip = shared_data(
-        "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.mp4",
-    )
-    .expect("the OTVision clip");
+/// A site with one camera on the OpenTrafficCam clip's view (its footpoints mapped to UTM,
+/// shifted near the origin, with OTVision's reference points) and the frame source `source`
+/// (TOML keys after `kind = "frames"`), detected with FastestDet. Returns the config path and
+/// the recording folder.
+fn otvision_camera_site(dir: &Path, source: &str) -> (PathBuf, PathBuf) {
     let refpts = shared_data(
         "mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.otrfpts",
     )
@@ -236,14 +236,33 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
         let n = p["lat_utm"].as_f64().unwrap() - 5_673_000.0;
         csv.push_str(&format!("{},{},{e},{n}\n", p["x_px"], p["y_px"]));
     }
-    std::fs::write(dir.path().join("pairs.csv"), csv).unwrap();
-    let rec = dir.path().join("rec");
+    std::fs::write(dir.join("pairs.csv"), csv).unwrap();
+    let rec = dir.join("rec");
     let cfg = format!(
         "[output]\ndir = {rec:?}\n[[camera]]\nid = 1\nhomography = {{ pairs_csv = \"pairs.csv\", ransac_threshold_m = 1.0 }}\n\
-         source = {{ kind = \"frames\", path = {clip:?}, model = {model:?}, names = {names:?}, score_threshold = 0.4, as_fast_as_possible = true }}\n"
+         source = {{ kind = \"frames\", {source}, model = {model:?}, names = {names:?}, score_threshold = 0.4 }}\n"
     );
-    let cfg_path = dir.path().join("site.toml");
+    let cfg_path = dir.join("site.toml");
     std::fs::write(&cfg_path, cfg).unwrap();
+    (cfg_path, rec)
+}
+
+fn otvision_clip() -> PathBuf {
+    shared_data("mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.mp4")
+        .expect("the OTVision clip")
+}
+
+/// The daemon with a real camera: the OpenTrafficCam clip decoded and detected with FastestDet
+/// on ONNX Runtime inside the daemon, its footpoints mapped to UTM with OTVision's reference
+/// points, tracked and recorded.
+#[test]
+fn daemon_runs_a_video_camera_with_the_onnx_detector() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = otvision_clip();
+    let (cfg_path, rec) = otvision_camera_site(
+        dir.path(),
+        &format!("path = {clip:?}, as_fast_as_possible = true"),
+    );
     let o = run(&[
         "run",
         "--config",
@@ -277,4 +296,82 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
         log.trajectories().count() >= 1,
         "the passing cars become trajectories"
     );
+}
+
+/// Without the `live` feature a live camera is refused when the configuration is checked, with
+/// the key and how to get the feature.
+#[cfg(not(feature = "live"))]
+#[test]
+fn a_live_camera_needs_the_live_feature() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg_path, _) = otvision_camera_site(dir.path(), "live = \"videotestsrc\"");
+    let o = Command::new(exe())
+        .args(["check-config", "--config"])
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("camera[0].source.live") && err.contains("--features live"),
+        "{err}"
+    );
+}
+
+/// With `--features live` (GStreamer and its good + libav plugins installed): the clip played
+/// through a real-time GStreamer pipeline as a live camera. Each pass ends the stream, which the
+/// daemon reports and reopens with its back-off, so an 8 s run records more than the clip's 60
+/// frames, all detected, tracked and recorded in time order.
+#[cfg(feature = "live")]
+#[test]
+fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = otvision_clip();
+    let pipeline = format!(
+        "filesrc location={} ! qtdemux ! avdec_h264 ! identity sync=true",
+        clip.display()
+    );
+    let (cfg_path, rec) = otvision_camera_site(dir.path(), &format!("live = {pipeline:?}"));
+    let o = Command::new(exe())
+        .args(["--log", "info", "run", "--config"])
+        .arg(&cfg_path)
+        .args(["--duration-secs", "8"])
+        .args(["--set", "pipeline.restart_backoff_initial_secs=0.5"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("live stream ended"),
+        "the end of a pass is reported:\n{err}"
+    );
+    let files: Vec<_> = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let log = trajx_log::LogReader::open(&files[0]).unwrap();
+    assert!(log.recovery().complete);
+    let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
+    assert!(
+        frames.len() > 60,
+        "{} frames: the stream was reopened",
+        frames.len()
+    );
+    assert!(
+        frames.windows(2).all(|w| w[0].t() < w[1].t()),
+        "frames are stamped at capture, in order across the reopen"
+    );
+    let boxes: usize = frames
+        .iter()
+        .map(|r| match r {
+            trajx_core::RawRecord::Camera(f) => f.detections.len(),
+            trajx_core::RawRecord::Radar(_) => 0,
+        })
+        .sum();
+    assert!(
+        boxes >= frames.len(),
+        "{boxes} vehicle boxes in {} frames",
+        frames.len()
+    );
+    assert!(log.trajectories().count() >= 1);
 }

@@ -243,7 +243,11 @@ fn daemon_on_simulated_loopback_scene_then_replay() {
     for tr in &resampled {
         for w in tr.points.windows(2) {
             let dt = w[1].t.secs_since(w[0].t);
-            assert!((dt - 0.1).abs() < 1e-6, "track {:?}: step {dt} s", tr.track_id);
+            assert!(
+                (dt - 0.1).abs() < 1e-6,
+                "track {:?}: step {dt} s",
+                tr.track_id
+            );
         }
     }
     assert_ne!(&resampled, live);
