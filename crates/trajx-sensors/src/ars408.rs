@@ -32,12 +32,9 @@
 //! remote frames carry no data bytes. FD, remote and error frames are stepped over and dropped
 //! (the ARS408 is classical CAN).
 //!
-//! SocketCAN: not implemented. The natural choice is the `socketcan` crate (MIT, pure Rust
-//! over libc, no system libraries; its `unsafe` stays inside it), but this build machine has no
-//! `vcan` kernel module, so a SocketCAN reader could not be tested here and is left out rather
-//! than shipped untested. On a CAN host, `cannelloni` forwards the bus to this crate's UDP path;
-//! a SocketCAN reader only has to turn each frame into a [`CanFrame`] and feed an
-//! [`Ars408Assembler`].
+//! **SocketCAN**: [`crate::can`] (feature `socketcan`) reads the frames straight from a Linux
+//! CAN interface into an [`Ars408Assembler`]. On a host without CAN, `cannelloni` forwards the
+//! bus to this crate's UDP path.
 
 use std::collections::BTreeMap;
 

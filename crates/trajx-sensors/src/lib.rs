@@ -14,6 +14,8 @@
 //!   reference point moved to the front centre.
 //! - `udp` (feature `udp`): the tokio receiver, unicast and multicast, with counters and a
 //!   bounded channel.
+//! - `can` (feature `socketcan`): ARS408 cycles straight from a Linux SocketCAN interface, with
+//!   the same counters and channel policy.
 //!
 //! Decoders are IO-free (`&[u8]` in, a typed result or a [`DecodeError`] out) and never panic on
 //! any input (property-tested over random bytes); every encoder sits beside its decoder, and
@@ -66,6 +68,8 @@
 pub mod ars408;
 pub mod ars548;
 mod bytes;
+#[cfg(feature = "socketcan")]
+pub mod can;
 mod decoder;
 mod error;
 pub mod generic;

@@ -91,11 +91,11 @@ pub const MAX_DATAGRAM_BYTES: usize = 65_536;
 /// Counters and time offsets of a receiver, updated while it runs.
 #[derive(Debug, Default)]
 pub struct ReceiverStats {
-    received: AtomicU64,
-    rejected: AtomicU64,
-    malformed: AtomicU64,
-    delivered: AtomicU64,
-    dropped: AtomicU64,
+    pub(crate) received: AtomicU64,
+    pub(crate) rejected: AtomicU64,
+    pub(crate) malformed: AtomicU64,
+    pub(crate) delivered: AtomicU64,
+    pub(crate) dropped: AtomicU64,
     offset_last_ns: AtomicI64,
     offset_min_ns: AtomicI64,
     offset_max_ns: AtomicI64,
@@ -141,7 +141,7 @@ impl ReceiverStats {
         }
     }
 
-    fn record_offset(&self, ns: i64) {
+    pub(crate) fn record_offset(&self, ns: i64) {
         self.offset_last_ns.store(ns, Ordering::Relaxed);
         if self.offsets_seen.fetch_add(1, Ordering::Relaxed) == 0 {
             self.offset_min_ns.store(ns, Ordering::Relaxed);
