@@ -247,6 +247,17 @@ fn otvision_camera_site(dir: &Path, source: &str) -> (PathBuf, PathBuf) {
     (cfg_path, rec)
 }
 
+/// Vehicle boxes in the camera records of a recording.
+fn camera_boxes(records: &[trajx_core::RawRecord]) -> usize {
+    records
+        .iter()
+        .map(|r| match r {
+            trajx_core::RawRecord::Camera(f) => f.detections.len(),
+            trajx_core::RawRecord::Radar(_) => 0,
+        })
+        .sum()
+}
+
 fn otvision_clip() -> PathBuf {
     shared_data("mot/otvision-cars-cyclist/Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00.mp4")
         .expect("the OTVision clip")
@@ -284,13 +295,7 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
         60,
         "every frame of the 3 s clip is detected and recorded"
     );
-    let boxes: usize = frames
-        .iter()
-        .map(|r| match r {
-            trajx_core::RawRecord::Camera(f) => f.detections.len(),
-            trajx_core::RawRecord::Radar(_) => 0,
-        })
-        .sum();
+    let boxes = camera_boxes(&frames);
     assert!(boxes >= 60, "{boxes} vehicle boxes");
     assert!(
         log.trajectories().count() >= 1,
@@ -361,13 +366,7 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
         frames.windows(2).all(|w| w[0].t() < w[1].t()),
         "frames are stamped at capture, in order across the reopen"
     );
-    let boxes: usize = frames
-        .iter()
-        .map(|r| match r {
-            trajx_core::RawRecord::Camera(f) => f.detections.len(),
-            trajx_core::RawRecord::Radar(_) => 0,
-        })
-        .sum();
+    let boxes = camera_boxes(&frames);
     assert!(
         boxes >= frames.len(),
         "{boxes} vehicle boxes in {} frames",

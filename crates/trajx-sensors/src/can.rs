@@ -38,7 +38,7 @@ use tokio::sync::mpsc;
 use trajx_core::{RadarFrame, SensorId, Timestamp};
 
 use crate::ars408::{Ars408Assembler, CanFrame};
-use crate::udp::{ReceiverStats, now};
+use crate::udp::{ReceiverStats, deliver, now};
 
 /// Configuration of one SocketCAN radar reader.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -203,18 +203,13 @@ impl SocketCanReceiver {
             for cycle in cycles {
                 let frame = cycle.to_radar_frame(config.sensor);
                 stats.record_offset(received.nanos_since(frame.t));
-                match tx.try_send(CanReceivedFrame { frame, received }) {
-                    Ok(()) => {
-                        stats.delivered.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Err(mpsc::error::TrySendError::Full(_)) => {
-                        stats.dropped.fetch_add(1, Ordering::Relaxed);
-                        tracing::warn!(sensor = %config.sensor, "radar channel full, cycle dropped");
-                    }
-                    Err(mpsc::error::TrySendError::Closed(_)) => {
-                        tracing::info!(sensor = %config.sensor, "radar consumer gone, reader stops");
-                        return Ok(());
-                    }
+                if !deliver(
+                    &tx,
+                    CanReceivedFrame { frame, received },
+                    &stats,
+                    config.sensor,
+                ) {
+                    return Ok(());
                 }
             }
         }

@@ -304,26 +304,43 @@ impl Receiver {
             };
             for frame in frames {
                 stats.record_offset(received.nanos_since(frame.t));
-                match tx.try_send(ReceivedFrame {
+                let item = ReceivedFrame {
                     frame,
                     received,
                     source,
-                }) {
-                    Ok(()) => {
-                        stats.delivered.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Err(mpsc::error::TrySendError::Full(_)) => {
-                        stats.dropped.fetch_add(1, Ordering::Relaxed);
-                        tracing::warn!(sensor = %config.sensor, "radar channel full, frame dropped");
-                    }
-                    Err(mpsc::error::TrySendError::Closed(_)) => {
-                        tracing::info!(sensor = %config.sensor, "radar consumer gone, receiver stops");
-                        return Ok(());
-                    }
+                };
+                if !deliver(&tx, item, &stats, config.sensor) {
+                    return Ok(());
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// Hands one cycle to the bounded channel under the receivers' overflow policy: when the
+/// channel is full the newest (this) cycle is dropped and counted, never waited for. Returns
+/// `false` when the consumer has closed the channel (the receiver then stops).
+pub(crate) fn deliver<T>(
+    tx: &mpsc::Sender<T>,
+    item: T,
+    stats: &ReceiverStats,
+    sensor: SensorId,
+) -> bool {
+    match tx.try_send(item) {
+        Ok(()) => {
+            stats.delivered.fetch_add(1, Ordering::Relaxed);
+            true
+        }
+        Err(mpsc::error::TrySendError::Full(_)) => {
+            stats.dropped.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(%sensor, "radar channel full, frame dropped");
+            true
+        }
+        Err(mpsc::error::TrySendError::Closed(_)) => {
+            tracing::info!(%sensor, "radar consumer gone, receiver stops");
+            false
+        }
     }
 }
 
