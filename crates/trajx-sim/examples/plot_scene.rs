@@ -15,7 +15,6 @@ use std::path::PathBuf;
 
 use plotters::prelude::*;
 use trajx_sim::radar::{RadarModel, RadarObjectKind};
-use trajx_sim::road::Road;
 use trajx_sim::{Scenario, SimEventKind, Simulation};
 
 fn main() {
@@ -50,7 +49,7 @@ fn main() {
     let radar_obs = sim.radar_observations();
     let camera = sim.site().camera.clone();
     let radar_model = RadarModel::new(&scenario.radar, scenario.road.guard_rail_y_m);
-    let road = Road::new(&scenario.road);
+    let road = sim.road().clone();
 
     // ---- summary
     let mut by_class: HashMap<String, usize> = HashMap::new();
@@ -136,7 +135,17 @@ fn main() {
         let root = BitMapBackend::new(&png, (1800, 700)).into_drawing_area();
         root.fill(&WHITE).unwrap();
         let (x0, x1) = (-20.0, 260.0);
-        let (y0, y1) = (-6.0, 16.0);
+        // the parametric road's lanes; a map road's extent (its ramp may lie far to the side)
+        let (y0, y1) = if road.is_map() {
+            let ys = (0..=road.accel_lane())
+                .flat_map(|l| road.centre_line(l))
+                .filter(|p| p[0] < x1)
+                .map(|p| p[1]);
+            let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+            (lo - 4.0, hi + 4.0)
+        } else {
+            (-6.0, 16.0)
+        };
         // No text: the workspace's plotters has no font backend. Grid: a line every 20 m in x
         // (x grows to the left: traffic drives right to left towards the sensors), red lines at
         // the evaluation interval's ends 35 m and 135 m, black at x = 0; y grows downwards.
@@ -161,7 +170,22 @@ fn main() {
                 .draw_series(LineSeries::new(vec![(gx, y0), (gx, y1)], RED.mix(0.5)))
                 .unwrap();
         }
-        for lane in -1..=i32::from(road.main_lanes()) {
+        // lane lines of a map road: both edges of every lane along its centre line
+        for l in (0..=road.accel_lane()).filter(|_| road.is_map()) {
+            let (sa, sb) = (road.entry_s(l), road.lane_end_s(l));
+            for side in [-0.5, 0.5] {
+                let pts = (0..=400).map(|i| {
+                    let s = sa + (sb - sa) * f64::from(i) / 400.0;
+                    let d = road.centre_y(l, s) + side * road.lane_width_m(l, s);
+                    let p = road.point(s, d);
+                    (p[0], p[1])
+                });
+                chart
+                    .draw_series(LineSeries::new(pts, BLACK.mix(0.4).stroke_width(1)))
+                    .unwrap();
+            }
+        }
+        for lane in (-1..=i32::from(road.main_lanes())).filter(|_| !road.is_map()) {
             let y = road.boundary_y(lane);
             let (xa, xb) = if lane == i32::from(road.main_lanes()) {
                 (
@@ -180,18 +204,20 @@ fn main() {
         }
         // ramp edge
         let acc = road.accel_lane();
-        chart
-            .draw_series(LineSeries::new(
-                (0..=50).map(|i| {
-                    let s = road.accel_start_s() * f64::from(i) / 50.0;
-                    (
-                        road.x_of_s(s),
-                        road.centre_y(acc, s) + scenario.road.lane_width_m / 2.0,
-                    )
-                }),
-                BLACK.mix(0.4).stroke_width(1),
-            ))
-            .unwrap();
+        if !road.is_map() {
+            chart
+                .draw_series(LineSeries::new(
+                    (0..=50).map(|i| {
+                        let s = road.accel_start_s() * f64::from(i) / 50.0;
+                        (
+                            road.x_of_s(s),
+                            road.centre_y(acc, s) + scenario.road.lane_width_m / 2.0,
+                        )
+                    }),
+                    BLACK.mix(0.4).stroke_width(1),
+                ))
+                .unwrap();
+        }
         for v in truth {
             let style = if v.test_run.is_some() {
                 BLUE.stroke_width(3)
@@ -241,9 +267,12 @@ fn main() {
             .unwrap();
         // lane lines
         for lane in -1..=i32::from(road.main_lanes()) {
-            let y = road.boundary_y(lane);
             let pts: Vec<(f64, f64)> = (0..200)
-                .filter_map(|i| camera.project([30.0 + f64::from(i) * 2.0, y, 0.0]))
+                .filter_map(|i| {
+                    let s = road.s_of_x(30.0 + f64::from(i) * 2.0);
+                    let [x, y] = road.point(s, road.boundary_offset(lane, s));
+                    camera.project([x, y, 0.0])
+                })
                 .map(|p| (p[0], p[1]))
                 .collect();
             chart

@@ -9,6 +9,11 @@
 //! accelerating and braking. Every random draw comes from ChaCha8 streams derived from the
 //! scenario's seed, so a seed fixes every byte of the output.
 //!
+//! The road is parametric (straight lanes and a slanted ramp) or taken from an OpenDRIVE map
+//! through trajx-map (`[road] source = "opendrive"`: the map's lane centre lines, moved into the
+//! Setup frame by a given pose, become the lanes; see [`OpenDriveRoadConfig`] and
+//! `fixtures/scenarios/merge_xodr.toml` on esmini's `highway_merge.xodr`).
+//!
 //! Modules: [`scenario`] (TOML scenario files, all tuning constants with units and sources),
 //! [`road`] and [`traffic`] (IDM + MOBIL), [`camera`], [`radar`] and [`dgps`] (sensor models),
 //! [`site`] (what the pipeline needs to configure itself), [`sim`] (the event stream), [`output`]
@@ -68,8 +73,9 @@ pub mod site;
 pub mod traffic;
 
 pub use scenario::{
-    CameraConfig, DgpsConfig, IdmParams, MobilParams, ProfilePhase, RadarConfig, RadarOutput,
-    RoadConfig, RunKind, Scenario, TestRun, TestVehicleConfig, TrafficConfig,
+    CameraConfig, DgpsConfig, IdmParams, LaneRef, MapPose, MobilParams, OpenDriveRoadConfig,
+    ProfilePhase, RadarConfig, RadarOutput, RoadConfig, RoadSource, RunKind, Scenario, TestRun,
+    TestVehicleConfig, TrafficConfig,
 };
 pub use sim::{SimEvent, SimEventKind, Simulation, TruthSample, VehicleTruth};
 pub use site::SiteDescription;
@@ -106,6 +112,14 @@ pub enum SimError {
     #[error("geodesy: {detail}")]
     Geodesy {
         /// trajx-geometry's message.
+        detail: String,
+    },
+    /// An OpenDRIVE road could not be loaded or does not make a highway with an on-ramp.
+    #[error("OpenDRIVE road from {path}: {detail}")]
+    Map {
+        /// The `.xodr` file.
+        path: PathBuf,
+        /// What is wrong (the map crate's message, or which lane chain fails how).
         detail: String,
     },
     /// A network operation of the live stream failed.

@@ -88,7 +88,14 @@ impl Scenario {
             path: path.to_path_buf(),
             detail: e.to_string(),
         })?;
-        Self::from_toml_str(&text)
+        let mut s = Self::from_toml_str(&text)?;
+        if let Some(od) = s.road.opendrive.as_mut()
+            && od.path.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            od.path = dir.join(&od.path);
+        }
+        Ok(s)
     }
 
     /// The scenario as TOML text.
@@ -126,6 +133,33 @@ impl Scenario {
         }
         pos("truth_interval_secs", self.truth_interval_secs)?;
         pos("road.lane_width_m", self.road.lane_width_m)?;
+        match (self.road.source, &self.road.opendrive) {
+            (RoadSource::Opendrive, None) => {
+                return Err(SimError::InvalidScenario {
+                    field: "road.opendrive",
+                    value: "missing (required by source = \"opendrive\")".into(),
+                });
+            }
+            (RoadSource::Opendrive, Some(od)) => {
+                pos("road.opendrive.sample_step_m", od.sample_step_m)?;
+                if od.through_lanes.is_empty() || od.through_lanes.len() > 6 {
+                    return bad(
+                        "road.opendrive.through_lanes",
+                        od.through_lanes.len() as f64,
+                    );
+                }
+                if od.through_lanes.iter().any(Vec::is_empty) || od.accel_lane.is_empty() {
+                    return Err(SimError::InvalidScenario {
+                        field: "road.opendrive.through_lanes",
+                        value: "a lane chain is empty".into(),
+                    });
+                }
+                if let Some(l) = od.accel_lane_length_m {
+                    pos("road.opendrive.accel_lane_length_m", l)?;
+                }
+            }
+            (RoadSource::Parametric, _) => {}
+        }
         if self.road.main_lanes < 1 || self.road.main_lanes > 6 {
             return bad("road.main_lanes", f64::from(self.road.main_lanes));
         }
@@ -200,6 +234,96 @@ pub struct RoadConfig {
     /// Setup `y` of a guard rail (radar multipath mirror), metres: right of the acceleration
     /// lane by default.
     pub guard_rail_y_m: f64,
+    /// Where the lanes come from: the parametric description above (the default) or an
+    /// OpenDRIVE map (`source = "opendrive"` with an `[road.opendrive]` table). With a map, the
+    /// parametric geometry fields above are not used, except `guard_rail_y_m`.
+    #[serde(skip_serializing_if = "RoadSource::is_parametric")]
+    pub source: RoadSource,
+    /// The OpenDRIVE road, required when `source = "opendrive"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub opendrive: Option<OpenDriveRoadConfig>,
+}
+
+/// Where a scenario's road geometry comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadSource {
+    /// Straight lanes and a slanted on-ramp from [`RoadConfig`]'s numbers.
+    #[default]
+    Parametric,
+    /// Lane centre lines derived from an OpenDRIVE map ([`OpenDriveRoadConfig`]).
+    Opendrive,
+}
+
+impl RoadSource {
+    /// True for [`RoadSource::Parametric`] (the default, not written out).
+    #[must_use]
+    pub fn is_parametric(&self) -> bool {
+        *self == Self::Parametric
+    }
+}
+
+/// One lane of an OpenDRIVE road: the road's `id` and the lane's `id` (negative: right of the
+/// reference line, driven in the direction of increasing `s`; positive: left, driven against it).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaneRef {
+    /// OpenDRIVE road id.
+    pub road: String,
+    /// OpenDRIVE lane id.
+    pub lane: i32,
+}
+
+/// A 2-D rigid pose: where the Setup frame lies in the map frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapPose {
+    /// Map `x` of the Setup origin (the camera mount projected onto the road), metres.
+    pub x_m: f64,
+    /// Map `y` of the Setup origin, metres.
+    pub y_m: f64,
+    /// Direction of Setup `x` (the camera's boresight, looking at oncoming traffic), degrees
+    /// counter-clockwise from map `x`.
+    pub yaw_deg: f64,
+}
+
+/// A road taken from an OpenDRIVE map.
+///
+/// Each lane of the simulator is a chain of OpenDRIVE lanes in driving order (a road's lane,
+/// the junction's connecting lane, the next road's lane). Their centre lines are sampled from
+/// the map every `sample_step_m`, moved into the Setup frame with `setup_in_map`, and become
+/// the simulator's lane polylines. The first through lane's centre line is the reference line:
+/// a vehicle's longitudinal position `s` is the arc length along it of the vehicle's projection,
+/// and every lane is described by its signed lateral offset from it (positive to the drivers'
+/// right, like Setup `y` on the parametric road). The acceleration lane begins where the
+/// ramp's centre line first lies one lane width (within 0.25 m) beside the last through lane's,
+/// and ends where its chain ends in the map unless `accel_lane_length_m` says otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenDriveRoadConfig {
+    /// The `.xodr` file. A relative path is taken relative to the scenario file's folder by
+    /// [`Scenario::load`] (and relative to the working directory otherwise).
+    pub path: std::path::PathBuf,
+    /// Where the Setup frame lies in the map frame (`map_from_setup`).
+    pub setup_in_map: MapPose,
+    /// The through lanes, left to right (each a chain of map lanes in driving order).
+    pub through_lanes: Vec<Vec<LaneRef>>,
+    /// The on-ramp continued by the acceleration lane, in driving order.
+    pub accel_lane: Vec<LaneRef>,
+    /// Usable length of the acceleration lane from its start, metres along the reference line
+    /// (default: to the end of the `accel_lane` chain in the map). It may reach beyond the
+    /// map's end: a lane that runs to the end of the map's last road continues there, as far
+    /// as the map says, so its end is a choice; beyond the map the lanes go on straight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_lane_length_m: Option<f64>,
+    /// Spacing of the centre-line samples, metres (default 0.5 m: the chord of a 50 m radius
+    /// bend, the tightest in `highway_merge.xodr`, then deviates by 0.6 mm from the arc).
+    #[serde(default = "default_sample_step")]
+    pub sample_step_m: f64,
+}
+
+fn default_sample_step() -> f64 {
+    0.5
 }
 
 impl Default for RoadConfig {
@@ -214,6 +338,8 @@ impl Default for RoadConfig {
             accel_lane_end_x_m: -60.0,
             ramp_angle_deg: 4.0,
             guard_rail_y_m: 7.8,
+            source: RoadSource::Parametric,
+            opendrive: None,
         }
     }
 }

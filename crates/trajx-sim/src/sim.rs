@@ -168,7 +168,8 @@ impl Simulation {
     /// Prepares a run of `scenario` (validated first).
     ///
     /// # Errors
-    /// [`SimError::InvalidScenario`] from [`Scenario::validate`].
+    /// [`SimError::InvalidScenario`] from [`Scenario::validate`]; [`SimError::Map`] when an
+    /// OpenDRIVE road cannot be built.
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         scenario.validate()?;
         let mut rng_traffic = rng_for(scenario.seed, Stream::Traffic);
@@ -176,7 +177,9 @@ impl Simulation {
         let mut rng_radar = rng_for(scenario.seed, Stream::Radar);
         let rng_dgps = rng_for(scenario.seed, Stream::Dgps);
         let mut rng_survey = rng_for(scenario.seed, Stream::Survey);
-        let traffic = Traffic::new(scenario, &mut rng_traffic);
+        let road = crate::road::Road::from_config(&scenario.road)?;
+        let site = SiteDescription::build_on(scenario, &road, &mut rng_survey)?;
+        let traffic = Traffic::new(scenario, road, &mut rng_traffic);
         let next_camera_secs = rng_camera.r#gen::<f64>() / scenario.camera.rate_hz;
         let next_radar_secs = rng_radar.r#gen::<f64>() * scenario.radar.cycle_secs;
         Ok(Self {
@@ -185,7 +188,7 @@ impl Simulation {
             camera: CameraModel::new(&scenario.camera)?,
             radar: RadarModel::new(&scenario.radar, scenario.road.guard_rail_y_m),
             dgps: DgpsModel::new(&scenario.dgps)?,
-            site: SiteDescription::build(scenario, &mut rng_survey)?,
+            site,
             traffic,
             rng_traffic,
             rng_camera,
@@ -233,6 +236,12 @@ impl Simulation {
     #[must_use]
     pub fn elapsed_secs(&self) -> f64 {
         self.t_secs
+    }
+
+    /// The road the traffic drives on.
+    #[must_use]
+    pub fn road(&self) -> &crate::road::Road {
+        self.traffic.road()
     }
 
     /// The site description (camera, survey points, radar mount, geodetic anchor).

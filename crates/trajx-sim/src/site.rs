@@ -85,20 +85,42 @@ pub struct SiteDescription {
     pub test_vehicle_antenna_offset_m: [f64; 3],
     /// Road geometry.
     pub road: RoadConfig,
+    /// For a road from an OpenDRIVE map, `map_from_setup` as `[x_m, y_m, yaw_rad]` (for lane
+    /// enrichment with `trajx_map::enrich`); absent on the parametric road.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map_from_setup: Option<[f64; 3]>,
 }
 
 impl SiteDescription {
     /// Builds the description of a scenario's site (noise drawn from `rng`).
     ///
     /// # Errors
-    /// As [`SiteCamera::from_config`].
+    /// As [`SiteCamera::from_config`] and [`Road::from_config`].
     pub fn build(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Result<Self, SimError> {
+        let road = Road::from_config(&scenario.road)?;
+        Self::build_on(scenario, &road, rng)
+    }
+
+    /// As [`SiteDescription::build`] with the scenario's road already built.
+    ///
+    /// # Errors
+    /// As [`SiteCamera::from_config`].
+    pub fn build_on(
+        scenario: &Scenario,
+        road: &Road,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self, SimError> {
         let camera = SiteCamera::from_config(&scenario.camera)?;
-        let road = Road::new(&scenario.road);
         let sv = &scenario.survey;
         let mut points = Vec::new();
         let [w, h] = scenario.camera.image_size_px.map(f64::from);
+        if road.is_map() {
+            survey_map_road(road, &camera, sv, [w, h], rng, &mut points);
+        }
         for lane_line in -1..=i32::from(road.main_lanes()) {
+            if road.is_map() {
+                break;
+            }
             let y = road.boundary_y(lane_line);
             let mut x = sv.x_range_m[0];
             while x <= sv.x_range_m[1] {
@@ -137,6 +159,54 @@ impl SiteDescription {
             test_vehicle_antenna_offset_m: scenario.test_vehicle.antenna_offset_m,
             setup_dgps: dgps.setup_pose(rng)?,
             road: scenario.road.clone(),
+            map_from_setup: road.map_from_setup().map(|p| [p.x_m, p.y_m, p.yaw_rad]),
         })
+    }
+}
+
+/// The survey on a map road: dash ends every `spacing_m` of `s` on every lane line, kept where
+/// Setup `x` lies in the survey range.
+fn survey_map_road(
+    road: &Road,
+    camera: &SiteCamera,
+    sv: &SurveyConfig,
+    [w, h]: [f64; 2],
+    rng: &mut ChaCha8Rng,
+    points: &mut Vec<SurveyPoint>,
+) {
+    let s_lo = road
+        .s_of_x(sv.x_range_m[1])
+        .min(road.s_of_x(sv.x_range_m[0]));
+    let s_hi = road
+        .s_of_x(sv.x_range_m[1])
+        .max(road.s_of_x(sv.x_range_m[0]));
+    for lane_line in -1..=i32::from(road.main_lanes()) {
+        let mut s = s_lo;
+        while s <= s_hi {
+            let exists = if lane_line < i32::from(road.main_lanes()) - 1 {
+                let l = u8::try_from(lane_line.max(0)).unwrap_or(0);
+                s >= road.entry_s(l) && s <= road.lane_end_s(l)
+            } else {
+                s >= road.accel_start_s() && s <= road.accel_end_s()
+            };
+            let [x, y] = road.point(s, road.boundary_offset(lane_line, s));
+            if exists
+                && (sv.x_range_m[0]..=sv.x_range_m[1]).contains(&x)
+                && let Some(px) = camera.project([x, y, 0.0])
+            {
+                let n = |rng: &mut ChaCha8Rng| -> f64 { rng.sample(StandardNormal) };
+                let pixel = [
+                    px[0] + sv.pixel_sigma_px * n(rng),
+                    px[1] + sv.pixel_sigma_px * n(rng),
+                ];
+                if (0.0..w).contains(&pixel[0]) && (0.0..h).contains(&pixel[1]) {
+                    points.push(SurveyPoint {
+                        pixel_px: pixel,
+                        road_m: [x + sv.road_sigma_m * n(rng), y + sv.road_sigma_m * n(rng)],
+                    });
+                }
+            }
+            s += sv.spacing_m;
+        }
     }
 }

@@ -273,9 +273,9 @@ pub struct Traffic {
 }
 
 impl Traffic {
-    /// Empty road; arrivals start at time 0.
-    pub fn new(scenario: &Scenario, rng: &mut ChaCha8Rng) -> Self {
-        let road = Road::new(&scenario.road);
+    /// Empty `road` (built from `scenario.road`, see [`Road::from_config`]); arrivals start at
+    /// time 0.
+    pub fn new(scenario: &Scenario, road: Road, rng: &mut ChaCha8Rng) -> Self {
         let entries = usize::from(road.main_lanes()) + 1;
         let mut t = Self {
             road,
@@ -420,9 +420,10 @@ impl Traffic {
         idm_accel(&o.idm, o.v, o.idm.v0_mps, s_lead_rear - o.s, o.v - v_lead)
     }
 
+    /// Lateral offset and its rate (`dd/dt`) of vehicle `v` at `t_secs`.
     fn current_y(&self, v: &Vehicle, t_secs: f64) -> (f64, f64) {
         let target = self.road.centre_y(v.lane, v.s);
-        let slope = self.road.centre_dy_ds(v.lane, v.s);
+        let slope = self.road.centre_dy_ds(v.lane, v.s) / self.road.metric(v.lane, v.s);
         match v.change {
             Some(c) => {
                 let dur = self.scenario.traffic.mobil.lane_change_secs.max(0.1);
@@ -581,14 +582,19 @@ impl Traffic {
                 v.idm.v0_mps = v.v.max(22.0);
             }
         }
+        let road = &self.road;
         for (v, a) in self.vehicles.iter_mut().zip(acc) {
             let v_new = (v.v + a * dt_secs).max(0.0);
-            v.s += if v_new > 0.0 {
+            // distance along the lane, converted to `s` with the lane's metric at the middle of
+            // the step (1 on the parametric road)
+            let dist = if v_new > 0.0 {
                 v.v * dt_secs + 0.5 * a * dt_secs * dt_secs
             } else {
                 // stops within the step
                 0.5 * v.v * v.v / (-a).max(1e-9)
             };
+            let mid = v.s + 0.5 * dist / road.metric(v.lane, v.s);
+            v.s += dist / road.metric(v.lane, mid);
             v.v = v_new;
         }
         let end = self.road.length_m();
@@ -632,7 +638,8 @@ impl Traffic {
             let (idm, bias) = self.idm_for(class, rng);
             let (l, w, h) = sample_dimensions(class, rng);
             // Is the entry free?
-            let lead = self.leader(lane, -1e-6, usize::MAX);
+            let entry_s = self.road.entry_s(lane);
+            let lead = self.leader(lane, entry_s - 1e-6, usize::MAX);
             let mut v0 = if lane == self.road.accel_lane() {
                 let [lo, hi] = self.scenario.traffic.ramp_entry_speed_mps;
                 lo + (hi - lo) * rng.r#gen::<f64>()
@@ -664,7 +671,7 @@ impl Traffic {
                 length_m: l,
                 width_m: w,
                 height_m: h,
-                s: 0.0,
+                s: entry_s,
                 v: v0,
                 lane,
                 change: None,
@@ -704,7 +711,7 @@ impl Traffic {
             length_m: tv.length_m,
             width_m: tv.width_m,
             height_m: tv.height_m,
-            s: 0.0,
+            s: self.road.entry_s(lane),
             v: run.initial_speed_mps,
             lane,
             change: None,
@@ -729,19 +736,20 @@ impl Traffic {
             .iter()
             .map(|v| {
                 let (y, vy) = self.current_y(v, t_secs);
-                let vx = -v.v;
+                let ds_dt = v.v / self.road.metric(v.lane, v.s);
+                let velocity_mps = self.road.velocity(v.s, y, ds_dt, vy);
                 VehicleState {
                     id: v.id,
                     class: v.class,
                     length_m: v.length_m,
                     width_m: v.width_m,
                     height_m: v.height_m,
-                    position_m: [self.road.x_of_s(v.s), y],
-                    velocity_mps: [vx, vy],
+                    position_m: self.road.point(v.s, y),
+                    velocity_mps,
                     heading_rad: if v.v > 0.01 {
-                        vy.atan2(vx)
+                        velocity_mps[1].atan2(velocity_mps[0])
                     } else {
-                        std::f64::consts::PI
+                        self.road.heading_rad(v.s)
                     },
                     lane: v.lane,
                     test_run: v.script.as_ref().map(|s| s.run),
