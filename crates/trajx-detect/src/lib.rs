@@ -53,6 +53,7 @@
 //! assert!(!roi.contains([400.0, 100.0]));
 //! ```
 
+mod area;
 pub mod config;
 pub mod decode;
 mod detector;

@@ -12,6 +12,7 @@
 
 use image::RgbImage;
 
+use crate::area::{AreaBuffers, AreaPlan, Target};
 use crate::config::{ColourOrder, InputSpec, ResizeFilter, ResizeMode};
 
 /// How model-input pixels map back to original-image pixels:
@@ -153,6 +154,9 @@ struct Plan {
     /// Every output pixel reads at most 2x2 source pixels (two-tap filters): gather them
     /// directly instead of filtering whole source rows.
     two_tap: bool,
+    /// Area averaging on both axes with at most [`crate::area::MAX_TAPS`] taps per cell: the
+    /// fixed-point SIMD filter of [`crate::area`] (else the float row filter).
+    area: Option<AreaPlan>,
 }
 
 /// Turns frames into model input, reusing its buffers and weight tables between frames.
@@ -163,6 +167,7 @@ pub struct Preprocessor {
     plan: Option<Plan>,
     horizontal: Vec<f32>,
     row: Vec<f32>,
+    area_buffers: AreaBuffers,
     lut: [[f32; 256]; 3],
 }
 
@@ -184,6 +189,7 @@ impl Preprocessor {
             plan: None,
             horizontal: Vec::new(),
             row: Vec::new(),
+            area_buffers: AreaBuffers::default(),
             lut,
         }
     }
@@ -294,6 +300,21 @@ impl Preprocessor {
             }
             return transform;
         }
+        if let Some(area) = plan.area.as_ref() {
+            let mut affine = [(0.0, 0.0, 1.0); 3];
+            for (p, slot) in affine.iter_mut().enumerate() {
+                *slot = (self.spec.scale, self.spec.mean[p], self.spec.std[p]);
+            }
+            let mut target = Target {
+                out,
+                input_size: [in_w, in_h],
+                offset,
+                planes,
+                affine,
+            };
+            crate::area::resize(area, src, &mut self.area_buffers, &mut target);
+            return transform;
+        }
         // Per output row: the vertical pass over whole source rows (contiguous, vectorisable),
         // then the horizontal pass, rounding to 8 bits, then the per-plane lookup.
         self.row.resize(src_w * 3, 0.0);
@@ -369,6 +390,13 @@ impl Preprocessor {
                 .unwrap_or(0)
         };
         let two_tap = max_taps(&x) <= 2 && max_taps(&y) <= 2;
+        let area = if two_tap {
+            None
+        } else {
+            let x_taps: Vec<_> = (0..dst[0]).map(|i| x.taps(i)).collect();
+            let y_taps: Vec<_> = (0..dst[1]).map(|i| y.taps(i)).collect();
+            AreaPlan::new(src, dst, &x_taps, &y_taps)
+        };
         self.plan = Some(Plan {
             src,
             dst,
@@ -376,6 +404,7 @@ impl Preprocessor {
             x,
             y,
             two_tap,
+            area,
         });
     }
 }
@@ -488,6 +517,63 @@ mod tests {
                 assert!((a - b).abs() <= 1.0 / 255.0 + 1e-6, "{a} vs {b}");
             }
         }
+    }
+
+    /// The fixed-point area filter against the float row filter (exact coverage weights in f32):
+    /// at most one grey level apart, for under 2 % of the values (shrink factors 2.2-17), over sizes with row lengths that are not multiples
+    /// of 16 bytes, output widths that are not multiples of 8, a block of fewer than 8 rows,
+    /// letterboxing and both colour orders.
+    #[test]
+    fn fixed_point_area_matches_the_float_filter() {
+        let img = RgbImage::from_fn(1003, 757, |x, y| {
+            let v = |a: u32, b: u32| ((x * a + y * b + (x * y) / 7) % 256) as u8;
+            image::Rgb([v(3, 1), v(1, 5), ((x / 9) ^ (y / 5)) as u8])
+        });
+        let spec_letterbox = InputSpec {
+            filter: ResizeFilter::Area,
+            ..InputSpec::ultralytics()
+        };
+        for (spec, size) in [
+            (InputSpec::fastestdet(), [352, 352]),
+            (InputSpec::fastestdet(), [101, 67]),
+            (InputSpec::fastestdet(), [70, 52]),
+            (spec_letterbox.clone(), [320, 320]),
+            (spec_letterbox, [97, 131]),
+        ] {
+            let mut p = Preprocessor::new(&spec, size);
+            let mut fixed = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut fixed);
+            assert!(
+                p.plan.as_ref().is_some_and(|pl| pl.area.is_some()),
+                "{size:?} takes the fixed-point path"
+            );
+            if let Some(plan) = p.plan.as_mut() {
+                plan.area = None;
+            }
+            let mut float = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut float);
+            let mut differ = 0usize;
+            for (a, b) in fixed.iter().zip(&float) {
+                let d = (a - b).abs() * 255.0;
+                assert!(d < 1.0 + 1e-3, "{size:?}: {a} vs {b}");
+                differ += usize::from(d > 0.5);
+            }
+            println!("{size:?}: {differ} of {} values differ by one", fixed.len());
+            assert!(
+                differ * 50 < fixed.len(),
+                "{size:?}: {differ} of {} values differ",
+                fixed.len()
+            );
+        }
+        // Shrinking by more than the fixed-point tables hold (17 taps): the float filter.
+        let mut p = Preprocessor::new(&InputSpec::fastestdet(), [58, 40]);
+        let mut out = vec![0.0; p.tensor_len()];
+        p.run(&img, &mut out);
+        assert!(
+            p.plan
+                .as_ref()
+                .is_some_and(|pl| !pl.two_tap && pl.area.is_none())
+        );
     }
 
     #[test]

@@ -1,0 +1,356 @@
+//! Fixed-point area (box) filter for shrinking on both axes: OpenCV's `INTER_AREA` pixel-coverage
+//! weights, computed with 16-bit integer SIMD (`wide`: SSE2 on x86-64, NEON on aarch64).
+//!
+//! A 1080p frame has 6 MB of pixels and every byte is part of some output's area, so this is the
+//! path that decides the pre-processing cost of large frames. Per block of eight output rows:
+//!
+//! 1. **Vertical pass** (one source row at a time, contiguous, 16 bytes per step): each output
+//!    row is `sum_k w_k * row_k` over the source rows its cell covers, with the byte widened to
+//!    `v << 8` and multiplied by a Q16 weight keeping the high half (`pmulhuw`), accumulated in
+//!    u16: the result is the vertically filtered value in Q8 (`0..=65280`; the weights sum to 1).
+//! 2. **Transpose** of the eight rows (8x8 u16 blocks), so that one vector holds the same column of
+//!    the eight output rows.
+//! 3. **Horizontal pass**: each output column is `sum_k w_k * column_k` over a fixed window of `T`
+//!    source pixels (zero weights pad shorter cells), again Q16 weights keeping the high half, now
+//!    for the eight rows at once.
+//! 4. **Output**: transposed back to rows, rounded to 8 bits (as OpenCV rounds the resized image),
+//!    then `(value * scale - mean) / std` in f32, written into the planes in the model's colour
+//!    order.
+//!
+//! Precision: the weights are exact to 2^-16 and every product is truncated to 1/256 of a grey
+//! level, a bias of about half a step per tap that the final rounding compensates (`round_q8`).
+//! The result is within 0.05 grey levels of the exact area average, so it differs from OpenCV's
+//! float computation by at most one grey level, and only where the exact value lies within that
+//! distance of a rounding boundary (measured: `tests/opencv_resize.rs`).
+
+use wide::{f32x8, i32x8, u8x16, u16x8};
+
+/// Largest number of taps per output on either axis handled here (a shrink factor up to about 15);
+/// larger factors use the float row filter.
+pub(crate) const MAX_TAPS: usize = 16;
+
+/// Integer weight tables for one source size and one output size.
+#[derive(Debug, Clone)]
+pub(crate) struct AreaPlan {
+    src_w: usize,
+    dst: [usize; 2],
+    /// Per output row: first source row and the range of its weights in `y_w`.
+    y_first: Vec<usize>,
+    y_range: Vec<(usize, usize)>,
+    /// Q16 vertical weights, each splat over a vector (loaded from memory, never splat in the
+    /// loop: LLVM otherwise widens the multiply instead of using `pmulhuw`).
+    y_w: Vec<u16x8>,
+    /// Window width of the horizontal pass, pixels.
+    taps_x: usize,
+    /// Per output column: first source pixel of its window (clamped so the window stays inside
+    /// the padded row).
+    x_first: Vec<usize>,
+    /// `taps_x` Q16 weights per output column.
+    x_w: Vec<u16x8>,
+    /// Added before the shift to 8 bits: one half plus the mean truncation bias, in Q8.
+    round_q8: u16,
+}
+
+/// Q16 weight of a normalised float weight, saturated to `u16::MAX` (a weight of 1 is 65535:
+/// 1.5e-5 low, which the rounding bias absorbs).
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn q16(w: f32) -> u16 {
+    (f64::from(w) * 65536.0).round().clamp(0.0, 65535.0) as u16
+}
+
+impl AreaPlan {
+    /// Tables from per-axis taps `(first source index, weights)`; `None` when a cell has more than
+    /// [`MAX_TAPS`] taps.
+    pub(crate) fn new(
+        src: [usize; 2],
+        dst: [usize; 2],
+        x_taps: &[(usize, &[f32])],
+        y_taps: &[(usize, &[f32])],
+    ) -> Option<Self> {
+        let taps_x = x_taps.iter().map(|t| t.1.len()).max()?;
+        let max_y = y_taps.iter().map(|t| t.1.len()).max()?;
+        if taps_x > MAX_TAPS || max_y > MAX_TAPS || taps_x == 0 || max_y == 0 {
+            return None;
+        }
+        let mut y_first = Vec::with_capacity(dst[1]);
+        let mut y_range = Vec::with_capacity(dst[1]);
+        let mut y_w = Vec::new();
+        let mut tap_sum = 0usize;
+        for &(first, w) in y_taps {
+            y_first.push(first);
+            y_range.push((y_w.len(), y_w.len() + w.len()));
+            y_w.extend(w.iter().map(|&v| u16x8::splat(q16(v))));
+            tap_sum += w.len();
+        }
+        let mut x_first = Vec::with_capacity(dst[0]);
+        let mut x_w = Vec::with_capacity(dst[0] * taps_x);
+        for &(first, w) in x_taps {
+            let start = first.min(src[0].saturating_sub(taps_x));
+            let mut window = vec![u16x8::ZERO; taps_x];
+            for (k, &v) in w.iter().enumerate() {
+                window[first - start + k] = u16x8::splat(q16(v));
+            }
+            x_first.push(start);
+            x_w.extend(window);
+        }
+        // Mean truncation of each product: half a Q8 step per vertical tap (passed through the
+        // horizontal weights, which sum to 1) and per non-zero horizontal tap.
+        let x_sum: usize = x_taps.iter().map(|t| t.1.len()).sum();
+        #[allow(clippy::cast_precision_loss)]
+        let bias = (tap_sum as f64 / dst[1] as f64 + x_sum as f64 / dst[0] as f64) / 2.0;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let round_q8 = 128 + bias.round() as u16;
+        Some(Self {
+            src_w: src[0],
+            dst,
+            y_first,
+            y_range,
+            y_w,
+            taps_x,
+            x_first,
+            x_w,
+            round_q8,
+        })
+    }
+}
+
+/// Scratch buffers reused between frames.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct AreaBuffers {
+    /// Eight vertically filtered rows, row-major, `vectors_per_row` each.
+    rows: Vec<u16x8>,
+    /// The same transposed: one vector per source value (column), lanes = the eight rows.
+    columns: Vec<u16x8>,
+    /// Horizontal results per plane and output column, lanes = the eight rows.
+    out: Vec<u16x8>,
+}
+
+/// Where and how the result is written: planar `[3, H, W]` with the content at `offset`.
+pub(crate) struct Target<'a> {
+    pub(crate) out: &'a mut [f32],
+    /// Model input width and height, pixels.
+    pub(crate) input_size: [usize; 2],
+    /// Top-left corner of the content in the input, pixels.
+    pub(crate) offset: [usize; 2],
+    /// Source channel of each output plane.
+    pub(crate) planes: [usize; 3],
+    /// Per output plane: `(scale, mean, std)`.
+    pub(crate) affine: [(f32, f32, f32); 3],
+}
+
+/// One vertically filtered output row over `N` source rows starting at `first`.
+#[inline(always)]
+fn vertical_row<const N: usize>(
+    src: &[u8],
+    stride: usize,
+    first: usize,
+    w: &[u16x8],
+    tail: &mut [[u8; 16]; N],
+    out: &mut [u16x8],
+) {
+    if src.len() < (first + N) * stride || out.len() < stride.div_ceil(16) * 2 {
+        return;
+    }
+    let rows: [&[u8]; N] =
+        std::array::from_fn(|k| &src[(first + k) * stride..(first + k + 1) * stride]);
+    let full = stride / 16;
+    // Sliced to the same length, so the indexing below needs no bounds checks.
+    let chunks: [&[[u8; 16]]; N] = std::array::from_fn(|k| &rows[k].as_chunks::<16>().0[..full]);
+    let w: [u16x8; N] = std::array::from_fn(|k| w.get(k).copied().unwrap_or(u16x8::ZERO));
+    let (body, rest) = out.split_at_mut(2 * full);
+    for (j, o) in body.as_chunks_mut::<2>().0.iter_mut().enumerate() {
+        let mut lo = u16x8::ZERO;
+        let mut hi = u16x8::ZERO;
+        for k in 0..N {
+            let v = u8x16::new(chunks[k][j]);
+            lo += (u16x8::from_u8x16_low(v) << 8u32).mul_keep_high(w[k]);
+            hi += (u16x8::from_u8x16_high(v) << 8u32).mul_keep_high(w[k]);
+        }
+        o[0] = lo;
+        o[1] = hi;
+    }
+    // A row length that is not a multiple of 16 bytes: the rest through a zero-padded copy.
+    if rest.len() >= 2 {
+        for k in 0..N {
+            tail[k] = [0; 16];
+            let r = &rows[k][full * 16..];
+            tail[k][..r.len()].copy_from_slice(r);
+        }
+        let mut lo = u16x8::ZERO;
+        let mut hi = u16x8::ZERO;
+        for k in 0..N {
+            let v = u8x16::new(tail[k]);
+            lo += (u16x8::from_u8x16_low(v) << 8u32).mul_keep_high(w[k]);
+            hi += (u16x8::from_u8x16_high(v) << 8u32).mul_keep_high(w[k]);
+        }
+        rest[0] = lo;
+        rest[1] = hi;
+    }
+}
+
+macro_rules! dispatch_taps {
+    ($n:expr, $f:ident, $($arg:expr),*) => {
+        match $n {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            13 => $f::<13>($($arg),*),
+            14 => $f::<14>($($arg),*),
+            15 => $f::<15>($($arg),*),
+            _ => $f::<16>($($arg),*),
+        }
+    };
+}
+
+fn vertical_dispatch<const N: usize>(
+    src: &[u8],
+    stride: usize,
+    first: usize,
+    w: &[u16x8],
+    out: &mut [u16x8],
+) {
+    let mut tail = [[0u8; 16]; N];
+    vertical_row::<N>(src, stride, first, w, &mut tail, out);
+}
+
+/// Horizontal pass for the eight rows in `columns`: `T` taps per output column.
+#[inline(never)]
+fn horizontal<const T: usize>(plan: &AreaPlan, columns: &[u16x8], out: &mut [u16x8]) {
+    let n = plan.dst[0];
+    let (p0, rest) = out.split_at_mut(n);
+    let (p1, p2) = rest.split_at_mut(n);
+    let weights = plan.x_w.as_chunks::<T>().0;
+    for ((((&first, w), o0), o1), o2) in plan.x_first.iter().zip(weights).zip(p0).zip(p1).zip(p2) {
+        let Some(window) = columns.get(first * 3..first * 3 + 3 * T) else {
+            continue;
+        };
+        let mut acc = [u16x8::ZERO; 3];
+        for (px, wk) in window.as_chunks::<3>().0.iter().zip(w) {
+            acc[0] += px[0].mul_keep_high(*wk);
+            acc[1] += px[1].mul_keep_high(*wk);
+            acc[2] += px[2].mul_keep_high(*wk);
+        }
+        *o0 = acc[0];
+        *o1 = acc[1];
+        *o2 = acc[2];
+    }
+}
+
+/// Vertical pass of the output rows `oy0..oy0 + rows` into `bufs.rows`.
+#[inline(never)]
+fn vertical_block(
+    plan: &AreaPlan,
+    src: &[u8],
+    oy0: usize,
+    rows: usize,
+    per_row: usize,
+    bufs: &mut AreaBuffers,
+) {
+    let stride = plan.src_w * 3;
+    for (r, out) in bufs.rows.chunks_exact_mut(per_row).take(rows).enumerate() {
+        let (start, end) = plan.y_range[oy0 + r];
+        let w = &plan.y_w[start..end];
+        dispatch_taps!(
+            w.len(),
+            vertical_dispatch,
+            src,
+            stride,
+            plan.y_first[oy0 + r],
+            w,
+            out
+        );
+    }
+}
+
+/// `bufs.rows` (eight rows of `per_row` vectors) transposed into `bufs.columns`.
+#[inline(never)]
+fn transpose_block(per_row: usize, bufs: &mut AreaBuffers) {
+    let rows = &bufs.rows[..8 * per_row];
+    for (j, col) in bufs.columns[..per_row * 8]
+        .as_chunks_mut::<8>()
+        .0
+        .iter_mut()
+        .enumerate()
+    {
+        let block: [u16x8; 8] = std::array::from_fn(|r| rows[r * per_row + j]);
+        *col = u16x8::transpose(block);
+    }
+}
+
+/// Horizontal results of the block rounded, scaled and written into the planes.
+#[inline(never)]
+fn write_block(
+    plan: &AreaPlan,
+    oy0: usize,
+    rows: usize,
+    bufs: &AreaBuffers,
+    target: &mut Target<'_>,
+) {
+    let dst_w = plan.dst[0];
+    let [in_w, in_h] = target.input_size;
+    let plane_len = in_w * in_h;
+    let round = u16x8::splat(plan.round_q8);
+    for (p, &c) in target.planes.iter().enumerate() {
+        let (scale, mean, std) = target.affine[p];
+        let (scale, mean, std) = (f32x8::splat(scale), f32x8::splat(mean), f32x8::splat(std));
+        let results = &bufs.out[c * dst_w..(c + 1) * dst_w];
+        for x0 in (0..dst_w).step_by(8) {
+            let block: [u16x8; 8] = std::array::from_fn(|i| {
+                results
+                    .get(x0 + i)
+                    .map_or(u16x8::ZERO, |v| v.saturating_add(round) >> 8u32)
+            });
+            let by_row = u16x8::transpose(block);
+            let width = (dst_w - x0).min(8);
+            for (r, values) in by_row.iter().take(rows).enumerate() {
+                let base =
+                    p * plane_len + (oy0 + r + target.offset[1]) * in_w + target.offset[0] + x0;
+                let v = f32x8::from_i32x8(i32x8::from_u16x8(*values));
+                let v = ((v * scale - mean) / std).to_array();
+                // Full groups of eight as one fixed-size store (no memcpy call).
+                if let Some(dst) = target
+                    .out
+                    .get_mut(base..base + 8)
+                    .and_then(|d| <&mut [f32; 8]>::try_from(d).ok())
+                    .filter(|_| width == 8)
+                {
+                    *dst = v;
+                } else if let Some(dst) = target.out.get_mut(base..base + width) {
+                    for (d, &x) in dst.iter_mut().zip(&v) {
+                        *d = x;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Resizes `src` (packed RGB, `src_w * 3` bytes per row) into `target` with `plan`.
+pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: &mut Target<'_>) {
+    let stride = plan.src_w * 3;
+    // Vectors per filtered row: 16 source bytes give two.
+    let per_row = stride.div_ceil(16) * 2;
+    let [dst_w, dst_h] = plan.dst;
+    let window_end = plan.x_first.iter().max().copied().unwrap_or(0) + plan.taps_x;
+    bufs.rows.resize(8 * per_row, u16x8::ZERO);
+    bufs.columns
+        .resize((per_row * 8).max(window_end * 3), u16x8::ZERO);
+    bufs.out.resize(3 * dst_w, u16x8::ZERO);
+    for block in 0..dst_h.div_ceil(8) {
+        let oy0 = block * 8;
+        let rows = (dst_h - oy0).min(8);
+        vertical_block(plan, src, oy0, rows, per_row, bufs);
+        transpose_block(per_row, bufs);
+        dispatch_taps!(plan.taps_x, horizontal, plan, &bufs.columns, &mut bufs.out);
+        write_block(plan, oy0, rows, bufs, target);
+    }
+}
