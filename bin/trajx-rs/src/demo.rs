@@ -38,10 +38,11 @@ pub struct DemoOptions {
     pub offline: bool,
 }
 
-/// The demo without sockets: every ARS548 datagram is decoded as the receiver would and, with
-/// the camera frames, fed in time order through the same pipeline as the daemon's, recorded to
-/// MCAP. Returns the fused trajectories, the raw records, the dGPS fixes and the files.
-fn offline(sim: &mut Simulation, cfg: &SiteConfig, mcap_dir: &Path) -> Result<OfflineRun> {
+/// Runs a simulation to its end without sockets: every ARS548 datagram is decoded as the
+/// daemon's receiver would, and with the camera frames gives the raw records in the order the
+/// simulator emitted them (time order); also returns the test vehicle's dGPS fixes. Shared by
+/// `demo --offline` and `sim record`.
+pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>, Vec<DgpsFix>)> {
     let mut decoders: BTreeMap<SensorId, trajx_sensors::RadarDecoder> = BTreeMap::new();
     let (mut raw, mut dgps) = (Vec::new(), Vec::new());
     for ev in sim.by_ref() {
@@ -61,6 +62,14 @@ fn offline(sim: &mut Simulation, cfg: &SiteConfig, mcap_dir: &Path) -> Result<Of
             SimEventKind::RadarFrame(_) => {}
         }
     }
+    Ok((raw, dgps))
+}
+
+/// The demo without sockets: the raw records of [`simulate_raw`] fed in time order through the
+/// same pipeline as the daemon's, recorded to MCAP. Returns the fused trajectories, the raw
+/// records, the dGPS fixes and the files.
+fn offline(sim: &mut Simulation, cfg: &SiteConfig, mcap_dir: &Path) -> Result<OfflineRun> {
+    let (raw, dgps) = simulate_raw(sim)?;
     let writer = trajx_log::LogWriter::spawn(crate::site::log_config(cfg, mcap_dir, "demo"))?;
     let sender = writer.sender();
     let fused = replay::run_offline(cfg, SensorMode::Fused, raw.clone(), Some(&sender), || {})?;
@@ -136,9 +145,25 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             model: Some(site.camera.geometry.model),
             calibration: None,
         }],
-        // the simulator's road is parametric, not an OpenDRIVE map
-        map: None,
+        // a road from an OpenDRIVE map goes to the pipeline for lane enrichment
+        map: site_map(site),
     }
+}
+
+/// The map section for a scenario whose road comes from an OpenDRIVE map (`None` on the
+/// parametric road).
+fn site_map(site: &SiteDescription) -> Option<crate::config::MapSection> {
+    let od = site.road.opendrive.as_ref()?;
+    let [x_m, y_m, yaw_rad] = site.map_from_setup?;
+    Some(crate::config::MapSection {
+        file: std::fs::canonicalize(&od.path).unwrap_or_else(|_| od.path.clone()),
+        map_from_setup: MountSection {
+            x_m,
+            y_m,
+            z_m: 0.0,
+            yaw_rad,
+        },
+    })
 }
 
 /// The region of interest of the simulated camera: the road from 30 m to 160 m in front of the
@@ -146,11 +171,42 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
 /// outside a predefined area are dropped; beyond about 160 m a 7 m high camera sees the road at
 /// under 2.5 degrees and a pixel spans metres).
 fn demo_roi(site: &SiteDescription) -> Option<Vec<[f64; 2]>> {
-    let corners = [[30.0, -8.0], [160.0, -8.0], [160.0, 22.0], [30.0, 22.0]];
+    let (y_lo, y_hi) = road_y_extent(site).unwrap_or((-8.0, 22.0));
+    let corners = [[30.0, y_lo], [160.0, y_lo], [160.0, y_hi], [30.0, y_hi]];
     corners
         .iter()
         .map(|&[x, y]| site.camera.geometry.project_point_setup([x, y, 0.0]))
         .collect()
+}
+
+/// On a road from an OpenDRIVE map, the Setup `y` extent of its lane centre lines between 30 m
+/// and 160 m, widened by 4 m (a lane and a half) on either side.
+fn road_y_extent(site: &SiteDescription) -> Option<(f64, f64)> {
+    site.road.opendrive.as_ref()?;
+    let road = trajx_sim::road::Road::from_config(&site.road).ok()?;
+    let ys = (0..=road.accel_lane())
+        .flat_map(|l| road.centre_line(l))
+        .filter(|p| (30.0..=160.0).contains(&p[0]))
+        .map(|p| p[1]);
+    let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+    (lo <= hi).then_some((lo - 4.0, hi + 4.0))
+}
+
+/// Writes each test-vehicle run's dGPS fixes as `dgps_run<k>.nmea` and `dgps_run<k>.csv` into
+/// `dir`; returns the NMEA files by run.
+pub fn write_dgps_runs(dir: &Path, fixes: &[DgpsFix]) -> Result<BTreeMap<usize, PathBuf>> {
+    let mut by_run: BTreeMap<usize, Vec<DgpsFix>> = BTreeMap::new();
+    for f in fixes {
+        by_run.entry(f.run).or_default().push(*f);
+    }
+    let mut out = BTreeMap::new();
+    for (k, fixes) in &by_run {
+        let path = dir.join(format!("dgps_run{k}.nmea"));
+        trajx_sim::output::write_dgps_nmea(&path, fixes, 0.0)?;
+        trajx_sim::output::write_dgps_csv(&dir.join(format!("dgps_run{k}.csv")), fixes)?;
+        out.insert(*k, path);
+    }
+    Ok(out)
 }
 
 /// What the scene streamer sent.
@@ -215,7 +271,7 @@ pub async fn stream_scene(
 }
 
 /// The evaluation's Setup pose: the setup's own dGPS antenna fix and where it is mounted.
-fn setup_pose(site: &SiteDescription) -> SetupPose {
+pub fn setup_pose(site: &SiteDescription) -> SetupPose {
     let d = &site.setup_dgps;
     SetupPose {
         lat_deg: d.antenna.lat_deg,
@@ -318,14 +374,8 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
         left_m: left,
     };
     let mut runs = Vec::new();
-    let mut by_run: BTreeMap<usize, Vec<DgpsFix>> = BTreeMap::new();
-    for f in dgps {
-        by_run.entry(f.run).or_default().push(f);
-    }
     let mut dgps_paths = Vec::new();
-    for (k, fixes) in &by_run {
-        let path = opts.out.join(format!("dgps_run{k}.nmea"));
-        trajx_sim::output::write_dgps_nmea(&path, fixes, 0.0)?;
+    for (k, path) in write_dgps_runs(&opts.out, &dgps)? {
         dgps_paths.push(path.display().to_string());
         let log = trajx_eval::gnss::read_nmea(&path, &trajx_eval::gnss::NmeaConfig::default())?;
         runs.push(RunInput {

@@ -230,6 +230,22 @@ enum SimCommand {
         #[arg(long)]
         truth: Option<PathBuf>,
     },
+    /// Run a scenario and record it: one MCAP with the raw measurement channels as the daemon
+    /// records them (replayable with `trajx-rs replay`) and the ground truth of every vehicle
+    /// on `/sim/ground_truth`, plus the dGPS logs (NMEA and CSV), ground truth JSON/CSV and the
+    /// site configuration beside it.
+    Record {
+        /// Scenario file (TOML).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also run the tracker (fused) and record its tracks and trajectories, as the daemon
+        /// would.
+        #[arg(long)]
+        track: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -447,6 +463,29 @@ fn run(command: Command) -> Result<()> {
                 anyhow::bail!("--speed must be a positive number, got {speed}");
             }
             runtime()?.block_on(simcmd::stream(&scenario, &ready, speed, truth.as_deref()))
+        }
+        Command::Sim {
+            command:
+                SimCommand::Record {
+                    scenario,
+                    out,
+                    track,
+                },
+        } => {
+            let r = simcmd::record(&scenario, &out, track)?;
+            println!(
+                "wrote {}: {} raw records, ground truth of {} vehicles",
+                r.mcap.display(),
+                r.raw_records,
+                r.vehicles
+            );
+            if let Some(n) = r.trajectories {
+                println!("{n} trajectories");
+            }
+            for p in &r.dgps_nmea {
+                println!("wrote {} (and .csv)", p.display());
+            }
+            Ok(())
         }
         Command::Eval {
             command:

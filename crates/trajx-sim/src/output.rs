@@ -1,6 +1,7 @@
 //! File outputs: ground truth (JSON and CSV), the test vehicle's dGPS log (NMEA and CSV), the
 //! site description (JSON) and, optionally, the sensor frames as JSON lines. MCAP is written by
-//! `trajx-log`, not here.
+//! `trajx-log`, not here (`trajx-rs sim record` adds the ground truth to it on
+//! [`GROUND_TRUTH_TOPIC`] with [`vehicle_truth_json_schema`]).
 
 use std::fmt::Write as _;
 use std::fs;
@@ -27,6 +28,52 @@ fn json<T: serde::Serialize>(what: &'static str, v: &T) -> Result<String, SimErr
     serde_json::to_string_pretty(v).map_err(|e| SimError::Serialise {
         what,
         detail: e.to_string(),
+    })
+}
+
+/// MCAP topic of the ground truth: one message per vehicle, its whole [`VehicleTruth`] as JSON,
+/// logged at its last sample's time (as `/trajectories` logs a finished trajectory).
+pub const GROUND_TRUTH_TOPIC: &str = "/sim/ground_truth";
+
+/// Schema name of [`GROUND_TRUTH_TOPIC`].
+pub const GROUND_TRUTH_SCHEMA_NAME: &str = "trajx_sim.VehicleTruth";
+
+/// JSON Schema (draft 2020-12) of a [`VehicleTruth`] as serde writes it: every field required,
+/// no other field allowed (the style of trajx-log's own schemas).
+#[must_use]
+pub fn vehicle_truth_json_schema() -> serde_json::Value {
+    let num = serde_json::json!({ "type": "number" });
+    let vec2 = serde_json::json!({ "type": "array", "items": num, "minItems": 2, "maxItems": 2 });
+    serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": GROUND_TRUTH_SCHEMA_NAME,
+        "description": "trajx-sim ground truth of one vehicle: front centre, velocity and heading in the Setup frame",
+        "type": "object",
+        "additionalProperties": false,
+        "required": ["id", "class", "length_m", "width_m", "height_m", "test_run", "samples"],
+        "properties": {
+            "id": { "type": "integer", "minimum": 0 },
+            "class": { "enum": ["car", "bus", "truck", "motorcycle", "unknown"] },
+            "length_m": num,
+            "width_m": num,
+            "height_m": num,
+            "test_run": { "type": ["integer", "null"], "minimum": 0 },
+            "samples": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "additionalProperties": false,
+                    "required": ["t", "position_m", "velocity_mps", "heading_rad", "lane"],
+                    "properties": {
+                        "t": { "type": "integer", "description": "nanoseconds since the Unix epoch, UTC" },
+                        "position_m": vec2,
+                        "velocity_mps": vec2,
+                        "heading_rad": num,
+                        "lane": { "type": "integer", "minimum": 0, "maximum": 255 }
+                    }
+                }
+            }
+        }
     })
 }
 
