@@ -203,7 +203,7 @@ fn sim_record_writes_a_replayable_mcap_with_ground_truth_and_dgps_logs() {
         fixes
     );
     let log = trajx_eval::gnss::read_nmea(
-        &dir.path().join("raw/dgps_run0.nmea"),
+        dir.path().join("raw/dgps_run0.nmea"),
         &trajx_eval::gnss::NmeaConfig::default(),
     )
     .unwrap();
@@ -247,5 +247,37 @@ fn sim_record_writes_a_replayable_mcap_with_ground_truth_and_dgps_logs() {
     assert_ne!(
         other["topics"]["/sim/ground_truth"]["sha256"],
         b["topics"]["/sim/ground_truth"]["sha256"]
+    );
+}
+
+/// A scene on an OpenDRIVE road: the recorded site configuration carries the map, so the
+/// replayed trajectories come out with their lanes.
+#[test]
+fn sim_record_on_an_opendrive_road_replays_with_lanes() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = trajx_core::support::fixture("scenarios/merge_xodr.toml");
+    let mcap = record(&scenario, &dir.path().join("rec"), false);
+    let site = std::fs::read_to_string(dir.path().join("rec/site.toml")).unwrap();
+    assert!(
+        site.contains("[map]"),
+        "no map section in the site configuration"
+    );
+    assert!(site.contains("highway_merge.xodr"));
+    let rep = dir.path().join("replay");
+    run(&["replay", "--out"], &[&rep, &mcap]);
+    let trs: Vec<trajx_core::Trajectory> = trajectories(&mcap_files(&rep))
+        .iter()
+        .map(|t| serde_json::from_str(t).unwrap())
+        .collect();
+    assert!(trs.len() >= 5, "{} trajectories", trs.len());
+    let (on_lane, points) = trs
+        .iter()
+        .flat_map(|t| &t.points)
+        .fold((0usize, 0usize), |(a, b), p| {
+            (a + usize::from(p.lane.is_some()), b + 1)
+        });
+    assert!(
+        on_lane * 10 >= points * 9,
+        "{on_lane} of {points} trajectory points on a map lane"
     );
 }
