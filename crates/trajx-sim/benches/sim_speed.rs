@@ -1,4 +1,5 @@
-//! Simulated seconds per wall-clock second for the longer traffic scene.
+//! Simulated seconds per wall-clock second for the longer traffic scene, and for the same span
+//! on the OpenDRIVE road of `merge_xodr.toml` (lanes from a map instead of the parametric road).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -31,6 +32,19 @@ fn bench(c: &mut Criterion) {
     both.radar.output = RadarOutput::Both;
     g.bench_function("300s_frames_and_ars548_datagrams", |b| {
         b.iter(|| Simulation::new(&both).unwrap().run_to_end());
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("merge_xodr");
+    g.sample_size(10);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
+    let path = trajx_core::support::fixture("scenarios/merge_xodr.toml");
+    let mut map = Scenario::load(&path).expect("fixtures/scenarios/merge_xodr.toml");
+    map.duration_secs = SPAN_SECS;
+    map.radar.output = RadarOutput::Both;
+    g.bench_function("300s_opendrive_road_frames_and_ars548_datagrams", |b| {
+        b.iter(|| Simulation::new(&map).unwrap().run_to_end());
     });
     g.finish();
 }

@@ -39,6 +39,16 @@
 //!   0.04 (0.10); radar 0.08 (0.29), -0.11 (0.24); fused -0.06 (0.29), -0.06 (0.11)). Without the
 //!   slow parts the tracked standard deviations were half to a third of the paper's, i.e. the
 //!   simulator flattered the tracker.
+//! - Why the camera `x` bias is larger than the paper's: clean boxes (no edge noise) put the
+//!   footpoint 0.87-0.90 m behind the front centre over 35-135 m, the front overhang of the
+//!   tyre-contact model; the rest is the slow edge noise of the few runs (the test vehicle's
+//!   mean bottom-edge error over the 10 runs of seed 1032 is -0.3 to -1.6 px, within one
+//!   standard error of zero for about ten independent slow-noise draws). With the paper
+//!   experiment re-seeded 1 to 6 the tracked camera `x` bias came out -0.98, -0.68, -0.98, -1.02,
+//!   -0.89, -0.99 m (sd 0.27-0.35 m). The paper gives no figure for where its detector's lower
+//!   box edge lies (it takes it for the lower front centre, III-B), so there is no sourced reason
+//!   to move the footpoint towards the bumper; the model stays, and the de-biasing the paper
+//!   applies removes the offset either way.
 //! - The paper's dGPS "about 20 cm" is read as a 95 % radial bound (2DRMS), 0.071 m per axis,
 //!   since its camera `y` sd of 0.10 m includes the dGPS error.
 //!
