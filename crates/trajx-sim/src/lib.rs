@@ -42,8 +42,9 @@
 //! - Why the camera `x` bias is larger than the paper's: clean boxes (no edge noise) put the
 //!   footpoint 0.87-0.90 m behind the front centre over 35-135 m, the front overhang of the
 //!   tyre-contact model; the rest is the slow edge noise of the few runs (the test vehicle's
-//!   mean bottom-edge error over the 10 runs of seed 1032 is -0.3 to -1.6 px, within one
-//!   standard error of zero for about ten independent slow-noise draws). With the paper
+//!   mean bottom-edge error per 20 m bin over the 10 runs of seed 1032 is -0.3 to -1.6 px,
+//!   within 1.5 standard errors of zero if each run gives one independent slow-noise draw per
+//!   bin). With the paper
 //!   experiment re-seeded 1 to 6 the tracked camera `x` bias came out -0.98, -0.68, -0.98, -1.02,
 //!   -0.89, -0.99 m (sd 0.27-0.35 m). The paper gives no figure for where its detector's lower
 //!   box edge lies (it takes it for the lower front centre, III-B), so there is no sourced reason
