@@ -2,18 +2,32 @@
 //! 352x352 frame (the model's own size, FastestDet's `3.jpg` resized) and a 1920x1080 frame
 //! (a real intersection-camera frame scaled to 1080p).
 //!
+//! Every stage runs twice: group `fastestdet` measures wall time (criterion's default), group
+//! `fastestdet_cpu` the CPU time of the benchmarking thread (`trajx_benchutil::ThreadCpu`), which
+//! stays meaningful on a machine shared with other jobs. With one intra-op thread ONNX Runtime
+//! runs the model on the calling thread, so its CPU time is the inference time.
+//!
+//! Group `preprocess_1920x1080_cpu` puts the 1080p pre-processing beside its floors: reading
+//! every byte of the 6 MB frame once with SIMD adds (`floor_sum_bytes`), copying it (`floor_memcpy`), and the
+//! area filter against bilinear (which reads two source rows per output row).
+//!
 //! ONNX Runtime threads: `$TRAJX_BENCH_THREADS` (default 1, the fairest on a shared 2-core
 //! machine). `crates/trajx-detect/scripts/bench_compare.py` runs the same stages through Python
 //! `onnxruntime` with the same thread count and prints the ratios against these results.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+use std::hint::black_box;
+
+use criterion::measurement::Measurement;
 use criterion::{Criterion, criterion_group, criterion_main};
 use image::RgbImage;
 use image::imageops::{FilterType, resize};
+use trajx_benchutil::ThreadCpu;
 use trajx_core::support::shared_data;
 use trajx_detect::preprocess::Preprocessor;
 use trajx_detect::source::decode_image_file;
 use trajx_detect::{Detector, DetectorConfig, InputSpec, NmsMode, ResizeFilter};
+use wide::{u8x16, u16x8};
 
 fn threads() -> usize {
     std::env::var("TRAJX_BENCH_THREADS")
@@ -34,7 +48,7 @@ fn frames() -> Vec<(&'static str, RgbImage)> {
     ]
 }
 
-fn bench(c: &mut Criterion) {
+fn stages<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let dir = shared_data("detector/FastestDet").unwrap();
     let mut config =
         DetectorConfig::fastestdet(&dir.join("FastestDet.onnx"), &dir.join("coco.names"));
@@ -43,10 +57,10 @@ fn bench(c: &mut Criterion) {
     config.nms_mode = NmsMode::ClassAgnostic;
     config.warmup_runs = 3;
     let mut det = Detector::new(config).unwrap();
-    let mut group = c.benchmark_group("fastestdet");
+    let mut group = c.benchmark_group(group);
     for (name, frame) in frames() {
         group.bench_function(format!("preprocess/{name}"), |b| {
-            b.iter(|| det.preprocess(std::hint::black_box(&frame)).unwrap());
+            b.iter(|| det.preprocess(black_box(&frame)).unwrap());
         });
         let transform = det.preprocess(&frame).unwrap();
         group.bench_function(format!("inference/{name}"), |b| {
@@ -54,15 +68,47 @@ fn bench(c: &mut Criterion) {
         });
         det.infer().unwrap();
         group.bench_function(format!("postprocess/{name}"), |b| {
-            b.iter(|| det.postprocess(std::hint::black_box(&transform)).unwrap());
+            b.iter(|| det.postprocess(black_box(&transform)).unwrap());
         });
     }
     group.finish();
+}
 
-    // The resampling filter decides the cost of a 1080p frame: area averaging reads every source
-    // pixel, bilinear only two source rows per output row.
+/// Every byte of `src` added once with 16-byte SIMD (`wide`, the same instruction set as the
+/// area filter: widen to u16, add): the cost of merely reading the frame and touching each byte.
+fn sum_bytes(src: &[u8]) -> u64 {
+    let (blocks, rest) = src.as_chunks::<16>();
+    let mut total = rest.iter().map(|&v| u64::from(v)).sum::<u64>();
+    // u16 lanes, four independent sums: 4 x 32 blocks add at most 2 * 32 * 255 per lane.
+    for group in blocks.chunks(128) {
+        let mut acc = [u16x8::ZERO; 4];
+        let (quads, rest) = group.as_chunks::<4>();
+        for q in quads {
+            for (a, b) in acc.iter_mut().zip(q) {
+                let v = u8x16::new(*b);
+                *a += u16x8::from_u8x16_low(v) + u16x8::from_u8x16_high(v);
+            }
+        }
+        for b in rest {
+            let v = u8x16::new(*b);
+            acc[0] += u16x8::from_u8x16_low(v) + u16x8::from_u8x16_high(v);
+        }
+        for a in acc {
+            total += a.as_array().iter().map(|&x| u64::from(x)).sum::<u64>();
+        }
+    }
+    total
+}
+
+fn preprocess_steps(c: &mut Criterion<ThreadCpu>) {
     let (_, hd) = frames().remove(1);
-    let mut group = c.benchmark_group("resize_filter_1920x1080");
+    let src = hd.as_raw();
+    let mut group = c.benchmark_group("preprocess_1920x1080_cpu");
+    group.bench_function("floor_sum_bytes", |b| b.iter(|| sum_bytes(black_box(src))));
+    let mut copy = vec![0u8; src.len()];
+    group.bench_function("floor_memcpy", |b| {
+        b.iter(|| copy.copy_from_slice(black_box(src)));
+    });
     for (name, filter) in [
         ("area", ResizeFilter::Area),
         ("bilinear", ResizeFilter::Bilinear),
@@ -74,11 +120,25 @@ fn bench(c: &mut Criterion) {
         let mut pre = Preprocessor::new(&spec, [352, 352]);
         let mut out = vec![0.0; pre.tensor_len()];
         group.bench_function(name, |b| {
-            b.iter(|| pre.run(std::hint::black_box(&hd), &mut out));
+            b.iter(|| pre.run(black_box(&hd), &mut out));
         });
     }
     group.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn wall(c: &mut Criterion) {
+    stages(c, "fastestdet");
+}
+
+fn cpu(c: &mut Criterion<ThreadCpu>) {
+    stages(c, "fastestdet_cpu");
+    preprocess_steps(c);
+}
+
+criterion_group!(detect, wall);
+criterion_group! {
+    name = detect_cpu;
+    config = Criterion::default().with_measurement(ThreadCpu);
+    targets = cpu
+}
+criterion_main!(detect, detect_cpu);

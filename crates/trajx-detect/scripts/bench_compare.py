@@ -10,7 +10,12 @@ from the Laurier intersection frame), then reads criterion's estimates and print
   (pre + post) / inference   for rust (target: below 10 %)
 
 Run `cargo bench -p trajx-detect --bench detect` first (same TRAJX_BENCH_THREADS).
-Usage: bench_compare.py [--threads N] [--criterion DIR] [--data DIR]
+Usage: bench_compare.py [--threads N] [--clock cpu|wall] [--stat median|min] [--criterion DIR] [--data DIR]
+
+--clock cpu (default) compares thread CPU time: Python's time.thread_time() against criterion's
+group `fastestdet_cpu`; on a machine shared with other jobs that is the steady comparison (with
+one intra-op thread onnxruntime runs the model on the calling thread). --clock wall compares
+time.perf_counter() against group `fastestdet`.
 Needs: onnxruntime, opencv-python-headless, numpy (see ../requirements.txt).
 """
 
@@ -75,25 +80,26 @@ def postprocess(out, W, H, thresh=0.65, nms_thresh=0.45):
     return [pred[i] for i in keep]
 
 
-def timeit(fn, stat, min_secs=5.0, min_samples=20, batch=10):
+def timeit(fn, stat, clock, min_secs=5.0, min_samples=20, batch=10):
     """Seconds per call, like criterion: samples of `batch` calls each, per-call mean of each
-    sample, then the median or the minimum over the samples."""
+    sample, then the median or the minimum over the samples; `clock` is time.thread_time or
+    time.perf_counter."""
     for _ in range(3):
         fn()
     samples = []
     start = time.perf_counter()
     while len(samples) < min_samples or time.perf_counter() - start < min_secs:
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(batch):
             fn()
-        samples.append((time.perf_counter() - t0) / batch)
+        samples.append((clock() - t0) / batch)
     return statistics.median(samples) if stat == "median" else min(samples)
 
 
-def criterion_ns(base, stage, name, stat):
+def criterion_ns(base, group, stage, name, stat):
     """Nanoseconds per iteration from criterion: its median estimate, or the fastest sample."""
     for d in (f"{stage}_{name}", f"{stage}/{name}"):
-        p = base / "fastestdet" / d / "new"
+        p = base / group / d / "new"
         if stat == "median" and (p / "estimates.json").exists():
             return json.loads((p / "estimates.json").read_text())["median"]["point_estimate"]
         if stat == "min" and (p / "sample.json").exists():
@@ -107,6 +113,8 @@ def main():
     ap.add_argument("--threads", type=int, default=int(os.environ.get("TRAJX_BENCH_THREADS", "1")))
     target = os.environ.get("CARGO_TARGET_DIR", str(WORKSPACE / "target"))
     ap.add_argument("--criterion", default=str(Path(target) / "criterion"))
+    ap.add_argument("--clock", choices=["cpu", "wall"], default="cpu",
+                    help="cpu (default): thread CPU time; wall: elapsed time")
     ap.add_argument("--stat", choices=["median", "min"], default="median",
                     help="median (default) or min: the fastest sample, steadier on a loaded machine")
     ap.add_argument("--data", default=os.environ.get("TRAJX_SHARED_DATA", str(WORKSPACE.parent / "shared" / "data")))
@@ -126,7 +134,9 @@ def main():
         "1920x1080": cv2.resize(street, (1920, 1080), interpolation=cv2.INTER_LINEAR),
     }
     base = Path(args.criterion)
-    print(f"statistic {args.stat}; threads {args.threads}; onnxruntime {onnxruntime.__version__}; opencv {cv2.__version__}")
+    clock = time.thread_time if args.clock == "cpu" else time.perf_counter
+    group = "fastestdet_cpu" if args.clock == "cpu" else "fastestdet"
+    print(f"clock {args.clock} (criterion group {group}); statistic {args.stat}; threads {args.threads}; onnxruntime {onnxruntime.__version__}; opencv {cv2.__version__}")
     print(f"criterion results from {base}")
     print(f"{'frame':>10} {'stage':>11} {'python ms':>10} {'rust ms':>9} {'rust/python':>11}")
     for fname, img in frames.items():
@@ -134,11 +144,11 @@ def main():
         x = preprocess(img, 352, 352)
         out = sess.run(None, {name: x})[0]
         py = {
-            "preprocess": timeit(lambda: preprocess(img, 352, 352), args.stat),
-            "inference": timeit(lambda: sess.run(None, {name: x}), args.stat),
-            "postprocess": timeit(lambda: postprocess(out, W, H), args.stat),
+            "preprocess": timeit(lambda: preprocess(img, 352, 352), args.stat, clock),
+            "inference": timeit(lambda: sess.run(None, {name: x}), args.stat, clock),
+            "postprocess": timeit(lambda: postprocess(out, W, H), args.stat, clock),
         }
-        rs = {k: criterion_ns(base, k, fname, args.stat) for k in py}
+        rs = {k: criterion_ns(base, group, k, fname, args.stat) for k in py}
         for k, v in py.items():
             r = rs[k]
             rtxt = f"{r / 1e6:9.3f}" if r is not None else "      n/a"

@@ -301,30 +301,39 @@ fn write_block(
     let round = u16x8::splat(plan.round_q8);
     for (p, &c) in target.planes.iter().enumerate() {
         let (scale, mean, std) = target.affine[p];
+        // `x - 0` and `x / 1` are exact, so skipping them gives the same bits.
+        let plain = mean == 0.0 && std == 1.0;
         let (scale, mean, std) = (f32x8::splat(scale), f32x8::splat(mean), f32x8::splat(std));
         let results = &bufs.out[c * dst_w..(c + 1) * dst_w];
-        for x0 in (0..dst_w).step_by(8) {
+        let row_start =
+            |r: usize| p * plane_len + (oy0 + r + target.offset[1]) * in_w + target.offset[0];
+        let (groups, tail) = results.as_chunks::<8>();
+        for (g, group) in groups.iter().enumerate() {
+            let block: [u16x8; 8] = std::array::from_fn(|i| group[i].saturating_add(round) >> 8u32);
+            let by_row = u16x8::transpose(block);
+            for (r, values) in by_row.iter().take(rows).enumerate() {
+                let base = row_start(r) + g * 8;
+                let Some(dst) = target.out.get_mut(base..base + 8) else {
+                    continue;
+                };
+                let Ok(dst) = <&mut [f32; 8]>::try_from(dst) else {
+                    continue;
+                };
+                let v = f32x8::from_i32x8(i32x8::from_u16x8(*values)) * scale;
+                *dst = if plain { v } else { (v - mean) / std }.to_array();
+            }
+        }
+        if !tail.is_empty() {
             let block: [u16x8; 8] = std::array::from_fn(|i| {
-                results
-                    .get(x0 + i)
+                tail.get(i)
                     .map_or(u16x8::ZERO, |v| v.saturating_add(round) >> 8u32)
             });
             let by_row = u16x8::transpose(block);
-            let width = (dst_w - x0).min(8);
             for (r, values) in by_row.iter().take(rows).enumerate() {
-                let base =
-                    p * plane_len + (oy0 + r + target.offset[1]) * in_w + target.offset[0] + x0;
-                let v = f32x8::from_i32x8(i32x8::from_u16x8(*values));
-                let v = ((v * scale - mean) / std).to_array();
-                // Full groups of eight as one fixed-size store (no memcpy call).
-                if let Some(dst) = target
-                    .out
-                    .get_mut(base..base + 8)
-                    .and_then(|d| <&mut [f32; 8]>::try_from(d).ok())
-                    .filter(|_| width == 8)
-                {
-                    *dst = v;
-                } else if let Some(dst) = target.out.get_mut(base..base + width) {
+                let base = row_start(r) + groups.len() * 8;
+                let v = f32x8::from_i32x8(i32x8::from_u16x8(*values)) * scale;
+                let v = if plain { v } else { (v - mean) / std }.to_array();
+                if let Some(dst) = target.out.get_mut(base..base + tail.len()) {
                     for (d, &x) in dst.iter_mut().zip(&v) {
                         *d = x;
                     }

@@ -9,7 +9,20 @@
 //! OpenCV, the resized image is rounded to 8 bits before scaling. OpenCV's SIMD kernels round
 //! the vertical pass slightly differently, so single pixels may differ by one grey level (on
 //! FastestDet's `3.jpg`: 11 % of the values, never more than 1).
-
+//!
+//! Three kernels, chosen per frame size:
+//! - same size: a plain per-value lookup;
+//! - two-tap (bilinear, or area with an enlarged axis): a direct 2x2 gather per output pixel;
+//! - area shrinking on both axes (a camera frame into a detector): the fixed-point SIMD filter of
+//!   `area.rs` (Q16 weights, 16-bit lanes, blocks of eight output rows). It is within one grey
+//!   level of OpenCV everywhere (1080p frame: 0.31 % of the values differ by one;
+//!   `tests/opencv_resize.rs`) and about 4x faster than the float row filter it replaced, which
+//!   remains for shrink factors above ~15 (more than 16 taps per cell).
+//!
+//! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, this 2-core AMD EPYC
+//! VM): a 1920x1080 frame to 352x352 with area averaging takes 0.43 ms (float row filter before:
+//! 1.85 ms); merely adding every byte of the 6 MB frame once with the same SIMD takes 0.13 ms, a
+//! `memcpy` of it 0.10 ms.
 use image::RgbImage;
 
 use crate::area::{AreaBuffers, AreaPlan, Target};
