@@ -82,7 +82,7 @@ pub struct Recorded {
 
 /// `trajx-rs sim record`: runs a scenario to its end and writes into `out`:
 ///
-/// - `<name>.mcap`: the raw measurement channels (`/camera/detections`, `/radar/objects` as
+/// - `<name>.mcap` (the scenario's name): the raw measurement channels (`/camera/detections`, `/radar/objects` as
 ///   decoded from the simulated ARS548 datagrams, as `demo --offline` feeds them), the site
 ///   configuration in the metadata (so `trajx-rs replay` runs on it without `--config`), the
 ///   Foxglove channels trajx-log writes, and the ground truth of every vehicle on
@@ -142,7 +142,19 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
             summary.files.len()
         );
     };
-    let mcap = out.join(format!("{}.mcap", scenario.name));
+    // the scenario's name as a file name (anything but letters, digits, `-` and `_` becomes `_`)
+    let stem: String = scenario
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let mcap = out.join(format!("{stem}.mcap"));
     add_ground_truth(&file.path, &mcap, sim.ground_truth())?;
     std::fs::remove_dir_all(&partial)
         .with_context(|| format!("cannot remove {}", partial.display()))?;

@@ -19,7 +19,10 @@
 //! little more distance than IDM asks, and does not matter where they merge (there the lanes
 //! are parallel). Curvature does not limit speed: drivers take `highway_merge.xodr`'s junction
 //! bend (radius down to 50 m) at motorway speed, a lateral acceleration no driver would accept,
-//! but the sensor models only see the positions, and the paper's site is straight.
+//! but the sensor models only see the positions, and the paper's site is straight. Between the
+//! samples (every `sample_step_m`) a lane's offset is linear and the reference line's heading
+//! too, so `dd/ds` and the curvature are constant per sample interval: the true velocity's
+//! direction changes in steps, of about 0.5 mrad per 0.5 m in `highway_merge.xodr`'s junction.
 
 use trajx_geometry::Pose2;
 
