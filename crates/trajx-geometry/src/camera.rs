@@ -624,11 +624,13 @@ impl PinholeCamera {
 /// in OpenCV's fixed-point maps (`INTER_BITS = 5`).
 const REMAP_FRAC_BITS: u32 = 5;
 const REMAP_TAB: usize = 1 << REMAP_FRAC_BITS;
-/// Fixed-point bits of the bilinear weights (they sum to `1 << REMAP_WEIGHT_BITS`). 13 bits
-/// keep `255 * 2^13` below `2^21`, so three channels can be interpolated at once in the 21-bit
-/// lanes of one `u64` (one multiplication per neighbour instead of three); the weights' rounding
-/// error stays below 0.07 grey levels.
-const REMAP_WEIGHT_BITS: u32 = 13;
+/// Fixed-point bits of the bilinear weights (they sum to `1 << REMAP_WEIGHT_BITS`): with the
+/// position quantised to 1/32 px, the weights `(32 - fx) * (32 - fy)`, `fx * (32 - fy)`,
+/// `(32 - fx) * fy` and `fx * fy` are exact in 10 bits, so the interpolation is the exact bilinear
+/// value at the quantised position, rounded once (half up). `255 * 2^10` is below `2^21`, so
+/// three channels can be interpolated at once in the 21-bit lanes of one `u64` (one
+/// multiplication per neighbour instead of three); the SSE2 path gives the same integers.
+const REMAP_WEIGHT_BITS: u32 = 2 * REMAP_FRAC_BITS;
 /// Per-lane rounding constant of the packed interpolation.
 const REMAP_LANE_ROUND: u64 = (1 << (REMAP_WEIGHT_BITS - 1))
     | (1 << (REMAP_WEIGHT_BITS - 1 + 21))
@@ -647,8 +649,10 @@ fn pack3(b: &[u8]) -> u64 {
 /// undistort the detector's input. Works on plain interleaved `u8` buffers (gray, RGB, RGBA, any
 /// channel count) without an image crate. Output pixels whose source lies outside the image are
 /// set to 0. Source positions are stored to 1/32 pixel (as OpenCV's fixed-point maps); the
-/// bilinear weights of each of the 32 x 32 sub-pixel cells are tabulated with 15 fractional
-/// bits and the interpolation is integer arithmetic with rounding.
+/// bilinear weights of each of the 32 x 32 sub-pixel cells are exact in 10 fractional bits and
+/// the interpolation is integer arithmetic with one rounding. Three-channel images go through
+/// SSE2 on x86-64 (`safe_arch`: two 8-byte loads, one `pmaddwd` per row pair), elsewhere through
+/// a `u64` lane-packing loop; both give the same bytes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RemapTable {
     src_width: usize,
@@ -712,15 +716,16 @@ impl RemapTable {
                 cell.push((f(qy, y0) * REMAP_TAB + f(qx, x0)) as u16);
             }
         }
-        let one = f64::from(1u32 << REMAP_WEIGHT_BITS);
-        let weights = (0..REMAP_TAB * REMAP_TAB)
+        let tab32 = u32::try_from(REMAP_TAB).unwrap_or(32);
+        let weights = (0..tab32 * tab32)
             .map(|k| {
-                #[allow(clippy::cast_precision_loss)]
-                let (fx, fy) = ((k % REMAP_TAB) as f64 / tab, (k / REMAP_TAB) as f64 / tab);
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                let q = |w: f64| (w * one).round() as u32;
-                let (w01, w10, w11) = (q(fx * (1.0 - fy)), q((1.0 - fx) * fy), q(fx * fy));
-                [(1u32 << REMAP_WEIGHT_BITS) - w01 - w10 - w11, w01, w10, w11]
+                let (fx, fy) = (k % tab32, k / tab32);
+                [
+                    (tab32 - fx) * (tab32 - fy),
+                    fx * (tab32 - fy),
+                    (tab32 - fx) * fy,
+                    fx * fy,
+                ]
             })
             .collect();
         Self {
@@ -855,14 +860,109 @@ impl RemapBand<'_> {
     fn run(&self, src: &[u8], channels: usize, dst: &mut [u8]) {
         match channels {
             1 => self.remap_n::<1>(src, dst),
+            #[cfg(target_arch = "x86_64")]
+            3 => self.remap_rgb_sse2(src, dst),
+            #[cfg(not(target_arch = "x86_64"))]
             3 => self.remap_rgb(src, dst),
             4 => self.remap_n::<4>(src, dst),
             _ => self.remap_any(src, channels, dst),
         }
     }
 
+    /// Three channels with SSE2: per output pixel, one 8-byte load per source row (the two
+    /// neighbours and two spare bytes), widened to 16 bits, the rows interleaved, and one
+    /// `pmaddwd` per half against the cell's weights `[w00 w10] x 3, [w01 w11]` / `[w01 w11] x 2`:
+    /// the left neighbour's three channels and the right neighbour's red in the first result,
+    /// its green and blue in the second; a 4-byte lane shift lines them up for one addition.
+    /// Pixels whose 8-byte loads would pass the end of the image (the last cell of the bottom
+    /// row) take the scalar loop's arithmetic.
+    #[cfg(target_arch = "x86_64")]
+    fn remap_rgb_sse2(&self, src: &[u8], dst: &mut [u8]) {
+        use safe_arch::{
+            add_i32_m128i, bitor_m128i, byte_shl_imm_u128_m128i, byte_shr_imm_u128_m128i,
+            get_i32_from_m128i_s, m128i, mul_i16_horizontal_add_m128i, pack_i16_to_u8_m128i,
+            pack_i32_to_i16_m128i, set_i64_m128i_s, set_splat_i32_m128i, shr_imm_u32_m128i,
+            unpack_high_i16_m128i, unpack_low_i8_m128i, unpack_low_i16_m128i, zeroed_m128i,
+        };
+        let stride = self.table.src_width * 3;
+        // Per cell: the weights as the two `pmaddwd` operands (at most 1024, fit i16).
+        let weights: Vec<[m128i; 2]> = self
+            .table
+            .weights
+            .iter()
+            .map(|w| {
+                let [a, b, c, d] = w.map(|v| i16::try_from(v).unwrap_or(i16::MAX));
+                [
+                    m128i::from([a, c, a, c, a, c, b, d]),
+                    m128i::from([b, d, b, d, 0, 0, 0, 0]),
+                ]
+            })
+            .collect();
+        let zero = zeroed_m128i();
+        let round = set_splat_i32_m128i(1 << (REMAP_WEIGHT_BITS - 1));
+        let load8 = |b: &[u8]| -> Option<m128i> {
+            let bytes: [u8; 8] = b.get(..8)?.try_into().ok()?;
+            Some(unpack_low_i8_m128i(
+                set_i64_m128i_s(i64::from_le_bytes(bytes)),
+                zero,
+            ))
+        };
+        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(self.index).zip(self.cell) {
+            let base = idx as usize * 3;
+            // `u32::MAX` (outside) makes the `get` fail as well.
+            let rows = src
+                .get(base..base + stride + 8)
+                .and_then(|c| Some((load8(c)?, load8(c.get(stride..)?)?)));
+            let (Some((upper, lower)), Some(w)) = (rows, weights.get(usize::from(k))) else {
+                self.remap_rgb_pixel(src, stride, idx, k, out);
+                continue;
+            };
+            // [u0 l0 u1 l1 u2 l2 u3 l3] and [u4 l4 u5 l5 ..]: channel c of the left neighbour
+            // is lane pair c, of the right neighbour lane pair c + 3.
+            let a = mul_i16_horizontal_add_m128i(unpack_low_i16_m128i(upper, lower), w[0]);
+            let b = mul_i16_horizontal_add_m128i(unpack_high_i16_m128i(upper, lower), w[1]);
+            // a = [L.r, L.g, L.b, R.r], b = [R.g, R.b, 0, 0] -> [R.r, R.g, R.b, 0].
+            let right = bitor_m128i(
+                byte_shr_imm_u128_m128i::<12>(a),
+                byte_shl_imm_u128_m128i::<4>(b),
+            );
+            let sum = shr_imm_u32_m128i::<{ REMAP_WEIGHT_BITS as i32 }>(add_i32_m128i(
+                add_i32_m128i(a, right),
+                round,
+            ));
+            let bytes = pack_i16_to_u8_m128i(pack_i32_to_i16_m128i(sum, zero), zero);
+            let [r, g, bl, _] = get_i32_from_m128i_s(bytes).to_le_bytes();
+            out.copy_from_slice(&[r, g, bl]);
+        }
+    }
+
+    /// One output pixel of a three-channel remap with the scalar arithmetic (zero outside).
+    #[cfg(target_arch = "x86_64")]
+    fn remap_rgb_pixel(&self, src: &[u8], stride: usize, idx: u32, k: u16, out: &mut [u8]) {
+        let base = idx as usize * 3;
+        let (Some(up), Some(lo), Some(w)) = (
+            src.get(base..base + 6),
+            src.get(base + stride..base + stride + 6),
+            self.table.weights.get(usize::from(k)),
+        ) else {
+            out.fill(0);
+            return;
+        };
+        for c in 0..3 {
+            let v = u32::from(up[c]) * w[0]
+                + u32::from(up[c + 3]) * w[1]
+                + u32::from(lo[c]) * w[2]
+                + u32::from(lo[c + 3]) * w[3];
+            #[allow(clippy::cast_possible_truncation)]
+            {
+                out[c] = ((v + (1 << (REMAP_WEIGHT_BITS - 1))) >> REMAP_WEIGHT_BITS) as u8;
+            }
+        }
+    }
+
     /// Three channels: both rows of the 2x2 cell as fixed 6-byte slices, all three channels
     /// interpolated at once in the lanes of a `u64`.
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
         let stride = self.table.src_width * 3;
         let lanes = |b: &[u8], o: usize| {
@@ -1340,6 +1440,53 @@ mod tests {
                 .unwrap()
                 .is_none()
         );
+    }
+
+    /// The SSE2 three-channel loop and the portable `u64` loop give the same bytes, on a noisy
+    /// image whose table has outside pixels, and on a table whose cells reach the bottom-right
+    /// corner (the last cell, where the 8-byte loads would pass the end).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn remap_sse2_equals_the_portable_loop() {
+        let (w, h) = (97usize, 61usize);
+        let src: Vec<u8> = (0..w * h * 3)
+            .map(|i| u8::try_from((i * 7919 + (i / 3) * 31) % 251).unwrap_or(0))
+            .collect();
+        let barrel = CameraModel::new(
+            97,
+            61,
+            Intrinsics {
+                fx_px: 60.0,
+                fy_px: 60.0,
+                cx_px: 48.0,
+                cy_px: 30.0,
+            },
+            Distortion::from_opencv([0.3, 0.1, 0.001, -0.002, 0.0]),
+        )
+        .unwrap()
+        .undistort_remap();
+        assert!(barrel.index.contains(&u32::MAX), "some pixels map outside");
+        let corner = RemapTable::from_fn(w, h, w, h, |p| {
+            Some([(p[0] + 0.3).min(96.0), (p[1] + 0.7).min(60.0)])
+        });
+        let last_cell = u32::try_from((h - 2) * w + w - 2).unwrap();
+        assert_eq!(
+            corner.index.last(),
+            Some(&last_cell),
+            "the bottom-right cell is used"
+        );
+        for table in [barrel, corner] {
+            let band = RemapBand {
+                table: &table,
+                index: &table.index,
+                cell: &table.cell,
+            };
+            let mut a = vec![1u8; w * h * 3];
+            let mut b = vec![2u8; w * h * 3];
+            band.remap_rgb_sse2(&src, &mut a);
+            band.remap_rgb(&src, &mut b);
+            assert_eq!(a, b);
+        }
     }
 
     #[test]
