@@ -112,6 +112,21 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
     log_cfg.max_file_duration_secs = None;
     let writer = trajx_log::LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
+    for v in sim.ground_truth() {
+        if let Some(last) = v.samples.last() {
+            let message = serde_json::to_value(v)?;
+            sender
+                .send(
+                    trajx_log::LogRecord::Custom(trajx_log::CustomRecord {
+                        channel: ground_truth_channel(),
+                        t: last.t,
+                        message,
+                    }),
+                    None,
+                )
+                .map_err(|e| anyhow::anyhow!("log writer: {e}"))?;
+        }
+    }
     let trajectories = if track {
         let t = crate::replay::run_offline(
             &cfg,
@@ -155,7 +170,8 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
         })
         .collect();
     let mcap = out.join(format!("{stem}.mcap"));
-    add_ground_truth(&file.path, &mcap, sim.ground_truth())?;
+    std::fs::rename(&file.path, &mcap)
+        .with_context(|| format!("cannot move the recording to {}", mcap.display()))?;
     std::fs::remove_dir_all(&partial)
         .with_context(|| format!("cannot remove {}", partial.display()))?;
 
@@ -178,164 +194,14 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
     })
 }
 
-/// Copies the MCAP file `src` to `dst` record by record (schemas, channels, messages, metadata
-/// and attachments keep their ids and bytes) and adds one message per vehicle of `truth` on
-/// [`trajx_sim::output::GROUND_TRUTH_TOPIC`], interleaved by log time. trajx-log has no channel
-/// for the simulator's truth, so it is added here rather than in the writer.
-pub fn add_ground_truth(src: &Path, dst: &Path, truth: &[trajx_sim::VehicleTruth]) -> Result<()> {
-    use mcap::records::{MessageHeader, Record};
-
-    let bytes = std::fs::read(src).with_context(|| format!("cannot read {}", src.display()))?;
-    let file =
-        std::fs::File::create(dst).with_context(|| format!("cannot create {}", dst.display()))?;
-    let mcap_err = |what: &'static str| {
-        move |e: mcap::McapError| anyhow::anyhow!("{}: {what}: {e}", dst.display())
-    };
-    let mut profile = String::new();
-    let records = mcap::read::ChunkFlattener::new(&bytes)
-        .with_context(|| format!("{} is not an MCAP file", src.display()))?;
-    // The ground truth, in log-time order: (log time, JSON).
-    let mut gt: Vec<(u64, Vec<u8>)> = Vec::with_capacity(truth.len());
-    for v in truth {
-        let Some(last) = v.samples.last() else {
-            continue;
-        };
-        let t = u64::try_from(last.t.as_nanos()).unwrap_or(0);
-        gt.push((t, serde_json::to_vec(v)?));
+/// The simulator's ground-truth channel: [`trajx_sim::output::GROUND_TRUTH_TOPIC`], one
+/// message per vehicle (logged at its last sample) with the simulator's JSON Schema.
+fn ground_truth_channel() -> trajx_log::ChannelSpec {
+    static SCHEMA: std::sync::LazyLock<String> =
+        std::sync::LazyLock::new(|| trajx_sim::output::vehicle_truth_json_schema().to_string());
+    trajx_log::ChannelSpec {
+        topic: trajx_sim::output::GROUND_TRUTH_TOPIC,
+        schema_name: trajx_sim::output::GROUND_TRUTH_SCHEMA_NAME,
+        schema: SCHEMA.as_str(),
     }
-    gt.sort_by_key(|g| g.0);
-    let mut gt = gt.into_iter().peekable();
-    let mut writer: Option<mcap::Writer<std::io::BufWriter<std::fs::File>>> = None;
-    let mut file = Some(file);
-    let mut gt_channel: Option<u16> = None;
-    // the new channel and schema take ids after every one the file uses
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}: summary: {e}", src.display()))?
-        .with_context(|| format!("{} has no summary section", src.display()))?;
-    let max_channel = summary.channels.keys().copied().max().unwrap_or(0);
-    let max_schema = summary.schemas.keys().copied().max().unwrap_or(0);
-    let mut seq = 0u32;
-    let open = |profile: &str, file: std::fs::File| {
-        mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile(profile)
-            .create(std::io::BufWriter::new(file))
-    };
-    for rec in records {
-        let rec = rec.with_context(|| format!("a record of {}", src.display()))?;
-        if let Record::Header(h) = &rec {
-            profile.clone_from(&h.profile);
-            continue;
-        }
-        if writer.is_none() {
-            let f = file.take().context("MCAP output already opened")?;
-            writer = Some(open(&profile, f).map_err(mcap_err("open"))?);
-        }
-        let Some(w) = writer.as_mut() else { continue };
-        match rec {
-            Record::Schema { header, data } => {
-                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-                    .map_err(mcap_err("schema"))?;
-            }
-            Record::Channel(c) => {
-                w.add_channel_with_id(
-                    c.id,
-                    c.schema_id,
-                    &c.topic,
-                    &c.message_encoding,
-                    &c.metadata,
-                )
-                .map_err(mcap_err("channel"))?;
-            }
-            Record::Message { header, data } => {
-                while let Some((t, _)) = gt.peek()
-                    && *t <= header.log_time
-                {
-                    let Some((t, json)) = gt.next() else { break };
-                    let ch = ground_truth_channel(w, &mut gt_channel, max_schema, max_channel)?;
-                    w.write_to_known_channel(
-                        &MessageHeader {
-                            channel_id: ch,
-                            sequence: seq,
-                            log_time: t,
-                            publish_time: t,
-                        },
-                        &json,
-                    )
-                    .map_err(mcap_err("ground truth message"))?;
-                    seq += 1;
-                }
-                w.write_to_known_channel(&header, &data)
-                    .map_err(mcap_err("message"))?;
-            }
-            Record::Metadata(m) => w.write_metadata(&m).map_err(mcap_err("metadata"))?,
-            Record::Attachment { header, data, .. } => w
-                .attach(&mcap::Attachment {
-                    log_time: header.log_time,
-                    create_time: header.create_time,
-                    name: header.name,
-                    media_type: header.media_type,
-                    data,
-                })
-                .map_err(mcap_err("attachment"))?,
-            // the data section ends here; the summary is rebuilt by the writer
-            Record::DataEnd(_) => break,
-            _ => {}
-        }
-    }
-    let Some(mut w) = writer else {
-        anyhow::bail!("{} holds no records", src.display());
-    };
-    for (t, json) in gt {
-        let ch = ground_truth_channel(&mut w, &mut gt_channel, max_schema, max_channel)?;
-        w.write_to_known_channel(
-            &MessageHeader {
-                channel_id: ch,
-                sequence: seq,
-                log_time: t,
-                publish_time: t,
-            },
-            &json,
-        )
-        .map_err(mcap_err("ground truth message"))?;
-        seq += 1;
-    }
-    if gt_channel.is_none() {
-        ground_truth_channel(&mut w, &mut gt_channel, max_schema, max_channel)?;
-    }
-    w.finish().map_err(mcap_err("finish"))?;
-    Ok(())
-}
-
-/// The ground-truth channel's id, adding its schema and channel on first use (after every id
-/// the copied file used).
-fn ground_truth_channel<W: std::io::Write + std::io::Seek>(
-    w: &mut mcap::Writer<W>,
-    channel: &mut Option<u16>,
-    max_schema: u16,
-    max_channel: u16,
-) -> Result<u16> {
-    if let Some(c) = *channel {
-        return Ok(c);
-    }
-    let schema = serde_json::to_vec(&trajx_sim::output::vehicle_truth_json_schema())?;
-    let sid = w
-        .add_schema_with_id(
-            max_schema + 1,
-            trajx_sim::output::GROUND_TRUTH_SCHEMA_NAME,
-            "jsonschema",
-            &schema,
-        )
-        .map_err(|e| anyhow::anyhow!("ground truth schema: {e}"))?;
-    let cid = w
-        .add_channel_with_id(
-            max_channel + 1,
-            sid,
-            trajx_sim::output::GROUND_TRUTH_TOPIC,
-            "json",
-            &BTreeMap::new(),
-        )
-        .map_err(|e| anyhow::anyhow!("ground truth channel: {e}"))?;
-    *channel = Some(cid);
-    Ok(cid)
 }

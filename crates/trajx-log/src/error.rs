@@ -91,6 +91,16 @@ pub enum LogError {
         /// Why it is refused.
         reason: &'static str,
     },
+    /// An application channel ([`crate::CustomRecord`]) uses the topic or schema name of one
+    /// of trajx-log's own channels, or a topic another application channel registered with a
+    /// different schema.
+    #[error("custom channel {topic}: {reason}")]
+    CustomChannel {
+        /// The topic.
+        topic: &'static str,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// The writer thread is gone (finished, or it stopped after an error).
     #[error("the log writer thread has stopped; the record was not logged")]
     WriterGone,

@@ -79,6 +79,6 @@ pub use schemas::{
     MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics,
 };
 pub use writer::{
-    FileSummary, LogCompression, LogConfig, LogRecord, LogSender, LogWriter, SendFailure,
-    WriteSummary, is_log_file, log_file_name,
+    CustomRecord, FileSummary, LogCompression, LogConfig, LogRecord, LogSender, LogWriter,
+    SendFailure, WriteSummary, is_log_file, log_file_name,
 };

@@ -20,7 +20,7 @@ use crate::records::{
     Diagnostics, LogAttachment, SITE_METADATA, SiteMetadata, TrackStates, TrajectoryRecord,
     check_detection_frame, check_diagnostics, check_radar_frame,
 };
-use crate::schemas::{MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics};
+use crate::schemas::{ChannelSpec, MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics};
 use crate::{LogError, utc};
 
 /// Chunk compression.
@@ -149,6 +149,22 @@ pub enum LogRecord {
     Trajectory(TrajectoryRecord),
     /// Diagnostics (log time: the report time).
     Diagnostics(Diagnostics),
+    /// A message on an application's own JSON channel (log time: its `t`).
+    Custom(CustomRecord),
+}
+
+/// A message on a JSON channel that an application defines, such as a simulator's ground
+/// truth: the channel and its JSON Schema are registered in each file on first use, like
+/// trajx-log's own. The topic and schema name must not be trajx-log's (see [`channel_spec`]),
+/// and one topic keeps one schema.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CustomRecord {
+    /// Topic, schema name and JSON Schema text of the channel.
+    pub channel: ChannelSpec,
+    /// Log time.
+    pub t: Timestamp,
+    /// The message.
+    pub message: serde_json::Value,
 }
 
 impl LogRecord {
@@ -161,6 +177,7 @@ impl LogRecord {
             Self::Tracks(_) => topics::TRACKS,
             Self::Trajectory(_) => topics::TRAJECTORIES,
             Self::Diagnostics(_) => topics::DIAGNOSTICS,
+            Self::Custom(c) => c.channel.topic,
         }
     }
 
@@ -173,6 +190,7 @@ impl LogRecord {
             Self::Tracks(s) => s.t,
             Self::Trajectory(r) => r.trajectory.end().unwrap_or_default(),
             Self::Diagnostics(d) => d.t,
+            Self::Custom(c) => c.t,
         }
     }
 }
@@ -439,8 +457,12 @@ struct OpenFile {
 impl OpenFile {
     /// Registers `topic`'s schema and channel on its first message in this file, so a file
     /// carries only the schemas it uses.
-    fn register(&mut self, topic: &'static str) -> Result<u16, LogError> {
-        let Some(spec) = channel_spec(topic) else {
+    fn register(
+        &mut self,
+        topic: &'static str,
+        custom: Option<&ChannelSpec>,
+    ) -> Result<u16, LogError> {
+        let Some(spec) = channel_spec(topic).or_else(|| custom.copied()) else {
             return Err(LogError::Config {
                 field: "topic",
                 value: topic.to_owned(),
@@ -473,6 +495,8 @@ struct WriterThread {
     file: Option<OpenFile>,
     seq_file: u32,
     sequences: HashMap<&'static str, u32>,
+    /// Application channels seen so far, by topic.
+    custom: HashMap<&'static str, ChannelSpec>,
     summary: WriteSummary,
     size_probe: Arc<AtomicU64>,
     error: Option<LogError>,
@@ -486,6 +510,7 @@ impl WriterThread {
             file: None,
             seq_file: 0,
             sequences: HashMap::new(),
+            custom: HashMap::new(),
             summary: WriteSummary::default(),
             size_probe: Arc::new(AtomicU64::new(0)),
             error: None,
@@ -563,6 +588,7 @@ impl WriterThread {
                 LogRecord::Diagnostics(d) => check_diagnostics(d),
                 LogRecord::Trajectory(r) => r.check(),
                 LogRecord::Tracks(_) => Ok(()),
+                LogRecord::Custom(c) => self.check_custom(&c.channel),
             }
         };
         if let Err(e) = valid {
@@ -576,6 +602,7 @@ impl WriterThread {
             LogRecord::Detections(f) => self.write_json(topic, t, publish, f)?,
             LogRecord::Radar(f) => self.write_json(topic, t, publish, f)?,
             LogRecord::Diagnostics(d) => self.write_json(topic, t, publish, d)?,
+            LogRecord::Custom(c) => self.write_json(topic, t, publish, &c.message)?,
             LogRecord::Tracks(s) => {
                 self.write_json(topic, t, publish, s)?;
                 if self.config.foxglove {
@@ -603,6 +630,30 @@ impl WriterThread {
             self.close()?;
         }
         Ok(())
+    }
+
+    /// An application channel may not take the name of one of ours, and keeps its schema.
+    fn check_custom(&mut self, spec: &ChannelSpec) -> Result<(), LogError> {
+        let refuse = |reason| {
+            Err(LogError::CustomChannel {
+                topic: spec.topic,
+                reason,
+            })
+        };
+        if channel_spec(spec.topic).is_some() {
+            return refuse("the topic is one of trajx-log's own channels");
+        }
+        if spec.schema_name.starts_with("trajx.") || spec.schema_name.starts_with("foxglove.") {
+            return refuse("schema names `trajx.*` and `foxglove.*` are trajx-log's");
+        }
+        match self.custom.get(spec.topic) {
+            Some(known) if known != spec => refuse("the topic was registered with another schema"),
+            Some(_) => Ok(()),
+            None => {
+                self.custom.insert(spec.topic, *spec);
+                Ok(())
+            }
+        }
     }
 
     fn rotate_if_due(&mut self) -> Result<(), LogError> {
@@ -640,7 +691,7 @@ impl WriterThread {
         };
         let channel_id = match file.channels.get(topic) {
             Some(id) => *id,
-            None => file.register(topic)?,
+            None => file.register(topic, self.custom.get(topic))?,
         };
         let header = MessageHeader {
             channel_id,

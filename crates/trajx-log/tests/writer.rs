@@ -350,3 +350,66 @@ fn dropping_the_writer_only_warns_and_the_thread_still_finishes_the_file() {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// An application's own JSON channel is registered with its schema in the file, read back by
+/// topic, and may not impersonate one of ours or change its schema; refused records are
+/// counted, the rest still arrive.
+#[test]
+fn custom_channels_carry_their_schema_and_refuse_impostors() {
+    use trajx_log::{ChannelSpec, CustomRecord};
+    const TRUTH: ChannelSpec = ChannelSpec {
+        topic: "/sim/ground_truth",
+        schema_name: "example.Truth",
+        schema: r#"{"type":"object","required":["id"],"properties":{"id":{"type":"integer"}}}"#,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let writer = LogWriter::spawn(LogConfig::new(dir.path())).unwrap();
+    let tx = writer.sender();
+    let radar = common::ars548_radar_frame();
+    let custom = |channel: ChannelSpec, id: u32| {
+        LogRecord::Custom(CustomRecord {
+            channel,
+            t: radar.t.add_nanos(i64::from(id)),
+            message: serde_json::json!({ "id": id }),
+        })
+    };
+    tx.send(LogRecord::Radar(radar.clone()), None).unwrap();
+    for id in 0..3 {
+        tx.send(custom(TRUTH, id), None).unwrap();
+    }
+    let impostor = ChannelSpec {
+        topic: topics::RADAR_OBJECTS,
+        ..TRUTH
+    };
+    let other_schema = ChannelSpec {
+        schema: r#"{"type":"object"}"#,
+        ..TRUTH
+    };
+    let ours = ChannelSpec {
+        topic: "/sim/other",
+        schema_name: "trajx.Truth",
+        ..TRUTH
+    };
+    for bad in [impostor, other_schema, ours] {
+        tx.send(custom(bad, 9), None).unwrap();
+    }
+    let s = writer.finish().unwrap();
+    assert_eq!(s.rejected, 3);
+    let log = LogReader::open(&s.files[0].path).unwrap();
+    let ids: Vec<u64> = log
+        .topic(TRUTH.topic)
+        .map(|m| {
+            m.decode::<serde_json::Value>().unwrap()["id"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(ids, [0, 1, 2]);
+    let (name, schema) = log.schema(TRUTH.topic).unwrap();
+    assert_eq!((name, schema), (TRUTH.schema_name, TRUTH.schema.as_bytes()));
+    assert_eq!(
+        log.raw_measurements().count(),
+        1,
+        "our channels are unaffected"
+    );
+}
