@@ -12,7 +12,7 @@ use trajx_track::{
 };
 
 use crate::reorder::{ReorderBuffer, ReorderStats, Timed};
-use crate::site::{CameraSite, RadarSite};
+use crate::site::{CameraSite, HeadingPolicy, RadarSite};
 
 impl Timed for RawRecord {
     fn t(&self) -> Timestamp {
@@ -113,6 +113,7 @@ pub struct Pipeline {
     cameras: BTreeMap<SensorId, CameraSite>,
     radars: BTreeMap<SensorId, RadarSite>,
     map: Option<MapSite>,
+    heading: HeadingPolicy,
     stats: PipelineStats,
 }
 
@@ -157,6 +158,7 @@ impl Pipeline {
             cameras: cam_map,
             radars: radar_map,
             map: None,
+            heading: HeadingPolicy::default(),
             stats: PipelineStats::default(),
         })
     }
@@ -167,6 +169,14 @@ impl Pipeline {
     #[must_use]
     pub fn with_map(mut self, map: MapSite) -> Self {
         self.map = Some(map);
+        self
+    }
+
+    /// Replaces the [`HeadingPolicy`] of the camera footpoint correction (default
+    /// [`HeadingPolicy::default`]).
+    #[must_use]
+    pub fn with_heading_policy(mut self, policy: HeadingPolicy) -> Self {
+        self.heading = policy;
         self
     }
 
@@ -264,7 +274,7 @@ impl Pipeline {
             return None;
         };
         let headings = self.tracker.live_states();
-        let (measurements, rejected) = site.measure(f, &headings);
+        let (measurements, rejected) = site.measure_with(f, &headings, &self.heading);
         if rejected > 0 {
             *self
                 .stats

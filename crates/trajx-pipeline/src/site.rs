@@ -1,11 +1,12 @@
 //! Per-sensor conversion of raw records into tracker measurements in the Setup frame.
 
 use trajx_core::{
-    BBox, CameraDetection, CameraMeasurement, DetectionFrame, RadarFrame, RadarMeasurement,
-    SensorId, TrackState,
+    BBox, CameraDetection, CameraMeasurement, DetectionFrame, ObjectClass, RadarFrame,
+    RadarMeasurement, SensorId, TrackState,
 };
 use trajx_geometry::{
-    CameraModel, Homography, PixelNoise, Polygon, Pose2, UndistortConfig, camera_measurement,
+    CameraModel, FootpointModel, Homography, PixelNoise, Polygon, Pose2, UndistortConfig,
+    camera_measurement_with,
 };
 use trajx_sensors::{RadarMount, radar_measurement};
 
@@ -125,16 +126,129 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
     BBox::new(min(&xs), min(&ys), max(&xs), max(&ys)).ok()
 }
 
+/// When a live track's velocity estimate is trusted as the heading of the footpoint correction
+/// (paper III-B: "driving direction information from the object's history"), and how its
+/// uncertainty enters the measurement.
+///
+/// The correction moves the footpoint sideways by about `(L / 2) sin(beta)` (`L` the vehicle
+/// length, `beta` the angle between heading and line of sight): about 2.3 m per radian of
+/// heading for a car, 6 m for a truck. A track's velocity is only a heading once its filter
+/// has converged: a camera-only track starts with an unknown velocity (20 m/s standard
+/// deviation) and, over its first frames, a heading that can be tens of degrees off. Taken as
+/// exact, such a heading moved the lateral footpoint by up to 1 m from frame to frame while the
+/// measurement covariance claimed 5 cm, so the next detections of the same vehicle failed the
+/// camera gate and started new tracks, whose zero velocity switched the correction off again
+/// (the camera-only fragmentation of the paper experiment). Therefore:
+///
+/// * a track gives a heading only when it is confirmed, moves faster than
+///   [`Self::min_speed_mps`], and the heading's standard deviation from its velocity
+///   covariance, `sqrt(g^T P_v g)` with `g = (-v_y, v_x) / |v|^2`, is at most
+///   [`Self::max_heading_std_rad`]; among the tracks whose last box overlaps the detection by
+///   more than [`Self::min_iou`], the best-overlapping such track is used (a fresh duplicate
+///   track with no velocity yet does not switch the correction off);
+/// * the heading's uncertainty is propagated: the correction is evaluated at `heading +- sigma`
+///   and the half-difference `d` adds `d d^T` to the measurement covariance;
+/// * the correction uses the track's class (its vote over all detections so far), not the
+///   detection's, so a single car/truck confusion does not switch the aspect ratio.
+///
+/// Without such a track the raw bottom-edge centre is used, as the paper does by default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingPolicy {
+    /// Slowest track whose velocity means a heading, m/s (default 1 m/s).
+    pub min_speed_mps: f64,
+    /// Largest standard deviation of a trusted heading, radians (default 0.1 rad, about 6
+    /// degrees: a car's footpoint then moves by at most about 0.23 m per standard deviation,
+    /// and the first-order propagation of the correction holds to well under 1 %).
+    pub max_heading_std_rad: f64,
+    /// Smallest IoU of a track's last box with the detection for the track to lend its
+    /// heading, `[0, 1]` (default 0.3).
+    pub min_iou: f64,
+}
+
+impl Default for HeadingPolicy {
+    fn default() -> Self {
+        Self {
+            min_speed_mps: 1.0,
+            max_heading_std_rad: 0.1,
+            min_iou: 0.3,
+        }
+    }
+}
+
+/// A heading lent by a live track for the footpoint correction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingHint {
+    /// Heading in Setup, radians (counter-clockwise from `x`).
+    pub heading_rad: f64,
+    /// Its standard deviation, radians.
+    pub heading_std_rad: f64,
+    /// The track's class.
+    pub class: ObjectClass,
+}
+
+impl HeadingPolicy {
+    /// The heading of `state` and its standard deviation, when the policy trusts it.
+    #[must_use]
+    pub fn heading_of(&self, state: &TrackState) -> Option<HeadingHint> {
+        if !state.confirmed {
+            return None;
+        }
+        let [vx, vy] = state.velocity_mps;
+        let speed2 = vx * vx + vy * vy;
+        if !(speed2.sqrt() > self.min_speed_mps) {
+            return None;
+        }
+        let g = [-vy / speed2, vx / speed2];
+        let c = &state.covariance;
+        let var = g[0] * g[0] * c[2][2] + 2.0 * g[0] * g[1] * c[2][3] + g[1] * g[1] * c[3][3];
+        let std = var.max(0.0).sqrt();
+        (std.is_finite() && std <= self.max_heading_std_rad).then(|| HeadingHint {
+            heading_rad: vy.atan2(vx),
+            heading_std_rad: std,
+            class: state.class,
+        })
+    }
+
+    /// The heading for `det`: that of the best-overlapping live track the policy trusts.
+    #[must_use]
+    pub fn hint_for(&self, det: &CameraDetection, live: &[TrackState]) -> Option<HeadingHint> {
+        let mut best: Option<(f64, HeadingHint)> = None;
+        for s in live {
+            let Some(b) = &s.bbox else { continue };
+            let iou = b.iou(&det.bbox);
+            if iou > self.min_iou
+                && best.is_none_or(|(bi, _)| iou > bi)
+                && let Some(h) = self.heading_of(s)
+            {
+                best = Some((iou, h));
+            }
+        }
+        best.map(|(_, h)| h)
+    }
+}
+
 impl CameraSite {
-    /// The frame's detections as Setup-frame measurements. The heading used for the footpoint
-    /// correction comes from the live track whose last box overlaps the detection most (the
-    /// track's history, paper III-B); detections outside the region of interest or that do not
-    /// map onto the road are left out and counted (the second value).
+    /// The frame's detections as Setup-frame measurements, with the default [`HeadingPolicy`]
+    /// (see [`Self::measure_with`]).
     #[must_use]
     pub fn measure(
         &self,
         frame: &DetectionFrame,
         live: &[TrackState],
+    ) -> (Vec<CameraMeasurement>, u64) {
+        self.measure_with(frame, live, &HeadingPolicy::default())
+    }
+
+    /// The frame's detections as Setup-frame measurements. The heading used for the footpoint
+    /// correction comes from the live tracks (the track's history, paper III-B) as `policy`
+    /// says, with its uncertainty in the covariance; detections outside the region of interest
+    /// or that do not map onto the road are left out and counted (the second value).
+    #[must_use]
+    pub fn measure_with(
+        &self,
+        frame: &DetectionFrame,
+        live: &[TrackState],
+        policy: &HeadingPolicy,
     ) -> (Vec<CameraMeasurement>, u64) {
         let mut rejected = 0;
         let mut out = Vec::with_capacity(frame.detections.len());
@@ -151,7 +265,7 @@ impl CameraSite {
                 rejected += 1;
                 continue;
             }
-            let heading = heading_of_best_overlap(det, live);
+            let hint = policy.hint_for(det, live);
             let undistorted;
             let det = match &self.model {
                 Some(m) if !m.distortion.is_zero() => {
@@ -164,13 +278,7 @@ impl CameraSite {
                 }
                 _ => det,
             };
-            match camera_measurement(
-                det,
-                &self.road_from_image,
-                &self.setup_from_road,
-                &self.noise,
-                heading,
-            ) {
+            match self.footpoint_measurement(det, hint) {
                 Ok(mut m) => {
                     add_along_ray(
                         &mut m.position_cov,
@@ -188,21 +296,51 @@ impl CameraSite {
         }
         (out, rejected)
     }
-}
 
-/// The heading of the live track whose last box overlaps `det` most (IoU above 0.3), when it is
-/// moving fast enough for its velocity to mean a heading (1 m/s).
-fn heading_of_best_overlap(det: &CameraDetection, live: &[TrackState]) -> Option<f64> {
-    let mut best: Option<(f64, &TrackState)> = None;
-    for s in live {
-        if let Some(b) = &s.bbox {
-            let iou = b.iou(&det.bbox);
-            if iou > 0.3 && best.is_none_or(|(bi, _)| iou > bi) {
-                best = Some((iou, s));
-            }
+    /// The measurement of one (undistorted) detection, corrected with `hint` when there is
+    /// one (its class for the aspect ratio, its heading's uncertainty in the covariance).
+    fn footpoint_measurement(
+        &self,
+        det: &CameraDetection,
+        hint: Option<HeadingHint>,
+    ) -> Result<CameraMeasurement, trajx_geometry::FootpointError> {
+        let model = FootpointModel {
+            camera_position_setup_m: self.camera_position_m,
+            ..FootpointModel::default()
+        };
+        let at = |heading: Option<f64>, class: ObjectClass| {
+            camera_measurement_with(
+                &CameraDetection { class, ..*det },
+                &self.road_from_image,
+                &self.setup_from_road,
+                &self.noise,
+                heading,
+                &model,
+            )
+        };
+        let Some(h) = hint else {
+            return at(None, det.class);
+        };
+        let class = if h.class == ObjectClass::Unknown {
+            det.class
+        } else {
+            h.class
+        };
+        let mut m = at(Some(h.heading_rad), class)?;
+        if h.heading_std_rad > 0.0 {
+            let hi = at(Some(h.heading_rad + h.heading_std_rad), class)?;
+            let lo = at(Some(h.heading_rad - h.heading_std_rad), class)?;
+            let d = [
+                0.5 * (hi.position_m[0] - lo.position_m[0]),
+                0.5 * (hi.position_m[1] - lo.position_m[1]),
+            ];
+            m.position_cov[0][0] += d[0] * d[0];
+            m.position_cov[0][1] += d[0] * d[1];
+            m.position_cov[1][0] += d[0] * d[1];
+            m.position_cov[1][1] += d[1] * d[1];
         }
+        // the measurement carries what the detector said
+        m.detection.class = det.class;
+        Ok(m)
     }
-    let (_, s) = best?;
-    let [vx, vy] = s.velocity_mps;
-    (vx.hypot(vy) > 1.0).then(|| vy.atan2(vx))
 }

@@ -325,6 +325,63 @@ pub struct StepOutput {
     pub finished: Vec<FinishedTrack>,
     /// Measurements of this frame that were not applied.
     pub skipped: Vec<SkippedMeasurement>,
+    /// Which track each applied measurement updated or started, in measurement order.
+    pub associations: Vec<Association>,
+}
+
+/// The camera gate's verdict on one (track, camera measurement) pair
+/// ([`FusionTracker::explain_camera`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CameraGate {
+    /// The pair may be assigned.
+    Admissible {
+        /// Squared Mahalanobis distance of the position innovation.
+        d2: f64,
+        /// IoU with the track's last box of this camera, if it has one (fresh or not).
+        iou: Option<f64>,
+        /// The assignment cost.
+        cost: f64,
+    },
+    /// The track's fresh box overlaps the detection by less than `sigma_iou`.
+    IouTooLow {
+        /// The IoU.
+        iou: f64,
+    },
+    /// The squared Mahalanobis distance exceeds `camera_gate_chi2`.
+    OutsideGate {
+        /// The distance (infinite when a per-axis pre-test refused the pair).
+        d2: f64,
+    },
+    /// The innovation covariance is not positive definite.
+    Singular,
+}
+
+/// One live track's gate verdict for a camera measurement ([`FusionTracker::explain_camera`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GateReport {
+    /// The track.
+    pub track_id: TrackId,
+    /// Whether it is confirmed.
+    pub confirmed: bool,
+    /// Its measured updates so far.
+    pub hits: usize,
+    /// Time since a measurement last updated it, seconds.
+    pub since_update_secs: f64,
+    /// Its predicted position at the measurement's time, Setup, metres.
+    pub predicted_m: [f64; 2],
+    /// The verdict.
+    pub gate: CameraGate,
+}
+
+/// Which track a measurement of a frame went to ([`StepOutput::associations`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Association {
+    /// Index of the measurement in its frame.
+    pub index: usize,
+    /// The track it updated or started.
+    pub track_id: TrackId,
+    /// True when it started the track.
+    pub started: bool,
 }
 
 /// Running counters of the tracker.
@@ -866,40 +923,11 @@ impl FusionTracker {
             let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
             for k in self.near_x(z[0], half) {
                 let ci = self.by_x[k].1;
-                let c = &self.cands[ci];
-                let tr = &self.tracks[c.track];
-                // (IoU with the track's box, whether that box is fresh)
-                let overlap = match tr.last_box {
-                    Some((s, b, bt)) if s == sensor => Some((
-                        b.iou(&m.detection.bbox),
-                        t.secs_since(bt) <= cfg.box_max_age_secs,
-                    )),
-                    _ => None,
-                };
-                let fresh = overlap.is_some_and(|(_, f)| f);
-                if fresh && overlap.is_some_and(|(iou, _)| iou < cfg.sigma_iou) {
-                    continue;
-                }
-                // the track's position is another sensor's (in part) once a radar or another
-                // camera has updated it
-                let other = tr.radar_hits > 0 || overlap.is_none();
-                let rg = if other { &r_cross } else { &r };
-                let dx = z[0] - c.pred.x[0];
-                let dy = z[1] - c.pred.x[1];
-                if dx * dx > gate * (c.pred.p[(0, 0)] + rg[(0, 0)])
-                    || dy * dy > gate * (c.pred.p[(1, 1)] + rg[(1, 1)])
+                if let CameraGate::Admissible { cost, .. } =
+                    self.camera_pair(&self.cands[ci], t, sensor, m, &r, &r_cross, true)
                 {
-                    continue;
+                    self.edges.push((vi, ci, cost));
                 }
-                let Some(d2) = c.pred.position_nis(&z, rg) else {
-                    continue;
-                };
-                if d2 > gate {
-                    continue;
-                }
-                let iou = overlap.map_or(0.0, |(iou, _)| iou);
-                let cost = (1.0 - cfg.iou_weight) * d2 / gate + cfg.iou_weight * (1.0 - iou);
-                self.edges.push((vi, ci, cost));
             }
         }
         let assignment = self.assign(valid.len());
@@ -939,6 +967,11 @@ impl FusionTracker {
                                 tr.camera_width.add(wm, w);
                             }
                             self.stats.measurements_applied += 1;
+                            out.associations.push(Association {
+                                index: i,
+                                track_id: tr.id,
+                                started: false,
+                            });
                             out.updated.push(tr.state(Sensors::CAMERA));
                         }
                         Err(error) => {
@@ -982,11 +1015,107 @@ impl FusionTracker {
                     if let Some(wm) = m.width_m {
                         tr.camera_width.add(wm, w);
                     }
+                    out.associations.push(Association {
+                        index: i,
+                        track_id: tr.id,
+                        started: true,
+                    });
                     out.updated.push(tr.state(Sensors::CAMERA));
                 }
             }
         }
         self.record_misses(t, sensor, &matched, late);
+    }
+
+    /// The camera gate and cost of one (candidate, measurement) pair (module docs). With
+    /// `prefilter`, pairs whose per-axis innovation already exceeds the gate are refused
+    /// before the Mahalanobis distance is computed (their `d2` is then reported as infinite).
+    #[allow(clippy::too_many_arguments)]
+    fn camera_pair(
+        &self,
+        c: &Candidate,
+        t: Timestamp,
+        sensor: SensorId,
+        m: &CameraMeasurement,
+        r: &Matrix2<f64>,
+        r_cross: &Matrix2<f64>,
+        prefilter: bool,
+    ) -> CameraGate {
+        let cfg = &self.cfg;
+        let gate = cfg.camera_gate_chi2;
+        let tr = &self.tracks[c.track];
+        // (IoU with the track's box, whether that box is fresh)
+        let overlap = match tr.last_box {
+            Some((s, b, bt)) if s == sensor => Some((
+                b.iou(&m.detection.bbox),
+                t.secs_since(bt) <= cfg.box_max_age_secs,
+            )),
+            _ => None,
+        };
+        if let Some((iou, true)) = overlap
+            && iou < cfg.sigma_iou
+        {
+            return CameraGate::IouTooLow { iou };
+        }
+        // the track's position is another sensor's (in part) once a radar or another
+        // camera has updated it
+        let other = tr.radar_hits > 0 || overlap.is_none();
+        let rg = if other { r_cross } else { r };
+        let z = Vector2::new(m.position_m[0], m.position_m[1]);
+        if prefilter {
+            let dx = z[0] - c.pred.x[0];
+            let dy = z[1] - c.pred.x[1];
+            if dx * dx > gate * (c.pred.p[(0, 0)] + rg[(0, 0)])
+                || dy * dy > gate * (c.pred.p[(1, 1)] + rg[(1, 1)])
+            {
+                return CameraGate::OutsideGate { d2: f64::INFINITY };
+            }
+        }
+        let Some(d2) = c.pred.position_nis(&z, rg) else {
+            return CameraGate::Singular;
+        };
+        if d2 > gate {
+            return CameraGate::OutsideGate { d2 };
+        }
+        let iou = overlap.map(|(iou, _)| iou);
+        let cost = (1.0 - cfg.iou_weight) * d2 / gate + cfg.iou_weight * (1.0 - iou.unwrap_or(0.0));
+        CameraGate::Admissible { d2, iou, cost }
+    }
+
+    /// How the camera gate judges `m`, a measurement of camera `sensor` at `t`, against every
+    /// live track not newer than `t`, without changing anything: the same test
+    /// [`Self::process`] applies before the assignment (for diagnostics: why a detection did
+    /// not continue a track). Invalid measurements and those below `sigma_l` get an empty list.
+    #[must_use]
+    pub fn explain_camera(
+        &self,
+        t: Timestamp,
+        sensor: SensorId,
+        m: &CameraMeasurement,
+    ) -> Vec<GateReport> {
+        if validate_camera(t, 0, m).is_err() || m.detection.score < self.cfg.sigma_l {
+            return Vec::new();
+        }
+        let r = floored_cov2(&m.position_cov, self.cfg.min_measurement_std_m);
+        let cross2 = self.cfg.cross_sensor_std_m * self.cfg.cross_sensor_std_m;
+        let r_cross = r + Matrix2::identity() * cross2;
+        self.tracks
+            .iter()
+            .enumerate()
+            .filter(|(_, tr)| tr.t <= t)
+            .map(|(i, tr)| {
+                let (pred, f) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
+                let c = Candidate { track: i, pred, f };
+                GateReport {
+                    track_id: tr.id,
+                    confirmed: tr.confirmed,
+                    hits: tr.hits,
+                    since_update_secs: t.secs_since(tr.last_update_t),
+                    predicted_m: [pred.x[0], pred.x[1]],
+                    gate: self.camera_pair(&c, t, sensor, m, &r, &r_cross, false),
+                }
+            })
+            .collect()
     }
 
     fn radar_frame(
@@ -1064,7 +1193,7 @@ impl FusionTracker {
                 index: i,
                 measurement: m.clone(),
             };
-            let idx = match a {
+            let (idx, started) = match a {
                 Some(ci) => {
                     matched[*ci] = true;
                     let c = self.cands[*ci];
@@ -1081,7 +1210,7 @@ impl FusionTracker {
                                 cfg.confirm_hits,
                             );
                             self.stats.measurements_applied += 1;
-                            c.track
+                            (c.track, false)
                         }
                         Err(error) => {
                             self.stats.numerical_failures += 1;
@@ -1094,16 +1223,24 @@ impl FusionTracker {
                     self.reject_stale(t, i, out);
                     continue;
                 }
-                None => self.new_track(
-                    t,
-                    sensor,
-                    Gaussian { x: z, p: r },
-                    Sensors::RADAR,
-                    obs,
-                    score,
+                None => (
+                    self.new_track(
+                        t,
+                        sensor,
+                        Gaussian { x: z, p: r },
+                        Sensors::RADAR,
+                        obs,
+                        score,
+                    ),
+                    true,
                 ),
             };
             let tr = &mut self.tracks[idx];
+            out.associations.push(Association {
+                index: i,
+                track_id: tr.id,
+                started,
+            });
             tr.radar_votes[m.object.class.index()] += score;
             if let Some(l) = m.object.length_m {
                 tr.radar_length.add(l, w);

@@ -90,8 +90,8 @@ pub mod smooth;
 pub use error::TrackError;
 pub use finalise::{FinaliseConfig, RangeWeight, finalise, trimmed_weighted_mean};
 pub use fusion::{
-    FilterStep, FinishedTrack, FusionConfig, FusionTracker, Observation, SensorMode,
-    SkippedMeasurement, StepOutput, TrackerStats,
+    Association, CameraGate, FilterStep, FinishedTrack, FusionConfig, FusionTracker, GateReport,
+    Observation, SensorMode, SkippedMeasurement, StepOutput, TrackerStats,
 };
 pub use iou::{IouConfig, IouHit, IouTrack, IouTracker, track_iou};
 pub use kalman::{CvModel, Gaussian, StateMat, StateVec};

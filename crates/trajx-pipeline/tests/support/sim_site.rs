@@ -1,0 +1,140 @@
+//! Shared by the simulator-driven tests and examples of trajx-pipeline: the site the daemon's
+//! demo builds for a simulated scene (the same homography fit on the surveyed points, region of
+//! interest, camera footpoint parameters and radar mount as `trajx-rs demo`), the scene's raw
+//! records in emission order with the camera's truth labels, and a pipeline run per mode.
+
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use trajx_core::{RawRecord, SensorId, Trajectory};
+use trajx_geometry::{HomographyConfig, PixelNoise, Polygon, Pose2, RansacConfig, fit_homography};
+use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig, RadarSite, undistort_point};
+use trajx_sensors::RadarMount;
+use trajx_sim::camera::CameraObservation;
+use trajx_sim::{Scenario, Simulation, SiteDescription, VehicleTruth};
+use trajx_track::{FusionConfig, SensorMode};
+
+/// A simulated scene, run to its end.
+pub struct Scene {
+    /// The site.
+    pub site: SiteDescription,
+    /// Raw records in the simulator's emission (time) order.
+    pub raw: Vec<RawRecord>,
+    /// Every camera frame with its truth labels, in order.
+    pub camera: Vec<CameraObservation>,
+    /// Ground truth of every vehicle.
+    pub truth: Vec<VehicleTruth>,
+    /// Simulation start.
+    pub start: trajx_core::Timestamp,
+    /// Duration, seconds.
+    pub duration_secs: f64,
+}
+
+/// Runs the shipped scenario `fixtures/scenarios/<name>`.
+pub fn scene(name: &str) -> Scene {
+    let path = trajx_core::support::fixture(&format!("scenarios/{name}"));
+    let scenario = Scenario::load(&path).expect("the shipped scenario");
+    let mut sim = Simulation::new(&scenario).unwrap().with_labels();
+    let mut raw = Vec::new();
+    for ev in sim.by_ref() {
+        match ev.kind {
+            trajx_sim::SimEventKind::CameraFrame(f) => raw.push(RawRecord::Camera(f)),
+            trajx_sim::SimEventKind::RadarFrame(f) => raw.push(RawRecord::Radar(f)),
+            _ => {}
+        }
+    }
+    Scene {
+        site: sim.site().clone(),
+        raw,
+        camera: sim.camera_observations().to_vec(),
+        truth: sim.ground_truth().to_vec(),
+        start: sim.start_time(),
+        duration_secs: scenario.duration_secs,
+    }
+}
+
+/// The camera and radar of the site as `trajx-rs demo` configures them.
+pub fn sites(site: &SiteDescription) -> (CameraSite, RadarSite) {
+    let model = site.camera.geometry.model;
+    let src: Vec<[f64; 2]> = site
+        .homography_points
+        .iter()
+        .map(|p| undistort_point(Some(&model), p.pixel_px).unwrap())
+        .collect();
+    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
+    let fit = fit_homography(
+        &src,
+        &dst,
+        &HomographyConfig {
+            ransac: Some(RansacConfig {
+                threshold: 0.5,
+                ..RansacConfig::default()
+            }),
+            ..HomographyConfig::default()
+        },
+    )
+    .unwrap();
+    let camera = CameraSite {
+        sensor: SensorId(site.camera_sensor_id),
+        road_from_image: fit.homography,
+        setup_from_road: Pose2::IDENTITY,
+        noise: PixelNoise::default(),
+        roi: roi(site).map(Polygon::new),
+        model: Some(model),
+        footpoint_sigma_m: 1.0,
+        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+        border_margin_px: 2.0,
+    };
+    let radar = RadarSite {
+        sensor: SensorId(site.radar.sensor_id),
+        mount: RadarMount {
+            x_m: site.radar.position_m[0],
+            y_m: site.radar.position_m[1],
+            height_m: site.radar.height_m,
+            yaw_rad: site.radar.yaw_rad,
+            ..RadarMount::default()
+        },
+    };
+    (camera, radar)
+}
+
+/// The demo's region of interest: the road from 30 m to 160 m over every lane and the ramp.
+fn roi(site: &SiteDescription) -> Option<Vec<[f64; 2]>> {
+    let (y_lo, y_hi) = road_y_extent(site).unwrap_or((-8.0, 22.0));
+    [[30.0, y_lo], [160.0, y_lo], [160.0, y_hi], [30.0, y_hi]]
+        .iter()
+        .map(|&[x, y]| site.camera.geometry.project_point_setup([x, y, 0.0]))
+        .collect()
+}
+
+fn road_y_extent(site: &SiteDescription) -> Option<(f64, f64)> {
+    site.road.opendrive.as_ref()?;
+    let road = trajx_sim::road::Road::from_config(&site.road).ok()?;
+    let ys = (0..=road.accel_lane())
+        .flat_map(|l| road.centre_line(l))
+        .filter(|p| (30.0..=160.0).contains(&p[0]))
+        .map(|p| p[1]);
+    let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+    (lo <= hi).then_some((lo - 4.0, hi + 4.0))
+}
+
+/// The trajectories of the scene through the pipeline in `mode`, with the tracker `tracker`
+/// (its mode is overridden).
+pub fn run(scene: &Scene, mode: SensorMode, tracker: FusionConfig) -> Vec<Trajectory> {
+    let (camera, radar) = sites(&scene.site);
+    let cfg = PipelineConfig {
+        tracker: FusionConfig { mode, ..tracker },
+        ..PipelineConfig::default()
+    };
+    let mut p = Pipeline::new(&cfg, vec![camera], vec![radar]).unwrap();
+    let mut out = Vec::new();
+    for r in &scene.raw {
+        out.extend(p.push(r.clone()));
+    }
+    out.extend(p.finish());
+    out.into_iter()
+        .filter_map(|o| match o {
+            Output::Trajectory(t) => Some(t),
+            _ => None,
+        })
+        .collect()
+}
