@@ -12,10 +12,13 @@
 //! vehicles as a histogram of reasons.
 //!
 //! ```text
-//! cargo run --release -p trajx-pipeline --example camera_coverage -- [scenario.toml] [--set key=value]...
+//! cargo run --release -p trajx-pipeline --example camera_coverage -- [scenario.toml] [--fused] [--set key=value]...
 //! ```
 //! With `CAMERA_COVERAGE_TRACE` set, every detection of the test vehicle is printed with its
-//! uncorrected and heading-corrected footpoint. `--set` takes the tracker fields `keep_alive_secs`, `box_max_age_secs`, `sigma_iou`,
+//! uncorrected and heading-corrected footpoint; with `CAMERA_COVERAGE_ALL`, every vehicle's
+//! track changes are printed (marked `other` for vehicles that are not the test vehicle), with
+//! `CAMERA_COVERAGE_VEHICLE=<id>` those of one vehicle. `--fused` runs the fused mode (radar
+//! frames through `RadarSite::measure`). `--set` takes the tracker fields `keep_alive_secs`, `box_max_age_secs`, `sigma_iou`,
 //! `camera_gate_chi2`, `initial_speed_std_mps`, `confirm_hits`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
@@ -74,6 +77,8 @@ fn parse_args() -> (String, FusionConfig) {
                 "confirm_hits" => cfg.confirm_hits = f as usize,
                 _ => panic!("unknown key {k}"),
             }
+        } else if a == "--fused" {
+            cfg.mode = SensorMode::Fused;
         } else {
             name = std::path::Path::new(&a)
                 .file_name()
@@ -87,7 +92,7 @@ fn parse_args() -> (String, FusionConfig) {
 fn main() {
     let (name, cfg) = parse_args();
     let scene = sim_site::scene(&name);
-    let (camera, _) = sim_site::sites(&scene.site);
+    let (camera, radar) = sim_site::sites(&scene.site);
     let mut tracker = FusionTracker::new(cfg).unwrap();
     let test_runs: BTreeMap<u64, usize> = scene
         .truth
@@ -102,9 +107,24 @@ fn main() {
     let mut big_corrections: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
     let mut cam_iter = scene.camera.iter();
     let trace = std::env::var_os("CAMERA_COVERAGE_TRACE").is_some();
+    let all = std::env::var_os("CAMERA_COVERAGE_ALL").is_some();
+    let only: Option<u64> = std::env::var("CAMERA_COVERAGE_VEHICLE")
+        .ok()
+        .and_then(|v| v.parse().ok());
     for rec in &scene.raw {
-        let trajx_core::RawRecord::Camera(frame) = rec else {
-            continue; // camera-only: radar frames only advance time, which changes nothing here
+        let frame = match rec {
+            trajx_core::RawRecord::Camera(frame) => frame,
+            trajx_core::RawRecord::Radar(f) => {
+                let (measurements, _) = radar.measure(f);
+                tracker
+                    .process(&SensorFrame::Radar {
+                        t: f.t,
+                        sensor: f.sensor,
+                        measurements,
+                    })
+                    .unwrap();
+                continue;
+            }
         };
         let obs = cam_iter.next().expect("a label per camera frame");
         assert_eq!(obs.frame.t, frame.t);
@@ -193,10 +213,14 @@ fn main() {
                     Some(CameraGate::Admissible { .. }) => Reason::LostAssignment,
                 };
                 *reasons.entry(reason).or_default() += 1;
-                if let Some(run) = test_runs.get(&id) {
+                let label = test_runs
+                    .get(&id)
+                    .map(|r| format!("run {r}"))
+                    .or_else(|| (all || only == Some(id)).then(|| "other".to_owned()));
+                if let Some(label) = label {
                     let m = &measurements[a.index];
                     println!(
-                        "run {run} vehicle {id}: t {t:.2} s x {x:.1} m: track {} -> {} ({}) after {} detections; {reason:?}: {}",
+                        "{label} vehicle {id}: t {t:.2} s x {x:.1} m: track {} -> {} ({}) after {} detections; {reason:?}: {}",
                         prev.track,
                         a.track_id,
                         if a.started { "new" } else { "existing" },

@@ -19,7 +19,7 @@ pub mod reorder;
 pub mod site;
 
 pub use pipeline::{MapSite, Output, Pipeline, PipelineConfig, PipelineError, PipelineStats};
-pub use site::{CameraSite, HeadingHint, HeadingPolicy, RadarSite, undistort_point};
+pub use site::{CameraSite, FootpointPolicy, HeadingHint, RadarSite, undistort_point};
 pub use trajx_core::RawRecord;
 pub use trajx_geometry::PixelNoise;
 

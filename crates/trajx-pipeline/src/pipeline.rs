@@ -12,7 +12,7 @@ use trajx_track::{
 };
 
 use crate::reorder::{ReorderBuffer, ReorderStats, Timed};
-use crate::site::{CameraSite, HeadingPolicy, RadarSite};
+use crate::site::{CameraSite, FootpointPolicy, RadarSite};
 
 impl Timed for RawRecord {
     fn t(&self) -> Timestamp {
@@ -113,7 +113,7 @@ pub struct Pipeline {
     cameras: BTreeMap<SensorId, CameraSite>,
     radars: BTreeMap<SensorId, RadarSite>,
     map: Option<MapSite>,
-    heading: HeadingPolicy,
+    footpoint: FootpointPolicy,
     stats: PipelineStats,
 }
 
@@ -158,7 +158,7 @@ impl Pipeline {
             cameras: cam_map,
             radars: radar_map,
             map: None,
-            heading: HeadingPolicy::default(),
+            footpoint: FootpointPolicy::default(),
             stats: PipelineStats::default(),
         })
     }
@@ -172,11 +172,11 @@ impl Pipeline {
         self
     }
 
-    /// Replaces the [`HeadingPolicy`] of the camera footpoint correction (default
-    /// [`HeadingPolicy::default`]).
+    /// Replaces the [`FootpointPolicy`] of the camera footpoint (heading correction, model error; default
+    /// [`FootpointPolicy::default`]).
     #[must_use]
-    pub fn with_heading_policy(mut self, policy: HeadingPolicy) -> Self {
-        self.heading = policy;
+    pub fn with_footpoint_policy(mut self, policy: FootpointPolicy) -> Self {
+        self.footpoint = policy;
         self
     }
 
@@ -274,7 +274,7 @@ impl Pipeline {
             return None;
         };
         let headings = self.tracker.live_states();
-        let (measurements, rejected) = site.measure_with(f, &headings, &self.heading);
+        let (measurements, rejected) = site.measure_with(f, &headings, &self.footpoint);
         if rejected > 0 {
             *self
                 .stats

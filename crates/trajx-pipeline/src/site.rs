@@ -126,9 +126,12 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
     BBox::new(min(&xs), min(&ys), max(&xs), max(&ys)).ok()
 }
 
-/// When a live track's velocity estimate is trusted as the heading of the footpoint correction
-/// (paper III-B: "driving direction information from the object's history"), and how its
-/// uncertainty enters the measurement.
+/// How the camera footpoint is corrected and how uncertain it is: when a live track's velocity
+/// estimate is trusted as the heading of the footpoint correction (paper III-B: "driving
+/// direction information from the object's history"), how the heading's uncertainty enters
+/// the measurement, and the model error along the line of sight for heavy vehicles.
+///
+/// # Heading
 ///
 /// The correction moves the footpoint sideways by about `(L / 2) sin(beta)` (`L` the vehicle
 /// length, `beta` the angle between heading and line of sight): about 2.3 m per radian of
@@ -152,8 +155,20 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
 ///   detection's, so a single car/truck confusion does not switch the aspect ratio.
 ///
 /// Without such a track the raw bottom-edge centre is used, as the paper does by default.
+///
+/// # Heavy vehicles
+///
+/// The lower box edge images the front tyres' contact, one front overhang behind the front
+/// centre: 0.8-1.2 m for a car, which [`CameraSite::footpoint_sigma_m`] (1 m) carries along
+/// the line of sight, but about 1.4 m for a truck and 2.5-2.9 m for a bus (the simulator uses
+/// 1.4 m and 2.7 m), and their taller boxes make the bottom edge noisier in pixels. With the
+/// car's 1 m, the camera footpoint of a bus lay 3-8 m beyond the radar's front centre and
+/// failed the gate against its fused track (a duplicate camera track beside it, paper
+/// experiment seed 1032, bus 131). Trucks and buses (by the track's class when a track lends
+/// its heading, else by the detection's) therefore get
+/// [`Self::heavy_footpoint_sigma_m`] along the ray instead.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeadingPolicy {
+pub struct FootpointPolicy {
     /// Slowest track whose velocity means a heading, m/s (default 1 m/s).
     pub min_speed_mps: f64,
     /// Largest standard deviation of a trusted heading, radians (default 0.1 rad, about 6
@@ -163,14 +178,20 @@ pub struct HeadingPolicy {
     /// Smallest IoU of a track's last box with the detection for the track to lend its
     /// heading, `[0, 1]` (default 0.3).
     pub min_iou: f64,
+    /// Standard deviation of the footpoint model's error along the line of sight for trucks
+    /// and buses, metres (default 2.0 m: between a truck's front overhang of about 1.4 m and
+    /// a bus's of about 2.7 m; the paper experiment's fused MOTA was 0.951 with it, 0.949 with
+    /// 3 m and 0.935 with the car's 1 m).
+    pub heavy_footpoint_sigma_m: f64,
 }
 
-impl Default for HeadingPolicy {
+impl Default for FootpointPolicy {
     fn default() -> Self {
         Self {
             min_speed_mps: 1.0,
             max_heading_std_rad: 0.1,
             min_iou: 0.3,
+            heavy_footpoint_sigma_m: 2.0,
         }
     }
 }
@@ -186,7 +207,17 @@ pub struct HeadingHint {
     pub class: ObjectClass,
 }
 
-impl HeadingPolicy {
+impl FootpointPolicy {
+    /// The model error along the line of sight for `class`: `car_sigma_m` (the site's
+    /// [`CameraSite::footpoint_sigma_m`]) except for trucks and buses.
+    #[must_use]
+    pub fn footpoint_sigma_m(&self, class: ObjectClass, car_sigma_m: f64) -> f64 {
+        match class {
+            ObjectClass::Truck | ObjectClass::Bus => self.heavy_footpoint_sigma_m,
+            _ => car_sigma_m,
+        }
+    }
+
     /// The heading of `state` and its standard deviation, when the policy trusts it.
     #[must_use]
     pub fn heading_of(&self, state: &TrackState) -> Option<HeadingHint> {
@@ -228,7 +259,7 @@ impl HeadingPolicy {
 }
 
 impl CameraSite {
-    /// The frame's detections as Setup-frame measurements, with the default [`HeadingPolicy`]
+    /// The frame's detections as Setup-frame measurements, with the default [`FootpointPolicy`]
     /// (see [`Self::measure_with`]).
     #[must_use]
     pub fn measure(
@@ -236,7 +267,7 @@ impl CameraSite {
         frame: &DetectionFrame,
         live: &[TrackState],
     ) -> (Vec<CameraMeasurement>, u64) {
-        self.measure_with(frame, live, &HeadingPolicy::default())
+        self.measure_with(frame, live, &FootpointPolicy::default())
     }
 
     /// The frame's detections as Setup-frame measurements. The heading used for the footpoint
@@ -248,7 +279,7 @@ impl CameraSite {
         &self,
         frame: &DetectionFrame,
         live: &[TrackState],
-        policy: &HeadingPolicy,
+        policy: &FootpointPolicy,
     ) -> (Vec<CameraMeasurement>, u64) {
         let mut rejected = 0;
         let mut out = Vec::with_capacity(frame.detections.len());
@@ -280,11 +311,12 @@ impl CameraSite {
             };
             match self.footpoint_measurement(det, hint) {
                 Ok(mut m) => {
+                    let class = hint.map_or(det.class, |h| h.class);
                     add_along_ray(
                         &mut m.position_cov,
                         self.camera_position_m,
                         m.position_m,
-                        self.footpoint_sigma_m,
+                        policy.footpoint_sigma_m(class, self.footpoint_sigma_m),
                     );
                     out.push(m);
                 }
@@ -342,5 +374,213 @@ impl CameraSite {
         // the measurement carries what the detector said
         m.detection.class = det.class;
         Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use trajx_core::{Sensors, Timestamp, TrackId};
+    use trajx_geometry::{
+        Distortion, HomographyConfig, Intrinsics, PinholeCamera, Pose3, fit_homography,
+    };
+
+    /// A 1920x1080 camera 7 m above the Setup origin looking down the road, and its exact
+    /// road_from_image (Road = Setup).
+    fn site() -> (CameraSite, PinholeCamera) {
+        let model = CameraModel::new(
+            1920,
+            1080,
+            Intrinsics {
+                fx_px: 5000.0,
+                fy_px: 5000.0,
+                cx_px: 960.0,
+                cy_px: 540.0,
+            },
+            Distortion::default(),
+        )
+        .unwrap();
+        let cam = PinholeCamera::from_mount(
+            model,
+            &Pose3::from_xyz_rpy(0.0, 0.0, 7.0, 0.0, 6f64.to_radians(), 0.0),
+        );
+        let (mut src, mut dst) = (Vec::new(), Vec::new());
+        for x in [40.0, 70.0, 100.0, 140.0] {
+            for y in [-6.0, 0.0, 6.0] {
+                src.push(cam.project_point_setup([x, y, 0.0]).unwrap());
+                dst.push([x, y]);
+            }
+        }
+        let h = fit_homography(&src, &dst, &HomographyConfig::default())
+            .unwrap()
+            .homography;
+        let site = CameraSite {
+            sensor: SensorId(1),
+            road_from_image: h,
+            setup_from_road: Pose2::IDENTITY,
+            noise: PixelNoise::default(),
+            roi: None,
+            model: None,
+            footpoint_sigma_m: 1.0,
+            camera_position_m: [0.0, 0.0],
+            border_margin_px: 2.0,
+        };
+        (site, cam)
+    }
+
+    fn det(b: BBox) -> CameraDetection {
+        CameraDetection {
+            t: Timestamp::from_secs_f64(1.0),
+            sensor: SensorId(1),
+            bbox: b,
+            class: ObjectClass::Car,
+            score: 0.9,
+        }
+    }
+
+    fn state(id: u64, bbox: BBox, v: [f64; 2], v_var: f64, confirmed: bool) -> TrackState {
+        let mut covariance = [[0.0; 4]; 4];
+        covariance[0][0] = 1.0;
+        covariance[1][1] = 0.01;
+        covariance[2][2] = v_var;
+        covariance[3][3] = v_var;
+        TrackState {
+            track_id: TrackId(id),
+            t: Timestamp::from_secs_f64(0.96),
+            position_m: [100.0, 3.0],
+            velocity_mps: v,
+            covariance,
+            bbox: Some(bbox),
+            class: ObjectClass::Car,
+            confirmed,
+            sensors: Sensors::CAMERA,
+            length_m: None,
+            width_m: None,
+        }
+    }
+
+    /// The box of a car whose front centre is at `front` (a footprint rectangle, height
+    /// ignored), heading `heading_rad`.
+    fn car_box(cam: &PinholeCamera, front: [f64; 2], heading_rad: f64) -> BBox {
+        let (s, c) = heading_rad.sin_cos();
+        let (l, w) = (4.6, 1.85);
+        let mut us = Vec::new();
+        let mut vs = Vec::new();
+        for (a, b) in [(0.0, 0.5), (0.0, -0.5), (-1.0, 0.5), (-1.0, -0.5)] {
+            let p = [
+                front[0] + a * l * c - b * w * s,
+                front[1] + a * l * s + b * w * c,
+                0.0,
+            ];
+            let px = cam.project_point_setup(p).unwrap();
+            us.push(px[0]);
+            vs.push(px[1]);
+        }
+        let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        BBox::new(min(&us), min(&vs), max(&us), max(&vs)).unwrap()
+    }
+
+    #[test]
+    fn heading_std_follows_the_velocity_covariance() {
+        let b = BBox::new(900.0, 500.0, 960.0, 540.0).unwrap();
+        let p = FootpointPolicy::default();
+        // 20 m/s with 1 (m/s)^2 per axis: heading std 1 / 20 rad
+        let h = p.heading_of(&state(1, b, [-20.0, 0.0], 1.0, true)).unwrap();
+        assert!((h.heading_std_rad - 0.05).abs() < 1e-12);
+        assert!((h.heading_rad.abs() - std::f64::consts::PI).abs() < 1e-12);
+        // a fresh camera track: unknown velocity (20 m/s std), or not confirmed, or too slow
+        assert!(
+            p.heading_of(&state(1, b, [-20.0, 0.0], 400.0, true))
+                .is_none()
+        );
+        assert!(
+            p.heading_of(&state(1, b, [-20.0, 0.0], 1.0, false))
+                .is_none()
+        );
+        assert!(
+            p.heading_of(&state(1, b, [-0.5, 0.0], 1e-4, true))
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn an_untrusted_better_overlap_does_not_switch_the_correction_off() {
+        let b = BBox::new(900.0, 500.0, 960.0, 540.0).unwrap();
+        let near = BBox::new(902.0, 500.0, 962.0, 540.0).unwrap();
+        let p = FootpointPolicy::default();
+        let trusted = state(1, near, [-20.0, 1.0], 0.25, true);
+        let fresh = state(2, b, [0.0, 0.0], 400.0, false);
+        let h = p.hint_for(&det(b), &[fresh, trusted]).unwrap();
+        assert!((h.heading_rad - 1f64.atan2(-20.0)).abs() < 1e-12);
+        // a track that does not overlap lends nothing
+        let far = state(
+            3,
+            BBox::new(100.0, 500.0, 160.0, 540.0).unwrap(),
+            [-20.0, 1.0],
+            0.25,
+            true,
+        );
+        assert!(p.hint_for(&det(b), &[far]).is_none());
+    }
+
+    #[test]
+    fn a_trusted_heading_corrects_the_footpoint_and_its_uncertainty_widens_the_covariance() {
+        let (site, cam) = site();
+        // a car entering at 8 degrees towards the camera's axis, front centre at (100, 5)
+        let heading = std::f64::consts::PI - 8f64.to_radians();
+        let front = [100.0, 5.0];
+        let b = car_box(&cam, front, heading);
+        let frame = DetectionFrame {
+            t: Timestamp::from_secs_f64(1.0),
+            sensor: SensorId(1),
+            detections: vec![det(b)],
+        };
+        let v = [20.0 * heading.cos(), 20.0 * heading.sin()];
+        let (raw, _) = site.measure(&frame, &[]);
+        let (tight, _) = site.measure(&frame, &[state(1, b, v, 0.01, true)]);
+        let (loose, _) = site.measure(&frame, &[state(1, b, v, 1.0, true)]);
+        let err =
+            |m: &CameraMeasurement| (m.position_m[0] - front[0]).hypot(m.position_m[1] - front[1]);
+        // uncorrected, the lower edge images the near corner and the middle of the side
+        assert!(err(&raw[0]) > 0.3, "raw error {}", err(&raw[0]));
+        assert!(err(&tight[0]) < 0.05, "corrected error {}", err(&tight[0]));
+        // the same mean, a wider lateral variance for the less certain heading
+        assert!((tight[0].position_m[1] - loose[0].position_m[1]).abs() < 1e-9);
+        let var_raw = raw[0].position_cov[1][1];
+        let var_tight = tight[0].position_cov[1][1];
+        let var_loose = loose[0].position_cov[1][1];
+        assert!(
+            var_raw < var_tight && var_tight < var_loose,
+            "{var_raw} {var_tight} {var_loose}"
+        );
+        // heading std 0.05 rad, about (L / 2) * 0.05 = 0.115 m sideways for a car
+        let extra = (var_loose - var_raw).sqrt();
+        assert!(
+            (0.08..0.15).contains(&extra),
+            "lateral std from the heading {extra}"
+        );
+    }
+
+    #[test]
+    fn the_track_class_sets_the_aspect_ratio_and_the_detection_keeps_its_class() {
+        let (site, cam) = site();
+        let heading = std::f64::consts::PI - 8f64.to_radians();
+        let b = car_box(&cam, [100.0, 5.0], heading);
+        let v = [20.0 * heading.cos(), 20.0 * heading.sin()];
+        let mut truck = det(b);
+        truck.class = ObjectClass::Truck;
+        let frame = |d| DetectionFrame {
+            t: Timestamp::from_secs_f64(1.0),
+            sensor: SensorId(1),
+            detections: vec![d],
+        };
+        let live = [state(1, b, v, 0.01, true)];
+        let (as_car, _) = site.measure(&frame(det(b)), &live);
+        let (confused, _) = site.measure(&frame(truck), &live);
+        assert_eq!(as_car[0].position_m, confused[0].position_m);
+        assert_eq!(confused[0].detection.class, ObjectClass::Truck);
     }
 }

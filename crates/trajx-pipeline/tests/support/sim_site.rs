@@ -120,12 +120,22 @@ fn road_y_extent(site: &SiteDescription) -> Option<(f64, f64)> {
 /// The trajectories of the scene through the pipeline in `mode`, with the tracker `tracker`
 /// (its mode is overridden).
 pub fn run(scene: &Scene, mode: SensorMode, tracker: FusionConfig) -> Vec<Trajectory> {
+    run_with(scene, mode, tracker, |p| p)
+}
+
+/// As [`run`], with the pipeline adjusted by `adjust` before the first record.
+pub fn run_with(
+    scene: &Scene,
+    mode: SensorMode,
+    tracker: FusionConfig,
+    adjust: impl FnOnce(Pipeline) -> Pipeline,
+) -> Vec<Trajectory> {
     let (camera, radar) = sites(&scene.site);
     let cfg = PipelineConfig {
         tracker: FusionConfig { mode, ..tracker },
         ..PipelineConfig::default()
     };
-    let mut p = Pipeline::new(&cfg, vec![camera], vec![radar]).unwrap();
+    let mut p = adjust(Pipeline::new(&cfg, vec![camera], vec![radar]).unwrap());
     let mut out = Vec::new();
     for r in &scene.raw {
         out.extend(p.push(r.clone()));
