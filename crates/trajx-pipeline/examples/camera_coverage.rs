@@ -2,7 +2,7 @@
 //! taking that vehicle's detections.
 //!
 //! Runs a shipped scenario (default `paper_experiment.toml`) through the camera path of the
-//! pipeline (`CameraSite::measure`, then `FusionTracker::process` in camera-only mode, both as
+//! pipeline (`CameraSite::measure_with` with the pipeline's `TrackHistory` headings, then `FusionTracker::process` in camera-only mode, both as
 //! configured by `trajx-rs demo`). For every camera detection the simulator labels with a
 //! vehicle, it records which track the measurement went to. When a vehicle's detections move
 //! from one track to another, the old track's verdict under the camera gate at that frame
@@ -29,6 +29,7 @@ mod sim_site;
 use std::collections::BTreeMap;
 
 use trajx_core::{DetectionFrame, SensorFrame, TrackId};
+use trajx_pipeline::{FootpointPolicy, TrackHistory};
 use trajx_track::{CameraGate, FusionConfig, FusionTracker, SensorMode};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -106,6 +107,9 @@ fn main() {
     let mut rejected_by_site: BTreeMap<u64, usize> = BTreeMap::new();
     let mut big_corrections: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
     let mut cam_iter = scene.camera.iter();
+    // the pipeline's heading source for the footpoint correction
+    let policy = FootpointPolicy::default();
+    let mut history = TrackHistory::new();
     let trace = std::env::var_os("CAMERA_COVERAGE_TRACE").is_some();
     let all = std::env::var_os("CAMERA_COVERAGE_ALL").is_some();
     let only: Option<u64> = std::env::var("CAMERA_COVERAGE_VEHICLE")
@@ -116,19 +120,21 @@ fn main() {
             trajx_core::RawRecord::Camera(frame) => frame,
             trajx_core::RawRecord::Radar(f) => {
                 let (measurements, _) = radar.measure(f);
-                tracker
+                let step = tracker
                     .process(&SensorFrame::Radar {
                         t: f.t,
                         sensor: f.sensor,
                         measurements,
                     })
                     .unwrap();
+                history.record(&step.updated, policy.history_secs);
                 continue;
             }
         };
         let obs = cam_iter.next().expect("a label per camera frame");
         assert_eq!(obs.frame.t, frame.t);
         let live = tracker.live_states();
+        history.retain_live(&live);
         // each detection on its own (measure is per detection), to keep the label mapping
         let mut measurements = Vec::new();
         let mut labels = Vec::new();
@@ -138,7 +144,8 @@ fn main() {
                 sensor: frame.sensor,
                 detections: vec![*det],
             };
-            let (m, _) = camera.measure(&one, &live);
+            let (m, _) =
+                camera.measure_with(&one, &live, &policy, &|s| history.heading_of(s, &policy));
             let Some(m) = m.into_iter().next() else {
                 if let Some(id) = lab.vehicle_id {
                     *rejected_by_site.entry(id).or_default() += 1;
@@ -148,7 +155,7 @@ fn main() {
             // the heading correction: the same detection without any track's heading
             let (raw, _) = camera.measure(&one, &[]); // (no track lends a heading)
             if let (Some(id), Some(r)) = (lab.vehicle_id, raw.first()) {
-                if trace && test_runs.contains_key(&id) {
+                if trace && (test_runs.contains_key(&id) || only == Some(id)) {
                     println!(
                         "  trace vehicle {id} t {:.2}: class {:?} (true {:?}) raw ({:.2}, {:.2}) corrected ({:.2}, {:.2}) width {:?}",
                         t_of(frame.t),
@@ -184,6 +191,7 @@ fn main() {
                 measurements: measurements.clone(),
             })
             .unwrap();
+        history.record(&step.updated, policy.history_secs);
         let t = t_of(frame.t);
         for a in &step.associations {
             let Some(id) = labels[a.index] else { continue };

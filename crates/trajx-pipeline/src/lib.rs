@@ -14,10 +14,12 @@
 //! assert_eq!(due.iter().map(|f| f.t.as_nanos()).collect::<Vec<_>>(), [950_000_000, 1_000_000_000]);
 //! ```
 
+pub mod heading;
 pub mod pipeline;
 pub mod reorder;
 pub mod site;
 
+pub use heading::TrackHistory;
 pub use pipeline::{MapSite, Output, Pipeline, PipelineConfig, PipelineError, PipelineStats};
 pub use site::{CameraSite, FootpointPolicy, HeadingHint, RadarSite, undistort_point};
 pub use trajx_core::RawRecord;

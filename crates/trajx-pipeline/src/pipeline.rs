@@ -11,6 +11,7 @@ use trajx_track::{
     FinaliseConfig, FinishedTrack, FusionConfig, FusionTracker, TrackerStats, finalise,
 };
 
+use crate::heading::TrackHistory;
 use crate::reorder::{ReorderBuffer, ReorderStats, Timed};
 use crate::site::{CameraSite, FootpointPolicy, RadarSite};
 
@@ -114,6 +115,7 @@ pub struct Pipeline {
     radars: BTreeMap<SensorId, RadarSite>,
     map: Option<MapSite>,
     footpoint: FootpointPolicy,
+    history: TrackHistory,
     stats: PipelineStats,
 }
 
@@ -159,6 +161,7 @@ impl Pipeline {
             radars: radar_map,
             map: None,
             footpoint: FootpointPolicy::default(),
+            history: TrackHistory::new(),
             stats: PipelineStats::default(),
         })
     }
@@ -232,6 +235,8 @@ impl Pipeline {
         let Some(frame) = frame else { return };
         match self.tracker.process(&frame) {
             Ok(step) => {
+                self.history
+                    .record(&step.updated, self.footpoint.history_secs);
                 if !step.updated.is_empty() {
                     out.push(Output::States {
                         t: step.t,
@@ -273,8 +278,11 @@ impl Pipeline {
             self.stats.unknown_sensor += 1;
             return None;
         };
-        let headings = self.tracker.live_states();
-        let (measurements, rejected) = site.measure_with(f, &headings, &self.footpoint);
+        let live = self.tracker.live_states();
+        self.history.retain_live(&live);
+        let (history, policy) = (&self.history, &self.footpoint);
+        let (measurements, rejected) =
+            site.measure_with(f, &live, policy, &|s| history.heading_of(s, policy));
         if rejected > 0 {
             *self
                 .stats

@@ -92,6 +92,22 @@ fn add_along_ray(cov: &mut [[f64; 2]; 2], origin: [f64; 2], p: [f64; 2], sigma_m
     cov[1][1] += v * uy * uy;
 }
 
+/// Adds `sigma^2` across the unit ray from `origin` to `p` (the ray turned 90 degrees) to
+/// `cov`.
+fn add_across_ray(cov: &mut [[f64; 2]; 2], origin: [f64; 2], p: [f64; 2], sigma_m: f64) {
+    let (dx, dy) = (p[0] - origin[0], p[1] - origin[1]);
+    let n = dx.hypot(dy);
+    if n <= 0.0 || sigma_m <= 0.0 {
+        return;
+    }
+    let (ux, uy) = (-dy / n, dx / n);
+    let v = sigma_m * sigma_m;
+    cov[0][0] += v * ux * ux;
+    cov[0][1] += v * ux * uy;
+    cov[1][0] += v * ux * uy;
+    cov[1][1] += v * uy * uy;
+}
+
 /// Undistorts one pixel with `model` (identity without a model).
 ///
 /// # Errors
@@ -143,18 +159,28 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
 /// camera gate and started new tracks, whose zero velocity switched the correction off again
 /// (the camera-only fragmentation of the paper experiment). Therefore:
 ///
-/// * a track gives a heading only when it is confirmed, moves faster than
-///   [`Self::min_speed_mps`], and the heading's standard deviation from its velocity
-///   covariance, `sqrt(g^T P_v g)` with `g = (-v_y, v_x) / |v|^2`, is at most
-///   [`Self::max_heading_std_rad`]; among the tracks whose last box overlaps the detection by
-///   more than [`Self::min_iou`], the best-overlapping such track is used (a fresh duplicate
-///   track with no velocity yet does not switch the correction off);
+/// * a track gives a heading only when it is confirmed and the heading's standard deviation
+///   is at most [`Self::max_heading_std_rad`]; in the [`crate::Pipeline`] the heading is the
+///   chord of the track's history over at least [`Self::min_baseline_lengths`] vehicle lengths
+///   ([`crate::heading`]: a heading from the filter's own velocity, which the corrected
+///   footpoints drive, closes an unstable loop); [`Self::heading_of`] gives the heading from
+///   the velocity (faster than [`Self::min_speed_mps`], standard deviation `sqrt(g^T P_v g)`
+///   with `g = (-v_y, v_x) / |v|^2`) for callers without a history; among the tracks whose
+///   last box overlaps the detection by more than [`Self::min_iou`], the best-overlapping
+///   track with a heading is used (a fresh duplicate track with no history yet does not
+///   switch the correction off);
 /// * the heading's uncertainty is propagated: the correction is evaluated at `heading +- sigma`
 ///   and the half-difference `d` adds `d d^T` to the measurement covariance;
 /// * the correction uses the track's class (its vote over all detections so far), not the
 ///   detection's, so a single car/truck confusion does not switch the aspect ratio.
 ///
-/// Without such a track the raw bottom-edge centre is used, as the paper does by default.
+/// Without such a track the raw bottom-edge centre is used, as the paper does by default, and
+/// its error for the unknown heading, `(L / 2) * unknown_heading_std_rad` across the line of
+/// sight with `L` the class's nominal length, is added to its covariance. Otherwise the first
+/// corrected footpoint of a vehicle driving at an angle (the OpenDRIVE merge road's vehicles
+/// come in at about 16 degrees: a 0.6 m correction for a car) jumped sideways by the whole
+/// correction against a track the uncorrected ones had built with a 5 cm lateral standard
+/// deviation, failed the gate and started a second track.
 ///
 /// # Heavy vehicles
 ///
@@ -183,6 +209,19 @@ pub struct FootpointPolicy {
     /// a bus's of about 2.7 m; the paper experiment's fused MOTA was 0.951 with it, 0.949 with
     /// 3 m and 0.935 with the car's 1 m).
     pub heavy_footpoint_sigma_m: f64,
+    /// Shortest chord of a track's history for its heading, in nominal vehicle lengths of its
+    /// class (default 2: the correction's loop gain is then at most 1/4, see
+    /// [`crate::heading`]).
+    pub min_baseline_lengths: f64,
+    /// Shortest chord in metres, whatever the class (default 5 m).
+    pub min_baseline_m: f64,
+    /// How long a track's positions are kept for its chord, seconds (default 5 s: two truck
+    /// lengths at 5 m/s).
+    pub history_secs: f64,
+    /// Standard deviation of an unknown heading about facing the camera, radians (default
+    /// 0.2 rad, about 11 degrees: vehicles on a ramp or a curve approach at up to 15-20
+    /// degrees to the line of sight).
+    pub unknown_heading_std_rad: f64,
 }
 
 impl Default for FootpointPolicy {
@@ -192,6 +231,10 @@ impl Default for FootpointPolicy {
             max_heading_std_rad: 0.1,
             min_iou: 0.3,
             heavy_footpoint_sigma_m: 2.0,
+            min_baseline_lengths: 2.0,
+            min_baseline_m: 5.0,
+            history_secs: 5.0,
+            unknown_heading_std_rad: 0.2,
         }
     }
 }
@@ -240,16 +283,22 @@ impl FootpointPolicy {
         })
     }
 
-    /// The heading for `det`: that of the best-overlapping live track the policy trusts.
+    /// The heading for `det`: that of the best-overlapping live track for which `heading`
+    /// gives one.
     #[must_use]
-    pub fn hint_for(&self, det: &CameraDetection, live: &[TrackState]) -> Option<HeadingHint> {
+    pub fn hint_for(
+        &self,
+        det: &CameraDetection,
+        live: &[TrackState],
+        heading: &dyn Fn(&TrackState) -> Option<HeadingHint>,
+    ) -> Option<HeadingHint> {
         let mut best: Option<(f64, HeadingHint)> = None;
         for s in live {
             let Some(b) = &s.bbox else { continue };
             let iou = b.iou(&det.bbox);
             if iou > self.min_iou
                 && best.is_none_or(|(bi, _)| iou > bi)
-                && let Some(h) = self.heading_of(s)
+                && let Some(h) = heading(s)
             {
                 best = Some((iou, h));
             }
@@ -260,19 +309,21 @@ impl FootpointPolicy {
 
 impl CameraSite {
     /// The frame's detections as Setup-frame measurements, with the default [`FootpointPolicy`]
-    /// (see [`Self::measure_with`]).
+    /// and the heading from the live tracks' velocities ([`FootpointPolicy::heading_of`]; the
+    /// [`crate::Pipeline`] uses the tracks' histories instead, see [`crate::heading`]).
     #[must_use]
     pub fn measure(
         &self,
         frame: &DetectionFrame,
         live: &[TrackState],
     ) -> (Vec<CameraMeasurement>, u64) {
-        self.measure_with(frame, live, &FootpointPolicy::default())
+        let policy = FootpointPolicy::default();
+        self.measure_with(frame, live, &policy, &|s| policy.heading_of(s))
     }
 
     /// The frame's detections as Setup-frame measurements. The heading used for the footpoint
-    /// correction comes from the live tracks (the track's history, paper III-B) as `policy`
-    /// says, with its uncertainty in the covariance; detections outside the region of interest
+    /// correction comes from the best-overlapping live track for which `heading` gives one
+    /// (the track's history, paper III-B), with its uncertainty in the covariance; detections outside the region of interest
     /// or that do not map onto the road are left out and counted (the second value).
     #[must_use]
     pub fn measure_with(
@@ -280,6 +331,7 @@ impl CameraSite {
         frame: &DetectionFrame,
         live: &[TrackState],
         policy: &FootpointPolicy,
+        heading: &dyn Fn(&TrackState) -> Option<HeadingHint>,
     ) -> (Vec<CameraMeasurement>, u64) {
         let mut rejected = 0;
         let mut out = Vec::with_capacity(frame.detections.len());
@@ -296,7 +348,7 @@ impl CameraSite {
                 rejected += 1;
                 continue;
             }
-            let hint = policy.hint_for(det, live);
+            let hint = policy.hint_for(det, live, heading);
             let undistorted;
             let det = match &self.model {
                 Some(m) if !m.distortion.is_zero() => {
@@ -309,7 +361,7 @@ impl CameraSite {
                 }
                 _ => det,
             };
-            match self.footpoint_measurement(det, hint) {
+            match self.footpoint_measurement(det, hint, policy) {
                 Ok(mut m) => {
                     let class = hint.map_or(det.class, |h| h.class);
                     add_along_ray(
@@ -335,6 +387,7 @@ impl CameraSite {
         &self,
         det: &CameraDetection,
         hint: Option<HeadingHint>,
+        policy: &FootpointPolicy,
     ) -> Result<CameraMeasurement, trajx_geometry::FootpointError> {
         let model = FootpointModel {
             camera_position_setup_m: self.camera_position_m,
@@ -351,7 +404,17 @@ impl CameraSite {
             )
         };
         let Some(h) = hint else {
-            return at(None, det.class);
+            // the paper's default, the bottom-edge centre, for a heading nobody knows: its
+            // error across the line of sight is about (L / 2) sin(beta - pi)
+            let mut m = at(None, det.class)?;
+            let half_length_m = 0.5 * crate::heading::nominal_length_m(det.class);
+            add_across_ray(
+                &mut m.position_cov,
+                self.camera_position_m,
+                m.position_m,
+                half_length_m * policy.unknown_heading_std_rad,
+            );
+            return Ok(m);
         };
         let class = if h.class == ObjectClass::Unknown {
             det.class
@@ -513,7 +576,9 @@ mod tests {
         let p = FootpointPolicy::default();
         let trusted = state(1, near, [-20.0, 1.0], 0.25, true);
         let fresh = state(2, b, [0.0, 0.0], 400.0, false);
-        let h = p.hint_for(&det(b), &[fresh, trusted]).unwrap();
+        let h = p
+            .hint_for(&det(b), &[fresh, trusted], &|s| p.heading_of(s))
+            .unwrap();
         assert!((h.heading_rad - 1f64.atan2(-20.0)).abs() < 1e-12);
         // a track that does not overlap lends nothing
         let far = state(
@@ -523,7 +588,7 @@ mod tests {
             0.25,
             true,
         );
-        assert!(p.hint_for(&det(b), &[far]).is_none());
+        assert!(p.hint_for(&det(b), &[far], &|s| p.heading_of(s)).is_none());
     }
 
     #[test]
