@@ -6,7 +6,7 @@
 //! listed.
 //!
 //! ```text
-//! cargo run --release -p trajx-pipeline --example mot_modes -- [scenario.toml] [max_heading_std_rad]
+//! cargo run --release -p trajx-pipeline --example mot_modes -- [scenario.toml] [max_heading_std_rad] [unknown_heading_std_rad]
 //! ```
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
@@ -34,6 +34,9 @@ fn main() {
     let mut policy = FootpointPolicy::default();
     if let Some(s) = args.next() {
         policy.max_heading_std_rad = s.parse().expect("a number");
+    }
+    if let Some(s) = args.next() {
+        policy.unknown_heading_std_rad = s.parse().expect("a number");
     }
     let ghosts = std::env::var_os("MOT_GHOSTS").is_some();
     let scene = sim_site::scene(&name);
@@ -64,6 +67,7 @@ fn main() {
         let hyp: Vec<Trajectory> = trs.iter().map(clip).collect();
         if ghosts {
             print_ghosts(mode, &hyp, &truth, &times);
+            print_duplicates(mode, &hyp, &truth, &times);
         }
         let m = evaluate(
             &gt,
@@ -84,6 +88,55 @@ fn main() {
             m.num_misses,
             m.mostly_tracked,
             m.num_unique_objects
+        );
+    }
+}
+
+/// Pairs of trajectories within 2 m of the same vehicle at the same grid time (duplicates).
+fn print_duplicates(
+    mode: SensorMode,
+    hyp: &[Trajectory],
+    truth: &[Trajectory],
+    times: &[Timestamp],
+) {
+    let mut pairs: std::collections::BTreeMap<(u64, u64, u64), (usize, f64, f64)> =
+        std::collections::BTreeMap::new();
+    for &t in times {
+        for g in truth {
+            let Some(p) = g.interpolate(t) else { continue };
+            let near: Vec<&Trajectory> = hyp
+                .iter()
+                .filter(|h| {
+                    h.interpolate(t).is_some_and(|q| {
+                        (p.position_m[0] - q.position_m[0]).hypot(p.position_m[1] - q.position_m[1])
+                            <= 2.0
+                    })
+                })
+                .collect();
+            for i in 0..near.len() {
+                for j in i + 1..near.len() {
+                    let e = pairs
+                        .entry((g.track_id.0, near[i].track_id.0, near[j].track_id.0))
+                        .or_insert((0, p.position_m[0], 0.0));
+                    e.0 += 1;
+                    e.2 = p.position_m[0];
+                }
+            }
+        }
+    }
+    for ((g, a, b), (n, x0, x1)) in pairs {
+        let sensors = |id: u64| {
+            hyp.iter().find(|h| h.track_id.0 == id).map_or((0, 0), |h| {
+                (
+                    h.points.iter().filter(|p| p.sensors.camera).count(),
+                    h.points.iter().filter(|p| p.sensors.radar).count(),
+                )
+            })
+        };
+        println!(
+            "  {mode:?} duplicate: vehicle {g} tracks {a} {:?} and {b} {:?} (camera, radar samples) at {n} grid times, x {x0:.0} -> {x1:.0} m",
+            sensors(a),
+            sensors(b)
         );
     }
 }

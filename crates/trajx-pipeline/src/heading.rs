@@ -192,9 +192,10 @@ mod tests {
         let now = state(0.76, 104.8, 0.76, ObjectClass::Car);
         let hint = h.heading_of(&now, &p).unwrap();
         assert!((hint.heading_rad - 1f64.atan2(-20.0)).abs() < 1e-9);
-        // sqrt(0.01 + 0.01) across (nearly y) over a chord of 9.2-10 m
+        // across the chord (y, and x at 1/20 of it): sqrt(0.01 + 0.01 + 2 * 1.0 / 400) m over
+        // a chord of 9.2-10 m
         assert!(
-            (0.013..0.016).contains(&hint.heading_std_rad),
+            (0.0155..0.0175).contains(&hint.heading_std_rad),
             "{}",
             hint.heading_std_rad
         );
@@ -202,7 +203,7 @@ mod tests {
         let truck = state(0.76, 104.8, 0.76, ObjectClass::Truck);
         assert!(h.heading_of(&truck, &p).is_none());
         // unconfirmed tracks lend nothing; forgotten tracks neither
-        let mut tentative = now;
+        let mut tentative = now.clone();
         tentative.confirmed = false;
         assert!(h.heading_of(&tentative, &p).is_none());
         h.retain_live(&[]);

@@ -618,14 +618,21 @@ mod tests {
         let var_tight = tight[0].position_cov[1][1];
         let var_loose = loose[0].position_cov[1][1];
         assert!(
-            var_raw < var_tight && var_tight < var_loose,
+            var_tight < var_loose && var_loose < var_raw,
             "{var_raw} {var_tight} {var_loose}"
         );
-        // heading std 0.05 rad, about (L / 2) * 0.05 = 0.115 m sideways for a car
-        let extra = (var_loose - var_raw).sqrt();
+        // heading std 0.05 rad: at most (L / 2) * 0.05 = 0.115 m sideways for a car (less, as
+        // the width, hence the length, estimated from the box shrinks when the heading turns)
+        let extra = (var_loose - var_tight).sqrt();
         assert!(
-            (0.08..0.15).contains(&extra),
+            (0.06..0.12).contains(&extra),
             "lateral std from the heading {extra}"
+        );
+        // without a heading: (L / 2) * unknown_heading_std_rad = 0.46 m across the ray
+        let unknown = (var_raw - var_tight).sqrt();
+        assert!(
+            (0.42..0.5).contains(&unknown),
+            "lateral std, unknown heading {unknown}"
         );
     }
 
