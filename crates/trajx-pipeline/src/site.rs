@@ -269,7 +269,8 @@ impl FootpointPolicy {
         }
         let [vx, vy] = state.velocity_mps;
         let speed2 = vx * vx + vy * vy;
-        if !(speed2.sqrt() > self.min_speed_mps) {
+        // (a NaN speed lends no heading either)
+        if speed2.sqrt().partial_cmp(&self.min_speed_mps) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let g = [-vy / speed2, vx / speed2];
