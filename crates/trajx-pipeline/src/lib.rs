@@ -2,6 +2,13 @@
 //! (`trajx-rs replay`): it turns raw sensor records into tracker input in time order and drives
 //! the tracker, so that a live run and a replay of its recording go through the same code.
 //!
+//! Camera detections become measurements in [`CameraSite::measure_with`]: the footpoint's
+//! heading correction takes the driving direction from the track's history
+//! ([`heading::TrackHistory`], the chord over two vehicle lengths) with its uncertainty in the
+//! covariance, and the footpoint model's error depends on the class ([`FootpointPolicy`]).
+//! The examples `camera_coverage` (which tracks cover each simulated vehicle and why each
+//! stopped) and `mot_modes` (CLEAR-MOT per sensor mode) run the simulator's scenes through it.
+//!
 //! ```
 //! use trajx_core::{RadarFrame, SensorId, Timestamp};
 //! use trajx_pipeline::reorder::ReorderBuffer;

@@ -14,7 +14,10 @@
 //! Typical use (the daemon, replay): feed every time-ordered [`trajx_core::SensorFrame`] to
 //! [`FusionTracker::process`], log [`StepOutput::updated`], pass each
 //! [`StepOutput::finished`] track (and, at shutdown, [`FusionTracker::finish_all`]'s) to
-//! [`finalise()`].
+//! [`finalise()`]. For diagnostics, [`StepOutput::associations`] names the track each
+//! measurement went to and [`FusionTracker::explain_camera`] gives the camera gate's verdict
+//! ([`CameraGate`]) on a measurement against every live track (the example
+//! `camera_coverage` of trajx-pipeline uses both).
 //!
 //! Choices where the paper and the issue leave room (each documented at its item):
 //! the camera IoU gate only applies against a *fresh* box of the same camera
