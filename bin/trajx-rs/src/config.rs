@@ -27,6 +27,10 @@ pub struct SiteConfig {
     /// Track finalisation (class vote, dimensions, resampling).
     #[serde(default)]
     pub finalise: FinaliseConfig,
+    /// The camera footpoint's heading correction and model error
+    /// (`trajx_pipeline::FootpointPolicy`, documented defaults).
+    #[serde(default)]
+    pub footpoint: trajx_pipeline::FootpointPolicy,
     /// Where the recording goes.
     pub output: OutputSection,
     /// Radars.
@@ -401,6 +405,7 @@ impl SiteConfig {
     pub fn validate(&self) -> Result<()> {
         self.tracker.validate().context("at `tracker`")?;
         self.finalise.validate().context("at `finalise`")?;
+        self.footpoint.validate().context("at `footpoint`")?;
         let p = &self.pipeline;
         for (key, v) in [
             ("pipeline.reorder_window_secs", p.reorder_window_secs),
@@ -657,8 +662,10 @@ mod tests {
                 "pipeline.reorder_window_secs=0".to_owned(),
                 "output.dir=out/elsewhere".to_owned(),
                 "site=\"bridge 7\"".to_owned(),
+                "footpoint.unknown_heading_std_rad=0.15".to_owned(),
             ])
             .unwrap();
+        assert!((o.footpoint.unknown_heading_std_rad - 0.15).abs() < 1e-12);
         assert!((o.tracker.keep_alive_secs - 0.8).abs() < 1e-12);
         assert!((o.radar[0].mount.yaw_rad - 0.02).abs() < 1e-12);
         assert!(o.pipeline.reorder_window_secs.abs() < 1e-12);
@@ -675,6 +682,8 @@ mod tests {
             ("radar[3].id=2", "no [3]"),
             ("radar[x].id=2", "bad array index"),
             ("site.name=1", "not a table"),
+            ("footpoint.min_iou=2", "min_iou"),
+            ("footpoint.heading=1", "heading"),
         ] {
             let e = format!("{:#}", cfg.with_overrides(&[bad.to_owned()]).unwrap_err());
             assert!(e.contains(bad) && e.contains(expect), "{bad}: {e}");

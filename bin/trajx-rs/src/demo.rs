@@ -95,6 +95,7 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
         pipeline: PipelineSection::default(),
         tracker: trajx_track::FusionConfig::default(),
         finalise: trajx_track::FinaliseConfig::default(),
+        footpoint: trajx_pipeline::FootpointPolicy::default(),
         output: OutputSection {
             dir: mcap_dir.to_path_buf(),
             prefix: "demo".into(),

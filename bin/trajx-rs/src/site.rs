@@ -160,7 +160,9 @@ pub fn pipeline(
         cameras,
         radars,
     )
-    .context("cannot set up the pipeline")?;
+    .context("cannot set up the pipeline")?
+    .with_footpoint_policy(cfg.footpoint)
+    .context("at `footpoint`")?;
     let map = map_site(cfg)?;
     if let Some(m) = &map {
         p = p.with_map(m.clone());

@@ -63,6 +63,7 @@ fn main() {
     ] {
         let trs = sim_site::run_with(&scene, mode, FusionConfig::default(), |p| {
             p.with_footpoint_policy(policy)
+                .expect("a valid footpoint policy")
         });
         let hyp: Vec<Trajectory> = trs.iter().map(clip).collect();
         if ghosts {

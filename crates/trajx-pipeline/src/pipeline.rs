@@ -33,6 +33,16 @@ pub enum PipelineError {
     /// The reorder window is invalid.
     #[error("pipeline configuration: {0}")]
     Reorder(#[from] crate::reorder::ReorderError),
+    /// A footpoint policy value is invalid.
+    #[error("footpoint policy: {field} = {value}: {reason}")]
+    Footpoint {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// Two sensors share an id.
     #[error("sensor id {sensor} is configured twice")]
     DuplicateSensor {
@@ -175,12 +185,15 @@ impl Pipeline {
         self
     }
 
-    /// Replaces the [`FootpointPolicy`] of the camera footpoint (heading correction, model error; default
-    /// [`FootpointPolicy::default`]).
-    #[must_use]
-    pub fn with_footpoint_policy(mut self, policy: FootpointPolicy) -> Self {
+    /// Replaces the [`FootpointPolicy`] of the camera footpoint (heading correction, model
+    /// error; default [`FootpointPolicy::default`]).
+    ///
+    /// # Errors
+    /// [`PipelineError::Footpoint`] when a value is invalid ([`FootpointPolicy::validate`]).
+    pub fn with_footpoint_policy(mut self, policy: FootpointPolicy) -> Result<Self, PipelineError> {
+        policy.validate()?;
         self.footpoint = policy;
-        self
+        Ok(self)
     }
 
     /// Offers one raw record; returns what it set free, in order.

@@ -193,7 +193,8 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
 /// experiment seed 1032, bus 131). Trucks and buses (by the track's class when a track lends
 /// its heading, else by the detection's) therefore get
 /// [`Self::heavy_footpoint_sigma_m`] along the ray instead.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FootpointPolicy {
     /// Slowest track whose velocity means a heading, m/s (default 1 m/s).
     pub min_speed_mps: f64,
@@ -251,6 +252,44 @@ pub struct HeadingHint {
 }
 
 impl FootpointPolicy {
+    /// Checks every field: finite and positive (`min_speed_mps`, `min_baseline_lengths` and
+    /// `min_baseline_m` may be 0), `min_iou` within `[0, 1]`.
+    ///
+    /// # Errors
+    /// [`crate::PipelineError::Footpoint`] naming the first bad field and its value.
+    pub fn validate(&self) -> Result<(), crate::PipelineError> {
+        let bad = |field: &'static str, value: f64, reason: &'static str| {
+            Err(crate::PipelineError::Footpoint {
+                field,
+                value,
+                reason,
+            })
+        };
+        for (field, v) in [
+            ("min_speed_mps", self.min_speed_mps),
+            ("min_baseline_lengths", self.min_baseline_lengths),
+            ("min_baseline_m", self.min_baseline_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(field, v, "must be finite and >= 0");
+            }
+        }
+        for (field, v) in [
+            ("max_heading_std_rad", self.max_heading_std_rad),
+            ("heavy_footpoint_sigma_m", self.heavy_footpoint_sigma_m),
+            ("history_secs", self.history_secs),
+            ("unknown_heading_std_rad", self.unknown_heading_std_rad),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v, "must be finite and > 0");
+            }
+        }
+        if !(0.0..=1.0).contains(&self.min_iou) {
+            return bad("min_iou", self.min_iou, "must be within [0, 1]");
+        }
+        Ok(())
+    }
+
     /// The model error along the line of sight for `class`: `car_sigma_m` (the site's
     /// [`CameraSite::footpoint_sigma_m`]) except for trucks and buses.
     #[must_use]
