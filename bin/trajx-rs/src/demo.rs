@@ -140,7 +140,7 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             footpoint_sigma_m: 1.0,
             camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
             border_margin_px: 2.0,
-            roi: demo_roi(site),
+            roi: site.camera_roi_px(),
             // a real site calibrates its camera (`trajx-rs calibrate camera`); the simulator
             // knows its lens
             model: Some(site.camera.geometry.model),
@@ -165,32 +165,6 @@ fn site_map(site: &SiteDescription) -> Option<crate::config::MapSection> {
             yaw_rad,
         },
     })
-}
-
-/// The region of interest of the simulated camera: the road from 30 m to 160 m in front of the
-/// mount, over every lane and the ramp, projected into the image (paper III-B: detections
-/// outside a predefined area are dropped; beyond about 160 m a 7 m high camera sees the road at
-/// under 2.5 degrees and a pixel spans metres).
-fn demo_roi(site: &SiteDescription) -> Option<Vec<[f64; 2]>> {
-    let (y_lo, y_hi) = road_y_extent(site).unwrap_or((-8.0, 22.0));
-    let corners = [[30.0, y_lo], [160.0, y_lo], [160.0, y_hi], [30.0, y_hi]];
-    corners
-        .iter()
-        .map(|&[x, y]| site.camera.geometry.project_point_setup([x, y, 0.0]))
-        .collect()
-}
-
-/// On a road from an OpenDRIVE map, the Setup `y` extent of its lane centre lines between 30 m
-/// and 160 m, widened by 4 m (a lane and a half) on either side.
-fn road_y_extent(site: &SiteDescription) -> Option<(f64, f64)> {
-    site.road.opendrive.as_ref()?;
-    let road = trajx_sim::road::Road::from_config(&site.road).ok()?;
-    let ys = (0..=road.accel_lane())
-        .flat_map(|l| road.centre_line(l))
-        .filter(|p| (30.0..=160.0).contains(&p[0]))
-        .map(|p| p[1]);
-    let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
-    (lo <= hi).then_some((lo - 4.0, hi + 4.0))
 }
 
 /// Writes each test-vehicle run's dGPS fixes as `dgps_run<k>.nmea` and `dgps_run<k>.csv` into

@@ -92,6 +92,32 @@ pub struct SiteDescription {
 }
 
 impl SiteDescription {
+    /// The region of interest of the simulated camera in image pixels: the road from 30 m to
+    /// 160 m in front of the mount, over every lane and the ramp (paper III-B: detections
+    /// outside a predefined area are dropped; beyond about 160 m a 7 m high camera sees the road
+    /// at under 2.5 degrees and a pixel spans metres). Laterally it spans Setup `y` from -8 m to
+    /// 22 m on the parametric road, and on a map road the lane centre lines' extent in that range
+    /// widened by 4 m (a lane and a half) on either side. `None` when a corner does not project
+    /// into the image plane.
+    #[must_use]
+    pub fn camera_roi_px(&self) -> Option<Vec<[f64; 2]>> {
+        let map_extent = || -> Option<(f64, f64)> {
+            self.road.opendrive.as_ref()?;
+            let road = Road::from_config(&self.road).ok()?;
+            let ys = (0..=road.accel_lane())
+                .flat_map(|l| road.centre_line(l))
+                .filter(|p| (30.0..=160.0).contains(&p[0]))
+                .map(|p| p[1]);
+            let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+            (lo <= hi).then_some((lo - 4.0, hi + 4.0))
+        };
+        let (y_lo, y_hi) = map_extent().unwrap_or((-8.0, 22.0));
+        [[30.0, y_lo], [160.0, y_lo], [160.0, y_hi], [30.0, y_hi]]
+            .iter()
+            .map(|&[x, y]| self.camera.geometry.project_point_setup([x, y, 0.0]))
+            .collect()
+    }
+
     /// Builds the description of a scenario's site (noise drawn from `rng`).
     ///
     /// # Errors

@@ -78,7 +78,7 @@ pub fn sites(site: &SiteDescription) -> (CameraSite, RadarSite) {
         road_from_image: fit.homography,
         setup_from_road: Pose2::IDENTITY,
         noise: PixelNoise::default(),
-        roi: roi(site).map(Polygon::new),
+        roi: site.camera_roi_px().map(Polygon::new),
         model: Some(model),
         footpoint_sigma_m: 1.0,
         camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
@@ -95,26 +95,6 @@ pub fn sites(site: &SiteDescription) -> (CameraSite, RadarSite) {
         },
     };
     (camera, radar)
-}
-
-/// The demo's region of interest: the road from 30 m to 160 m over every lane and the ramp.
-fn roi(site: &SiteDescription) -> Option<Vec<[f64; 2]>> {
-    let (y_lo, y_hi) = road_y_extent(site).unwrap_or((-8.0, 22.0));
-    [[30.0, y_lo], [160.0, y_lo], [160.0, y_hi], [30.0, y_hi]]
-        .iter()
-        .map(|&[x, y]| site.camera.geometry.project_point_setup([x, y, 0.0]))
-        .collect()
-}
-
-fn road_y_extent(site: &SiteDescription) -> Option<(f64, f64)> {
-    site.road.opendrive.as_ref()?;
-    let road = trajx_sim::road::Road::from_config(&site.road).ok()?;
-    let ys = (0..=road.accel_lane())
-        .flat_map(|l| road.centre_line(l))
-        .filter(|p| (30.0..=160.0).contains(&p[0]))
-        .map(|p| p[1]);
-    let (lo, hi) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
-    (lo <= hi).then_some((lo - 4.0, hi + 4.0))
 }
 
 /// The trajectories of the scene through the pipeline in `mode`, with the tracker `tracker`
