@@ -429,8 +429,10 @@ pub struct ClockEstimate {
     pub objective_m2: f64,
     /// The objective at zero offset, square metres.
     pub objective_at_zero_m2: f64,
-    /// Standard error of the offset from the regression (residual spread over the spread of the
-    /// reference velocities); `None` when the velocities do not vary (unobservable).
+    /// Standard error of the offset: the jackknife over runs (leave one run out), which keeps
+    /// the time correlation of each run's errors; with fewer than three runs the per-sample
+    /// regression error (residual spread over the spread of the reference velocities). `None`
+    /// when the velocities do not vary (unobservable).
     pub std_error_secs: Option<f64>,
     /// Mode used.
     pub mode: Mode,
@@ -682,7 +684,62 @@ fn regression_step(
     (den > 1e-12).then(|| num / den)
 }
 
-/// Standard error of the regression estimate at `offset_secs`.
+/// The regression estimate: iterates [`regression_step`] from `x0` (at most 50 steps, within
+/// `+-max`).
+fn regress_from(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], x0: f64, max: f64) -> f64 {
+    let mut x = x0;
+    for _ in 0..50 {
+        let Some(step) = regression_step(chosen, x) else {
+            break;
+        };
+        let next = (x + step).clamp(-max, max);
+        let done = (next - x).abs() < 1e-10;
+        x = next;
+        if done {
+            break;
+        }
+    }
+    x
+}
+
+/// Standard error of a clock estimate: the jackknife over runs (each run left out in turn, the
+/// estimate `estimate` repeated on the rest: `sqrt((n - 1) / n * sum (x_i - mean)^2)`). Each
+/// run's errors are correlated in time (the dGPS error wanders over seconds, a track's error
+/// too), so a per-sample standard error that takes the ~100 samples of a run as independent
+/// understates the uncertainty many times over: on the simulator's paper experiment it
+/// claimed about 2 ms while the estimates of six seeds spread by about 18 ms. Runs are
+/// independent, so leaving out whole runs keeps that correlation. With fewer than three runs
+/// the per-sample regression error is reported instead.
+fn jackknife_std_error(
+    chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
+    offset_secs: f64,
+    estimate: impl Fn(&[(&[Option<ReferenceSample>], &Trajectory)]) -> f64,
+) -> Option<f64> {
+    if chosen.len() < 3 {
+        return regression_std_error(chosen, offset_secs);
+    }
+    // Unobservable (no velocity variation) stays unobservable.
+    regression_std_error(chosen, offset_secs)?;
+    let leave_out: Vec<f64> = (0..chosen.len())
+        .map(|i| {
+            let rest: Vec<_> = chosen
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, c)| *c)
+                .collect();
+            estimate(&rest)
+        })
+        .collect();
+    #[allow(clippy::cast_precision_loss)]
+    let n = leave_out.len() as f64;
+    let mean = leave_out.iter().sum::<f64>() / n;
+    let ss = leave_out.iter().map(|x| (x - mean).powi(2)).sum::<f64>();
+    Some(((n - 1.0) / n * ss).sqrt())
+}
+
+/// Per-sample standard error of the regression estimate at `offset_secs` (samples taken as
+/// independent).
 fn regression_std_error(
     chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
     offset_secs: f64,
@@ -727,23 +784,12 @@ fn estimate_clock(
         }
     }
     if search.method == ClockMethod::Regression {
-        let mut x = best.0;
-        for _ in 0..50 {
-            let Some(step) = regression_step(chosen, x) else {
-                break;
-            };
-            let next = (x + step).clamp(-max, max);
-            let done = (next - x).abs() < 1e-10;
-            x = next;
-            if done {
-                break;
-            }
-        }
+        let x = regress_from(chosen, best.0, max);
         return ClockEstimate {
             offset_secs: x,
             objective_m2: f(x),
             objective_at_zero_m2: f(0.0),
-            std_error_secs: regression_std_error(chosen, x),
+            std_error_secs: jackknife_std_error(chosen, x, |rest| regress_from(rest, x, max)),
             mode,
         };
     }
@@ -779,7 +825,9 @@ fn estimate_clock(
         offset_secs: x,
         objective_m2: fx,
         objective_at_zero_m2: f(0.0),
-        std_error_secs: regression_std_error(chosen, x),
+        // The spread minimiser's own jackknife would repeat the grid search per run left out;
+        // near its optimum it agrees with the regression, whose jackknife is used.
+        std_error_secs: jackknife_std_error(chosen, x, |rest| regress_from(rest, x, max)),
         mode,
     }
 }
