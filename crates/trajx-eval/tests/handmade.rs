@@ -79,10 +79,15 @@ fn gnss_log() -> GnssLog {
 /// The measured track: the truth on the infrastructure clock, minus the bias, at 1 kHz;
 /// `lateral_m` shifts it sideways (for decoys).
 fn measured(id: u64, lateral_m: f64) -> Trajectory {
+    measured_with_clock(id, lateral_m, CLOCK_OFFSET_SECS)
+}
+
+/// As [`measured`], with the infrastructure clock `clock_offset_secs` ahead of the dGPS's.
+fn measured_with_clock(id: u64, lateral_m: f64, clock_offset_secs: f64) -> Trajectory {
     let points = (0..=6000)
         .filter_map(|k| {
             let t_infra = t0().add_nanos(i64::from(k) * 1_000_000);
-            let tau = t_infra.secs_since(t0()) - CLOCK_OFFSET_SECS;
+            let tau = t_infra.secs_since(t0()) - clock_offset_secs;
             if !(0.0..=DUR_SECS).contains(&tau) {
                 return None;
             }
@@ -173,6 +178,40 @@ fn known_clock_offset_is_estimated_and_bias_recovered() {
     let report = trajx_eval::evaluate(&[run(ANTENNA, vec![measured(7, 0.0)])], &c).unwrap();
     assert!((report.clock_offset_secs - CLOCK_OFFSET_SECS).abs() < 1e-6);
     assert_bias(&report, WANT, 1e-6);
+}
+
+/// Runs whose errors are correlated within the run (here each run's clock is off by its own
+/// amount, as a wandering dGPS error or a track's slow error would be) make the samples of a
+/// run dependent: the standard error is the jackknife over runs, the spread of the mean of
+/// the per-run offsets, not the much smaller per-sample figure.
+#[test]
+fn clock_standard_error_counts_runs_not_samples() {
+    let per_run = [-0.02, -0.01, 0.0, 0.01, 0.02];
+    let runs: Vec<RunInput> = per_run
+        .iter()
+        .map(|a| {
+            run(
+                ANTENNA,
+                vec![measured_with_clock(7, 0.0, CLOCK_OFFSET_SECS + a)],
+            )
+        })
+        .collect();
+    let report = trajx_eval::evaluate(&runs, &cfg(true)).unwrap();
+    let est = report.clock_estimate.as_ref().unwrap();
+    assert!(
+        (est.offset_secs - CLOCK_OFFSET_SECS).abs() < 1e-3,
+        "{est:?}"
+    );
+    // Identical motion in every run: the estimate is the mean of the per-run offsets, and its
+    // standard error the sample standard deviation over sqrt(n) = 7.07 ms.
+    let n = 5.0;
+    let s = (per_run.iter().map(|a: &f64| a * a).sum::<f64>() / (n - 1.0)).sqrt();
+    let want = s / n.sqrt();
+    let se = est.std_error_secs.unwrap();
+    assert!(
+        (se - want).abs() < 0.2 * want,
+        "standard error {se} s, want about {want} s"
+    );
 }
 
 #[test]
