@@ -32,7 +32,7 @@
 //! remote frames carry no data bytes. FD, remote and error frames are stepped over and dropped
 //! (the ARS408 is classical CAN).
 //!
-//! **SocketCAN**: [`crate::can`] (feature `socketcan`) reads the frames straight from a Linux
+//! **SocketCAN**: the `can` module (feature `socketcan`) reads the frames straight from a Linux
 //! CAN interface into an [`Ars408Assembler`]. On a host without CAN, `cannelloni` forwards the
 //! bus to this crate's UDP path.
 
