@@ -118,6 +118,8 @@ pub enum RadarFormatName {
     Ars548,
     /// Continental ARS408 CAN frames over UDP (cannelloni).
     Ars408Cannelloni,
+    /// Continental ARS408 straight from a Linux SocketCAN interface (`can_interface`).
+    Ars408Socketcan,
     /// The trajx generic object-list datagram.
     Generic,
 }
@@ -133,15 +135,19 @@ pub struct RadarSection {
     pub name: String,
     /// Wire format.
     pub format: RadarFormatName,
-    /// Local address to listen on.
-    pub listen: SocketAddr,
+    /// Local address to listen on (every format but `ars408_socketcan`).
+    #[serde(default)]
+    pub listen: Option<SocketAddr>,
+    /// The CAN interface (`can0`, `vcan0`) of an `ars408_socketcan` radar.
+    #[serde(default)]
+    pub can_interface: Option<String>,
     /// Multicast group to join (ARS548: 224.0.2.2).
     #[serde(default)]
     pub multicast_group: Option<Ipv4Addr>,
     /// Accept datagrams only from these addresses (empty: from anyone).
     #[serde(default)]
     pub allowed_sources: Vec<IpAddr>,
-    /// ARS408 over cannelloni only: the radar's CAN sensor id (0..=7).
+    /// ARS408 only: the radar's CAN sensor id (0..=7).
     #[serde(default)]
     pub can_sensor_id: u8,
     /// Mount pose of the radar in Setup.
@@ -440,6 +446,19 @@ impl SiteConfig {
                 bail!("at `radar[{i}].id`: sensor id {} is used twice", r.id);
             }
             check_mount(&format!("radar[{i}].mount"), &r.mount)?;
+            match (r.format, &r.listen, &r.can_interface) {
+                (RadarFormatName::Ars408Socketcan, _, Some(name)) if !name.is_empty() => {}
+                (RadarFormatName::Ars408Socketcan, _, _) => {
+                    bail!(
+                        "at `radar[{i}].can_interface`: an ars408_socketcan radar needs its CAN interface"
+                    )
+                }
+                (_, Some(_), None) => {}
+                (_, None, _) => bail!("at `radar[{i}].listen`: a UDP radar needs a listen address"),
+                (_, Some(_), Some(_)) => {
+                    bail!("at `radar[{i}].can_interface`: only for the ars408_socketcan format")
+                }
+            }
             if r.can_sensor_id > 7 {
                 bail!(
                     "at `radar[{i}].can_sensor_id`: must be 0..=7, got {}",
@@ -650,6 +669,25 @@ mod tests {
         let text = MINIMAL.replace("127.0.0.1:42102", "not-an-address");
         let e = format!("{:#}", SiteConfig::parse(&text).unwrap_err());
         assert!(e.contains("radar[0].listen"), "{e}");
+    }
+
+    #[test]
+    fn radars_need_their_address_or_interface() {
+        let no_listen = MINIMAL.replace("listen = \"127.0.0.1:42102\"", "");
+        let e = format!("{:#}", SiteConfig::parse(&no_listen).unwrap_err());
+        assert!(e.contains("radar[0].listen"), "{e}");
+        let can = no_listen.replace("format = \"ars548\"", "format = \"ars408_socketcan\"");
+        let e = format!("{:#}", SiteConfig::parse(&can).unwrap_err());
+        assert!(e.contains("radar[0].can_interface"), "{e}");
+        let can = can.replace(
+            "id = 1",
+            "id = 1\ncan_interface = \"can0\"\ncan_sensor_id = 2",
+        );
+        let cfg = SiteConfig::parse(&can).unwrap();
+        assert_eq!(cfg.radar[0].can_interface.as_deref(), Some("can0"));
+        let both = MINIMAL.replace("id = 1", "id = 1\ncan_interface = \"can0\"");
+        let e = format!("{:#}", SiteConfig::parse(&both).unwrap_err());
+        assert!(e.contains("radar[0].can_interface"), "{e}");
     }
 
     #[test]

@@ -21,7 +21,10 @@ use trajx_log::{
     TrackStates, WriteSummary,
 };
 use trajx_pipeline::{Output, Pipeline, PipelineStats, RawRecord};
-use trajx_sensors::udp::{MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, StatsSnapshot};
+use trajx_sensors::can::{CanReceivedFrame, SocketCanConfig, SocketCanReceiver};
+use trajx_sensors::udp::{
+    MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, ReceiverStats, StatsSnapshot,
+};
 
 use crate::config::{CameraSource, RadarFormatName, SiteConfig};
 use crate::shutdown::Shutdown;
@@ -149,8 +152,36 @@ pub async fn run(
 
     for r in &cfg.radar {
         let id = SensorId(r.id);
+        let capacity = cfg.pipeline.channel_capacity;
+        let Some(listen) = r.listen else {
+            // SocketCAN (validated: the interface is given). Opening fails on a host without
+            // the interface or without AF_CAN; the supervisor reports it and retries.
+            let c = Arc::new(SensorCounters::new(SensorKind::Radar));
+            counters.insert(r.id, Arc::clone(&c));
+            let can = SocketCanConfig::new(
+                r.can_interface.as_deref().unwrap_or_default(),
+                r.can_sensor_id,
+                id,
+            );
+            let tx = tx.clone();
+            tasks.push(tokio::spawn(supervise(
+                format!("radar {}", r.id),
+                shutdown.clone(),
+                backoff,
+                Arc::clone(&c),
+                None::<()>,
+                move |_: Option<()>, shutdown| {
+                    let (tx, c, can) = (tx.clone(), Arc::clone(&c), can.clone());
+                    async move {
+                        let rx = SocketCanReceiver::open(can)?;
+                        radar_task(rx, capacity, tx, c, shutdown).await
+                    }
+                },
+            )));
+            continue;
+        };
         let mut rcfg = ReceiverConfig::ars548(id);
-        rcfg.bind = r.listen;
+        rcfg.bind = listen;
         rcfg.multicast = r.multicast_group.map(|group| MulticastConfig {
             group,
             interface: std::net::Ipv4Addr::UNSPECIFIED,
@@ -158,7 +189,7 @@ pub async fn run(
         rcfg.allowed_sources.clone_from(&r.allowed_sources);
         rcfg.format = radar_format(r.format, r.can_sensor_id);
         let receiver = Receiver::bind(rcfg.clone())
-            .with_context(|| format!("radar {}: cannot listen on {}", r.id, r.listen))?;
+            .with_context(|| format!("radar {}: cannot listen on {listen}", r.id))?;
         let addr = receiver.local_addr()?;
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         rcfg.bind = addr;
@@ -166,7 +197,6 @@ pub async fn run(
         let c = Arc::new(SensorCounters::new(SensorKind::Radar));
         counters.insert(r.id, Arc::clone(&c));
         let tx = tx.clone();
-        let capacity = cfg.pipeline.channel_capacity;
         tasks.push(tokio::spawn(supervise(
             format!("radar {}", r.id),
             shutdown.clone(),
@@ -599,26 +629,75 @@ fn send(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, record: RawRecord, receiv
     }
 }
 
-/// Forwards a radar receiver's frames (decoding, allow-list and socket handling live in
-/// `trajx_sensors::udp`) into the pipeline channel, mirroring its counters.
-async fn radar_task(
-    receiver: Receiver,
+/// A radar reader of `trajx_sensors` (UDP receiver or SocketCAN reader): its counters, and its
+/// read loop spawned onto the runtime, handing cycles to a channel.
+trait RadarReader: Send + 'static {
+    /// One cycle as the reader hands it over.
+    type Item: Send + 'static;
+    fn stats(&self) -> Arc<ReceiverStats>;
+    fn spawn(
+        self,
+        tx: mpsc::Sender<Self::Item>,
+        stop: Shutdown,
+    ) -> tokio::task::JoinHandle<Result<()>>;
+    /// The cycle and its receipt time.
+    fn split(item: Self::Item) -> (trajx_core::RadarFrame, Timestamp);
+}
+
+impl RadarReader for Receiver {
+    type Item = ReceivedFrame;
+    fn stats(&self) -> Arc<ReceiverStats> {
+        Receiver::stats(self)
+    }
+    fn spawn(
+        self,
+        tx: mpsc::Sender<ReceivedFrame>,
+        mut stop: Shutdown,
+    ) -> tokio::task::JoinHandle<Result<()>> {
+        tokio::spawn(async move { Ok(self.run(tx, async move { stop.requested().await }).await?) })
+    }
+    fn split(f: ReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
+        (f.frame, f.received)
+    }
+}
+
+impl RadarReader for SocketCanReceiver {
+    type Item = CanReceivedFrame;
+    fn stats(&self) -> Arc<ReceiverStats> {
+        SocketCanReceiver::stats(self)
+    }
+    fn spawn(
+        self,
+        tx: mpsc::Sender<CanReceivedFrame>,
+        mut stop: Shutdown,
+    ) -> tokio::task::JoinHandle<Result<()>> {
+        tokio::spawn(async move { Ok(self.run(tx, async move { stop.requested().await }).await?) })
+    }
+    fn split(f: CanReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
+        (f.frame, f.received)
+    }
+}
+
+/// Forwards a radar reader's frames (decoding, allow-list and socket handling live in
+/// `trajx_sensors`) into the pipeline channel, mirroring its counters.
+async fn radar_task<R: RadarReader>(
+    reader: R,
     capacity: usize,
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
     mut shutdown: Shutdown,
 ) -> Result<()> {
-    let stats = receiver.stats();
+    let stats = reader.stats();
     let base = c.snapshot_base();
-    let (rtx, mut rrx) = mpsc::channel::<ReceivedFrame>(capacity);
-    let mut stop = shutdown.clone();
-    let mut run = tokio::spawn(receiver.run(rtx, async move { stop.requested().await }));
+    let (rtx, mut rrx) = mpsc::channel::<R::Item>(capacity);
+    let mut run = reader.spawn(rtx, shutdown.clone());
     loop {
         tokio::select! {
             f = rrx.recv() => match f {
                 Some(f) => {
                     c.mirror(base, &stats.snapshot());
-                    send(&tx, &c, RawRecord::Radar(f.frame), f.received);
+                    let (frame, received) = R::split(f);
+                    send(&tx, &c, RawRecord::Radar(frame), received);
                 }
                 None => break,
             },
@@ -627,7 +706,7 @@ async fn radar_task(
     }
     c.mirror(base, &stats.snapshot());
     match (&mut run).await {
-        Ok(r) => r.map_err(anyhow::Error::from),
+        Ok(r) => r,
         Err(e) => Err(anyhow::anyhow!("radar receiver task: {e}")),
     }
 }
@@ -635,7 +714,9 @@ async fn radar_task(
 fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFormat {
     match f {
         RadarFormatName::Ars548 => trajx_sensors::RadarFormat::Ars548,
-        RadarFormatName::Ars408Cannelloni => {
+        // SocketCAN is not a UDP format (such a radar has no listen address and never reaches
+        // here); its frames are the same ARS408 frames.
+        RadarFormatName::Ars408Cannelloni | RadarFormatName::Ars408Socketcan => {
             trajx_sensors::RadarFormat::Ars408Cannelloni { can_sensor_id }
         }
         RadarFormatName::Generic => trajx_sensors::RadarFormat::Generic,

@@ -374,3 +374,31 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
     );
     assert!(log.trajectories().count() >= 1);
 }
+
+/// A radar on a SocketCAN interface that cannot be opened (this build machine's kernel has no
+/// AF_CAN at all; elsewhere the interface does not exist) is reported with the interface's name
+/// and retried with back-off while the daemon keeps running and stops cleanly.
+#[test]
+fn a_socketcan_radar_that_cannot_open_is_reported_and_retried() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let cfg = format!(
+        "[output]\ndir = {rec:?}\n[pipeline]\nrestart_backoff_initial_secs = 0.2\n\
+         [[radar]]\nid = 4\nformat = \"ars408_socketcan\"\ncan_interface = \"trajxcan9\"\n"
+    );
+    let cfg_path = dir.path().join("site.toml");
+    std::fs::write(&cfg_path, cfg).unwrap();
+    let o = Command::new(exe())
+        .args(["--log", "info", "run", "--config"])
+        .arg(&cfg_path)
+        .args(["--duration-secs", "2"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let failures = err
+        .matches("cannot open CAN interface \"trajxcan9\"")
+        .count();
+    assert!(failures >= 2, "reported and retried:\n{err}");
+    assert!(err.contains("daemon stopped"), "{err}");
+}
