@@ -325,8 +325,8 @@ fn a_live_camera_needs_the_live_feature() {
 
 /// With `--features live` (GStreamer and its good + libav plugins installed): the clip played
 /// through a real-time GStreamer pipeline as a live camera. Each pass ends the stream, which the
-/// daemon reports and reopens with its back-off, so an 8 s run records more than the clip's 60
-/// frames, all detected, tracked and recorded in time order.
+/// daemon reports and reopens with its back-off, so an 8 s run records frames of two passes,
+/// detected, tracked and recorded in time order.
 #[cfg(feature = "live")]
 #[test]
 fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
@@ -358,13 +358,20 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
     assert!(log.recovery().complete);
     let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
     assert!(
-        frames.len() > 60,
-        "{} frames: the stream was reopened",
-        frames.len()
-    );
-    assert!(
         frames.windows(2).all(|w| w[0].t() < w[1].t()),
         "frames are stamped at capture, in order across the reopen"
+    );
+    // The reopen shows as a gap of at least the 0.5 s back-off between two capture times, with
+    // frames of the second pass after it. (A loaded machine drops frames at the appsink, as a
+    // live source should, so the count of frames is not fixed.)
+    let reopen = frames
+        .windows(2)
+        .position(|w| w[1].t().secs_since(w[0].t()) >= 0.45)
+        .expect("a gap of the restart back-off between two passes");
+    assert!(
+        reopen >= 10 && frames.len() - reopen > 10,
+        "{reopen} of {}",
+        frames.len()
     );
     let boxes = camera_boxes(&frames);
     assert!(
