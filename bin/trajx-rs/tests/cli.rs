@@ -247,6 +247,18 @@ fn otvision_camera_site(dir: &Path, source: &str) -> (PathBuf, PathBuf) {
     (cfg_path, rec)
 }
 
+/// The one, complete recording file the daemon wrote into `rec`.
+fn single_recording(rec: &Path) -> trajx_log::LogReader {
+    let files: Vec<_> = std::fs::read_dir(rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let log = trajx_log::LogReader::open(&files[0]).unwrap();
+    assert!(log.recovery().complete);
+    log
+}
+
 /// Vehicle boxes in the camera records of a recording.
 fn camera_boxes(records: &[trajx_core::RawRecord]) -> usize {
     records
@@ -283,12 +295,7 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
     ]);
     let s = stdout(&o);
     assert!(s.contains("trajectories"), "{s}");
-    let files: Vec<_> = std::fs::read_dir(&rec)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    let log = trajx_log::LogReader::open(&files[0]).unwrap();
-    assert!(log.recovery().complete);
+    let log = single_recording(&rec);
     let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
     assert_eq!(
         frames.len(),
@@ -350,12 +357,7 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
         err.contains("live stream ended"),
         "the end of a pass is reported:\n{err}"
     );
-    let files: Vec<_> = std::fs::read_dir(&rec)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    let log = trajx_log::LogReader::open(&files[0]).unwrap();
-    assert!(log.recovery().complete);
+    let log = single_recording(&rec);
     let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
     assert!(
         frames.windows(2).all(|w| w[0].t() < w[1].t()),
