@@ -30,16 +30,11 @@ import cv2
 import numpy as np
 import onnxruntime
 
+# The upstream post-processing, shared with the script that made the 3.jpg fixture (this folder).
+from fastestdet_reference import nms_upstream, sigmoid, tanh
+
 HERE = Path(__file__).resolve().parent
 WORKSPACE = HERE.parents[2]
-
-
-def sigmoid(x):
-    return 1.0 / (1.0 + np.exp(-x))
-
-
-def tanh(x):
-    return 2.0 / (1.0 + np.exp(-2.0 * x)) - 1.0
 
 
 def preprocess(img, w, h):
@@ -61,23 +56,7 @@ def postprocess(out, W, H, thresh=0.65, nms_thresh=0.45):
                 bw, bh = sigmoid(v[3]), sigmoid(v[4])
                 pred.append([int((cx - 0.5 * bw) * W), int((cy - 0.5 * bh) * H),
                              int((cx + 0.5 * bw) * W), int((cy + 0.5 * bh) * H), score, k])
-    if not pred:
-        return []
-    d = np.array(pred, dtype=np.float64)
-    x1, y1, x2, y2, s = d[:, 0], d[:, 1], d[:, 2], d[:, 3], d[:, 4]
-    areas = (x2 - x1 + 1) * (y2 - y1 + 1)
-    order = s.argsort()[::-1]
-    keep = []
-    while order.size > 0:
-        i = order[0]
-        keep.append(i)
-        xx1 = np.maximum(x1[i], x1[order[1:]])
-        yy1 = np.maximum(y1[i], y1[order[1:]])
-        xx2 = np.minimum(x2[i], x2[order[1:]])
-        yy2 = np.minimum(y2[i], y2[order[1:]])
-        inter = np.maximum(0.0, xx2 - xx1 + 1) * np.maximum(0.0, yy2 - yy1 + 1)
-        order = order[np.where(inter / (areas[i] + areas[order[1:]] - inter) <= nms_thresh)[0] + 1]
-    return [pred[i] for i in keep]
+    return nms_upstream(pred, nms_thresh)
 
 
 def timeit(fn, stat, clock, min_secs=5.0, min_samples=20, batch=10):
