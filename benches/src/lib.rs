@@ -11,7 +11,6 @@
 use trajx_core::{RawRecord, SensorId};
 use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, fit_homography};
 use trajx_pipeline::{CameraSite, Pipeline, PipelineConfig, RadarSite, undistort_point};
-use trajx_sensors::RadarMount;
 use trajx_sim::{Scenario, SimEventKind, Simulation};
 
 /// Errors building a benchmark scene.
@@ -65,13 +64,7 @@ pub fn scene_with(
     };
     let radar = RadarSite {
         sensor: SensorId(site.radar.sensor_id),
-        mount: RadarMount {
-            x_m: site.radar.position_m[0],
-            y_m: site.radar.position_m[1],
-            height_m: site.radar.height_m,
-            yaw_rad: site.radar.yaw_rad,
-            ..RadarMount::default()
-        },
+        mount: site.radar.to_sensor_mount(),
     };
     let pipeline = Pipeline::new(
         &PipelineConfig {

@@ -4,7 +4,9 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
 
-use std::path::{Path, PathBuf};
+mod support;
+
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -32,16 +34,6 @@ fn trajectories(files: &[PathBuf]) -> Vec<Trajectory> {
         out.extend(log.trajectories().map(|r| r.unwrap().trajectory));
     }
     out
-}
-
-fn mcaps(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    v.sort();
-    v
 }
 
 /// Mean distance between a trajectory and the truth over the truth's samples in the zone that
@@ -142,7 +134,7 @@ fn live_run() -> LiveRun {
     assert!(status.success(), "daemon exited with {status}");
 
     // the recording is complete and holds one trajectory per vehicle that crossed the view
-    let files = mcaps(&rec);
+    let files = support::files_with_extension(&rec, "mcap");
     assert!(!files.is_empty(), "no recording in {}", rec.display());
     let live = trajectories(&files);
     let truth: Vec<VehicleTruth> =
@@ -217,7 +209,7 @@ fn daemon_on_simulated_loopback_scene_then_replay() {
         .status()
         .unwrap();
     assert!(ok.success());
-    let replayed = trajectories(&mcaps(&out));
+    let replayed = trajectories(&support::files_with_extension(&out, "mcap"));
     assert_eq!(replayed.len(), live.len());
     assert_eq!(&replayed, live, "replay differs from the live run");
 
@@ -238,7 +230,7 @@ fn daemon_on_simulated_loopback_scene_then_replay() {
         .status()
         .unwrap();
     assert!(ok.success());
-    let resampled = trajectories(&mcaps(&out));
+    let resampled = trajectories(&support::files_with_extension(&out, "mcap"));
     assert_eq!(resampled.len(), live.len());
     for tr in &resampled {
         for w in tr.points.windows(2) {

@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
 
+mod support;
+
 use std::process::Command;
 
 use trajx_eval::eval::{EvalReport, Mode, Quantity};
@@ -67,12 +69,7 @@ fn table_one_plots_and_debiasing_on_the_simulated_experiment() {
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    let mut dgps: Vec<_> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "nmea"))
-        .collect();
-    dgps.sort();
+    let dgps = support::files_with_extension(&out, "nmea");
     // the clock offset belongs to the recording: estimate it once, then hold it
     let clock = r.clock_offset_secs.to_string();
     let eval = |debias: Option<&std::path::Path>, name: &str| {

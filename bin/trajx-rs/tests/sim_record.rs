@@ -6,6 +6,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed step should stop the test
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -104,16 +106,6 @@ fn trajectories(files: &[PathBuf]) -> Vec<String> {
         }
     }
     out
-}
-
-fn mcap_files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]
@@ -219,11 +211,17 @@ fn sim_record_writes_a_replayable_mcap_with_ground_truth_and_dgps_logs() {
     );
     let rep = dir.path().join("replay");
     run(&["replay", "--out"], &[&rep, &tracked]);
-    assert_eq!(trajectories(&mcap_files(&rep)), recorded);
+    assert_eq!(
+        trajectories(&support::files_with_extension(&rep, "mcap")),
+        recorded
+    );
     // and the same from the raw-only recording (the site configuration is in its metadata)
     let rep2 = dir.path().join("replay_raw");
     run(&["replay", "--out"], &[&rep2, &raw_only]);
-    assert_eq!(trajectories(&mcap_files(&rep2)), recorded);
+    assert_eq!(
+        trajectories(&support::files_with_extension(&rep2, "mcap")),
+        recorded
+    );
 
     // same seed, same messages; another seed, other traffic
     let again = python_summary(&record(&scenario, &dir.path().join("again"), false));
@@ -265,10 +263,11 @@ fn sim_record_on_an_opendrive_road_replays_with_lanes() {
     assert!(site.contains("highway_merge.xodr"));
     let rep = dir.path().join("replay");
     run(&["replay", "--out"], &[&rep, &mcap]);
-    let trs: Vec<trajx_core::Trajectory> = trajectories(&mcap_files(&rep))
-        .iter()
-        .map(|t| serde_json::from_str(t).unwrap())
-        .collect();
+    let trs: Vec<trajx_core::Trajectory> =
+        trajectories(&support::files_with_extension(&rep, "mcap"))
+            .iter()
+            .map(|t| serde_json::from_str(t).unwrap())
+            .collect();
     assert!(trs.len() >= 5, "{} trajectories", trs.len());
     let (on_lane, points) = trs
         .iter()

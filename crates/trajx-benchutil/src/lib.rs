@@ -13,6 +13,8 @@
 //! c.bench_function("sum", |b| b.iter(|| (0..1000u64).sum::<u64>()));
 //! ```
 
+use std::time::Duration;
+
 use criterion::Throughput;
 use criterion::measurement::{Measurement, ValueFormatter};
 
@@ -71,27 +73,29 @@ impl ValueFormatter for NsFormatter {
 
 impl Measurement for ThreadCpu {
     type Intermediate = cpu_time::ThreadTime;
-    type Value = u64;
+    /// A `Duration`, as criterion's `WallTime`, so that `iter_custom` closures can be generic
+    /// over both clocks.
+    type Value = Duration;
 
     fn start(&self) -> Self::Intermediate {
         cpu_time::ThreadTime::now()
     }
 
     fn end(&self, i: Self::Intermediate) -> Self::Value {
-        u64::try_from(i.elapsed().as_nanos()).unwrap_or(u64::MAX)
+        i.elapsed()
     }
 
-    fn add(&self, v1: &u64, v2: &u64) -> u64 {
-        v1 + v2
+    fn add(&self, v1: &Duration, v2: &Duration) -> Duration {
+        *v1 + *v2
     }
 
-    fn zero(&self) -> u64 {
-        0
+    fn zero(&self) -> Duration {
+        Duration::ZERO
     }
 
-    fn to_f64(&self, value: &u64) -> f64 {
+    fn to_f64(&self, value: &Duration) -> f64 {
         #[allow(clippy::cast_precision_loss)]
-        let v = *value as f64;
+        let v = value.as_nanos() as f64;
         v
     }
 

@@ -936,9 +936,25 @@ impl RemapBand<'_> {
         }
     }
 
-    /// One output pixel of a three-channel remap with the scalar arithmetic (zero outside).
-    #[cfg(target_arch = "x86_64")]
+    /// Three channels: both rows of the 2x2 cell as fixed 6-byte slices, all three channels
+    /// interpolated at once in the lanes of a `u64` (the portable path, and the pixels the SSE2
+    /// path cannot load eight bytes for). On x86-64 the whole-band loop runs only in the test that
+    /// compares it with the SSE2 path.
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
+        let stride = self.table.src_width * 3;
+        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(self.index).zip(self.cell) {
+            self.remap_rgb_pixel(src, stride, idx, k, out);
+        }
+    }
+
+    /// One output pixel of [`Self::remap_rgb`] (zero outside).
+    #[inline]
     fn remap_rgb_pixel(&self, src: &[u8], stride: usize, idx: u32, k: u16, out: &mut [u8]) {
+        let lanes = |b: &[u8], o: usize| {
+            u64::from(b[o]) | (u64::from(b[o + 1]) << 21) | (u64::from(b[o + 2]) << 42)
+        };
+        // `u32::MAX` (outside) makes both `get`s fail: no separate test needed.
         let base = idx as usize * 3;
         let (Some(up), Some(lo), Some(w)) = (
             src.get(base..base + 6),
@@ -948,48 +964,16 @@ impl RemapBand<'_> {
             out.fill(0);
             return;
         };
-        for c in 0..3 {
-            let v = u32::from(up[c]) * w[0]
-                + u32::from(up[c + 3]) * w[1]
-                + u32::from(lo[c]) * w[2]
-                + u32::from(lo[c + 3]) * w[3];
-            #[allow(clippy::cast_possible_truncation)]
-            {
-                out[c] = ((v + (1 << (REMAP_WEIGHT_BITS - 1))) >> REMAP_WEIGHT_BITS) as u8;
-            }
-        }
-    }
-
-    /// Three channels: both rows of the 2x2 cell as fixed 6-byte slices, all three channels
-    /// interpolated at once in the lanes of a `u64`.
-    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-    fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
-        let stride = self.table.src_width * 3;
-        let lanes = |b: &[u8], o: usize| {
-            u64::from(b[o]) | (u64::from(b[o + 1]) << 21) | (u64::from(b[o + 2]) << 42)
-        };
-        for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(self.index).zip(self.cell) {
-            // `u32::MAX` (outside) makes both `get`s fail: no separate test needed.
-            let base = idx as usize * 3;
-            let (Some(up), Some(lo), Some(w)) = (
-                src.get(base..base + 6),
-                src.get(base + stride..base + stride + 6),
-                self.table.weights.get(usize::from(k)),
-            ) else {
-                out.fill(0);
-                continue;
-            };
-            let v = lanes(up, 0) * u64::from(w[0])
-                + lanes(up, 3) * u64::from(w[1])
-                + lanes(lo, 0) * u64::from(w[2])
-                + lanes(lo, 3) * u64::from(w[3])
-                + REMAP_LANE_ROUND;
-            #[allow(clippy::cast_possible_truncation)]
-            {
-                out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
-                out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
-                out[2] = (v >> (REMAP_WEIGHT_BITS + 42)) as u8;
-            }
+        let v = lanes(up, 0) * u64::from(w[0])
+            + lanes(up, 3) * u64::from(w[1])
+            + lanes(lo, 0) * u64::from(w[2])
+            + lanes(lo, 3) * u64::from(w[3])
+            + REMAP_LANE_ROUND;
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
+            out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
+            out[2] = (v >> (REMAP_WEIGHT_BITS + 42)) as u8;
         }
     }
 

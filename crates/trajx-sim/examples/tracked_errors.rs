@@ -25,7 +25,6 @@ use trajx_geometry::camera::UndistortConfig;
 use trajx_geometry::frames::Pose2;
 use trajx_geometry::{PixelNoise, homography::fit_dlt};
 use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig};
-use trajx_sensors::{MeasurementConfig, RadarMount};
 use trajx_sim::{Scenario, SimEventKind, Simulation};
 use trajx_track::SensorMode;
 
@@ -67,13 +66,7 @@ fn main() {
     };
     let radar = trajx_pipeline::RadarSite {
         sensor: SensorId(site.radar.sensor_id),
-        mount: RadarMount {
-            x_m: site.radar.position_m[0],
-            y_m: site.radar.position_m[1],
-            height_m: site.radar.height_m,
-            yaw_rad: site.radar.yaw_rad,
-            config: MeasurementConfig::default(),
-        },
+        mount: site.radar.to_sensor_mount(),
     };
     let truths: Vec<Trajectory> = sim
         .ground_truth()

@@ -66,6 +66,20 @@ pub struct RadarMount {
     pub height_m: f64,
 }
 
+impl RadarMount {
+    /// The mount as the radar decoders take it, with the default measurement model.
+    #[must_use]
+    pub fn to_sensor_mount(&self) -> trajx_sensors::RadarMount {
+        trajx_sensors::RadarMount {
+            x_m: self.position_m[0],
+            y_m: self.position_m[1],
+            height_m: self.height_m,
+            yaw_rad: self.yaw_rad,
+            ..trajx_sensors::RadarMount::default()
+        }
+    }
+}
+
 /// Everything the pipeline and the evaluation need to know about the simulated site.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SiteDescription {
@@ -155,17 +169,7 @@ impl SiteDescription {
                 let exists = lane_line < i32::from(road.main_lanes()) - 1
                     || (s >= road.accel_start_s() && s <= road.accel_end_s());
                 if exists && let Some(px) = camera.project([x, y, 0.0]) {
-                    let n = |rng: &mut ChaCha8Rng| -> f64 { rng.sample(StandardNormal) };
-                    let pixel = [
-                        px[0] + sv.pixel_sigma_px * n(rng),
-                        px[1] + sv.pixel_sigma_px * n(rng),
-                    ];
-                    if (0.0..w).contains(&pixel[0]) && (0.0..h).contains(&pixel[1]) {
-                        points.push(SurveyPoint {
-                            pixel_px: pixel,
-                            road_m: [x + sv.road_sigma_m * n(rng), y + sv.road_sigma_m * n(rng)],
-                        });
-                    }
+                    points.extend(surveyed(px, [x, y], sv, [w, h], rng));
                 }
                 x += sv.spacing_m;
             }
@@ -192,6 +196,30 @@ impl SiteDescription {
 
 /// The survey on a map road: dash ends every `spacing_m` of `s` on every lane line, kept where
 /// Setup `x` lies in the survey range.
+/// A survey point at the road point `road_m` that projects to `px`: the click with pixel noise,
+/// dropped when it falls outside the `[w, h]` image, and the surveyed position with road noise
+/// (drawn in that order).
+fn surveyed(
+    px: [f64; 2],
+    road_m: [f64; 2],
+    sv: &SurveyConfig,
+    [w, h]: [f64; 2],
+    rng: &mut ChaCha8Rng,
+) -> Option<SurveyPoint> {
+    let mut n = || -> f64 { rng.sample(StandardNormal) };
+    let pixel = [
+        px[0] + sv.pixel_sigma_px * n(),
+        px[1] + sv.pixel_sigma_px * n(),
+    ];
+    ((0.0..w).contains(&pixel[0]) && (0.0..h).contains(&pixel[1])).then(|| SurveyPoint {
+        pixel_px: pixel,
+        road_m: [
+            road_m[0] + sv.road_sigma_m * n(),
+            road_m[1] + sv.road_sigma_m * n(),
+        ],
+    })
+}
+
 fn survey_map_road(
     road: &Road,
     camera: &SiteCamera,
@@ -220,17 +248,7 @@ fn survey_map_road(
                 && (sv.x_range_m[0]..=sv.x_range_m[1]).contains(&x)
                 && let Some(px) = camera.project([x, y, 0.0])
             {
-                let n = |rng: &mut ChaCha8Rng| -> f64 { rng.sample(StandardNormal) };
-                let pixel = [
-                    px[0] + sv.pixel_sigma_px * n(rng),
-                    px[1] + sv.pixel_sigma_px * n(rng),
-                ];
-                if (0.0..w).contains(&pixel[0]) && (0.0..h).contains(&pixel[1]) {
-                    points.push(SurveyPoint {
-                        pixel_px: pixel,
-                        road_m: [x + sv.road_sigma_m * n(rng), y + sv.road_sigma_m * n(rng)],
-                    });
-                }
+                points.extend(surveyed(px, [x, y], sv, [w, h], rng));
             }
             s += sv.spacing_m;
         }

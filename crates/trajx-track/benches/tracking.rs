@@ -7,10 +7,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use cpu_time::ThreadTime;
-use criterion::measurement::{Measurement, ValueFormatter};
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::Measurement;
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use trajx_benchutil::ThreadCpu;
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
     ReferencePoint, SensorFrame, SensorId, Timestamp,
@@ -115,77 +116,6 @@ fn warmed(n: usize) -> (FusionTracker, f64) {
     }
     assert_eq!(tr.live_count(), n, "one track per vehicle");
     (tr, last)
-}
-
-/// Thread CPU time: the time this thread actually ran. The benches run on a machine shared
-/// with other builds; wall time there includes time the thread waited for a core, CPU time
-/// does not. Both groups are reported.
-pub struct ThreadCpu;
-
-/// Formats nanosecond values.
-pub struct NanosFormatter;
-
-impl ValueFormatter for NanosFormatter {
-    fn scale_values(&self, typical_value: f64, values: &mut [f64]) -> &'static str {
-        let (div, unit) = if typical_value < 1e3 {
-            (1.0, "ns")
-        } else if typical_value < 1e6 {
-            (1e3, "µs")
-        } else if typical_value < 1e9 {
-            (1e6, "ms")
-        } else {
-            (1e9, "s")
-        };
-        for v in values {
-            *v /= div;
-        }
-        unit
-    }
-
-    fn scale_throughputs(
-        &self,
-        _typical_value: f64,
-        throughput: &Throughput,
-        values: &mut [f64],
-    ) -> &'static str {
-        let n = match throughput {
-            Throughput::Bytes(n) | Throughput::BytesDecimal(n) | Throughput::Elements(n) => {
-                *n as f64
-            }
-        };
-        for v in values {
-            *v = n * 1e9 / *v;
-        }
-        "elem/s"
-    }
-
-    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
-        "ns"
-    }
-}
-
-impl Measurement for ThreadCpu {
-    type Intermediate = ThreadTime;
-    type Value = Duration;
-
-    fn start(&self) -> ThreadTime {
-        ThreadTime::now()
-    }
-    fn end(&self, i: ThreadTime) -> Duration {
-        i.elapsed()
-    }
-    fn add(&self, v1: &Duration, v2: &Duration) -> Duration {
-        *v1 + *v2
-    }
-    fn zero(&self) -> Duration {
-        Duration::ZERO
-    }
-    fn to_f64(&self, value: &Duration) -> f64 {
-        value.as_nanos() as f64
-    }
-    fn formatter(&self) -> &dyn ValueFormatter {
-        &NanosFormatter
-    }
 }
 
 /// A clock for the timed blocks: wall or thread CPU.

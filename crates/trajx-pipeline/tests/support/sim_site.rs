@@ -8,7 +8,6 @@
 use trajx_core::{RawRecord, SensorId, Trajectory};
 use trajx_geometry::{HomographyConfig, PixelNoise, Polygon, Pose2, RansacConfig, fit_homography};
 use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig, RadarSite, undistort_point};
-use trajx_sensors::RadarMount;
 use trajx_sim::camera::CameraObservation;
 use trajx_sim::{Scenario, Simulation, SiteDescription, VehicleTruth};
 use trajx_track::{FusionConfig, SensorMode};
@@ -86,13 +85,7 @@ pub fn sites(site: &SiteDescription) -> (CameraSite, RadarSite) {
     };
     let radar = RadarSite {
         sensor: SensorId(site.radar.sensor_id),
-        mount: RadarMount {
-            x_m: site.radar.position_m[0],
-            y_m: site.radar.position_m[1],
-            height_m: site.radar.height_m,
-            yaw_rad: site.radar.yaw_rad,
-            ..RadarMount::default()
-        },
+        mount: site.radar.to_sensor_mount(),
     };
     (camera, radar)
 }
