@@ -6,6 +6,7 @@
 
 use crate::config::OutputFormat;
 use crate::error::DetectError;
+use wide::f32x8;
 
 /// A view of one float output tensor.
 #[derive(Debug, Clone, Copy)]
@@ -100,6 +101,38 @@ pub fn decode(
     }
 }
 
+/// Best score and class for each of `plane` cells, eight cells to a vector (read with [`lane`]),
+/// from class planes laid out one after the other: the same as a per-cell [`argmax`] (the first
+/// of equal scores wins, NaN never).
+#[allow(clippy::cast_precision_loss)]
+fn best_classes(classes: &[f32], plane: usize) -> (Vec<f32x8>, Vec<f32x8>) {
+    let lanes = plane.div_ceil(8);
+    let mut score = vec![f32x8::splat(f32::NEG_INFINITY); lanes];
+    let mut class = vec![f32x8::ZERO; lanes];
+    for (k, class_plane) in classes.chunks_exact(plane).enumerate() {
+        let k = f32x8::splat(k as f32);
+        let (body, tail) = class_plane.as_chunks::<8>();
+        let values = body.iter().map(|c| f32x8::new(*c));
+        let last = (!tail.is_empty()).then(|| {
+            let mut c = [f32::NEG_INFINITY; 8];
+            c[..tail.len()].copy_from_slice(tail);
+            f32x8::new(c)
+        });
+        for ((v, s), c) in values.chain(last).zip(&mut score).zip(&mut class) {
+            // `v > s` is false for NaN.
+            let better = v.simd_gt(*s);
+            *s = better.bitselect(v, *s);
+            *c = better.bitselect(k, *c);
+        }
+    }
+    (score, class)
+}
+
+/// Value `i` of values stored eight to a vector.
+fn lane(v: &[f32x8], i: usize) -> f32 {
+    v.get(i / 8).map_or(f32::NAN, |x| x.as_array()[i % 8])
+}
+
 #[allow(clippy::cast_precision_loss)]
 fn decode_fastestdet(
     outputs: &[OutputTensor<'_>],
@@ -127,11 +160,22 @@ fn decode_fastestdet(
     let plane = gh * gw;
     let at = |ch: usize, cell: usize| f64::from(t.data[ch * plane + cell]);
     let [in_w, in_h] = [p.input_size_px[0] as f64, p.input_size_px[1] as f64];
+    // Best class of every cell, class by class over the contiguous class planes (the same
+    // result as a per-cell argmax: the first of equal scores wins, NaN never).
+    let (best_score, best_class) = best_classes(&t.data[5 * plane..], plane);
+    // The score is a weighted geometric mean of objectness and class score, never above the
+    // larger of the two: cells where both are clearly below the threshold skip the powers.
+    let below = p.score_threshold * (1.0 - 1e-9);
     for row in 0..gh {
         for col in 0..gw {
             let cell = row * gw + col;
             let obj = at(0, cell);
-            let (cls, cls_score) = argmax(p.num_classes, |k| t.data[(5 + k) * plane + cell]);
+            // Class indices below 2^24 are exact in f32.
+            #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+            let (cls, cls_score) = (lane(&best_class, cell) as usize, lane(&best_score, cell));
+            if obj.max(f64::from(cls_score)) < below {
+                continue;
+            }
             let score = obj.powf(0.6) * f64::from(cls_score).powf(0.4);
             if !passes(score, p.score_threshold) || !p.keep_class[cls] {
                 continue;
@@ -287,6 +331,26 @@ mod tests {
             [100.0, 200.0, 40.0, 20.0, 0.1, 0.0, 0.9],
             [300.0, 300.0, 10.0, 10.0, 0.2, 0.1, 0.0],
         ]
+    }
+
+    /// The class-major, eight-cell argmax equals the per-cell one, ties (first wins) and NaN
+    /// included, for a plane that is not a multiple of eight cells.
+    #[test]
+    fn best_classes_equals_the_per_cell_argmax() {
+        let (plane, classes) = (53, 11);
+        let data: Vec<f32> = (0..plane * classes)
+            .map(|i| match i % 17 {
+                0 => f32::NAN,
+                3 | 4 => 0.5,
+                _ => ((i * 7919) % 101) as f32 / 100.0,
+            })
+            .collect();
+        let (score, class) = best_classes(&data, plane);
+        for cell in 0..plane {
+            let (k, v) = argmax(classes, |k| data[k * plane + cell]);
+            let found = (lane(&class, cell) as usize, lane(&score, cell).to_bits());
+            assert_eq!(found, (k, v.to_bits()));
+        }
     }
 
     #[test]
