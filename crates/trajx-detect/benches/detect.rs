@@ -9,7 +9,8 @@
 //!
 //! Group `preprocess_1920x1080_cpu` puts the 1080p pre-processing beside its floors: reading
 //! every byte of the 6 MB frame once with SIMD adds (`floor_sum_bytes`), copying it (`floor_memcpy`), and the
-//! area filter against bilinear (which reads two source rows per output row).
+//! area filter (`area`: AVX2 where the CPU has it; `area_portable`: the 128-bit path) against
+//! bilinear (which reads two source rows per output row).
 //!
 //! ONNX Runtime threads: `$TRAJX_BENCH_THREADS` (default 1, the fairest on a shared 2-core
 //! machine). `crates/trajx-detect/scripts/bench_compare.py` runs the same stages through Python
@@ -24,7 +25,7 @@ use image::RgbImage;
 use image::imageops::{FilterType, resize};
 use trajx_benchutil::ThreadCpu;
 use trajx_core::support::shared_data;
-use trajx_detect::preprocess::Preprocessor;
+use trajx_detect::preprocess::{AreaKernel, Preprocessor};
 use trajx_detect::source::decode_image_file;
 use trajx_detect::{Detector, DetectorConfig, InputSpec, NmsMode, ResizeFilter};
 use wide::{u8x16, u16x8};
@@ -109,15 +110,17 @@ fn preprocess_steps(c: &mut Criterion<ThreadCpu>) {
     group.bench_function("floor_memcpy", |b| {
         b.iter(|| copy.copy_from_slice(black_box(src)));
     });
-    for (name, filter) in [
-        ("area", ResizeFilter::Area),
-        ("bilinear", ResizeFilter::Bilinear),
+    for (name, filter, kernel) in [
+        ("area", ResizeFilter::Area, AreaKernel::Auto),
+        ("area_portable", ResizeFilter::Area, AreaKernel::Portable),
+        ("bilinear", ResizeFilter::Bilinear, AreaKernel::Auto),
     ] {
         let spec = InputSpec {
             filter,
             ..InputSpec::fastestdet()
         };
         let mut pre = Preprocessor::new(&spec, [352, 352]);
+        pre.set_area_kernel(kernel);
         let mut out = vec![0.0; pre.tensor_len()];
         group.bench_function(name, |b| {
             b.iter(|| pre.run(black_box(&hd), &mut out));

@@ -17,13 +17,60 @@
 //!    then `(value * scale - mean) / std` in f32, written into the planes in the model's colour
 //!    order.
 //!
-//! Precision: the weights are exact to 2^-16 and every product is truncated to 1/256 of a grey
+//! Precision: the weights are exact to 2^-15 and every product is truncated to 1/256 of a grey
 //! level, a bias of about half a step per tap that the final rounding compensates (`round_q8`).
 //! The result is within 0.05 grey levels of the exact area average, so it differs from OpenCV's
 //! float computation by at most one grey level, and only where the exact value lies within that
 //! distance of a rounding boundary (measured: `tests/opencv_resize.rs`).
 
+/// `f::<n>(args)` for a run-time tap count `n` in `1..=MAX_TAPS` (larger counts take 16); a
+/// bracketed list after the function adds const arguments: `dispatch_taps!(n, f, [, BIG], ..)`.
+macro_rules! dispatch_taps {
+    ($n:expr, $f:ident, [$($c:tt)*], $($arg:expr),*) => {
+        match $n {
+            1 => $f::<1 $($c)*>($($arg),*),
+            2 => $f::<2 $($c)*>($($arg),*),
+            3 => $f::<3 $($c)*>($($arg),*),
+            4 => $f::<4 $($c)*>($($arg),*),
+            5 => $f::<5 $($c)*>($($arg),*),
+            6 => $f::<6 $($c)*>($($arg),*),
+            7 => $f::<7 $($c)*>($($arg),*),
+            8 => $f::<8 $($c)*>($($arg),*),
+            9 => $f::<9 $($c)*>($($arg),*),
+            10 => $f::<10 $($c)*>($($arg),*),
+            11 => $f::<11 $($c)*>($($arg),*),
+            12 => $f::<12 $($c)*>($($arg),*),
+            13 => $f::<13 $($c)*>($($arg),*),
+            14 => $f::<14 $($c)*>($($arg),*),
+            15 => $f::<15 $($c)*>($($arg),*),
+            _ => $f::<16 $($c)*>($($arg),*),
+        }
+    };
+    ($n:expr, $f:ident, $($arg:expr),*) => {
+        dispatch_taps!($n, $f, [], $($arg),*)
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use wide::{f32x8, i32x8, u8x16, u16x8};
+
+/// Whether [`resize`] runs the AVX2 kernel on this CPU (with [`AreaKernel::Auto`]).
+#[cfg(all(target_arch = "x86_64", test))]
+pub(crate) fn avx2_available() -> bool {
+    avx2::available()
+}
+
+/// Which implementation of the filter runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AreaKernel {
+    /// AVX2 where the CPU has it (x86-64), else the portable one.
+    #[default]
+    Auto,
+    /// The portable 128-bit path (`wide`: SSE2 on x86-64, NEON on aarch64), whatever the CPU.
+    Portable,
+}
 
 /// Largest number of taps per output on either axis handled here (a shrink factor up to about 15);
 /// larger factors use the float row filter.
@@ -49,13 +96,17 @@ pub(crate) struct AreaPlan {
     x_w: Vec<u16x8>,
     /// Added before the shift to 8 bits: one half plus the mean truncation bias, in Q8.
     round_q8: u16,
+    /// Tables of the AVX2 kernel.
+    #[cfg(target_arch = "x86_64")]
+    avx2: avx2::Tables,
 }
 
-/// Q16 weight of a normalised float weight, saturated to `u16::MAX` (a weight of 1 is 65535:
-/// 1.5e-5 low, which the rounding bias absorbs).
+/// Q16 weight of a normalised float weight: an even number (a Q15 weight, doubled) saturated to
+/// `u16::MAX - 1`. Even, so that the signed multiplies of the AVX2 kernel give the same bits
+/// ([`avx2`]); a weight of 1 is 65534, 3e-5 low, which the rounding bias absorbs.
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 fn q16(w: f32) -> u16 {
-    (f64::from(w) * 65536.0).round().clamp(0.0, 65535.0) as u16
+    2 * (f64::from(w) * 32768.0).round().clamp(0.0, 32767.0) as u16
 }
 
 impl AreaPlan {
@@ -100,7 +151,11 @@ impl AreaPlan {
         let bias = (tap_sum as f64 / dst[1] as f64 + x_sum as f64 / dst[0] as f64) / 2.0;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let round_q8 = 128 + bias.round() as u16;
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = avx2::Tables::new(&y_range, &y_w, taps_x, &x_w, round_q8);
         Some(Self {
+            #[cfg(target_arch = "x86_64")]
+            avx2,
             src_w: src[0],
             dst,
             y_first,
@@ -123,6 +178,10 @@ pub(crate) struct AreaBuffers {
     columns: Vec<u16x8>,
     /// Horizontal results per plane and output column, lanes = the eight rows.
     out: Vec<u16x8>,
+    /// The implementation to run.
+    pub(crate) kernel: AreaKernel,
+    #[cfg(target_arch = "x86_64")]
+    avx2: avx2::Buffers,
 }
 
 /// Where and how the result is written: planar `[3, H, W]` with the content at `offset`.
@@ -186,29 +245,6 @@ fn vertical_row<const N: usize>(
         rest[0] = lo;
         rest[1] = hi;
     }
-}
-
-macro_rules! dispatch_taps {
-    ($n:expr, $f:ident, $($arg:expr),*) => {
-        match $n {
-            1 => $f::<1>($($arg),*),
-            2 => $f::<2>($($arg),*),
-            3 => $f::<3>($($arg),*),
-            4 => $f::<4>($($arg),*),
-            5 => $f::<5>($($arg),*),
-            6 => $f::<6>($($arg),*),
-            7 => $f::<7>($($arg),*),
-            8 => $f::<8>($($arg),*),
-            9 => $f::<9>($($arg),*),
-            10 => $f::<10>($($arg),*),
-            11 => $f::<11>($($arg),*),
-            12 => $f::<12>($($arg),*),
-            13 => $f::<13>($($arg),*),
-            14 => $f::<14>($($arg),*),
-            15 => $f::<15>($($arg),*),
-            _ => $f::<16>($($arg),*),
-        }
-    };
 }
 
 fn vertical_dispatch<const N: usize>(
@@ -343,8 +379,19 @@ fn write_block(
     }
 }
 
-/// Resizes `src` (packed RGB, `src_w * 3` bytes per row) into `target` with `plan`.
+/// Resizes `src` (packed RGB, `src_w * 3` bytes per row) into `target` with `plan`: with AVX2
+/// when the CPU has it and `bufs.kernel` allows it, else with the portable path. Both give the
+/// same bits.
 pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: &mut Target<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    if bufs.kernel == AreaKernel::Auto && avx2::resize(plan, src, &mut bufs.avx2, target) {
+        return;
+    }
+    resize_portable(plan, src, bufs, target);
+}
+
+/// The portable path of [`resize`].
+fn resize_portable(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: &mut Target<'_>) {
     let stride = plan.src_w * 3;
     // Vectors per filtered row: 16 source bytes give two.
     let per_row = stride.div_ceil(16) * 2;

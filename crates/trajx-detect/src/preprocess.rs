@@ -14,17 +14,19 @@
 //! - same size: a plain per-value lookup;
 //! - two-tap (bilinear, or area with an enlarged axis): a direct 2x2 gather per output pixel;
 //! - area shrinking on both axes (a camera frame into a detector): the fixed-point SIMD filter of
-//!   `area.rs` (Q16 weights, 16-bit lanes, blocks of eight output rows). It is within one grey
-//!   level of OpenCV everywhere (1080p frame: 0.31 % of the values differ by one;
-//!   `tests/opencv_resize.rs`) and about 4x faster than the float row filter it replaced, which
+//!   `area.rs` (Q16 weights, 16-bit lanes; AVX2 with blocks of 16 output rows where the CPU has
+//!   it, else the portable 128-bit path with blocks of eight; both give the same bits). It is
+//!   within one grey level of OpenCV everywhere (1080p frame: 0.50 % of the values differ by one;
+//!   `tests/opencv_resize.rs`) and 4-7x faster than the float row filter it replaced, which
 //!   remains for shrink factors above ~15 (more than 16 taps per cell).
 //!
 //! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, this 2-core AMD EPYC
-//! VM): a 1920x1080 frame to 352x352 with area averaging takes 0.43 ms (float row filter before:
-//! 1.85 ms); merely adding every byte of the 6 MB frame once with the same SIMD takes 0.13 ms, a
-//! `memcpy` of it 0.10 ms.
+//! VM): a 1920x1080 frame to 352x352 with area averaging takes 0.27 ms with AVX2 and 0.43 ms on
+//! the portable path (float row filter: 1.85 ms); merely adding every byte of the 6 MB frame once
+//! with 128-bit SIMD takes 0.13 ms, a `memcpy` of it 0.10 ms.
 use image::RgbImage;
 
+pub use crate::area::AreaKernel;
 use crate::area::{AreaBuffers, AreaPlan, Target};
 use crate::config::{ColourOrder, InputSpec, ResizeFilter, ResizeMode};
 
@@ -205,6 +207,12 @@ impl Preprocessor {
             area_buffers: AreaBuffers::default(),
             lut,
         }
+    }
+
+    /// Chooses the implementation of the fixed-point area filter (default [`AreaKernel::Auto`]);
+    /// every kernel gives the same bits, so this is for benchmarks and diagnosis.
+    pub fn set_area_kernel(&mut self, kernel: AreaKernel) {
+        self.area_buffers.kernel = kernel;
     }
 
     /// Number of floats of the input tensor (`3 * width * height`).
@@ -529,6 +537,61 @@ mod tests {
             for (a, b) in gathered.iter().zip(&filtered) {
                 assert!((a - b).abs() <= 1.0 / 255.0 + 1e-6, "{a} vs {b}");
             }
+        }
+    }
+
+    /// The AVX2 area kernel gives the same bits as the portable one: frame sizes whose rows are
+    /// and are not multiples of 32 bytes, rows shorter than one vector, output widths and heights
+    /// that are not multiples of 16, letterboxing, both colour orders, from 2 to 15 taps per
+    /// cell, and shrinks under 2x (weights of one half and more).
+    #[test]
+    fn area_kernels_give_the_same_bits() {
+        #[cfg(target_arch = "x86_64")]
+        assert!(
+            crate::area::avx2_available() || std::env::var_os("TRAJX_NO_AVX2_OK").is_some(),
+            "this x86-64 CPU has no AVX2: the comparison would only run the portable path \
+             (set TRAJX_NO_AVX2_OK=1 to accept that)"
+        );
+        let frame = |w: u32, h: u32| {
+            RgbImage::from_fn(w, h, |x, y| {
+                let v = |a: u32, b: u32| ((x * a + y * b + (x * y) / 7) % 256) as u8;
+                image::Rgb([v(3, 1), v(1, 5), ((x / 9) ^ (y / 5)).wrapping_mul(37) as u8])
+            })
+        };
+        let letterbox = InputSpec {
+            filter: ResizeFilter::Area,
+            ..InputSpec::ultralytics()
+        };
+        for (w, h, spec, size) in [
+            (1920, 1080, InputSpec::fastestdet(), [352, 352]),
+            (1920, 1080, letterbox.clone(), [640, 640]),
+            (1003, 757, InputSpec::fastestdet(), [101, 67]),
+            (1003, 757, letterbox.clone(), [333, 333]),
+            (997, 611, InputSpec::fastestdet(), [70, 41]),
+            (9, 7, InputSpec::fastestdet(), [3, 2]),
+            (640, 480, InputSpec::fastestdet(), [44, 33]),
+            // Shrinks under 2x: weights of 2^15 and more, the signed multiply's correction.
+            (640, 480, InputSpec::fastestdet(), [352, 352]),
+            (500, 400, letterbox.clone(), [333, 333]),
+            (401, 203, InputSpec::fastestdet(), [397, 202]),
+        ] {
+            let img = frame(w, h);
+            let mut p = Preprocessor::new(&spec, size);
+            let mut auto = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut auto);
+            assert!(
+                p.plan.as_ref().is_some_and(|pl| pl.area.is_some()),
+                "{w}x{h}"
+            );
+            p.set_area_kernel(AreaKernel::Portable);
+            let mut portable = vec![f32::NAN; p.tensor_len()];
+            p.run(&img, &mut portable);
+            let differ = auto
+                .iter()
+                .zip(&portable)
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            assert_eq!(differ, 0, "{w}x{h} -> {size:?}: {differ} values differ");
         }
     }
 

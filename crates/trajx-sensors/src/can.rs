@@ -3,7 +3,7 @@
 //! [`Ars408Assembler`], each completed cycle handed to a bounded tokio channel.
 //!
 //! The socket is the `socketcan` crate's (MIT; its `unsafe` stays inside it, so this crate keeps
-//! `unsafe_code = "forbid"`); it needs a kernel with `AF_CAN` (`can`, `can-raw` modules) and,
+//! no `unsafe` of its own); it needs a kernel with `AF_CAN` (`can`, `can-raw` modules) and,
 //! for tests without hardware, `vcan` (`ip link add dev vcan0 type vcan && ip link set up
 //! vcan0`). Where no CAN interface is at hand, `cannelloni` forwards the bus over UDP to the
 //! [`crate::udp`] receiver instead.
