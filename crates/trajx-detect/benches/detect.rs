@@ -9,7 +9,8 @@
 //!
 //! Group `preprocess_1920x1080_cpu` puts the 1080p pre-processing beside its floors: reading
 //! every byte of the 6 MB frame once with SIMD adds (`floor_sum_bytes`), copying it (`floor_memcpy`), and the
-//! area filter (`area`: AVX2 where the CPU has it; `area_portable`: the 128-bit path) against
+//! area filter (`area`: the fastest kernel the CPU has, AVX-512 or AVX2; `area_avx2`: the 16-bit
+//! AVX2 kernel; `area_portable`: the 128-bit path) against
 //! bilinear (which reads two source rows per output row).
 //!
 //! ONNX Runtime threads: `$TRAJX_BENCH_THREADS` (default 1, the fairest on a shared 2-core
@@ -112,6 +113,7 @@ fn preprocess_steps(c: &mut Criterion<ThreadCpu>) {
     });
     for (name, filter, kernel) in [
         ("area", ResizeFilter::Area, AreaKernel::Auto),
+        ("area_avx2", ResizeFilter::Area, AreaKernel::Avx2),
         ("area_portable", ResizeFilter::Area, AreaKernel::Portable),
         ("bilinear", ResizeFilter::Bilinear, AreaKernel::Auto),
     ] {

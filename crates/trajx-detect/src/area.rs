@@ -1,5 +1,8 @@
 //! Fixed-point area (box) filter for shrinking on both axes: OpenCV's `INTER_AREA` pixel-coverage
-//! weights, computed with 16-bit integer SIMD (`wide`: SSE2 on x86-64, NEON on aarch64).
+//! weights, computed with 16-bit integer SIMD (`wide`: SSE2 on x86-64, NEON on aarch64; the same
+//! bits with AVX2 in [`avx2`]). On x86-64 CPUs with AVX-512 (F, BW, VBMI, VNNI), [`avx512`] runs
+//! instead: OpenCV's order (horizontal first) with exact integer sums, closer to the exact
+//! average; see there.
 //!
 //! A 1080p frame has 6 MB of pixels and every byte is part of some output's area, so this is the
 //! path that decides the pre-processing cost of large frames. Per block of eight output rows:
@@ -53,21 +56,33 @@ macro_rules! dispatch_taps {
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 use wide::{f32x8, i32x8, u8x16, u16x8};
 
-/// Whether [`resize`] runs the AVX2 kernel on this CPU (with [`AreaKernel::Auto`]).
+/// Whether [`resize`] runs the AVX2 kernel on this CPU (with [`AreaKernel::Avx2`]).
 #[cfg(all(target_arch = "x86_64", test))]
 pub(crate) fn avx2_available() -> bool {
     avx2::available()
 }
 
+/// Whether [`resize`] runs the AVX-512 kernel on this CPU (with [`AreaKernel::Auto`]).
+#[cfg(all(target_arch = "x86_64", test))]
+pub(crate) fn avx512_available() -> bool {
+    avx512::available()
+}
+
 /// Which implementation of the filter runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum AreaKernel {
-    /// AVX2 where the CPU has it (x86-64), else the portable one.
+    /// The fastest the CPU has: AVX-512 (F, BW, VBMI, VNNI; OpenCV's order, horizontal first,
+    /// f32 vertical sums), else AVX2, else the portable path.
     #[default]
     Auto,
+    /// The 16-bit fixed-point filter with AVX2 where the CPU has it (x86-64), else the portable
+    /// one: both give the same bits.
+    Avx2,
     /// The portable 128-bit path (`wide`: SSE2 on x86-64, NEON on aarch64), whatever the CPU.
     Portable,
 }
@@ -99,6 +114,9 @@ pub(crate) struct AreaPlan {
     /// Tables of the AVX2 kernel.
     #[cfg(target_arch = "x86_64")]
     avx2: avx2::Tables,
+    /// Tables of the AVX-512 kernel.
+    #[cfg(target_arch = "x86_64")]
+    avx512: avx512::Tables,
 }
 
 /// Q16 weight of a normalised float weight: an even number (a Q15 weight, doubled) saturated to
@@ -156,6 +174,8 @@ impl AreaPlan {
         Some(Self {
             #[cfg(target_arch = "x86_64")]
             avx2,
+            #[cfg(target_arch = "x86_64")]
+            avx512: avx512::Tables::new(src[0], x_taps, y_taps),
             src_w: src[0],
             dst,
             y_first,
@@ -182,6 +202,8 @@ pub(crate) struct AreaBuffers {
     pub(crate) kernel: AreaKernel,
     #[cfg(target_arch = "x86_64")]
     avx2: avx2::Buffers,
+    #[cfg(target_arch = "x86_64")]
+    avx512: avx512::Buffers,
 }
 
 /// Where and how the result is written: planar `[3, H, W]` with the content at `offset`.
@@ -379,13 +401,17 @@ fn write_block(
     }
 }
 
-/// Resizes `src` (packed RGB, `src_w * 3` bytes per row) into `target` with `plan`: with AVX2
-/// when the CPU has it and `bufs.kernel` allows it, else with the portable path. Both give the
-/// same bits.
+/// Resizes `src` (packed RGB, `src_w * 3` bytes per row) into `target` with `plan`, with the
+/// fastest kernel the CPU has that `bufs.kernel` allows (see [`AreaKernel`]).
 pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: &mut Target<'_>) {
     #[cfg(target_arch = "x86_64")]
-    if bufs.kernel == AreaKernel::Auto && avx2::resize(plan, src, &mut bufs.avx2, target) {
-        return;
+    {
+        if bufs.kernel == AreaKernel::Auto && avx512::resize(plan, src, &mut bufs.avx512, target) {
+            return;
+        }
+        if bufs.kernel != AreaKernel::Portable && avx2::resize(plan, src, &mut bufs.avx2, target) {
+            return;
+        }
     }
     resize_portable(plan, src, bufs, target);
 }

@@ -540,6 +540,135 @@ mod tests {
         }
     }
 
+    /// A synthetic frame with edges, gradients and texture on every channel.
+    #[allow(clippy::cast_possible_truncation)]
+    fn kernel_frame(w: u32, h: u32) -> RgbImage {
+        RgbImage::from_fn(w, h, |x, y| {
+            let v = |a: u32, b: u32| ((x * a + y * b + (x * y) / 7) % 256) as u8;
+            image::Rgb([v(3, 1), v(1, 5), ((x / 9) ^ (y / 5)).wrapping_mul(37) as u8])
+        })
+    }
+
+    /// Frame sizes, input specs and model sizes that exercise the area kernels' edge cases.
+    fn kernel_cases() -> Vec<(u32, u32, InputSpec, [usize; 2])> {
+        let letterbox = InputSpec {
+            filter: ResizeFilter::Area,
+            ..InputSpec::ultralytics()
+        };
+        vec![
+            (1920, 1080, InputSpec::fastestdet(), [352, 352]),
+            (1920, 1080, letterbox.clone(), [640, 640]),
+            (1003, 757, InputSpec::fastestdet(), [101, 67]),
+            (1003, 757, letterbox.clone(), [333, 333]),
+            (997, 611, InputSpec::fastestdet(), [70, 41]),
+            (9, 7, InputSpec::fastestdet(), [3, 2]),
+            (640, 480, InputSpec::fastestdet(), [44, 33]),
+            // Shrinks under 2x: weights of 2^15 and more, the signed multiply's correction.
+            (640, 480, InputSpec::fastestdet(), [352, 352]),
+            (500, 400, letterbox, [333, 333]),
+            (401, 203, InputSpec::fastestdet(), [397, 202]),
+        ]
+    }
+
+    /// The area average of every output value in f64 from the plan's weights, in grey levels,
+    /// per plane (the model's colour order), for a stretched (not letterboxed) input.
+    fn exact_area(p: &Preprocessor, img: &RgbImage) -> Vec<f64> {
+        let plan = p.plan.as_ref().expect("planned");
+        let [w, h] = plan.dst;
+        let planes = match p.spec.colour {
+            ColourOrder::Rgb => [0usize, 1, 2],
+            ColourOrder::Bgr => [2, 1, 0],
+        };
+        let src = img.as_raw();
+        let stride = img.width() as usize * 3;
+        let mut out = vec![0.0; 3 * w * h];
+        for oy in 0..h {
+            let (fy, wy) = plan.y.taps(oy);
+            for ox in 0..w {
+                let (fx, wx) = plan.x.taps(ox);
+                for (pl, &c) in planes.iter().enumerate() {
+                    let mut acc = 0.0f64;
+                    for (ky, &a) in wy.iter().enumerate() {
+                        for (kx, &b) in wx.iter().enumerate() {
+                            let v = src[(fy + ky) * stride + (fx + kx) * 3 + c];
+                            acc += f64::from(a) * f64::from(b) * f64::from(v);
+                        }
+                    }
+                    out[pl * w * h + oy * w + ox] = acc;
+                }
+            }
+        }
+        out
+    }
+
+    /// The default kernel (AVX-512 where the CPU has it: horizontal first, exact integer sums,
+    /// f32 vertical sums, ties to even) and the 16-bit fixed-point one against the exact area
+    /// average (f64), over the stretched cases of [`kernel_cases`]: both round it to one of
+    /// its two nearest grey levels, the AVX-512 kernel to the nearest one for all but 0.1 % of
+    /// the values (its Q16 weights are off by up to 2^-17 each, so values within a few
+    /// thousandths of a level of a half go either way; measured 0.015 % at 1080p against the
+    /// 16-bit kernel's 0.51 %) and never less often than the 16-bit one. Without AVX-512 the default is the
+    /// AVX2 kernel, which must then give its bits.
+    #[test]
+    fn avx512_kernel_is_closest_to_the_exact_area_average() {
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = crate::area::avx512_available();
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx512 = false;
+        if !avx512 {
+            eprintln!("no AVX-512 (F, BW, VBMI, VNNI) on this CPU: checking the AVX2 fallback");
+        }
+        let run = |p: &mut Preprocessor, img: &RgbImage, kernel: AreaKernel| {
+            p.set_area_kernel(kernel);
+            let mut out = vec![f32::NAN; p.tensor_len()];
+            p.run(img, &mut out);
+            out
+        };
+        for (w, h, spec, size) in kernel_cases() {
+            let img = kernel_frame(w, h);
+            let mut p = Preprocessor::new(&spec, size);
+            let auto = run(&mut p, &img, AreaKernel::Auto);
+            let fixed = run(&mut p, &img, AreaKernel::Avx2);
+            assert!(
+                p.plan.as_ref().is_some_and(|pl| pl.area.is_some()),
+                "{w}x{h}"
+            );
+            if !avx512 {
+                assert!(
+                    auto.iter()
+                        .zip(&fixed)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                );
+                continue;
+            }
+            if spec.resize != ResizeMode::Stretch {
+                continue;
+            }
+            let exact = exact_area(&p, &img);
+            // Values not rounded to the nearest level (more than half a level off).
+            let off = |out: &[f32]| {
+                let mut n = 0usize;
+                for (a, e) in out.iter().zip(&exact) {
+                    let d = (f64::from(*a) * 255.0 - e).abs();
+                    assert!(d < 1.0, "{w}x{h} -> {size:?}: {} vs exact {e}", a * 255.0);
+                    n += usize::from(d > 0.5 + 1e-4);
+                }
+                n
+            };
+            let (n_auto, n_fixed) = (off(&auto), off(&fixed));
+            println!(
+                "{w}x{h} -> {size:?}: {n_auto} (AVX-512) and {n_fixed} (16-bit) of {} values \
+                 not at the nearest level",
+                exact.len()
+            );
+            assert!(n_auto * 1000 < exact.len(), "{w}x{h} -> {size:?}: {n_auto}");
+            assert!(
+                n_auto <= n_fixed,
+                "{w}x{h} -> {size:?}: {n_auto} > {n_fixed}"
+            );
+        }
+    }
+
     /// The AVX2 area kernel gives the same bits as the portable one: frame sizes whose rows are
     /// and are not multiples of 32 bytes, rows shorter than one vector, output widths and heights
     /// that are not multiples of 16, letterboxing, both colour orders, from 2 to 15 taps per
@@ -552,31 +681,10 @@ mod tests {
             "this x86-64 CPU has no AVX2: the comparison would only run the portable path \
              (set TRAJX_NO_AVX2_OK=1 to accept that)"
         );
-        let frame = |w: u32, h: u32| {
-            RgbImage::from_fn(w, h, |x, y| {
-                let v = |a: u32, b: u32| ((x * a + y * b + (x * y) / 7) % 256) as u8;
-                image::Rgb([v(3, 1), v(1, 5), ((x / 9) ^ (y / 5)).wrapping_mul(37) as u8])
-            })
-        };
-        let letterbox = InputSpec {
-            filter: ResizeFilter::Area,
-            ..InputSpec::ultralytics()
-        };
-        for (w, h, spec, size) in [
-            (1920, 1080, InputSpec::fastestdet(), [352, 352]),
-            (1920, 1080, letterbox.clone(), [640, 640]),
-            (1003, 757, InputSpec::fastestdet(), [101, 67]),
-            (1003, 757, letterbox.clone(), [333, 333]),
-            (997, 611, InputSpec::fastestdet(), [70, 41]),
-            (9, 7, InputSpec::fastestdet(), [3, 2]),
-            (640, 480, InputSpec::fastestdet(), [44, 33]),
-            // Shrinks under 2x: weights of 2^15 and more, the signed multiply's correction.
-            (640, 480, InputSpec::fastestdet(), [352, 352]),
-            (500, 400, letterbox.clone(), [333, 333]),
-            (401, 203, InputSpec::fastestdet(), [397, 202]),
-        ] {
-            let img = frame(w, h);
+        for (w, h, spec, size) in kernel_cases() {
+            let img = kernel_frame(w, h);
             let mut p = Preprocessor::new(&spec, size);
+            p.set_area_kernel(AreaKernel::Avx2);
             let mut auto = vec![0.0; p.tensor_len()];
             p.run(&img, &mut auto);
             assert!(
