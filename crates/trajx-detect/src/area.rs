@@ -406,11 +406,20 @@ fn write_block(
 pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: &mut Target<'_>) {
     #[cfg(target_arch = "x86_64")]
     {
-        if bufs.kernel == AreaKernel::Auto && avx512::resize(plan, src, &mut bufs.avx512, target) {
-            return;
-        }
-        if bufs.kernel != AreaKernel::Portable && avx2::resize(plan, src, &mut bufs.avx2, target) {
-            return;
+        let avx512 = bufs.kernel == AreaKernel::Auto && avx512::available();
+        let avx2 = bufs.kernel != AreaKernel::Portable && avx2::available();
+        // SAFETY: each kernel needs the instructions its `available` has just found on this
+        // CPU; both read and write memory through slices and by-value casts only.
+        #[allow(unsafe_code)]
+        unsafe {
+            if avx512 {
+                avx512::resize_avx512(plan, src, &mut bufs.avx512, target);
+                return;
+            }
+            if avx2 {
+                avx2::resize_avx2(plan, src, &mut bufs.avx2, target);
+                return;
+            }
         }
     }
     resize_portable(plan, src, bufs, target);

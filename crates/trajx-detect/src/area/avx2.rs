@@ -21,8 +21,8 @@
 //! - **Output**: 16x16 transposes back to rows, `vpmovzxwd` and `vcvtdq2ps`, 8 floats per store.
 //!
 //! The intrinsics are safe to call inside `#[target_feature(enable = "avx2")]` functions; the
-//! one `unsafe` in the crate is the call into them from [`resize`], after run-time detection.
-//! Memory is only touched through slices and by-value `bytemuck` casts.
+//! one `unsafe` in the crate is the call into them from [`super::resize`], after run-time
+//! detection. Memory is only touched through slices and by-value `bytemuck` casts.
 
 use std::arch::x86_64::{
     __m128i, __m256, __m256i, _mm256_add_epi16, _mm256_and_si256, _mm256_castsi256_si128,
@@ -124,27 +124,14 @@ fn mul_high<const BIG: bool>(a: __m256i, w: &[__m256i; 2]) -> __m256i {
     }
 }
 
-/// Resizes with AVX2 when the CPU has it; `false` (nothing written) when it does not.
-pub(crate) fn resize(
+/// The resize of [`super::resize`] with AVX2; the caller checks [`available`].
+#[target_feature(enable = "avx2")]
+pub(crate) fn resize_avx2(
     plan: &AreaPlan,
     src: &[u8],
     bufs: &mut Buffers,
     target: &mut Target<'_>,
-) -> bool {
-    if !available() {
-        return false;
-    }
-    // SAFETY: `resize_avx2` needs the AVX2 instructions, which the CPU was just checked to
-    // have; it reads and writes memory through slices and by-value casts only.
-    #[allow(unsafe_code)]
-    unsafe {
-        resize_avx2(plan, src, bufs, target);
-    }
-    true
-}
-
-#[target_feature(enable = "avx2")]
-fn resize_avx2(plan: &AreaPlan, src: &[u8], bufs: &mut Buffers, target: &mut Target<'_>) {
+) {
     let stride = plan.src_w * 3;
     // Vectors per filtered row: 32 source bytes give two.
     let per_row = stride.div_ceil(32) * 2;

@@ -26,11 +26,13 @@
 //! closer to the exact area average. Measured on a 1080p frame to 352x352: 0.015 % of the values
 //! are not the nearest grey level to the exact (f64) average, against 0.51 % for the 16-bit
 //! kernels (`preprocess::tests`); 0.01 % differ from OpenCV's `INTER_AREA` by one level,
-//! against 0.50 % (`tests/opencv_resize.rs`). The speed is about that of the AVX2 kernel at
-//! 1080p (the permutes and the byte products bound both).
+//! against 0.50 % (`tests/opencv_resize.rs`). It is also somewhat faster: 1080p to 352x352 took
+//! 488 µs of CPU time against the AVX2 kernel's 603 µs in one criterion run
+//! (`preprocess_1920x1080_cpu`), bound by the permutes and the byte products.
+//!
 //! As in [`super::avx2`], the intrinsics are safe inside `#[target_feature]` functions; the one
-//! `unsafe` is the call into them after run-time detection, and memory is only touched through
-//! slices and by-value `bytemuck` casts.
+//! `unsafe` is the call into them from [`super::resize`] after run-time detection, and memory is
+//! only touched through slices and by-value `bytemuck` casts.
 
 use std::arch::x86_64::{
     __m512, __m512i, _MM_FROUND_NO_EXC, _MM_FROUND_TO_NEAREST_INT, _mm512_add_epi32,
@@ -226,27 +228,14 @@ fn two_slots(
     }
 }
 
-/// Resizes with AVX-512 when the CPU has it; `false` (nothing written) when it does not.
-pub(crate) fn resize(
+/// The resize of [`super::resize`] with AVX-512; the caller checks [`available`].
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+pub(crate) fn resize_avx512(
     plan: &super::AreaPlan,
     src: &[u8],
     bufs: &mut Buffers,
     target: &mut Target<'_>,
-) -> bool {
-    if !available() {
-        return false;
-    }
-    // SAFETY: `resize_avx512` needs AVX-512 F, BW, VBMI and VNNI, which the CPU was just
-    // checked to have; it reads and writes memory through slices and by-value casts only.
-    #[allow(unsafe_code)]
-    unsafe {
-        resize_avx512(plan, src, bufs, target);
-    }
-    true
-}
-
-#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-fn resize_avx512(plan: &super::AreaPlan, src: &[u8], bufs: &mut Buffers, target: &mut Target<'_>) {
+) {
     let t = &plan.avx512;
     // Room for the last group's full vector, in whole vectors.
     let row_len = (t.values + 2 * LANES - 1) / LANES * LANES;
