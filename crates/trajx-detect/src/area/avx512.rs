@@ -143,7 +143,9 @@ impl Tables {
             let mut end = j;
             while end < values && end - j < LANES {
                 let (b0, w) = taps(end);
-                if b0 + 3 * w.len().saturating_sub(1) >= base + WINDOW {
+                // Cells start further right from one output to the next (shrinking), so
+                // `b0 < base` does not happen; it would end the group all the same.
+                if b0 < base || b0 + 3 * w.len().saturating_sub(1) >= base + WINDOW {
                     break;
                 }
                 end += 1;
