@@ -73,6 +73,12 @@ pub(crate) fn avx512_available() -> bool {
     avx512::available()
 }
 
+/// Whether the AVX-512 kernel's tables for `plan` use exact integer weights.
+#[cfg(all(target_arch = "x86_64", test))]
+pub(crate) fn avx512_exact(plan: &AreaPlan) -> bool {
+    plan.avx512.exact()
+}
+
 /// Which implementation of the filter runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum AreaKernel {
@@ -175,7 +181,7 @@ impl AreaPlan {
             #[cfg(target_arch = "x86_64")]
             avx2,
             #[cfg(target_arch = "x86_64")]
-            avx512: avx512::Tables::new(src[0], x_taps, y_taps),
+            avx512: avx512::Tables::new(src, x_taps, y_taps),
             src_w: src[0],
             dst,
             y_first,

@@ -624,6 +624,7 @@ mod tests {
             p.run(img, &mut out);
             out
         };
+        let mut exact_cases = 0;
         for (w, h, spec, size) in kernel_cases() {
             let img = kernel_frame(w, h);
             let mut p = Preprocessor::new(&spec, size);
@@ -662,11 +663,27 @@ mod tests {
                 exact.len()
             );
             assert!(n_auto * 1000 < exact.len(), "{w}x{h} -> {size:?}: {n_auto}");
+            // Integer weights (sizes with a large common divisor, as 1920x1080 to 352x352):
+            // every value is a nearest level of the exact average.
+            #[cfg(target_arch = "x86_64")]
+            if p.plan
+                .as_ref()
+                .and_then(|pl| pl.area.as_ref())
+                .is_some_and(crate::area::avx512_exact)
+            {
+                exact_cases += 1;
+                assert_eq!(n_auto, 0, "{w}x{h} -> {size:?}");
+            }
             assert!(
                 n_auto <= n_fixed,
                 "{w}x{h} -> {size:?}: {n_auto} > {n_fixed}"
             );
         }
+        // 1920x1080 and 640x480 to 352x352 have integer weights, the others not.
+        assert!(
+            !avx512 || exact_cases >= 2,
+            "{exact_cases} cases with integer weights"
+        );
     }
 
     /// The AVX2 area kernel gives the same bits as the portable one: frame sizes whose rows are

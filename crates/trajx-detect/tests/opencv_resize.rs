@@ -68,11 +68,12 @@ fn compare(img: &RgbImage, filter: ResizeFilter, size: [u32; 2]) -> (u8, f64) {
     }
     let frac = differ as f64 / reference.len() as f64;
     println!(
-        "{}x{} -> {}x{} {mode}: max diff {worst}, {:.2} % of values differ",
+        "{}x{} -> {}x{} {mode}: max diff {worst}, {differ} of {} values ({:.3} %) differ",
         img.width(),
         img.height(),
         size[0],
         size[1],
+        reference.len(),
         frac * 100.0
     );
     (worst, frac)

@@ -8,13 +8,10 @@
 //! 1. **Horizontal pass, once per source row.** The output values of a row (`3 * dst_w`, RGB
 //!    interleaved) are cut into groups of up to 16 whose taps all lie in one 128-byte window of
 //!    the source row. Per group and per four taps, one two-source byte permute (`vpermt2b`)
-//!    gathers the four source bytes of each of the 16 outputs into its 32-bit lane, and two
-//!    `vpdpbusd` add their products with the high and the low bytes of the Q16 weights (the
-//!    data centred to signed bytes, `v - 128`, put back by a per-output constant). The sums are
-//!    exact integers; the only rounding is that of the weights to 2^-16, adjusted to sum to
-//!    exactly 1 per output. The results, as f32 (exact: under 2^24), go into a ring of the last
-//!    filtered rows. Rows are filtered two at a time, so that each group's tables are loaded
-//!    once for both.
+//!    gathers the four source bytes of each of the 16 outputs into its 32-bit lane, and
+//!    `vpdpbusd` adds their products with the weights. Rows are filtered two at a time, so that
+//!    each group's tables are loaded once for both. The sums, as f32 (exact: integers under
+//!    2^24), go into a ring of the last filtered rows.
 //! 2. **Vertical pass, once per output row**: `sum_k w_k * row_k` over the ring rows with f32
 //!    weights (FMA), then rounded to the nearest grey level, ties to even, as OpenCV's
 //!    `saturate_cast<uchar>` does.
@@ -22,13 +19,28 @@
 //!    operations as the other kernels, de-interleaved into the planes with two `vpermt2ps` per
 //!    16 values.
 //!
+//! **Weights.** Where the sizes allow (see [`exact_weights`]: 1920x1080, 1280x720 or 640x480 to
+//! 352x352, 640x640 or 416x416, for instance), the weights are the cells' overlaps as small
+//! integers: 1920 to 352 has cells of 60/11 pixels, so the weights times 60 are integers of at
+//! most 11 that sum to 60 (one signed byte each: one `vpdpbusd` per four taps), and 1080 to 352
+//! gives weights up to 44 summing to 135. Both passes then sum exact integers and the one
+//! rounding is the final division by their total (8100), done as a product with its f32
+//! reciprocal that provably lands on the same side of every rounding boundary
+//! ([`MAX_EXACT_DIVISOR`]): every value is the grey level nearest to the exact area average.
+//! Other sizes use Q16 weights, adjusted to sum to exactly 2^16 per cell, as their high and low
+//! bytes (two `vpdpbusd` per four taps, the data centred to signed bytes, `v - 128`, and put
+//! back by a per-output constant); the only rounding is then that of the weights to 2^-16.
+//!
 //! The result is not bit-identical to the 16-bit kernels, which truncate every product: it is
-//! closer to the exact area average. Measured on a 1080p frame to 352x352: 0.015 % of the values
-//! are not the nearest grey level to the exact (f64) average, against 0.51 % for the 16-bit
-//! kernels (`preprocess::tests`); 0.01 % differ from OpenCV's `INTER_AREA` by one level,
-//! against 0.50 % (`tests/opencv_resize.rs`). It is also somewhat faster: 1080p to 352x352 took
-//! 488 µs of CPU time against the AVX2 kernel's 603 µs in one criterion run
-//! (`preprocess_1920x1080_cpu`), bound by the permutes and the byte products.
+//! closer to the exact area average. Measured on a 1080p frame to 352x352 (integer weights):
+//! no value is off the nearest grey level to the exact (f64) average, against 0.51 % for the
+//! 16-bit kernels; on odd sizes with Q16 weights, at most 0.07 % (`preprocess::tests`). On a
+//! real 1080p frame 9 of 371,712 values differ from OpenCV's `INTER_AREA` by one level
+//! (OpenCV sums in f32), against 0.50 % for the 16-bit kernels (`tests/opencv_resize.rs`). It is
+//! also somewhat faster: 1080p to 352x352 took 485 µs of CPU time against the AVX2 kernel's
+//! 552 µs in one criterion run (`preprocess_1920x1080_cpu`). Most of that time is spent
+//! waiting for the frame's bytes: merely reading the 6 MB once took 267 µs in the same run
+//! (this machine's private caches are 2 MB), and software prefetching made it slower.
 //!
 //! As in [`super::avx2`], the intrinsics are safe inside `#[target_feature]` functions; the one
 //! `unsafe` is the call into them from [`super::resize`] after run-time detection, and memory is
@@ -86,16 +98,71 @@ pub(crate) struct Tables {
     quads: usize,
     /// Groups (a prefix of `groups`) whose window lies inside the source row.
     inside: usize,
-    /// Per group: the centring constant of every output (`128 * sum(w)`), then per quad three
-    /// vectors: the permute indices (the in-window byte offsets of four taps of every output,
-    /// the four bytes of its lane), the high and the low bytes of the Q16 weights of those taps.
+    /// Integer weights (see [`exact_weights`]): then `table` holds per group and quad two
+    /// vectors, the permute indices (the in-window byte offsets of four taps of every output,
+    /// the four bytes of its lane) and the weights of those taps as signed bytes. Otherwise
+    /// (Q16 weights) per group the centring constant of every output (`128 * sum(w)`), then per
+    /// quad three vectors: the permute indices, the high and the low bytes of the weights.
+    exact: bool,
     table: Vec<__m512i>,
-    /// Per output row: first source row and its f32 weights (in `y_w`), which include the
-    /// 2^-16 of the horizontal weights.
+    /// Per output row: first source row and its f32 weights (in `y_w`): the integer weights
+    /// when `exact`, else the normalised weights times the 2^-16 of the horizontal weights.
     y_first: Vec<usize>,
     y_range: Vec<(usize, usize)>,
     y_w: Vec<f32>,
+    /// Factor of the vertical sums before rounding: `1 / (Sx * Sy)` when `exact` (the integer
+    /// weights of an output sum to `Sx * Sy`), else 1.
+    out_scale: f32,
 }
+
+/// Vectors of `Tables::table` per group.
+fn table_stride(exact: bool, quads: usize) -> usize {
+    if exact { 2 * quads } else { 1 + 3 * quads }
+}
+
+/// The integer weights of an area axis, when it has them: with `g = gcd(src, dst)`, every cell
+/// boundary is a multiple of `g / dst` source pixels, so the overlap weights, times
+/// `S = src / g`, are integers that sum to `S` per cell. Recovered from the normalised weights
+/// (`w * S` within 0.01 of an integer, checked) and `None` where the taps are not that (a
+/// clipped last cell, a tap dropped as too small) or a weight exceeds `max_weight`.
+#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+fn exact_weights(
+    src: usize,
+    taps: &[(usize, &[f32])],
+    max_weight: i32,
+) -> Option<(i32, Vec<Vec<i32>>)> {
+    let gcd = |mut a: usize, mut b: usize| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    let s = src / gcd(src, taps.len()).max(1);
+    let s_i32 = i32::try_from(s).ok()?;
+    let mut out = Vec::with_capacity(taps.len());
+    for &(_, w) in taps {
+        let mut cell = Vec::with_capacity(w.len());
+        for &v in w {
+            let scaled = f64::from(v) * s as f64;
+            let k = scaled.round();
+            if (scaled - k).abs() > 0.01 || k < 0.0 || k > f64::from(max_weight) {
+                return None;
+            }
+            cell.push(k as i32);
+        }
+        if cell.iter().sum::<i32>() != s_i32 {
+            return None;
+        }
+        out.push(cell);
+    }
+    Some((s_i32, out))
+}
+
+/// Largest `Sx * Sy` of [`exact_weights`] for which the integer path is exact: the sums stay
+/// under 2^24 (exact in f32), and the product with the f32 reciprocal, off the exact quotient
+/// by at most `2 * 255 * 2^-24`, cannot cross a rounding boundary, which exact quotients
+/// `n / D` miss by at least `1 / (2 D)` (unless they are on it: a tie, either level nearest).
+const MAX_EXACT_DIVISOR: i32 = 16_000;
 
 /// Q16 integer weights of one cell that sum to exactly 2^16 (the largest weight takes the
 /// rounding remainder), each below 2^16 so that it splits into two unsigned bytes (a single
@@ -120,21 +187,38 @@ impl Tables {
     /// Tables from per-axis taps `(first source index, weights)`, as [`super::AreaPlan::new`]
     /// takes them (at most [`MAX_TAPS`] per cell, checked there).
     pub(crate) fn new(
-        src_w: usize,
+        src: [usize; 2],
         x_taps: &[(usize, &[f32])],
         y_taps: &[(usize, &[f32])],
     ) -> Self {
-        let stride = src_w * 3;
+        let stride = src[0] * 3;
         let values = x_taps.len() * 3;
         let max_taps = x_taps.iter().map(|t| t.1.len()).max().unwrap_or(1);
         let quads = max_taps.div_ceil(4).clamp(1, MAX_TAPS / 4);
-        let q: Vec<Vec<i32>> = x_taps.iter().map(|t| q16_weights(t.1)).collect();
+        let integer = match (
+            exact_weights(src[0], x_taps, i32::from(i8::MAX)),
+            exact_weights(src[1], y_taps, i32::MAX),
+        ) {
+            (Some((sx, x)), Some((sy, y)))
+                if sx.checked_mul(sy).is_some_and(|d| d <= MAX_EXACT_DIVISOR) =>
+            {
+                Some((sx * sy, x, y))
+            }
+            _ => None,
+        };
+        let exact = integer.is_some();
+        let q: Vec<Vec<i32>> = match &integer {
+            Some((_, x, _)) => x.clone(),
+            None => x_taps.iter().map(|t| q16_weights(t.1)).collect(),
+        };
         // Per output value: its first source byte and its Q16 weights (taps 3 bytes apart).
         let taps = |j: usize| -> (usize, &[i32]) { (3 * x_taps[j / 3].0 + j % 3, &q[j / 3]) };
         let mut t = Self {
             stride,
             values,
             quads,
+            exact,
+            out_scale: 1.0,
             ..Self::default()
         };
         let mut j = 0;
@@ -153,11 +237,13 @@ impl Tables {
             // A single output always fits: at most 16 taps span 46 bytes.
             let end = end.max(j + 1);
             t.groups.push(Group { base, first_out: j });
-            let mut bias = [0i32; LANES];
-            for (lane, b) in bias.iter_mut().enumerate().take(end - j) {
-                *b = 128 * taps(j + lane).1.iter().sum::<i32>();
+            if !exact {
+                let mut bias = [0i32; LANES];
+                for (lane, b) in bias.iter_mut().enumerate().take(end - j) {
+                    *b = 128 * taps(j + lane).1.iter().sum::<i32>();
+                }
+                t.table.push(cast(bias));
             }
-            t.table.push(cast(bias));
             if base + WINDOW <= stride {
                 t.inside = t.groups.len();
             }
@@ -172,7 +258,7 @@ impl Tables {
                         if let Some(&wk) = w.get(tap) {
                             let byte = 4 * lane + k;
                             // Below 128 by the window test above; the bytes of a weight
-                            // under 2^16.
+                            // under 2^16 (an integer weight is under 128: one byte).
                             #[allow(clippy::cast_possible_truncation)]
                             {
                                 index[byte] = (b0 + 3 * tap - base) as u8;
@@ -182,18 +268,40 @@ impl Tables {
                         }
                     }
                 }
-                t.table
-                    .extend::<[__m512i; 3]>([cast(index), cast(high), cast(low)]);
+                if exact {
+                    t.table.extend::<[__m512i; 2]>([cast(index), cast(low)]);
+                } else {
+                    t.table
+                        .extend::<[__m512i; 3]>([cast(index), cast(high), cast(low)]);
+                }
             }
             j = end;
         }
-        for &(first, w) in y_taps {
+        for (i, &(first, w)) in y_taps.iter().enumerate() {
             t.y_first.push(first);
             t.y_range.push((t.y_w.len(), t.y_w.len() + w.len()));
-            #[allow(clippy::cast_possible_truncation)]
-            t.y_w.extend(w.iter().map(|&v| v / ONE_Q16 as f32));
+            #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+            match &integer {
+                // Integers under 2^24: exact in f32.
+                Some((_, _, y)) => t.y_w.extend(y[i].iter().map(|&v| v as f32)),
+                None => t.y_w.extend(w.iter().map(|&v| v / ONE_Q16 as f32)),
+            }
+        }
+        if let Some((divisor, _, _)) = integer {
+            #[allow(clippy::cast_precision_loss)]
+            {
+                t.out_scale = 1.0 / divisor as f32;
+            }
         }
         t
+    }
+}
+
+impl Tables {
+    /// Whether the weights are the exact integers of [`exact_weights`].
+    #[cfg(test)]
+    pub(crate) fn exact(&self) -> bool {
+        self.exact
     }
 }
 
@@ -286,18 +394,22 @@ pub(crate) fn resize_avx512(
             }
             bufs.held[slot] = Some(sy);
         }
-        vertical_dispatch(ring, row_len, first, w, out_row);
+        vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
         write_row(plan, oy, out_row, target);
     }
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
 fn horizontal_dispatch(t: &Tables, rows: [&[u8]; 2], out: [&mut [f32]; 2]) {
-    match t.quads {
-        1 => horizontal::<1>(t, rows, out),
-        2 => horizontal::<2>(t, rows, out),
-        3 => horizontal::<3>(t, rows, out),
-        _ => horizontal::<4>(t, rows, out),
+    match (t.quads, t.exact) {
+        (1, true) => horizontal::<1, true>(t, rows, out),
+        (2, true) => horizontal::<2, true>(t, rows, out),
+        (3, true) => horizontal::<3, true>(t, rows, out),
+        (_, true) => horizontal::<4, true>(t, rows, out),
+        (1, false) => horizontal::<1, false>(t, rows, out),
+        (2, false) => horizontal::<2, false>(t, rows, out),
+        (3, false) => horizontal::<3, false>(t, rows, out),
+        (_, false) => horizontal::<4, false>(t, rows, out),
     }
 }
 
@@ -323,14 +435,19 @@ fn window(row: &[u8], base: usize, inside: bool) -> Option<[__m512i; 2]> {
 }
 
 /// Horizontal pass of two source rows (the same row twice when only one is wanted): `Q`
-/// groups of four taps per output.
+/// groups of four taps per output, integer weights (`EXACT`) or Q16 ones.
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-fn horizontal<const Q: usize>(t: &Tables, rows: [&[u8]; 2], out: [&mut [f32]; 2]) {
+fn horizontal<const Q: usize, const EXACT: bool>(
+    t: &Tables,
+    rows: [&[u8]; 2],
+    out: [&mut [f32]; 2],
+) {
     let [out_a, out_b] = out;
-    // `vpdpbusd` multiplies unsigned bytes (the weights' high and low bytes) by signed ones
-    // (the data, centred: `v ^ 0x80` is `v - 128`), four per 32-bit lane.
+    // `vpdpbusd` multiplies unsigned bytes by signed ones, four per 32-bit lane: the data by
+    // the integer weights (under 128), or the weights' high and low bytes by the data centred
+    // to signed bytes (`v ^ 0x80` is `v - 128`).
     let sign = _mm512_set1_epi8(i8::MIN);
-    let tables = t.table.chunks_exact(1 + 3 * Q);
+    let tables = t.table.chunks_exact(table_stride(EXACT, Q));
     for (i, (g, table)) in t.groups.iter().zip(tables).enumerate() {
         let range = g.first_out..g.first_out + LANES;
         let (Some(da), Some(db)) = (out_a.get_mut(range.clone()), out_b.get_mut(range)) else {
@@ -349,43 +466,62 @@ fn horizontal<const Q: usize>(t: &Tables, rows: [&[u8]; 2], out: [&mut [f32]; 2]
         ) else {
             return;
         };
-        let Some((&bias, quads)) = table.split_first() else {
-            return;
-        };
-        let wa = [_mm512_xor_si512(wa[0], sign), _mm512_xor_si512(wa[1], sign)];
-        let wb = [_mm512_xor_si512(wb[0], sign), _mm512_xor_si512(wb[1], sign)];
         let zero = _mm512_setzero_si512();
-        let (mut high_a, mut low_a, mut high_b, mut low_b) = (zero, zero, zero, zero);
-        for quad in quads.as_chunks::<3>().0.iter().take(Q) {
-            let taps_a = _mm512_permutex2var_epi8(wa[0], quad[0], wa[1]);
-            let taps_b = _mm512_permutex2var_epi8(wb[0], quad[0], wb[1]);
-            high_a = _mm512_dpbusd_epi32(high_a, quad[1], taps_a);
-            low_a = _mm512_dpbusd_epi32(low_a, quad[2], taps_a);
-            high_b = _mm512_dpbusd_epi32(high_b, quad[1], taps_b);
-            low_b = _mm512_dpbusd_epi32(low_b, quad[2], taps_b);
-        }
-        // `sum(w * (v - 128)) + 128 * sum(w)`: the exact Q16 sum.
-        let sum = |high, low| {
-            let s = _mm512_add_epi32(_mm512_add_epi32(_mm512_slli_epi32::<8>(high), low), bias);
-            cast::<__m512, [f32; LANES]>(_mm512_cvtepi32_ps(s))
+        let (sum_a, sum_b) = if EXACT {
+            let (mut acc_a, mut acc_b) = (zero, zero);
+            for quad in table.as_chunks::<2>().0.iter().take(Q) {
+                let taps_a = _mm512_permutex2var_epi8(wa[0], quad[0], wa[1]);
+                let taps_b = _mm512_permutex2var_epi8(wb[0], quad[0], wb[1]);
+                acc_a = _mm512_dpbusd_epi32(acc_a, taps_a, quad[1]);
+                acc_b = _mm512_dpbusd_epi32(acc_b, taps_b, quad[1]);
+            }
+            (acc_a, acc_b)
+        } else {
+            let Some((&bias, quads)) = table.split_first() else {
+                return;
+            };
+            let wa = [_mm512_xor_si512(wa[0], sign), _mm512_xor_si512(wa[1], sign)];
+            let wb = [_mm512_xor_si512(wb[0], sign), _mm512_xor_si512(wb[1], sign)];
+            let (mut high_a, mut low_a, mut high_b, mut low_b) = (zero, zero, zero, zero);
+            for quad in quads.as_chunks::<3>().0.iter().take(Q) {
+                let taps_a = _mm512_permutex2var_epi8(wa[0], quad[0], wa[1]);
+                let taps_b = _mm512_permutex2var_epi8(wb[0], quad[0], wb[1]);
+                high_a = _mm512_dpbusd_epi32(high_a, quad[1], taps_a);
+                low_a = _mm512_dpbusd_epi32(low_a, quad[2], taps_a);
+                high_b = _mm512_dpbusd_epi32(high_b, quad[1], taps_b);
+                low_b = _mm512_dpbusd_epi32(low_b, quad[2], taps_b);
+            }
+            // `sum(w * (v - 128)) + 128 * sum(w)`: the exact Q16 sum.
+            let sum = |high, low| {
+                _mm512_add_epi32(_mm512_add_epi32(_mm512_slli_epi32::<8>(high), low), bias)
+            };
+            (sum(high_a, low_a), sum(high_b, low_b))
         };
-        *da = sum(high_a, low_a);
-        *db = sum(high_b, low_b);
+        *da = cast(_mm512_cvtepi32_ps(sum_a));
+        *db = cast(_mm512_cvtepi32_ps(sum_b));
     }
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-fn vertical_dispatch(ring: &[f32], row_len: usize, first: usize, w: &[f32], out: &mut [f32]) {
-    dispatch_taps!(w.len(), vertical, ring, row_len, first, w, out);
+fn vertical_dispatch(
+    ring: &[f32],
+    row_len: usize,
+    (first, w): (usize, &[f32]),
+    out_scale: f32,
+    out: &mut [f32],
+) {
+    dispatch_taps!(w.len(), vertical, ring, row_len, first, w, out_scale, out);
 }
 
-/// One output row from `N` ring rows: the weighted sum, rounded to the nearest grey level.
+/// One output row from `N` ring rows: the weighted sum times `out_scale`, rounded to the
+/// nearest grey level.
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
 fn vertical<const N: usize>(
     ring: &[f32],
     row_len: usize,
     first: usize,
     w: &[f32],
+    out_scale: f32,
     out: &mut [f32],
 ) {
     let vectors = out.len() / LANES;
@@ -400,11 +536,15 @@ fn vertical<const N: usize>(
     // Sliced to the same length, so the indexing below needs no bounds checks.
     let rows: [&[[f32; LANES]]; N] = std::array::from_fn(|k| &rows[k][..vectors]);
     let wk: [__m512; N] = std::array::from_fn(|k| _mm512_set1_ps(w.get(k).copied().unwrap_or(0.0)));
+    let scale = _mm512_set1_ps(out_scale);
     for (j, o) in out.as_chunks_mut::<LANES>().0.iter_mut().enumerate() {
         let mut acc = _mm512_mul_ps(cast(rows[0][j]), wk[0]);
         for k in 1..N {
             acc = _mm512_fmadd_ps(cast(rows[k][j]), wk[k], acc);
         }
+        // Exact integer sums times the reciprocal of their divisor (see `MAX_EXACT_DIVISOR`),
+        // or times 1.
+        let acc = _mm512_mul_ps(acc, scale);
         let rounded =
             _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(acc);
         *o = cast(rounded);
@@ -499,12 +639,53 @@ mod tests {
         }
     }
 
+    /// 1920 to 352 has cells of 60/11 pixels: integer weights of at most 11 that sum to 60;
+    /// 1003 to 101 (coprime) has weights of up to 101 summing to 1003, too large a divisor
+    /// with any height for the exact path (`MAX_EXACT_DIVISOR`).
+    #[test]
+    fn exact_weights_are_the_integer_overlaps() {
+        let weights = |src: usize, dst: usize| -> Vec<(usize, Vec<f32>)> {
+            let scale = src as f64 / dst as f64;
+            (0..dst)
+                .map(|i| {
+                    let (f1, f2) = (i as f64 * scale, (i + 1) as f64 * scale);
+                    let first = f1.floor() as usize;
+                    let last = (f2.ceil() as usize).min(src);
+                    let w = (first..last)
+                        .map(|k| {
+                            let overlap = (f2.min(k as f64 + 1.0) - f1.max(k as f64)).max(0.0);
+                            (overlap / scale) as f32
+                        })
+                        .collect();
+                    (first, w)
+                })
+                .collect()
+        };
+        let hd = weights(1920, 352);
+        let taps: Vec<(usize, &[f32])> = hd.iter().map(|(f, w)| (*f, &w[..])).collect();
+        let (s, w) = exact_weights(1920, &taps, 127).expect("integer weights");
+        assert_eq!(s, 60);
+        assert!(w.iter().all(|c| c.iter().sum::<i32>() == 60));
+        assert_eq!(w.iter().flatten().max(), Some(&11));
+        assert_eq!(&w[0][..], &[11, 11, 11, 11, 11, 5]);
+        // Weights over the limit are refused.
+        assert!(exact_weights(1920, &taps, 10).is_none());
+        let odd = weights(1003, 101);
+        let taps: Vec<(usize, &[f32])> = odd.iter().map(|(f, w)| (*f, &w[..])).collect();
+        let (s, w) = exact_weights(1003, &taps, 127).expect("integer weights");
+        assert_eq!((s, w.iter().flatten().max()), (1003, Some(&101)));
+        assert!(s * 16 > MAX_EXACT_DIVISOR);
+        // Not the weights of 1003 pixels: the sums are checked.
+        let halves = [0.5f32, 0.5];
+        assert!(exact_weights(5, &[(0, &halves[..])], 127).is_none());
+    }
+
     #[test]
     fn groups_cover_every_output_once_inside_their_window() {
         let w = [0.2f32; 5];
         let x_taps: Vec<(usize, &[f32])> = (0..37).map(|i| (i * 5, &w[..])).collect();
         let y_taps: Vec<(usize, &[f32])> = vec![(0, &w[..])];
-        let t = Tables::new(185, &x_taps, &y_taps);
+        let t = Tables::new([185, 1], &x_taps, &y_taps);
         assert_eq!(t.values, 111);
         let firsts: Vec<usize> = t.groups.iter().map(|g| g.first_out).collect();
         assert_eq!(firsts[0], 0);
@@ -513,7 +694,10 @@ mod tests {
                 .windows(2)
                 .all(|p| p[1] > p[0] && p[1] - p[0] <= LANES)
         );
-        assert_eq!(t.table.len(), t.groups.len() * (1 + t.quads * 3));
+        assert_eq!(
+            t.table.len(),
+            t.groups.len() * table_stride(t.exact, t.quads)
+        );
         assert!(
             t.inside <= t.groups.len()
                 && t.groups[..t.inside]
