@@ -19,11 +19,11 @@
 //!    operations as the other kernels, de-interleaved into the planes with two `vpermt2ps` per
 //!    16 values.
 //!
-//! **Weights.** Where the sizes allow (see [`exact_weights`]: 1920x1080, 1280x720 or 640x480 to
-//! 352x352, 640x640 or 416x416, for instance), the weights are the cells' overlaps as small
-//! integers: 1920 to 352 has cells of 60/11 pixels, so the weights times 60 are integers of at
-//! most 11 that sum to 60 (one signed byte each: one `vpdpbusd` per four taps), and 1080 to 352
-//! gives weights up to 44 summing to 135. Both passes then sum exact integers and the one
+//! **Weights.** Where the sizes allow (see [`exact_weights`]: 1920x1080 or 1280x720 to
+//! 352x352, 416x416 or 640x640, and 640x480 to 352x352, for instance), the weights are the
+//! cells' overlaps as small integers: 1920 to 352 has cells of 60/11 pixels, so the weights
+//! times 60 are integers of at most 11 that sum to 60 (one signed byte each: one `vpdpbusd` per
+//! four taps), and 1080 to 352 gives weights up to 44 summing to 135. Both passes then sum exact integers and the one
 //! rounding is the final division by their total (8100), done as a product with its f32
 //! reciprocal that provably lands on the same side of every rounding boundary
 //! ([`MAX_EXACT_DIVISOR`]): every value is the grey level nearest to the exact area average.
@@ -37,10 +37,10 @@
 //! 16-bit kernels; on odd sizes with Q16 weights, at most 0.07 % (`preprocess::tests`). On a
 //! real 1080p frame 9 of 371,712 values differ from OpenCV's `INTER_AREA` by one level
 //! (OpenCV sums in f32), against 0.50 % for the 16-bit kernels (`tests/opencv_resize.rs`). It is
-//! also somewhat faster: 1080p to 352x352 took 485 µs of CPU time against the AVX2 kernel's
-//! 552 µs in one criterion run (`preprocess_1920x1080_cpu`). Most of that time is spent
-//! waiting for the frame's bytes: merely reading the 6 MB once took 267 µs in the same run
-//! (this machine's private caches are 2 MB), and software prefetching made it slower.
+//! also faster: 1080p to 352x352 took 438 µs of CPU time against the AVX2 kernel's 574 µs in
+//! one criterion run (`preprocess_1920x1080_cpu`). Much of that is spent waiting for the
+//! frame's bytes: merely reading the 6 MB once took 251 µs in the same run (this machine's
+//! private caches are 2 MB), and software prefetching of the next rows made it slower.
 //!
 //! As in [`super::avx2`], the intrinsics are safe inside `#[target_feature]` functions; the one
 //! `unsafe` is the call into them from [`super::resize`] after run-time detection, and memory is
