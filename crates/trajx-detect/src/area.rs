@@ -181,7 +181,7 @@ impl AreaPlan {
             #[cfg(target_arch = "x86_64")]
             avx2,
             #[cfg(target_arch = "x86_64")]
-            avx512: avx512::Tables::new(src, x_taps, y_taps),
+            avx512: avx512::Tables::new(src, 3, x_taps, y_taps),
             src_w: src[0],
             dst,
             y_first,
@@ -210,6 +210,8 @@ pub(crate) struct AreaBuffers {
     avx2: avx2::Buffers,
     #[cfg(target_arch = "x86_64")]
     avx512: avx512::Buffers,
+    /// One vertically filtered source row of [`resize_plane`]'s portable path.
+    plane_row: Vec<f32>,
 }
 
 /// Where and how the result is written: planar `[3, H, W]` with the content at `offset`.
@@ -419,7 +421,12 @@ pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target
         #[allow(unsafe_code)]
         unsafe {
             if avx512 {
-                avx512::resize_avx512(plan, src, &mut bufs.avx512, target);
+                avx512::resize_avx512(
+                    (&plan.avx512, plan.dst),
+                    src,
+                    &mut bufs.avx512,
+                    avx512::Output::Planes(target),
+                );
                 return;
             }
             if avx2 {
@@ -449,5 +456,88 @@ fn resize_portable(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: 
         transpose_block(per_row, bufs);
         dispatch_taps!(plan.taps_x, horizontal, plan, &bufs.columns, &mut bufs.out);
         write_block(plan, oy0, rows, bufs, target);
+    }
+}
+
+/// Area averaging of one 8-bit plane (the luma or a chroma plane of a YUV 4:2:0 frame) into
+/// its rounded values, shrinking on both axes: with AVX-512 the kernel of [`avx512`] with one
+/// channel, else a portable float filter (vertical pass over whole rows, then horizontal).
+#[derive(Debug, Clone)]
+pub(crate) struct PlanePlan {
+    src: [usize; 2],
+    dst: [usize; 2],
+    x: Vec<(usize, Vec<f32>)>,
+    y: Vec<(usize, Vec<f32>)>,
+    /// `None` where a cell has more than [`MAX_TAPS`] taps.
+    #[cfg(target_arch = "x86_64")]
+    avx512: Option<avx512::Tables>,
+}
+
+impl PlanePlan {
+    /// Tables from per-axis taps `(first source index, weights)` for a `src` plane into `dst`
+    /// (`dst = [x_taps.len(), y_taps.len()]`).
+    pub(crate) fn new(
+        src: [usize; 2],
+        x_taps: &[(usize, &[f32])],
+        y_taps: &[(usize, &[f32])],
+    ) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let fits = {
+            let max = |t: &[(usize, &[f32])]| t.iter().map(|c| c.1.len()).max().unwrap_or(0);
+            (1..=MAX_TAPS).contains(&max(x_taps)) && (1..=MAX_TAPS).contains(&max(y_taps))
+        };
+        Self {
+            src,
+            dst: [x_taps.len(), y_taps.len()],
+            x: x_taps.iter().map(|&(f, w)| (f, w.to_vec())).collect(),
+            y: y_taps.iter().map(|&(f, w)| (f, w.to_vec())).collect(),
+            #[cfg(target_arch = "x86_64")]
+            avx512: fits.then(|| avx512::Tables::new(src, 1, x_taps, y_taps)),
+        }
+    }
+}
+
+/// Resizes the plane `src` (`plan.src`, row-major, no padding) into `out` (`plan.dst`, row-major):
+/// every value the area average rounded to the nearest grey level. Does nothing when the
+/// lengths do not fit the plan (the caller checks them).
+pub(crate) fn resize_plane(plan: &PlanePlan, src: &[u8], bufs: &mut AreaBuffers, out: &mut [f32]) {
+    let ([src_w, src_h], [dst_w, dst_h]) = (plan.src, plan.dst);
+    if src.len() < src_w * src_h || out.len() < dst_w * dst_h {
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if let Some(tables) = plan.avx512.as_ref()
+        && bufs.kernel == AreaKernel::Auto
+        && avx512::available()
+    {
+        // SAFETY: the kernel needs the instructions `available` has just found on this CPU; it
+        // reads and writes memory through slices and by-value casts only.
+        #[allow(unsafe_code)]
+        unsafe {
+            avx512::resize_avx512(
+                (tables, plan.dst),
+                &src[..src_w * src_h],
+                &mut bufs.avx512,
+                avx512::Output::Values(out),
+            );
+        }
+        return;
+    }
+    bufs.plane_row.resize(src_w, 0.0);
+    for ((first, wy), out_row) in plan.y.iter().zip(out.chunks_exact_mut(dst_w.max(1))) {
+        bufs.plane_row.fill(0.0);
+        for (k, &w) in wy.iter().enumerate() {
+            let Some(row) = src.get((first + k) * src_w..(first + k + 1) * src_w) else {
+                return;
+            };
+            for (acc, &v) in bufs.plane_row.iter_mut().zip(row) {
+                *acc += w * f32::from(v);
+            }
+        }
+        for ((first, wx), o) in plan.x.iter().zip(out_row.iter_mut()) {
+            let taps = bufs.plane_row.get(*first..first + wx.len()).unwrap_or(&[]);
+            let sum: f32 = taps.iter().zip(wx).map(|(v, w)| v * w).sum();
+            *o = sum.round_ties_even();
+        }
     }
 }

@@ -153,6 +153,22 @@ pub enum SourceError {
         /// What is wrong.
         detail: String,
     },
+    /// A YUV 4:2:0 frame whose plane does not have the size its dimensions give.
+    #[error(
+        "YUV 4:2:0 frame {width}x{height}: the {plane} plane has {got} bytes, {expected} expected"
+    )]
+    Yuv420Plane {
+        /// Frame width, pixels.
+        width: u32,
+        /// Frame height, pixels.
+        height: u32,
+        /// `"Y"`, `"U"` or `"V"`.
+        plane: &'static str,
+        /// Bytes given.
+        got: usize,
+        /// Bytes the dimensions need (rows times the row length, strides included).
+        expected: usize,
+    },
     /// A source was configured with invalid parameters.
     #[error("invalid source config `{field}`: {detail}")]
     Config {

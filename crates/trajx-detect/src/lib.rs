@@ -66,6 +66,7 @@ pub mod source;
 pub mod undistort;
 #[cfg(feature = "video")]
 pub mod video;
+pub mod yuv;
 
 pub use config::{
     ColourOrder, DetectorConfig, ExecutionProvider, InputSpec, NmsMode, OutputFormat, ResizeFilter,

@@ -27,8 +27,9 @@
 use image::RgbImage;
 
 pub use crate::area::AreaKernel;
-use crate::area::{AreaBuffers, AreaPlan, Target};
+use crate::area::{AreaBuffers, AreaPlan, PlanePlan, Target};
 use crate::config::{ColourOrder, InputSpec, ResizeFilter, ResizeMode};
+use crate::yuv::{BU_MUL, GU_MUL, GV_MUL, RV_MUL, Y_MUL, Yuv420Image};
 
 /// How model-input pixels map back to original-image pixels:
 /// `input = original * scale + pad`.
@@ -184,6 +185,39 @@ pub struct Preprocessor {
     row: Vec<f32>,
     area_buffers: AreaBuffers,
     lut: [[f32; 256]; 3],
+    /// Tables of [`Preprocessor::run_yuv420`] for the last frame size.
+    yuv: Option<YuvPlan>,
+    /// The resized Y, U and V planes (rounded values), content size each.
+    yuv_values: [Vec<f32>; 3],
+}
+
+/// Area tables of the three planes of a YUV 4:2:0 frame of size `src` into `content`.
+#[derive(Debug, Clone)]
+struct YuvPlan {
+    src: [usize; 2],
+    content: [usize; 2],
+    luma: PlanePlan,
+    chroma: PlanePlan,
+}
+
+impl YuvPlan {
+    fn new(src: [usize; 2], content: [usize; 2]) -> Self {
+        let plan = |s: [usize; 2]| {
+            let (x, y) = (
+                AxisWeights::area(s[0], content[0]),
+                AxisWeights::area(s[1], content[1]),
+            );
+            let x_taps: Vec<_> = (0..content[0]).map(|i| x.taps(i)).collect();
+            let y_taps: Vec<_> = (0..content[1]).map(|i| y.taps(i)).collect();
+            PlanePlan::new(s, &x_taps, &y_taps)
+        };
+        Self {
+            src,
+            content,
+            luma: plan(src),
+            chroma: plan([src[0].div_ceil(2), src[1].div_ceil(2)]),
+        }
+    }
 }
 
 impl Preprocessor {
@@ -206,6 +240,8 @@ impl Preprocessor {
             row: Vec::new(),
             area_buffers: AreaBuffers::default(),
             lut,
+            yuv: None,
+            yuv_values: Default::default(),
         }
     }
 
@@ -221,15 +257,14 @@ impl Preprocessor {
         3 * self.input_size_px[0] * self.input_size_px[1]
     }
 
-    /// Fills `out` (length [`Preprocessor::tensor_len`], planar `[3, H, W]`) from `image` and
-    /// returns the mapping back to original pixels. `image` must be non-empty (the detector
-    /// checks).
+    /// Content size, its top-left corner in the model input, and the mapping back to the
+    /// original pixels, for a frame of `width` x `height`.
     #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
     #[allow(clippy::cast_sign_loss)]
-    pub fn run(&mut self, image: &RgbImage, out: &mut [f32]) -> InputTransform {
-        let (src_w, src_h) = (image.width() as usize, image.height() as usize);
+    fn layout(&self, width: u32, height: u32) -> ([usize; 2], [usize; 2], InputTransform) {
+        let (src_w, src_h) = (width as usize, height as usize);
         let [in_w, in_h] = self.input_size_px;
-        let (content, offset, transform) = match self.spec.resize {
+        match self.spec.resize {
             ResizeMode::Stretch => (
                 [in_w, in_h],
                 [0, 0],
@@ -238,8 +273,8 @@ impl Preprocessor {
                     scale_y: in_h as f64 / src_h as f64,
                     pad_x_px: 0.0,
                     pad_y_px: 0.0,
-                    original_width_px: image.width(),
-                    original_height_px: image.height(),
+                    original_width_px: width,
+                    original_height_px: height,
                 },
             ),
             ResizeMode::Letterbox { .. } => {
@@ -258,22 +293,104 @@ impl Preprocessor {
                         scale_y: r,
                         pad_x_px: left as f64,
                         pad_y_px: top as f64,
-                        original_width_px: image.width(),
-                        original_height_px: image.height(),
+                        original_width_px: width,
+                        original_height_px: height,
                     },
                 )
             }
-        };
-        let plane_len = in_w * in_h;
-        let planes = match self.spec.colour {
+        }
+    }
+
+    /// Source channel of each output plane.
+    fn planes(&self) -> [usize; 3] {
+        match self.spec.colour {
             ColourOrder::Rgb => [0usize, 1, 2],
             ColourOrder::Bgr => [2, 1, 0],
-        };
+        }
+    }
+
+    /// The letterbox padding (every value; the content is written over it).
+    fn fill_padding(&self, out: &mut [f32]) {
+        let plane_len = self.input_size_px[0] * self.input_size_px[1];
         if let ResizeMode::Letterbox { pad_value } = self.spec.resize {
             for (p, lut) in self.lut.iter().enumerate() {
-                out[p * plane_len..(p + 1) * plane_len].fill(lut[pad_value as usize]);
+                if let Some(plane) = out.get_mut(p * plane_len..(p + 1) * plane_len) {
+                    plane.fill(lut[pad_value as usize]);
+                }
             }
         }
+    }
+
+    /// Fills `out` like [`Preprocessor::run`] from a YUV 4:2:0 frame (as video decoders give
+    /// them) without converting it at full size: the three planes are area-averaged to the
+    /// content size and rounded to 8 bits, then converted to RGB (limited-range BT.601 as
+    /// [`Yuv420Image::to_rgb`], rounded) and scaled into the planes. The result is exactly
+    /// `run` on the RGB of the resized planes. It differs from `run` on `image.to_rgb()` (which
+    /// resizes after converting) where the conversion clips or rounds: on a real 1080p frame to
+    /// 352x352 by 0.32 levels on average, by more than three at 59 of 371,712 values (saturated
+    /// edges), at most 13 (`tests/yuv_preprocess.rs`).
+    ///
+    /// Where the content is not smaller than the chroma planes on both axes, or the filter is
+    /// bilinear, the frame is converted to RGB first and goes through `run`.
+    pub fn run_yuv420(&mut self, image: &Yuv420Image, out: &mut [f32]) -> InputTransform {
+        let (content, offset, transform) = self.layout(image.width(), image.height());
+        let [cw, ch] = content;
+        let (chroma_w, chroma_h) = image.chroma_dimensions();
+        if self.spec.filter != ResizeFilter::Area
+            || cw > chroma_w as usize
+            || ch > chroma_h as usize
+            || out.len() < self.tensor_len()
+        {
+            return self.run(&image.to_rgb(), out);
+        }
+        self.fill_padding(out);
+        let src = [image.width() as usize, image.height() as usize];
+        if !self
+            .yuv
+            .as_ref()
+            .is_some_and(|p| p.src == src && p.content == content)
+        {
+            self.yuv = Some(YuvPlan::new(src, content));
+        }
+        let Some(plan) = self.yuv.as_ref() else {
+            return transform;
+        };
+        for (k, (values, plane)) in self
+            .yuv_values
+            .iter_mut()
+            .zip([image.y(), image.u(), image.v()])
+            .enumerate()
+        {
+            values.resize(cw * ch, 0.0);
+            let p = if k == 0 { &plan.luma } else { &plan.chroma };
+            crate::area::resize_plane(p, plane, &mut self.area_buffers, values);
+        }
+        let [in_w, in_h] = self.input_size_px;
+        let affine: [(f32, f32, f32); 3] =
+            std::array::from_fn(|p| (self.spec.scale, self.spec.mean[p], self.spec.std[p]));
+        write_yuv_as_rgb(
+            &self.yuv_values,
+            content,
+            self.planes(),
+            affine,
+            out,
+            ([in_w, in_h], offset),
+        );
+        transform
+    }
+
+    /// Fills `out` (length [`Preprocessor::tensor_len`], planar `[3, H, W]`) from `image` and
+    /// returns the mapping back to original pixels. `image` must be non-empty (the detector
+    /// checks).
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+    #[allow(clippy::cast_sign_loss)]
+    pub fn run(&mut self, image: &RgbImage, out: &mut [f32]) -> InputTransform {
+        let (src_w, src_h) = (image.width() as usize, image.height() as usize);
+        let [in_w, in_h] = self.input_size_px;
+        let (content, offset, transform) = self.layout(image.width(), image.height());
+        let plane_len = in_w * in_h;
+        let planes = self.planes();
+        self.fill_padding(out);
         let [cw, ch] = content;
         let src = image.as_raw();
         if [src_w, src_h] == content {
@@ -427,6 +544,66 @@ impl Preprocessor {
             two_tap,
             area,
         });
+    }
+}
+
+/// The resized Y, U and V planes (`content` each, rounded values) converted to RGB, rounded,
+/// scaled (`(v * scale - mean) / std` per output plane, the same operations as the lookup
+/// tables of [`Preprocessor::run`]) and written into the planes at `offset`, eight pixels at a
+/// time.
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn write_yuv_as_rgb(
+    yuv: &[Vec<f32>; 3],
+    [cw, ch]: [usize; 2],
+    planes: [usize; 3],
+    affine: [(f32, f32, f32); 3],
+    out: &mut [f32],
+    ([in_w, in_h], offset): ([usize; 2], [usize; 2]),
+) {
+    use wide::f32x8;
+    let plane_len = in_w * in_h;
+    let splat = f32x8::splat;
+    let convert = |y: f32x8, u: f32x8, v: f32x8| -> [f32x8; 3] {
+        // `crate::yuv::rgb_from_yuv`, in the same order.
+        let luma = (y - splat(16.0)) * splat(Y_MUL);
+        let (u, v) = (u - splat(128.0), v - splat(128.0));
+        [
+            luma + splat(RV_MUL) * v,
+            luma + splat(GU_MUL) * u + splat(GV_MUL) * v,
+            luma + splat(BU_MUL) * u,
+        ]
+        .map(|c| c.round().max(splat(0.0)).min(splat(255.0)))
+    };
+    for oy in 0..ch {
+        let row = |k: usize| yuv[k].get(oy * cw..(oy + 1) * cw).unwrap_or(&[]);
+        let (y_row, u_row, v_row) = (row(0), row(1), row(2));
+        if y_row.len() < cw || u_row.len() < cw || v_row.len() < cw {
+            return;
+        }
+        let base = (oy + offset[1]) * in_w + offset[0];
+        // The last plane's row is in `out`, so the others are too.
+        if out.len() < 2 * plane_len + base + cw {
+            return;
+        }
+        let body = cw / 8 * 8;
+        for x in (0..body).step_by(8) {
+            let load =
+                |r: &[f32]| f32x8::from(<[f32; 8]>::try_from(&r[x..x + 8]).unwrap_or([0.0; 8]));
+            let rgb = convert(load(y_row), load(u_row), load(v_row));
+            for (p, &c) in planes.iter().enumerate() {
+                let (scale, mean, std) = affine[p];
+                let v = (rgb[c] * splat(scale) - splat(mean)) / splat(std);
+                let at = p * plane_len + base + x;
+                out[at..at + 8].copy_from_slice(&v.to_array());
+            }
+        }
+        for x in body..cw {
+            let rgb = crate::yuv::rgb_from_yuv(y_row[x], u_row[x], v_row[x]).map(crate::yuv::level);
+            for (p, &c) in planes.iter().enumerate() {
+                let (scale, mean, std) = affine[p];
+                out[p * plane_len + base + x] = (f32::from(rgb[c]) * scale - mean) / std;
+            }
+        }
     }
 }
 

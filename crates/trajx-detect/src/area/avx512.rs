@@ -77,6 +77,14 @@ pub(crate) fn available() -> bool {
         && std::arch::is_x86_feature_detected!("avx512vnni")
 }
 
+/// Where [`resize_avx512`] writes its rows.
+pub(crate) enum Output<'a, 'b> {
+    /// Scaled and de-interleaved into the model's planes (three interleaved channels).
+    Planes(&'a mut Target<'b>),
+    /// The rounded values themselves, `dst_w * channels` per row, rows one after another.
+    Values(&'a mut [f32]),
+}
+
 /// Up to 16 consecutive output values of a row whose taps lie in one window.
 #[derive(Debug, Clone, Copy)]
 struct Group {
@@ -89,9 +97,11 @@ struct Group {
 /// Tables for one source size and one output size.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Tables {
+    /// Interleaved channels per pixel (3 for RGB, 1 for a plane).
+    channels: usize,
     /// Bytes per source row.
     stride: usize,
-    /// Output values per row (`3 * dst_w`).
+    /// Output values per row (`channels * dst_w`).
     values: usize,
     groups: Vec<Group>,
     /// Groups of four taps per output (the largest cell's taps, divided by four, rounded up).
@@ -185,14 +195,17 @@ const ONE_Q16: f64 = 65536.0;
 
 impl Tables {
     /// Tables from per-axis taps `(first source index, weights)`, as [`super::AreaPlan::new`]
-    /// takes them (at most [`MAX_TAPS`] per cell, checked there).
+    /// takes them (at most [`MAX_TAPS`] per cell, checked there), for pixels of `channels`
+    /// interleaved bytes (1 to 3).
     pub(crate) fn new(
         src: [usize; 2],
+        channels: usize,
         x_taps: &[(usize, &[f32])],
         y_taps: &[(usize, &[f32])],
     ) -> Self {
-        let stride = src[0] * 3;
-        let values = x_taps.len() * 3;
+        let c = channels.clamp(1, 3);
+        let stride = src[0] * c;
+        let values = x_taps.len() * c;
         let max_taps = x_taps.iter().map(|t| t.1.len()).max().unwrap_or(1);
         let quads = max_taps.div_ceil(4).clamp(1, MAX_TAPS / 4);
         let integer = match (
@@ -211,9 +224,10 @@ impl Tables {
             Some((_, x, _)) => x.clone(),
             None => x_taps.iter().map(|t| q16_weights(t.1)).collect(),
         };
-        // Per output value: its first source byte and its Q16 weights (taps 3 bytes apart).
-        let taps = |j: usize| -> (usize, &[i32]) { (3 * x_taps[j / 3].0 + j % 3, &q[j / 3]) };
+        // Per output value: its first source byte and its weights (taps `c` bytes apart).
+        let taps = |j: usize| -> (usize, &[i32]) { (c * x_taps[j / c].0 + j % c, &q[j / c]) };
         let mut t = Self {
+            channels: c,
             stride,
             values,
             quads,
@@ -229,7 +243,7 @@ impl Tables {
                 let (b0, w) = taps(end);
                 // Cells start further right from one output to the next (shrinking), so
                 // `b0 < base` does not happen; it would end the group all the same.
-                if b0 < base || b0 + 3 * w.len().saturating_sub(1) >= base + WINDOW {
+                if b0 < base || b0 + c * w.len().saturating_sub(1) >= base + WINDOW {
                     break;
                 }
                 end += 1;
@@ -261,7 +275,7 @@ impl Tables {
                             // under 2^16 (an integer weight is under 128: one byte).
                             #[allow(clippy::cast_possible_truncation)]
                             {
-                                index[byte] = (b0 + 3 * tap - base) as u8;
+                                index[byte] = (b0 + c * tap - base) as u8;
                                 high[byte] = (wk >> 8) as u8;
                                 low[byte] = wk as u8;
                             }
@@ -341,12 +355,11 @@ fn two_slots(
 /// The resize of [`super::resize`] with AVX-512; the caller checks [`available`].
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
 pub(crate) fn resize_avx512(
-    plan: &super::AreaPlan,
+    (t, dst): (&Tables, [usize; 2]),
     src: &[u8],
     bufs: &mut Buffers,
-    target: &mut Target<'_>,
+    mut output: Output<'_, '_>,
 ) {
-    let t = &plan.avx512;
     // Room for the last group's full vector, in whole vectors.
     let row_len = (t.values + 2 * LANES - 1) / LANES * LANES;
     bufs.ring.resize(RING * row_len / LANES, __m512::zeroed());
@@ -358,7 +371,7 @@ pub(crate) fn resize_avx512(
     let out_row: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.row);
     bufs.spare.resize(row_len / LANES, __m512::zeroed());
     let spare: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.spare);
-    for oy in 0..plan.dst[1] {
+    for oy in 0..dst[1] {
         let (Some(&first), Some(&(a, b))) = (t.y_first.get(oy), t.y_range.get(oy)) else {
             return;
         };
@@ -395,7 +408,17 @@ pub(crate) fn resize_avx512(
             bufs.held[slot] = Some(sy);
         }
         vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
-        write_row(plan, oy, out_row, target);
+        match &mut output {
+            Output::Planes(target) if t.channels == 3 => write_row(dst[0], oy, out_row, target),
+            Output::Planes(_) => return,
+            Output::Values(values) => {
+                let n = t.values;
+                if let (Some(d), Some(v)) = (values.get_mut(oy * n..(oy + 1) * n), out_row.get(..n))
+                {
+                    d.copy_from_slice(v);
+                }
+            }
+        }
     }
 }
 
@@ -571,8 +594,7 @@ fn deinterleave_indices(c: usize) -> ([u32; LANES], [u32; LANES], u16) {
 
 /// One output row (`row`: rounded values, interleaved) scaled and written into the planes.
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
-fn write_row(plan: &super::AreaPlan, oy: usize, row: &[f32], target: &mut Target<'_>) {
-    let dst_w = plan.dst[0];
+fn write_row(dst_w: usize, oy: usize, row: &[f32], target: &mut Target<'_>) {
     let [in_w, in_h] = target.input_size;
     let plane_len = in_w * in_h;
     let groups = dst_w / LANES;
@@ -685,7 +707,7 @@ mod tests {
         let w = [0.2f32; 5];
         let x_taps: Vec<(usize, &[f32])> = (0..37).map(|i| (i * 5, &w[..])).collect();
         let y_taps: Vec<(usize, &[f32])> = vec![(0, &w[..])];
-        let t = Tables::new([185, 1], &x_taps, &y_taps);
+        let t = Tables::new([185, 1], 3, &x_taps, &y_taps);
         assert_eq!(t.values, 111);
         let firsts: Vec<usize> = t.groups.iter().map(|g| g.first_out).collect();
         assert_eq!(firsts[0], 0);

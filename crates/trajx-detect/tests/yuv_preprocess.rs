@@ -1,0 +1,162 @@
+//! The YUV 4:2:0 path of the pre-processor (`Preprocessor::run_yuv420`) on a real intersection
+//! frame at 1920x1080 (`imagery/laurier-frame-27.png`, scaled, converted to limited-range
+//! BT.601 4:2:0):
+//! - it is the RGB of the exactly area-averaged planes (each plane averaged in f64 and rounded
+//!   to the nearest level, then converted as `Yuv420Image::to_rgb` converts), value for value;
+//! - against the RGB path on the same frame converted first (`run(&yuv.to_rgb())`), the order
+//!   of resizing and converting changes values by a third of a level on average, by more than
+//!   three levels at under 0.1 % of them (saturated edges);
+//! - where the chroma planes would have to be enlarged, it is `run(&yuv.to_rgb())` itself.
+
+use image::RgbImage;
+use image::imageops::{FilterType, resize};
+use trajx_core::support::shared_data;
+use trajx_detect::InputSpec;
+use trajx_detect::preprocess::Preprocessor;
+use trajx_detect::source::decode_image_file;
+use trajx_detect::yuv::{Yuv420Image, level, rgb_from_yuv};
+
+fn frame_1080p() -> Yuv420Image {
+    let path = shared_data("imagery/laurier-frame-27.png").expect("shared data");
+    let street = decode_image_file(&path).expect("decodes");
+    Yuv420Image::from_rgb(&resize(&street, 1920, 1080, FilterType::Triangle))
+}
+
+/// The area average of `plane` (`w` x `h`) over output cell `(ox, oy)` of an `out_w` x `out_h`
+/// grid, in f64 from the cells' overlaps.
+fn exact_average(
+    plane: &[u8],
+    [w, h]: [usize; 2],
+    [out_w, out_h]: [usize; 2],
+    ox: usize,
+    oy: usize,
+) -> f64 {
+    let (sx, sy) = (w as f64 / out_w as f64, h as f64 / out_h as f64);
+    let overlap = |i: usize, s: f64, k: usize| -> f64 {
+        let (a, b) = (i as f64 * s, (i + 1) as f64 * s);
+        (b.min(k as f64 + 1.0) - a.max(k as f64)).max(0.0)
+    };
+    let (x0, x1) = (
+        (ox as f64 * sx).floor() as usize,
+        (((ox + 1) as f64 * sx).ceil() as usize).min(w),
+    );
+    let (y0, y1) = (
+        (oy as f64 * sy).floor() as usize,
+        (((oy + 1) as f64 * sy).ceil() as usize).min(h),
+    );
+    let mut sum = 0.0;
+    for y in y0..y1 {
+        let wy = overlap(oy, sy, y);
+        for x in x0..x1 {
+            sum += wy * overlap(ox, sx, x) * f64::from(plane[y * w + x]);
+        }
+    }
+    sum / (sx * sy)
+}
+
+#[test]
+fn yuv_path_is_the_rgb_of_the_exactly_averaged_planes() {
+    let yuv = frame_1080p();
+    let spec = InputSpec::fastestdet();
+    let size = [352usize, 352];
+    let mut pre = Preprocessor::new(&spec, size);
+    let mut out = vec![f32::NAN; pre.tensor_len()];
+    pre.run_yuv420(&yuv, &mut out);
+    let (w, h) = (1920usize, 1080usize);
+    let chroma = [w / 2, h / 2];
+    let plane = size[0] * size[1];
+    let (mut differ, mut worst) = (0usize, 0.0f32);
+    for oy in 0..size[1] {
+        for ox in 0..size[0] {
+            let avg =
+                |p: &[u8], dims| f32::from(level(exact_average(p, dims, size, ox, oy) as f32));
+            let rgb = rgb_from_yuv(
+                avg(yuv.y(), [w, h]),
+                avg(yuv.u(), chroma),
+                avg(yuv.v(), chroma),
+            )
+            .map(level);
+            // FastestDet takes BGR scaled by 1/255.
+            for (p, c) in [2usize, 1, 0].into_iter().enumerate() {
+                let want = f32::from(rgb[c]) * spec.scale;
+                let got = out[p * plane + oy * size[0] + ox];
+                if got.to_bits() != want.to_bits() {
+                    differ += 1;
+                    worst = worst.max((got - want).abs() * 255.0);
+                }
+            }
+        }
+    }
+    println!(
+        "{differ} of {} values differ from the exact planes' RGB (worst {worst} levels)",
+        3 * plane
+    );
+    // With AVX-512 the plane filter is exact for these sizes (integer weights); the portable
+    // float filter may put an average within f32 error of a rounding boundary on the other side.
+    assert!(differ * 1000 <= 3 * plane, "{differ} values differ");
+    assert!(worst <= 2.5, "worst {worst}");
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512vbmi")
+        && std::arch::is_x86_feature_detected!("avx512vnni")
+    {
+        assert_eq!(differ, 0);
+    }
+}
+
+#[test]
+fn resizing_before_converting_stays_close_to_converting_first() {
+    let yuv = frame_1080p();
+    let rgb: RgbImage = yuv.to_rgb();
+    for (spec, size) in [
+        (InputSpec::fastestdet(), [352usize, 352]),
+        (
+            InputSpec {
+                filter: trajx_detect::ResizeFilter::Area,
+                ..InputSpec::ultralytics()
+            },
+            [640, 640],
+        ),
+    ] {
+        let mut pre = Preprocessor::new(&spec, size);
+        let mut a = vec![0.0; pre.tensor_len()];
+        let mut b = vec![0.0; pre.tensor_len()];
+        let ta = pre.run_yuv420(&yuv, &mut a);
+        let tb = pre.run(&rgb, &mut b);
+        assert_eq!(ta, tb);
+        let diffs: Vec<f32> = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| ((x - y) / spec.scale).abs())
+            .collect();
+        let worst = diffs.iter().copied().fold(0.0f32, f32::max);
+        let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+        let over = |t: f32| diffs.iter().filter(|&&d| d > t).count();
+        println!(
+            "{size:?}: of {} values {} differ, {} by more than 1 level, {} by more than 3; \
+             {mean:.3} levels on average, at most {worst:.0}",
+            diffs.len(),
+            over(0.5),
+            over(1.5),
+            over(3.5),
+        );
+        // Rounding of the resized planes (a level of chroma is 1.6 levels of red or blue) and
+        // clipping at saturated edges, which averaging after converting smooths and before
+        // converting does not.
+        assert!(mean < 0.5, "{size:?}: mean {mean}");
+        assert!(over(3.5) * 1000 < diffs.len(), "{size:?}: {}", over(3.5));
+        assert!(worst <= 16.5, "{size:?}: worst {worst}");
+    }
+}
+
+#[test]
+fn enlarged_chroma_falls_back_to_the_rgb_path() {
+    let yuv = frame_1080p();
+    // 352x352 frames into a 352x352 model: the chroma planes (176x176) would be enlarged.
+    let small = Yuv420Image::from_rgb(&resize(&yuv.to_rgb(), 352, 352, FilterType::Triangle));
+    let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
+    let mut a = vec![0.0; pre.tensor_len()];
+    let mut b = vec![1.0; pre.tensor_len()];
+    pre.run_yuv420(&small, &mut a);
+    pre.run(&small.to_rgb(), &mut b);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
