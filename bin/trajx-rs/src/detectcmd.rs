@@ -100,7 +100,7 @@ pub fn detect(o: &DetectOptions<'_>) -> Result<()> {
     loop {
         match source.next_frame() {
             Ok(Some(f)) => {
-                let d = detector.detect(&f.image, f.t, SensorId(o.sensor))?;
+                let d = detector.detect_frame(&f, SensorId(o.sensor))?;
                 boxes += d.detections.len();
                 frames += 1;
                 log.send(LogRecord::Detections(d), None)

@@ -1,6 +1,8 @@
 //! FastestDet stages timed apart: pre-processing, inference and post-processing, for a
 //! 352x352 frame (the model's own size, FastestDet's `3.jpg` resized) and a 1920x1080 frame
-//! (a real intersection-camera frame scaled to 1080p).
+//! (a real intersection-camera frame scaled to 1080p), in RGB (as image files decode) and in
+//! YUV 4:2:0 (`1920x1080_yuv420`, as video decoders give frames; resized before it is
+//! converted to RGB, `Preprocessor::run_yuv420`).
 //!
 //! Every stage runs twice: group `fastestdet` measures wall time (criterion's default), group
 //! `fastestdet_cpu` the CPU time of the benchmarking thread (`trajx_benchutil::ThreadCpu`), which
@@ -28,6 +30,7 @@ use trajx_benchutil::ThreadCpu;
 use trajx_core::support::shared_data;
 use trajx_detect::preprocess::{AreaKernel, Preprocessor};
 use trajx_detect::source::decode_image_file;
+use trajx_detect::yuv::Yuv420Image;
 use trajx_detect::{Detector, DetectorConfig, InputSpec, NmsMode, ResizeFilter};
 use wide::{u8x16, u16x8};
 
@@ -73,6 +76,21 @@ fn stages<M: Measurement>(c: &mut Criterion<M>, group: &str) {
             b.iter(|| det.postprocess(black_box(&transform)).unwrap());
         });
     }
+    // The 1080p frame as a video decoder gives it (YUV 4:2:0), resized before conversion.
+    let (_, hd) = frames().remove(1);
+    let yuv = Yuv420Image::from_rgb(&hd);
+    let name = "1920x1080_yuv420";
+    group.bench_function(format!("preprocess/{name}"), |b| {
+        b.iter(|| det.preprocess_yuv420(black_box(&yuv)).unwrap());
+    });
+    let transform = det.preprocess_yuv420(&yuv).unwrap();
+    group.bench_function(format!("inference/{name}"), |b| {
+        b.iter(|| det.infer().unwrap());
+    });
+    det.infer().unwrap();
+    group.bench_function(format!("postprocess/{name}"), |b| {
+        b.iter(|| det.postprocess(black_box(&transform)).unwrap());
+    });
     group.finish();
 }
 

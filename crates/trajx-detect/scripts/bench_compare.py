@@ -3,8 +3,9 @@
 
 Times the upstream Python pipeline (cv2.resize INTER_AREA + /255 pre-processing, one
 onnxruntime session with the same intra-op thread count, the upstream per-cell decoding and NMS)
-on the same two frame sizes as `benches/detect.rs` (352x352 from FastestDet's 3.jpg, 1920x1080
-from the Laurier intersection frame), then reads criterion's estimates and prints the ratios:
+on the same frames as `benches/detect.rs` (352x352 from FastestDet's 3.jpg, 1920x1080
+from the Laurier intersection frame, and that frame in I420, which Python converts to BGR
+first), then reads criterion's estimates and prints the ratios:
 
   inference  rust / python   (target: within 5 %)
   (pre + post) / inference   for rust (target: below 10 %)
@@ -112,6 +113,9 @@ def main():
         "352x352": cv2.resize(sample, (352, 352), interpolation=cv2.INTER_LINEAR),
         "1920x1080": cv2.resize(street, (1920, 1080), interpolation=cv2.INTER_LINEAR),
     }
+    # The 1080p frame as a video decoder gives it: I420 (YUV 4:2:0), which Python converts to
+    # BGR with OpenCV before its usual pre-processing.
+    frames["1920x1080_yuv420"] = cv2.cvtColor(frames["1920x1080"], cv2.COLOR_BGR2YUV_I420)
     base = Path(args.criterion)
     clock = time.thread_time if args.clock == "cpu" else time.perf_counter
     group = "fastestdet_cpu" if args.clock == "cpu" else "fastestdet"
@@ -119,11 +123,16 @@ def main():
     print(f"criterion results from {base}")
     print(f"{'frame':>10} {'stage':>11} {'python ms':>10} {'rust ms':>9} {'rust/python':>11}")
     for fname, img in frames.items():
-        H, W = img.shape[:2]
-        x = preprocess(img, 352, 352)
+        if fname.endswith("_yuv420"):
+            pre = lambda img=img: preprocess(cv2.cvtColor(img, cv2.COLOR_YUV2BGR_I420), 352, 352)
+            H, W = img.shape[0] * 2 // 3, img.shape[1]
+        else:
+            pre = lambda img=img: preprocess(img, 352, 352)
+            H, W = img.shape[:2]
+        x = pre()
         out = sess.run(None, {name: x})[0]
         py = {
-            "preprocess": timeit(lambda: preprocess(img, 352, 352), args.stat, clock),
+            "preprocess": timeit(pre, args.stat, clock),
             "inference": timeit(lambda: sess.run(None, {name: x}), args.stat, clock),
             "postprocess": timeit(lambda: postprocess(out, W, H), args.stat, clock),
         }

@@ -459,9 +459,10 @@ fn resize_portable(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: 
     }
 }
 
-/// Area averaging of one 8-bit plane (the luma or a chroma plane of a YUV 4:2:0 frame) into
-/// its rounded values, shrinking on both axes: with AVX-512 the kernel of [`avx512`] with one
-/// channel, else a portable float filter (vertical pass over whole rows, then horizontal).
+/// Resampling of one 8-bit plane (the luma or a chroma plane of a YUV 4:2:0 frame) into its
+/// rounded values, with any separable weights of at most [`MAX_TAPS`] taps (area averaging,
+/// two-tap): with AVX-512 the kernel of [`avx512`] with one channel, else a portable float
+/// filter (vertical pass over whole rows, then horizontal).
 #[derive(Debug, Clone)]
 pub(crate) struct PlanePlan {
     src: [usize; 2],
@@ -498,7 +499,7 @@ impl PlanePlan {
 }
 
 /// Resizes the plane `src` (`plan.src`, row-major, no padding) into `out` (`plan.dst`, row-major):
-/// every value the area average rounded to the nearest grey level. Does nothing when the
+/// every value the weighted sum rounded to the nearest grey level. Does nothing when the
 /// lengths do not fit the plan (the caller checks them).
 pub(crate) fn resize_plane(plan: &PlanePlan, src: &[u8], bufs: &mut AreaBuffers, out: &mut [f32]) {
     let ([src_w, src_h], [dst_w, dst_h]) = (plan.src, plan.dst);

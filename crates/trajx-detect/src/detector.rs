@@ -15,6 +15,8 @@ use crate::decode::{Candidate, DecodeParams, OutputTensor, decode};
 use crate::error::DetectError;
 use crate::nms::{Polygon, nms};
 use crate::preprocess::{InputTransform, Preprocessor};
+use crate::source::FrameImage;
+use crate::yuv::Yuv420Image;
 
 /// One detection with the model's own class index, in original-image pixels.
 #[derive(Debug, Clone, PartialEq)]
@@ -315,8 +317,27 @@ impl Detector {
         t: Timestamp,
         sensor: SensorId,
     ) -> Result<DetectionFrame, DetectError> {
-        let detections = self
-            .detect_image(image)?
+        let detections = self.detect_image(image)?;
+        Ok(Self::record(detections, t, sensor))
+    }
+
+    /// [`Detector::detect`] for a YUV 4:2:0 frame ([`Detector::detect_yuv420_image`]).
+    ///
+    /// # Errors
+    /// As [`Detector::detect_image`].
+    pub fn detect_yuv420(
+        &mut self,
+        image: &Yuv420Image,
+        t: Timestamp,
+        sensor: SensorId,
+    ) -> Result<DetectionFrame, DetectError> {
+        let detections = self.detect_yuv420_image(image)?;
+        Ok(Self::record(detections, t, sensor))
+    }
+
+    /// The vehicles of one frame as its camera record.
+    fn record(detections: Vec<Detection>, t: Timestamp, sensor: SensorId) -> DetectionFrame {
+        let detections = detections
             .into_iter()
             .map(|d| CameraDetection {
                 t,
@@ -326,11 +347,11 @@ impl Detector {
                 score: d.score,
             })
             .collect();
-        Ok(DetectionFrame {
+        DetectionFrame {
             t,
             sensor,
             detections,
-        })
+        }
     }
 
     /// Detects on a frame of a [`crate::source::FrameSource`], stamped with its capture time.
@@ -342,7 +363,10 @@ impl Detector {
         frame: &crate::source::Frame,
         sensor: SensorId,
     ) -> Result<DetectionFrame, DetectError> {
-        self.detect(&frame.image, frame.t, sensor)
+        match &frame.image {
+            FrameImage::Rgb(image) => self.detect(image, frame.t, sensor),
+            FrameImage::Yuv420(image) => self.detect_yuv420(image, frame.t, sensor),
+        }
     }
 
     /// Detects on one frame: pre-processing, inference, post-processing. Boxes are in the
@@ -354,6 +378,37 @@ impl Detector {
         let transform = self.preprocess(image)?;
         self.infer()?;
         self.postprocess(&transform)
+    }
+
+    /// [`Detector::detect_image`] for a YUV 4:2:0 frame: its planes are resized before they
+    /// are converted to RGB ([`Preprocessor::run_yuv420`]).
+    ///
+    /// # Errors
+    /// As [`Detector::detect_image`].
+    pub fn detect_yuv420_image(
+        &mut self,
+        image: &Yuv420Image,
+    ) -> Result<Vec<Detection>, DetectError> {
+        let transform = self.preprocess_yuv420(image)?;
+        self.infer()?;
+        self.postprocess(&transform)
+    }
+
+    /// Stage 1 for a YUV 4:2:0 frame ([`Preprocessor::run_yuv420`]).
+    ///
+    /// # Errors
+    /// [`DetectError::EmptyFrame`] for a frame without pixels.
+    pub fn preprocess_yuv420(
+        &mut self,
+        image: &Yuv420Image,
+    ) -> Result<InputTransform, DetectError> {
+        if image.width() == 0 || image.height() == 0 {
+            return Err(DetectError::EmptyFrame {
+                width_px: image.width(),
+                height_px: image.height(),
+            });
+        }
+        Ok(self.pre.run_yuv420(image, &mut self.input))
     }
 
     /// Stage 1: fills the input tensor from `image` (exposed so benchmarks can time it apart).

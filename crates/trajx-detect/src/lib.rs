@@ -35,7 +35,7 @@
 //! let timing = FolderTiming::Rate { start: Timestamp::from_secs_f64(0.0), rate_hz: 20.0 };
 //! let mut frames = ImageFolderSource::open(dir, &timing)?;
 //! while let Some(frame) = frames.next_frame()? {
-//!     let found = detector.detect(&frame.image, frame.t, SensorId(1))?;
+//!     let found = detector.detect_frame(&frame, SensorId(1))?;
 //!     for d in &found.detections {
 //!         println!("{} {:.2} at {:?}", d.class, d.score, d.bbox);
 //!     }

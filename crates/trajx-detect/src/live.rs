@@ -223,6 +223,7 @@ impl FrameSource for LiveSource {
         let image = RgbImage::from_raw(w, h, data).ok_or_else(|| bad("size mismatch".into()))?;
         let index = self.next_index;
         self.next_index += 1;
+        let image = image.into();
         Ok(Some(Frame {
             t: Timestamp::from_nanos(self.wall_at_zero_ns.saturating_add(pts_ns)),
             index,

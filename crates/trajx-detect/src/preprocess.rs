@@ -13,17 +13,21 @@
 //! Three kernels, chosen per frame size:
 //! - same size: a plain per-value lookup;
 //! - two-tap (bilinear, or area with an enlarged axis): a direct 2x2 gather per output pixel;
-//! - area shrinking on both axes (a camera frame into a detector): the fixed-point SIMD filter of
-//!   `area.rs` (Q16 weights, 16-bit lanes; AVX2 with blocks of 16 output rows where the CPU has
-//!   it, else the portable 128-bit path with blocks of eight; both give the same bits). It is
-//!   within one grey level of OpenCV everywhere (1080p frame: 0.50 % of the values differ by one;
-//!   `tests/opencv_resize.rs`) and 4-7x faster than the float row filter it replaced, which
-//!   remains for shrink factors above ~15 (more than 16 taps per cell).
+//! - area shrinking on both axes (a camera frame into a detector): the SIMD filters of
+//!   `area.rs`, chosen at run time: AVX-512 (OpenCV's order, exact integer sums; where the sizes
+//!   have a large common divisor, as 1080p to 352x352, every value is the nearest level of the
+//!   exact area average), else the 16-bit fixed-point filter with AVX2 or the portable 128-bit
+//!   path (the same bits). Against OpenCV on a 1080p frame: 9 of 371,712 values differ by one
+//!   level with AVX-512, 0.50 % with the 16-bit filter (`tests/opencv_resize.rs`). The float row
+//!   filter remains for shrink factors above ~15 (more than 16 taps per cell).
 //!
-//! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, this 2-core AMD EPYC
-//! VM): a 1920x1080 frame to 352x352 with area averaging takes 0.27 ms with AVX2 and 0.43 ms on
-//! the portable path (float row filter: 1.85 ms); merely adding every byte of the 6 MB frame once
-//! with 128-bit SIMD takes 0.13 ms, a `memcpy` of it 0.10 ms.
+//! YUV 4:2:0 frames ([`Preprocessor::run_yuv420`]) are resized plane by plane and converted to
+//! RGB at the model's size.
+//!
+//! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, one criterion run on
+//! this 2-core Xeon VM): a 1920x1080 RGB frame to 352x352 with area averaging takes 0.44 ms with
+//! AVX-512, 0.57 ms with AVX2 and 0.79 ms on the portable path (bilinear: 2.0 ms); merely
+//! adding every byte of the 6 MB frame once takes 0.25 ms, a `memcpy` of it 0.48 ms.
 use image::RgbImage;
 
 pub use crate::area::AreaKernel;
@@ -191,22 +195,36 @@ pub struct Preprocessor {
     yuv_values: [Vec<f32>; 3],
 }
 
-/// Area tables of the three planes of a YUV 4:2:0 frame of size `src` into `content`.
+/// Resampling tables of the three planes of a YUV 4:2:0 frame of size `src` into `content`.
 #[derive(Debug, Clone)]
 struct YuvPlan {
     src: [usize; 2],
     content: [usize; 2],
+    filter: ResizeFilter,
     luma: PlanePlan,
     chroma: PlanePlan,
 }
 
 impl YuvPlan {
-    fn new(src: [usize; 2], content: [usize; 2]) -> Self {
+    /// Per plane the weights [`Preprocessor::run`] would use for an RGB frame of that plane's
+    /// size: area averaging where both axes shrink, else OpenCV's two-tap emulation of it on
+    /// both axes; bilinear for [`ResizeFilter::Bilinear`].
+    fn new(src: [usize; 2], content: [usize; 2], filter: ResizeFilter) -> Self {
         let plan = |s: [usize; 2]| {
-            let (x, y) = (
-                AxisWeights::area(s[0], content[0]),
-                AxisWeights::area(s[1], content[1]),
-            );
+            let (x, y) = match filter {
+                ResizeFilter::Area if s[0] >= content[0] && s[1] >= content[1] => (
+                    AxisWeights::area(s[0], content[0]),
+                    AxisWeights::area(s[1], content[1]),
+                ),
+                ResizeFilter::Area => (
+                    AxisWeights::two_tap(s[0], content[0], true),
+                    AxisWeights::two_tap(s[1], content[1], true),
+                ),
+                ResizeFilter::Bilinear => (
+                    AxisWeights::two_tap(s[0], content[0], false),
+                    AxisWeights::two_tap(s[1], content[1], false),
+                ),
+            };
             let x_taps: Vec<_> = (0..content[0]).map(|i| x.taps(i)).collect();
             let y_taps: Vec<_> = (0..content[1]).map(|i| y.taps(i)).collect();
             PlanePlan::new(s, &x_taps, &y_taps)
@@ -214,6 +232,7 @@ impl YuvPlan {
         Self {
             src,
             content,
+            filter,
             luma: plan(src),
             chroma: plan([src[0].div_ceil(2), src[1].div_ceil(2)]),
         }
@@ -245,8 +264,10 @@ impl Preprocessor {
         }
     }
 
-    /// Chooses the implementation of the fixed-point area filter (default [`AreaKernel::Auto`]);
-    /// every kernel gives the same bits, so this is for benchmarks and diagnosis.
+    /// Chooses the implementation of the area filter (default [`AreaKernel::Auto`]), for
+    /// benchmarks and diagnosis: [`AreaKernel::Avx2`] and [`AreaKernel::Portable`] give the same
+    /// bits; the AVX-512 kernel of `Auto` is closer to the exact average. For YUV planes,
+    /// anything but `Auto` selects the portable float filter.
     pub fn set_area_kernel(&mut self, kernel: AreaKernel) {
         self.area_buffers.kernel = kernel;
     }
@@ -322,35 +343,27 @@ impl Preprocessor {
     }
 
     /// Fills `out` like [`Preprocessor::run`] from a YUV 4:2:0 frame (as video decoders give
-    /// them) without converting it at full size: the three planes are area-averaged to the
-    /// content size and rounded to 8 bits, then converted to RGB (limited-range BT.601 as
+    /// them) without converting it at full size: the three planes are resized to the content
+    /// size with the weights `run` would use for a frame of their size (area averaging, or its
+    /// two-tap emulation where a plane is enlarged, as the chroma of a small frame may be) and
+    /// rounded to 8 bits, then converted to RGB (limited-range BT.601 as
     /// [`Yuv420Image::to_rgb`], rounded) and scaled into the planes. The result is exactly
-    /// `run` on the RGB of the resized planes. It differs from `run` on `image.to_rgb()` (which
+    /// `run` on the RGB of the resized planes (`image` must be non-empty: the detector checks). It differs from `run` on `image.to_rgb()` (which
     /// resizes after converting) where the conversion clips or rounds: on a real 1080p frame to
     /// 352x352 by 0.32 levels on average, by more than three at 59 of 371,712 values (saturated
     /// edges), at most 13 (`tests/yuv_preprocess.rs`).
-    ///
-    /// Where the content is not smaller than the chroma planes on both axes, or the filter is
-    /// bilinear, the frame is converted to RGB first and goes through `run`.
     pub fn run_yuv420(&mut self, image: &Yuv420Image, out: &mut [f32]) -> InputTransform {
         let (content, offset, transform) = self.layout(image.width(), image.height());
         let [cw, ch] = content;
-        let (chroma_w, chroma_h) = image.chroma_dimensions();
-        if self.spec.filter != ResizeFilter::Area
-            || cw > chroma_w as usize
-            || ch > chroma_h as usize
-            || out.len() < self.tensor_len()
-        {
-            return self.run(&image.to_rgb(), out);
-        }
         self.fill_padding(out);
         let src = [image.width() as usize, image.height() as usize];
+        let filter = self.spec.filter;
         if !self
             .yuv
             .as_ref()
-            .is_some_and(|p| p.src == src && p.content == content)
+            .is_some_and(|p| p.src == src && p.content == content && p.filter == filter)
         {
-            self.yuv = Some(YuvPlan::new(src, content));
+            self.yuv = Some(YuvPlan::new(src, content, filter));
         }
         let Some(plan) = self.yuv.as_ref() else {
             return transform;
@@ -563,17 +576,17 @@ fn write_yuv_as_rgb(
     use wide::f32x8;
     let plane_len = in_w * in_h;
     let splat = f32x8::splat;
-    let convert = |y: f32x8, u: f32x8, v: f32x8| -> [f32x8; 3] {
-        // `crate::yuv::rgb_from_yuv`, in the same order.
-        let luma = (y - splat(16.0)) * splat(Y_MUL);
-        let (u, v) = (u - splat(128.0), v - splat(128.0));
-        [
-            luma + splat(RV_MUL) * v,
-            luma + splat(GU_MUL) * u + splat(GV_MUL) * v,
-            luma + splat(BU_MUL) * u,
-        ]
-        .map(|c| c.round().max(splat(0.0)).min(splat(255.0)))
-    };
+    // Per output plane, its channel as `luma + a * u + b * v` (`crate::yuv::rgb_from_yuv` in the
+    // same order: a zero term adds nothing, so the bits are the same).
+    let coefficients = planes.map(|c| match c {
+        0 => (0.0, RV_MUL),
+        1 => (GU_MUL, GV_MUL),
+        _ => (BU_MUL, 0.0),
+    });
+    // `x - 0` and `x / 1` are exact, so skipping them gives the same bits.
+    let plain = affine.iter().all(|&(_, m, s)| m == 0.0 && s == 1.0);
+    #[cfg(target_arch = "x86_64")]
+    let avx512 = std::arch::is_x86_feature_detected!("avx512f");
     for oy in 0..ch {
         let row = |k: usize| yuv[k].get(oy * cw..(oy + 1) * cw).unwrap_or(&[]);
         let (y_row, u_row, v_row) = (row(0), row(1), row(2));
@@ -581,35 +594,139 @@ fn write_yuv_as_rgb(
             return;
         }
         let base = (oy + offset[1]) * in_w + offset[0];
-        // The last plane's row is in `out`, so the others are too.
-        if out.len() < 2 * plane_len + base + cw {
+        let Ok(rows) = out
+            .get_disjoint_mut([0, 1, 2].map(|p| p * plane_len + base..p * plane_len + base + cw))
+        else {
             return;
-        }
-        let body = cw / 8 * 8;
-        for x in (0..body).step_by(8) {
-            let load =
-                |r: &[f32]| f32x8::from(<[f32; 8]>::try_from(&r[x..x + 8]).unwrap_or([0.0; 8]));
-            let rgb = convert(load(y_row), load(u_row), load(v_row));
-            for (p, &c) in planes.iter().enumerate() {
-                let (scale, mean, std) = affine[p];
-                let v = (rgb[c] * splat(scale) - splat(mean)) / splat(std);
-                let at = p * plane_len + base + x;
-                out[at..at + 8].copy_from_slice(&v.to_array());
+        };
+        for ((dst, &(a, b)), &(scale, mean, std)) in
+            rows.into_iter().zip(&coefficients).zip(&affine)
+        {
+            #[cfg(target_arch = "x86_64")]
+            if avx512 {
+                // SAFETY: the CPU has AVX-512 F (checked above); the function touches memory
+                // through its slices only.
+                #[allow(unsafe_code)]
+                unsafe {
+                    if plain {
+                        convert_row_avx512::<true>(
+                            [y_row, u_row, v_row],
+                            (a, b),
+                            (scale, mean, std),
+                            dst,
+                        );
+                    } else {
+                        convert_row_avx512::<false>(
+                            [y_row, u_row, v_row],
+                            (a, b),
+                            (scale, mean, std),
+                            dst,
+                        );
+                    }
+                }
+                continue;
+            }
+            let (a_v, b_v, scale_v, mean_v, std_v) =
+                (splat(a), splat(b), splat(scale), splat(mean), splat(std));
+            let (body, tail) = dst.split_at_mut(cw / 8 * 8);
+            let chunks = y_row
+                .chunks_exact(8)
+                .zip(u_row.chunks_exact(8))
+                .zip(v_row.chunks_exact(8));
+            for (d, ((y, u), v)) in body.chunks_exact_mut(8).zip(chunks) {
+                let load = |r: &[f32]| f32x8::from(<[f32; 8]>::try_from(r).unwrap_or([0.0; 8]));
+                let luma = (load(y) - splat(16.0)) * splat(Y_MUL);
+                let (u, v) = (load(u) - splat(128.0), load(v) - splat(128.0));
+                // `cvtps2dq` rounds to nearest, ties to even, as `yuv::level` (the values are
+                // small and finite, so the fast conversion is exact).
+                let level = (luma + a_v * u + b_v * v)
+                    .fast_round_int()
+                    .round_float()
+                    .fast_max(splat(0.0))
+                    .fast_min(splat(255.0));
+                let value = level * scale_v;
+                let value = if plain {
+                    value
+                } else {
+                    (value - mean_v) / std_v
+                };
+                d.copy_from_slice(&value.to_array());
+            }
+            let start = cw / 8 * 8;
+            for (i, d) in tail.iter_mut().enumerate() {
+                let x = start + i;
+                let luma = (y_row[x] - 16.0) * Y_MUL;
+                let level =
+                    crate::yuv::level(luma + a * (u_row[x] - 128.0) + b * (v_row[x] - 128.0));
+                *d = (f32::from(level) * scale - mean) / std;
             }
         }
-        for x in body..cw {
-            let rgb = crate::yuv::rgb_from_yuv(y_row[x], u_row[x], v_row[x]).map(crate::yuv::level);
-            for (p, &c) in planes.iter().enumerate() {
-                let (scale, mean, std) = affine[p];
-                out[p * plane_len + base + x] = (f32::from(rgb[c]) * scale - mean) / std;
-            }
-        }
+    }
+}
+
+/// One row of one output plane of [`write_yuv_as_rgb`] in plain scalar code, the same
+/// operations in the same order (`x * 1 - 0` is skipped with `PLAIN`), which the compiler
+/// vectorises 16 lanes wide for AVX-512 (`vrndscaleps` rounds ties to even, as
+/// `yuv::level`): four times the width of the portable path's `wide` vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn convert_row_avx512<const PLAIN: bool>(
+    [y, u, v]: [&[f32]; 3],
+    (a, b): (f32, f32),
+    (scale, mean, std): (f32, f32, f32),
+    dst: &mut [f32],
+) {
+    for (((d, &y), &u), &v) in dst.iter_mut().zip(y).zip(u).zip(v) {
+        let luma = (y - 16.0) * Y_MUL;
+        let level = (luma + a * (u - 128.0) + b * (v - 128.0)).round_ties_even();
+        // `+ 0.0` turns the -0.0 of rounding a small negative value into 0.0, as `level` does.
+        let level = level.clamp(0.0, 255.0) + 0.0;
+        let value = level * scale;
+        *d = if PLAIN { value } else { (value - mean) / std };
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The AVX-512 conversion gives the bits of the scalar one (`yuv::rgb_from_yuv`, `level`)
+    /// for every luma level and a grid of chroma levels, through every channel.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_conversion_gives_the_scalar_bits() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            eprintln!("no AVX-512: nothing to compare");
+            return;
+        }
+        let mut y = Vec::new();
+        let (mut u, mut v) = (Vec::new(), Vec::new());
+        for yy in 0..256u16 {
+            for uu in (0..256u16).step_by(3) {
+                for vv in (0..256u16).step_by(3) {
+                    y.push(f32::from(yy));
+                    u.push(f32::from(uu));
+                    v.push(f32::from(vv));
+                }
+            }
+        }
+        let coefficients = [(0.0, RV_MUL), (GU_MUL, GV_MUL), (BU_MUL, 0.0)];
+        for (c, &(a, b)) in coefficients.iter().enumerate() {
+            let mut got = vec![0.0f32; y.len()];
+            // SAFETY: AVX-512 F checked above.
+            #[allow(unsafe_code)]
+            unsafe {
+                convert_row_avx512::<true>([&y, &u, &v], (a, b), (1.0, 0.0, 1.0), &mut got);
+            }
+            let bad = (0..y.len())
+                .filter(|&i| {
+                    let want = crate::yuv::rgb_from_yuv(y[i], u[i], v[i]).map(crate::yuv::level)[c];
+                    got[i].to_bits() != f32::from(want).to_bits()
+                })
+                .count();
+            assert_eq!(bad, 0, "channel {c}");
+        }
+    }
 
     fn sums(a: &AxisWeights) -> Vec<f32> {
         (0..a.len()).map(|i| a.taps(i).1.iter().sum()).collect()

@@ -22,10 +22,13 @@
 
 use std::path::{Path, PathBuf};
 
+use std::borrow::Cow;
+
 use image::RgbImage;
 use trajx_core::Timestamp;
 
 use crate::error::SourceError;
+use crate::yuv::Yuv420Image;
 
 /// One decoded camera frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,8 +37,50 @@ pub struct Frame {
     pub t: Timestamp,
     /// 0-based index of the frame in its source.
     pub index: u64,
-    /// The pixels, 8-bit RGB.
-    pub image: RgbImage,
+    /// The pixels.
+    pub image: FrameImage,
+}
+
+/// The pixels of a frame, in the form its source decodes them to: image files as 8-bit RGB,
+/// video as YUV 4:2:0, which the detector takes without converting it at full size.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FrameImage {
+    /// 8-bit RGB.
+    Rgb(RgbImage),
+    /// YUV 4:2:0 (limited-range BT.601).
+    Yuv420(Yuv420Image),
+}
+
+impl FrameImage {
+    /// `(width, height)`, pixels.
+    #[must_use]
+    pub fn dimensions(&self) -> (u32, u32) {
+        match self {
+            Self::Rgb(i) => i.dimensions(),
+            Self::Yuv420(i) => i.dimensions(),
+        }
+    }
+
+    /// The pixels in RGB: borrowed, or converted from YUV ([`Yuv420Image::to_rgb`]).
+    #[must_use]
+    pub fn to_rgb(&self) -> Cow<'_, RgbImage> {
+        match self {
+            Self::Rgb(i) => Cow::Borrowed(i),
+            Self::Yuv420(i) => Cow::Owned(i.to_rgb()),
+        }
+    }
+}
+
+impl From<RgbImage> for FrameImage {
+    fn from(image: RgbImage) -> Self {
+        Self::Rgb(image)
+    }
+}
+
+impl From<Yuv420Image> for FrameImage {
+    fn from(image: Yuv420Image) -> Self {
+        Self::Yuv420(image)
+    }
 }
 
 /// A stream of frames in capture order.
@@ -260,7 +305,11 @@ impl FrameSource for ImageFolderSource {
         // Advance first, so a caller may skip an undecodable frame and go on.
         self.next += 1;
         let image = decode_image_file(&path)?;
-        Ok(Some(Frame { t, index, image }))
+        Ok(Some(Frame {
+            t,
+            index,
+            image: image.into(),
+        }))
     }
 
     fn describe(&self) -> String {
@@ -432,7 +481,7 @@ mod tests {
             Ok(Some(Frame {
                 t: Timestamp::from_nanos(self.t_ns),
                 index: 0,
-                image: RgbImage::new(2, 2),
+                image: RgbImage::new(2, 2).into(),
             }))
         }
 

@@ -79,7 +79,8 @@ impl<S: FrameSource> FrameSource for Undistorting<S> {
         let Some(table) = &self.table else {
             return Ok(Some(frame));
         };
-        let image = undistort_image(table, &frame.image)?;
+        // The remap table is per RGB pixel: a YUV frame is converted first.
+        let image = undistort_image(table, &frame.image.to_rgb())?.into();
         Ok(Some(Frame { image, ..frame }))
     }
 

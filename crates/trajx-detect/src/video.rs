@@ -16,7 +16,6 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use image::RgbImage;
 use openh264::OpenH264API;
 use openh264::decoder::{DecodedYUV, Decoder, DecoderConfig, Flush};
 use openh264::formats::YUVSource;
@@ -24,6 +23,7 @@ use trajx_core::Timestamp;
 
 use crate::error::SourceError;
 use crate::source::{Frame, FrameSource};
+use crate::yuv::Yuv420Image;
 
 /// An MP4 file with an H.264 video track.
 pub struct VideoFileSource {
@@ -40,7 +40,7 @@ pub struct VideoFileSource {
     start: Timestamp,
     first_pts: Option<u64>,
     pts_waiting: BinaryHeap<Reverse<u64>>,
-    ready: VecDeque<(u64, RgbImage)>,
+    ready: VecDeque<(u64, Yuv420Image)>,
     next_index: u64,
     annexb: Vec<u8>,
 }
@@ -55,11 +55,19 @@ impl std::fmt::Debug for VideoFileSource {
     }
 }
 
-fn to_rgb(yuv: &DecodedYUV<'_>) -> Option<RgbImage> {
+/// The decoder's picture as a frame of its own: the planes copied without their row padding,
+/// not converted (the detector resizes YUV before converting it, see
+/// [`crate::preprocess::Preprocessor::run_yuv420`]).
+fn to_yuv(yuv: &DecodedYUV<'_>) -> Option<Yuv420Image> {
     let (w, h) = yuv.dimensions();
-    let mut buf = vec![0u8; w * h * 3];
-    yuv.write_rgb8(&mut buf);
-    RgbImage::from_raw(u32::try_from(w).ok()?, u32::try_from(h).ok()?, buf)
+    let (sy, su, sv) = yuv.strides();
+    Yuv420Image::from_strided(
+        u32::try_from(w).ok()?,
+        u32::try_from(h).ok()?,
+        [yuv.y(), yuv.u(), yuv.v()],
+        [sy, su, sv],
+    )
+    .ok()
 }
 
 impl VideoFileSource {
@@ -196,7 +204,7 @@ impl VideoFileSource {
         Ok(())
     }
 
-    fn accept(&mut self, image: Option<RgbImage>) -> Result<(), String> {
+    fn accept(&mut self, image: Option<Yuv420Image>) -> Result<(), String> {
         let Some(image) = image else {
             return Err("decoded picture has an invalid size".into());
         };
@@ -231,7 +239,7 @@ impl VideoFileSource {
             .map_err(|d| self.frame_error(index, d))?;
         self.pts_waiting.push(Reverse(pts));
         let decoded = match self.decoder.decode(&self.annexb) {
-            Ok(Some(yuv)) => Some(to_rgb(&yuv)),
+            Ok(Some(yuv)) => Some(to_yuv(&yuv)),
             Ok(None) => None,
             Err(e) => {
                 // The sample's time will not be shown.
@@ -247,8 +255,8 @@ impl VideoFileSource {
 
     fn flush(&mut self) -> Result<(), SourceError> {
         self.flushed = true;
-        let images: Vec<Option<RgbImage>> = match self.decoder.flush_remaining() {
-            Ok(frames) => frames.iter().map(to_rgb).collect(),
+        let images: Vec<Option<Yuv420Image>> = match self.decoder.flush_remaining() {
+            Ok(frames) => frames.iter().map(to_yuv).collect(),
             Err(e) => {
                 return Err(self.frame_error(
                     u64::from(self.sample_count),
@@ -288,7 +296,11 @@ impl FrameSource for VideoFileSource {
             .add_nanos(i64::try_from(dt_ns).unwrap_or(i64::MAX));
         let index = self.next_index;
         self.next_index += 1;
-        Ok(Some(Frame { t, index, image }))
+        Ok(Some(Frame {
+            t,
+            index,
+            image: image.into(),
+        }))
     }
 
     fn describe(&self) -> String {

@@ -170,7 +170,7 @@ fn detect_stamps_the_frame_time_and_filters_vehicles() {
     let as_frame = trajx_detect::source::Frame {
         t,
         index: 0,
-        image: img.clone(),
+        image: img.clone().into(),
     };
     assert_eq!(
         det.detect_frame(&as_frame, SensorId(3)).expect("runs"),

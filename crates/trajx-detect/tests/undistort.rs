@@ -88,7 +88,13 @@ fn undistorting_source_restores_the_detections() {
         &cam,
     );
     assert!(src.is_active());
-    let restored = src.next_frame().expect("ok").expect("frame").image;
+    let restored = src
+        .next_frame()
+        .expect("ok")
+        .expect("frame")
+        .image
+        .to_rgb()
+        .into_owned();
     assert!(src.next_frame().expect("end").is_none());
 
     let before = mean_abs_diff(&recorded, &ideal, 40);
@@ -133,7 +139,10 @@ fn camera_without_distortion_passes_frames_through() {
     let mut src = Undistorting::for_camera(inner, &cam);
     assert!(!src.is_active());
     let f = src.next_frame().expect("ok").expect("frame");
-    assert_eq!(f.image, decode_image_file(&data("3.jpg")).expect("decodes"));
+    assert_eq!(
+        f.image,
+        decode_image_file(&data("3.jpg")).expect("decodes").into()
+    );
 }
 
 #[test]

@@ -62,7 +62,7 @@ fn clip_decodes_all_60_frames_like_ffmpeg() {
         .iter()
         .map(|f| {
             let mut t = vec![0.0; 30 * 40 * 3];
-            for (x, y, p) in f.image.enumerate_pixels() {
+            for (x, y, p) in f.image.to_rgb().enumerate_pixels() {
                 let cell = ((y / 20) * 40 + x / 20) as usize * 3;
                 for c in 0..3 {
                     t[cell + c] += f64::from(p[c]) / 400.0;
@@ -179,7 +179,7 @@ fn fastestdet_on_the_clip_follows_yolov8m() {
     let mut iou_sum = 0.0;
     let mut counts = Vec::new();
     for (f, theirs) in frames.iter().zip(&reference) {
-        let found = det.detect(&f.image, f.t, SensorId(1)).expect("detects");
+        let found = det.detect_frame(f, SensorId(1)).expect("detects");
         assert_eq!(found.t, f.t);
         let ours: Vec<BBox> = found.detections.iter().map(|d| d.bbox).collect();
         assert!(

@@ -6,15 +6,15 @@
 //! - against the RGB path on the same frame converted first (`run(&yuv.to_rgb())`), the order
 //!   of resizing and converting changes values by a third of a level on average, by more than
 //!   three levels at under 0.1 % of them (saturated edges);
-//! - where the chroma planes would have to be enlarged, it is `run(&yuv.to_rgb())` itself.
+//! - where a chroma plane is enlarged (small frames), its two-tap weights stay as close.
 
 use image::RgbImage;
 use image::imageops::{FilterType, resize};
 use trajx_core::support::shared_data;
-use trajx_detect::InputSpec;
-use trajx_detect::preprocess::Preprocessor;
+use trajx_detect::preprocess::{AreaKernel, Preprocessor};
 use trajx_detect::source::decode_image_file;
 use trajx_detect::yuv::{Yuv420Image, level, rgb_from_yuv};
+use trajx_detect::{ColourOrder, InputSpec};
 
 fn frame_1080p() -> Yuv420Image {
     let path = shared_data("imagery/laurier-frame-27.png").expect("shared data");
@@ -57,11 +57,23 @@ fn exact_average(
 #[test]
 fn yuv_path_is_the_rgb_of_the_exactly_averaged_planes() {
     let yuv = frame_1080p();
-    let spec = InputSpec::fastestdet();
+    // FastestDet (BGR, 1/255), and RGB with ImageNet's mean and deviation.
+    let imagenet = InputSpec {
+        colour: ColourOrder::Rgb,
+        mean: [0.485, 0.456, 0.406],
+        std: [0.229, 0.224, 0.225],
+        ..InputSpec::fastestdet()
+    };
+    for spec in [InputSpec::fastestdet(), imagenet] {
+        exactly_averaged(&yuv, &spec);
+    }
+}
+
+fn exactly_averaged(yuv: &Yuv420Image, spec: &InputSpec) {
     let size = [352usize, 352];
-    let mut pre = Preprocessor::new(&spec, size);
+    let mut pre = Preprocessor::new(spec, size);
     let mut out = vec![f32::NAN; pre.tensor_len()];
-    pre.run_yuv420(&yuv, &mut out);
+    pre.run_yuv420(yuv, &mut out);
     let (w, h) = (1920usize, 1080usize);
     let chroma = [w / 2, h / 2];
     let plane = size[0] * size[1];
@@ -76,13 +88,16 @@ fn yuv_path_is_the_rgb_of_the_exactly_averaged_planes() {
                 avg(yuv.v(), chroma),
             )
             .map(level);
-            // FastestDet takes BGR scaled by 1/255.
-            for (p, c) in [2usize, 1, 0].into_iter().enumerate() {
-                let want = f32::from(rgb[c]) * spec.scale;
+            let order = match spec.colour {
+                ColourOrder::Rgb => [0usize, 1, 2],
+                ColourOrder::Bgr => [2, 1, 0],
+            };
+            for (p, c) in order.into_iter().enumerate() {
+                let want = (f32::from(rgb[c]) * spec.scale - spec.mean[p]) / spec.std[p];
                 let got = out[p * plane + oy * size[0] + ox];
                 if got.to_bits() != want.to_bits() {
                     differ += 1;
-                    worst = worst.max((got - want).abs() * 255.0);
+                    worst = worst.max((got - want).abs() * spec.std[p] / spec.scale);
                 }
             }
         }
@@ -149,14 +164,58 @@ fn resizing_before_converting_stays_close_to_converting_first() {
 }
 
 #[test]
-fn enlarged_chroma_falls_back_to_the_rgb_path() {
-    let yuv = frame_1080p();
-    // 352x352 frames into a 352x352 model: the chroma planes (176x176) would be enlarged.
-    let small = Yuv420Image::from_rgb(&resize(&yuv.to_rgb(), 352, 352, FilterType::Triangle));
-    let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
-    let mut a = vec![0.0; pre.tensor_len()];
-    let mut b = vec![1.0; pre.tensor_len()];
-    pre.run_yuv420(&small, &mut a);
-    pre.run(&small.to_rgb(), &mut b);
-    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+fn enlarged_chroma_uses_the_two_tap_weights() {
+    let rgb = frame_1080p().to_rgb();
+    // 800x600 (the roadside clip's size; chroma 400x300, enlarged to 352 rows) and 352x352
+    // (luma at the model's size, chroma enlarged twice) into FastestDet's 352x352.
+    for (w, h) in [(800u32, 600u32), (352, 352)] {
+        let yuv = Yuv420Image::from_rgb(&resize(&rgb, w, h, FilterType::Triangle));
+        let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
+        let mut a = vec![f32::NAN; pre.tensor_len()];
+        let mut b = vec![f32::NAN; pre.tensor_len()];
+        pre.run_yuv420(&yuv, &mut a);
+        pre.run(&yuv.to_rgb(), &mut b);
+        let diffs: Vec<f32> = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| ((x - y) * 255.0).abs())
+            .collect();
+        let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+        let worst = diffs.iter().copied().fold(0.0f32, f32::max);
+        let over3 = diffs.iter().filter(|&&d| d > 3.5).count();
+        println!(
+            "{w}x{h}: {mean:.3} levels from converting first on average, {over3} values by more than 3, at most {worst:.0}"
+        );
+        assert!(mean < 0.6, "{w}x{h}: mean {mean}");
+        assert!(over3 * 100 < diffs.len(), "{w}x{h}: {over3}");
+    }
+}
+
+/// The portable plane filter (CPUs without AVX-512) against the default kernel: the same
+/// values but where an average lies within float error of a rounding boundary.
+#[test]
+fn portable_plane_filter_agrees_with_the_default() {
+    let rgb = frame_1080p().to_rgb();
+    for (w, h) in [(1920u32, 1080u32), (800, 600), (1003, 757)] {
+        let yuv = Yuv420Image::from_rgb(&resize(&rgb, w, h, FilterType::Triangle));
+        let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
+        let mut auto = vec![f32::NAN; pre.tensor_len()];
+        pre.run_yuv420(&yuv, &mut auto);
+        pre.set_area_kernel(AreaKernel::Portable);
+        let mut portable = vec![f32::NAN; pre.tensor_len()];
+        pre.run_yuv420(&yuv, &mut portable);
+        let diffs: Vec<f32> = auto
+            .iter()
+            .zip(&portable)
+            .map(|(a, b)| ((a - b) * 255.0).abs())
+            .collect();
+        let differ = diffs.iter().filter(|&&d| d > 0.5).count();
+        let worst = diffs.iter().copied().fold(0.0f32, f32::max);
+        println!(
+            "{w}x{h}: {differ} of {} values differ between the kernels, at most {worst:.0} levels",
+            diffs.len()
+        );
+        assert!(differ * 200 < diffs.len(), "{w}x{h}: {differ}");
+        assert!(worst <= 2.5, "{w}x{h}: {worst}");
+    }
 }

@@ -407,12 +407,22 @@ pub(crate) fn resize_avx512(
             }
             bufs.held[slot] = Some(sy);
         }
-        vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
+        let n = t.values;
         match &mut output {
-            Output::Planes(target) if t.channels == 3 => write_row(dst[0], oy, out_row, target),
+            Output::Planes(target) if t.channels == 3 => {
+                vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
+                write_row(dst[0], oy, out_row, target);
+            }
             Output::Planes(_) => return,
+            // Rows of whole vectors (352 values, say) straight into place.
+            Output::Values(values) if n % LANES == 0 => {
+                let Some(d) = values.get_mut(oy * n..(oy + 1) * n) else {
+                    return;
+                };
+                vertical_dispatch(ring, row_len, (first, w), t.out_scale, d);
+            }
             Output::Values(values) => {
-                let n = t.values;
+                vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
                 if let (Some(d), Some(v)) = (values.get_mut(oy * n..(oy + 1) * n), out_row.get(..n))
                 {
                     d.copy_from_slice(v);
