@@ -26,8 +26,9 @@
 //!
 //! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, one criterion run on
 //! this 2-core Xeon VM): a 1920x1080 RGB frame to 352x352 with area averaging takes 0.44 ms with
-//! AVX-512, 0.57 ms with AVX2 and 0.79 ms on the portable path (bilinear: 2.0 ms); merely
-//! adding every byte of the 6 MB frame once takes 0.25 ms, a `memcpy` of it 0.48 ms.
+//! AVX-512, 0.58 ms with AVX2 and 0.69 ms on the portable path (bilinear: 1.86 ms); merely
+//! adding every byte of the 6 MB frame once takes 0.26 ms, a `memcpy` of it 0.49 ms. The same
+//! frame in YUV 4:2:0 (3 MB) takes 0.38 ms through [`Preprocessor::run_yuv420`].
 use image::RgbImage;
 
 pub use crate::area::AreaKernel;
