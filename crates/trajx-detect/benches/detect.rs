@@ -29,7 +29,7 @@ use image::imageops::{FilterType, resize};
 use trajx_benchutil::ThreadCpu;
 use trajx_core::support::shared_data;
 use trajx_detect::preprocess::{AreaKernel, Preprocessor};
-use trajx_detect::source::decode_image_file;
+use trajx_detect::source::{FrameImage, decode_image_file};
 use trajx_detect::yuv::Yuv420Image;
 use trajx_detect::{Detector, DetectorConfig, InputSpec, NmsMode, ResizeFilter};
 use wide::{u8x16, u16x8};
@@ -63,11 +63,22 @@ fn stages<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     config.warmup_runs = 3;
     let mut det = Detector::new(config).unwrap();
     let mut group = c.benchmark_group(group);
-    for (name, frame) in frames() {
+    let mut inputs: Vec<(String, FrameImage)> = frames()
+        .into_iter()
+        .map(|(name, frame)| (name.to_owned(), frame.into()))
+        .collect();
+    // The 1080p frame as a video decoder gives it (YUV 4:2:0), resized before conversion.
+    let (_, hd) = frames().remove(1);
+    inputs.push(("1920x1080_yuv420".into(), Yuv420Image::from_rgb(&hd).into()));
+    for (name, frame) in &inputs {
+        let pre = |det: &mut Detector| match frame {
+            FrameImage::Rgb(image) => det.preprocess(black_box(image)).unwrap(),
+            FrameImage::Yuv420(image) => det.preprocess_yuv420(black_box(image)).unwrap(),
+        };
         group.bench_function(format!("preprocess/{name}"), |b| {
-            b.iter(|| det.preprocess(black_box(&frame)).unwrap());
+            b.iter(|| pre(&mut det));
         });
-        let transform = det.preprocess(&frame).unwrap();
+        let transform = pre(&mut det);
         group.bench_function(format!("inference/{name}"), |b| {
             b.iter(|| det.infer().unwrap());
         });
@@ -76,21 +87,6 @@ fn stages<M: Measurement>(c: &mut Criterion<M>, group: &str) {
             b.iter(|| det.postprocess(black_box(&transform)).unwrap());
         });
     }
-    // The 1080p frame as a video decoder gives it (YUV 4:2:0), resized before conversion.
-    let (_, hd) = frames().remove(1);
-    let yuv = Yuv420Image::from_rgb(&hd);
-    let name = "1920x1080_yuv420";
-    group.bench_function(format!("preprocess/{name}"), |b| {
-        b.iter(|| det.preprocess_yuv420(black_box(&yuv)).unwrap());
-    });
-    let transform = det.preprocess_yuv420(&yuv).unwrap();
-    group.bench_function(format!("inference/{name}"), |b| {
-        b.iter(|| det.infer().unwrap());
-    });
-    det.infer().unwrap();
-    group.bench_function(format!("postprocess/{name}"), |b| {
-        b.iter(|| det.postprocess(black_box(&transform)).unwrap());
-    });
     group.finish();
 }
 

@@ -87,6 +87,24 @@ impl AxisWeights {
         self.offsets.push(self.weights.len());
     }
 
+    /// The weights of both axes from `src` to `dst` pixels. As OpenCV: true area averaging only
+    /// when neither axis is enlarged; otherwise its two-tap emulation on both axes.
+    fn for_filter(filter: ResizeFilter, src: [usize; 2], dst: [usize; 2]) -> (Self, Self) {
+        match filter {
+            ResizeFilter::Area if src[0] >= dst[0] && src[1] >= dst[1] => {
+                (Self::area(src[0], dst[0]), Self::area(src[1], dst[1]))
+            }
+            ResizeFilter::Area => (
+                Self::two_tap(src[0], dst[0], true),
+                Self::two_tap(src[1], dst[1], true),
+            ),
+            ResizeFilter::Bilinear => (
+                Self::two_tap(src[0], dst[0], false),
+                Self::two_tap(src[1], dst[1], false),
+            ),
+        }
+    }
+
     fn taps(&self, i: usize) -> (usize, &[f32]) {
         let start = if i == 0 { 0 } else { self.offsets[i - 1] };
         (self.first[i], &self.weights[start..self.offsets[i]])
@@ -212,20 +230,7 @@ impl YuvPlan {
     /// both axes; bilinear for [`ResizeFilter::Bilinear`].
     fn new(src: [usize; 2], content: [usize; 2], filter: ResizeFilter) -> Self {
         let plan = |s: [usize; 2]| {
-            let (x, y) = match filter {
-                ResizeFilter::Area if s[0] >= content[0] && s[1] >= content[1] => (
-                    AxisWeights::area(s[0], content[0]),
-                    AxisWeights::area(s[1], content[1]),
-                ),
-                ResizeFilter::Area => (
-                    AxisWeights::two_tap(s[0], content[0], true),
-                    AxisWeights::two_tap(s[1], content[1], true),
-                ),
-                ResizeFilter::Bilinear => (
-                    AxisWeights::two_tap(s[0], content[0], false),
-                    AxisWeights::two_tap(s[1], content[1], false),
-                ),
-            };
+            let (x, y) = AxisWeights::for_filter(filter, s, content);
             let x_taps: Vec<_> = (0..content[0]).map(|i| x.taps(i)).collect();
             let y_taps: Vec<_> = (0..content[1]).map(|i| y.taps(i)).collect();
             PlanePlan::new(s, &x_taps, &y_taps)
@@ -514,22 +519,7 @@ impl Preprocessor {
         {
             return;
         }
-        // As OpenCV: true area averaging only when neither axis is enlarged; otherwise its
-        // two-tap emulation on both axes.
-        let (x, y) = match filter {
-            ResizeFilter::Area if src[0] >= dst[0] && src[1] >= dst[1] => (
-                AxisWeights::area(src[0], dst[0]),
-                AxisWeights::area(src[1], dst[1]),
-            ),
-            ResizeFilter::Area => (
-                AxisWeights::two_tap(src[0], dst[0], true),
-                AxisWeights::two_tap(src[1], dst[1], true),
-            ),
-            ResizeFilter::Bilinear => (
-                AxisWeights::two_tap(src[0], dst[0], false),
-                AxisWeights::two_tap(src[1], dst[1], false),
-            ),
-        };
+        let (x, y) = AxisWeights::for_filter(filter, src, dst);
         let max_taps = |a: &AxisWeights| {
             a.offsets
                 .iter()
