@@ -362,6 +362,9 @@ impl Preprocessor {
         let (content, offset, transform) = self.layout(image.width(), image.height());
         let [cw, ch] = content;
         self.fill_padding(out);
+        if image.width() == 0 || image.height() == 0 {
+            return transform;
+        }
         let src = [image.width() as usize, image.height() as usize];
         let filter = self.spec.filter;
         if !self
@@ -410,6 +413,9 @@ impl Preprocessor {
         let plane_len = in_w * in_h;
         let planes = self.planes();
         self.fill_padding(out);
+        if src_w == 0 || src_h == 0 || out.len() < self.tensor_len() {
+            return transform;
+        }
         let [cw, ch] = content;
         let src = image.as_raw();
         if [src_w, src_h] == content {

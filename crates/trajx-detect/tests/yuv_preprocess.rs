@@ -219,3 +219,49 @@ fn portable_plane_filter_agrees_with_the_default() {
         assert!(worst <= 2.5, "{w}x{h}: {worst}");
     }
 }
+
+/// Frames without pixels, odd sizes and a short tensor, in YUV and RGB: no panic, and a flat
+/// frame stays flat.
+#[test]
+fn degenerate_frames_do_not_panic() {
+    for kernel in [AreaKernel::Auto, AreaKernel::Avx2, AreaKernel::Portable] {
+        degenerate_frames(kernel);
+    }
+}
+
+fn degenerate_frames(kernel: AreaKernel) {
+    let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
+    pre.set_area_kernel(kernel);
+    let mut out = vec![0.0; pre.tensor_len()];
+    let empty = Yuv420Image::new(0, 0, vec![], vec![], vec![]).expect("empty frame");
+    pre.run_yuv420(&empty, &mut out);
+    for (w, h) in [(1u32, 1u32), (3, 5), (1921, 1081)] {
+        let (cw, ch) = (w.div_ceil(2) as usize, h.div_ceil(2) as usize);
+        let yuv = Yuv420Image::new(
+            w,
+            h,
+            vec![126; (w * h) as usize],
+            vec![128; cw * ch],
+            vec![128; cw * ch],
+        )
+        .expect("planes fit");
+        pre.run_yuv420(&yuv, &mut out);
+        // Luma 126 without chroma is grey 128 in every plane.
+        assert!(
+            out.iter().all(|&v| (v * 255.0 - 128.0).abs() < 1e-3),
+            "{w}x{h}"
+        );
+        let mut short = vec![0.0; 10];
+        pre.run_yuv420(&yuv, &mut short);
+        // The RGB path on the same sizes.
+        let rgb = RgbImage::from_pixel(w, h, image::Rgb([128, 128, 128]));
+        out.fill(0.0);
+        pre.run(&rgb, &mut out);
+        assert!(
+            out.iter().all(|&v| (v * 255.0 - 128.0).abs() < 1e-3),
+            "{w}x{h} RGB"
+        );
+        pre.run(&rgb, &mut short);
+    }
+    pre.run(&RgbImage::new(0, 0), &mut out);
+}

@@ -243,7 +243,8 @@ impl Tables {
                 let (b0, w) = taps(end);
                 // Cells start further right from one output to the next (shrinking), so
                 // `b0 < base` does not happen; it would end the group all the same.
-                if b0 < base || b0 + c * w.len().saturating_sub(1) >= base + WINDOW {
+                let last = b0.saturating_add(c.saturating_mul(w.len().saturating_sub(1)));
+                if b0 < base || last >= base.saturating_add(WINDOW) {
                     break;
                 }
                 end += 1;
