@@ -538,7 +538,9 @@ pub(crate) fn resize_plane(plan: &PlanePlan, src: &[u8], bufs: &mut AreaBuffers,
         for ((first, wx), o) in plan.x.iter().zip(out_row.iter_mut()) {
             let taps = bufs.plane_row.get(*first..first + wx.len()).unwrap_or(&[]);
             let sum: f32 = taps.iter().zip(wx).map(|(v, w)| v * w).sum();
-            *o = sum.round_ties_even();
+            // Nearest, ties to even, for `0 <= sum < 2^23`: adding 2^23 leaves no fraction
+            // bits. (`f32::round_ties_even` is a library call per value without SSE4.1.)
+            *o = (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
         }
     }
 }
