@@ -570,9 +570,7 @@ fn write_yuv_as_rgb(
     out: &mut [f32],
     ([in_w, in_h], offset): ([usize; 2], [usize; 2]),
 ) {
-    use wide::f32x8;
     let plane_len = in_w * in_h;
-    let splat = f32x8::splat;
     // Per output plane, its channel as `luma + a * u + b * v` (`crate::yuv::rgb_from_yuv` in the
     // same order: a zero term adds nothing, so the bits are the same).
     let coefficients = planes.map(|c| match c {
@@ -599,6 +597,7 @@ fn write_yuv_as_rgb(
         for ((dst, &(a, b)), &(scale, mean, std)) in
             rows.into_iter().zip(&coefficients).zip(&affine)
         {
+            let (rows, coef, affine) = ([y_row, u_row, v_row], (a, b), (scale, mean, std));
             #[cfg(target_arch = "x86_64")]
             if avx512 {
                 // SAFETY: the CPU has AVX-512 F (checked above); the function touches memory
@@ -606,68 +605,28 @@ fn write_yuv_as_rgb(
                 #[allow(unsafe_code)]
                 unsafe {
                     if plain {
-                        convert_row_avx512::<true>(
-                            [y_row, u_row, v_row],
-                            (a, b),
-                            (scale, mean, std),
-                            dst,
-                        );
+                        convert_row_avx512::<true>(rows, coef, affine, dst);
                     } else {
-                        convert_row_avx512::<false>(
-                            [y_row, u_row, v_row],
-                            (a, b),
-                            (scale, mean, std),
-                            dst,
-                        );
+                        convert_row_avx512::<false>(rows, coef, affine, dst);
                     }
                 }
                 continue;
             }
-            let (a_v, b_v, scale_v, mean_v, std_v) =
-                (splat(a), splat(b), splat(scale), splat(mean), splat(std));
-            let (body, tail) = dst.split_at_mut(cw / 8 * 8);
-            let chunks = y_row
-                .chunks_exact(8)
-                .zip(u_row.chunks_exact(8))
-                .zip(v_row.chunks_exact(8));
-            for (d, ((y, u), v)) in body.chunks_exact_mut(8).zip(chunks) {
-                let load = |r: &[f32]| f32x8::from(<[f32; 8]>::try_from(r).unwrap_or([0.0; 8]));
-                let luma = (load(y) - splat(16.0)) * splat(Y_MUL);
-                let (u, v) = (load(u) - splat(128.0), load(v) - splat(128.0));
-                // `cvtps2dq` rounds to nearest, ties to even, as `yuv::level` (the values are
-                // small and finite, so the fast conversion is exact).
-                let level = (luma + a_v * u + b_v * v)
-                    .fast_round_int()
-                    .round_float()
-                    .fast_max(splat(0.0))
-                    .fast_min(splat(255.0));
-                let value = level * scale_v;
-                let value = if plain {
-                    value
-                } else {
-                    (value - mean_v) / std_v
-                };
-                d.copy_from_slice(&value.to_array());
-            }
-            let start = cw / 8 * 8;
-            for (i, d) in tail.iter_mut().enumerate() {
-                let x = start + i;
-                let luma = (y_row[x] - 16.0) * Y_MUL;
-                let level =
-                    crate::yuv::level(luma + a * (u_row[x] - 128.0) + b * (v_row[x] - 128.0));
-                *d = (f32::from(level) * scale - mean) / std;
+            if plain {
+                convert_row::<true>(rows, coef, affine, dst);
+            } else {
+                convert_row::<false>(rows, coef, affine, dst);
             }
         }
     }
 }
 
-/// One row of one output plane of [`write_yuv_as_rgb`] in plain scalar code, the same
-/// operations in the same order (`x * 1 - 0` is skipped with `PLAIN`), which the compiler
-/// vectorises 16 lanes wide for AVX-512 (`vrndscaleps` rounds ties to even, as
-/// `yuv::level`): four times the width of the portable path's `wide` vectors.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn convert_row_avx512<const PLAIN: bool>(
+/// One row of one output plane of [`write_yuv_as_rgb`]: `crate::yuv::rgb_from_yuv` and
+/// `crate::yuv::level` with the same operations in the same order (`x * 1 - 0` skipped with
+/// `PLAIN`), in plain scalar code that the compiler vectorises (four lanes with SSE2, sixteen
+/// in [`convert_row_avx512`]).
+#[inline(always)]
+fn convert_row<const PLAIN: bool>(
     [y, u, v]: [&[f32]; 3],
     (a, b): (f32, f32),
     (scale, mean, std): (f32, f32, f32),
@@ -675,27 +634,37 @@ fn convert_row_avx512<const PLAIN: bool>(
 ) {
     for (((d, &y), &u), &v) in dst.iter_mut().zip(y).zip(u).zip(v) {
         let luma = (y - 16.0) * Y_MUL;
-        let level = (luma + a * (u - 128.0) + b * (v - 128.0)).round_ties_even();
-        // `+ 0.0` turns the -0.0 of rounding a small negative value into 0.0, as `level` does.
-        let level = level.clamp(0.0, 255.0) + 0.0;
+        let c = (luma + a * (u - 128.0) + b * (v - 128.0)).clamp(0.0, 255.0);
+        // Nearest, ties to even, for `0 <= c < 2^23` (adding 2^23 leaves no fraction bits; it
+        // also makes -0.0 0.0): the value of `level`, rounding then clamping, without the
+        // library call `f32::round_ties_even` is without SSE4.1.
+        let level = (c + 8_388_608.0) - 8_388_608.0;
         let value = level * scale;
         *d = if PLAIN { value } else { (value - mean) / std };
     }
+}
+
+/// [`convert_row`] compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn convert_row_avx512<const PLAIN: bool>(
+    rows: [&[f32]; 3],
+    coefficients: (f32, f32),
+    affine: (f32, f32, f32),
+    dst: &mut [f32],
+) {
+    convert_row::<PLAIN>(rows, coefficients, affine, dst);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The AVX-512 conversion gives the bits of the scalar one (`yuv::rgb_from_yuv`, `level`)
-    /// for every luma level and a grid of chroma levels, through every channel.
+    /// The row conversion, portable and (where the CPU has it) AVX-512, gives the bits of
+    /// `yuv::rgb_from_yuv` and `yuv::level` for every luma level and a grid of chroma levels,
+    /// through every channel, with and without a mean and deviation.
     #[test]
-    #[cfg(target_arch = "x86_64")]
-    fn avx512_conversion_gives_the_scalar_bits() {
-        if !std::arch::is_x86_feature_detected!("avx512f") {
-            eprintln!("no AVX-512: nothing to compare");
-            return;
-        }
+    fn row_conversion_gives_the_scalar_bits() {
         let mut y = Vec::new();
         let (mut u, mut v) = (Vec::new(), Vec::new());
         for yy in 0..256u16 {
@@ -707,21 +676,53 @@ mod tests {
                 }
             }
         }
+        #[cfg(target_arch = "x86_64")]
+        let avx512 = std::arch::is_x86_feature_detected!("avx512f");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx512 = false;
+        if !avx512 {
+            eprintln!("no AVX-512: checking the portable conversion only");
+        }
         let coefficients = [(0.0, RV_MUL), (GU_MUL, GV_MUL), (BU_MUL, 0.0)];
         for (c, &(a, b)) in coefficients.iter().enumerate() {
-            let mut got = vec![0.0f32; y.len()];
-            // SAFETY: AVX-512 F checked above.
-            #[allow(unsafe_code)]
-            unsafe {
-                convert_row_avx512::<true>([&y, &u, &v], (a, b), (1.0, 0.0, 1.0), &mut got);
+            for affine in [(1.0 / 255.0, 0.0, 1.0), (1.0 / 255.0, 0.485, 0.229)] {
+                let (scale, mean, std) = affine;
+                let plain = mean == 0.0 && std == 1.0;
+                let rows = [&y[..], &u[..], &v[..]];
+                let mut portable = vec![f32::NAN; y.len()];
+                let mut fast = vec![f32::NAN; y.len()];
+                if plain {
+                    convert_row::<true>(rows, (a, b), affine, &mut portable);
+                } else {
+                    convert_row::<false>(rows, (a, b), affine, &mut portable);
+                }
+                #[cfg(target_arch = "x86_64")]
+                if avx512 {
+                    // SAFETY: AVX-512 F checked above.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        if plain {
+                            convert_row_avx512::<true>(rows, (a, b), affine, &mut fast);
+                        } else {
+                            convert_row_avx512::<false>(rows, (a, b), affine, &mut fast);
+                        }
+                    }
+                }
+                for (name, got) in [("portable", &portable), ("AVX-512", &fast)] {
+                    if name == "AVX-512" && !avx512 {
+                        continue;
+                    }
+                    let bad = (0..y.len())
+                        .filter(|&i| {
+                            let level = crate::yuv::rgb_from_yuv(y[i], u[i], v[i])
+                                .map(crate::yuv::level)[c];
+                            let want = (f32::from(level) * scale - mean) / std;
+                            got[i].to_bits() != want.to_bits()
+                        })
+                        .count();
+                    assert_eq!(bad, 0, "{name}, channel {c}, {affine:?}");
+                }
             }
-            let bad = (0..y.len())
-                .filter(|&i| {
-                    let want = crate::yuv::rgb_from_yuv(y[i], u[i], v[i]).map(crate::yuv::level)[c];
-                    got[i].to_bits() != f32::from(want).to_bits()
-                })
-                .count();
-            assert_eq!(bad, 0, "channel {c}");
         }
     }
 
