@@ -498,12 +498,23 @@ impl PlanePlan {
     }
 }
 
-/// Resizes the plane `src` (`plan.src`, row-major, no padding) into `out` (`plan.dst`, row-major):
-/// every value the weighted sum rounded to the nearest grey level. Does nothing when the
-/// lengths do not fit the plan (the caller checks them).
-pub(crate) fn resize_plane(plan: &PlanePlan, src: &[u8], bufs: &mut AreaBuffers, out: &mut [f32]) {
+/// Resizes the plane `src` (`plan.src`, row-major, no padding) into output rows
+/// `first_row..first_row + out.len() / dst_w` of `plan.dst` (row-major, in `out`): every value
+/// the weighted sum rounded to the nearest grey level. A plane may be resized in several calls
+/// with the same `bufs`, in row order: with AVX-512 the filtered source rows carry over from
+/// one call to the next in `bufs` (so `bufs` holds one plane's rows; a call with
+/// `first_row == 0` starts a new frame). Does nothing when the lengths do not fit the plan
+/// (the caller checks them).
+pub(crate) fn resize_plane(
+    plan: &PlanePlan,
+    src: &[u8],
+    bufs: &mut AreaBuffers,
+    first_row: usize,
+    out: &mut [f32],
+) {
     let ([src_w, src_h], [dst_w, dst_h]) = (plan.src, plan.dst);
-    if src.len() < src_w * src_h || out.len() < dst_w * dst_h {
+    let rows = out.len() / dst_w.max(1);
+    if src.len() < src_w * src_h || first_row + rows > dst_h {
         return;
     }
     #[cfg(target_arch = "x86_64")]
@@ -519,13 +530,17 @@ pub(crate) fn resize_plane(plan: &PlanePlan, src: &[u8], bufs: &mut AreaBuffers,
                 (tables, plan.dst),
                 &src[..src_w * src_h],
                 &mut bufs.avx512,
-                avx512::Output::Values(out),
+                avx512::Output::Rows {
+                    first: first_row,
+                    values: out,
+                },
             );
         }
         return;
     }
     bufs.plane_row.resize(src_w, 0.0);
-    for ((first, wy), out_row) in plan.y.iter().zip(out.chunks_exact_mut(dst_w.max(1))) {
+    let wanted = plan.y.iter().skip(first_row).take(rows);
+    for ((first, wy), out_row) in wanted.zip(out.chunks_exact_mut(dst_w.max(1))) {
         bufs.plane_row.fill(0.0);
         for (k, &w) in wy.iter().enumerate() {
             let Some(row) = src.get((first + k) * src_w..(first + k + 1) * src_w) else {

@@ -22,13 +22,15 @@
 //!   filter remains for shrink factors above ~15 (more than 16 taps per cell).
 //!
 //! YUV 4:2:0 frames ([`Preprocessor::run_yuv420`]) are resized plane by plane and converted to
-//! RGB at the model's size.
+//! RGB at the model's size, in bands of [`YUV_BAND_ROWS`] output rows so that the resized
+//! planes are converted while they are still in the first-level cache.
 //!
 //! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, one criterion run on
 //! this 2-core Xeon VM): a 1920x1080 RGB frame to 352x352 with area averaging takes 0.44 ms with
 //! AVX-512, 0.58 ms with AVX2 and 0.69 ms on the portable path (bilinear: 1.86 ms); merely
 //! adding every byte of the 6 MB frame once takes 0.26 ms, a `memcpy` of it 0.49 ms. The same
-//! frame in YUV 4:2:0 (3 MB) takes 0.38 ms through [`Preprocessor::run_yuv420`].
+//! frame in YUV 4:2:0 (3 MB) takes 0.34 ms through [`Preprocessor::run_yuv420`] (0.37 ms
+//! before the bands, the fused conversion and the AVX-512 windows moved inside the rows).
 use image::RgbImage;
 
 pub use crate::area::AreaKernel;
@@ -210,9 +212,18 @@ pub struct Preprocessor {
     lut: [[f32; 256]; 3],
     /// Tables of [`Preprocessor::run_yuv420`] for the last frame size.
     yuv: Option<YuvPlan>,
-    /// The resized Y, U and V planes (rounded values), content size each.
+    /// Scratch of the Y, U and V planes' filters (each plane's filtered rows carry over from one
+    /// band of output rows to the next).
+    plane_buffers: [AreaBuffers; 3],
+    /// One band of the resized Y, U and V planes (rounded values, [`YUV_BAND_ROWS`] rows of the
+    /// content width each).
     yuv_values: [Vec<f32>; 3],
 }
+
+/// Output rows of [`Preprocessor::run_yuv420`] resized per plane before they are converted:
+/// few enough that the band stays in the first-level cache (3 x 8 x 352 values are 33 KiB),
+/// instead of whole resized planes going through the second-level one.
+const YUV_BAND_ROWS: usize = 8;
 
 /// Resampling tables of the three planes of a YUV 4:2:0 frame of size `src` into `content`.
 #[derive(Debug, Clone)]
@@ -266,6 +277,7 @@ impl Preprocessor {
             area_buffers: AreaBuffers::default(),
             lut,
             yuv: None,
+            plane_buffers: Default::default(),
             yuv_values: Default::default(),
         }
     }
@@ -276,6 +288,9 @@ impl Preprocessor {
     /// anything but `Auto` selects the portable float filter.
     pub fn set_area_kernel(&mut self, kernel: AreaKernel) {
         self.area_buffers.kernel = kernel;
+        for bufs in &mut self.plane_buffers {
+            bufs.kernel = kernel;
+        }
     }
 
     /// Number of floats of the input tensor (`3 * width * height`).
@@ -377,27 +392,34 @@ impl Preprocessor {
         let Some(plan) = self.yuv.as_ref() else {
             return transform;
         };
-        for (k, (values, plane)) in self
-            .yuv_values
-            .iter_mut()
-            .zip([image.y(), image.u(), image.v()])
-            .enumerate()
-        {
-            values.resize(cw * ch, 0.0);
-            let p = if k == 0 { &plan.luma } else { &plan.chroma };
-            crate::area::resize_plane(p, plane, &mut self.area_buffers, values);
-        }
         let [in_w, in_h] = self.input_size_px;
         let affine: [(f32, f32, f32); 3] =
             std::array::from_fn(|p| (self.spec.scale, self.spec.mean[p], self.spec.std[p]));
-        write_yuv_as_rgb(
-            &self.yuv_values,
-            content,
-            self.planes(),
-            affine,
-            out,
-            ([in_w, in_h], offset),
-        );
+        let planes = self.planes();
+        // Band by band: each plane's rows of the band, then their conversion, while the band
+        // is still in cache.
+        for band in (0..ch).step_by(YUV_BAND_ROWS) {
+            let rows = YUV_BAND_ROWS.min(ch - band);
+            for (k, ((values, bufs), plane)) in self
+                .yuv_values
+                .iter_mut()
+                .zip(&mut self.plane_buffers)
+                .zip([image.y(), image.u(), image.v()])
+                .enumerate()
+            {
+                values.resize(cw * rows, 0.0);
+                let p = if k == 0 { &plan.luma } else { &plan.chroma };
+                crate::area::resize_plane(p, plane, bufs, band, values);
+            }
+            write_yuv_as_rgb(
+                &self.yuv_values,
+                [cw, rows],
+                planes,
+                affine,
+                out,
+                ([in_w, in_h], [offset[0], offset[1] + band]),
+            );
+        }
         transform
     }
 
@@ -559,9 +581,8 @@ impl Preprocessor {
 
 /// The resized Y, U and V planes (`content` each, rounded values) converted to RGB, rounded,
 /// scaled (`(v * scale - mean) / std` per output plane, the same operations as the lookup
-/// tables of [`Preprocessor::run`]) and written into the planes at `offset`, eight pixels at a
-/// time.
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+/// tables of [`Preprocessor::run`]) and written into the planes at `offset`, one row of all
+/// three channels at a time.
 fn write_yuv_as_rgb(
     yuv: &[Vec<f32>; 3],
     [cw, ch]: [usize; 2],
@@ -571,76 +592,96 @@ fn write_yuv_as_rgb(
     ([in_w, in_h], offset): ([usize; 2], [usize; 2]),
 ) {
     let plane_len = in_w * in_h;
-    // Per output plane, its channel as `luma + a * u + b * v` (`crate::yuv::rgb_from_yuv` in the
-    // same order: a zero term adds nothing, so the bits are the same).
-    let coefficients = planes.map(|c| match c {
-        0 => (0.0, RV_MUL),
-        1 => (GU_MUL, GV_MUL),
-        _ => (BU_MUL, 0.0),
-    });
+    // The output plane of each channel (`planes` is a permutation: RGB or BGR).
+    let Some(plane_of) = [0, 1, 2]
+        .map(|c| planes.iter().position(|&p| p == c))
+        .into_iter()
+        .collect::<Option<Vec<usize>>>()
+    else {
+        return;
+    };
+    let channel_affine = [0, 1, 2].map(|c| affine[plane_of[c]]);
     // `x - 0` and `x / 1` are exact, so skipping them gives the same bits.
     let plain = affine.iter().all(|&(_, m, s)| m == 0.0 && s == 1.0);
     #[cfg(target_arch = "x86_64")]
     let avx512 = std::arch::is_x86_feature_detected!("avx512f");
     for oy in 0..ch {
         let row = |k: usize| yuv[k].get(oy * cw..(oy + 1) * cw).unwrap_or(&[]);
-        let (y_row, u_row, v_row) = (row(0), row(1), row(2));
-        if y_row.len() < cw || u_row.len() < cw || v_row.len() < cw {
+        let rows = [row(0), row(1), row(2)];
+        if rows.iter().any(|r| r.len() < cw) {
             return;
         }
         let base = (oy + offset[1]) * in_w + offset[0];
-        let Ok(rows) = out
-            .get_disjoint_mut([0, 1, 2].map(|p| p * plane_len + base..p * plane_len + base + cw))
-        else {
+        let Ok(planes_out) = out.get_disjoint_mut(
+            [0, 1, 2].map(|p: usize| p * plane_len + base..p * plane_len + base + cw),
+        ) else {
             return;
         };
-        for ((dst, &(a, b)), &(scale, mean, std)) in
-            rows.into_iter().zip(&coefficients).zip(&affine)
-        {
-            let (rows, coef, affine) = ([y_row, u_row, v_row], (a, b), (scale, mean, std));
-            #[cfg(target_arch = "x86_64")]
-            if avx512 {
-                // SAFETY: the CPU has AVX-512 F (checked above); the function touches memory
-                // through its slices only.
-                #[allow(unsafe_code)]
-                unsafe {
-                    if plain {
-                        convert_row_avx512::<true>(rows, coef, affine, dst);
-                    } else {
-                        convert_row_avx512::<false>(rows, coef, affine, dst);
-                    }
+        let mut planes_out = planes_out.map(Some);
+        let (Some(r), Some(g), Some(b)) = (
+            planes_out[plane_of[0]].take(),
+            planes_out[plane_of[1]].take(),
+            planes_out[plane_of[2]].take(),
+        ) else {
+            return;
+        };
+        let dst = [r, g, b];
+        #[cfg(target_arch = "x86_64")]
+        if avx512 {
+            // SAFETY: the CPU has AVX-512 F (checked above); the function touches memory
+            // through its slices only.
+            #[allow(unsafe_code)]
+            unsafe {
+                if plain {
+                    convert_row_avx512::<true>(rows, channel_affine, dst);
+                } else {
+                    convert_row_avx512::<false>(rows, channel_affine, dst);
                 }
-                continue;
             }
-            if plain {
-                convert_row::<true>(rows, coef, affine, dst);
-            } else {
-                convert_row::<false>(rows, coef, affine, dst);
-            }
+            continue;
+        }
+        if plain {
+            convert_row::<true>(rows, channel_affine, dst);
+        } else {
+            convert_row::<false>(rows, channel_affine, dst);
         }
     }
 }
 
-/// One row of one output plane of [`write_yuv_as_rgb`]: `crate::yuv::rgb_from_yuv` and
-/// `crate::yuv::level` with the same operations in the same order (`x * 1 - 0` skipped with
-/// `PLAIN`), in plain scalar code that the compiler vectorises (four lanes with SSE2, sixteen
-/// in [`convert_row_avx512`]).
+/// One row of [`write_yuv_as_rgb`], all three channels (`dst` and `affine` in R, G, B
+/// order): `crate::yuv::rgb_from_yuv` and `crate::yuv::level` with the same operations in the
+/// same order (`x * 1 - 0` skipped with `PLAIN`), in plain scalar code that the compiler
+/// vectorises (four lanes with SSE2, sixteen in [`convert_row_avx512`]). The luma term and
+/// the centred chroma are computed once for the three channels.
 #[inline(always)]
 fn convert_row<const PLAIN: bool>(
     [y, u, v]: [&[f32]; 3],
-    (a, b): (f32, f32),
-    (scale, mean, std): (f32, f32, f32),
-    dst: &mut [f32],
+    affine: [(f32, f32, f32); 3],
+    [r, g, b]: [&mut [f32]; 3],
 ) {
-    for (((d, &y), &u), &v) in dst.iter_mut().zip(y).zip(u).zip(v) {
-        let luma = (y - 16.0) * Y_MUL;
-        let c = (luma + a * (u - 128.0) + b * (v - 128.0)).clamp(0.0, 255.0);
-        // Nearest, ties to even, for `0 <= c < 2^23` (adding 2^23 leaves no fraction bits; it
-        // also makes -0.0 0.0): the value of `level`, rounding then clamping, without the
-        // library call `f32::round_ties_even` is without SSE4.1.
-        let level = (c + 8_388_608.0) - 8_388_608.0;
+    let n = y
+        .len()
+        .min(u.len())
+        .min(v.len())
+        .min(r.len())
+        .min(g.len())
+        .min(b.len());
+    let (y, u, v) = (&y[..n], &u[..n], &v[..n]);
+    let (r, g, b) = (&mut r[..n], &mut g[..n], &mut b[..n]);
+    // Nearest, ties to even, for `0 <= c < 2^23` (adding 2^23 leaves no fraction bits; it also
+    // makes -0.0 0.0): the value of `level`, rounding then clamping, without the library call
+    // `f32::round_ties_even` is without SSE4.1.
+    let out = |c: f32, (scale, mean, std): (f32, f32, f32)| {
+        let level = (c.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
         let value = level * scale;
-        *d = if PLAIN { value } else { (value - mean) / std };
+        if PLAIN { value } else { (value - mean) / std }
+    };
+    for i in 0..n {
+        let luma = (y[i] - 16.0) * Y_MUL;
+        let (du, dv) = (u[i] - 128.0, v[i] - 128.0);
+        r[i] = out(luma + RV_MUL * dv, affine[0]);
+        g[i] = out(luma + GU_MUL * du + GV_MUL * dv, affine[1]);
+        b[i] = out(luma + BU_MUL * du, affine[2]);
     }
 }
 
@@ -649,11 +690,10 @@ fn convert_row<const PLAIN: bool>(
 #[target_feature(enable = "avx512f")]
 fn convert_row_avx512<const PLAIN: bool>(
     rows: [&[f32]; 3],
-    coefficients: (f32, f32),
-    affine: (f32, f32, f32),
-    dst: &mut [f32],
+    affine: [(f32, f32, f32); 3],
+    dst: [&mut [f32]; 3],
 ) {
-    convert_row::<PLAIN>(rows, coefficients, affine, dst);
+    convert_row::<PLAIN>(rows, affine, dst);
 }
 
 #[cfg(test)]
@@ -683,41 +723,52 @@ mod tests {
         if !avx512 {
             eprintln!("no AVX-512: checking the portable conversion only");
         }
-        let coefficients = [(0.0, RV_MUL), (GU_MUL, GV_MUL), (BU_MUL, 0.0)];
-        for (c, &(a, b)) in coefficients.iter().enumerate() {
-            for affine in [(1.0 / 255.0, 0.0, 1.0), (1.0 / 255.0, 0.485, 0.229)] {
-                let (scale, mean, std) = affine;
-                let plain = mean == 0.0 && std == 1.0;
-                let rows = [&y[..], &u[..], &v[..]];
-                let mut portable = vec![f32::NAN; y.len()];
-                let mut fast = vec![f32::NAN; y.len()];
+        for affine in [
+            [(1.0 / 255.0, 0.0, 1.0); 3],
+            [
+                (1.0 / 255.0, 0.485, 0.229),
+                (1.0 / 255.0, 0.456, 0.224),
+                (1.0 / 255.0, 0.406, 0.225),
+            ],
+        ] {
+            let plain = affine.iter().all(|&(_, m, s)| m == 0.0 && s == 1.0);
+            let rows = [&y[..], &u[..], &v[..]];
+            let mut portable = [(); 3].map(|()| vec![f32::NAN; y.len()]);
+            let mut fast = portable.clone();
+            {
+                let [r, g, b] = &mut portable;
+                let dst = [&mut r[..], &mut g[..], &mut b[..]];
                 if plain {
-                    convert_row::<true>(rows, (a, b), affine, &mut portable);
+                    convert_row::<true>(rows, affine, dst);
                 } else {
-                    convert_row::<false>(rows, (a, b), affine, &mut portable);
+                    convert_row::<false>(rows, affine, dst);
                 }
-                #[cfg(target_arch = "x86_64")]
-                if avx512 {
-                    // SAFETY: AVX-512 F checked above.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        if plain {
-                            convert_row_avx512::<true>(rows, (a, b), affine, &mut fast);
-                        } else {
-                            convert_row_avx512::<false>(rows, (a, b), affine, &mut fast);
-                        }
+            }
+            #[cfg(target_arch = "x86_64")]
+            if avx512 {
+                let [r, g, b] = &mut fast;
+                let dst = [&mut r[..], &mut g[..], &mut b[..]];
+                // SAFETY: AVX-512 F checked above.
+                #[allow(unsafe_code)]
+                unsafe {
+                    if plain {
+                        convert_row_avx512::<true>(rows, affine, dst);
+                    } else {
+                        convert_row_avx512::<false>(rows, affine, dst);
                     }
                 }
-                for (name, got) in [("portable", &portable), ("AVX-512", &fast)] {
-                    if name == "AVX-512" && !avx512 {
-                        continue;
-                    }
+            }
+            for (name, got) in [("portable", &portable), ("AVX-512", &fast)] {
+                if name == "AVX-512" && !avx512 {
+                    continue;
+                }
+                for (c, &(scale, mean, std)) in affine.iter().enumerate() {
                     let bad = (0..y.len())
                         .filter(|&i| {
                             let level = crate::yuv::rgb_from_yuv(y[i], u[i], v[i])
                                 .map(crate::yuv::level)[c];
                             let want = (f32::from(level) * scale - mean) / std;
-                            got[i].to_bits() != want.to_bits()
+                            got[c][i].to_bits() != want.to_bits()
                         })
                         .count();
                     assert_eq!(bad, 0, "{name}, channel {c}, {affine:?}");

@@ -65,12 +65,14 @@ fn yuv_path_is_the_rgb_of_the_exactly_averaged_planes() {
         ..InputSpec::fastestdet()
     };
     for spec in [InputSpec::fastestdet(), imagenet] {
-        exactly_averaged(&yuv, &spec);
+        exactly_averaged(&yuv, &spec, [352, 352]);
     }
+    // 330 rows: the last band of rows the planes are resized in before converting is short
+    // (bands of 8 rows), and the exact integer weights still apply (1080 / 330 = 36 / 11).
+    exactly_averaged(&yuv, &InputSpec::fastestdet(), [352, 330]);
 }
 
-fn exactly_averaged(yuv: &Yuv420Image, spec: &InputSpec) {
-    let size = [352usize, 352];
+fn exactly_averaged(yuv: &Yuv420Image, spec: &InputSpec, size: [usize; 2]) {
     let mut pre = Preprocessor::new(spec, size);
     let mut out = vec![f32::NAN; pre.tensor_len()];
     pre.run_yuv420(yuv, &mut out);

@@ -81,8 +81,11 @@ pub(crate) fn available() -> bool {
 pub(crate) enum Output<'a, 'b> {
     /// Scaled and de-interleaved into the model's planes (three interleaved channels).
     Planes(&'a mut Target<'b>),
-    /// The rounded values themselves, `dst_w * channels` per row, rows one after another.
-    Values(&'a mut [f32]),
+    /// The rounded values of output rows `first..first + values.len() / (dst_w * channels)`,
+    /// `dst_w * channels` per row, one row after another. A frame may be resized in several
+    /// calls, in order: the ring of filtered rows carries over from one to the next, so each
+    /// source row is still filtered once. A call with `first == 0` starts a new frame.
+    Rows { first: usize, values: &'a mut [f32] },
 }
 
 /// Up to 16 consecutive output values of a row whose taps lie in one window.
@@ -251,6 +254,15 @@ impl Tables {
             }
             // A single output always fits: at most 16 taps span 46 bytes.
             let end = end.max(j + 1);
+            // A window that would run past the row's end is moved back to end with the row
+            // (its taps still lie in it), so that it is loaded from the row like the others
+            // instead of being copied into a padded buffer; only rows shorter than a window
+            // need the padding.
+            let base = if base + WINDOW > stride && stride >= WINDOW {
+                stride - WINDOW
+            } else {
+                base
+            };
             t.groups.push(Group { base, first_out: j });
             if !exact {
                 let mut bias = [0i32; LANES];
@@ -363,74 +375,90 @@ pub(crate) fn resize_avx512(
 ) {
     // Room for the last group's full vector, in whole vectors.
     let row_len = (t.values + 2 * LANES - 1) / LANES * LANES;
+    let n = t.values;
+    let rows = match &output {
+        Output::Planes(_) => 0..dst[1],
+        Output::Rows { first, values } => *first..(*first + values.len() / n.max(1)).min(dst[1]),
+    };
     bufs.ring.resize(RING * row_len / LANES, __m512::zeroed());
-    bufs.held.clear();
+    if rows.start == 0 {
+        bufs.held.clear();
+    }
     bufs.held.resize(RING, None);
-    let src_h = src.len() / t.stride.max(1);
     bufs.row.resize(row_len / LANES, __m512::zeroed());
-    let ring: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.ring);
-    let out_row: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.row);
     bufs.spare.resize(row_len / LANES, __m512::zeroed());
-    let spare: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.spare);
-    for oy in 0..dst[1] {
-        let (Some(&first), Some(&(a, b))) = (t.y_first.get(oy), t.y_range.get(oy)) else {
+    let src_h = src.len() / t.stride.max(1);
+    let first_row = rows.start;
+    for oy in rows {
+        let Some((first, w)) = fill_ring(t, src, src_h, row_len, bufs, oy) else {
             return;
         };
-        let Some(w) = t.y_w.get(a..b) else {
-            return;
-        };
-        for sy in first..first + w.len() {
-            let slot = sy % RING;
-            if bufs.held[slot] == Some(sy) {
-                continue;
-            }
-            // Two rows at a time where the next one is still to come: each group's tables are
-            // loaded once for both.
-            let next = sy + 1;
-            let pair = next < src_h && bufs.held[next % RING] != Some(next);
-            let rows = if pair { 2 } else { 1 };
-            let Some(rows_src) = src.get(sy * t.stride..(sy + rows) * t.stride) else {
-                return;
-            };
-            let (row_a, row_b) = rows_src.split_at(t.stride);
-            if pair {
-                let Some((out_a, out_b)) = two_slots(ring, row_len, slot, next % RING) else {
-                    return;
-                };
-                horizontal_dispatch(t, [row_a, row_b], [out_a, out_b]);
-                bufs.held[next % RING] = Some(next);
-            } else {
-                // The second output of the pair goes to a scratch row.
-                let Some(out_a) = ring.get_mut(slot * row_len..(slot + 1) * row_len) else {
-                    return;
-                };
-                horizontal_dispatch(t, [row_a, row_a], [out_a, &mut spare[..]]);
-            }
-            bufs.held[slot] = Some(sy);
-        }
-        let n = t.values;
+        let ring: &[f32] = bytemuck::cast_slice(&bufs.ring);
+        let out_row: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.row);
         match &mut output {
             Output::Planes(target) if t.channels == 3 => {
                 vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
                 write_row(dst[0], oy, out_row, target);
             }
             Output::Planes(_) => return,
-            // Rows of whole vectors (352 values, say) straight into place.
-            Output::Values(values) if n % LANES == 0 => {
-                let Some(d) = values.get_mut(oy * n..(oy + 1) * n) else {
+            Output::Rows { values, .. } => {
+                let at = (oy - first_row) * n;
+                let Some(d) = values.get_mut(at..at + n) else {
                     return;
                 };
-                vertical_dispatch(ring, row_len, (first, w), t.out_scale, d);
-            }
-            Output::Values(values) => {
-                vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
-                if let (Some(d), Some(v)) = (values.get_mut(oy * n..(oy + 1) * n), out_row.get(..n))
-                {
-                    d.copy_from_slice(v);
+                if n % LANES == 0 {
+                    // Rows of whole vectors (352 values, say) straight into place.
+                    vertical_dispatch(ring, row_len, (first, w), t.out_scale, d);
+                } else {
+                    vertical_dispatch(ring, row_len, (first, w), t.out_scale, out_row);
+                    if let Some(v) = out_row.get(..n) {
+                        d.copy_from_slice(v);
+                    }
                 }
             }
         }
     }
+}
+
+/// Filters the source rows that output row `oy` reads into the ring, those not there yet, and
+/// returns that row's first source row and vertical weights.
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
+fn fill_ring<'t>(
+    t: &'t Tables,
+    src: &[u8],
+    src_h: usize,
+    row_len: usize,
+    bufs: &mut Buffers,
+    oy: usize,
+) -> Option<(usize, &'t [f32])> {
+    let (&first, &(a, b)) = (t.y_first.get(oy)?, t.y_range.get(oy)?);
+    let w = t.y_w.get(a..b)?;
+    let ring: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.ring);
+    let spare: &mut [f32] = bytemuck::cast_slice_mut(&mut bufs.spare);
+    for sy in first..first + w.len() {
+        let slot = sy % RING;
+        if bufs.held[slot] == Some(sy) {
+            continue;
+        }
+        // Two rows at a time where the next one is still to come: each group's tables are
+        // loaded once for both.
+        let next = sy + 1;
+        let pair = next < src_h && bufs.held[next % RING] != Some(next);
+        let rows = if pair { 2 } else { 1 };
+        let rows_src = src.get(sy * t.stride..(sy + rows) * t.stride)?;
+        let (row_a, row_b) = rows_src.split_at(t.stride);
+        if pair {
+            let (out_a, out_b) = two_slots(ring, row_len, slot, next % RING)?;
+            horizontal_dispatch(t, [row_a, row_b], [out_a, out_b]);
+            bufs.held[next % RING] = Some(next);
+        } else {
+            // The second output of the pair goes to a scratch row.
+            let out_a = ring.get_mut(slot * row_len..(slot + 1) * row_len)?;
+            horizontal_dispatch(t, [row_a, row_a], [out_a, &mut spare[..]]);
+        }
+        bufs.held[slot] = Some(sy);
+    }
+    Some((first, w))
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi,avx512vnni")]
@@ -731,6 +759,8 @@ mod tests {
             t.table.len(),
             t.groups.len() * table_stride(t.exact, t.quads)
         );
+        // Rows of at least a window: every window is moved inside the row.
+        assert_eq!(t.inside, t.groups.len());
         assert!(
             t.inside <= t.groups.len()
                 && t.groups[..t.inside]
