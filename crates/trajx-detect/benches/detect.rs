@@ -15,6 +15,10 @@
 //! AVX2 kernel; `area_portable`: the 128-bit path) against
 //! bilinear (which reads two source rows per output row).
 //!
+//! Group `undistort_1920x1080_cpu` undistorts a 1080p video frame (YUV 4:2:0) for a camera with
+//! barrel distortion: plane by plane (`yuv420_planes`, the frame stays YUV) beside converting it
+//! to RGB and remapping that (`via_rgb`, what the source did before).
+//!
 //! ONNX Runtime threads: `$TRAJX_BENCH_THREADS` (default 1, the fairest on a shared 2-core
 //! machine). `crates/trajx-detect/scripts/bench_compare.py` runs the same stages through Python
 //! `onnxruntime` with the same thread count and prints the ratios against these results.
@@ -145,6 +149,38 @@ fn preprocess_steps(c: &mut Criterion<ThreadCpu>) {
     group.finish();
 }
 
+fn undistort_steps(c: &mut Criterion<ThreadCpu>) {
+    use trajx_detect::undistort::{undistort_image, undistort_yuv420};
+    use trajx_geometry::{CameraModel, Distortion, Intrinsics};
+    let (_, hd) = frames().remove(1);
+    let yuv = Yuv420Image::from_rgb(&hd);
+    let cam = CameraModel::new(
+        1920,
+        1080,
+        Intrinsics {
+            fx_px: 1400.0,
+            fy_px: 1400.0,
+            cx_px: 960.0,
+            cy_px: 540.0,
+        },
+        Distortion::from_opencv([-0.3, 0.1, 0.0, 0.0, 0.0]),
+    )
+    .unwrap();
+    let (luma, chroma) = (
+        cam.undistort_remap(),
+        cam.undistort_remap_subsampled([2, 2]),
+    );
+    let mut group = c.benchmark_group("undistort_1920x1080_cpu");
+    group.sample_size(30);
+    group.bench_function("yuv420_planes", |b| {
+        b.iter(|| undistort_yuv420(&luma, &chroma, black_box(&yuv)).unwrap());
+    });
+    group.bench_function("via_rgb", |b| {
+        b.iter(|| undistort_image(&luma, &black_box(&yuv).to_rgb()).unwrap());
+    });
+    group.finish();
+}
+
 fn wall(c: &mut Criterion) {
     stages(c, "fastestdet");
 }
@@ -152,6 +188,7 @@ fn wall(c: &mut Criterion) {
 fn cpu(c: &mut Criterion<ThreadCpu>) {
     stages(c, "fastestdet_cpu");
     preprocess_steps(c);
+    undistort_steps(c);
 }
 
 criterion_group!(detect, wall);

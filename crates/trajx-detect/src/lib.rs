@@ -17,7 +17,7 @@
 //!   for streams that die or stall. They live here rather than in `trajx-sensors` (see the
 //!   module docs).
 //! - Undistortion ([`undistort`]): a remap table applied to each frame before detection when the
-//!   camera has lens distortion.
+//!   camera has lens distortion (video frames plane by plane, staying YUV 4:2:0).
 //!
 //! Boxes come back in the original image's pixels as [`trajx_core::CameraDetection`]s stamped
 //! with the frame's capture time, collected in a [`trajx_core::DetectionFrame`].

@@ -22,7 +22,7 @@
 //!   filter remains for shrink factors above ~15 (more than 16 taps per cell).
 //!
 //! YUV 4:2:0 frames ([`Preprocessor::run_yuv420`]) are resized plane by plane and converted to
-//! RGB at the model's size, in bands of [`YUV_BAND_ROWS`] output rows so that the resized
+//! RGB at the model's size, in bands of eight output rows so that the resized
 //! planes are converted while they are still in the first-level cache.
 //!
 //! Measured (`cargo bench -p trajx-detect --bench detect`, thread CPU time, one criterion run on

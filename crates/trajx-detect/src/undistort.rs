@@ -7,13 +7,21 @@
 //! pixels whose source lies outside the frame are black. [`Undistorting`] applies it to every
 //! frame of a source, so the detector's boxes are in undistorted pixels (which is what the
 //! homography of the geometry crate expects when it was surveyed on undistorted images).
+//!
+//! YUV 4:2:0 frames (video) are undistorted plane by plane ([`undistort_yuv420`]): the luma
+//! with the camera's table at one byte per pixel, the chroma planes with
+//! [`CameraModel::undistort_remap_subsampled`]'s half-resolution table, each chroma sample
+//! taken as sited at the centre of its 2x2 block of luma pixels (as [`Yuv420Image::to_rgb`]
+//! and [`Yuv420Image::from_rgb`] treat it). The frame stays YUV, so the detector still resizes
+//! it before converting it, and no full-size colour conversion is made.
 
 use image::RgbImage;
 use trajx_geometry::CameraModel;
 pub use trajx_geometry::RemapTable;
 
 use crate::error::SourceError;
-use crate::source::{Frame, FrameSource};
+use crate::source::{Frame, FrameImage, FrameSource};
+use crate::yuv::Yuv420Image;
 
 /// Undistorts one RGB frame with `table`.
 ///
@@ -40,28 +48,77 @@ pub fn undistort_image(table: &RemapTable, image: &RgbImage) -> Result<RgbImage,
     })
 }
 
+/// Undistorts one YUV 4:2:0 frame plane by plane: the luma with `luma` (the camera's table),
+/// the chroma planes with `chroma` (its half-resolution table,
+/// [`CameraModel::undistort_remap_subsampled`] with `[2, 2]`).
+///
+/// # Errors
+/// [`SourceError::Undistort`] when a plane's size differs from its table's source size, or the
+/// tables' output sizes are not a frame and its chroma.
+pub fn undistort_yuv420(
+    luma: &RemapTable,
+    chroma: &RemapTable,
+    image: &Yuv420Image,
+) -> Result<Yuv420Image, SourceError> {
+    let frame = format!("{}x{} YUV 4:2:0 frame", image.width(), image.height());
+    let remap = |table: &RemapTable, plane: &[u8], name: &str| {
+        let (w, h) = table.out_size();
+        let mut out = vec![0u8; w * h];
+        table
+            .remap(plane, 1, &mut out)
+            .map(|()| out)
+            .map_err(|e| SourceError::Undistort {
+                detail: format!("{name} plane of a {frame}: {e}"),
+            })
+    };
+    let (y, u, v) = (
+        remap(luma, image.y(), "Y")?,
+        remap(chroma, image.u(), "U")?,
+        remap(chroma, image.v(), "V")?,
+    );
+    let (w, h) = luma.out_size();
+    let size = |n: usize| {
+        u32::try_from(n).map_err(|_| SourceError::Undistort {
+            detail: format!("output size {n} too large"),
+        })
+    };
+    Yuv420Image::new(size(w)?, size(h)?, y, u, v).map_err(|e| SourceError::Undistort {
+        detail: format!("{frame}: the tables do not fit together: {e}"),
+    })
+}
+
 /// A source whose frames are undistorted with a remap table (or passed through untouched when
 /// the camera has no distortion).
 #[derive(Debug)]
 pub struct Undistorting<S> {
     inner: S,
     table: Option<RemapTable>,
+    /// The half-resolution table of YUV 4:2:0 chroma planes; without it, YUV frames are
+    /// converted to RGB and undistorted as RGB.
+    chroma: Option<RemapTable>,
 }
 
 impl<S: FrameSource> Undistorting<S> {
-    /// Undistorts the frames of `inner` with `table`.
+    /// Undistorts the frames of `inner` with `table`. YUV frames are converted to RGB first
+    /// (there is no chroma table: [`Undistorting::for_camera`] builds one).
     pub fn new(inner: S, table: RemapTable) -> Self {
         Self {
             inner,
             table: Some(table),
+            chroma: None,
         }
     }
 
-    /// Undistorts the frames of `inner` for `camera`; a camera whose distortion coefficients are
-    /// all zero gets no table, and its frames pass through without a copy.
+    /// Undistorts the frames of `inner` for `camera`, YUV 4:2:0 frames plane by plane; a camera
+    /// whose distortion coefficients are all zero gets no table, and its frames pass through
+    /// without a copy.
     pub fn for_camera(inner: S, camera: &CameraModel) -> Self {
-        let table = (!camera.distortion.is_zero()).then(|| camera.undistort_remap());
-        Self { inner, table }
+        let active = !camera.distortion.is_zero();
+        Self {
+            inner,
+            table: active.then(|| camera.undistort_remap()),
+            chroma: active.then(|| camera.undistort_remap_subsampled([2, 2])),
+        }
     }
 
     /// True when frames are remapped.
@@ -79,8 +136,11 @@ impl<S: FrameSource> FrameSource for Undistorting<S> {
         let Some(table) = &self.table else {
             return Ok(Some(frame));
         };
-        // The remap table is per RGB pixel: a YUV frame is converted first.
-        let image = undistort_image(table, &frame.image.to_rgb())?.into();
+        let image = match (&frame.image, &self.chroma) {
+            (FrameImage::Yuv420(yuv), Some(chroma)) => undistort_yuv420(table, chroma, yuv)?.into(),
+            // Without a chroma table a YUV frame is converted first.
+            (image, _) => undistort_image(table, &image.to_rgb())?.into(),
+        };
         Ok(Some(Frame { image, ..frame }))
     }
 

@@ -1,15 +1,20 @@
 //! Undistortion before detection: FastestDet's sample is put through a strong barrel
 //! distortion (the recorded frame of a wide-angle camera), then undistorted with
 //! `trajx-geometry`'s remap table by the source wrapper. The undistorted frame must give back
-//! the boxes of the undistorted original much better than the distorted frame does.
+//! the boxes of the undistorted original much better than the distorted frame does. Video
+//! frames (YUV 4:2:0) are undistorted plane by plane and must agree with undistorting their
+//! RGB conversion.
 
 use std::path::PathBuf;
 
 use image::RgbImage;
 use trajx_core::BBox;
 use trajx_core::support::shared_data;
-use trajx_detect::source::{FolderTiming, FrameSource, ImageFolderSource, decode_image_file};
-use trajx_detect::undistort::{RemapTable, Undistorting, undistort_image};
+use trajx_detect::source::{
+    FolderTiming, Frame, FrameImage, FrameSource, ImageFolderSource, decode_image_file,
+};
+use trajx_detect::undistort::{RemapTable, Undistorting, undistort_image, undistort_yuv420};
+use trajx_detect::yuv::Yuv420Image;
 use trajx_detect::{Detector, DetectorConfig, NmsMode};
 use trajx_geometry::{CameraModel, Distortion, Intrinsics, UndistortConfig};
 
@@ -123,6 +128,90 @@ fn undistorting_source_restores_the_detections() {
     assert!(
         on_restored > on_recorded + 0.05,
         "{on_restored} vs {on_recorded}"
+    );
+}
+
+/// A source of one YUV 4:2:0 frame, as the video source gives them.
+struct OneYuvFrame(Option<Yuv420Image>);
+
+impl FrameSource for OneYuvFrame {
+    fn next_frame(&mut self) -> Result<Option<Frame>, trajx_detect::SourceError> {
+        Ok(self.0.take().map(|image| Frame {
+            t: trajx_core::Timestamp::EPOCH,
+            index: 0,
+            image: image.into(),
+        }))
+    }
+
+    fn describe(&self) -> String {
+        "one YUV 4:2:0 frame".into()
+    }
+}
+
+#[test]
+fn yuv_frames_are_undistorted_plane_by_plane() {
+    let cam = camera();
+    let ideal = decode_image_file(&data("3.jpg")).expect("decodes");
+    // 500x335: the chroma planes are 250x168, the last chroma row covering one luma row.
+    let recorded = Yuv420Image::from_rgb(&distort(&ideal, &cam));
+    let mut src = Undistorting::for_camera(OneYuvFrame(Some(recorded.clone())), &cam);
+    let frame = src.next_frame().expect("ok").expect("frame");
+    let FrameImage::Yuv420(restored) = &frame.image else {
+        panic!("the frame stays YUV 4:2:0");
+    };
+    assert_eq!((restored.width(), restored.height()), (500, 335));
+
+    // Against undistorting the RGB conversion of the same frame: bilinear on the planes, then
+    // converted, against converted, then bilinear; chroma interpolated at half resolution.
+    let via_rgb = undistort_image(&cam.undistort_remap(), &recorded.to_rgb()).expect("sizes");
+    let planes = restored.to_rgb();
+    let diff = mean_abs_diff(&planes, &via_rgb, 40);
+    let ideal_diff = mean_abs_diff(&planes, &ideal, 40);
+    println!(
+        "plane by plane against via RGB: mean abs difference {diff:.2} levels; to the ideal \
+         image {ideal_diff:.2} (via RGB {:.2})",
+        mean_abs_diff(&via_rgb, &ideal, 40)
+    );
+    assert!(diff < 2.0, "{diff}");
+    assert!(ideal_diff < mean_abs_diff(&recorded.to_rgb(), &ideal, 40) / 2.0);
+
+    // The detector takes the undistorted planes directly and finds the ideal image's boxes.
+    let mut c = DetectorConfig::fastestdet(&data("FastestDet.onnx"), &data("coco.names"));
+    c.keep_classes = None;
+    c.nms_mode = NmsMode::ClassAgnostic;
+    c.intra_op_threads = 1;
+    let mut det = Detector::new(c).expect("detector builds");
+    let reference = boxes(&mut det, &ideal);
+    let found: Vec<BBox> = det
+        .detect_yuv420_image(restored)
+        .expect("detects")
+        .into_iter()
+        .map(|d| d.bbox)
+        .collect();
+    let iou = mean_best_iou(&found, &reference);
+    println!("mean best IoU with the ideal image's boxes: {iou:.3}");
+    assert!(iou > 0.85, "{iou}");
+}
+
+#[test]
+fn yuv_plane_of_the_wrong_size_is_a_typed_error() {
+    let cam = camera();
+    let (luma, chroma) = (
+        cam.undistort_remap(),
+        cam.undistort_remap_subsampled([2, 2]),
+    );
+    let small = Yuv420Image::from_rgb(&RgbImage::new(64, 48));
+    let e = undistort_yuv420(&luma, &chroma, &small).expect_err("size mismatch");
+    assert!(
+        matches!(&e, trajx_detect::SourceError::Undistort { detail } if detail.contains("Y plane")),
+        "{e}"
+    );
+    // Tables that do not belong together (the luma table for the chroma planes).
+    let frame = Yuv420Image::from_rgb(&RgbImage::new(500, 335));
+    let e = undistort_yuv420(&luma, &luma, &frame).expect_err("wrong chroma table");
+    assert!(
+        matches!(e, trajx_detect::SourceError::Undistort { .. }),
+        "{e}"
     );
 }
 

@@ -137,6 +137,23 @@ fn benches<M: Measurement>(c: &mut Criterion<M>, group: &str) {
             black_box(dst[12345])
         });
     });
+    // The same frame as YUV 4:2:0 (video), plane by plane: the luma with the table, the chroma
+    // planes with the half-resolution one (the bytes are the RGB frame's; only sizes matter).
+    let chroma = cam.undistort_remap_subsampled([2, 2]);
+    let (luma_len, chroma_len) = (1920 * 1080, 960 * 540);
+    let mut planes = vec![0u8; luma_len + 2 * chroma_len];
+    g.bench_function("remap_yuv420_1920x1080", |b| {
+        b.iter(|| {
+            let (y, uv) = planes.split_at_mut(luma_len);
+            let (u, v) = uv.split_at_mut(chroma_len);
+            table.remap(black_box(&img[..luma_len]), 1, y).unwrap();
+            chroma.remap(black_box(&img[..chroma_len]), 1, u).unwrap();
+            chroma
+                .remap(black_box(&img[chroma_len..2 * chroma_len]), 1, v)
+                .unwrap();
+            black_box(planes[12345])
+        });
+    });
     if group == "geometry" {
         // Wall time only: the CPU-time clock sees just the calling thread.
         g.bench_function("remap_rgb_1920x1080_2threads", |b| {

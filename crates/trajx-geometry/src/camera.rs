@@ -477,6 +477,26 @@ impl CameraModel {
     pub fn undistort_remap(&self) -> RemapTable {
         RemapTable::undistort(self, self.intrinsics, self.width_px, self.height_px)
     }
+
+    /// A remap table that undistorts a plane of this camera's images sampled `factor =
+    /// [horizontal, vertical]` times more coarsely, as the chroma planes of YUV 4:2:0 frames
+    /// (`[2, 2]`): a plane of `ceil(width / h) x ceil(height / v)` samples, each at the centre of
+    /// its block of full-resolution pixels (full-resolution pixel `h * x + (h - 1) / 2`), moved
+    /// as [`CameraModel::undistort_remap`] moves the pixel there. `[1, 1]` (or 0, taken as 1)
+    /// gives that table itself.
+    #[must_use]
+    pub fn undistort_remap_subsampled(&self, factor: [u32; 2]) -> RemapTable {
+        let [fx, fy] = factor.map(|f| f.max(1));
+        let (w, h) = (self.width_px.div_ceil(fx), self.height_px.div_ceil(fy));
+        let (fx, fy) = (f64::from(fx), f64::from(fy));
+        let (ox, oy) = ((fx - 1.0) / 2.0, (fy - 1.0) / 2.0);
+        RemapTable::from_fn(w as usize, h as usize, w as usize, h as usize, |[u, v]| {
+            let x = self.intrinsics.normalise([fx * u + ox, fy * v + oy]);
+            let s = self.intrinsics.denormalise(self.distortion.distort(x));
+            let plane = [(s[0] - ox) / fx, (s[1] - oy) / fy];
+            (plane[0].is_finite() && plane[1].is_finite()).then_some(plane)
+        })
+    }
 }
 
 /// One Newton update of the undistortion.
@@ -1562,6 +1582,91 @@ mod tests {
             t.remap_parallel(&src[1..], 3, &mut b, 2),
             Err(CameraError::BufferSize { .. })
         ));
+    }
+
+    #[test]
+    fn subsampled_remap_is_the_full_table_at_factor_one_and_the_identity_without_distortion() {
+        let m = model();
+        assert_eq!(m.undistort_remap_subsampled([1, 1]), m.undistort_remap());
+        assert_eq!(m.undistort_remap_subsampled([0, 0]), m.undistort_remap());
+        // Odd sizes round up, as the chroma planes of YUV 4:2:0 frames do.
+        let odd = CameraModel::new(
+            65,
+            49,
+            Intrinsics {
+                fx_px: 50.0,
+                fy_px: 50.0,
+                cx_px: 32.5,
+                cy_px: 24.5,
+            },
+            Distortion::from_opencv([0.0; 5]),
+        )
+        .unwrap();
+        let t = odd.undistort_remap_subsampled([2, 2]);
+        assert_eq!(t.src_size(), (33, 25));
+        assert_eq!(t.out_size(), (33, 25));
+        // Without distortion every sample stays where it is (up to the last row and column,
+        // whose right or bottom neighbour is outside the plane).
+        let src: Vec<u8> = (0..33 * 25)
+            .map(|i| u8::try_from(i % 251).unwrap())
+            .collect();
+        let mut dst = vec![0u8; src.len()];
+        t.remap(&src, 1, &mut dst).unwrap();
+        for y in 0..24 {
+            for x in 0..32 {
+                assert_eq!(dst[y * 33 + x], src[y * 33 + x], "sample ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn subsampled_remap_moves_samples_as_the_full_table_moves_pixels() {
+        // A chroma sample goes where the full-resolution pixel at its centre goes: on a
+        // plane that is a smooth ramp, remapping the 2x2-subsampled plane and sampling it back
+        // up agrees with remapping the full plane to within a level where the ramp is steady.
+        let m = CameraModel::new(
+            128,
+            96,
+            Intrinsics {
+                fx_px: 100.0,
+                fy_px: 100.0,
+                cx_px: 64.0,
+                cy_px: 48.0,
+            },
+            model().distortion,
+        )
+        .unwrap();
+        let ramp = |x: f64, y: f64| x * 1.5 + y * 0.75;
+        let full: Vec<u8> = (0..96 * 128)
+            .map(|i| ramp(f64::from(i % 128), f64::from(i / 128)).round() as u8)
+            .collect();
+        // The 2x2 means of the ramp: the ramp at each block's centre.
+        let half: Vec<u8> = (0..48 * 64)
+            .map(|i| {
+                ramp(f64::from(2 * (i % 64)) + 0.5, f64::from(2 * (i / 64)) + 0.5).round() as u8
+            })
+            .collect();
+        let (mut full_out, mut half_out) = (vec![0u8; full.len()], vec![0u8; half.len()]);
+        m.undistort_remap().remap(&full, 1, &mut full_out).unwrap();
+        m.undistort_remap_subsampled([2, 2])
+            .remap(&half, 1, &mut half_out)
+            .unwrap();
+        let mut worst = 0i32;
+        for y in (16..80).step_by(2) {
+            for x in (16..112).step_by(2) {
+                // The block's centre in the full-resolution output, between its four pixels.
+                let block = [
+                    full_out[y * 128 + x],
+                    full_out[y * 128 + x + 1],
+                    full_out[(y + 1) * 128 + x],
+                    full_out[(y + 1) * 128 + x + 1],
+                ];
+                let centre = f64::from(block.iter().map(|&v| i32::from(v)).sum::<i32>()) / 4.0;
+                let got = f64::from(half_out[(y / 2) * 64 + x / 2]);
+                worst = worst.max((got - centre).abs().ceil() as i32);
+            }
+        }
+        assert!(worst <= 2, "worst difference {worst} levels");
     }
 
     #[test]
