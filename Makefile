@@ -1,6 +1,7 @@
 # trajx-rs: the two commands of the README (`make demo`, `make test`) and the set-up they share.
 # Every target sets itself up on a machine that has only the Rust toolchain and Python with pip;
-# everything it fetches comes from crates.io or PyPI, into folders that git ignores.
+# everything it fetches comes from crates.io or PyPI, into folders that git ignores, except the
+# GStreamer packages of the live-source tests, which come from Debian (`setup-gstreamer`).
 
 SHELL := /bin/bash
 ORT_VERSION := 1.31.1
@@ -13,7 +14,7 @@ PY := $(VENV)/bin/python
 export ORT_DYLIB_PATH := $(ORT_LIB)
 export TRAJX_PYTHON := $(PY)
 
-.PHONY: setup demo test bench bench-compare clean-setup
+.PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup
 
 setup: $(ORT_LIB) $(VENV)/.stamp
 
@@ -33,20 +34,41 @@ $(VENV)/.stamp: scripts/requirements.txt
 demo: setup
 	cargo run --release --locked -p trajx-rs -- --log warn demo
 
-test: setup
+test: setup setup-gstreamer
 	cargo nextest run --workspace --locked --no-fail-fast
 	cargo test --workspace --locked --doc
+	@if pkg-config --exists gstreamer-app-1.0 2>/dev/null; then \
+		echo "live GStreamer source (feature live)"; \
+		cargo nextest run -p trajx-detect --features live --locked --test live; \
+	else \
+		echo "NOTICE: GStreamer's development files are missing (no root or no apt-get):" \
+			"the live-source tests (feature live) did not run"; \
+	fi
+	@if pkg-config --exists gstreamer-app-1.0 2>/dev/null && \
+		dpkg -s gstreamer1.0-plugins-good gstreamer1.0-libav >/dev/null 2>&1; then \
+		echo "the daemon on a live GStreamer stream (feature live)"; \
+		cargo nextest run -p trajx-rs --features live --locked --test cli -E 'test(/live/)'; \
+	else \
+		echo "NOTICE: GStreamer's good and libav plugins are missing: the daemon's live-stream" \
+			"test did not run"; \
+	fi
 
-bench: setup
-	cargo bench --workspace
+# The live GStreamer source (trajx-detect feature `live`) builds against Debian's GStreamer
+# development packages; its tests use the base plugins (videotestsrc, videoconvert, appsink) and
+# the daemon's live test plays the H.264 clip through qtdemux (good) and avdec_h264 (libav):
+# installed from Debian where this runs as root with apt-get.
+GST_PACKAGES := libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev gstreamer1.0-plugins-base \
+	gstreamer1.0-plugins-good gstreamer1.0-libav pkg-config
 
-# The side-by-side comparisons against Python peers (OpenCV, onnxruntime, motpy / ioutrack-rs /
-# filterpy) on the same inputs, reading the criterion results of `make bench`; prints ratios.
-bench-compare: bench
-	$(PY) -m pip install --quiet -r crates/trajx-track/requirements.txt -r crates/trajx-detect/requirements.txt
-	$(PY) crates/trajx-geometry/scripts/bench_vs_opencv.py target
-	$(PY) crates/trajx-detect/scripts/bench_compare.py --threads 1
-	$(PY) crates/trajx-track/scripts/compare_trackers.py --criterion target/criterion
-
-clean-setup:
-	rm -rf $(CURDIR)/.cache $(VENV)
+setup-gstreamer:
+	@if command -v dpkg >/dev/null && ! dpkg -s $(GST_PACKAGES) >/dev/null 2>&1; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+			echo "installing $(GST_PACKAGES) from Debian"; \
+			apt-get install -y -qq --no-install-recommends $(GST_PACKAGES) >/dev/null 2>&1 || \
+				{ apt-get update -qq >/dev/null && \
+				  apt-get install -y -qq --no-install-recommends $(GST_PACKAGES) >/dev/null; } || \
+				echo "NOTICE: could not install GStreamer from Debian"; \
+		else \
+			echo "NOTICE: not root or no apt-get: GStreamer's packages are not installed"; \
+		fi; \
+	fi

@@ -8,8 +8,13 @@
 //!
 //! The caller gives the source part of a `gst-launch` pipeline, for example
 //! [`LiveSource::rtsp_pipeline`] or [`LiveSource::v4l2_pipeline`]; this module appends
-//! `videoconvert ! video/x-raw,format=RGB ! appsink`, so frames arrive as RGB in memory and are
-//! never written to disk.
+//! `videoconvert ! video/x-raw,format=I420 ! appsink`, so frames arrive as YUV 4:2:0 in memory
+//! (what H.264 decoders give, so `videoconvert` passes them through; the detector resizes them
+//! before converting to RGB) and are never written to disk. The planes are read in GStreamer's
+//! default I420 layout (rows padded to 4 bytes, the chroma planes after the luma rows rounded
+//! to an even count), which `appsink` receives as it asks for no video meta. The colour matrix
+//! is taken as BT.601, as for video files: a BT.709 stream (most HD cameras) is decoded with a
+//! slightly different matrix, a few levels off in saturated colours.
 //!
 //! Timestamps: each buffer's presentation time is pipeline running time; it is mapped to UTC
 //! with the wall-clock time at which the pipeline's running time was zero (measured once when
@@ -23,11 +28,11 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use gstreamer as gst;
 use gstreamer::prelude::*;
 use gstreamer_app as gst_app;
-use image::RgbImage;
 use trajx_core::Timestamp;
 
 use crate::error::SourceError;
 use crate::source::{Frame, FrameSource};
+use crate::yuv::Yuv420Image;
 
 /// Options of a [`LiveSource`].
 #[derive(Debug, Clone, PartialEq)]
@@ -49,7 +54,7 @@ impl Default for LiveConfig {
     }
 }
 
-/// A GStreamer pipeline ending in an RGB appsink.
+/// A GStreamer pipeline ending in an I420 (YUV 4:2:0) appsink.
 pub struct LiveSource {
     description: String,
     pipeline: gst::Pipeline,
@@ -88,7 +93,7 @@ impl LiveSource {
         format!("v4l2src device={device}")
     }
 
-    /// Builds and starts `source ! videoconvert ! video/x-raw,format=RGB ! appsink`.
+    /// Builds and starts `source ! videoconvert ! video/x-raw,format=I420 ! appsink`.
     ///
     /// # Errors
     /// [`SourceError::Stream`] when GStreamer cannot start, the description does not parse, or
@@ -106,7 +111,7 @@ impl LiveSource {
         };
         gst::init().map_err(|e| err(format!("GStreamer init: {e}")))?;
         let launch = format!(
-            "{source} ! videoconvert ! video/x-raw,format=RGB ! appsink name=trajx_sink \
+            "{source} ! videoconvert ! video/x-raw,format=I420 ! appsink name=trajx_sink \
              max-buffers={} drop=true sync=false",
             config.max_queued_frames.max(1)
         );
@@ -207,20 +212,17 @@ impl FrameSource for LiveSource {
         let map = buffer
             .map_readable()
             .map_err(|e| bad(format!("buffer not readable: {e}")))?;
-        // GStreamer pads RGB rows to 4 bytes.
-        let row = w as usize * 3;
-        let stride = (row + 3) & !3;
-        if h == 0 || map.len() < stride * (h as usize - 1) + row {
+        let layout = I420Layout::new(w, h);
+        if h == 0 || w == 0 || map.len() < layout.size {
             return Err(bad(format!(
-                "buffer of {} bytes for {w}x{h} RGB",
-                map.len()
+                "buffer of {} bytes for {w}x{h} I420 (expected {})",
+                map.len(),
+                layout.size
             )));
         }
-        let mut data = Vec::with_capacity(row * h as usize);
-        for y in 0..h as usize {
-            data.extend_from_slice(&map[y * stride..y * stride + row]);
-        }
-        let image = RgbImage::from_raw(w, h, data).ok_or_else(|| bad("size mismatch".into()))?;
+        let plane = |k: usize| map.get(layout.offsets[k]..).unwrap_or(&[]);
+        let image = Yuv420Image::from_strided(w, h, [plane(0), plane(1), plane(2)], layout.strides)
+            .map_err(|e| bad(format!("I420 planes: {e}")))?;
         let index = self.next_index;
         self.next_index += 1;
         let image = image.into();
@@ -233,5 +235,59 @@ impl FrameSource for LiveSource {
 
     fn describe(&self) -> String {
         format!("live {}", self.description)
+    }
+}
+
+/// GStreamer's default layout of an I420 frame (`gst_video_info_set_format`): rows padded to 4
+/// bytes, the chroma planes' rows half the luma's rounded up, and the chroma planes starting
+/// after an even number of luma rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct I420Layout {
+    strides: [usize; 3],
+    offsets: [usize; 3],
+    size: usize,
+}
+
+impl I420Layout {
+    fn new(width: u32, height: u32) -> Self {
+        let up = |v: usize, k: usize| v.div_ceil(k) * k;
+        let (w, h) = (width as usize, height as usize);
+        let luma = up(w, 4);
+        let chroma = up(up(w, 2) / 2, 4);
+        let chroma_rows = up(h, 2) / 2;
+        let u = luma * up(h, 2);
+        let v = u + chroma * chroma_rows;
+        Self {
+            strides: [luma, chroma, chroma],
+            offsets: [0, u, v],
+            size: v + chroma * chroma_rows,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn i420_layout_is_gstreamers_default() {
+        // 320x240: no padding; 322x241: luma rows 324, chroma rows 164 (161 rounded up),
+        // 121 chroma rows after 242 luma rows.
+        assert_eq!(
+            I420Layout::new(320, 240),
+            I420Layout {
+                strides: [320, 160, 160],
+                offsets: [0, 76_800, 96_000],
+                size: 115_200
+            }
+        );
+        assert_eq!(
+            I420Layout::new(322, 241),
+            I420Layout {
+                strides: [324, 164, 164],
+                offsets: [0, 324 * 242, 324 * 242 + 164 * 121],
+                size: 324 * 242 + 2 * 164 * 121
+            }
+        );
     }
 }

@@ -1,24 +1,31 @@
 //! Live GStreamer streams (feature `live`): a live test source at 20 fps, its end, a stalled
 //! stream, a pipeline that does not parse, and the restart wrapper reopening a stream that ends.
+//! Frames arrive as YUV 4:2:0 (I420) in GStreamer's padded layout, which a solid colour at an
+//! odd size checks.
 #![cfg(feature = "live")]
 
 use trajx_detect::SourceError;
 use trajx_detect::live::{LiveConfig, LiveSource};
-use trajx_detect::source::{FrameSource, RestartPolicy, Restarting};
+use trajx_detect::source::{FrameImage, FrameSource, RestartPolicy, Restarting};
 
 const TEST_SRC: &str = "videotestsrc is-live=true num-buffers=10 pattern=ball ! \
                         video/x-raw,width=322,height=240,framerate=20/1";
 
 #[test]
-fn live_test_source_delivers_timed_rgb_frames_then_ends() {
+fn live_test_source_delivers_timed_yuv_frames_then_ends() {
     let mut src = LiveSource::open(TEST_SRC, LiveConfig::default()).expect("pipeline plays");
     let mut frames = Vec::new();
     while let Some(f) = src.next_frame().expect("no stream error") {
         frames.push(f);
     }
     assert_eq!(frames.len(), 10);
-    // 322 px: RGB rows padded to 4 bytes by GStreamer must be unpadded.
+    // 322 px: rows padded to 4 bytes by GStreamer (324 luma, 164 chroma) must be unpadded.
     assert!(frames.iter().all(|f| f.image.dimensions() == (322, 240)));
+    assert!(
+        frames
+            .iter()
+            .all(|f| matches!(f.image, FrameImage::Yuv420(_)))
+    );
     for w in frames.windows(2) {
         let dt = w[1].t.secs_since(w[0].t);
         assert!((dt - 0.05).abs() < 1e-3, "frame spacing {dt}");
@@ -37,6 +44,32 @@ fn live_test_source_delivers_timed_rgb_frames_then_ends() {
     );
     // The ball moves: consecutive frames differ.
     assert_ne!(frames[0].image, frames[5].image);
+}
+
+#[test]
+fn an_odd_sized_solid_colour_comes_back_in_every_pixel() {
+    // 323x241: padded luma and chroma rows, an odd number of luma rows before the chroma.
+    let mut src = LiveSource::open(
+        "videotestsrc num-buffers=1 pattern=solid-color foreground-color=0xff3070b0 ! \
+         video/x-raw,width=323,height=241",
+        LiveConfig::default(),
+    )
+    .expect("plays");
+    let frame = src.next_frame().expect("ok").expect("a frame");
+    let FrameImage::Yuv420(yuv) = &frame.image else {
+        panic!("an I420 frame");
+    };
+    let rgb = yuv.to_rgb();
+    assert_eq!(rgb.dimensions(), (323, 241));
+    let mut worst = 0i32;
+    for p in rgb.pixels() {
+        for (c, want) in [0x30, 0x70, 0xb0].into_iter().enumerate() {
+            worst = worst.max((i32::from(p[c]) - want).abs());
+        }
+    }
+    // GStreamer's and this crate's BT.601 conversions round differently.
+    assert!(worst <= 3, "worst channel difference {worst}");
+    assert!(src.next_frame().expect("end").is_none());
 }
 
 #[test]
