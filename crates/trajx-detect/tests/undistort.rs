@@ -57,6 +57,15 @@ fn mean_abs_diff(a: &RgbImage, b: &RgbImage, margin: u32) -> f64 {
     sum / n
 }
 
+/// FastestDet on every class, one thread.
+fn detector() -> Detector {
+    let mut c = DetectorConfig::fastestdet(&data("FastestDet.onnx"), &data("coco.names"));
+    c.keep_classes = None;
+    c.nms_mode = NmsMode::ClassAgnostic;
+    c.intra_op_threads = 1;
+    Detector::new(c).expect("detector builds")
+}
+
 fn boxes(det: &mut Detector, img: &RgbImage) -> Vec<BBox> {
     det.detect_image(img)
         .expect("detects")
@@ -112,11 +121,7 @@ fn undistorting_source_restores_the_detections() {
         "recorded {before}, undistorted {after}"
     );
 
-    let mut c = DetectorConfig::fastestdet(&data("FastestDet.onnx"), &data("coco.names"));
-    c.keep_classes = None;
-    c.nms_mode = NmsMode::ClassAgnostic;
-    c.intra_op_threads = 1;
-    let mut det = Detector::new(c).expect("detector builds");
+    let mut det = detector();
     let reference = boxes(&mut det, &ideal);
     assert_eq!(reference.len(), 4);
     let on_recorded = mean_best_iou(&boxes(&mut det, &recorded), &reference);
@@ -176,11 +181,7 @@ fn yuv_frames_are_undistorted_plane_by_plane() {
     assert!(ideal_diff < mean_abs_diff(&recorded.to_rgb(), &ideal, 40) / 2.0);
 
     // The detector takes the undistorted planes directly and finds the ideal image's boxes.
-    let mut c = DetectorConfig::fastestdet(&data("FastestDet.onnx"), &data("coco.names"));
-    c.keep_classes = None;
-    c.nms_mode = NmsMode::ClassAgnostic;
-    c.intra_op_threads = 1;
-    let mut det = Detector::new(c).expect("detector builds");
+    let mut det = detector();
     let reference = boxes(&mut det, &ideal);
     let found: Vec<BBox> = det
         .detect_yuv420_image(restored)
