@@ -14,8 +14,9 @@
 //!   `mp4` crate and decoded by OpenH264 built from the source the `openh264` crate bundles
 //!   (needs a C/C++ compiler only, no system libraries);
 //! - `LiveSource` (cargo feature `live`, off by default): RTSP / V4L2 / any GStreamer pipeline,
-//!   with a stall timeout; needs Debian's `libgstreamer1.0-dev` and
-//!   `libgstreamer-plugins-base1.0-dev` to build (see the `live` module);
+//!   delivering YUV 4:2:0 (I420) frames, with a stall timeout; needs Debian's
+//!   `libgstreamer1.0-dev` and `libgstreamer-plugins-base1.0-dev` to build (see the `live`
+//!   module);
 //! - [`Restarting`]: wraps any source that can be reopened (a live stream) so that a source that
 //!   dies, stalls (`SourceError::Stalled`) or ends is reported in the log and reopened with a
 //!   back-off instead of ending the pipeline.
