@@ -13,7 +13,9 @@
 //! every byte of the 6 MB frame once with SIMD adds (`floor_sum_bytes`), copying it (`floor_memcpy`), and the
 //! area filter (`area`: the fastest kernel the CPU has, AVX-512 or AVX2; `area_avx2`: the 16-bit
 //! AVX2 kernel; `area_portable`: the 128-bit path) against
-//! bilinear (which reads two source rows per output row).
+//! bilinear (which reads two source rows per output row), and the same frame in YUV 4:2:0
+//! (`yuv420`; `yuv420_avx2` and `yuv420_portable`: the float plane filter of CPUs without
+//! AVX-512, compiled for AVX2 and for the baseline).
 //!
 //! Group `undistort_1920x1080_cpu` undistorts a 1080p video frame (YUV 4:2:0) for a camera with
 //! barrel distortion: plane by plane (`yuv420_planes`, the frame stays YUV) beside converting it
@@ -144,6 +146,22 @@ fn preprocess_steps(c: &mut Criterion<ThreadCpu>) {
         let mut out = vec![0.0; pre.tensor_len()];
         group.bench_function(name, |b| {
             b.iter(|| pre.run(black_box(&hd), &mut out));
+        });
+    }
+    // The same frame as YUV 4:2:0: the planes with the AVX-512 kernel where the CPU has it
+    // (`yuv420`), and with the float filter that other CPUs run, compiled for AVX2
+    // (`yuv420_avx2`) and for the baseline (`yuv420_portable`: SSE2 here, NEON on aarch64).
+    let yuv = Yuv420Image::from_rgb(&hd);
+    for (name, kernel) in [
+        ("yuv420", AreaKernel::Auto),
+        ("yuv420_avx2", AreaKernel::Avx2),
+        ("yuv420_portable", AreaKernel::Portable),
+    ] {
+        let mut pre = Preprocessor::new(&InputSpec::fastestdet(), [352, 352]);
+        pre.set_area_kernel(kernel);
+        let mut out = vec![0.0; pre.tensor_len()];
+        group.bench_function(name, |b| {
+            b.iter(|| pre.run_yuv420(black_box(&yuv), &mut out));
         });
     }
     group.finish();

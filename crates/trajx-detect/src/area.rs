@@ -461,14 +461,20 @@ fn resize_portable(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target: 
 
 /// Resampling of one 8-bit plane (the luma or a chroma plane of a YUV 4:2:0 frame) into its
 /// rounded values, with any separable weights of at most [`MAX_TAPS`] taps (area averaging,
-/// two-tap): with AVX-512 the kernel of [`avx512`] with one channel, else a portable float
-/// filter (vertical pass over whole rows, then horizontal).
+/// two-tap): with AVX-512 the kernel of [`avx512`] with one channel, else a float filter
+/// (vertical pass over whole rows, then horizontal), compiled for AVX2 where the CPU has it.
 #[derive(Debug, Clone)]
 pub(crate) struct PlanePlan {
     src: [usize; 2],
     dst: [usize; 2],
     x: Vec<(usize, Vec<f32>)>,
     y: Vec<(usize, Vec<f32>)>,
+    /// The horizontal taps as windows of one width (the most taps of any output), each moved
+    /// inside the row and padded with zero weights, `taps_x` weights per output: the portable
+    /// filter's fixed-length inner loop.
+    taps_x: usize,
+    x_first: Vec<usize>,
+    x_w: Vec<f32>,
     /// `None` where a cell has more than [`MAX_TAPS`] taps.
     #[cfg(target_arch = "x86_64")]
     avx512: Option<avx512::Tables>,
@@ -487,9 +493,24 @@ impl PlanePlan {
             let max = |t: &[(usize, &[f32])]| t.iter().map(|c| c.1.len()).max().unwrap_or(0);
             (1..=MAX_TAPS).contains(&max(x_taps)) && (1..=MAX_TAPS).contains(&max(y_taps))
         };
+        let taps_x = x_taps.iter().map(|c| c.1.len()).max().unwrap_or(0);
+        let mut x_first = Vec::with_capacity(x_taps.len());
+        let mut x_w = vec![0.0f32; x_taps.len() * taps_x];
+        for (&(first, w), window) in x_taps.iter().zip(x_w.chunks_exact_mut(taps_x.max(1))) {
+            let start = first.min(src[0].saturating_sub(taps_x));
+            for (k, &v) in w.iter().enumerate() {
+                if let Some(slot) = window.get_mut(first - start + k) {
+                    *slot = v;
+                }
+            }
+            x_first.push(start);
+        }
         Self {
             src,
             dst: [x_taps.len(), y_taps.len()],
+            taps_x,
+            x_first,
+            x_w,
             x: x_taps.iter().map(|&(f, w)| (f, w.to_vec())).collect(),
             y: y_taps.iter().map(|&(f, w)| (f, w.to_vec())).collect(),
             #[cfg(target_arch = "x86_64")]
@@ -518,44 +539,152 @@ pub(crate) fn resize_plane(
         return;
     }
     #[cfg(target_arch = "x86_64")]
-    if let Some(tables) = plan.avx512.as_ref()
-        && bufs.kernel == AreaKernel::Auto
-        && avx512::available()
     {
-        // SAFETY: the kernel needs the instructions `available` has just found on this CPU; it
-        // reads and writes memory through slices and by-value casts only.
+        let avx512 = plan
+            .avx512
+            .as_ref()
+            .filter(|_| bufs.kernel == AreaKernel::Auto && avx512::available());
+        let avx2 = bufs.kernel != AreaKernel::Portable && avx2::available();
+        // SAFETY: each kernel needs the instructions its `available` has just found on this
+        // CPU; both read and write memory through slices and by-value casts only.
         #[allow(unsafe_code)]
         unsafe {
-            avx512::resize_avx512(
-                (tables, plan.dst),
-                &src[..src_w * src_h],
-                &mut bufs.avx512,
-                avx512::Output::Rows {
-                    first: first_row,
-                    values: out,
-                },
-            );
+            if let Some(tables) = avx512 {
+                avx512::resize_avx512(
+                    (tables, plan.dst),
+                    &src[..src_w * src_h],
+                    &mut bufs.avx512,
+                    avx512::Output::Rows {
+                        first: first_row,
+                        values: out,
+                    },
+                );
+                return;
+            }
+            if avx2 {
+                plane_filter_avx2(plan, src, bufs, first_row, out);
+                return;
+            }
         }
-        return;
     }
+    plane_filter(plan, src, bufs, first_row, out);
+}
+
+/// [`plane_filter`] compiled for AVX2 (eight lanes in the vertical pass; the same operations,
+/// so the same bits: the compiler does not fuse multiplies and adds).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn plane_filter_avx2(
+    plan: &PlanePlan,
+    src: &[u8],
+    bufs: &mut AreaBuffers,
+    first_row: usize,
+    out: &mut [f32],
+) {
+    plane_filter(plan, src, bufs, first_row, out);
+}
+
+/// The float filter of [`resize_plane`] on CPUs without AVX-512: per output row, the vertical
+/// pass over whole source rows, then the horizontal pass.
+#[inline(always)]
+fn plane_filter(
+    plan: &PlanePlan,
+    src: &[u8],
+    bufs: &mut AreaBuffers,
+    first_row: usize,
+    out: &mut [f32],
+) {
+    let ([src_w, _], [dst_w, _]) = (plan.src, plan.dst);
+    let rows = out.len() / dst_w.max(1);
     bufs.plane_row.resize(src_w, 0.0);
     let wanted = plan.y.iter().skip(first_row).take(rows);
     for ((first, wy), out_row) in wanted.zip(out.chunks_exact_mut(dst_w.max(1))) {
-        bufs.plane_row.fill(0.0);
-        for (k, &w) in wy.iter().enumerate() {
-            let Some(row) = src.get((first + k) * src_w..(first + k + 1) * src_w) else {
-                return;
-            };
-            for (acc, &v) in bufs.plane_row.iter_mut().zip(row) {
-                *acc += w * f32::from(v);
+        let Some(block) = src.get(first * src_w..(first + wy.len()) * src_w) else {
+            return;
+        };
+        if (1..=MAX_TAPS).contains(&wy.len()) {
+            dispatch_taps!(
+                wy.len(),
+                plane_vertical,
+                block,
+                src_w,
+                wy,
+                &mut bufs.plane_row
+            );
+        } else {
+            // More taps than the fixed-length loops take: one pass per tap.
+            bufs.plane_row.fill(0.0);
+            for (row, &w) in block.chunks_exact(src_w.max(1)).zip(wy) {
+                for (acc, &v) in bufs.plane_row.iter_mut().zip(row) {
+                    *acc += w * f32::from(v);
+                }
             }
         }
-        for ((first, wx), o) in plan.x.iter().zip(out_row.iter_mut()) {
-            let taps = bufs.plane_row.get(*first..first + wx.len()).unwrap_or(&[]);
-            let sum: f32 = taps.iter().zip(wx).map(|(v, w)| v * w).sum();
-            // Nearest, ties to even, for `0 <= sum < 2^23`: adding 2^23 leaves no fraction
-            // bits. (`f32::round_ties_even` is a library call per value without SSE4.1.)
-            *o = (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
+        if (1..=MAX_TAPS).contains(&plan.taps_x) {
+            dispatch_taps!(
+                plan.taps_x,
+                plane_horizontal,
+                plan,
+                &bufs.plane_row,
+                out_row
+            );
+        } else {
+            for ((first, wx), o) in plan.x.iter().zip(out_row.iter_mut()) {
+                let taps = bufs.plane_row.get(*first..first + wx.len()).unwrap_or(&[]);
+                let sum: f32 = taps.iter().zip(wx).map(|(v, w)| v * w).sum();
+                *o = round_level(sum);
+            }
         }
+    }
+}
+
+/// The nearest grey level of `sum`, ties to even, for `0 <= sum < 2^23`: adding 2^23 leaves no
+/// fraction bits. (`f32::round_ties_even` is a library call per value without SSE4.1.)
+#[inline(always)]
+fn round_level(sum: f32) -> f32 {
+    (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0
+}
+
+/// `out = sum_k w_k * row_k` over the `N` rows of `block` (`src_w` bytes each), in that order
+/// (the same bits as adding the products one tap at a time onto zero): one pass, which the
+/// compiler vectorises.
+#[inline(always)]
+fn plane_vertical<const N: usize>(block: &[u8], src_w: usize, w: &[f32], out: &mut [f32]) {
+    let rows: [&[u8]; N] =
+        std::array::from_fn(|k| block.get(k * src_w..(k + 1) * src_w).unwrap_or(&[]));
+    let w: [f32; N] = std::array::from_fn(|k| w.get(k).copied().unwrap_or(0.0));
+    let n = out.len().min(src_w);
+    if rows.iter().any(|r| r.len() < n) {
+        return;
+    }
+    // Sliced to the same length, so the indexing below needs no bounds checks.
+    let rows: [&[u8]; N] = std::array::from_fn(|k| &rows[k][..n]);
+    let out = &mut out[..n];
+    for i in 0..n {
+        let mut acc = w[0] * f32::from(rows[0][i]);
+        for k in 1..N {
+            acc += w[k] * f32::from(rows[k][i]);
+        }
+        out[i] = acc;
+    }
+}
+
+/// The horizontal pass over one vertically filtered row: `T` taps per output from its window
+/// (zero weights where the cell is narrower), rounded to the nearest level.
+#[inline(always)]
+fn plane_horizontal<const T: usize>(plan: &PlanePlan, row: &[f32], out: &mut [f32]) {
+    let weights = plan.x_w.as_chunks::<T>().0;
+    for ((o, &first), w) in out.iter_mut().zip(&plan.x_first).zip(weights) {
+        let Some(t) = row
+            .get(first..first + T)
+            .and_then(|t| <&[f32; T]>::try_from(t).ok())
+        else {
+            continue;
+        };
+        let mut sum = 0.0f32;
+        for k in 0..T {
+            sum += t[k] * w[k];
+        }
+        *o = round_level(sum);
     }
 }

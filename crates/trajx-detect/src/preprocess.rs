@@ -285,7 +285,9 @@ impl Preprocessor {
     /// Chooses the implementation of the area filter (default [`AreaKernel::Auto`]), for
     /// benchmarks and diagnosis: [`AreaKernel::Avx2`] and [`AreaKernel::Portable`] give the same
     /// bits; the AVX-512 kernel of `Auto` is closer to the exact average. For YUV planes,
-    /// anything but `Auto` selects the portable float filter.
+    /// anything but `Auto` selects the float filter of CPUs without AVX-512: compiled for AVX2
+    /// with [`AreaKernel::Avx2`] (where the CPU has it), for the baseline with
+    /// [`AreaKernel::Portable`]; both give the same bits.
     pub fn set_area_kernel(&mut self, kernel: AreaKernel) {
         self.area_buffers.kernel = kernel;
         for bufs in &mut self.plane_buffers {
@@ -808,6 +810,71 @@ mod tests {
                     assert!(first + w.len() <= s);
                 }
             }
+        }
+    }
+
+    /// The portable plane filter's fixed-length loops (windows of one width padded with zero
+    /// weights, all vertical taps in one pass) give the bits of adding one product at a time
+    /// onto zero, per tap and per output: area and two-tap weights, shrinking and enlarged,
+    /// and more taps than the fixed-length loops take.
+    #[test]
+    fn portable_plane_filter_gives_the_per_tap_sums_bits() {
+        for (src, dst, filter) in [
+            (
+                [1920usize, 1080usize],
+                [352usize, 352usize],
+                ResizeFilter::Area,
+            ),
+            ([960, 540], [352, 352], ResizeFilter::Area),
+            ([1003, 757], [416, 234], ResizeFilter::Area),
+            ([200, 150], [352, 352], ResizeFilter::Area),
+            ([640, 480], [352, 352], ResizeFilter::Bilinear),
+            ([4000, 300], [150, 100], ResizeFilter::Area),
+        ] {
+            let (x, y) = AxisWeights::for_filter(filter, src, dst);
+            let x_taps: Vec<_> = (0..dst[0]).map(|i| x.taps(i)).collect();
+            let y_taps: Vec<_> = (0..dst[1]).map(|i| y.taps(i)).collect();
+            let plan = PlanePlan::new(src, &x_taps, &y_taps);
+            let plane: Vec<u8> = (0..src[0] * src[1])
+                .map(|i| u8::try_from((i * 7 + (i / src[0]) * 13 + (i * i) % 11) % 256).unwrap())
+                .collect();
+            // The baseline build and (where the CPU has it) the same filter compiled for AVX2.
+            let mut outputs = Vec::new();
+            for kernel in [AreaKernel::Portable, AreaKernel::Avx2] {
+                let mut bufs = AreaBuffers::default();
+                bufs.kernel = kernel;
+                let mut got = vec![f32::NAN; dst[0] * dst[1]];
+                crate::area::resize_plane(&plan, &plane, &mut bufs, 0, &mut got);
+                outputs.push(got);
+            }
+            let mut row = vec![0.0f32; src[0]];
+            let mut differ = [0, 0];
+            for (oy, &(first, wy)) in y_taps.iter().enumerate() {
+                row.fill(0.0);
+                for (k, &w) in wy.iter().enumerate() {
+                    for (acc, &v) in row.iter_mut().zip(&plane[(first + k) * src[0]..]) {
+                        *acc += w * f32::from(v);
+                    }
+                }
+                for (ox, &(fx, wx)) in x_taps.iter().enumerate() {
+                    let sum: f32 = row[fx..fx + wx.len()]
+                        .iter()
+                        .zip(wx)
+                        .map(|(v, w)| v * w)
+                        .sum();
+                    let want = (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
+                    for (d, got) in differ.iter_mut().zip(&outputs) {
+                        if got[oy * dst[0] + ox].to_bits() != want.to_bits() {
+                            *d += 1;
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                differ,
+                [0, 0],
+                "{src:?} -> {dst:?} {filter:?}: baseline, AVX2"
+            );
         }
     }
 
