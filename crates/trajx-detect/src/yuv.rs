@@ -47,11 +47,14 @@ pub fn rgb_from_yuv(y: f32, u: f32, v: f32) -> [f32; 3] {
     ]
 }
 
-/// One channel value rounded to the nearest level (ties to even) and clamped to `0..=255`.
+/// One channel value rounded to the nearest level (ties to even) and clamped to `0..=255`
+/// (NaN gives 0). Clamped first, then rounded by adding 2^23, which leaves no fraction bits:
+/// the same levels as rounding first, without the library call that `f32::round_ties_even`
+/// is on CPUs without SSE4.1 (once per channel of every pixel in [`Yuv420Image::to_rgb`]).
 #[must_use]
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub fn level(v: f32) -> u8 {
-    v.round_ties_even().clamp(0.0, 255.0) as u8
+    ((v.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0) as u8
 }
 
 /// A YUV 4:2:0 frame with tightly packed planes.
@@ -267,6 +270,19 @@ impl Yuv420Image {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn level_is_rounding_ties_to_even_then_clamping() {
+        for i in -40_000..=40_000 {
+            // Steps of 1/128 from -312.5 to 312.5: every tie and its neighbours.
+            let v = i as f32 / 128.0;
+            let want = v.round_ties_even().clamp(0.0, 255.0) as u8;
+            assert_eq!(level(v), want, "{v}");
+        }
+        assert_eq!(level(f32::NAN), 0);
+        assert_eq!(level(f32::INFINITY), 255);
+        assert_eq!(level(f32::NEG_INFINITY), 0);
+    }
 
     #[test]
     fn wrong_plane_sizes_are_named() {
