@@ -199,15 +199,25 @@ impl Yuv420Image {
         let cw = self.chroma_dimensions().0 as usize;
         let mut out = vec![0u8; w * h * 3];
         for (row, dst) in out.chunks_exact_mut((w * 3).max(1)).enumerate() {
-            let luma = &self.y[row * w..(row + 1) * w];
+            let luma = self.y.get(row * w..(row + 1) * w).unwrap_or(&[]);
             let c0 = (row / 2) * cw;
-            for (x, px) in dst.chunks_exact_mut(3).enumerate() {
-                let rgb = rgb_from_yuv(
-                    f32::from(luma[x]),
-                    f32::from(self.u[c0 + x / 2]),
-                    f32::from(self.v[c0 + x / 2]),
-                );
-                px.copy_from_slice(&rgb.map(level));
+            let (u, v) = (
+                self.u.get(c0..c0 + cw).unwrap_or(&[]),
+                self.v.get(c0..c0 + cw).unwrap_or(&[]),
+            );
+            // Two pixels per chroma sample: the chroma terms of `rgb_from_yuv` once for both,
+            // added in its order, so the bits are the same.
+            for ((pixels, ys), (&u, &v)) in
+                dst.chunks_mut(6).zip(luma.chunks(2)).zip(u.iter().zip(v))
+            {
+                let (du, dv) = (f32::from(u) - 128.0, f32::from(v) - 128.0);
+                let (r, gu, gv, b) = (RV_MUL * dv, GU_MUL * du, GV_MUL * dv, BU_MUL * du);
+                for (px, &y) in pixels.chunks_exact_mut(3).zip(ys) {
+                    let luma = (f32::from(y) - 16.0) * Y_MUL;
+                    px[0] = level(luma + r);
+                    px[1] = level(luma + gu + gv);
+                    px[2] = level(luma + b);
+                }
             }
         }
         RgbImage::from_raw(self.width, self.height, out).unwrap_or_default()
@@ -270,6 +280,30 @@ impl Yuv420Image {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn to_rgb_is_rgb_from_yuv_of_every_pixel() {
+        // Odd sizes: the last column and row have a chroma sample of their own.
+        let (w, h) = (37u32, 9u32);
+        let (cw, ch) = ((w as usize).div_ceil(2), (h as usize).div_ceil(2));
+        let byte = |i: usize, k: usize| u8::try_from((i * 73 + k * 31 + i * i % 17) % 256).unwrap();
+        let y: Vec<u8> = (0..w as usize * h as usize).map(|i| byte(i, 0)).collect();
+        let u: Vec<u8> = (0..cw * ch).map(|i| byte(i, 1)).collect();
+        let v: Vec<u8> = (0..cw * ch).map(|i| byte(i, 2)).collect();
+        let img = Yuv420Image::new(w, h, y.clone(), u.clone(), v.clone()).unwrap();
+        let rgb = img.to_rgb();
+        for (x, yy, px) in rgb.enumerate_pixels() {
+            let (x, yy) = (x as usize, yy as usize);
+            let c = (yy / 2) * cw + x / 2;
+            let want = rgb_from_yuv(
+                f32::from(y[yy * w as usize + x]),
+                f32::from(u[c]),
+                f32::from(v[c]),
+            )
+            .map(level);
+            assert_eq!(px.0, want, "pixel ({x}, {yy})");
+        }
+    }
 
     #[test]
     fn level_is_rounding_ties_to_even_then_clamping() {
