@@ -632,17 +632,10 @@ fn plane_filter(
             for ((first, wx), o) in plan.x.iter().zip(out_row.iter_mut()) {
                 let taps = bufs.plane_row.get(*first..first + wx.len()).unwrap_or(&[]);
                 let sum: f32 = taps.iter().zip(wx).map(|(v, w)| v * w).sum();
-                *o = round_level(sum);
+                *o = crate::yuv::nearest_level(sum);
             }
         }
     }
-}
-
-/// The nearest grey level of `sum`, ties to even, for `0 <= sum < 2^23`: adding 2^23 leaves no
-/// fraction bits. (`f32::round_ties_even` is a library call per value without SSE4.1.)
-#[inline(always)]
-fn round_level(sum: f32) -> f32 {
-    (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0
 }
 
 /// `out = sum_k w_k * row_k` over the `N` rows of `block` (`src_w` bytes each), in that order
@@ -685,6 +678,6 @@ fn plane_horizontal<const T: usize>(plan: &PlanePlan, row: &[f32], out: &mut [f3
         for k in 0..T {
             sum += t[k] * w[k];
         }
-        *o = round_level(sum);
+        *o = crate::yuv::nearest_level(sum);
     }
 }

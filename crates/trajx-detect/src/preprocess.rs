@@ -371,8 +371,9 @@ impl Preprocessor {
     /// two-tap emulation where a plane is enlarged, as the chroma of a small frame may be) and
     /// rounded to 8 bits, then converted to RGB (limited-range BT.601 as
     /// [`Yuv420Image::to_rgb`], rounded) and scaled into the planes. The result is exactly
-    /// `run` on the RGB of the resized planes (`image` must be non-empty: the detector checks). It differs from `run` on `image.to_rgb()` (which
-    /// resizes after converting) where the conversion clips or rounds: on a real 1080p frame to
+    /// `run` on the RGB of the resized planes (`image` must be non-empty: the detector checks).
+    /// It differs from `run` on `image.to_rgb()` (which resizes after converting) where the
+    /// conversion clips or rounds: on a real 1080p frame to
     /// 352x352 by 0.32 levels on average, by more than three at 59 of 371,712 values (saturated
     /// edges), at most 13 (`tests/yuv_preprocess.rs`).
     pub fn run_yuv420(&mut self, image: &Yuv420Image, out: &mut [f32]) -> InputTransform {
@@ -670,11 +671,9 @@ fn convert_row<const PLAIN: bool>(
         .min(b.len());
     let (y, u, v) = (&y[..n], &u[..n], &v[..n]);
     let (r, g, b) = (&mut r[..n], &mut g[..n], &mut b[..n]);
-    // Nearest, ties to even, for `0 <= c < 2^23` (adding 2^23 leaves no fraction bits; it also
-    // makes -0.0 0.0): the value of `level`, rounding then clamping, without the library call
-    // `f32::round_ties_even` is without SSE4.1.
+    // The value of `level` (adding 2^23 also makes -0.0 0.0).
     let out = |c: f32, (scale, mean, std): (f32, f32, f32)| {
-        let level = (c.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
+        let level = crate::yuv::nearest_level(c);
         let value = level * scale;
         if PLAIN { value } else { (value - mean) / std }
     };
@@ -862,7 +861,7 @@ mod tests {
                         .zip(wx)
                         .map(|(v, w)| v * w)
                         .sum();
-                    let want = (sum.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0;
+                    let want = sum.round_ties_even().clamp(0.0, 255.0);
                     for (d, got) in differ.iter_mut().zip(&outputs) {
                         if got[oy * dst[0] + ox].to_bits() != want.to_bits() {
                             *d += 1;

@@ -60,7 +60,8 @@ pub fn undistort_yuv420(
     chroma: &RemapTable,
     image: &Yuv420Image,
 ) -> Result<Yuv420Image, SourceError> {
-    let frame = format!("{}x{} YUV 4:2:0 frame", image.width(), image.height());
+    // Formatted only for an error, not for every frame.
+    let frame = || format!("{}x{} YUV 4:2:0 frame", image.width(), image.height());
     let remap = |table: &RemapTable, plane: &[u8], name: &str| {
         let (w, h) = table.out_size();
         let mut out = vec![0u8; w * h];
@@ -68,7 +69,7 @@ pub fn undistort_yuv420(
             .remap(plane, 1, &mut out)
             .map(|()| out)
             .map_err(|e| SourceError::Undistort {
-                detail: format!("{name} plane of a {frame}: {e}"),
+                detail: format!("{name} plane of a {}: {e}", frame()),
             })
     };
     let (y, u, v) = (
@@ -83,7 +84,7 @@ pub fn undistort_yuv420(
         })
     };
     Yuv420Image::new(size(w)?, size(h)?, y, u, v).map_err(|e| SourceError::Undistort {
-        detail: format!("{frame}: the tables do not fit together: {e}"),
+        detail: format!("{}: the tables do not fit together: {e}", frame()),
     })
 }
 

@@ -48,13 +48,21 @@ pub fn rgb_from_yuv(y: f32, u: f32, v: f32) -> [f32; 3] {
 }
 
 /// One channel value rounded to the nearest level (ties to even) and clamped to `0..=255`
-/// (NaN gives 0). Clamped first, then rounded by adding 2^23, which leaves no fraction bits:
-/// the same levels as rounding first, without the library call that `f32::round_ties_even`
-/// is on CPUs without SSE4.1 (once per channel of every pixel in [`Yuv420Image::to_rgb`]).
+/// (NaN gives 0), as [`nearest_level`] computes it.
 #[must_use]
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub fn level(v: f32) -> u8 {
-    ((v.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0) as u8
+    nearest_level(v) as u8
+}
+
+/// `v` clamped to `0..=255`, then rounded to the nearest integer, ties to even, by adding 2^23
+/// (which leaves no fraction bits): the same levels as rounding first, without the library
+/// call that `f32::round_ties_even` is on CPUs without SSE4.1, and in plain operations that
+/// the compiler vectorises. The one rounding of the pre-processor's YUV path, of its float
+/// plane filter and of [`level`].
+#[inline(always)]
+pub(crate) fn nearest_level(v: f32) -> f32 {
+    (v.clamp(0.0, 255.0) + 8_388_608.0) - 8_388_608.0
 }
 
 /// A YUV 4:2:0 frame with tightly packed planes.
