@@ -48,7 +48,8 @@ pub fn rgb_from_yuv(y: f32, u: f32, v: f32) -> [f32; 3] {
 }
 
 /// One channel value rounded to the nearest level (ties to even) and clamped to `0..=255`
-/// (NaN gives 0), as [`nearest_level`] computes it.
+/// (NaN gives 0): clamped first, then rounded by adding 2^23, the same levels as rounding
+/// first without a library call per value on CPUs without SSE4.1.
 #[must_use]
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub fn level(v: f32) -> u8 {
