@@ -25,6 +25,69 @@ impl OpenDrive {
     pub fn road(&self, id: &str) -> Option<&Road> {
         self.roads.iter().find(|r| r.id == id)
     }
+
+    /// The junction with OpenDRIVE id `id`.
+    #[must_use]
+    pub fn junction(&self, id: &str) -> Option<&Junction> {
+        self.junctions.iter().find(|j| j.id == id)
+    }
+
+    /// The lanes a vehicle in lane `lane_id` of road `road_id` continues on past the road's
+    /// `end` ([`ContactPoint::End`]: its successor; [`ContactPoint::Start`]: its predecessor),
+    /// as `(road id, lane id)`.
+    ///
+    /// Through a road link, the lane's own `<link>` of the first or last lane section names the
+    /// lane. Through a junction, the junction's connections from this road are followed: in a
+    /// default junction to a lane of the connecting road, in a direct junction (OpenDRIVE 1.7)
+    /// straight to a lane of the linked road. Unknown roads, junctions or lanes give nothing.
+    #[must_use]
+    pub fn lane_continuations(
+        &self,
+        road_id: &str,
+        lane_id: i32,
+        end: ContactPoint,
+    ) -> Vec<(&str, i32)> {
+        let Some(road) = self.road(road_id) else {
+            return Vec::new();
+        };
+        let link = match end {
+            ContactPoint::End => road.successor.as_ref(),
+            ContactPoint::Start => road.predecessor.as_ref(),
+        };
+        let Some(link) = link else {
+            return Vec::new();
+        };
+        match link.element_type {
+            ElementType::Junction => self
+                .junction(&link.element_id)
+                .into_iter()
+                .flat_map(|j| &j.connections)
+                .filter(|c| c.incoming_road == road_id)
+                .flat_map(|c| {
+                    c.lane_links
+                        .iter()
+                        .filter(move |(from, _)| *from == lane_id)
+                        .map(move |(_, to)| (c.target_road(), *to))
+                })
+                .collect(),
+            ElementType::Road => {
+                let section = match end {
+                    ContactPoint::End => road.lane_sections.len().saturating_sub(1),
+                    ContactPoint::Start => 0,
+                };
+                let Some(lane) = road.lane(section, lane_id) else {
+                    return Vec::new();
+                };
+                let ids = match end {
+                    ContactPoint::End => &lane.successors,
+                    ContactPoint::Start => &lane.predecessors,
+                };
+                ids.iter()
+                    .map(|id| (link.element_id.as_str(), *id))
+                    .collect()
+            }
+        }
+    }
 }
 
 /// The `<header>` element.
@@ -396,8 +459,50 @@ pub struct Junction {
     pub id: String,
     /// `name`, empty when absent.
     pub name: String,
+    /// `type` (OpenDRIVE 1.7); [`JunctionType::Default`] when absent.
+    pub junction_type: JunctionType,
     /// Its `<connection>`s.
     pub connections: Vec<Connection>,
+}
+
+/// A junction's `type` attribute (OpenDRIVE 1.7, 10.1).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum JunctionType {
+    /// `default` (or absent): connections lead into connecting roads inside the junction.
+    Default,
+    /// `direct`: connections link the incoming road straight to another road (`linkedRoad`),
+    /// with no connecting road in between, as at motorway entries and exits.
+    Direct,
+    /// `virtual`: a junction inside a road (for example a driveway).
+    Virtual,
+    /// `crossing` (OpenDRIVE 1.8).
+    Crossing,
+    /// Any other value, kept as written.
+    Other(String),
+}
+
+impl JunctionType {
+    /// The type named by a `type` attribute value.
+    #[must_use]
+    pub fn from_attr(s: Option<&str>) -> Self {
+        match s.map(str::trim) {
+            None | Some("default" | "") => Self::Default,
+            Some("direct") => Self::Direct,
+            Some("virtual") => Self::Virtual,
+            Some("crossing") => Self::Crossing,
+            Some(other) => Self::Other(other.to_owned()),
+        }
+    }
+}
+
+/// Where a junction `<connection>` leads.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ConnectionTarget {
+    /// `connectingRoad`: a road inside the junction (default junctions).
+    ConnectingRoad(String),
+    /// `linkedRoad`: the road the incoming road continues on directly (direct junctions,
+    /// OpenDRIVE 1.7).
+    LinkedRoad(String),
 }
 
 /// A junction `<connection>`.
@@ -407,10 +512,20 @@ pub struct Connection {
     pub id: String,
     /// `incomingRoad`.
     pub incoming_road: String,
-    /// `connectingRoad`.
-    pub connecting_road: String,
-    /// `contactPoint` on the connecting road.
+    /// `connectingRoad` or, in a direct junction, `linkedRoad`.
+    pub target: ConnectionTarget,
+    /// `contactPoint` on the target road.
     pub contact_point: Option<ContactPoint>,
-    /// `<laneLink from to>` pairs (incoming lane, connecting lane).
+    /// `<laneLink from to>` pairs (incoming lane, target road's lane).
     pub lane_links: Vec<(i32, i32)>,
+}
+
+impl Connection {
+    /// The id of the road this connection leads into, whichever kind it is.
+    #[must_use]
+    pub fn target_road(&self) -> &str {
+        match &self.target {
+            ConnectionTarget::ConnectingRoad(id) | ConnectionTarget::LinkedRoad(id) => id,
+        }
+    }
 }

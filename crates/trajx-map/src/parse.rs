@@ -12,9 +12,9 @@ use roxmltree::{Document, Node, ParsingOptions};
 use crate::curve::{Geometry, GeometryKind, PRange};
 use crate::error::MapError;
 use crate::model::{
-    Connection, ContactPoint, Cubic, ElementType, Header, HeaderOffset, Junction, Lane,
-    LaneSection, LaneType, OpenDrive, Road, RoadLink, RoadMark, RoadMarkColor, RoadMarkType,
-    TrafficRule,
+    Connection, ConnectionTarget, ContactPoint, Cubic, ElementType, Header, HeaderOffset, Junction,
+    JunctionType, Lane, LaneSection, LaneType, OpenDrive, Road, RoadLink, RoadMark, RoadMarkColor,
+    RoadMarkType, TrafficRule,
 };
 
 struct Ctx<'a, 'input> {
@@ -122,7 +122,73 @@ fn contact(s: Option<&str>) -> Option<ContactPoint> {
 /// # Errors
 /// [`MapError::Xml`] for text that is not XML, [`MapError::NotOpenDrive`] for another root, and
 /// [`MapError::Malformed`] (with line and column) for elements missing what the map needs.
+///
+/// An XML declaration that follows a comment (a licence header written before `<?xml ...?>`,
+/// which XML forbids but libOpenDRIVE's pugixml and most tools accept) is read with a warning:
+/// the declaration is blanked out (its bytes replaced by spaces, so every line and column
+/// reported later stays that of the file) and the text parsed again.
 pub fn parse_str(text: &str) -> Result<OpenDrive, MapError> {
+    match parse_document(text) {
+        Err(MapError::Xml {
+            source: roxmltree::Error::UnexpectedDeclaration(pos),
+        }) => {
+            let Some(fixed) = blank_late_declaration(text, pos) else {
+                return Err(MapError::Xml {
+                    source: roxmltree::Error::UnexpectedDeclaration(pos),
+                });
+            };
+            tracing::warn!(
+                line = pos.row,
+                column = pos.col,
+                "the XML declaration follows a comment (not allowed by XML); read anyway"
+            );
+            parse_document(&fixed)
+        }
+        other => other,
+    }
+}
+
+/// `text` with the XML declaration at `pos` replaced by spaces, when everything before it is
+/// whitespace, a byte-order mark or comments; `None` otherwise.
+fn blank_late_declaration(text: &str, pos: roxmltree::TextPos) -> Option<String> {
+    let line_start: usize = text
+        .split_inclusive('\n')
+        .take(usize::try_from(pos.row).ok()?.checked_sub(1)?)
+        .map(str::len)
+        .sum();
+    let col = usize::try_from(pos.col).ok()?.checked_sub(1)?;
+    let start = line_start
+        + text
+            .get(line_start..)?
+            .char_indices()
+            .nth(col)
+            .map(|(i, _)| i)?;
+    if !text.get(start..)?.starts_with("<?xml") {
+        return None;
+    }
+    // Only comments and whitespace may come before it.
+    let mut prefix = text.get(..start)?.trim_start_matches('\u{feff}');
+    loop {
+        prefix = prefix.trim_start();
+        if prefix.is_empty() {
+            break;
+        }
+        let rest = prefix.strip_prefix("<!--")?;
+        prefix = &rest[rest.find("-->")? + 3..];
+    }
+    let end = start + text.get(start..)?.find("?>")? + 2;
+    let mut fixed = String::with_capacity(text.len());
+    fixed.push_str(&text[..start]);
+    fixed.extend(
+        text[start..end]
+            .chars()
+            .map(|c| if c == '\n' || c == '\r' { c } else { ' ' }),
+    );
+    fixed.push_str(&text[end..]);
+    Some(fixed)
+}
+
+fn parse_document(text: &str) -> Result<OpenDrive, MapError> {
     let opts = ParsingOptions {
         allow_dtd: true,
         ..ParsingOptions::default()
@@ -445,10 +511,25 @@ fn parse_junction<'input>(cx: &Ctx<'_, 'input>, n: Node<'_, 'input>) -> Result<J
         for l in children_named(c, "laneLink") {
             lane_links.push((cx.int(l, "from")?, cx.int(l, "to")?));
         }
+        // OpenDRIVE 1.7 direct junctions name the road they lead into `linkedRoad`; default
+        // junctions name a `connectingRoad` inside the junction. Either is accepted whatever the
+        // junction's `type` says, since writers of 1.6 files used `connectingRoad` in junctions
+        // that were direct in all but name.
+        let target = match (c.attribute("connectingRoad"), c.attribute("linkedRoad")) {
+            (Some(r), _) => ConnectionTarget::ConnectingRoad(r.to_owned()),
+            (None, Some(r)) => ConnectionTarget::LinkedRoad(r.to_owned()),
+            (None, None) => {
+                return Err(cx.malformed(
+                    c,
+                    "missing required attribute connectingRoad (or linkedRoad in a direct junction)"
+                        .to_owned(),
+                ));
+            }
+        };
         connections.push(Connection {
             id: attr("id")?,
             incoming_road: attr("incomingRoad")?,
-            connecting_road: attr("connectingRoad")?,
+            target,
             contact_point: contact(c.attribute("contactPoint")),
             lane_links,
         });
@@ -456,6 +537,7 @@ fn parse_junction<'input>(cx: &Ctx<'_, 'input>, n: Node<'_, 'input>) -> Result<J
     Ok(Junction {
         id,
         name: n.attribute("name").unwrap_or_default().to_owned(),
+        junction_type: JunctionType::from_attr(n.attribute("type")),
         connections,
     })
 }

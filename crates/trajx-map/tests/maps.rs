@@ -23,7 +23,7 @@ fn all_maps() -> Vec<String> {
         .filter(|n| n.ends_with(".xodr"))
         .collect();
     v.sort();
-    assert!(v.len() >= 9, "expected the nine shipped maps, found {v:?}");
+    assert!(v.len() >= 10, "expected the ten shipped maps, found {v:?}");
     v
 }
 
@@ -194,7 +194,7 @@ fn lane_attributes_and_links_are_read() {
         .iter()
         .find(|j| j.id == "317")
         .expect("junction 317");
-    assert!(j.connections.iter().any(|c| c.connecting_road == "343"));
+    assert!(j.connections.iter().any(|c| c.target_road() == "343"));
     // lane links inside connections
     assert!(
         town.doc()
@@ -220,4 +220,66 @@ fn esmini_four_lanes_with_offset() {
     assert!((loc.s_m - 1.0).abs() < 1e-9 && (loc.offset_from_center_m + 0.9).abs() < 1e-9);
     assert!(map.locate(off).is_none(), "offset -1.1 lies off the road");
     assert!(road.lane_at(1.0, center - 1.1).is_none());
+}
+
+/// OpenDRIVE 1.7 direct junction (esmini's `direct_junction_simple.xodr`): junction 4 has no
+/// connecting roads; its connections name a `linkedRoad`. Road 1's lanes -1 and -2 continue on
+/// road 2's lanes -1 and -2, and its lane -3 on road 3's lane -1, as the file says.
+#[test]
+fn direct_junction_lane_links_lead_from_road_1_to_roads_2_and_3() {
+    use trajx_map::model::{ConnectionTarget, ContactPoint, JunctionType};
+    let map = load("direct_junction_simple.xodr");
+    let doc = map.doc();
+    assert_eq!((doc.header.rev_major, doc.header.rev_minor), (1, 7));
+    let j = doc.junction("4").expect("junction 4");
+    assert_eq!(j.junction_type, JunctionType::Direct);
+    assert_eq!(j.connections.len(), 2);
+    assert!(
+        j.connections
+            .iter()
+            .all(|c| matches!(c.target, ConnectionTarget::LinkedRoad(_)) && c.incoming_road == "1")
+    );
+    let next = |lane| doc.lane_continuations("1", lane, ContactPoint::End);
+    assert_eq!(next(-1), vec![("2", -1)]);
+    assert_eq!(next(-2), vec![("2", -2)]);
+    assert_eq!(next(-3), vec![("3", -1)]);
+    assert!(next(-4).is_empty(), "road 1 has no lane -4 link");
+    // Roads 2 and 3 start at the junction; nothing continues past road 1's start.
+    assert!(
+        doc.lane_continuations("1", -1, ContactPoint::Start)
+            .is_empty()
+    );
+    // The map is usable: a point on road 2 is located on road 2.
+    let r2 = doc.road("2").expect("road 2");
+    let p = r2.point_at(50.0, r2.lane_center_t(50.0, -1).expect("lane -1"));
+    let loc = map.locate(p).expect("on the map");
+    assert_eq!((map.road_id(&loc), loc.lane_id), ("2", -1));
+}
+
+/// A licence comment before the XML declaration (XML forbids it; pugixml, which
+/// libOpenDRIVE uses, accepts it): read with a warning, and positions stay those of the file.
+#[test]
+fn a_declaration_after_a_comment_is_read() {
+    let text = std::fs::read_to_string(map_path("straight_500m.xodr")).expect("readable");
+    let body = text
+        .trim_start()
+        .strip_prefix("<?xml")
+        .map_or(text.as_str(), |rest| {
+            &rest[rest.find("?>").expect("declaration end") + 2..]
+        });
+    let late = format!(
+        "<!-- SPDX-License-Identifier: MPL-2.0 -->\n<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}"
+    );
+    let direct = trajx_map::parse_str(&text).expect("original parses");
+    let late_doc = trajx_map::parse_str(&late).expect("a declaration after a comment is read");
+    assert_eq!(direct, late_doc);
+    // A declaration after an element is still an error.
+    let after_root = format!("{body}\n<?xml version=\"1.0\"?>");
+    assert!(trajx_map::parse_str(&after_root).is_err());
+    // Broken markup in the file after the blanked declaration reports the file's own line.
+    let broken = "<!-- c -->\n<?xml version=\"1.0\"?>\n<OpenDRIVE><header/>\n<road id=\"1\" length=\"x\"/></OpenDRIVE>";
+    match trajx_map::parse_str(broken) {
+        Err(trajx_map::MapError::Malformed { line, .. }) => assert_eq!(line, 4),
+        other => panic!("expected a malformed road on line 4, got {other:?}"),
+    }
 }
