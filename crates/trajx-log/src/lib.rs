@@ -62,6 +62,7 @@
 mod error;
 pub mod export;
 pub mod foxglove;
+pub mod otc;
 mod reader;
 mod records;
 mod schemas;
