@@ -166,7 +166,10 @@ pub struct DetectorConfig {
     /// Output layout of the model.
     pub format: OutputFormat,
     /// Class names, one a line, in the model's class order (blank lines at the end ignored).
-    pub class_names_path: PathBuf,
+    /// `None`: the names the model carries in its metadata (`names`, as Ultralytics exports
+    /// write it, see [`parse_names_metadata`]); a file given here overrides them.
+    #[serde(default)]
+    pub class_names_path: Option<PathBuf>,
     /// Pre-processing.
     pub input: InputSpec,
     /// Detections scoring at or below this are dropped (strictly greater is kept, as upstream
@@ -210,7 +213,7 @@ impl DetectorConfig {
         Self {
             model_path: model_path.to_path_buf(),
             format,
-            class_names_path: class_names_path.to_path_buf(),
+            class_names_path: Some(class_names_path.to_path_buf()),
             input: InputSpec::ultralytics(),
             score_threshold: 0.25,
             nms_iou_threshold: 0.45,
@@ -318,6 +321,69 @@ impl DetectorConfig {
         }
         Ok(())
     }
+}
+
+/// Class names from the `names` metadata entry of an Ultralytics ONNX export: a Python dict
+/// literal of class index to name, `{0: 'person', 1: 'bicycle', ...}` (double quotes and JSON,
+/// `{"0": "person"}`, are read too). Names come back in index order.
+///
+/// # Errors
+/// A description of what does not parse: an entry that is not `index: 'name'`, a repeated or
+/// missing index (every index from 0 to the largest must be named, or later classes would
+/// shift).
+pub fn parse_names_metadata(text: &str) -> Result<Vec<String>, String> {
+    let body = text.trim();
+    let body = body
+        .strip_prefix('{')
+        .and_then(|b| b.strip_suffix('}'))
+        .ok_or_else(|| format!("not a dict literal: {:.60}", body))?;
+    let mut by_index = std::collections::BTreeMap::new();
+    let mut rest = body.trim_start();
+    while !rest.is_empty() {
+        // index, optionally quoted
+        let (key, after) = if let Some(q) = rest.chars().next().filter(|c| *c == '\'' || *c == '"')
+        {
+            let end = rest[1..]
+                .find(q)
+                .ok_or_else(|| format!("unterminated key at `{:.30}`", rest))?;
+            (&rest[1..=end], &rest[end + 2..])
+        } else {
+            let end = rest
+                .find(':')
+                .ok_or_else(|| format!("no `:` after `{:.30}`", rest))?;
+            (&rest[..end], &rest[end..])
+        };
+        let index: usize = key
+            .trim()
+            .parse()
+            .map_err(|_| format!("class index `{}` is not a number", key.trim()))?;
+        let after = after
+            .trim_start()
+            .strip_prefix(':')
+            .ok_or_else(|| format!("no `:` after index {index}"))?
+            .trim_start();
+        let q = after
+            .chars()
+            .next()
+            .filter(|c| *c == '\'' || *c == '"')
+            .ok_or_else(|| format!("the name of class {index} is not quoted"))?;
+        let end = after[1..]
+            .find(q)
+            .ok_or_else(|| format!("unterminated name of class {index}"))?;
+        let name = after[1..=end].to_string();
+        if by_index.insert(index, name).is_some() {
+            return Err(format!("class index {index} appears twice"));
+        }
+        rest = after[end + 2..].trim_start();
+        rest = rest.strip_prefix(',').unwrap_or(rest).trim_start();
+    }
+    if by_index.is_empty() {
+        return Err("no classes".into());
+    }
+    if let Some((i, _)) = by_index.iter().enumerate().find(|(i, (k, _))| *i != **k) {
+        return Err(format!("class index {i} is missing"));
+    }
+    Ok(by_index.into_values().collect())
 }
 
 /// Reads a class-name file: one name a line, trimmed; trailing blank lines are dropped.

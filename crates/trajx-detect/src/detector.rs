@@ -31,6 +31,26 @@ pub struct Detection {
     pub score: f64,
 }
 
+/// The class names in the model's `names` metadata ([`crate::config::parse_names_metadata`]).
+fn model_class_names(session: &Session, model: &Path) -> Result<Vec<String>, DetectError> {
+    let err = |detail: String| DetectError::ClassNames {
+        path: model.to_path_buf(),
+        detail,
+    };
+    let metadata = session
+        .metadata()
+        .map_err(|e| err(format!("cannot read the model's metadata: {e}")))?;
+    let text = metadata.custom("names").ok_or_else(|| {
+        err(
+            "the model carries no `names` metadata (Ultralytics exports do): give a class \
+             names file"
+                .into(),
+        )
+    })?;
+    crate::config::parse_names_metadata(&text)
+        .map_err(|e| err(format!("the model's `names` metadata: {e}")))
+}
+
 /// The ONNX Runtime shared library to load: the config's, else `$ORT_DYLIB_PATH`, else the
 /// workspace's `.cache/onnxruntime/libonnxruntime.so.1.31.1` (what `make setup` creates).
 ///
@@ -187,7 +207,6 @@ impl Detector {
     /// `warmup_runs` is 0: one run is always made to check it).
     pub fn new(config: DetectorConfig) -> Result<Self, DetectError> {
         config.validate()?;
-        let class_names = load_class_names(&config.class_names_path)?;
         let dylib = resolve_ort_dylib(config.ort_dylib_path.as_deref())?;
         let env = init_runtime(&dylib)?;
         if !config.model_path.is_file() {
@@ -223,6 +242,10 @@ impl Detector {
             return Err(DetectError::ModelInput {
                 detail: format!("the model has {} inputs, need 1", session.inputs().len()),
             });
+        };
+        let class_names = match &config.class_names_path {
+            Some(path) => load_class_names(path)?,
+            None => model_class_names(&session, &config.model_path)?,
         };
         let input_name = model_input.name().to_string();
         let (shape, elem) = match model_input.dtype() {
@@ -366,6 +389,21 @@ impl Detector {
         match &frame.image {
             FrameImage::Rgb(image) => self.detect(image, frame.t, sensor),
             FrameImage::Yuv420(image) => self.detect_yuv420(image, frame.t, sensor),
+        }
+    }
+
+    /// [`Detector::detect_frame`] with each detection's class index into
+    /// [`Detector::class_names`] (what a file that names every class of the model needs).
+    ///
+    /// # Errors
+    /// As [`Detector::detect_image`].
+    pub fn detect_frame_detections(
+        &mut self,
+        frame: &crate::source::Frame,
+    ) -> Result<Vec<Detection>, DetectError> {
+        match &frame.image {
+            FrameImage::Rgb(image) => self.detect_image(image),
+            FrameImage::Yuv420(image) => self.detect_yuv420_image(image),
         }
     }
 

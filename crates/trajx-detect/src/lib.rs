@@ -70,7 +70,7 @@ pub mod yuv;
 
 pub use config::{
     ColourOrder, DetectorConfig, ExecutionProvider, InputSpec, NmsMode, OutputFormat, ResizeFilter,
-    ResizeMode, load_class_names,
+    ResizeMode, load_class_names, parse_names_metadata,
 };
 pub use detector::{Detection, Detector, resolve_ort_dylib};
 pub use error::{DetectError, SourceError};

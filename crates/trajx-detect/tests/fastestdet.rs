@@ -231,7 +231,7 @@ fn output_that_does_not_fit_the_decoder_is_a_typed_error() {
     let fewer: Vec<&str> = text.lines().take(79).collect();
     std::fs::write(names.path(), fewer.join("\n")).expect("write");
     let mut c = upstream_config();
-    c.class_names_path = names.path().to_path_buf();
+    c.class_names_path = Some(names.path().to_path_buf());
     let e = Detector::new(c).expect_err("79 classes do not fit [1, 85, 22, 22]");
     assert!(matches!(e, DetectError::OutputShape { .. }), "{e}");
 }
@@ -245,7 +245,7 @@ fn missing_model_and_names_are_typed_errors() {
         Err(DetectError::ModelLoad { .. })
     ));
     let mut c = upstream_config();
-    c.class_names_path = PathBuf::from("/nonexistent/names");
+    c.class_names_path = Some(PathBuf::from("/nonexistent/names"));
     assert!(matches!(
         Detector::new(c),
         Err(DetectError::ClassNames { .. })
