@@ -1,0 +1,315 @@
+use std::fs::File;
+
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, UInt64Type};
+use arrow_array::{Array, RecordBatch};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use trajx_core::{
+    LaneInfo, ObjectClass, SampleKind, Sensors, Timestamp, TrackId, Trajectory, TrajectoryFrame,
+    TrajectoryPoint,
+};
+use trajx_log::TrajectoryRecord;
+
+use super::*;
+
+/// A vehicle driving along `+x` at `v` m/s in lane `lane` of road "1" (`s = x`), sampled
+/// every 0.05 s for 2 s from t = 1 h past an epoch day.
+fn straight(id: u64, x0: f64, v: f64, lane: i32, length: f64) -> TrajectoryRecord {
+    let points = (0..=40)
+        .map(|k| {
+            let t_s = f64::from(k) * 0.05;
+            let x = x0 + v * t_s;
+            TrajectoryPoint {
+                t: Timestamp::from_nanos(1_781_557_200_000_000_000 + i64::from(k) * 50_000_000),
+                position_m: [x, -1.75],
+                velocity_mps: [v, 0.0],
+                heading_rad: 0.0,
+                covariance: [
+                    [0.5, 0.1, 0.0, 0.0],
+                    [0.1, 0.2, 0.0, 0.0],
+                    [0.0, 0.0, 1.0, 0.3],
+                    [0.0, 0.0, 0.3, 2.0],
+                ],
+                kind: if k % 2 == 0 {
+                    SampleKind::Measured
+                } else {
+                    SampleKind::Predicted
+                },
+                sensors: Sensors::RADAR,
+                lane: Some(LaneInfo {
+                    road_id: "1".into(),
+                    lane_id: lane,
+                    s_m: x,
+                    t_m: -1.75,
+                    heading_rel_rad: 0.0,
+                }),
+            }
+        })
+        .collect();
+    TrajectoryRecord::new(Trajectory {
+        track_id: TrackId(id),
+        class: ObjectClass::Car,
+        length_m: Some(length),
+        width_m: Some(2.0),
+        height_m: None,
+        frame: TrajectoryFrame::Setup,
+        points,
+    })
+}
+
+fn info() -> RecordingInfo {
+    RecordingInfo {
+        recording_id: "rec-01".into(),
+        site_id: "a9-north".into(),
+        site_name: "A9 north".into(),
+        source_files: vec!["rec-01.mcap".into()],
+        source_sha256: "00".repeat(32),
+        parameters: vec!["tracker.keep_alive_secs=1.5".into()],
+        config_toml: "site = \"A9 north\"\n".into(),
+        software_version: "trajx-rs test".into(),
+        start_ns: None,
+    }
+}
+
+fn read(path: &std::path::Path) -> (RecordBatch, Vec<(String, String)>) {
+    let b = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
+    let kv = b
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .cloned()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|k| (k.key, k.value.unwrap_or_default()))
+        .collect();
+    let batches: Vec<RecordBatch> = b.build().unwrap().map(Result::unwrap).collect();
+    assert_eq!(batches.len(), 1, "one batch per file in these tests");
+    (batches[0].clone(), kv)
+}
+
+#[test]
+fn every_column_is_documented() {
+    let docs = include_str!("lib.rs");
+    for t in Table::ALL {
+        for c in t.columns() {
+            assert!(
+                docs.contains(&format!("`{}`", c.name)),
+                "{}.{} is not in the crate docs",
+                t.name(),
+                c.name
+            );
+        }
+    }
+}
+
+#[test]
+fn writes_three_partitioned_files_with_headways_and_metadata() {
+    // a (front 0 m, 30 m/s) follows b (front 50 m, 4 m long, 25 m/s) in lane -1
+    let recs = [
+        straight(10, 0.0, 30.0, -1, 5.0),
+        straight(11, 50.0, 25.0, -1, 4.0),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_recording(dir.path(), &info(), &recs, &DatasetConfig::default()).unwrap();
+    assert_eq!(w.date, "2026-06-15");
+    assert_eq!(w.partition, partition("a9-north", "2026-06-15"));
+    assert_eq!((w.trajectories, w.samples), (2, 82));
+    for (f, t) in w.files.iter().zip(Table::ALL) {
+        assert_eq!(
+            f,
+            &dir.path()
+                .join(t.name())
+                .join("site=a9-north/date=2026-06-15/rec-01.parquet")
+        );
+    }
+    let (s, kv) = read(&w.files[1]);
+    assert_eq!(s.num_rows(), 82);
+    let get = |k: &str| kv.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+    assert_eq!(get(TABLE_KEY).as_deref(), Some("samples"));
+    let stamp: RecordingStamp = serde_json::from_str(&get(RECORDING_KEY).unwrap()).unwrap();
+    assert_eq!(stamp.parameters, info().parameters);
+    assert_eq!(stamp.date, "2026-06-15");
+    let cols: serde_json::Value = serde_json::from_str(&get(COLUMNS_KEY).unwrap()).unwrap();
+    assert_eq!(cols.as_array().unwrap().len(), schema::SAMPLE_COLUMNS.len());
+    let f64col = |name: &str| {
+        s.column_by_name(name)
+            .unwrap()
+            .as_primitive::<Float64Type>()
+            .clone()
+    };
+    let u64col = |name: &str| {
+        s.column_by_name(name)
+            .unwrap()
+            .as_primitive::<UInt64Type>()
+            .clone()
+    };
+    let track = u64col("track_id");
+    let dhw = f64col("dhw_m");
+    let thw = f64col("thw_secs");
+    let ttc = f64col("ttc_secs");
+    let prec = u64col("preceding_track_id");
+    let foll = u64col("following_track_id");
+    // first sample of a: 46 m gap, closing at 5 m/s; b has nobody ahead
+    assert_eq!(track.value(0), 10);
+    assert!((dhw.value(0) - 46.0).abs() < 1e-9, "{}", dhw.value(0));
+    assert!((thw.value(0) - 46.0 / 30.0).abs() < 1e-9);
+    assert!((ttc.value(0) - 46.0 / 5.0).abs() < 1e-9);
+    assert_eq!(prec.value(0), 11);
+    assert!(foll.is_null(0));
+    assert_eq!(track.value(41), 11);
+    assert!(dhw.is_null(41) && thw.is_null(41) && ttc.is_null(41) && prec.is_null(41));
+    assert_eq!(foll.value(41), 10);
+    // a sample between two 25 Hz frames takes its nearest frame: t = 0.05 s is frame 2 (0.04 s)
+    let frame = u64col("highd_frame");
+    assert_eq!(
+        (frame.value(0), frame.value(1), frame.value(40)),
+        (1, 2, 51)
+    );
+    // covariance entries and constant-velocity accelerations
+    assert_eq!(f64col("cov_xy_m2").value(3), 0.1);
+    assert_eq!(f64col("cov_vx_vy_m2ps2").value(3), 0.3);
+    assert_eq!(f64col("ax_mps2").value(5), 0.0);
+    assert!(f64col("map_x_m").is_null(0));
+    let kind = s.column_by_name("kind").unwrap().as_string::<i32>().clone();
+    assert_eq!((kind.value(0), kind.value(1)), ("measured", "predicted"));
+
+    let (t, _) = read(&w.files[0]);
+    assert_eq!(t.num_rows(), 2);
+    let min_dhw = t
+        .column_by_name("min_dhw_m")
+        .unwrap()
+        .as_primitive::<Float64Type>()
+        .clone();
+    assert!(
+        (min_dhw.value(0) - 36.0).abs() < 1e-6,
+        "{}",
+        min_dhw.value(0)
+    );
+    assert!(min_dhw.is_null(1));
+    let dist = t
+        .column_by_name("traveled_distance_m")
+        .unwrap()
+        .as_primitive::<Float64Type>()
+        .clone();
+    assert!((dist.value(0) - 60.0).abs() < 1e-9);
+
+    let (r, _) = read(&w.files[2]);
+    assert_eq!(r.num_rows(), 1);
+    let params = r
+        .column_by_name("parameters")
+        .unwrap()
+        .as_list::<i32>()
+        .value(0);
+    assert_eq!(
+        params.as_string::<i32>().value(0),
+        "tracker.keep_alive_secs=1.5"
+    );
+    // nothing else is left in the partition folders (the temporary files were renamed)
+    for f in &w.files {
+        let n = std::fs::read_dir(f.parent().unwrap()).unwrap().count();
+        assert_eq!(n, 1, "{}", f.display());
+    }
+}
+
+#[test]
+fn the_same_input_gives_the_same_bytes_and_a_rerun_replaces_the_files() {
+    let recs = [
+        straight(1, 0.0, 30.0, -1, 5.0),
+        straight(2, 40.0, 28.0, -1, 4.5),
+    ];
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let wa = write_recording(a.path(), &info(), &recs, &DatasetConfig::default()).unwrap();
+    let wb = write_recording(b.path(), &info(), &recs, &DatasetConfig::default()).unwrap();
+    for (fa, fb) in wa.files.iter().zip(&wb.files) {
+        assert_eq!(std::fs::read(fa).unwrap(), std::fs::read(fb).unwrap());
+    }
+    let mut changed = info();
+    changed.parameters = vec!["tracker.keep_alive_secs=2".into()];
+    let wc = write_recording(a.path(), &changed, &recs[..1], &DatasetConfig::default()).unwrap();
+    assert_eq!(wc.files, wa.files);
+    let (r, kv) = read(&wc.files[2]);
+    let n = r
+        .column_by_name("num_trajectories")
+        .unwrap()
+        .as_primitive::<UInt64Type>()
+        .value(0);
+    assert_eq!(n, 1);
+    assert!(
+        kv.iter()
+            .any(|(k, v)| k == RECORDING_KEY && v.contains("keep_alive_secs=2"))
+    );
+}
+
+#[test]
+fn an_empty_recording_still_gets_its_three_files_dated_by_its_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut i = info();
+    i.start_ns = Some(86_400 * 1_000_000_000 + 5);
+    let w = write_recording(dir.path(), &i, &[], &DatasetConfig::default()).unwrap();
+    assert_eq!(w.date, "1970-01-02");
+    assert_eq!((w.trajectories, w.samples), (0, 0));
+    assert!(w.files.iter().all(|f| f.exists()));
+}
+
+#[test]
+fn ids_that_cannot_name_a_path_are_refused() {
+    for bad in ["", "../x", "a/b", ".hidden", "_tmp", "sp ace", "ü"] {
+        assert!(
+            matches!(
+                check_id("site_id", bad),
+                Err(DatasetError::InvalidId { .. })
+            ),
+            "{bad:?}"
+        );
+    }
+    check_id("site_id", "A9-north_2.v1").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut i = info();
+    i.site_id = "a/b".into();
+    let e = write_recording(dir.path(), &i, &[], &DatasetConfig::default()).unwrap_err();
+    assert!(e.to_string().contains("a/b"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn a_record_with_side_arrays_of_the_wrong_length_is_refused() {
+    let mut r = straight(1, 0.0, 30.0, -1, 5.0);
+    r.map_positions_m = Some(vec![[0.0, 0.0]; 3]);
+    let dir = tempfile::tempdir().unwrap();
+    let e = write_recording(dir.path(), &info(), &[r], &DatasetConfig::default()).unwrap_err();
+    assert!(matches!(e, DatasetError::Record { track_id: 1, .. }), "{e}");
+}
+
+#[test]
+fn sha256_of_concatenated_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    std::fs::write(&a, b"ab").unwrap();
+    std::fs::write(&b, b"c").unwrap();
+    // SHA-256("abc"), FIPS 180-2 appendix B.1
+    assert_eq!(
+        sha256_files(&[&a, &b]).unwrap(),
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    );
+    assert!(matches!(
+        sha256_files(&[dir.path().join("missing")]),
+        Err(DatasetError::Io { .. })
+    ));
+}
+
+#[test]
+fn schemas_match_the_column_lists() {
+    for t in Table::ALL {
+        let s = t.arrow_schema();
+        assert_eq!(s.fields().len(), t.columns().len());
+        for (f, c) in s.fields().iter().zip(t.columns()) {
+            assert_eq!(f.name(), c.name);
+            assert_eq!(f.is_nullable(), c.nullable);
+            assert_eq!(
+                f.metadata().get("description").map(String::as_str),
+                Some(c.description)
+            );
+        }
+    }
+}
