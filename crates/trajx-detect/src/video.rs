@@ -43,7 +43,12 @@ pub struct VideoFileSource {
     ready: VecDeque<(u64, Yuv420Image)>,
     next_index: u64,
     annexb: Vec<u8>,
+    frame_rate_hz: f64,
+    creation_time: Option<Timestamp>,
 }
+
+/// Seconds from 1904-01-01 (MP4's epoch) to 1970-01-01.
+const MP4_EPOCH_OFFSET_SECS: i64 = 2_082_844_800;
 
 impl std::fmt::Debug for VideoFileSource {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -133,6 +138,14 @@ impl VideoFileSource {
             parameter_sets.extend_from_slice(ps);
         }
         let sample_count = track.sample_count();
+        let frame_rate_hz = track.frame_rate();
+        // mvhd creation time, seconds since 1904 (0: not set)
+        let creation_time = i64::try_from(reader.moov.mvhd.creation_time)
+            .ok()
+            .filter(|s| *s > 0)
+            .map(|s| {
+                Timestamp::from_nanos((s - MP4_EPOCH_OFFSET_SECS).saturating_mul(1_000_000_000))
+            });
         // No flush after each packet: with B-frames OpenH264 must hold pictures back until their
         // display turn; the rest is flushed at the end.
         let decoder = Decoder::with_api_config(
@@ -158,7 +171,26 @@ impl VideoFileSource {
             ready: VecDeque::new(),
             next_index: 0,
             annexb: Vec::new(),
+            frame_rate_hz,
+            creation_time,
         })
+    }
+
+    /// The video track's mean frame rate (samples over its duration), Hz; 0 when the
+    /// container gives no duration.
+    #[must_use]
+    pub fn frame_rate_hz(&self) -> f64 {
+        if self.frame_rate_hz.is_finite() {
+            self.frame_rate_hz
+        } else {
+            0.0
+        }
+    }
+
+    /// The container's creation time (`mvhd`), when it is set.
+    #[must_use]
+    pub fn creation_time(&self) -> Option<Timestamp> {
+        self.creation_time
     }
 
     /// Number of video samples (frames) the container lists.

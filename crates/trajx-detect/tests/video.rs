@@ -24,6 +24,8 @@ fn all_frames() -> Vec<trajx_detect::source::Frame> {
     let mut src =
         VideoFileSource::open(&clip(), Timestamp::from_secs_f64(START_SECS)).expect("clip opens");
     assert_eq!(src.frame_count(), 60);
+    // 60 frames over 3 s in the container (the clip's name says FR20 too)
+    assert!((src.frame_rate_hz() - 20.0).abs() < 1e-9, "{}", src.frame_rate_hz());
     let mut frames = Vec::new();
     while let Some(f) = src.next_frame().expect("every frame decodes") {
         frames.push(f);
