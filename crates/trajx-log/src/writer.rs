@@ -1,13 +1,13 @@
 //! The log writer: a named thread behind a bounded queue, writing chunked, compressed, indexed
 //! MCAP files with a periodic flush and rotation by size and duration.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::mpsc::{self, SyncSender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
@@ -22,6 +22,8 @@ use crate::records::{
 };
 use crate::schemas::{ChannelSpec, MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics};
 use crate::{LogError, utc};
+
+mod queue;
 
 /// Chunk compression.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -224,7 +226,7 @@ struct Counters {
 /// A cloneable handle that queues records for the writer thread.
 #[derive(Debug, Clone)]
 pub struct LogSender {
-    tx: SyncSender<Command>,
+    tx: queue::Sender<Command>,
     counters: Arc<Counters>,
 }
 
@@ -254,11 +256,11 @@ impl LogSender {
         };
         match self.tx.try_send(cmd) {
             Ok(()) => Ok(()),
-            Err(TrySendError::Full(_)) => {
+            Err(queue::SendError::Full(_)) => {
                 self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
                 Err(SendFailure::QueueFull)
             }
-            Err(TrySendError::Disconnected(_)) => {
+            Err(queue::SendError::Disconnected(_)) => {
                 self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
                 Err(SendFailure::WriterGone)
             }
@@ -349,7 +351,7 @@ impl LogWriter {
     pub fn spawn(config: LogConfig) -> Result<Self, LogError> {
         config.validate()?;
         std::fs::create_dir_all(&config.dir).map_err(|e| LogError::io(&config.dir, e))?;
-        let (tx, rx) = mpsc::sync_channel(config.queue_capacity);
+        let (tx, rx) = queue::bounded(config.queue_capacity);
         let counters = Arc::new(Counters::default());
         let thread_counters = Arc::clone(&counters);
         let name = config.thread_name.clone();
@@ -445,7 +447,8 @@ impl Seek for CountingFile {
 struct OpenFile {
     path: PathBuf,
     writer: mcap::Writer<CountingFile>,
-    channels: HashMap<&'static str, u16>,
+    /// Channel id per topic slot ([`WriterThread::topics`]), once registered in this file.
+    channels: Vec<Option<u16>>,
     schema_ids: HashMap<&'static str, u16>,
     opened: Instant,
     messages: u64,
@@ -484,9 +487,14 @@ impl OpenFile {
             .writer
             .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
             .map_err(|e| LogError::mcap(&self.path, "add channel", e))?;
-        self.channels.insert(topic, id);
         Ok(id)
     }
+}
+
+struct TopicSlot {
+    topic: &'static str,
+    sequence: u32,
+    messages: u64,
 }
 
 struct WriterThread {
@@ -494,7 +502,13 @@ struct WriterThread {
     counters: Arc<Counters>,
     file: Option<OpenFile>,
     seq_file: u32,
-    sequences: HashMap<&'static str, u32>,
+    /// Per topic: sequence number and message count (a handful of topics, found by a linear
+    /// scan that compares the `&'static str` pointers first).
+    topics: Vec<TopicSlot>,
+    /// The JSON of the message being written (reused).
+    buf: Vec<u8>,
+    /// The clock, read once per batch of records.
+    now: Instant,
     /// Application channels seen so far, by topic.
     custom: HashMap<&'static str, ChannelSpec>,
     summary: WriteSummary,
@@ -509,7 +523,9 @@ impl WriterThread {
             counters,
             file: None,
             seq_file: 0,
-            sequences: HashMap::new(),
+            topics: Vec::new(),
+            buf: Vec::with_capacity(4096),
+            now: Instant::now(),
             custom: HashMap::new(),
             summary: WriteSummary::default(),
             size_probe: Arc::new(AtomicU64::new(0)),
@@ -517,38 +533,46 @@ impl WriterThread {
         }
     }
 
-    fn run(mut self, rx: &Receiver<Command>) -> Result<WriteSummary, LogError> {
+    fn run(mut self, rx: &queue::Receiver<Command>) -> Result<WriteSummary, LogError> {
         let flush_every = Duration::from_secs_f64(self.config.flush_interval_secs);
         let mut next_flush = Instant::now() + flush_every;
-        loop {
+        let mut batch = VecDeque::new();
+        'run: loop {
             let wait = next_flush.saturating_duration_since(Instant::now());
-            match rx.recv_timeout(wait) {
-                Ok(Command::Record { record, received }) => {
-                    if self.error.is_some() {
-                        self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
-                        continue;
-                    }
-                    match self.handle(&record, received) {
-                        Ok(()) => {}
-                        // A record serde cannot encode is refused; the file is intact.
-                        Err(e @ LogError::Encode { .. }) => {
-                            tracing::warn!(error = %e, "log record rejected");
-                            self.summary.rejected += 1;
+            if let Err(queue::RecvError::Disconnected) = rx.recv_batch(&mut batch, wait) {
+                break;
+            }
+            // one clock reading per batch (at most half the queue: milliseconds of work)
+            self.now = Instant::now();
+            while let Some(cmd) = batch.pop_front() {
+                match cmd {
+                    Command::Record { record, received } => {
+                        if self.error.is_some() {
+                            self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+                            continue;
                         }
-                        Err(e) => self.fail(e),
+                        match self.handle(&record, received) {
+                            Ok(()) => {}
+                            // A record serde cannot encode is refused; the file is intact.
+                            Err(e @ LogError::Encode { .. }) => {
+                                tracing::warn!(error = %e, "log record rejected");
+                                self.summary.rejected += 1;
+                            }
+                            Err(e) => self.fail(e),
+                        }
                     }
-                }
-                Ok(Command::Flush(ack)) => {
-                    if self.error.is_none()
-                        && let Err(e) = self.flush()
-                    {
-                        self.fail(e);
+                    Command::Flush(ack) => {
+                        if self.error.is_none()
+                            && let Err(e) = self.flush()
+                        {
+                            self.fail(e);
+                        }
+                        next_flush = Instant::now() + flush_every;
+                        let _ = ack.send(());
                     }
-                    next_flush = Instant::now() + flush_every;
-                    let _ = ack.send(());
+                    // Records queued after the finish request are dropped with the batch.
+                    Command::Finish => break 'run,
                 }
-                Ok(Command::Finish) | Err(RecvTimeoutError::Disconnected) => break,
-                Err(RecvTimeoutError::Timeout) => {}
             }
             if Instant::now() >= next_flush && self.error.is_none() {
                 if let Err(e) = self.flush() {
@@ -559,6 +583,13 @@ impl WriterThread {
         }
         if let Err(e) = self.close() {
             self.fail(e);
+        }
+        for slot in &self.topics {
+            if slot.messages > 0 {
+                self.summary
+                    .messages_by_topic
+                    .insert(slot.topic.to_owned(), slot.messages);
+            }
         }
         match self.error {
             Some(e) => Err(e),
@@ -658,13 +689,30 @@ impl WriterThread {
 
     fn rotate_if_due(&mut self) -> Result<(), LogError> {
         let due = match (&self.file, self.config.max_file_duration_secs) {
-            (Some(f), Some(d)) => f.opened.elapsed().as_secs_f64() >= d,
+            (Some(f), Some(d)) => self.now.duration_since(f.opened).as_secs_f64() >= d,
             _ => false,
         };
         if due {
             self.close()?;
         }
         Ok(())
+    }
+
+    /// The slot of `topic` in [`Self::topics`], added on first use.
+    fn slot(&mut self, topic: &'static str) -> usize {
+        let found = self
+            .topics
+            .iter()
+            .position(|s| std::ptr::eq(s.topic, topic))
+            .or_else(|| self.topics.iter().position(|s| s.topic == topic));
+        found.unwrap_or_else(|| {
+            self.topics.push(TopicSlot {
+                topic,
+                sequence: 0,
+                messages: 0,
+            });
+            self.topics.len() - 1
+        })
     }
 
     fn write_json<T: Serialize>(
@@ -674,24 +722,37 @@ impl WriterThread {
         publish_time: Timestamp,
         value: &T,
     ) -> Result<(), LogError> {
-        let data =
-            serde_json::to_vec(value).map_err(|source| LogError::Encode { topic, source })?;
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, value)
+            .map_err(|source| LogError::Encode { topic, source })?;
         let log_ns = u64::try_from(log_time.as_nanos()).unwrap_or(0);
         let pub_ns = u64::try_from(publish_time.as_nanos()).unwrap_or(log_ns);
         if self.file.is_none() {
-            self.open(log_time)?;
+            // opening writes the file's first messages (frame tree, map) through `buf`
+            let data = std::mem::take(&mut self.buf);
+            let opened = self.open(log_time);
+            self.buf = data;
+            opened?;
         }
+        let slot = self.slot(topic);
         let sequence = {
-            let s = self.sequences.entry(topic).or_insert(0);
+            let s = &mut self.topics[slot].sequence;
             *s = s.wrapping_add(1);
             *s
         };
         let Some(file) = self.file.as_mut() else {
             return Err(LogError::WriterGone);
         };
-        let channel_id = match file.channels.get(topic) {
-            Some(id) => *id,
-            None => file.register(topic, self.custom.get(topic))?,
+        let channel_id = match file.channels.get(slot).copied().flatten() {
+            Some(id) => id,
+            None => {
+                let id = file.register(topic, self.custom.get(topic))?;
+                if file.channels.len() <= slot {
+                    file.channels.resize(slot + 1, None);
+                }
+                file.channels[slot] = Some(id);
+                id
+            }
         };
         let header = MessageHeader {
             channel_id,
@@ -700,17 +761,13 @@ impl WriterThread {
             publish_time: pub_ns,
         };
         file.writer
-            .write_to_known_channel(&header, &data)
+            .write_to_known_channel(&header, &self.buf)
             .map_err(|e| LogError::mcap(&file.path, format!("write message on {topic}"), e))?;
         file.messages += 1;
         file.dirty = true;
         file.first = Some(file.first.map_or(log_ns, |f| f.min(log_ns)));
         file.last = Some(file.last.map_or(log_ns, |l| l.max(log_ns)));
-        *self
-            .summary
-            .messages_by_topic
-            .entry(topic.to_owned())
-            .or_insert(0) += 1;
+        self.topics[slot].messages += 1;
         Ok(())
     }
 
@@ -767,7 +824,7 @@ impl WriterThread {
         self.file = Some(OpenFile {
             path,
             writer,
-            channels: HashMap::new(),
+            channels: Vec::new(),
             schema_ids: HashMap::new(),
             opened: Instant::now(),
             messages: 0,
