@@ -18,11 +18,13 @@ use trajx_sim::dgps::DgpsFix;
 use trajx_sim::{Scenario, SimEventKind, Simulation, SiteDescription};
 use trajx_track::SensorMode;
 
-use crate::config::{
+use trajx_daemon::config::{
     CameraSection, CameraSource, HomographySection, MountSection, OutputSection, PipelineSection,
     PixelNoiseSection, PointPair, RadarFormatName, RadarSection, SiteConfig,
 };
-use crate::{daemon, replay, shutdown};
+use trajx_daemon::{daemon, shutdown};
+
+use crate::replay;
 
 /// Options of the demo.
 #[derive(Debug, Clone)]
@@ -70,7 +72,8 @@ pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>,
 /// records, the dGPS fixes and the files.
 fn offline(sim: &mut Simulation, cfg: &SiteConfig, mcap_dir: &Path) -> Result<OfflineRun> {
     let (raw, dgps) = simulate_raw(sim)?;
-    let writer = trajx_log::LogWriter::spawn(crate::site::log_config(cfg, mcap_dir, "demo"))?;
+    let writer =
+        trajx_log::LogWriter::spawn(trajx_daemon::site::log_config(cfg, mcap_dir, "demo"))?;
     let sender = writer.sender();
     let fused = replay::run_offline(cfg, SensorMode::Fused, raw.clone(), Some(&sender), || {})?;
     let files = writer.finish()?.files.into_iter().map(|f| f.path).collect();
@@ -154,10 +157,10 @@ pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
 
 /// The map section for a scenario whose road comes from an OpenDRIVE map (`None` on the
 /// parametric road).
-fn site_map(site: &SiteDescription) -> Option<crate::config::MapSection> {
+fn site_map(site: &SiteDescription) -> Option<trajx_daemon::config::MapSection> {
     let od = site.road.opendrive.as_ref()?;
     let [x_m, y_m, yaw_rad] = site.map_from_setup?;
-    Some(crate::config::MapSection {
+    Some(trajx_daemon::config::MapSection {
         file: std::fs::canonicalize(&od.path).unwrap_or_else(|_| od.path.clone()),
         map_from_setup: MountSection {
             x_m,
@@ -290,10 +293,10 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
             "trajx-rs demo: scenario `{}` ({:.0} s simulated, seed {}), streamed at {}x real time",
             scenario.name, scenario.duration_secs, scenario.seed, opts.speed
         );
-        let (trigger, listener) = shutdown::channel();
-        shutdown::on_signals(trigger.clone());
+        let stop = tokio_util::sync::CancellationToken::new();
+        shutdown::cancel_on_signals(stop.clone());
         let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-        let daemon = tokio::spawn(daemon::run(cfg.clone(), listener, Some(ready_tx)));
+        let daemon = tokio::spawn(daemon::run(cfg.clone(), stop.clone(), Some(ready_tx)));
         let Ok(ready) = ready_rx.await else {
             return Err(daemon
                 .await?
@@ -303,7 +306,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
         let mut streamed = stream_scene(&mut sim, &ready, opts.speed).await?;
         // let the last datagrams land, then stop the daemon as SIGTERM would
         tokio::time::sleep(Duration::from_millis(300)).await;
-        trigger.fire();
+        stop.cancel();
         let run = daemon.await.context("daemon task")??;
         let (raw, _) = replay::read_recording(&run.files)?;
         let fused = read_trajectories(&run.files)?;

@@ -1,14 +1,11 @@
 //! `trajx-rs`: the daemon and its subcommands. It composes the trajx libraries and holds no
 //! algorithm of its own.
 
-mod config;
-mod daemon;
 mod demo;
 mod detectcmd;
 mod replay;
-mod shutdown;
+mod runcmd;
 mod simcmd;
-mod site;
 mod tools;
 
 use std::path::PathBuf;
@@ -407,8 +404,8 @@ fn run(command: Command) -> Result<()> {
             ready_file,
             overrides,
         } => {
-            let cfg = config::SiteConfig::load(&config)?.with_overrides(&overrides)?;
-            runtime()?.block_on(daemon::run_until_signal(cfg, duration_secs, ready_file))
+            let cfg = trajx_daemon::SiteConfig::load(&config)?.with_overrides(&overrides)?;
+            runtime()?.block_on(runcmd::run_until_signal(cfg, duration_secs, ready_file))
         }
         Command::Demo {
             scenario,
@@ -608,7 +605,7 @@ fn run(command: Command) -> Result<()> {
             })
         }
         Command::CheckConfig { config, overrides } => {
-            let cfg = config::SiteConfig::load(&config)?.with_overrides(&overrides)?;
+            let cfg = trajx_daemon::SiteConfig::load(&config)?.with_overrides(&overrides)?;
             println!(
                 "{}: ok ({} radar(s), {} camera(s), keep-alive {} s)",
                 config.display(),

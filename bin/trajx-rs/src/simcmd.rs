@@ -11,8 +11,8 @@ use anyhow::{Context, Result};
 use trajx_core::SensorId;
 use trajx_sim::{Scenario, Simulation};
 
-use crate::daemon::Ready;
 use crate::demo::{demo_config, setup_pose, simulate_raw, stream_scene, write_dgps_runs};
+use trajx_daemon::Ready;
 
 fn load(scenario: &Path) -> Result<Scenario> {
     let mut s = Scenario::load(scenario)
@@ -107,7 +107,7 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
     raw.sort_by_key(|r| (r.t(), r.sensor()));
     let raw_records = raw.len();
 
-    let mut log_cfg = crate::site::log_config(&cfg, &partial, "sim");
+    let mut log_cfg = trajx_daemon::site::log_config(&cfg, &partial, "sim");
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;
     let writer = trajx_log::LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;

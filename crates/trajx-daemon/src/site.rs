@@ -1,5 +1,6 @@
-//! Builds the pipeline's per-sensor sites from the configuration: fits each camera's homography
-//! and reports its residuals, turns mount sections into radar mounts.
+//! From a site configuration to a running pipeline: fits each camera's homography and reports
+//! its residuals, turns mount sections into radar mounts, loads the map
+//! ([`build_pipeline`]), and the MCAP writer settings of a site ([`log_config`]).
 
 use anyhow::{Context, Result, bail};
 use trajx_core::SensorId;
@@ -144,7 +145,7 @@ pub fn map_site(cfg: &SiteConfig) -> Result<Option<trajx_pipeline::MapSite>> {
 
 /// The pipeline of a configuration, in the given tracker mode, with its map (also returned, for
 /// the Map / WGS84 coordinates of the logged trajectories).
-pub fn pipeline(
+pub fn build_pipeline(
     cfg: &SiteConfig,
     mode: trajx_track::SensorMode,
 ) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
@@ -168,38 +169,6 @@ pub fn pipeline(
         p = p.with_map(m.clone());
     }
     Ok((p, map))
-}
-
-/// The logged form of a trajectory: with Map coordinates, and WGS84 ones when the map is
-/// georeferenced.
-pub fn trajectory_record(
-    tr: trajx_core::Trajectory,
-    map: Option<&trajx_pipeline::MapSite>,
-) -> trajx_log::TrajectoryRecord {
-    let mut rec = trajx_log::TrajectoryRecord::new(tr);
-    if let Some(m) = map {
-        let pts: Vec<[f64; 2]> = rec
-            .trajectory
-            .points
-            .iter()
-            .map(|p| m.map_from_setup.transform_point(p.position_m))
-            .collect();
-        if let Ok(geo) = m.map.geo_reference() {
-            let wgs: Option<Vec<trajx_log::GeoPosition>> = pts
-                .iter()
-                .map(|p| {
-                    geo.wgs84_from_map(*p).ok().map(|w| trajx_log::GeoPosition {
-                        latitude_deg: w.lat_deg,
-                        longitude_deg: w.lon_deg,
-                        altitude_m: w.height_m,
-                    })
-                })
-                .collect();
-            rec.wgs84 = wgs;
-        }
-        rec.map_positions_m = Some(pts);
-    }
-    rec
 }
 
 /// The MCAP writer settings of a site: its rotation, and the site configuration in the

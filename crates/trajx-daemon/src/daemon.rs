@@ -1,8 +1,8 @@
 //! The live daemon: one task per sensor, a time-ordering pipeline task in front of the tracker,
 //! the MCAP writer on its own thread, bounded channels everywhere, graceful shutdown.
 //!
-//! Shape (after mini-redis): [`run`] takes the configuration and a [`Shutdown`] listener and
-//! returns when the listener fires and every open track has been finished, smoothed and
+//! Shape (after mini-redis): [`run`] takes the configuration and a [`CancellationToken`] and
+//! returns when the token is cancelled and every open track has been finished, smoothed and
 //! written.
 
 use std::collections::BTreeMap;
@@ -15,10 +15,11 @@ use std::time::{Duration, Instant, SystemTime};
 use anyhow::{Context, Result};
 use tokio::net::UdpSocket;
 use tokio::sync::{mpsc, oneshot};
+use tokio_util::sync::CancellationToken;
 use trajx_core::{DetectionFrame, SensorId, SensorKind, Timestamp};
 use trajx_log::{
     ClockOffset, Diagnostics, HealthStatus, LogRecord, LogSender, LogWriter, SensorHealth,
-    TrackStates, WriteSummary,
+    WriteSummary,
 };
 use trajx_pipeline::{Output, Pipeline, PipelineStats, RawRecord};
 use trajx_sensors::can::{CanReceivedFrame, SocketCanConfig, SocketCanReceiver};
@@ -27,7 +28,7 @@ use trajx_sensors::udp::{
 };
 
 use crate::config::{CameraSource, RadarFormatName, SiteConfig};
-use crate::shutdown::Shutdown;
+use crate::record::{Mapped, log_record};
 
 /// The addresses the sensors listen on, once bound (useful with port 0).
 #[derive(Debug, Clone, Default)]
@@ -121,17 +122,18 @@ fn now() -> Timestamp {
     Timestamp::from_nanos(ns)
 }
 
-/// Runs the daemon until `shutdown` fires.
+/// Runs the daemon until `shutdown` is cancelled, sending the bound sensor addresses to `ready`
+/// once every sensor listens.
 ///
 /// # Errors
 /// When the site cannot be set up (homography fit, sockets, output folder); errors of a running
 /// sensor are logged and the sensor restarted instead.
 pub async fn run(
     cfg: SiteConfig,
-    mut shutdown: Shutdown,
+    shutdown: CancellationToken,
     ready: Option<oneshot::Sender<Ready>>,
 ) -> Result<RunSummary> {
-    let (mut pipeline, map) = crate::site::pipeline(&cfg, cfg.tracker.mode)?;
+    let (mut pipeline, map) = crate::site::build_pipeline(&cfg, cfg.tracker.mode)?;
 
     let writer = LogWriter::spawn(crate::site::log_config(
         &cfg,
@@ -290,7 +292,7 @@ pub async fn run(
     loop {
         tokio::select! {
             biased;
-            () = shutdown.requested() => break,
+            () = shutdown.cancelled() => break,
             msg = rx.recv() => {
                 let Some(ingest) = msg else { break };
                 handle(&mut pipeline, ingest, &log, map.as_ref(), &mut arrivals, &mut latencies);
@@ -340,55 +342,6 @@ pub async fn run(
     Ok(summary)
 }
 
-/// `trajx-rs run`: the daemon until SIGINT / SIGTERM (or `duration_secs`), writing the bound
-/// addresses to `ready_file` once the sensors listen.
-///
-/// # Errors
-/// As [`run`], and when the ready file cannot be written.
-pub async fn run_until_signal(
-    cfg: SiteConfig,
-    duration_secs: Option<f64>,
-    ready_file: Option<std::path::PathBuf>,
-) -> Result<()> {
-    let reorder_window_secs = cfg.pipeline.reorder_window_secs;
-    let (trigger, listener) = crate::shutdown::channel();
-    crate::shutdown::on_signals(trigger.clone());
-    if let Some(secs) = duration_secs {
-        let t = trigger.clone();
-        tokio::spawn(async move {
-            tokio::time::sleep(Duration::from_secs_f64(secs)).await;
-            t.fire();
-        });
-    }
-    let (ready_tx, ready_rx) = oneshot::channel::<Ready>();
-    let daemon = tokio::spawn(run(cfg, listener, Some(ready_tx)));
-    if let Ok(ready) = ready_rx.await
-        && let Some(path) = ready_file
-    {
-        let addrs = |v: &[(SensorId, SocketAddr)]| -> BTreeMap<String, String> {
-            v.iter()
-                .map(|(id, a)| (id.0.to_string(), a.to_string()))
-                .collect()
-        };
-        let json =
-            serde_json::json!({ "radars": addrs(&ready.radars), "cameras": addrs(&ready.cameras) });
-        std::fs::write(&path, json.to_string())
-            .with_context(|| format!("cannot write the ready file {}", path.display()))?;
-    }
-    let s = daemon.await.context("daemon task")??;
-    for f in &s.files {
-        println!("wrote {}", f.display());
-    }
-    println!(
-        "{} trajectories; datagram -> track latency p50 {:.3} ms, p99 {:.3} ms (ordering window {} s)",
-        s.stats.trajectories,
-        s.latency_p50_secs * 1e3,
-        s.latency_p99_secs * 1e3,
-        reorder_window_secs
-    );
-    Ok(())
-}
-
 fn handle(
     pipeline: &mut Pipeline,
     ingest: Ingest,
@@ -413,31 +366,25 @@ fn route(
     latencies: &mut Latencies,
 ) {
     for o in outputs {
-        let sent = match o {
+        // the receipt time of a released raw record becomes its message's publish time
+        let received = match &o {
             Output::Consumed(r) => {
-                // the receipt time becomes the message's publish time
-                let received = arrivals
+                arrivals
                     .remove(&(r.t(), r.sensor()))
                     .map(|(arrived, received)| {
                         latencies.push(arrived.elapsed().as_secs_f64());
                         received
-                    });
-                let record = match r {
-                    RawRecord::Camera(f) => LogRecord::Detections(f),
-                    RawRecord::Radar(f) => LogRecord::Radar(f),
-                };
-                log.try_send_received(record, received)
+                    })
             }
             Output::Late(r) => {
                 arrivals.remove(&(r.t(), r.sensor()));
-                Ok(())
+                None
             }
-            Output::States { t, states } => {
-                log.try_send(LogRecord::Tracks(TrackStates { t, tracks: states }))
-            }
-            Output::Trajectory(tr) => log.try_send(LogRecord::Trajectory(
-                crate::site::trajectory_record(tr, map),
-            )),
+            Output::States { .. } | Output::Trajectory(_) => None,
+        };
+        let sent = match log_record(o, map) {
+            Mapped::Log(record) => log.try_send_received(record, received),
+            Mapped::Late(_) => Ok(()),
         };
         if let Err(e) = sent {
             tracing::warn!(error = %e, "log record dropped");
@@ -581,20 +528,20 @@ async fn bind(addr: SocketAddr) -> Result<UdpSocket> {
 /// reports ready); restarts bind their own.
 async fn supervise<R, F, Fut>(
     name: String,
-    shutdown: Shutdown,
+    shutdown: CancellationToken,
     (initial, max): (Duration, Duration),
     counters: Arc<SensorCounters>,
     first: Option<R>,
     task: F,
 ) where
-    F: Fn(Option<R>, Shutdown) -> Fut,
+    F: Fn(Option<R>, CancellationToken) -> Fut,
     Fut: Future<Output = Result<()>>,
 {
     let mut first = first;
     let mut delay = initial;
     loop {
         let result = task(first.take(), shutdown.clone()).await;
-        if shutdown.is_requested() {
+        if shutdown.is_cancelled() {
             return;
         }
         match result {
@@ -604,10 +551,9 @@ async fn supervise<R, F, Fut>(
             }
         }
         counters.restarts.fetch_add(1, Ordering::Relaxed);
-        let mut s = shutdown.clone();
         tokio::select! {
             () = tokio::time::sleep(delay) => {}
-            () = s.requested() => return,
+            () = shutdown.cancelled() => return,
         }
         delay = (delay * 2).min(max);
     }
@@ -638,7 +584,7 @@ trait RadarReader: Send + 'static {
     fn spawn(
         self,
         tx: mpsc::Sender<Self::Item>,
-        stop: Shutdown,
+        stop: CancellationToken,
     ) -> tokio::task::JoinHandle<Result<()>>;
     /// The cycle and its receipt time.
     fn split(item: Self::Item) -> (trajx_core::RadarFrame, Timestamp);
@@ -652,9 +598,9 @@ impl RadarReader for Receiver {
     fn spawn(
         self,
         tx: mpsc::Sender<ReceivedFrame>,
-        mut stop: Shutdown,
+        stop: CancellationToken,
     ) -> tokio::task::JoinHandle<Result<()>> {
-        tokio::spawn(async move { Ok(self.run(tx, async move { stop.requested().await }).await?) })
+        tokio::spawn(async move { Ok(self.run(tx, stop.cancelled_owned()).await?) })
     }
     fn split(f: ReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
         (f.frame, f.received)
@@ -669,9 +615,9 @@ impl RadarReader for SocketCanReceiver {
     fn spawn(
         self,
         tx: mpsc::Sender<CanReceivedFrame>,
-        mut stop: Shutdown,
+        stop: CancellationToken,
     ) -> tokio::task::JoinHandle<Result<()>> {
-        tokio::spawn(async move { Ok(self.run(tx, async move { stop.requested().await }).await?) })
+        tokio::spawn(async move { Ok(self.run(tx, stop.cancelled_owned()).await?) })
     }
     fn split(f: CanReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
         (f.frame, f.received)
@@ -685,7 +631,7 @@ async fn radar_task<R: RadarReader>(
     capacity: usize,
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
-    mut shutdown: Shutdown,
+    shutdown: CancellationToken,
 ) -> Result<()> {
     let stats = reader.stats();
     let base = c.snapshot_base();
@@ -701,7 +647,7 @@ async fn radar_task<R: RadarReader>(
                 }
                 None => break,
             },
-            () = shutdown.requested() => break,
+            () = shutdown.cancelled() => break,
         }
     }
     c.mirror(base, &stats.snapshot());
@@ -732,7 +678,7 @@ fn frames_task(
     sensor: SensorId,
     tx: &mpsc::Sender<Ingest>,
     c: &SensorCounters,
-    shutdown: &Shutdown,
+    shutdown: &CancellationToken,
 ) -> Result<()> {
     let CameraSource::Frames {
         path,
@@ -748,17 +694,17 @@ fn frames_task(
     else {
         anyhow::bail!("not a frame source");
     };
-    let mut detector = crate::detectcmd::detector(model, names, *format, *score_threshold)?;
+    let mut detector = crate::camera::detector(model, names, *format, *score_threshold)?;
     let start = now();
     let mut frames = match (path, live) {
-        (Some(path), None) => crate::detectcmd::open_source(path, *rate_hz, start)?,
-        (None, Some(pipeline)) => crate::detectcmd::open_live(pipeline, *live_stall_timeout_secs)?,
+        (Some(path), None) => crate::camera::open_source(path, *rate_hz, start)?,
+        (None, Some(pipeline)) => crate::camera::open_live(pipeline, *live_stall_timeout_secs)?,
         _ => anyhow::bail!("give exactly one of `path` and `live`"),
     };
     // A live stream paces itself and is stamped at capture; files are paced here.
     let paced = !as_fast_as_possible && live.is_none();
     let wall = Instant::now();
-    while !shutdown.is_requested() {
+    while !shutdown.is_cancelled() {
         let Some(frame) = frames.next_frame()? else {
             if live.is_some() {
                 anyhow::bail!(
@@ -768,7 +714,7 @@ fn frames_task(
             }
             // a file has ended: the camera is done, not dead; idle until shutdown
             tracing::info!(%sensor, frames = c.received.load(Ordering::Relaxed), "camera source ended");
-            while !shutdown.is_requested() {
+            while !shutdown.is_cancelled() {
                 std::thread::sleep(Duration::from_millis(50));
             }
             return Ok(());
@@ -796,13 +742,13 @@ async fn detections_task(
     sensor: SensorId,
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
-    mut shutdown: Shutdown,
+    shutdown: CancellationToken,
 ) -> Result<()> {
     let mut buf = vec![0u8; 65_536];
     loop {
         let (n, from) = tokio::select! {
             r = socket.recv_from(&mut buf) => r.context("camera socket")?,
-            () = shutdown.requested() => return Ok(()),
+            () = shutdown.cancelled() => return Ok(()),
         };
         let received = now();
         c.received.fetch_add(1, Ordering::Relaxed);

@@ -1,0 +1,58 @@
+//! `trajx-rs run`: the daemon of `trajx_daemon` until SIGINT / SIGTERM (or `--duration-secs`),
+//! with the ready file for tools and tests that start it on port 0.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use tokio_util::sync::CancellationToken;
+use trajx_core::SensorId;
+use trajx_daemon::{Ready, SiteConfig};
+
+/// Runs the daemon until a signal (or `duration_secs`), writing the bound addresses to
+/// `ready_file` once the sensors listen, then prints the files and the latency.
+pub async fn run_until_signal(
+    cfg: SiteConfig,
+    duration_secs: Option<f64>,
+    ready_file: Option<PathBuf>,
+) -> Result<()> {
+    let reorder_window_secs = cfg.pipeline.reorder_window_secs;
+    let shutdown = CancellationToken::new();
+    trajx_daemon::shutdown::cancel_on_signals(shutdown.clone());
+    if let Some(secs) = duration_secs {
+        let t = shutdown.clone();
+        tokio::spawn(async move {
+            tokio::time::sleep(Duration::from_secs_f64(secs)).await;
+            t.cancel();
+        });
+    }
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel::<Ready>();
+    let daemon = tokio::spawn(trajx_daemon::run(cfg, shutdown, Some(ready_tx)));
+    if let Ok(ready) = ready_rx.await
+        && let Some(path) = ready_file
+    {
+        let addrs = |v: &[(SensorId, SocketAddr)]| -> BTreeMap<String, String> {
+            v.iter()
+                .map(|(id, a)| (id.0.to_string(), a.to_string()))
+                .collect()
+        };
+        let json =
+            serde_json::json!({ "radars": addrs(&ready.radars), "cameras": addrs(&ready.cameras) });
+        std::fs::write(&path, json.to_string())
+            .with_context(|| format!("cannot write the ready file {}", path.display()))?;
+    }
+    let s = daemon.await.context("daemon task")??;
+    for f in &s.files {
+        println!("wrote {}", f.display());
+    }
+    println!(
+        "{} trajectories; datagram -> track latency p50 {:.3} ms, p99 {:.3} ms (ordering window {} s)",
+        s.stats.trajectories,
+        s.latency_p50_secs * 1e3,
+        s.latency_p99_secs * 1e3,
+        reorder_window_secs
+    );
+    Ok(())
+}
