@@ -14,9 +14,15 @@ PY := $(VENV)/bin/python
 export ORT_DYLIB_PATH := $(ORT_LIB)
 export TRAJX_PYTHON := $(PY)
 
-.PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup
+# OTAnalytics (PyPI, GPL-3.0), the real client of our .ottrk files, needs Python 3.12: its own
+# venv, made by `setup-otanalytics` (bin/trajx-rs/tests/otanalytics.rs runs it headless).
+OTA_VENV := $(CURDIR)/.venv-otanalytics
+PY312 := $(shell for p in python3.12 $$HOME/.pyenv/versions/3.12*/bin/python3.12; do \
+	"$$p" --version >/dev/null 2>&1 && { echo "$$p"; break; }; done)
+export TRAJX_OTANALYTICS_PYTHON := $(OTA_VENV)/bin/python
 
 setup: $(ORT_LIB) $(VENV)/.stamp
+.PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics
 
 # ONNX Runtime is taken out of the PyPI wheel (it ships libonnxruntime.so); nothing is installed
 # into the system Python.
@@ -31,10 +37,23 @@ $(VENV)/.stamp: scripts/requirements.txt
 	$(PY) -m pip install --quiet -r scripts/requirements.txt
 	touch $@
 
+# Without Python 3.12 the venv is not made and the OTAnalytics test fails saying so.
+setup-otanalytics: $(OTA_VENV)/.stamp
+
+$(OTA_VENV)/.stamp: scripts/otanalytics-requirements.txt
+	@if [ -z "$(PY312)" ]; then \
+		echo "NOTICE: python3.12 not found: OTAnalytics 0.7.5 needs Python 3.12; the OTAnalytics" \
+			"test (bin/trajx-rs/tests/otanalytics.rs) will fail until it is installed"; \
+	else \
+		$(PY312) -m venv $(OTA_VENV) && \
+		$(OTA_VENV)/bin/python -m pip install --quiet -r scripts/otanalytics-requirements.txt && \
+		touch $@; \
+	fi
+
 demo: setup
 	cargo run --release --locked -p trajx-rs -- --log warn demo
 
-test: setup setup-gstreamer
+test: setup setup-gstreamer setup-otanalytics
 	cargo nextest run --workspace --locked --no-fail-fast
 	cargo test --workspace --locked --doc
 	@if pkg-config --exists gstreamer-app-1.0 2>/dev/null; then \
