@@ -8,6 +8,8 @@
 //! # drop(pipeline);
 //! ```
 
+pub mod report;
+
 use trajx_core::{RawRecord, SensorId};
 use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, fit_homography};
 use trajx_pipeline::{CameraSite, Pipeline, PipelineConfig, RadarSite, undistort_point};

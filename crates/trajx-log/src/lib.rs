@@ -15,7 +15,8 @@
 //!   complete or truncated (a killed writer), says what it recovered ([`Recovery`]), and yields
 //!   the raw measurements in log-time order for replay.
 //! - [`foxglove`]: the Foxglove messages (`SceneUpdate`, `FrameTransforms`, `LocationFix`)
-//!   the writer derives from tracks and trajectories.
+//!   the writer derives from tracks and trajectories, the site's frame tree
+//!   ([`foxglove::site_transforms`]) and the map's scene ([`foxglove::scene_of_map`]).
 //! - [`export`]: highD-style CSV (`tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv`) and a
 //!   plain per-sample CSV.
 //!
@@ -30,14 +31,18 @@
 //! | `/diagnostics` | `trajx.Diagnostics` | counters, gauges, sensor health, clock offsets | report time |
 //! | `/foxglove/tracks` | `foxglove.SceneUpdate` | a box and label per live track (replaces the previous) | step time |
 //! | `/foxglove/trajectories` | `foxglove.SceneUpdate` | a line strip per finished trajectory (kept) | last sample |
-//! | `/tf` | `foxglove.FrameTransforms` | the site's static frames (setup, road, map) at each file start | first message |
-//! | `/foxglove/location` | `foxglove.LocationFix` | a WGS84 trajectory sample | sample time |
+//! | `/tf` | `foxglove.FrameTransforms` | the frame tree (`map` <- `setup` <- `radar/<id>`, `camera/<id>`) at each file start and on change | first message / change |
+//! | `/map` | `foxglove.SceneUpdate` | the map's lane borders and centre lines (map frame), once per file | first message |
+//! | `/foxglove/location` | `foxglove.LocationFix` | a WGS84 trajectory sample (frame `map`) | sample time |
 //!
 //! Metadata record `site` ([`SiteMetadata`]) and the configured attachments
 //! ([`LogAttachment`]: calibration, homography, map files) are written to every file, so each
 //! rotated file stands alone. A file carries the schemas of the channels it uses only.
 //!
-//! Log time is the measurement time of the record; publish time is the wall-clock receipt time
+//! **One time base.** Log time is the data's time on every channel: the measurement time of the
+//! record (sensor time live, the recording's time in replay, simulated time in simulation);
+//! diagnostics carry the host's wall clock in a field ([`Diagnostics::wall_time`]), never as
+//! their log time, so a file's statistics span its data. Publish time is the wall-clock receipt time
 //! when the caller provides it, else the log time. Floats go through JSON exactly
 //! (`serde_json` with `float_roundtrip`), so raw records replay bit for bit.
 //!

@@ -75,8 +75,11 @@ pub struct LogConfig {
     pub site: SiteMetadata,
     /// Files attached to every log file (calibrations, homography, map).
     pub attachments: Vec<LogAttachment>,
-    /// Static frame tree (setup, road, map) published on `/tf` at the start of every file.
+    /// Frame tree (map <- setup <- sensor mounts) published on `/tf` at the start of every
+    /// file; [`LogRecord::Transforms`] replaces it.
     pub transforms: Vec<StaticTransform>,
+    /// The map's scene, published on `/map` at the start of every file (default none).
+    pub map_scene: Option<foxglove::SceneUpdate>,
     /// Name of the writer thread (default `trajx-log`).
     pub thread_name: String,
 }
@@ -99,6 +102,7 @@ impl LogConfig {
             site: SiteMetadata::default(),
             attachments: Vec::new(),
             transforms: Vec::new(),
+            map_scene: None,
             thread_name: "trajx-log".into(),
         }
     }
@@ -153,6 +157,14 @@ pub enum LogRecord {
     Diagnostics(Diagnostics),
     /// A message on an application's own JSON channel (log time: its `t`).
     Custom(CustomRecord),
+    /// A changed frame tree (log time: `t`): published on `/tf` now and at the start of every
+    /// later file.
+    Transforms {
+        /// When it changed.
+        t: Timestamp,
+        /// The whole tree.
+        transforms: Vec<StaticTransform>,
+    },
 }
 
 /// A message on a JSON channel that an application defines, such as a simulator's ground
@@ -180,6 +192,7 @@ impl LogRecord {
             Self::Trajectory(_) => topics::TRAJECTORIES,
             Self::Diagnostics(_) => topics::DIAGNOSTICS,
             Self::Custom(c) => c.channel.topic,
+            Self::Transforms { .. } => topics::FOXGLOVE_TF,
         }
     }
 
@@ -193,6 +206,7 @@ impl LogRecord {
             Self::Trajectory(r) => r.trajectory.end().unwrap_or_default(),
             Self::Diagnostics(d) => d.t,
             Self::Custom(c) => c.t,
+            Self::Transforms { t, .. } => *t,
         }
     }
 }
@@ -618,7 +632,7 @@ impl WriterThread {
                 LogRecord::Radar(f) => check_radar_frame(f),
                 LogRecord::Diagnostics(d) => check_diagnostics(d),
                 LogRecord::Trajectory(r) => r.check(),
-                LogRecord::Tracks(_) => Ok(()),
+                LogRecord::Tracks(_) | LogRecord::Transforms { .. } => Ok(()),
                 LogRecord::Custom(c) => self.check_custom(&c.channel),
             }
         };
@@ -634,6 +648,13 @@ impl WriterThread {
             LogRecord::Radar(f) => self.write_json(topic, t, publish, f)?,
             LogRecord::Diagnostics(d) => self.write_json(topic, t, publish, d)?,
             LogRecord::Custom(c) => self.write_json(topic, t, publish, &c.message)?,
+            LogRecord::Transforms { transforms, .. } => {
+                transforms.clone_into(&mut self.config.transforms);
+                if self.config.foxglove {
+                    let tf = foxglove::frame_transforms(t, transforms);
+                    self.write_json(topic, t, publish, &tf)?;
+                }
+            }
             LogRecord::Tracks(s) => {
                 self.write_json(topic, t, publish, s)?;
                 if self.config.foxglove {
@@ -835,6 +856,12 @@ impl WriterThread {
         if self.config.foxglove && !self.config.transforms.is_empty() {
             let tf = foxglove::frame_transforms(first_log_time, &self.config.transforms);
             self.write_json(topics::FOXGLOVE_TF, first_log_time, first_log_time, &tf)?;
+        }
+        if let (true, Some(scene)) = (self.config.foxglove, self.config.map_scene.take()) {
+            let result =
+                self.write_json(topics::FOXGLOVE_MAP, first_log_time, first_log_time, &scene);
+            self.config.map_scene = Some(scene);
+            result?;
         }
         Ok(())
     }
