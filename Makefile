@@ -21,8 +21,16 @@ PY312 := $(shell for p in python3.12 $$HOME/.pyenv/versions/3.12*/bin/python3.12
 	"$$p" --version >/dev/null 2>&1 && { echo "$$p"; break; }; done)
 export TRAJX_OTANALYTICS_PYTHON := $(OTA_VENV)/bin/python
 
-setup: $(ORT_LIB) $(VENV)/.stamp
 .PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics
+
+# npm's @foxglove/schemas (pinned by tools/foxglove-schemas/package-lock.json) as JSON files, for
+# the tests that validate every Foxglove message we write against Foxglove's published schemas.
+FOXGLOVE_SCHEMAS := $(CURDIR)/tools/foxglove-schemas/jsonschema/VERSION
+
+setup: $(ORT_LIB) $(VENV)/.stamp $(FOXGLOVE_SCHEMAS)
+
+$(FOXGLOVE_SCHEMAS): tools/foxglove-schemas/package-lock.json tools/foxglove-schemas/dump.js
+	cd tools/foxglove-schemas && npm ci --ignore-scripts --no-audit --no-fund --silent && node dump.js
 
 # ONNX Runtime is taken out of the PyPI wheel (it ships libonnxruntime.so); nothing is installed
 # into the system Python.
@@ -105,4 +113,4 @@ bench-compare: bench
 	$(PY) crates/trajx-track/scripts/compare_trackers.py --criterion target/criterion
 
 clean-setup:
-	rm -rf $(CURDIR)/.cache $(VENV)
+	rm -rf $(CURDIR)/.cache $(VENV) $(OTA_VENV) tools/foxglove-schemas/node_modules tools/foxglove-schemas/jsonschema

@@ -13,13 +13,30 @@
 //! - **Ids**: highD ids are `1..=N` in order of first frame (ties by track id); id 0 means "no
 //!   vehicle" in the neighbour columns, as in highD. [`HighDExport::ids`] maps them back to
 //!   track ids, and the per-sample CSV carries both.
+//! - **Frame**: highD's, image-aligned: `x` is the trajectory frame's `x` (Setup: along the
+//!   road), `y` points the other way from the trajectory frame's `y` (`y_highD = -y`), so, as in
+//!   highD's pictures, the upper carriageway (traffic towards `-x`, right-hand traffic) has the
+//!   smaller `y`. Every `y` value (box, `yVelocity`, `yAcceleration`, lane markings) is in it.
 //! - **Box**: `x, y` are the minimum corner of the axis-aligned box around the vehicle's
 //!   footprint (length x width, rotated by the heading, the track position being the front
-//!   centre), in the trajectory's frame; `width` is the box extent along `x`, `height` along
-//!   `y` (highD's image-aligned convention: for a vehicle driving along `x`, `width` is its
-//!   length). Unknown dimensions count as 0.
-//! - **Velocity, acceleration**: `xVelocity, yVelocity` are the trajectory's; accelerations are
-//!   central differences of the resampled velocity (one-sided at the ends, 0 for one frame).
+//!   centre); `width` is the box extent along `x`, `height` along `y` (highD's convention: for
+//!   a vehicle driving along `x`, `width` is its length). Unknown dimensions count as 0.
+//! - **Velocity, acceleration**: `xVelocity, yVelocity` are the trajectory's (`y` flipped);
+//!   accelerations are central differences of the resampled velocity (one-sided at the ends, 0
+//!   for one frame).
+//! - **drivingDirection**: as highD: 1 for the upper carriageway (the vehicle's mean
+//!   `xVelocity` is negative), 2 for the lower one (positive).
+//! - **laneId**: numbered as highD numbers lanes, from 1 at the top (smallest `y`) downwards
+//!   over both carriageways: with upper markings `u0 < u1 < ... < um` and lower markings
+//!   `l0 < ... < ln`, a vehicle's lane is 1 plus the number of markings above its box centre,
+//!   so the upper lanes are `2..=m+1`, the median `m+2`, the lower lanes `m+3..=m+n+2` (a
+//!   recording with two lanes per carriageway has lanes 2, 3 and 5, 6, as highD's do). The
+//!   markings come from the site's map or configuration ([`HighDConfig`]). Without markings,
+//!   from the OpenDRIVE lanes of a road whose reference line runs along `+x`: with `L` left
+//!   lanes (the most positive lane id seen on the road), left lane `k > 0` (traffic towards
+//!   `-s`, upper carriageway) is `L - k + 2` (the outermost lane `L` on top is 2, lane 1 by the
+//!   centre line is `L + 1`), the centre line's place is the median `L + 2`, and right lane
+//!   `-k` (traffic towards `+s`, lower carriageway) is `L + 2 + k`. 0 when neither is known.
 //! - **Lanes and neighbours**: only where a sample has lane information
 //!   ([`trajx_core::TrajectoryPoint::lane`], the nearest sample's lane for a resampled frame).
 //!   Vehicles are neighbours only on the same OpenDRIVE road. The driving direction along `s`
@@ -29,7 +46,7 @@
 //!   other way are ignored. `precedingId` is the nearest vehicle ahead in the same lane,
 //!   `followingId` the nearest behind; in an adjacent lane, `alongside` is a vehicle whose
 //!   extent along the lane overlaps the ego's, `preceding`/`following` the nearest entirely
-//!   ahead/behind. `laneId` is the OpenDRIVE lane id (0 when unknown).
+//!   ahead/behind (neighbours are found on the OpenDRIVE lanes; `laneId` is highD's, above).
 //! - **dhw, thw, ttc**: `dhw` is the gap along the lane from the ego's front to the preceding
 //!   vehicle's rear (its front `s` minus its length; negative if the two overlap through
 //!   measurement noise); `thw = dhw / speed`; `ttc = dhw / (speed - preceding speed)` when
@@ -38,14 +55,19 @@
 //! - **Sight distances**: distance from the front (`frontSightDistance`) or rear
 //!   (`backSightDistance`) of the vehicle to the end of the observed area along `x` in its
 //!   driving direction, the observed area being the `x` extent of all exported boxes.
-//! - **recordingMeta**: `speedLimit` in m/s (-1 unknown), `month` and `weekDay` and
-//!   `startTime` (`hh:mm`) of the first frame in UTC, `duration` in seconds, lane markings as
-//!   configured (`;`-separated, metres).
+//! - **recordingMeta**: `locationId` and `speedLimit` (m/s, -1 unknown) as configured;
+//!   `month` (`MM.YYYY`), `weekDay` (`Mon` ... `Sun`) and `startTime` (`hh:mm`) of the first
+//!   frame in UTC unless configured; `duration` in seconds; lane markings (`;`-separated,
+//!   metres, highD `y`). highD's reader parses both marking lists, so neither may be empty: a
+//!   carriageway without markings gets the one marking of the median (the other carriageway's
+//!   innermost, written `y;` so that pandas reads it as text), and [`write_highd`] refuses an
+//!   export with no markings at all.
 //!
 //! # Per-sample CSV
 //!
-//! [`write_samples_csv`] writes every trajectory sample as it is (no resampling), with the
-//! state, its covariance, sample kind, sensors, dimensions and lane, in the units of the names.
+//! [`write_samples`] writes every trajectory sample as it is (no resampling), with the
+//! state, its covariance, sample kind, sensors, dimensions and lane, and the Map and WGS84
+//! positions of the record when it has them, in the units of the names.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
@@ -55,8 +77,8 @@ use std::path::{Path, PathBuf};
 
 use trajx_core::{LaneInfo, ObjectClass, SampleKind, Timestamp, TrackId, Trajectory};
 
-use crate::LogError;
 use crate::utc::UtcTime;
+use crate::{LogError, TrajectoryRecord};
 
 /// Settings of a highD-style export.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,10 +91,18 @@ pub struct HighDConfig {
     pub location_id: u32,
     /// Speed limit, m/s (`None`: written as -1).
     pub speed_limit_mps: Option<f64>,
-    /// Lateral positions of the lane markings of the upper carriageway, metres.
+    /// Lateral positions (highD `y`, i.e. `-y` of the trajectory frame) of the lane markings
+    /// of the upper carriageway (traffic towards `-x`), metres.
     pub upper_lane_markings_m: Vec<f64>,
-    /// Lateral positions of the lane markings of the lower carriageway, metres.
+    /// Lateral positions (highD `y`) of the lane markings of the lower carriageway (traffic
+    /// towards `+x`), metres.
     pub lower_lane_markings_m: Vec<f64>,
+    /// `recordingMeta.month` (`MM.YYYY`; `None`: the first frame's, UTC).
+    pub month: Option<String>,
+    /// `recordingMeta.weekDay` (`Mon` ... `Sun`; `None`: the first frame's, UTC).
+    pub week_day: Option<String>,
+    /// `recordingMeta.startTime` (`hh:mm`; `None`: the first frame's, UTC).
+    pub start_time: Option<String>,
 }
 
 impl Default for HighDConfig {
@@ -84,6 +114,9 @@ impl Default for HighDConfig {
             speed_limit_mps: None,
             upper_lane_markings_m: Vec::new(),
             lower_lane_markings_m: Vec::new(),
+            month: None,
+            week_day: None,
+            start_time: None,
         }
     }
 }
@@ -97,7 +130,7 @@ pub struct HighDTrackRow {
     pub id: u32,
     /// Box minimum corner `x`, metres.
     pub x: f64,
-    /// Box minimum corner `y`, metres.
+    /// Box minimum corner `y` (highD frame: `-y` of the trajectory frame), metres.
     pub y: f64,
     /// Box extent along `x`, metres.
     pub width: f64,
@@ -126,7 +159,7 @@ pub struct HighDTrackRow {
     /// Neighbour ids (0: none): preceding, following, left preceding, left alongside, left
     /// following, right preceding, right alongside, right following.
     pub neighbours: [u32; 8],
-    /// OpenDRIVE lane id (0: unknown).
+    /// highD lane number (see the module documentation; 0: unknown).
     pub lane_id: i32,
 }
 
@@ -180,10 +213,10 @@ pub struct HighDRecordingMeta {
     pub location_id: u32,
     /// m/s, -1 unknown.
     pub speed_limit: f64,
-    /// Month of the first frame, 1-12 (UTC).
-    pub month: u32,
-    /// Weekday of the first frame (`Mon` ... `Sun`, UTC).
-    pub week_day: &'static str,
+    /// Month of the first frame, `MM.YYYY` (UTC, or as configured).
+    pub month: String,
+    /// Weekday of the first frame (`Mon` ... `Sun`, UTC, or as configured).
+    pub week_day: String,
     /// `hh:mm` of the first frame (UTC).
     pub start_time: String,
     /// Seconds from the first to the last frame plus one frame.
@@ -331,6 +364,28 @@ fn adjacent_lane(lane: i32, dir: f64, side: i32) -> i32 {
     if next == 0 { next + step } else { next }
 }
 
+/// highD's lane number of a vehicle whose box centre is at `y_m` (highD frame): 1 plus the
+/// markings above it when there are markings (`markings_m` sorted), else from its OpenDRIVE
+/// lane and the number of left lanes of its road (see the module documentation), else 0.
+fn highd_lane_id(
+    markings_m: &[f64],
+    y_m: f64,
+    lane: Option<&LaneInfo>,
+    left_lanes: &HashMap<&str, i32>,
+) -> i32 {
+    if !markings_m.is_empty() {
+        let above = markings_m.partition_point(|m| *m < y_m);
+        return i32::try_from(above).map_or(i32::MAX, |n| n + 1);
+    }
+    let Some(l) = lane else { return 0 };
+    let left = left_lanes.get(l.road_id.as_str()).copied().unwrap_or(0);
+    match l.lane_id {
+        0 => 0,
+        k if k > 0 => left - k + 2,
+        k => left + 2 - k,
+    }
+}
+
 /// Builds the highD-style tables from trajectories (empty trajectories are skipped).
 ///
 /// # Errors
@@ -383,6 +438,35 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             });
         }
     }
+    let upper_markings = complete_markings(
+        &config.upper_lane_markings_m,
+        config
+            .lower_lane_markings_m
+            .iter()
+            .copied()
+            .reduce(f64::min),
+    );
+    let lower_markings = complete_markings(
+        &config.lower_lane_markings_m,
+        config
+            .upper_lane_markings_m
+            .iter()
+            .copied()
+            .reduce(f64::max),
+    );
+    let mut markings: Vec<f64> = upper_markings
+        .iter()
+        .chain(&lower_markings)
+        .copied()
+        .collect();
+    markings.sort_by(f64::total_cmp);
+    let mut left_lanes: HashMap<&str, i32> = HashMap::new();
+    for p in kept.iter().flat_map(|t| &t.points) {
+        if let Some(l) = &p.lane {
+            let e = left_lanes.entry(l.road_id.as_str()).or_insert(0);
+            *e = (*e).max(l.lane_id);
+        }
+    }
     let dims: Vec<(f64, f64)> = kept
         .iter()
         .map(|t| (t.length_m.unwrap_or(0.0), t.width_m.unwrap_or(0.0)))
@@ -433,21 +517,28 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             } else {
                 (x - area.0, area.1 - (x + ex))
             };
+            // highD's y points the other way
+            let y_highd = -(y + ey);
             let mut row = HighDTrackRow {
                 frame: k + 1,
                 id: ids[ego.vi],
                 x,
-                y,
+                y: y_highd,
                 width: ex,
                 height: ey,
                 x_velocity: ego.vel[0],
-                y_velocity: ego.vel[1],
+                y_velocity: -ego.vel[1],
+                lane_id: highd_lane_id(
+                    &markings,
+                    y_highd + 0.5 * ey,
+                    ego.lane.as_ref(),
+                    &left_lanes,
+                ),
                 front_sight_distance: front,
                 back_sight_distance: back,
                 ..HighDTrackRow::default()
             };
             if let Some(lane) = &ego.lane {
-                row.lane_id = lane.lane_id;
                 let dir = lane_dir[ego.vi];
                 // (d along the driving direction, other) for same-road, same-direction vehicles
                 let others = samples.iter().filter(|o| {
@@ -596,8 +687,11 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
     }
     let last_frame = spans.iter().map(|s| s.1).max().unwrap_or(0);
     let start = UtcTime::from_timestamp(t0);
-    let week_day = ["Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun"]
-        [usize::try_from(start.weekday.clamp(1, 7) - 1).unwrap_or(0)];
+    let week_day = config.week_day.clone().unwrap_or_else(|| {
+        ["Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun"]
+            [usize::try_from(start.weekday.clamp(1, 7) - 1).unwrap_or(0)]
+        .to_owned()
+    });
     #[allow(clippy::cast_precision_loss)]
     let duration = if kept.is_empty() {
         0.0
@@ -609,17 +703,23 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
         frame_rate: fps,
         location_id: config.location_id,
         speed_limit: config.speed_limit_mps.unwrap_or(-1.0),
-        month: start.month,
+        month: config
+            .month
+            .clone()
+            .unwrap_or_else(|| format!("{:02}.{}", start.month, start.year)),
         week_day,
-        start_time: format!("{:02}:{:02}", start.hour, start.minute),
+        start_time: config
+            .start_time
+            .clone()
+            .unwrap_or_else(|| format!("{:02}:{:02}", start.hour, start.minute)),
         duration,
         total_driven_distance: total_dist,
         total_driven_time: total_time,
         num_vehicles: u32::try_from(kept.len()).unwrap_or(u32::MAX),
         num_cars: cars,
         num_trucks: trucks,
-        upper_lane_markings: config.upper_lane_markings_m.clone(),
-        lower_lane_markings: config.lower_lane_markings_m.clone(),
+        upper_lane_markings: upper_markings,
+        lower_lane_markings: lower_markings,
     };
     Ok(HighD {
         tracks: rows_by_vehicle.into_iter().flatten().collect(),
@@ -628,8 +728,46 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
     })
 }
 
+/// A carriageway's markings, sorted; without any, the median's (`other_innermost`), since
+/// highD's reader parses every list.
+fn complete_markings(own: &[f64], other_innermost: Option<f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = own.iter().copied().filter(|m| m.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        v.extend(other_innermost);
+    }
+    v
+}
+
+/// The lane markings of a site in highD's form, from its lanes: each lane as the sign of its
+/// traffic's direction along `x` and the `y` of its two borders (trajectory frame, across the
+/// observed area, e.g. where the map's lane borders cross its middle). Lanes with traffic
+/// towards `-x` are the upper carriageway. Returns `(upper, lower)` in highD `y` (`-y`),
+/// sorted, borders closer than 5 cm merged.
+#[must_use]
+pub fn lane_markings(lanes: &[(f64, [f64; 2])]) -> (Vec<f64>, Vec<f64>) {
+    let side = |upper: bool| {
+        let mut v: Vec<f64> = lanes
+            .iter()
+            .filter(|(dir, _)| (*dir < 0.0) == upper)
+            .flat_map(|(_, b)| b.iter().map(|y| -y))
+            .filter(|y| y.is_finite())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 0.05);
+        v
+    };
+    (side(true), side(false))
+}
+
+/// Markings `;`-separated; a single one is followed by `;`, so pandas keeps it text, as
+/// highD's reader needs (a lone number would be read as one and refused by `np.fromstring`).
 fn join(v: &[f64]) -> String {
-    v.iter().map(f64::to_string).collect::<Vec<_>>().join(";")
+    let mut s = v.iter().map(f64::to_string).collect::<Vec<_>>().join(";");
+    if v.len() == 1 {
+        s.push(';');
+    }
+    s
 }
 
 /// A CSV field, quoted when it holds a comma, quote or line break.
@@ -660,6 +798,14 @@ pub fn write_highd(
     dir: &Path,
 ) -> Result<HighDExport, LogError> {
     let h = highd(trajectories, config)?;
+    if h.recording.upper_lane_markings.is_empty() {
+        return Err(LogError::Config {
+            field: "lane_markings",
+            value: "none".into(),
+            reason: "highD's reader needs lane markings: give the upper or lower carriageway's, \
+                     or a site map to take them from",
+        });
+    }
     std::fs::create_dir_all(dir).map_err(|e| LogError::io(dir, e))?;
     let prefix = format!("{:02}_", config.recording_id);
     let paths = [
@@ -761,18 +907,32 @@ pub fn write_highd(
 /// Columns of the per-sample CSV.
 pub const SAMPLE_COLUMNS: &str = "track_id,t_ns,t_secs,x_m,y_m,vx_mps,vy_mps,heading_rad,\
 var_x_m2,cov_xy_m2,var_y_m2,var_vx_m2ps2,var_vy_m2ps2,kind,camera,radar,class,length_m,width_m,\
-height_m,frame,road_id,lane_id,s_m,t_m,heading_rel_rad";
+height_m,frame,road_id,lane_id,s_m,t_m,heading_rel_rad,map_x_m,map_y_m,latitude_deg,longitude_deg,\
+altitude_m";
 
-/// Writes every sample of every trajectory, unresampled, one row each (`t_secs` is seconds
-/// since the earliest sample; optional values are empty when absent). Returns the number of
-/// rows.
+/// [`write_samples`] of bare trajectories (no Map or WGS84 positions).
 ///
 /// # Errors
 /// [`LogError::Io`] when the file cannot be written.
 pub fn write_samples_csv(trajectories: &[Trajectory], path: &Path) -> Result<usize, LogError> {
-    let t0 = trajectories
+    let records: Vec<TrajectoryRecord> = trajectories
         .iter()
-        .filter_map(Trajectory::start)
+        .cloned()
+        .map(TrajectoryRecord::new)
+        .collect();
+    write_samples(&records, path)
+}
+
+/// Writes every sample of every trajectory, unresampled, one row each (`t_secs` is seconds
+/// since the earliest sample; the Map position and WGS84 position of the record's side
+/// arrays; optional values are empty when absent). Returns the number of rows.
+///
+/// # Errors
+/// [`LogError::Io`] when the file cannot be written.
+pub fn write_samples(records: &[TrajectoryRecord], path: &Path) -> Result<usize, LogError> {
+    let t0 = records
+        .iter()
+        .filter_map(|r| r.trajectory.start())
         .min()
         .unwrap_or_default();
     let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
@@ -780,9 +940,12 @@ pub fn write_samples_csv(trajectories: &[Trajectory], path: &Path) -> Result<usi
     s.push('\n');
     let mut rows = 0;
     let mut frames: HashMap<TrackId, &'static str> = HashMap::new();
-    for tr in trajectories {
+    for rec in records {
+        let tr = &rec.trajectory;
         frames.insert(tr.track_id, crate::foxglove::frame_id(tr.frame));
-        for p in &tr.points {
+        for (i, p) in tr.points.iter().enumerate() {
+            let map = rec.map_positions_m.as_ref().and_then(|m| m.get(i));
+            let geo = rec.wgs84.as_ref().and_then(|g| g.get(i));
             let c = p.covariance;
             let kind = match p.kind {
                 SampleKind::Measured => "measured",
@@ -801,7 +964,8 @@ pub fn write_samples_csv(trajectories: &[Trajectory], path: &Path) -> Result<usi
             };
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\
+                 {},{},{},{},{}",
                 tr.track_id.0,
                 p.t.as_nanos(),
                 p.t.secs_since(t0),
@@ -827,7 +991,12 @@ pub fn write_samples_csv(trajectories: &[Trajectory], path: &Path) -> Result<usi
                 lane,
                 sm,
                 tm,
-                hr
+                hr,
+                opt(map.map(|m| m[0])),
+                opt(map.map(|m| m[1])),
+                opt(geo.map(|g| g.latitude_deg)),
+                opt(geo.map(|g| g.longitude_deg)),
+                opt(geo.map(|g| g.altitude_m)),
             );
             rows += 1;
         }
@@ -908,7 +1077,9 @@ mod tests {
             &[0, 0, 0],
             "no lane left of -1 this way"
         );
-        assert_eq!(row.lane_id, -1);
+        // OpenDRIVE lane -1 without left lanes or markings: highD lane 3 (lane 2 would be the
+        // upper carriageway's outermost)
+        assert_eq!(row.lane_id, 3);
         // b has a as follower and no preceding: headways 0
         let rb = h.tracks.iter().find(|r| r.id == 2 && r.frame == 1).unwrap();
         assert_eq!((rb.neighbours[0], rb.neighbours[1]), (0, 1));
@@ -924,10 +1095,53 @@ mod tests {
         assert!((ma.traveled_distance - 60.0).abs() < 1e-6);
         // box: front centre at x, heading 0 -> x_min = x - length
         assert!((row.x - (-5.0)).abs() < 1e-12 && (row.width - 5.0).abs() < 1e-12);
-        assert!((row.y - (-1.75 - 1.0)).abs() < 1e-12 && (row.height - 2.0).abs() < 1e-12);
+        // highD y points the other way: the box [-2.75, -0.75] in y is [0.75, 2.75]
+        assert!((row.y - 0.75).abs() < 1e-12 && (row.height - 2.0).abs() < 1e-12);
         assert_eq!(h.recording.num_vehicles, 4);
         assert_eq!(h.recording.num_cars, 4);
         assert!((h.recording.duration - 2.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn highd_lane_numbers_from_markings_and_from_opendrive() {
+        let lane = |id: i32| LaneInfo {
+            road_id: "r".into(),
+            lane_id: id,
+            s_m: 0.0,
+            t_m: 0.0,
+            heading_rel_rad: 0.0,
+        };
+        // two lanes per carriageway: upper 2, 3; lower 5, 6 (highD's numbers)
+        let m = [8.5, 12.5, 16.5, 21.0, 25.0, 29.0];
+        let none = HashMap::new();
+        let got: Vec<i32> = [10.0, 14.0, 18.0, 23.0, 27.0]
+            .iter()
+            .map(|y| highd_lane_id(&m, *y, None, &none))
+            .collect();
+        assert_eq!(got, [2, 3, 4, 5, 6]);
+        // OpenDRIVE, two left and two right lanes: 2 left lanes on road r
+        let left = HashMap::from([("r", 2)]);
+        let got: Vec<i32> = [2, 1, -1, -2]
+            .iter()
+            .map(|k| highd_lane_id(&[], 0.0, Some(&lane(*k)), &left))
+            .collect();
+        assert_eq!(got, [2, 3, 5, 6]);
+        assert_eq!(highd_lane_id(&[], 0.0, None, &left), 0);
+    }
+
+    #[test]
+    fn lane_markings_split_by_traffic_direction() {
+        // lower carriageway (+x) at y in [-7, 0], upper (-x) at y in [0.5, 7.5], Setup y
+        let lanes = [
+            (1.0, [0.0, -3.5]),
+            (1.0, [-3.5, -7.0]),
+            (-1.0, [0.5, 4.0]),
+            (-1.0, [4.0 + 0.01, 7.5]),
+        ];
+        let (upper, lower) = lane_markings(&lanes);
+        assert_eq!(upper, [-7.5, -4.01, -0.5]);
+        assert_eq!(lower, [0.0, 3.5, 7.0]);
+        assert_eq!(complete_markings(&[], Some(0.0)), [0.0]);
     }
 
     #[test]

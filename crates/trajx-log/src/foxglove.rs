@@ -5,7 +5,7 @@
 //! arrays of `foxglove.SceneEntity` are required by the schema and written empty.
 
 use serde::{Deserialize, Serialize};
-use trajx_core::{ObjectClass, Timestamp, TrackState, TrajectoryFrame};
+use trajx_core::{ObjectClass, SensorId, SensorKind, Timestamp, TrackState, TrajectoryFrame};
 
 use crate::records::{GeoPosition, TrackStates, TrajectoryRecord};
 
@@ -265,11 +265,14 @@ pub struct FrameTransforms {
 }
 
 /// `foxglove.LocationFix`.
+///
+/// Its `frame_id` is [`MAP_FRAME`]: the WGS84 positions come from the map's geo-reference, and
+/// Foxglove resolves every `frame_id` through `/tf`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LocationFix {
     /// Time of the fix.
     pub timestamp: Time,
-    /// Frame id (we use the entity id, `trajectory/<track>`).
+    /// Frame id ([`MAP_FRAME`]).
     pub frame_id: String,
     /// Latitude, degrees.
     pub latitude: f64,
@@ -284,7 +287,8 @@ pub struct LocationFix {
 }
 
 /// A static pose of one frame in another: part of the site configuration, published on
-/// [`crate::topics::FOXGLOVE_TF`] at the start of every log file.
+/// [`crate::topics::FOXGLOVE_TF`] at the start of every log file and whenever it changes
+/// ([`crate::LogRecord::Transforms`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StaticTransform {
     /// Parent frame (e.g. `map`).
@@ -297,13 +301,169 @@ pub struct StaticTransform {
     pub yaw_rad: f64,
 }
 
+impl StaticTransform {
+    /// The pose of `child` in `parent`.
+    #[must_use]
+    pub fn new(parent: &str, child: &str, translation_m: [f64; 3], yaw_rad: f64) -> Self {
+        Self {
+            parent_frame: parent.to_owned(),
+            child_frame: child.to_owned(),
+            translation_m,
+            yaw_rad,
+        }
+    }
+}
+
+/// The frame of the map (the OpenDRIVE inertial frame): the root of `/tf` when the site has a
+/// map.
+pub const MAP_FRAME: &str = "map";
+/// The Setup frame, the trackers' frame: the root of `/tf` without a map.
+pub const SETUP_FRAME: &str = "setup";
+
+/// The `/tf` frame of a sensor's mount: `camera/<id>` or `radar/<id>`.
+#[must_use]
+pub fn sensor_frame(kind: SensorKind, sensor: SensorId) -> String {
+    match kind {
+        SensorKind::Camera => format!("camera/{}", sensor.0),
+        SensorKind::Radar => format!("radar/{}", sensor.0),
+    }
+}
+
+/// A sensor's mount pose in the Setup frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorMount {
+    /// Camera or radar.
+    pub kind: SensorKind,
+    /// Its id.
+    pub sensor: SensorId,
+    /// Its position in Setup `[x, y, z]`, metres.
+    pub translation_m: [f64; 3],
+    /// Its yaw from Setup `x`, radians.
+    pub yaw_rad: f64,
+}
+
+/// The site's frame tree: `map` <- `setup` (when the site has a map; `map_from_setup` as
+/// `[x_m, y_m, yaw_rad]`) and `setup` <- each sensor's mount ([`sensor_frame`]).
+#[must_use]
+pub fn site_transforms(
+    map_from_setup: Option<[f64; 3]>,
+    mounts: &[SensorMount],
+) -> Vec<StaticTransform> {
+    let mut out: Vec<StaticTransform> = map_from_setup
+        .map(|[x, y, yaw]| StaticTransform::new(MAP_FRAME, SETUP_FRAME, [x, y, 0.0], yaw))
+        .into_iter()
+        .collect();
+    out.extend(mounts.iter().map(|m| {
+        StaticTransform::new(
+            SETUP_FRAME,
+            &sensor_frame(m.kind, m.sensor),
+            m.translation_m,
+            m.yaw_rad,
+        )
+    }));
+    out
+}
+
+/// What a line of the map scene draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapLineKind {
+    /// A lane border (outer and inner boundary of a lane).
+    Border,
+    /// A lane's centre line.
+    Centre,
+}
+
+/// A polyline of the map, in the map frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapLine {
+    /// Border or centre line.
+    pub kind: MapLineKind,
+    /// The points `[x, y]`, map frame, metres.
+    pub points_m: Vec<[f64; 2]>,
+    /// Elevation of the line, metres.
+    pub z_m: f64,
+}
+
+/// Width of the map's lane borders in Foxglove, metres.
+const BORDER_THICKNESS_M: f64 = 0.15;
+/// Width of the map's centre lines in Foxglove, metres.
+const CENTRE_THICKNESS_M: f64 = 0.06;
+
+/// The map as a scene on [`crate::topics::FOXGLOVE_MAP`]: two entities in the [`MAP_FRAME`],
+/// `map/borders` (white lane borders) and `map/centres` (yellow, thinner centre lines), which
+/// stay until the file ends.
+#[must_use]
+pub fn scene_of_map(t: Timestamp, lines: &[MapLine]) -> SceneUpdate {
+    let entity = |kind: MapLineKind| {
+        let (id, thickness, color) = match kind {
+            MapLineKind::Border => (
+                "map/borders",
+                BORDER_THICKNESS_M,
+                Color {
+                    r: 0.95,
+                    g: 0.95,
+                    b: 0.95,
+                    a: 1.0,
+                },
+            ),
+            MapLineKind::Centre => (
+                "map/centres",
+                CENTRE_THICKNESS_M,
+                Color {
+                    r: 1.0,
+                    g: 0.85,
+                    b: 0.2,
+                    a: 0.8,
+                },
+            ),
+        };
+        let mut e = empty_entity(t, MAP_FRAME, id.to_owned(), 0.0);
+        e.frame_locked = true;
+        e.lines = lines
+            .iter()
+            .filter(|l| l.kind == kind && l.points_m.len() >= 2)
+            .map(|l| LinePrimitive {
+                line_type: 0,
+                pose: Pose {
+                    position: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                    },
+                    orientation: Quaternion::IDENTITY,
+                },
+                thickness,
+                scale_invariant: false,
+                points: l
+                    .points_m
+                    .iter()
+                    .map(|p| Point3 {
+                        x: p[0],
+                        y: p[1],
+                        z: l.z_m,
+                    })
+                    .collect(),
+                color,
+                colors: Vec::new(),
+                indices: Vec::new(),
+            })
+            .collect();
+        e.metadata = vec![kv("lines", e.lines.len())];
+        e
+    };
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![entity(MapLineKind::Border), entity(MapLineKind::Centre)],
+    }
+}
+
 /// Frame id used in Foxglove for a trajectory frame.
 #[must_use]
 pub const fn frame_id(frame: TrajectoryFrame) -> &'static str {
     match frame {
-        TrajectoryFrame::Setup => "setup",
+        TrajectoryFrame::Setup => SETUP_FRAME,
         TrajectoryFrame::Road => "road",
-        TrajectoryFrame::Map => "map",
+        TrajectoryFrame::Map => MAP_FRAME,
     }
 }
 
@@ -493,7 +653,6 @@ pub fn location_fixes(rec: &TrajectoryRecord) -> Vec<(Timestamp, LocationFix)> {
     let Some(geo) = &rec.wgs84 else {
         return Vec::new();
     };
-    let id = format!("trajectory/{}", rec.trajectory.track_id.0);
     rec.trajectory
         .points
         .iter()
@@ -504,7 +663,7 @@ pub fn location_fixes(rec: &TrajectoryRecord) -> Vec<(Timestamp, LocationFix)> {
                 p.t,
                 LocationFix {
                     timestamp: Time::from_timestamp(p.t),
-                    frame_id: id.clone(),
+                    frame_id: MAP_FRAME.to_owned(),
                     latitude: g.latitude_deg,
                     longitude: g.longitude_deg,
                     altitude: g.altitude_m,

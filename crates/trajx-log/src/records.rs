@@ -133,11 +133,15 @@ pub struct ClockOffset {
 
 /// Diagnostics of the running system: one message on [`crate::topics::DIAGNOSTICS`].
 ///
+/// Its time `t` (the log time) is in the data's time base, like every other channel: the
+/// newest sensor time live, the recording's time in replay, simulated time in simulation, so a
+/// file's span is its data's; the host's wall clock goes into `wall_time`.
+///
 /// Counters and gauges are free-form maps so every component can report without a schema
 /// change; the keys are dotted names (`tracker.tracks_confirmed`, `log.dropped`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Diagnostics {
-    /// Time of the report.
+    /// Time of the report, in the data's time base (see above).
     pub t: Timestamp,
     /// Monotonic event counts.
     pub counters: BTreeMap<String, u64>,
@@ -148,6 +152,9 @@ pub struct Diagnostics {
     pub sensors: Vec<SensorHealth>,
     /// Per-sensor clock offsets.
     pub clock_offsets: Vec<ClockOffset>,
+    /// The host's wall-clock time of the report (UTC), when the reporter has one.
+    #[serde(default)]
+    pub wall_time: Option<Timestamp>,
 }
 
 /// A file attached to every log file (calibration, homography, map, site configuration).

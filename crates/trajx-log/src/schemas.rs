@@ -27,13 +27,16 @@ pub mod topics {
     /// Foxglove scene of the finished trajectories (`foxglove.SceneUpdate`: a line per
     /// trajectory).
     pub const FOXGLOVE_TRAJECTORIES: &str = "/foxglove/trajectories";
-    /// Foxglove frame tree (`foxglove.FrameTransforms`: setup, road, map).
+    /// Foxglove frame tree (`foxglove.FrameTransforms`: map <- setup <- each sensor mount).
     pub const FOXGLOVE_TF: &str = "/tf";
+    /// Foxglove scene of the site's map (`foxglove.SceneUpdate`: lane borders and centre
+    /// lines, once per file).
+    pub const FOXGLOVE_MAP: &str = "/map";
     /// Foxglove WGS84 positions of trajectory samples (`foxglove.LocationFix`).
     pub const FOXGLOVE_LOCATION: &str = "/foxglove/location";
 
     /// Every topic, in the order the writer registers them.
-    pub const ALL: [&str; 9] = [
+    pub const ALL: [&str; 10] = [
         CAMERA_DETECTIONS,
         RADAR_OBJECTS,
         TRACKS,
@@ -43,6 +46,7 @@ pub mod topics {
         FOXGLOVE_TRAJECTORIES,
         FOXGLOVE_TF,
         FOXGLOVE_LOCATION,
+        FOXGLOVE_MAP,
     ];
 }
 
@@ -110,6 +114,11 @@ pub fn channel_spec(topic: &str) -> Option<ChannelSpec> {
         ),
         topics::FOXGLOVE_TRAJECTORIES => (
             topics::FOXGLOVE_TRAJECTORIES,
+            "foxglove.SceneUpdate",
+            &SCENE_UPDATE_COMPACT,
+        ),
+        topics::FOXGLOVE_MAP => (
+            topics::FOXGLOVE_MAP,
             "foxglove.SceneUpdate",
             &SCENE_UPDATE_COMPACT,
         ),
@@ -358,6 +367,7 @@ static DIAGNOSTICS: LazyLock<String> = LazyLock::new(|| {
                 "gauges": { "type": "object", "additionalProperties": { "type": "number" } },
                 "sensors": array_of(r("sensor_health"), None),
                 "clock_offsets": array_of(r("clock_offset"), None),
+                "wall_time": { "anyOf": [ r("timestamp"), { "type": "null" } ] },
             }),
             "",
         ),

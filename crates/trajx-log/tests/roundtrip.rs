@@ -9,7 +9,7 @@ use std::process::Command;
 
 use trajx_core::support::{shared_data, test_python};
 use trajx_core::{SensorId, SensorKind, Timestamp, TrackState, Trajectory};
-use trajx_log::foxglove::StaticTransform;
+use trajx_log::foxglove::{MapLine, MapLineKind, SensorMount, StaticTransform};
 use trajx_log::{
     ClockOffset, Diagnostics, GeoPosition, HealthStatus, LogAttachment, LogConfig, LogReader,
     LogRecord, LogWriter, RawRecord, SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,
@@ -118,6 +118,7 @@ fn write_every_channel(dir: &std::path::Path) -> Written {
                 sensor: SensorId(1),
                 offset_secs: -0.0123,
             }],
+            wall_time: Some(Timestamp::from_secs_f64(1.8e9 + f64::from(k))),
         })
         .collect();
     let calib = shared_data(
@@ -142,20 +143,40 @@ fn write_every_channel(dir: &std::path::Path) -> Written {
     let mut config = LogConfig::new(dir);
     config.site = site.clone();
     config.attachments = vec![attachment.clone()];
-    config.transforms = vec![
-        StaticTransform {
-            parent_frame: "map".into(),
-            child_frame: "setup".into(),
-            translation_m: [1000.0, -500.0, 0.0],
+    let mut mounts = vec![
+        SensorMount {
+            kind: SensorKind::Camera,
+            sensor: SensorId(0),
+            translation_m: [0.0, 0.0, 6.0],
             yaw_rad: 0.0,
         },
-        StaticTransform {
-            parent_frame: "setup".into(),
-            child_frame: "road".into(),
-            translation_m: [0.0, 0.0, 0.0],
-            yaw_rad: 0.1,
+        SensorMount {
+            kind: SensorKind::Radar,
+            sensor: SensorId(1),
+            translation_m: [0.5, -0.2, 1.0],
+            yaw_rad: 0.05,
         },
     ];
+    config.transforms = trajx_log::foxglove::site_transforms(Some([1000.0, -500.0, 0.0]), &mounts);
+    config
+        .transforms
+        .push(StaticTransform::new("setup", "road", [0.0; 3], 0.1));
+    // A lane border and its centre line along the clip's trajectories, in the map frame.
+    config.map_scene = Some(trajx_log::foxglove::scene_of_map(
+        t0,
+        &[
+            MapLine {
+                kind: MapLineKind::Border,
+                points_m: vec![[990.0, -510.0], [1050.0, -510.0]],
+                z_m: 0.0,
+            },
+            MapLine {
+                kind: MapLineKind::Centre,
+                points_m: vec![[990.0, -508.25], [1050.0, -508.25]],
+                z_m: 0.0,
+            },
+        ],
+    ));
     let writer = LogWriter::spawn(config).unwrap();
     let tx = writer.sender();
     // Interleave in time order, as the pipeline would.
@@ -178,6 +199,17 @@ fn write_every_channel(dir: &std::path::Path) -> Written {
             .iter()
             .map(|d| (d.t, LogRecord::Diagnostics(d.clone()))),
     );
+    // The radar is re-mounted half way through: `/tf` says so when it happens.
+    mounts[1].yaw_rad = 0.07;
+    let mut changed = trajx_log::foxglove::site_transforms(Some([1000.0, -500.0, 0.0]), &mounts);
+    changed.push(StaticTransform::new("setup", "road", [0.0; 3], 0.1));
+    recs.push((
+        t0.add_secs(1.5),
+        LogRecord::Transforms {
+            t: t0.add_secs(1.5),
+            transforms: changed,
+        },
+    ));
     recs.sort_by_key(|(t, _)| *t);
     for (t, r) in recs {
         tx.send(r, Some(t.add_nanos(1_500_000))).unwrap();
@@ -379,4 +411,76 @@ fn invalid_records_are_rejected_not_written() {
     let s = writer.finish().unwrap();
     assert_eq!(s.rejected, 4);
     assert_eq!(s.messages(), 1);
+}
+
+/// The JSON Schemas of npm's `@foxglove/schemas` (the version `tools/foxglove-schemas`'s
+/// package-lock.json pins), written by `make setup` (`npm ci` and `dump.js`).
+fn foxglove_schema_dir() -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tools/foxglove-schemas/jsonschema");
+    assert!(
+        dir.join("SceneUpdate.json").exists(),
+        "npm's @foxglove/schemas are missing in {}: run `make setup` (needs npm)",
+        dir.display()
+    );
+    dir
+}
+
+/// Every Foxglove message validates against npm's `@foxglove/schemas`, the file spans its data
+/// (diagnostics carry the wall clock in a field, not as their log time), and every `frame_id`
+/// resolves through `/tf`, which also carries the re-mounted radar.
+#[test]
+fn foxglove_channels_validate_against_npm_schemas_and_resolve_through_tf() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_every_channel(dir.path());
+    let path = &w.summary.files[0].path;
+    let python = test_python().expect("the test Python (make setup) is required");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/check_foxglove.py");
+    let out = Command::new(python)
+        .arg(&script)
+        .arg(foxglove_schema_dir())
+        .arg(path)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "Foxglove check failed: {stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let file = &report["files"][0];
+    assert_eq!(file["roots"], serde_json::json!(["map"]));
+    assert_eq!(file["counts"]["/tf"], 2, "{file}");
+    assert_eq!(file["counts"]["/map"], 1, "{file}");
+    for frame in ["setup", "camera/0", "radar/1"] {
+        assert!(
+            file["frames"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|f| f == frame),
+            "{file}"
+        );
+    }
+    // the re-mount is in the second /tf message
+    let log = LogReader::open(path).unwrap();
+    let tfs: Vec<serde_json::Value> = log
+        .topic(topics::FOXGLOVE_TF)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    let radar_yaw = |tf: &serde_json::Value| {
+        let t = tf["transforms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["child_frame_id"] == "radar/1")
+            .unwrap();
+        2.0 * t["rotation"]["z"]
+            .as_f64()
+            .unwrap()
+            .atan2(t["rotation"]["w"].as_f64().unwrap())
+    };
+    assert!((radar_yaw(&tfs[0]) - 0.05).abs() < 1e-12);
+    assert!((radar_yaw(&tfs[1]) - 0.07).abs() < 1e-12);
 }
