@@ -64,22 +64,28 @@
 //! assert_eq!(raw, vec![RawRecord::Camera(frame)]);
 //! ```
 
+mod create;
 mod error;
 pub mod export;
 pub mod foxglove;
 pub mod otc;
 mod reader;
 mod records;
+mod recover;
+mod scan;
 mod schemas;
 pub mod utc;
 mod writer;
 
+pub use create::create_new_log_file;
 pub use error::LogError;
 pub use reader::{LogReader, LoggedMessage, RawStream, Recovery};
 pub use records::{
     ClockOffset, Diagnostics, GeoPosition, HealthStatus, LogAttachment, RawRecord, SITE_METADATA,
     SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,
 };
+pub use recover::{RecoverSummary, recover};
+pub use scan::{Damage, MAX_CHUNK_UNCOMPRESSED_BYTES};
 pub use schemas::{
     ChannelSpec, FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOCATION_FIX, FOXGLOVE_SCENE_UPDATE,
     MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics,

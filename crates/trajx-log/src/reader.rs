@@ -3,11 +3,9 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::Read;
+use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use mcap::records::{Record, op};
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::de::DeserializeOwned;
 use trajx_core::{DetectionFrame, RadarFrame, Timestamp};
 
@@ -16,6 +14,7 @@ use crate::records::{
     Diagnostics, LogAttachment, RawRecord, SITE_METADATA, SiteMetadata, TrackStates,
     TrajectoryRecord,
 };
+use crate::scan::{Damage, Rec, Scanner};
 use crate::schemas::{MESSAGE_ENCODING, topics};
 
 /// One message as logged.
@@ -80,17 +79,103 @@ pub struct Recovery {
     pub message_bytes: u64,
     /// Latest log time among the recovered messages.
     pub last_log_time: Option<Timestamp>,
-    /// Why reading stopped early (the first error, typically a truncated chunk), if it did.
+    /// Why the file is not complete: where it ends early (a killed writer's last chunk) or
+    /// the first damage found (a chunk that failed its CRC, a length that lied), if any.
     pub stopped_by: Option<String>,
+    /// What was skipped: damaged chunks and records (reading went on after each), bytes not
+    /// read, messages whose channel was lost.
+    pub damage: Damage,
+}
+
+impl Recovery {
+    fn finish_scan<R: std::io::Read + std::io::Seek>(&mut self, scan: &Scanner<R>) {
+        self.damage = scan.damage.clone();
+        self.complete = scan.saw_footer() && self.damage.is_clean();
+        self.stopped_by = scan
+            .truncated
+            .clone()
+            .or_else(|| self.damage.reasons.first().cloned())
+            .or_else(|| {
+                (self.damage.messages_unknown_channel > 0).then(|| {
+                    format!(
+                        "{} messages on channels defined in lost chunks",
+                        self.damage.messages_unknown_channel
+                    )
+                })
+            });
+    }
+}
+
+/// Schemas and channels by id, as a scan meets them (the summary section's as a fallback).
+#[derive(Default)]
+struct Ids {
+    schemas: HashMap<u16, (String, Vec<u8>)>,
+    channels: HashMap<u16, ChannelInfo>,
+    summary_schemas: HashMap<u16, (String, Vec<u8>)>,
+    summary_channels: HashMap<u16, ChannelInfo>,
+}
+
+impl Ids {
+    fn insert(
+        r: Rec,
+        schemas: &mut HashMap<u16, (String, Vec<u8>)>,
+        channels: &mut HashMap<u16, ChannelInfo>,
+    ) {
+        match r {
+            Rec::Schema { id, name, data, .. } => {
+                schemas.insert(id, (name, data));
+            }
+            Rec::Channel {
+                id,
+                schema_id,
+                topic,
+                message_encoding,
+                ..
+            } => {
+                channels.insert(
+                    id,
+                    ChannelInfo {
+                        topic,
+                        encoding: message_encoding,
+                        schema_id,
+                    },
+                );
+            }
+            _ => {}
+        }
+    }
+
+    fn add(&mut self, r: Rec) {
+        Self::insert(r, &mut self.schemas, &mut self.channels);
+    }
+
+    fn add_summary(&mut self, r: Rec) {
+        Self::insert(r, &mut self.summary_schemas, &mut self.summary_channels);
+    }
+
+    /// Makes the channel `id` known when only the summary defines it (its schema with it).
+    fn resolve(&mut self, id: u16) {
+        if !self.channels.contains_key(&id)
+            && let Some(c) = self.summary_channels.remove(&id)
+        {
+            if !self.schemas.contains_key(&c.schema_id)
+                && let Some(s) = self.summary_schemas.get(&c.schema_id)
+            {
+                self.schemas.insert(c.schema_id, s.clone());
+            }
+            self.channels.insert(id, c);
+        }
+    }
 }
 
 /// A log file read into memory: messages in file order, metadata, attachments, and what was
 /// recovered.
 ///
-/// Reading is linear and tolerant: it keeps every record up to the first one it cannot read
-/// (for a killed writer, the chunk that was being written) and records why it stopped in
-/// [`Recovery::stopped_by`]. Chunk CRCs are checked before a chunk's messages are used, so a
-/// half-written chunk yields nothing rather than garbage. Memory is the size of the messages;
+/// Reading is linear and never trusts a length: every record and chunk length is checked
+/// against what the file holds before anything is read or allocated. A chunk whose CRC or
+/// decompression fails (or a half-written last chunk) yields nothing rather than garbage; it is
+/// counted in [`Recovery::damage`] and reading goes on with the next intact chunk. The first
+/// reason is in [`Recovery::stopped_by`]. Memory is the size of the messages;
 /// rotation ([`crate::LogConfig::max_file_bytes`]) bounds it per file.
 #[derive(Debug, Clone, Default)]
 pub struct LogReader {
@@ -120,13 +205,9 @@ impl LogReader {
     /// not an error: see [`LogReader::recovery`].
     pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
         let path = path.as_ref();
-        let mut file = File::open(path).map_err(|e| LogError::io(path, e))?;
+        let file = File::open(path).map_err(|e| LogError::io(path, e))?;
         let file_bytes = file.metadata().map_err(|e| LogError::io(path, e))?.len();
-        let mut reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_prevalidate_chunk_crcs(true)
-                .with_validate_chunk_crcs(true),
-        );
+        let mut scan = Scanner::new(BufReader::with_capacity(1 << 20, file), file_bytes);
         let mut out = Self {
             recovery: Recovery {
                 path: path.to_path_buf(),
@@ -135,122 +216,71 @@ impl LogReader {
             },
             ..Self::default()
         };
-        let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
-        let mut channels: HashMap<u16, ChannelInfo> = HashMap::new();
-        let mut past_data_end = false;
-        let mut saw_footer = false;
-        let mut stopped_by = None;
-        while let Some(event) = reader.next_event() {
-            let event = match event {
-                Ok(ev) => ev,
-                Err(e) => {
-                    stopped_by = Some(e.to_string());
-                    break;
-                }
-            };
-            match event {
-                LinearReadEvent::ReadRequest(need) => {
-                    let n = loop {
-                        match file.read(reader.insert(need)) {
-                            Ok(n) => break n,
-                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                            Err(e) => return Err(LogError::io(path, e)),
-                        }
+        let mut ids = Ids::default();
+        for r in scan.summary_channels().map_err(|e| LogError::io(path, e))? {
+            ids.add_summary(r);
+        }
+        while let Some(record) = scan.next_record().map_err(|e| LogError::io(path, e))? {
+            match record {
+                Rec::Message {
+                    channel_id,
+                    sequence,
+                    log_time,
+                    publish_time,
+                    data,
+                } => {
+                    ids.resolve(channel_id);
+                    let Some(ch) = ids.channels.get(&channel_id) else {
+                        scan.damage.messages_unknown_channel += 1;
+                        continue;
                     };
-                    reader.notify_read(n);
+                    let schema = ids.schemas.get(&ch.schema_id);
+                    let schema_name = schema.map(|s| s.0.clone()).unwrap_or_default();
+                    if let Some((name, text)) = schema {
+                        out.schemas
+                            .entry(ch.topic.clone())
+                            .or_insert_with(|| (name.clone(), text.clone()));
+                    }
+                    out.recovery.messages += 1;
+                    out.recovery.message_bytes += data.len() as u64;
+                    let lt = ts(log_time);
+                    out.recovery.last_log_time =
+                        Some(out.recovery.last_log_time.map_or(lt, |l| l.max(lt)));
+                    out.messages.push(LoggedMessage {
+                        topic: ch.topic.clone(),
+                        schema_name,
+                        encoding: ch.encoding.clone(),
+                        sequence,
+                        log_time_ns: log_time,
+                        publish_time_ns: publish_time,
+                        data,
+                    });
                 }
-                LinearReadEvent::Record { opcode, data } => {
-                    if opcode == op::DATA_END {
-                        past_data_end = true;
-                        continue;
-                    }
-                    if opcode == op::FOOTER {
-                        saw_footer = true;
-                        continue;
-                    }
-                    if past_data_end {
-                        continue;
-                    }
-                    let record = match mcap::parse_record(opcode, data) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            stopped_by = Some(e.to_string());
-                            break;
-                        }
-                    };
-                    match record {
-                        Record::Schema { header, data } => {
-                            schemas.insert(
-                                header.id,
-                                (header.name, header.encoding, data.into_owned()),
-                            );
-                        }
-                        Record::Channel(c) => {
-                            channels.insert(
-                                c.id,
-                                ChannelInfo {
-                                    topic: c.topic,
-                                    encoding: c.message_encoding,
-                                    schema_id: c.schema_id,
-                                },
-                            );
-                        }
-                        Record::Message { header, data } => {
-                            let Some(ch) = channels.get(&header.channel_id) else {
-                                stopped_by = Some(format!(
-                                    "message on unknown channel {}",
-                                    header.channel_id
-                                ));
-                                break;
-                            };
-                            let schema = schemas.get(&ch.schema_id);
-                            let schema_name = schema.map(|s| s.0.clone()).unwrap_or_default();
-                            if let Some((name, _enc, text)) = schema {
-                                out.schemas
-                                    .entry(ch.topic.clone())
-                                    .or_insert_with(|| (name.clone(), text.clone()));
-                            }
-                            out.recovery.messages += 1;
-                            out.recovery.message_bytes += data.len() as u64;
-                            let lt = ts(header.log_time);
-                            out.recovery.last_log_time =
-                                Some(out.recovery.last_log_time.map_or(lt, |l| l.max(lt)));
-                            out.messages.push(LoggedMessage {
-                                topic: ch.topic.clone(),
-                                schema_name,
-                                encoding: ch.encoding.clone(),
-                                sequence: header.sequence,
-                                log_time_ns: header.log_time,
-                                publish_time_ns: header.publish_time,
-                                data: data.into_owned(),
-                            });
-                        }
-                        Record::Metadata(m) => out.metadata.push((m.name, m.metadata)),
-                        Record::Attachment { header, data, .. } => {
-                            out.attachments.push(LogAttachment {
-                                name: header.name,
-                                media_type: header.media_type,
-                                created: ts(header.create_time),
-                                data: data.into_owned(),
-                            });
-                        }
-                        _ => {}
-                    }
-                }
+                Rec::Metadata { name, metadata } => out.metadata.push((name, metadata)),
+                Rec::Attachment {
+                    create_time,
+                    name,
+                    media_type,
+                    data,
+                    ..
+                } => out.attachments.push(LogAttachment {
+                    name,
+                    media_type,
+                    created: ts(create_time),
+                    data,
+                }),
+                other => ids.add(other),
             }
         }
-        out.recovery.complete = stopped_by.is_none() && saw_footer;
-        if stopped_by.is_none() && !saw_footer {
-            stopped_by = Some("file ends before its footer".into());
-        }
-        out.recovery.stopped_by = stopped_by;
+        out.recovery.finish_scan(&scan);
         out.files = vec![out.recovery.clone()];
         if !out.recovery.complete {
             tracing::warn!(
                 path = %path.display(),
                 messages = out.recovery.messages,
+                chunks_skipped = out.recovery.damage.chunks_skipped,
                 reason = out.recovery.stopped_by.as_deref().unwrap_or(""),
-                "log file is incomplete; recovered what it holds"
+                "log file is incomplete or damaged; recovered what it holds"
             );
         }
         Ok(out)
@@ -420,11 +450,13 @@ impl LogReader {
 /// received the records, which for the pipeline is time order up to its jitter window; use
 /// [`LogReader::raw_measurements`] for strict log-time order of a file that fits in memory.
 ///
-/// A truncated or damaged file ends the stream at the last complete chunk (chunk CRCs are
-/// checked first); [`RawStream::stopped_by`] then says why. Messages of other channels are
-/// skipped.
+/// Damage is skipped as by [`LogReader::open`]: a chunk that fails its CRC or decompression is
+/// passed over and the stream goes on with the next intact chunk; a truncated file ends the
+/// stream at its last complete chunk. [`RawStream::stopped_by`] then says why, and
+/// [`RawStream::damage`] what was skipped. Messages of other channels are skipped.
 pub struct RawStream {
-    inner: mcap::io::MessageReader<std::io::BufReader<File>>,
+    scan: Scanner<BufReader<File>>,
+    ids: Ids,
     path: PathBuf,
     stopped_by: Option<String>,
     done: bool,
@@ -447,21 +479,43 @@ impl RawStream {
     pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
         let path = path.as_ref();
         let file = File::open(path).map_err(|e| LogError::io(path, e))?;
+        let len = file.metadata().map_err(|e| LogError::io(path, e))?.len();
+        let mut scan = Scanner::new(BufReader::with_capacity(1 << 20, file), len);
+        let mut ids = Ids::default();
+        for r in scan.summary_channels().map_err(|e| LogError::io(path, e))? {
+            ids.add_summary(r);
+        }
         Ok(Self {
-            inner: mcap::io::MessageReader::new_with_options(
-                std::io::BufReader::with_capacity(1 << 20, file),
-                LinearReaderOptions::default().with_prevalidate_chunk_crcs(true),
-            ),
+            scan,
+            ids,
             path: path.to_path_buf(),
             stopped_by: None,
             done: false,
         })
     }
 
-    /// Why the stream ended early (a truncated or damaged file), once it has ended.
+    /// Why the stream ended early or what damage it passed over (a truncated or damaged
+    /// file), once it has ended.
     #[must_use]
     pub fn stopped_by(&self) -> Option<&str> {
         self.stopped_by.as_deref()
+    }
+
+    /// What the stream skipped so far.
+    #[must_use]
+    pub fn damage(&self) -> &Damage {
+        &self.scan.damage
+    }
+
+    fn end(&mut self) {
+        self.done = true;
+        let mut r = Recovery::default();
+        r.finish_scan(&self.scan);
+        if let Some(why) = &r.stopped_by {
+            tracing::warn!(path = %self.path.display(), reason = %why,
+                chunks_skipped = r.damage.chunks_skipped, "log stream incomplete or damaged");
+        }
+        self.stopped_by = r.stopped_by;
     }
 }
 
@@ -470,34 +524,50 @@ impl Iterator for RawStream {
 
     fn next(&mut self) -> Option<Self::Item> {
         while !self.done {
-            match self.inner.next() {
-                None => self.done = true,
-                Some(Err(e)) => {
-                    tracing::warn!(path = %self.path.display(), error = %e, "log stream ended early");
-                    self.stopped_by = Some(e.to_string());
-                    self.done = true;
+            let record = match self.scan.next_record() {
+                Ok(Some(r)) => r,
+                Ok(None) => {
+                    self.end();
+                    return None;
                 }
-                Some(Ok(m)) => {
-                    let topic = m.channel.topic.as_str();
-                    if topic != topics::CAMERA_DETECTIONS && topic != topics::RADAR_OBJECTS {
-                        continue;
-                    }
-                    let decode = |e: serde_json::Error| LogError::Decode {
-                        topic: topic.to_owned(),
-                        log_time_ns: m.log_time,
-                        source: e,
-                    };
-                    return Some(if topic == topics::CAMERA_DETECTIONS {
-                        serde_json::from_slice::<DetectionFrame>(&m.data)
-                            .map(RawRecord::Camera)
-                            .map_err(decode)
-                    } else {
-                        serde_json::from_slice::<RadarFrame>(&m.data)
-                            .map(RawRecord::Radar)
-                            .map_err(decode)
-                    });
+                Err(e) => {
+                    self.end();
+                    return Some(Err(LogError::io(&self.path, e)));
                 }
+            };
+            let Rec::Message {
+                channel_id,
+                log_time,
+                data,
+                ..
+            } = record
+            else {
+                self.ids.add(record);
+                continue;
+            };
+            self.ids.resolve(channel_id);
+            let Some(ch) = self.ids.channels.get(&channel_id) else {
+                self.scan.damage.messages_unknown_channel += 1;
+                continue;
+            };
+            let topic = ch.topic.as_str();
+            if topic != topics::CAMERA_DETECTIONS && topic != topics::RADAR_OBJECTS {
+                continue;
             }
+            let decode = |e: serde_json::Error| LogError::Decode {
+                topic: topic.to_owned(),
+                log_time_ns: log_time,
+                source: e,
+            };
+            return Some(if topic == topics::CAMERA_DETECTIONS {
+                serde_json::from_slice::<DetectionFrame>(&data)
+                    .map(RawRecord::Camera)
+                    .map_err(decode)
+            } else {
+                serde_json::from_slice::<RadarFrame>(&data)
+                    .map(RawRecord::Radar)
+                    .map_err(decode)
+            });
         }
         None
     }

@@ -792,16 +792,10 @@ impl WriterThread {
         Ok(())
     }
 
-    fn path_for(&self, opened: SystemTime) -> PathBuf {
-        self.config
-            .dir
-            .join(log_file_name(&self.config.prefix, opened, self.seq_file))
-    }
-
     fn open(&mut self, first_log_time: Timestamp) -> Result<(), LogError> {
-        let path = self.path_for(SystemTime::now());
+        let name = log_file_name(&self.config.prefix, SystemTime::now(), self.seq_file);
         self.seq_file += 1;
-        let file = File::create(&path).map_err(|e| LogError::io(&path, e))?;
+        let (path, file) = crate::create_new_log_file(&self.config.dir, &name)?;
         let probe = Arc::clone(&self.size_probe);
         probe.store(0, Ordering::Relaxed);
         let sink = CountingFile {
