@@ -406,8 +406,17 @@ impl Health {
         latencies: &Latencies,
     ) {
         let s = pipeline.stats();
+        // Stamped in the data's time (the newest sensor time), like every channel, so the
+        // file spans its data; the host's clock goes into a field.
+        let data_time = counters
+            .values()
+            .map(|c| c.last_frame_ns.load(Ordering::Relaxed))
+            .filter(|ns| *ns != 0)
+            .max()
+            .map(Timestamp::from_nanos);
         let mut d = Diagnostics {
-            t: now(),
+            t: data_time.unwrap_or_default(),
+            wall_time: Some(now()),
             ..Diagnostics::default()
         };
         d.counters.insert("pipeline.late".into(), s.reorder.late);
@@ -483,7 +492,10 @@ impl Health {
             rates = %rates.join(" "),
             "health"
         );
-        let _ = log.try_send(LogRecord::Diagnostics(d));
+        // Before the first sensor frame there is no data time to stamp it with.
+        if data_time.is_some() {
+            let _ = log.try_send(LogRecord::Diagnostics(d));
+        }
     }
 }
 

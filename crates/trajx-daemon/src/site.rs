@@ -186,7 +186,89 @@ pub fn log_config(cfg: &SiteConfig, dir: &std::path::Path, prefix: &str) -> traj
             toml::to_string(cfg).unwrap_or_default(),
         )]),
     };
+    if let Some(id) = &cfg.site_id {
+        log_cfg
+            .site
+            .entries
+            .insert("site_id".to_owned(), id.clone());
+    }
+    log_cfg.transforms = frame_tree(cfg);
+    log_cfg.map_scene = map_scene(cfg);
     log_cfg
+}
+
+/// The site's frames for Foxglove's `/tf`: `map` <- `setup` (with a map) and `setup` <- each
+/// radar's mount and each camera's position (`camera_position_m`, on the ground).
+pub fn frame_tree(cfg: &SiteConfig) -> Vec<trajx_log::foxglove::StaticTransform> {
+    use trajx_log::foxglove::SensorMount;
+    let mut mounts: Vec<SensorMount> = cfg
+        .radar
+        .iter()
+        .map(|r| SensorMount {
+            kind: trajx_core::SensorKind::Radar,
+            sensor: SensorId(r.id),
+            translation_m: [r.mount.x_m, r.mount.y_m, r.mount.z_m],
+            yaw_rad: r.mount.yaw_rad,
+        })
+        .collect();
+    mounts.extend(cfg.camera.iter().map(|c| SensorMount {
+        kind: trajx_core::SensorKind::Camera,
+        sensor: SensorId(c.id),
+        translation_m: [c.camera_position_m[0], c.camera_position_m[1], 0.0],
+        yaw_rad: 0.0,
+    }));
+    let map = cfg.map.as_ref().map(|m| {
+        [
+            m.map_from_setup.x_m,
+            m.map_from_setup.y_m,
+            m.map_from_setup.yaw_rad,
+        ]
+    });
+    trajx_log::foxglove::site_transforms(map, &mounts)
+}
+
+/// Sampling step of the map's lane lines in Foxglove's `/map` scene, metres.
+const MAP_SCENE_STEP_M: f64 = 1.0;
+
+/// The lane borders and centre lines of a map (map frame): each lane's outer border, the
+/// inner border of the lanes next to the centre line, and each lane's centre line, sampled
+/// every `step_m` along the road.
+pub fn map_lines(map: &trajx_map::Map, step_m: f64) -> Vec<trajx_log::foxglove::MapLine> {
+    use trajx_log::foxglove::{MapLine, MapLineKind};
+    let mut out = Vec::new();
+    for lane in trajx_map::render::lane_polygons(map, step_m) {
+        // outer boundary forward, then inner boundary backward, as many points each
+        let n = lane.points_m.len() / 2;
+        let outer = &lane.points_m[..n];
+        let inner: Vec<[f64; 2]> = lane.points_m[n..].iter().rev().copied().collect();
+        let centre = outer
+            .iter()
+            .zip(&inner)
+            .map(|(a, b)| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])])
+            .collect();
+        let line = |kind, points_m| MapLine {
+            kind,
+            points_m,
+            z_m: lane.z_m,
+        };
+        if lane.lane_id.abs() == 1 {
+            out.push(line(MapLineKind::Border, inner));
+        }
+        out.push(line(MapLineKind::Border, outer.to_vec()));
+        out.push(line(MapLineKind::Centre, centre));
+    }
+    out
+}
+
+/// The map's scene for Foxglove's `/map` (none without a map, or when it does not load: the
+/// pipeline reports that).
+fn map_scene(cfg: &SiteConfig) -> Option<trajx_log::foxglove::SceneUpdate> {
+    let m = cfg.map.as_ref()?;
+    let map = trajx_map::Map::from_file(&m.file).ok()?;
+    Some(trajx_log::foxglove::scene_of_map(
+        trajx_core::Timestamp::default(),
+        &map_lines(&map, MAP_SCENE_STEP_M),
+    ))
 }
 
 /// All sites of a configuration.

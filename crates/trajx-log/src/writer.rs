@@ -851,7 +851,11 @@ impl WriterThread {
             let tf = foxglove::frame_transforms(first_log_time, &self.config.transforms);
             self.write_json(topics::FOXGLOVE_TF, first_log_time, first_log_time, &tf)?;
         }
-        if let (true, Some(scene)) = (self.config.foxglove, self.config.map_scene.take()) {
+        if let (true, Some(mut scene)) = (self.config.foxglove, self.config.map_scene.take()) {
+            // stamped at the file's start, where /tf is
+            for e in &mut scene.entities {
+                e.timestamp = foxglove::Time::from_timestamp(first_log_time);
+            }
             let result =
                 self.write_json(topics::FOXGLOVE_MAP, first_log_time, first_log_time, &scene);
             self.config.map_scene = Some(scene);
