@@ -4,24 +4,20 @@
 //! from the test vehicle's dGPS, with camera-only and radar-only replays of the same recording.
 
 use std::collections::BTreeMap;
-use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result};
-use tokio::net::UdpSocket;
-use trajx_core::{SensorId, Timestamp, Trajectory};
+use trajx_core::{Timestamp, Trajectory};
 use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, ReferenceInput, RunInput};
 use trajx_eval::frames::{AntennaOffset, SetupPose};
 use trajx_eval::mot::{Matching, MotSequence};
 use trajx_sim::dgps::DgpsFix;
-use trajx_sim::{Scenario, SimEventKind, Simulation, SiteDescription};
+use trajx_sim::{Scenario, Simulation, SiteDescription};
 use trajx_track::SensorMode;
 
-use trajx_daemon::config::{
-    CameraSection, CameraSource, HomographySection, MountSection, OutputSection, PipelineSection,
-    PixelNoiseSection, PointPair, RadarFormatName, RadarSection, SiteConfig,
-};
+use trajx_daemon::SiteConfig;
+use trajx_daemon::sim::{Streamed, simulate_raw, site_config, stream_scene};
 use trajx_daemon::{daemon, shutdown};
 
 use crate::replay;
@@ -38,33 +34,6 @@ pub struct DemoOptions {
     /// Feed the pipeline in process instead of through the daemon and loopback UDP
     /// (deterministic; the datagrams are still encoded and decoded).
     pub offline: bool,
-}
-
-/// Runs a simulation to its end without sockets: every ARS548 datagram is decoded as the
-/// daemon's receiver would, and with the camera frames gives the raw records in the order the
-/// simulator emitted them (time order); also returns the test vehicle's dGPS fixes. Shared by
-/// `demo --offline` and `sim record`.
-pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>, Vec<DgpsFix>)> {
-    let mut decoders: BTreeMap<SensorId, trajx_sensors::RadarDecoder> = BTreeMap::new();
-    let (mut raw, mut dgps) = (Vec::new(), Vec::new());
-    for ev in sim.by_ref() {
-        match ev.kind {
-            SimEventKind::RadarDatagram { sensor, bytes } => {
-                let d = decoders.entry(sensor).or_insert_with(|| {
-                    trajx_sensors::RadarDecoder::new(trajx_sensors::RadarFormat::Ars548, sensor)
-                });
-                raw.extend(
-                    d.push(&bytes, ev.t)?
-                        .into_iter()
-                        .map(trajx_core::RawRecord::Radar),
-                );
-            }
-            SimEventKind::CameraFrame(f) => raw.push(trajx_core::RawRecord::Camera(f)),
-            SimEventKind::Dgps(f) => dgps.push(f),
-            SimEventKind::RadarFrame(_) => {}
-        }
-    }
-    Ok((raw, dgps))
 }
 
 /// The demo without sockets: the raw records of [`simulate_raw`] fed in time order through the
@@ -90,87 +59,6 @@ type OfflineRun = (
     Option<(Streamed, daemon::RunSummary)>,
 );
 
-/// The site configuration the daemon gets for a simulated site: the simulator's surveyed
-/// homography points and radar mount, sensors on loopback with ephemeral ports.
-pub fn demo_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
-    SiteConfig {
-        site: "simulated-overpass".into(),
-        pipeline: PipelineSection::default(),
-        tracker: trajx_track::FusionConfig::default(),
-        finalise: trajx_track::FinaliseConfig::default(),
-        footpoint: trajx_pipeline::FootpointPolicy::default(),
-        output: OutputSection {
-            dir: mcap_dir.to_path_buf(),
-            prefix: "demo".into(),
-            rotate_bytes: None,
-            rotate_secs: None,
-        },
-        radar: vec![RadarSection {
-            id: site.radar.sensor_id,
-            name: "ars548".into(),
-            format: RadarFormatName::Ars548,
-            listen: Some(SocketAddr::from(([127, 0, 0, 1], 0))),
-            can_interface: None,
-            multicast_group: None,
-            allowed_sources: vec![std::net::Ipv4Addr::LOCALHOST.into()],
-            can_sensor_id: 0,
-            mount: MountSection {
-                x_m: site.radar.position_m[0],
-                y_m: site.radar.position_m[1],
-                z_m: site.radar.height_m,
-                yaw_rad: site.radar.yaw_rad,
-            },
-        }],
-        camera: vec![CameraSection {
-            id: site.camera_sensor_id,
-            name: "overpass camera".into(),
-            source: CameraSource::DetectionsUdp {
-                listen: SocketAddr::from(([127, 0, 0, 1], 0)),
-            },
-            homography: HomographySection {
-                pairs: site
-                    .homography_points
-                    .iter()
-                    .map(|p| PointPair {
-                        pixel_px: p.pixel_px,
-                        road_m: p.road_m,
-                    })
-                    .collect(),
-                pairs_csv: None,
-                ransac_threshold_m: 0.5,
-                setup_from_road: MountSection::default(),
-            },
-            pixel_noise: PixelNoiseSection::default(),
-            footpoint_sigma_m: 1.0,
-            camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
-            border_margin_px: 2.0,
-            roi: site.camera_roi_px(),
-            // a real site calibrates its camera (`trajx-rs calibrate camera`); the simulator
-            // knows its lens
-            model: Some(site.camera.geometry.model),
-            calibration: None,
-        }],
-        // a road from an OpenDRIVE map goes to the pipeline for lane enrichment
-        map: site_map(site),
-    }
-}
-
-/// The map section for a scenario whose road comes from an OpenDRIVE map (`None` on the
-/// parametric road).
-fn site_map(site: &SiteDescription) -> Option<trajx_daemon::config::MapSection> {
-    let od = site.road.opendrive.as_ref()?;
-    let [x_m, y_m, yaw_rad] = site.map_from_setup?;
-    Some(trajx_daemon::config::MapSection {
-        file: std::fs::canonicalize(&od.path).unwrap_or_else(|_| od.path.clone()),
-        map_from_setup: MountSection {
-            x_m,
-            y_m,
-            z_m: 0.0,
-            yaw_rad,
-        },
-    })
-}
-
 /// Writes each test-vehicle run's dGPS fixes as `dgps_run<k>.nmea` and `dgps_run<k>.csv` into
 /// `dir`; returns the NMEA files by run.
 pub fn write_dgps_runs(dir: &Path, fixes: &[DgpsFix]) -> Result<BTreeMap<usize, PathBuf>> {
@@ -186,67 +74,6 @@ pub fn write_dgps_runs(dir: &Path, fixes: &[DgpsFix]) -> Result<BTreeMap<usize, 
         out.insert(*k, path);
     }
     Ok(out)
-}
-
-/// What the scene streamer sent.
-pub struct Streamed {
-    pub radar_datagrams: u64,
-    pub camera_frames: u64,
-    pub dgps: Vec<DgpsFix>,
-    pub wall_secs: f64,
-    pub sim_secs: f64,
-}
-
-/// Streams a scene to the daemon's sockets at `speed` times real time.
-pub async fn stream_scene(
-    sim: &mut Simulation,
-    ready: &daemon::Ready,
-    speed: f64,
-) -> Result<Streamed> {
-    let socket = UdpSocket::bind("127.0.0.1:0")
-        .await
-        .context("cannot bind the sender")?;
-    let radar_addr: BTreeMap<SensorId, SocketAddr> = ready.radars.iter().copied().collect();
-    let camera_addr: BTreeMap<SensorId, SocketAddr> = ready.cameras.iter().copied().collect();
-    let t0 = sim.start_time();
-    let start = Instant::now();
-    let mut s = Streamed {
-        radar_datagrams: 0,
-        camera_frames: 0,
-        dgps: Vec::new(),
-        wall_secs: 0.0,
-        sim_secs: 0.0,
-    };
-    for ev in sim.by_ref() {
-        let due = Duration::from_secs_f64((ev.t.secs_since(t0) / speed).max(0.0));
-        tokio::time::sleep_until((start + due).into()).await;
-        match ev.kind {
-            SimEventKind::RadarDatagram { sensor, bytes } => {
-                if let Some(addr) = radar_addr.get(&sensor) {
-                    socket
-                        .send_to(&bytes, addr)
-                        .await
-                        .context("radar datagram")?;
-                    s.radar_datagrams += 1;
-                }
-            }
-            SimEventKind::CameraFrame(frame) => {
-                if let Some(addr) = camera_addr.get(&frame.sensor) {
-                    let bytes = serde_json::to_vec(&frame)?;
-                    socket
-                        .send_to(&bytes, addr)
-                        .await
-                        .context("camera datagram")?;
-                    s.camera_frames += 1;
-                }
-            }
-            SimEventKind::Dgps(fix) => s.dgps.push(fix),
-            SimEventKind::RadarFrame(_) => {} // the typed twin of the datagram
-        }
-        s.sim_secs = ev.t.secs_since(t0);
-    }
-    s.wall_secs = start.elapsed().as_secs_f64();
-    Ok(s)
 }
 
 /// The evaluation's Setup pose: the setup's own dGPS antenna fix and where it is mounted.
@@ -275,7 +102,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
             .with_context(|| format!("cannot clear {}", mcap_dir.display()))?;
     }
     std::fs::create_dir_all(&opts.out)?;
-    let mut cfg = demo_config(&site, &mcap_dir);
+    let mut cfg = site_config(&site, &mcap_dir);
     // Streamed faster than real time, the scheduling jitter between the sensor sockets (a few
     // milliseconds of wall time) is `speed` times longer in data time: widen the ordering window
     // to match (0.05 s of data time per unit of speed, at least the default).

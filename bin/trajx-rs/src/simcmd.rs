@@ -11,7 +11,9 @@ use anyhow::{Context, Result};
 use trajx_core::SensorId;
 use trajx_sim::{Scenario, Simulation};
 
-use crate::demo::{demo_config, setup_pose, simulate_raw, stream_scene, write_dgps_runs};
+use trajx_daemon::sim::{simulate_raw, site_config, stream_scene};
+
+use crate::demo::{setup_pose, write_dgps_runs};
 use trajx_daemon::Ready;
 
 fn load(scenario: &Path) -> Result<Scenario> {
@@ -24,7 +26,7 @@ fn load(scenario: &Path) -> Result<Scenario> {
 /// Writes the site configuration of a scenario (sensors on loopback, port 0).
 pub fn write_config(scenario: &Path, out: &Path, mcap_dir: &Path) -> Result<()> {
     let sim = Simulation::new(&load(scenario)?)?;
-    let cfg = demo_config(sim.site(), mcap_dir);
+    let cfg = site_config(sim.site(), mcap_dir);
     std::fs::write(out, toml::to_string(&cfg)?)
         .with_context(|| format!("cannot write {}", out.display()))?;
     println!("wrote {}", out.display());
@@ -102,7 +104,7 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
             .with_context(|| format!("cannot clear {}", partial.display()))?;
     }
     let site = sim.site().clone();
-    let cfg = demo_config(&site, out);
+    let cfg = site_config(&site, out);
     let (mut raw, dgps) = simulate_raw(&mut sim)?;
     raw.sort_by_key(|r| (r.t(), r.sensor()));
     let raw_records = raw.len();

@@ -11,6 +11,7 @@ pub mod daemon;
 pub mod offline;
 pub mod record;
 pub mod shutdown;
+pub mod sim;
 pub mod site;
 
 pub use config::SiteConfig;

@@ -1,0 +1,193 @@
+//! The simulator as the daemon's input: the site configuration of a simulated site
+//! ([`site_config`]), a scene's raw records without sockets ([`simulate_raw`], what the daemon's
+//! receivers would decode), and a scene streamed to a running daemon's sockets over loopback
+//! ([`stream_scene`]). Shared by `trajx-rs demo`, `trajx-rs sim` and the daemon's tests.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use tokio::net::UdpSocket;
+use tokio::time::Instant;
+use trajx_core::SensorId;
+use trajx_sim::dgps::DgpsFix;
+use trajx_sim::{SimEventKind, Simulation, SiteDescription};
+
+use crate::config::{
+    CameraSection, CameraSource, HomographySection, MapSection, MountSection, OutputSection,
+    PipelineSection, PixelNoiseSection, PointPair, RadarFormatName, RadarSection, SiteConfig,
+};
+use crate::daemon::Ready;
+
+/// Runs a simulation to its end without sockets: every ARS548 datagram is decoded as the
+/// daemon's receiver would, and with the camera frames gives the raw records in the order the
+/// simulator emitted them (time order); also returns the test vehicle's dGPS fixes. Shared by
+/// `demo --offline` and `sim record`.
+pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>, Vec<DgpsFix>)> {
+    let mut decoders: BTreeMap<SensorId, trajx_sensors::RadarDecoder> = BTreeMap::new();
+    let (mut raw, mut dgps) = (Vec::new(), Vec::new());
+    for ev in sim.by_ref() {
+        match ev.kind {
+            SimEventKind::RadarDatagram { sensor, bytes } => {
+                let d = decoders.entry(sensor).or_insert_with(|| {
+                    trajx_sensors::RadarDecoder::new(trajx_sensors::RadarFormat::Ars548, sensor)
+                });
+                raw.extend(
+                    d.push(&bytes, ev.t)?
+                        .into_iter()
+                        .map(trajx_core::RawRecord::Radar),
+                );
+            }
+            SimEventKind::CameraFrame(f) => raw.push(trajx_core::RawRecord::Camera(f)),
+            SimEventKind::Dgps(f) => dgps.push(f),
+            SimEventKind::RadarFrame(_) => {}
+        }
+    }
+    Ok((raw, dgps))
+}
+
+/// The site configuration the daemon gets for a simulated site: the simulator's surveyed
+/// homography points and radar mount, sensors on loopback with ephemeral ports.
+pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
+    SiteConfig {
+        site: "simulated-overpass".into(),
+        pipeline: PipelineSection::default(),
+        tracker: trajx_track::FusionConfig::default(),
+        finalise: trajx_track::FinaliseConfig::default(),
+        footpoint: trajx_pipeline::FootpointPolicy::default(),
+        output: OutputSection {
+            dir: mcap_dir.to_path_buf(),
+            prefix: "demo".into(),
+            rotate_bytes: None,
+            rotate_secs: None,
+        },
+        radar: vec![RadarSection {
+            id: site.radar.sensor_id,
+            name: "ars548".into(),
+            format: RadarFormatName::Ars548,
+            listen: Some(SocketAddr::from(([127, 0, 0, 1], 0))),
+            can_interface: None,
+            multicast_group: None,
+            allowed_sources: vec![std::net::Ipv4Addr::LOCALHOST.into()],
+            can_sensor_id: 0,
+            mount: MountSection {
+                x_m: site.radar.position_m[0],
+                y_m: site.radar.position_m[1],
+                z_m: site.radar.height_m,
+                yaw_rad: site.radar.yaw_rad,
+            },
+        }],
+        camera: vec![CameraSection {
+            id: site.camera_sensor_id,
+            name: "overpass camera".into(),
+            source: CameraSource::DetectionsUdp {
+                listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+            },
+            homography: HomographySection {
+                pairs: site
+                    .homography_points
+                    .iter()
+                    .map(|p| PointPair {
+                        pixel_px: p.pixel_px,
+                        road_m: p.road_m,
+                    })
+                    .collect(),
+                pairs_csv: None,
+                ransac_threshold_m: 0.5,
+                setup_from_road: MountSection::default(),
+            },
+            pixel_noise: PixelNoiseSection::default(),
+            footpoint_sigma_m: 1.0,
+            camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+            border_margin_px: 2.0,
+            roi: site.camera_roi_px(),
+            // a real site calibrates its camera (`trajx-rs calibrate camera`); the simulator
+            // knows its lens
+            model: Some(site.camera.geometry.model),
+            calibration: None,
+        }],
+        // a road from an OpenDRIVE map goes to the pipeline for lane enrichment
+        map: site_map(site),
+    }
+}
+
+/// The map section for a scenario whose road comes from an OpenDRIVE map (`None` on the
+/// parametric road).
+fn site_map(site: &SiteDescription) -> Option<MapSection> {
+    let od = site.road.opendrive.as_ref()?;
+    let [x_m, y_m, yaw_rad] = site.map_from_setup?;
+    Some(MapSection {
+        file: std::fs::canonicalize(&od.path).unwrap_or_else(|_| od.path.clone()),
+        map_from_setup: MountSection {
+            x_m,
+            y_m,
+            z_m: 0.0,
+            yaw_rad,
+        },
+    })
+}
+
+/// What the scene streamer sent.
+#[derive(Debug, Clone, Default)]
+pub struct Streamed {
+    /// ARS548 datagrams sent.
+    pub radar_datagrams: u64,
+    /// Camera detection frames sent.
+    pub camera_frames: u64,
+    /// The test vehicle's dGPS fixes (not streamed; kept for the evaluation).
+    pub dgps: Vec<DgpsFix>,
+    /// Time the stream took, seconds (tokio time: virtual under a paused test clock).
+    pub wall_secs: f64,
+    /// Simulated time streamed, seconds.
+    pub sim_secs: f64,
+}
+
+/// Streams a scene to the daemon's sockets at `speed` times real time.
+pub async fn stream_scene(sim: &mut Simulation, ready: &Ready, speed: f64) -> Result<Streamed> {
+    let socket = UdpSocket::bind("127.0.0.1:0")
+        .await
+        .context("cannot bind the sender")?;
+    let radar_addr: BTreeMap<SensorId, SocketAddr> = ready.radars.iter().copied().collect();
+    let camera_addr: BTreeMap<SensorId, SocketAddr> = ready.cameras.iter().copied().collect();
+    let t0 = sim.start_time();
+    let start = Instant::now();
+    let mut s = Streamed {
+        radar_datagrams: 0,
+        camera_frames: 0,
+        dgps: Vec::new(),
+        wall_secs: 0.0,
+        sim_secs: 0.0,
+    };
+    for ev in sim.by_ref() {
+        let due = Duration::from_secs_f64((ev.t.secs_since(t0) / speed).max(0.0));
+        tokio::time::sleep_until(start + due).await;
+        match ev.kind {
+            SimEventKind::RadarDatagram { sensor, bytes } => {
+                if let Some(addr) = radar_addr.get(&sensor) {
+                    socket
+                        .send_to(&bytes, addr)
+                        .await
+                        .context("radar datagram")?;
+                    s.radar_datagrams += 1;
+                }
+            }
+            SimEventKind::CameraFrame(frame) => {
+                if let Some(addr) = camera_addr.get(&frame.sensor) {
+                    let bytes = serde_json::to_vec(&frame)?;
+                    socket
+                        .send_to(&bytes, addr)
+                        .await
+                        .context("camera datagram")?;
+                    s.camera_frames += 1;
+                }
+            }
+            SimEventKind::Dgps(fix) => s.dgps.push(fix),
+            SimEventKind::RadarFrame(_) => {} // the typed twin of the datagram
+        }
+        s.sim_secs = ev.t.secs_since(t0);
+    }
+    s.wall_secs = start.elapsed().as_secs_f64();
+    Ok(s)
+}
