@@ -7,11 +7,12 @@ mod replay;
 mod runcmd;
 mod simcmd;
 mod tools;
+mod trackcmd;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 /// Naturalistic vehicle trajectories from roadside camera and radar.
@@ -127,14 +128,21 @@ enum Command {
         #[command(subcommand)]
         command: CalibrateCommand,
     },
-    /// Offline tracking of a detection file (OpenTrafficCam `.otdet` or MOTChallenge
-    /// `det.txt`) with the baseline IoU tracker; MOTChallenge results out.
+    /// Tracking, OpenTrafficCam style: a detection file (`.otdet` bz2 or plain JSON, `.ottrk`,
+    /// MOTChallenge `det.txt`) or, with `--video`, a video run through the detector first; writes
+    /// an `.ottrk` (OTAnalytics reads it) or MOTChallenge text, and with `--pairs` the road / UTM
+    /// trajectories.
     Track {
         /// Detection file.
-        input: PathBuf,
-        /// Frame rate, Hz (frame times for the output; the IoU tracker counts frames).
-        #[arg(long, default_value_t = 20.0)]
-        fps: f64,
+        #[arg(required_unless_present = "video")]
+        input: Option<PathBuf>,
+        /// Detect first, on this video (MP4/H.264) or image folder (needs `--model`): writes
+        /// `<out>/<name>.otdet`, `<out>/<name>.ottrk` and, with `--pairs`,
+        /// `<out>/<name>.trajectories.csv`.
+        #[arg(long, conflicts_with = "input")]
+        video: Option<PathBuf>,
+        #[command(flatten)]
+        detector: DetectorArgs,
         /// Minimum detection score.
         #[arg(long, default_value_t = 0.27)]
         sigma_l: f64,
@@ -144,43 +152,35 @@ enum Command {
         /// Minimum IoU to match.
         #[arg(long, default_value_t = 0.38)]
         sigma_iou: f64,
-        /// Minimum detections of a kept track.
+        /// A track that ends by misses is kept when its frame span (last - first frame) reaches
+        /// this, as OTVision does; tracks alive at the end are all kept.
         #[arg(long, default_value_t = 5)]
         t_min: usize,
         /// Consecutive missed frames a track survives.
         #[arg(long, default_value_t = 51)]
         t_miss_max: usize,
-        /// Use the fusion tracker (camera-only: IoU + Kalman gate on the road, time-based
-        /// keep-alive) instead of the IoU baseline, with a homography from these point pairs
-        /// (`.otrfpts` or CSV `u,v,x,y`).
+        /// `iou`: OTVision's IoU tracker; `fusion`: our camera-only Kalman tracker on the road
+        /// (needs `--pairs`).
+        #[arg(long, value_enum, default_value_t = TrackerArg::Iou)]
+        tracker: TrackerArg,
+        /// Point pairs pixel -> road / UTM (OTVision `.otrfpts` or CSV `u,v,x,y`): the fusion
+        /// tracker's homography and the trajectories written beside the tracks.
         #[arg(long)]
-        fusion_pairs: Option<PathBuf>,
-        /// Results file to write: MOTChallenge text, or OpenTrafficCam `.ottrk` JSON when it
-        /// ends in `.json` or `.ottrk`.
+        pairs: Option<PathBuf>,
+        /// A folder (with `--video`, or a path without extension), or the results file:
+        /// `.ottrk` (bz2), `.json` (plain JSON ottrk), anything else MOTChallenge text.
         #[arg(long)]
         out: PathBuf,
     },
-    /// The camera path alone: detect vehicles in a video file or image folder with an ONNX model
-    /// and write the detections to MCAP (no image is stored).
+    /// The camera path alone: detect road users in a video file or image folder with an ONNX
+    /// model; writes `<out>/<name>.otdet` (OpenTrafficCam, every class of the model) and the
+    /// detection frames as MCAP (no image is stored).
     Detect {
-        /// ONNX model.
-        #[arg(long)]
-        model: PathBuf,
-        /// Class names, one per line.
-        #[arg(long)]
-        names: PathBuf,
-        /// Output layout of the model.
-        #[arg(long, value_enum, default_value_t = FormatArg::Fastestdet)]
-        format: FormatArg,
         /// Video file (MP4/H.264) or image folder.
         input: PathBuf,
-        /// Frame rate of an image folder, Hz.
-        #[arg(long, default_value_t = 25.0)]
-        rate_hz: f64,
-        /// Score threshold.
-        #[arg(long, default_value_t = 0.5)]
-        score_threshold: f64,
-        /// Sensor id written into the detections.
+        #[command(flatten)]
+        detector: DetectorArgs,
+        /// Sensor id written into the MCAP detections.
         #[arg(long, default_value_t = 1)]
         sensor: u16,
         /// Output folder.
@@ -334,7 +334,91 @@ enum CalibrateCommand {
     },
 }
 
-/// Output layouts of detection models.
+/// The tracker of `track`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum TrackerArg {
+    /// OTVision's IoU tracker.
+    Iou,
+    /// The camera-only fusion tracker (IoU + Kalman gate on the road).
+    Fusion,
+}
+
+/// The detector of `detect` and `track --video`.
+#[derive(Debug, Clone, clap::Args)]
+struct DetectorArgs {
+    /// ONNX model.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Class names, one per line; default: the model's own (`names` metadata, as Ultralytics
+    /// exports carry it).
+    #[arg(long)]
+    names: Option<PathBuf>,
+    /// Output layout of the model.
+    #[arg(long, value_enum, default_value_t = FormatArg::Fastestdet)]
+    format: FormatArg,
+    /// Keep only these classes (the model's names, comma-separated); default: every class.
+    #[arg(long, value_delimiter = ',')]
+    classes: Option<Vec<String>>,
+    /// Score threshold; default: the layout's (FastestDet 0.65, Ultralytics 0.25, Darknet 0.4).
+    #[arg(long)]
+    score_threshold: Option<f64>,
+    /// Frame rate, Hz: of an image folder, or instead of the video container's (and of a
+    /// MOTChallenge file for `track`; default 20).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Recorded start of the first frame, UTC (`2020-01-01 00:00:00[.fff]`,
+    /// `2020-01-01_00-00-00` or epoch seconds); default: from the file name
+    /// (`..._FR20_2020-01-01_00-00-00.mp4`), else the container's creation time.
+    #[arg(long, value_parser = parse_start)]
+    start: Option<trajx_core::Timestamp>,
+}
+
+fn parse_start(s: &str) -> Result<trajx_core::Timestamp, String> {
+    trajx_log::otc::parse_date_time(s)
+        .or_else(|| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .map(trajx_core::Timestamp::from_secs_f64)
+        })
+        .ok_or_else(|| {
+            format!("`{s}` is neither `YYYY-MM-DD HH:MM:SS[.fff]` (UTC) nor epoch seconds")
+        })
+}
+
+impl DetectorArgs {
+    fn options<'a>(
+        &'a self,
+        input: &'a Path,
+        sensor: u16,
+        out: &'a Path,
+    ) -> Result<detectcmd::DetectOptions<'a>> {
+        let model = self
+            .model
+            .as_deref()
+            .context("detection needs a model: give --model")?;
+        Ok(detectcmd::DetectOptions {
+            model,
+            names: self.names.as_deref(),
+            format: match self.format {
+                FormatArg::Fastestdet => trajx_detect::OutputFormat::FastestDet,
+                FormatArg::Yolov8 => trajx_detect::OutputFormat::Yolov8,
+                FormatArg::Yolov5 => trajx_detect::OutputFormat::Yolov5,
+                FormatArg::Darknet => trajx_detect::OutputFormat::Darknet,
+            },
+            classes: self.classes.clone(),
+            input,
+            fps: self.fps,
+            start: self.start,
+            score_threshold: self.score_threshold,
+            sensor,
+            out,
+        })
+    }
+}
+
+/// Output layout of a detection model.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum FormatArg {
     /// FastestDet.
@@ -559,13 +643,15 @@ fn run(command: Command) -> Result<()> {
         } => tools::calibrate_homography(&pairs, holdout.as_deref(), ransac_threshold, &out),
         Command::Track {
             input,
-            fps,
+            video,
+            detector,
             sigma_l,
             sigma_h,
             sigma_iou,
             t_min,
             t_miss_max,
-            fusion_pairs,
+            tracker,
+            pairs,
             out,
         } => {
             let cfg = trajx_track::IouConfig {
@@ -575,35 +661,29 @@ fn run(command: Command) -> Result<()> {
                 t_min,
                 t_miss_max,
             };
-            tools::track(&input, fps, cfg, fusion_pairs.as_deref(), &out)
-        }
-        Command::Detect {
-            model,
-            names,
-            format,
-            input,
-            rate_hz,
-            score_threshold,
-            sensor,
-            out,
-        } => {
-            let format = match format {
-                FormatArg::Fastestdet => trajx_detect::OutputFormat::FastestDet,
-                FormatArg::Yolov8 => trajx_detect::OutputFormat::Yolov8,
-                FormatArg::Yolov5 => trajx_detect::OutputFormat::Yolov5,
-                FormatArg::Darknet => trajx_detect::OutputFormat::Darknet,
+            let input = match (&video, &input) {
+                (Some(v), _) => trackcmd::TrackInput::Video(detector.options(v, 1, &out)?),
+                (None, Some(f)) => trackcmd::TrackInput::File(f),
+                (None, None) => anyhow::bail!("give a detection file or --video"),
             };
-            detectcmd::detect(&detectcmd::DetectOptions {
-                model: &model,
-                names: &names,
-                format,
-                input: &input,
-                rate_hz,
-                score_threshold,
-                sensor,
+            trackcmd::track(&trackcmd::TrackOptions {
+                input,
+                fps: detector.fps,
+                cfg,
+                tracker: match tracker {
+                    TrackerArg::Iou => trackcmd::TrackerKind::Iou,
+                    TrackerArg::Fusion => trackcmd::TrackerKind::Fusion,
+                },
+                pairs: pairs.as_deref(),
                 out: &out,
             })
         }
+        Command::Detect {
+            input,
+            detector,
+            sensor,
+            out,
+        } => detectcmd::detect(&detector.options(&input, sensor, &out)?),
         Command::CheckConfig { config, overrides } => {
             let cfg = trajx_daemon::SiteConfig::load(&config)?.with_overrides(&overrides)?;
             println!(

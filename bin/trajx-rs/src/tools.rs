@@ -1,4 +1,5 @@
-//! The offline tools: `eval mot`, `export`, `transform`, `calibrate homography`, `track`.
+//! The offline tools: `eval mot`, `export`, `transform`, `calibrate homography` (`track` is
+//! `trackcmd`).
 //! Each reads files, calls one library, writes files.
 
 use std::collections::BTreeMap;
@@ -6,12 +7,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use trajx_core::{BBox, CameraDetection, ObjectClass, SensorId, Timestamp};
 use trajx_eval::mot::{Matching, MotChallengeOptions, read_motchallenge};
 use trajx_geometry::{
     Homography, HomographyConfig, HomographyFit, RansacConfig, fit_homography_with_holdout,
 };
-use trajx_track::{IouConfig, track_iou};
 
 /// `trajx-rs eval mot`: CLEAR MOT and identity metrics of MOTChallenge files.
 pub fn eval_mot(
@@ -81,10 +80,10 @@ pub fn export(recordings: &[PathBuf], out: &Path, frame_rate_hz: f64) -> Result<
 }
 
 /// Source and destination points of a pair file.
-type PointLists = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+pub(crate) type PointLists = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
 /// A point pair file: OTVision `.otrfpts` (JSON), or CSV rows `u_px,v_px,x,y`.
-fn read_pairs(path: &Path) -> Result<PointLists> {
+pub(crate) fn read_pairs(path: &Path) -> Result<PointLists> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut src = Vec::new();
@@ -129,7 +128,9 @@ fn read_pairs(path: &Path) -> Result<PointLists> {
     Ok((src, dst))
 }
 
-fn fit(
+/// A homography fitted on a pair file (with hold-out pairs and RANSAC where given), as
+/// `calibrate homography` and `transform --pairs` fit it.
+pub(crate) fn fit(
     pairs: &Path,
     holdout: Option<&Path>,
     ransac_threshold: Option<f64>,
@@ -231,287 +232,6 @@ pub fn transform(
     std::fs::write(out, csv).with_context(|| format!("cannot write {}", out.display()))?;
     println!("{n} points -> {}", out.display());
     Ok(())
-}
-
-/// Detection frames of an OpenTrafficCam `.otdet` file (box centres and sizes, per frame) or a
-/// MOTChallenge `det.txt` (1-based pixels), with frame times from the frame number and rate.
-fn read_detections(path: &Path, fps: f64) -> Result<Vec<(u64, Vec<CameraDetection>)>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let at = |frame: u64| {
-        #[allow(clippy::cast_precision_loss)]
-        Timestamp::from_secs_f64(frame as f64 / fps)
-    };
-    let mut frames: BTreeMap<u64, Vec<CameraDetection>> = BTreeMap::new();
-    if text.trim_start().starts_with('{') {
-        let v: serde_json::Value = serde_json::from_str(&text).context("not JSON")?;
-        let data = v
-            .get("data")
-            .and_then(serde_json::Value::as_object)
-            .context("an .otdet file has a `data` object")?;
-        for (k, f) in data {
-            let frame: u64 = k.parse().with_context(|| format!("frame key `{k}`"))?;
-            let dets = f
-                .get("detections")
-                .or_else(|| f.get("classified"))
-                .and_then(serde_json::Value::as_array);
-            let list = frames.entry(frame).or_default();
-            for d in dets.into_iter().flatten() {
-                let num = |n: &str| {
-                    d.get(n)
-                        .and_then(serde_json::Value::as_f64)
-                        .with_context(|| format!("frame {k}: detection without `{n}`"))
-                };
-                let bbox = BBox::from_centre_size(num("x")?, num("y")?, num("w")?, num("h")?)?;
-                let class = ObjectClass::from_name(
-                    d.get("class")
-                        .and_then(serde_json::Value::as_str)
-                        .unwrap_or(""),
-                );
-                list.push(CameraDetection {
-                    t: at(frame),
-                    sensor: SensorId(0),
-                    bbox,
-                    class,
-                    score: num("confidence")?,
-                });
-            }
-        }
-    } else {
-        for (n, line) in text.lines().enumerate() {
-            let v: Vec<f64> = line
-                .split(',')
-                .filter_map(|s| s.trim().parse().ok())
-                .collect();
-            if v.len() < 7 {
-                if line.trim().is_empty() {
-                    continue;
-                }
-                bail!(
-                    "{}:{}: a MOTChallenge line has at least 7 fields",
-                    path.display(),
-                    n + 1
-                );
-            }
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let frame = v[0] as u64;
-            let bbox = BBox::new(v[2] - 1.0, v[3] - 1.0, v[2] - 1.0 + v[4], v[3] - 1.0 + v[5])?;
-            frames.entry(frame).or_default().push(CameraDetection {
-                t: at(frame),
-                sensor: SensorId(0),
-                bbox,
-                class: ObjectClass::Unknown,
-                score: v[6],
-            });
-        }
-    }
-    // frames without detections still count (the keep-alive counts missed frames)
-    if let (Some(&first), Some(&last)) = (frames.keys().next(), frames.keys().last()) {
-        for f in first..=last {
-            frames.entry(f).or_default();
-        }
-    }
-    Ok(frames.into_iter().collect())
-}
-
-/// `trajx-rs track`: the baseline IoU tracker (or the fusion tracker, camera-only, which needs a
-/// homography) over a detection file; writes MOTChallenge results.
-pub fn track(
-    input: &Path,
-    fps: f64,
-    cfg: IouConfig,
-    fusion_pairs: Option<&Path>,
-    out: &Path,
-) -> Result<()> {
-    let frames = read_detections(input, fps)?;
-    let (tracks, total, name) = match fusion_pairs {
-        None => {
-            let all = track_iou(cfg, frames.iter().map(|(f, d)| (*f, d.as_slice())))?;
-            let total = all.len();
-            let kept = all
-                .iter()
-                .filter(|t| cfg.keeps(t))
-                .map(|t| OutTrack {
-                    id: t.id.0,
-                    hits: t.hits.iter().map(|h| (h.frame, h.detection)).collect(),
-                })
-                .collect();
-            (kept, total, "IOU")
-        }
-        Some(pairs) => {
-            let kept = track_fused_camera(&frames, fps, &cfg, pairs)?;
-            let total = kept.len();
-            (kept, total, "trajx-rs fusion (camera only)")
-        }
-    };
-    let boxes: usize = tracks.iter().map(|t| t.hits.len()).sum();
-    let text = if out.extension().is_some_and(|e| e == "json" || e == "ottrk") {
-        ottrk(input, fps, &cfg, name, &tracks)?
-    } else {
-        let mut rows: Vec<(u64, u64, BBox)> = tracks
-            .iter()
-            .flat_map(|t| t.hits.iter().map(|(f, d)| (*f, t.id, d.bbox)))
-            .collect();
-        rows.sort_by_key(|r| (r.0, r.1));
-        let mut csv = String::new();
-        for (frame, id, b) in &rows {
-            writeln!(
-                csv,
-                "{frame},{id},{:.3},{:.3},{:.3},{:.3},1,-1,-1,-1",
-                b.x_min_px + 1.0,
-                b.y_min_px + 1.0,
-                b.width_px(),
-                b.height_px()
-            )?;
-        }
-        csv
-    };
-    std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
-    println!(
-        "{} tracks kept of {total}, {boxes} boxes -> {}",
-        tracks.len(),
-        out.display()
-    );
-    Ok(())
-}
-
-/// A reported track: its id and its detections with their frame numbers.
-struct OutTrack {
-    id: u64,
-    hits: Vec<(u64, CameraDetection)>,
-}
-
-/// The fusion tracker in camera-only mode on image detections: footpoints mapped to the road
-/// with a homography fitted on `pairs`, tracked by IoU + Kalman gate with time-based keep-alive
-/// (`sigma_l`, `sigma_h`, `sigma_iou`, `t_min` from `cfg`); the reported tracks keep the boxes
-/// of their camera updates.
-fn track_fused_camera(
-    frames: &[(u64, Vec<CameraDetection>)],
-    fps: f64,
-    cfg: &IouConfig,
-    pairs: &Path,
-) -> Result<Vec<OutTrack>> {
-    // the tracker works in a local metric frame: move projected (e.g. UTM) road points to their
-    // centroid so positions are metres near the origin
-    let (src, mut dst) = read_pairs(pairs)?;
-    #[allow(clippy::cast_precision_loss)]
-    let n = dst.len().max(1) as f64;
-    let c = dst
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
-    for p in &mut dst {
-        *p = [p[0] - c[0], p[1] - c[1]];
-    }
-    let h = trajx_geometry::fit_homography(&src, &dst, &HomographyConfig::default())
-        .with_context(|| format!("homography from {}", pairs.display()))?
-        .homography;
-    let site = trajx_pipeline::CameraSite {
-        sensor: SensorId(0),
-        road_from_image: h,
-        setup_from_road: trajx_geometry::Pose2::IDENTITY,
-        noise: trajx_geometry::PixelNoise::default(),
-        roi: None,
-        model: None,
-        footpoint_sigma_m: 1.0,
-        camera_position_m: [0.0, 0.0],
-        border_margin_px: 0.0,
-    };
-    let mut tracker = trajx_track::FusionTracker::new(trajx_track::FusionConfig {
-        mode: trajx_track::SensorMode::CameraOnly,
-        sigma_l: cfg.sigma_l,
-        sigma_h: cfg.sigma_h,
-        sigma_iou: cfg.sigma_iou,
-        t_min: cfg.t_min,
-        ..trajx_track::FusionConfig::default()
-    })?;
-    let mut finished = Vec::new();
-    for (frame, dets) in frames {
-        #[allow(clippy::cast_precision_loss)]
-        let t = Timestamp::from_secs_f64(*frame as f64 / fps);
-        let df = trajx_core::DetectionFrame {
-            t,
-            sensor: SensorId(0),
-            detections: dets.clone(),
-        };
-        // no heading correction: the camera's position in this road frame is unknown
-        let (measurements, _) = site.measure(&df, &[]);
-        let step = tracker.process(&trajx_core::SensorFrame::Camera {
-            t,
-            sensor: SensorId(0),
-            measurements,
-        })?;
-        finished.extend(step.finished);
-    }
-    finished.extend(tracker.finish_all());
-    Ok(finished
-        .into_iter()
-        .map(|f| OutTrack {
-            id: f.track_id.0,
-            hits: f
-                .steps
-                .iter()
-                .filter_map(|s| match &s.observation {
-                    Some(trajx_track::Observation::Camera { measurement, .. }) => {
-                        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                        let frame = (s.t.as_secs_f64() * fps).round() as u64;
-                        Some((frame, measurement.detection))
-                    }
-                    _ => None,
-                })
-                .collect(),
-        })
-        .collect())
-}
-
-/// OpenTrafficCam's `.ottrk` layout: the input's metadata (when it was an `.otdet`) plus the
-/// tracker's parameters, and every kept detection with `track-id`, `first`, `finished`, box
-/// centre and size, frame and occurrence time.
-fn ottrk(
-    input: &Path,
-    fps: f64,
-    cfg: &IouConfig,
-    tracker: &str,
-    kept: &[OutTrack],
-) -> Result<String> {
-    let mut metadata = std::fs::read_to_string(input)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("metadata").cloned())
-        .unwrap_or_else(|| serde_json::json!({}));
-    metadata["tracking"] = serde_json::json!({
-        "otvision_version": "trajx-rs",
-        "tracker": { "name": tracker, "sigma_l": cfg.sigma_l, "sigma_h": cfg.sigma_h,
-                     "sigma_iou": cfg.sigma_iou, "t_min": cfg.t_min, "t_miss_max": cfg.t_miss_max },
-        "frame_rate_hz": fps,
-    });
-    let mut detections = Vec::new();
-    for t in kept {
-        for (k, (frame, d)) in t.hits.iter().enumerate() {
-            let b = d.bbox;
-            let [cx, cy] = b.centre_px();
-            detections.push((
-                *frame,
-                t.id,
-                serde_json::json!({
-                    "class": d.class.name(),
-                    "confidence": d.score,
-                    "x": cx, "y": cy, "w": b.width_px(), "h": b.height_px(),
-                    "interpolated-detection": false,
-                    "first": k == 0,
-                    "finished": k + 1 == t.hits.len(),
-                    "track-id": t.id,
-                    "frame": frame,
-                    "occurrence": d.t.as_secs_f64(),
-                }),
-            ));
-        }
-    }
-    detections.sort_by_key(|d| (d.0, d.1));
-    let doc = serde_json::json!({
-        "metadata": metadata,
-        "data": { "detections": detections.into_iter().map(|d| d.2).collect::<Vec<_>>() },
-    });
-    Ok(serde_json::to_string(&doc)?)
 }
 
 /// `trajx-rs eval table`: the paper's Table I, plots and de-bias profiles from a recording and

@@ -123,7 +123,8 @@ fn track_runs_the_iou_baseline_on_an_otdet_file() {
         .collect();
     assert!(ids.len() >= 3, "{} tracks", ids.len());
     // the same as OpenTrafficCam's track file: one `track-id` per kept track
-    let ottrk = dir.path().join("res.ottrk");
+    // (`.json`: the .ottrk layout as plain JSON; `.ottrk` is bz2, see tests/otc.rs)
+    let ottrk = dir.path().join("res.json");
     stdout(&run(&[
         "track",
         input.to_str().unwrap(),
@@ -154,7 +155,9 @@ fn track_runs_the_iou_baseline_on_an_otdet_file() {
     let s = stdout(&run(&[
         "track",
         input.to_str().unwrap(),
-        "--fusion-pairs",
+        "--tracker",
+        "fusion",
+        "--pairs",
         pairs.to_str().unwrap(),
         "--out",
         fused.to_str().unwrap(),
