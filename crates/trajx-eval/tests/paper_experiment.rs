@@ -127,7 +127,17 @@ fn table_one_plots_and_debias_file() {
 
     let dir = tempfile::tempdir().unwrap();
     let files = report.write_plots(dir.path()).unwrap();
-    assert_eq!(files.len(), 2 + 2 * 3, "{files:?}");
+    // one run, the three modes' means, the modes side by side
+    assert_eq!(files.len(), 2 + 2 * 3 + 2, "{files:?}");
+    let svg = std::fs::read_to_string(dir.path().join("errors_by_mode.svg")).unwrap();
+    for label in [
+        "Camera (10 runs)",
+        "Radar (10 runs)",
+        "Fused (10 runs)",
+        "heading [deg]",
+    ] {
+        assert!(svg.contains(label), "{label} missing in errors_by_mode.svg");
+    }
     for f in &files {
         let len = std::fs::metadata(f).unwrap().len();
         assert!(len > 10_000, "{} is only {len} bytes", f.display());
@@ -212,7 +222,7 @@ fn plots_for_a_named_run_in_every_mode() {
         .iter()
         .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(files.len(), 12, "{names:?}");
+    assert_eq!(files.len(), 14, "{names:?}");
     assert!(
         names.contains(&"run_run08-straight_radar.svg".to_string()),
         "{names:?}"
@@ -287,4 +297,54 @@ fn configuration_reads_from_partial_json() {
     assert_eq!(search.max_abs_secs, 0.5);
     assert_eq!("Fused".parse::<Mode>().unwrap(), Mode::Fused);
     assert!("lidar".parse::<Mode>().is_err());
+}
+
+/// The trajectories-on-the-map picture: lanes, trajectories by class, fields of view, with a
+/// legend that names each class with its count.
+#[test]
+fn map_picture_shows_classes_and_fields_of_view() {
+    use trajx_core::ObjectClass;
+    use trajx_eval::plots::{MapPicture, PlotConfig, write_map_picture};
+    // three lanes of a straight road along x, 3.5 m wide
+    let lanes: Vec<Vec<[f64; 2]>> = (0..4)
+        .map(|k| vec![[0.0, -3.5 * f64::from(k)], [200.0, -3.5 * f64::from(k)]])
+        .collect();
+    let centres: Vec<Vec<[f64; 2]>> = (0..3)
+        .map(|k| {
+            vec![
+                [0.0, -1.75 - 3.5 * f64::from(k)],
+                [200.0, -1.75 - 3.5 * f64::from(k)],
+            ]
+        })
+        .collect();
+    let traj = |y: f64, x0: f64| (0..40).map(|i| [x0 + 4.0 * f64::from(i), y]).collect();
+    let pic = MapPicture {
+        title: "test road".into(),
+        lane_lines_m: lanes,
+        centre_lines_m: centres,
+        trajectories: vec![
+            (ObjectClass::Car, traj(-1.75, 10.0)),
+            (ObjectClass::Car, traj(-5.25, 20.0)),
+            (ObjectClass::Truck, traj(-8.75, 5.0)),
+        ],
+        fields_of_view: vec![(
+            "radar 1".into(),
+            vec![[0.0, 0.0], [180.0, -100.0], [180.0, 100.0]],
+        )],
+        margin_m: 10.0,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let files = write_map_picture(&pic, &dir.path().join("map"), &PlotConfig::default()).unwrap();
+    assert_eq!(files.len(), 2);
+    assert!(std::fs::metadata(&files[0]).unwrap().len() > 10_000);
+    let svg = std::fs::read_to_string(&files[1]).unwrap();
+    for label in ["car (2)", "truck (1)", "radar 1 field of view", "map x [m]"] {
+        assert!(svg.contains(label), "{label} missing");
+    }
+    if let Ok(keep) = std::env::var("TRAJX_EVAL_KEEP_PLOTS") {
+        std::fs::create_dir_all(&keep).unwrap();
+        for f in &files {
+            std::fs::copy(f, std::path::Path::new(&keep).join(f.file_name().unwrap())).unwrap();
+        }
+    }
 }
