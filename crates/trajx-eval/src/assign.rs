@@ -1,7 +1,9 @@
 //! Optimal linear assignment (the Hungarian / Kuhn-Munkres problem), written for the grader.
 //!
-//! The tracker crate has its own association code; the grader deliberately shares none of it, so
-//! a bug in one cannot hide in the other.
+//! The tracker crate has its own association code (gates, costs); the grader deliberately shares
+//! none of it, so a bug in one cannot hide in the other. Both run the workspace's one solver,
+//! [`trajx_assign::hungarian`] (a crate without dependencies, so the grader still does not
+//! depend on the tracker), under their own conventions for forbidden pairs.
 //!
 //! [`linear_sum_assignment`] follows the conventions of `scipy.optimize.linear_sum_assignment` as
 //! py-motmetrics calls it: the cost matrix may be rectangular, and entries that are NaN or
@@ -11,7 +13,7 @@
 //! from the answer.
 //!
 //! The solver is the shortest-augmenting-path form of the Hungarian method with row and column
-//! potentials, `O(n^2 m)` for `n <= m`.
+//! potentials, `O(n^2 m)` for `n <= m` ([`trajx_assign`]).
 
 /// A dense, row-major cost matrix.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,9 +96,9 @@ pub fn linear_sum_assignment(costs: &CostMatrix) -> Vec<(usize, usize)> {
         if v.is_finite() { v } else { large }
     };
     let pairs = if n <= m {
-        solve(n, m, &cleaned)
+        trajx_assign::hungarian(n, m, cleaned)
     } else {
-        let mut t: Vec<(usize, usize)> = solve(m, n, &|r, c| cleaned(c, r))
+        let mut t: Vec<(usize, usize)> = trajx_assign::hungarian(m, n, |r, c| cleaned(c, r))
             .into_iter()
             .map(|(r, c)| (c, r))
             .collect();
@@ -107,71 +109,6 @@ pub fn linear_sum_assignment(costs: &CostMatrix) -> Vec<(usize, usize)> {
         .into_iter()
         .filter(|&(r, c)| costs.get(r, c).is_finite())
         .collect()
-}
-
-/// Hungarian method for `n <= m` with finite costs; returns every row's column, sorted by row.
-fn solve(n: usize, m: usize, cost: &dyn Fn(usize, usize) -> f64) -> Vec<(usize, usize)> {
-    // 1-based potentials; index 0 of the column arrays is the virtual start column.
-    let mut u = vec![0.0_f64; n + 1];
-    let mut v = vec![0.0_f64; m + 1];
-    let mut p = vec![0_usize; m + 1]; // p[j]: row assigned to column j (0 = none)
-    let mut way = vec![0_usize; m + 1];
-    for i in 1..=n {
-        p[0] = i;
-        let mut j0 = 0_usize;
-        let mut minv = vec![f64::INFINITY; m + 1];
-        let mut used = vec![false; m + 1];
-        loop {
-            used[j0] = true;
-            let i0 = p[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = 0_usize;
-            for j in 1..=m {
-                if used[j] {
-                    continue;
-                }
-                let cur = cost(i0 - 1, j - 1) - u[i0] - v[j];
-                if cur < minv[j] {
-                    minv[j] = cur;
-                    way[j] = j0;
-                }
-                if minv[j] < delta {
-                    delta = minv[j];
-                    j1 = j;
-                }
-            }
-            if j1 == 0 {
-                // Cannot happen with finite costs and n <= m; bail out defensively.
-                break;
-            }
-            for j in 0..=m {
-                if used[j] {
-                    u[p[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    minv[j] -= delta;
-                }
-            }
-            j0 = j1;
-            if p[j0] == 0 {
-                break;
-            }
-        }
-        loop {
-            let j1 = way[j0];
-            p[j0] = p[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
-        }
-    }
-    let mut out: Vec<(usize, usize)> = (1..=m)
-        .filter(|&j| p[j] != 0)
-        .map(|j| (p[j] - 1, j - 1))
-        .collect();
-    out.sort_unstable();
-    out
 }
 
 #[cfg(test)]

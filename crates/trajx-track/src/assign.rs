@@ -1,5 +1,5 @@
-//! Optimal assignment (the Hungarian method in its O(n^2 m) shortest-augmenting-path form, with
-//! row and column potentials) over a dense rectangular cost matrix, plus forbidden pairs.
+//! Optimal assignment over a dense rectangular cost matrix with forbidden pairs, on the
+//! workspace's one solver ([`trajx_assign::hungarian`], shared with the grader).
 
 /// Solves the rectangular assignment problem: each row gets at most one column, each column at
 /// most one row, and among the assignments with the most allowed pairs, the total cost is
@@ -33,73 +33,14 @@ pub fn solve(rows: usize, cols: usize, cost: &[Option<f64>]) -> Vec<Option<usize
     } else {
         (rows, cols)
     };
-    let a = |i: usize, j: usize| if transposed { at(j, i) } else { at(i, j) };
-    // e-maxx formulation, 1-based with a virtual column 0.
-    let mut u = vec![0.0; n + 1];
-    let mut v = vec![0.0; m + 1];
-    let mut p = vec![0usize; m + 1];
-    let mut way = vec![0usize; m + 1];
-    let mut minv = vec![0.0; m + 1];
-    let mut used = vec![false; m + 1];
-    for i in 1..=n {
-        p[0] = i;
-        let mut j0 = 0usize;
-        minv.iter_mut().for_each(|x| *x = f64::INFINITY);
-        used.iter_mut().for_each(|x| *x = false);
-        loop {
-            used[j0] = true;
-            let i0 = p[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = 0usize;
-            for j in 1..=m {
-                if !used[j] {
-                    let cur = a(i0 - 1, j - 1) - u[i0] - v[j];
-                    if cur < minv[j] {
-                        minv[j] = cur;
-                        way[j] = j0;
-                    }
-                    if minv[j] < delta {
-                        delta = minv[j];
-                        j1 = j;
-                    }
-                }
-            }
-            if j1 == 0 {
-                // cannot happen with finite costs; bail out safely
-                break;
-            }
-            for j in 0..=m {
-                if used[j] {
-                    u[p[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    minv[j] -= delta;
-                }
-            }
-            j0 = j1;
-            if p[j0] == 0 {
-                break;
-            }
-        }
-        loop {
-            let j1 = way[j0];
-            p[j0] = p[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
-        }
-    }
+    let pairs = if transposed {
+        trajx_assign::hungarian(n, m, |i, j| at(j, i))
+    } else {
+        trajx_assign::hungarian(n, m, at)
+    };
     let mut out = vec![None; rows];
-    for (j, &pj) in p.iter().enumerate().skip(1) {
-        if pj == 0 {
-            continue;
-        }
-        let (r, c) = if transposed {
-            (j - 1, pj - 1)
-        } else {
-            (pj - 1, j - 1)
-        };
+    for (i, j) in pairs {
+        let (r, c) = if transposed { (j, i) } else { (i, j) };
         if matches!(cost[r * cols + c], Some(x) if x.is_finite()) {
             out[r] = Some(c);
         }

@@ -535,8 +535,13 @@ pub struct FusionTracker {
     stats: TrackerStats,
     // scratch buffers, reused across frames
     cands: Vec<Candidate>,
+    /// (predicted x, candidate): the first `n_narrow` sorted by x, the wide rest after them.
     by_x: Vec<(f64, usize)>,
+    n_narrow: usize,
+    /// Largest predicted x variance of the narrow candidates.
     max_pxx: f64,
+    /// Scratch for the median predicted x variance.
+    pxx: Vec<f64>,
     edges: Vec<(usize, usize, f64)>,
     parent: Vec<usize>,
 }
@@ -553,6 +558,10 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     }
     i
 }
+
+/// Filter steps a new track reserves room for (about half a second of a camera and a radar):
+/// most tracks of false detections end before they outgrow it, real ones double it a few times.
+const STEPS_RESERVED: usize = 32;
 
 /// Largest accepted |coordinate| (m) or |velocity| (m/s) of a measurement.
 pub const MAX_ABS_VALUE: f64 = 1e6;
@@ -662,7 +671,9 @@ impl FusionTracker {
             stats: TrackerStats::default(),
             cands: Vec::new(),
             by_x: Vec::new(),
+            n_narrow: 0,
             max_pxx: 0.0,
+            pxx: Vec::new(),
             edges: Vec::new(),
             parent: Vec::new(),
         })
@@ -778,10 +789,10 @@ impl FusionTracker {
         {
             return;
         }
-        let (gone, live): (Vec<Track>, Vec<Track>) = std::mem::take(&mut self.tracks)
-            .into_iter()
-            .partition(|tr| t.secs_since(tr.last_update_t) > keep_alive);
-        self.tracks = live;
+        let gone: Vec<Track> = self
+            .tracks
+            .extract_if(.., |tr| t.secs_since(tr.last_update_t) > keep_alive)
+            .collect();
         for track in gone {
             self.retire(track, out);
         }
@@ -796,6 +807,20 @@ impl FusionTracker {
                 self.cands.push(Candidate { track: i, pred, f });
             }
         }
+        // Tracks nothing updated for a while (a false detection's tentative track, a vehicle
+        // behind another) have wide predictions; one such would widen every measurement's
+        // window to most of the scene. Candidates whose x variance exceeds four times the
+        // median are "wide": every measurement checks them (by the gates' cheap per-axis
+        // test), and the sorted window only spans the narrow rest.
+        self.pxx.clear();
+        self.pxx.extend(self.cands.iter().map(|c| c.pred.p[(0, 0)]));
+        let wide_above = if self.pxx.is_empty() {
+            f64::INFINITY
+        } else {
+            let mid = self.pxx.len() / 2;
+            let (_, median, _) = self.pxx.select_nth_unstable_by(mid, f64::total_cmp);
+            4.0 * *median
+        };
         self.by_x.clear();
         self.by_x.extend(
             self.cands
@@ -803,21 +828,33 @@ impl FusionTracker {
                 .enumerate()
                 .map(|(ci, c)| (c.pred.x[0], ci)),
         );
-        self.by_x
-            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        self.max_pxx = self
-            .cands
+        let cands = &self.cands;
+        let wide = |ci: usize| cands[ci].pred.p[(0, 0)] > wide_above;
+        self.by_x.sort_unstable_by(|a, b| {
+            wide(a.1)
+                .cmp(&wide(b.1))
+                .then(a.0.total_cmp(&b.0))
+                .then(a.1.cmp(&b.1))
+        });
+        self.n_narrow = self.by_x.partition_point(|&(_, ci)| !wide(ci));
+        self.max_pxx = self.by_x[..self.n_narrow]
             .iter()
-            .map(|c| c.pred.p[(0, 0)])
+            .map(|&(_, ci)| self.cands[ci].pred.p[(0, 0)])
             .fold(0.0, f64::max);
     }
 
-    /// Candidates whose predicted `x` lies within `half_m` of `x` (a necessary condition of
-    /// every gate: `d^2 >= dx^2 / S_xx`), as a range of `self.by_x`.
-    fn near_x(&self, x: f64, half_m: f64) -> std::ops::Range<usize> {
-        let lo = self.by_x.partition_point(|&(cx, _)| cx < x - half_m);
-        let hi = self.by_x.partition_point(|&(cx, _)| cx <= x + half_m);
-        lo..hi.max(lo)
+    /// Positions in `self.by_x` of the candidates that may lie within `half_m` of `x` in x (a
+    /// necessary condition of every gate: `d^2 >= dx^2 / S_xx`, with `half_m` computed from
+    /// [`Self::max_pxx`]): the narrow ones in the window, then every wide one.
+    fn near_x(
+        &self,
+        x: f64,
+        half_m: f64,
+    ) -> std::iter::Chain<std::ops::Range<usize>, std::ops::Range<usize>> {
+        let narrow = &self.by_x[..self.n_narrow];
+        let lo = narrow.partition_point(|&(cx, _)| cx < x - half_m);
+        let hi = narrow.partition_point(|&(cx, _)| cx <= x + half_m);
+        (lo..hi.max(lo)).chain(self.n_narrow..self.by_x.len())
     }
 
     /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
@@ -1044,6 +1081,22 @@ impl FusionTracker {
         let cfg = &self.cfg;
         let gate = cfg.camera_gate_chi2;
         let tr = &self.tracks[c.track];
+        let z = Vector2::new(m.position_m[0], m.position_m[1]);
+        // the track's position is another sensor's (in part) once a radar or another
+        // camera has updated it
+        let same_camera = matches!(tr.last_box, Some((s, _, _)) if s == sensor);
+        let other = tr.radar_hits > 0 || !same_camera;
+        let rg = if other { r_cross } else { r };
+        // the per-axis test first: it refuses most pairs, and costs less than the IoU
+        if prefilter {
+            let dx = z[0] - c.pred.x[0];
+            let dy = z[1] - c.pred.x[1];
+            if dx * dx > gate * (c.pred.p[(0, 0)] + rg[(0, 0)])
+                || dy * dy > gate * (c.pred.p[(1, 1)] + rg[(1, 1)])
+            {
+                return CameraGate::OutsideGate { d2: f64::INFINITY };
+            }
+        }
         // (IoU with the track's box, whether that box is fresh)
         let overlap = match tr.last_box {
             Some((s, b, bt)) if s == sensor => Some((
@@ -1056,20 +1109,6 @@ impl FusionTracker {
             && iou < cfg.sigma_iou
         {
             return CameraGate::IouTooLow { iou };
-        }
-        // the track's position is another sensor's (in part) once a radar or another
-        // camera has updated it
-        let other = tr.radar_hits > 0 || overlap.is_none();
-        let rg = if other { r_cross } else { r };
-        let z = Vector2::new(m.position_m[0], m.position_m[1]);
-        if prefilter {
-            let dx = z[0] - c.pred.x[0];
-            let dy = z[1] - c.pred.x[1];
-            if dx * dx > gate * (c.pred.p[(0, 0)] + rg[(0, 0)])
-                || dy * dy > gate * (c.pred.p[(1, 1)] + rg[(1, 1)])
-            {
-                return CameraGate::OutsideGate { d2: f64::INFINITY };
-            }
         }
         let Some(d2) = c.pred.position_nis(&z, rg) else {
             return CameraGate::Singular;
@@ -1365,6 +1404,17 @@ impl FusionTracker {
         self.next_id += 1;
         self.stats.tracks_created += 1;
         self.stats.measurements_applied += 1;
+        let mut steps = Vec::with_capacity(STEPS_RESERVED);
+        steps.push(FilterStep {
+            t,
+            sensor,
+            transition: StateMat::identity(),
+            predicted: est,
+            filtered: est,
+            kind: SampleKind::Measured,
+            sensors,
+            observation: Some(obs),
+        });
         self.tracks.push(Track {
             id,
             est,
@@ -1381,16 +1431,7 @@ impl FusionTracker {
             camera_width: WeightedMean::default(),
             radar_width: WeightedMean::default(),
             radar_length: WeightedMean::default(),
-            steps: vec![FilterStep {
-                t,
-                sensor,
-                transition: StateMat::identity(),
-                predicted: est,
-                filtered: est,
-                kind: SampleKind::Measured,
-                sensors,
-                observation: Some(obs),
-            }],
+            steps,
         });
         self.tracks.len() - 1
     }
