@@ -37,6 +37,23 @@ pub enum MapError {
         /// What is wrong, with the offending value.
         detail: String,
     },
+    /// Elements nest deeper than the parser accepts (a bound on the work and stack one file
+    /// can demand).
+    #[error("{line}:{column}: elements nest deeper than {limit} levels")]
+    TooDeep {
+        /// Line of the first element past the limit, 1-based.
+        line: u32,
+        /// Its column, 1-based.
+        column: u32,
+        /// The limit ([`crate::MAX_XML_DEPTH`]).
+        limit: usize,
+    },
+    /// The file has more elements than the parser accepts.
+    #[error("more than {limit} XML elements")]
+    TooManyElements {
+        /// The limit ([`crate::MAX_XML_ELEMENTS`]).
+        limit: u64,
+    },
     /// A road has no plan-view geometry.
     #[error("road {road_id} has no planView geometry")]
     EmptyPlanView {

@@ -62,7 +62,7 @@ pub use error::MapError;
 pub use georef::{GeoReference, Projection};
 pub use index::{IndexConfig, Location, Map};
 pub use model::{LaneType, OpenDrive, Road};
-pub use parse::parse_str;
+pub use parse::{MAX_XML_DEPTH, MAX_XML_ELEMENTS, parse_str};
 pub use render::{Overlay, RenderOptions, render_png, render_svg};
 pub use road::{LaneHit, Side};
 

@@ -188,10 +188,113 @@ fn blank_late_declaration(text: &str, pos: roxmltree::TextPos) -> Option<String>
     Some(fixed)
 }
 
+/// Deepest element nesting accepted: OpenDRIVE itself nests about eight levels (`OpenDRIVE`,
+/// `road`, `lanes`, `laneSection`, `left`, `lane`, `width`), `userData` a few more.
+pub const MAX_XML_DEPTH: usize = 256;
+
+/// Most elements accepted in one file (a large city map has about a million).
+pub const MAX_XML_ELEMENTS: u64 = 20_000_000;
+
+/// Most XML nodes (elements, text, attributes) roxmltree may build, after entity expansion.
+const MAX_XML_NODES: u32 = 4 * 20_000_000;
+
+/// Line and column (1-based) of byte `at` of `text`.
+fn line_column(text: &str, at: usize) -> (u32, u32) {
+    let before = &text.as_bytes()[..at.min(text.len())];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let col = before.len()
+        - before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1)
+        + 1;
+    (
+        u32::try_from(line).unwrap_or(u32::MAX),
+        u32::try_from(col).unwrap_or(u32::MAX),
+    )
+}
+
+/// A linear pass over the text before it is parsed: element nesting deeper than
+/// [`MAX_XML_DEPTH`] or more than [`MAX_XML_ELEMENTS`] elements are refused (a 20 KB file
+/// nested 5,000 levels deep overflowed the stack). Comments, CDATA, processing instructions,
+/// the DTD and quoted attribute values are passed over; well-formedness is left to the parser.
+fn check_bounds(text: &str, max_depth: usize, max_elements: u64) -> Result<(), MapError> {
+    let b = text.as_bytes();
+    let find = |from: usize, pat: &[u8]| -> usize {
+        b.get(from..)
+            .and_then(|rest| rest.windows(pat.len()).position(|w| w == pat))
+            .map_or(b.len(), |i| from + i + pat.len())
+    };
+    let mut depth = 0usize;
+    let mut elements = 0u64;
+    let mut i = 0;
+    while let Some(off) = b.get(i..).and_then(|r| r.iter().position(|&c| c == b'<')) {
+        let at = i + off;
+        let rest = &b[at..];
+        if rest.starts_with(b"<!--") {
+            i = find(at + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = find(at + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = find(at + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            // DOCTYPE: up to the '>' outside its internal subset and quotes
+            let (mut j, mut bracket, mut quote) = (at + 2, 0i32, None);
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
+                    (None, b'[') => bracket += 1,
+                    (None, b']') => bracket -= 1,
+                    (None, b'>') if bracket <= 0 => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            i = j + 1;
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = find(at + 2, b">");
+        } else {
+            // a start tag: up to its '>' outside quotes
+            let (mut j, mut quote) = (at + 1, None);
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (None, c @ (b'"' | b'\'')) => quote = Some(c),
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            elements += 1;
+            if elements > max_elements {
+                return Err(MapError::TooManyElements {
+                    limit: max_elements,
+                });
+            }
+            if j < b.len() && j > at && b[j - 1] != b'/' {
+                depth += 1;
+                if depth > max_depth {
+                    let (line, column) = line_column(text, at);
+                    return Err(MapError::TooDeep {
+                        line,
+                        column,
+                        limit: max_depth,
+                    });
+                }
+            }
+            i = j + 1;
+        }
+    }
+    Ok(())
+}
+
 fn parse_document(text: &str) -> Result<OpenDrive, MapError> {
+    check_bounds(text, MAX_XML_DEPTH, MAX_XML_ELEMENTS)?;
     let opts = ParsingOptions {
         allow_dtd: true,
-        ..ParsingOptions::default()
+        nodes_limit: MAX_XML_NODES,
     };
     let doc =
         Document::parse_with_options(text, opts).map_err(|source| MapError::Xml { source })?;
@@ -580,6 +683,30 @@ mod tests {
         assert!(matches!(
             parse_str("<OpenDRIVE>"),
             Err(MapError::Xml { .. })
+        ));
+    }
+}
+
+#[cfg(test)]
+mod bounds_tests {
+    use super::{MapError, check_bounds};
+
+    #[test]
+    fn element_count_and_depth_are_counted_past_comments_cdata_dtd_and_quotes() {
+        let text = "<?xml version=\"1.0\"?>\n<!DOCTYPE x [<!ENTITY e \"<a>\">]>\n\
+            <r a=\"<b>\" b='>'><!-- <c><c> --><![CDATA[<d><d>]]><e/><e></e>\n<f><g/></f></r>";
+        assert!(check_bounds(text, 2, 5).is_ok());
+        assert!(matches!(
+            check_bounds(text, 2, 4),
+            Err(MapError::TooManyElements { limit: 4 })
+        ));
+        assert!(matches!(
+            check_bounds(text, 1, 5),
+            Err(MapError::TooDeep {
+                line: 3,
+                limit: 1,
+                ..
+            })
         ));
     }
 }
