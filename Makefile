@@ -21,7 +21,7 @@ PY312 := $(shell for p in python3.12 $$HOME/.pyenv/versions/3.12*/bin/python3.12
 	"$$p" --version >/dev/null 2>&1 && { echo "$$p"; break; }; done)
 export TRAJX_OTANALYTICS_PYTHON := $(OTA_VENV)/bin/python
 
-.PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics
+.PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics bench-report
 
 # npm's @foxglove/schemas (pinned by tools/foxglove-schemas/package-lock.json) as JSON files, for
 # the tests that validate every Foxglove message we write against Foxglove's published schemas.
@@ -111,6 +111,13 @@ bench-compare: bench
 	$(PY) crates/trajx-detect/scripts/bench_compare.py --threads 1
 	$(PY) crates/trajx-detect/scripts/bench_compare.py --threads 1 --interleave 40
 	$(PY) crates/trajx-track/scripts/compare_trackers.py --criterion target/criterion
+
+# One side-by-side report against the peers (OpenCV, filterpy, ioutrack-rs, Python mcap,
+# onnxruntime; pinned in benches/report/requirements.txt), interleaved in one run, pinned to one
+# core, written to benches/REPORT.md. Minutes, not part of `make test`.
+bench-report: setup
+	$(PY) -m pip install --quiet -r benches/report/requirements.txt
+	$(PY) benches/report/run.py
 
 clean-setup:
 	rm -rf $(CURDIR)/.cache $(VENV) $(OTA_VENV) tools/foxglove-schemas/node_modules tools/foxglove-schemas/jsonschema

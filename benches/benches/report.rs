@@ -6,12 +6,18 @@
 //! `cargo bench --workspace`) it prints its usage and exits: the comparisons belong to the
 //! report, which runs both sides interleaved, pinned to one core.
 //!
-//! Workloads:
+//! Workloads (`value` is the second figure each prints):
 //! - `mcap-trajx N DIR` / `mcap-bare N DIR`: N camera detection frames (one detection each,
 //!   about 200 bytes of JSON, [`trajx_benches::report::detection_frame`]) written to a zstd MCAP
 //!   file in DIR, through trajx-log's writer or through the `mcap` crate alone (serde_json into
 //!   one reused buffer, same chunk size and compression, no compression threads). Time: from
-//!   the writer's creation to the finished file.
+//!   the writer's creation to the finished file. `mcap-json I`: the JSON of frame I.
+//! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED`: the tracker rows' stream
+//!   ([`trajx_benches::report::box_stream`]) as CSV for the Python side, and the fusion
+//!   tracker (camera only) over it: seconds per frame; value: live tracks at the end.
+//! - `rts N REPS`: forward Kalman filter + RTS smoother over N samples; value: the first
+//!   filtered sample's smoothed x. `homography REPS`, `undistort REPS`: 1M points (value of `undistort`: the
+//!   largest round-trip residual, pixels).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::collections::BTreeMap;
@@ -19,8 +25,13 @@ use std::io::BufWriter;
 use std::time::Instant;
 
 use trajx_benches::report::{StreamConfig, box_stream, detection_frame, stream_camera_frame};
+use trajx_core::{SampleKind, SensorId, Sensors, Timestamp, TrackId};
+use trajx_geometry::{CameraModel, Distortion, Homography, Intrinsics, UndistortConfig};
 use trajx_log::{LogCompression, LogConfig, LogRecord, LogWriter};
-use trajx_track::{FusionConfig, FusionTracker, SensorMode};
+use trajx_track::{
+    CvModel, FilterStep, FinishedTrack, FusionConfig, FusionTracker, Gaussian, SensorMode,
+    StateMat, StateVec, smooth,
+};
 
 fn usage() {
     eprintln!(
@@ -132,6 +143,122 @@ fn track_fusion(n: usize, frames: usize, seed: u64) -> (f64, usize) {
     (secs / frames as f64, tracker.live_count())
 }
 
+/// Measurement `k` of the RTS row (30 Hz, a vehicle at 25 m/s with a weave; the Python side
+/// uses the same formula).
+fn rts_measurement(k: usize) -> [f64; 2] {
+    #[expect(clippy::cast_precision_loss, reason = "k < 2^52")]
+    let kf = k as f64;
+    [
+        10.0 + 25.0 * kf / 30.0 + 0.5 * (1.7 * kf).sin(),
+        3.0 + 0.3 * (2.3 * kf).cos(),
+    ]
+}
+
+/// Forward Kalman filter (constant velocity, q = 2 m^2/s^3, R = diag(0.25, 0.04) m^2) over `n`
+/// measurements at 30 Hz, then the RTS smoother: seconds per pass (median of `reps` passes) and
+/// the smoothed x of the second sample (the first filtered one; the report prints filterpy's).
+fn rts(n: usize, reps: usize) -> (f64, f64) {
+    let z: Vec<[f64; 2]> = (0..n).map(rts_measurement).collect();
+    let model = CvModel::default();
+    let r = [[0.25, 0.0], [0.0, 0.04]];
+    let dt = 1.0 / 30.0;
+    let mut times = Vec::with_capacity(reps);
+    let mut first = f64::NAN;
+    for _ in 0..reps {
+        let start = Instant::now();
+        let mut est = Gaussian {
+            x: StateVec::new(z[0][0], z[0][1], 0.0, 0.0),
+            p: StateMat::from_diagonal(&StateVec::new(0.25, 0.04, 400.0, 400.0)),
+        };
+        let mut steps = Vec::with_capacity(n);
+        steps.push(FilterStep {
+            t: Timestamp::EPOCH,
+            sensor: SensorId(1),
+            transition: StateMat::identity(),
+            predicted: est,
+            filtered: est,
+            kind: SampleKind::Measured,
+            sensors: Sensors::CAMERA,
+            observation: None,
+        });
+        for (k, zk) in z.iter().enumerate().skip(1) {
+            let (pred, f) = est.predict(&model, dt);
+            let (post, _) = pred.update_position(&(*zk).into(), &r.into()).unwrap();
+            est = post;
+            steps.push(FilterStep {
+                t: Timestamp::from_nanos(i64::try_from(k).unwrap() * 33_333_333),
+                sensor: SensorId(1),
+                transition: f,
+                predicted: pred,
+                filtered: post,
+                kind: SampleKind::Measured,
+                sensors: Sensors::CAMERA,
+                observation: None,
+            });
+        }
+        let track = FinishedTrack {
+            track_id: TrackId(1),
+            model,
+            steps,
+            max_score: 1.0,
+            hits: n,
+        };
+        let smoothed = smooth(&track).unwrap();
+        times.push(start.elapsed().as_secs_f64());
+        first = std::hint::black_box(smoothed)[1].smoothed.x[0];
+    }
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], first)
+}
+
+/// The geometry rows' inputs (those of crates/trajx-geometry/benches/geometry.rs and its
+/// OpenCV script): a road_from_image homography, a 1920x1080 camera with k1-k3, p1, p2, and
+/// a 1000 x 1000 grid of pixels.
+fn geometry_inputs() -> (Homography, CameraModel, Vec<[f64; 2]>) {
+    let h = Homography::from_matrix([
+        [0.0123, -0.0021, 3.1],
+        [0.0004, -0.0951, 101.0],
+        [0.00002, -0.0021, 1.0],
+    ])
+    .unwrap();
+    let cam = CameraModel::new(
+        1920,
+        1080,
+        Intrinsics {
+            fx_px: 1400.0,
+            fy_px: 1395.0,
+            cx_px: 965.0,
+            cy_px: 538.0,
+        },
+        Distortion {
+            k1: -0.32,
+            k2: 0.12,
+            p1: 0.0009,
+            p2: -0.0006,
+            k3: -0.02,
+        },
+    )
+    .unwrap();
+    #[expect(clippy::cast_precision_loss, reason = "grid indices < 1000")]
+    let pts = (0..1_000_000usize)
+        .map(|i| [(i % 1000) as f64 * 1.92, (i / 1000) as f64 * 1.08])
+        .collect();
+    (h, cam, pts)
+}
+
+/// Median seconds of `reps` calls of `f`.
+fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..reps)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(workload) = args.first().filter(|a| !a.starts_with('-')) else {
@@ -144,14 +271,20 @@ fn main() {
         .and_then(|r| r.parse().ok())
         .unwrap_or(1);
     for _ in 0..reps {
-        let (secs, items) = match workload.as_str() {
+        let (secs, items): (f64, f64) = match workload.as_str() {
             "mcap-trajx" => {
                 let n = arg(1).parse().unwrap();
-                (mcap_trajx(n, arg(2)), n)
+                (mcap_trajx(n, arg(2)), n as f64)
             }
             "mcap-bare" => {
                 let n = arg(1).parse().unwrap();
-                (mcap_bare(n, arg(2)), n)
+                (mcap_bare(n, arg(2)), n as f64)
+            }
+            "mcap-json" => {
+                // the JSON of camera frame I, for the Python side's same-bytes check
+                let f = detection_frame(arg(1).parse().unwrap());
+                println!("{}", serde_json::to_string(&f).unwrap());
+                return;
             }
             "gen-stream" => {
                 gen_stream(
@@ -168,13 +301,42 @@ fn main() {
                     arg(2).parse().unwrap(),
                     arg(3).parse().unwrap(),
                 );
-                (secs, live)
+                (secs, live as f64)
+            }
+            "rts" => rts(arg(1).parse().unwrap(), arg(2).parse().unwrap()),
+            "homography" => {
+                let (h, _, pts) = geometry_inputs();
+                let mut out = Vec::with_capacity(pts.len());
+                let secs = median_secs(arg(1).parse().unwrap(), || {
+                    h.apply_many(std::hint::black_box(&pts), &mut out);
+                });
+                (secs, out[123_456][0])
+            }
+            "undistort" => {
+                // the round-trip residual (re-distorted output against the input) as the
+                // second figure, pixels (max over the points)
+                let (_, cam, pts) = geometry_inputs();
+                let cfg = UndistortConfig::default();
+                let mut out = Vec::with_capacity(pts.len());
+                let secs = median_secs(arg(1).parse().unwrap(), || {
+                    std::hint::black_box(cam.undistort_pixels(&pts, &cfg, &mut out));
+                });
+                let residual = pts
+                    .iter()
+                    .zip(&out)
+                    .map(|(p, q)| {
+                        let d = cam.distort_pixel(*q);
+                        (d[0] - p[0]).hypot(d[1] - p[1])
+                    })
+                    .filter(|r| r.is_finite())
+                    .fold(0.0, f64::max);
+                (secs, residual)
             }
             other => {
                 usage();
                 panic!("unknown workload {other}");
             }
         };
-        println!(r#"{{"workload": "{workload}", "secs": {secs}, "items": {items}}}"#);
+        println!(r#"{{"workload": "{workload}", "secs": {secs}, "value": {items}}}"#);
     }
 }

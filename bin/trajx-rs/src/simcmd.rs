@@ -114,21 +114,6 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
     log_cfg.max_file_duration_secs = None;
     let writer = trajx_log::LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
-    for v in sim.ground_truth() {
-        if let Some(last) = v.samples.last() {
-            let message = serde_json::to_value(v)?;
-            sender
-                .send(
-                    trajx_log::LogRecord::Custom(trajx_log::CustomRecord {
-                        channel: ground_truth_channel(),
-                        t: last.t,
-                        message,
-                    }),
-                    None,
-                )
-                .map_err(|e| anyhow::anyhow!("log writer: {e}"))?;
-        }
-    }
     let trajectories = if track {
         let t = crate::replay::run_offline(
             &cfg,
@@ -151,6 +136,23 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
         }
         None
     };
+    // The ground truth after the measurements: each vehicle's record is stamped at its last
+    // sample, and the file's first record sets the time of its frame tree and map.
+    for v in sim.ground_truth() {
+        if let Some(last) = v.samples.last() {
+            let message = serde_json::to_value(v)?;
+            sender
+                .send(
+                    trajx_log::LogRecord::Custom(trajx_log::CustomRecord {
+                        channel: ground_truth_channel(),
+                        t: last.t,
+                        message,
+                    }),
+                    None,
+                )
+                .map_err(|e| anyhow::anyhow!("log writer: {e}"))?;
+        }
+    }
     drop(sender);
     let summary = writer.finish().context("cannot finish the MCAP file")?;
     let [file] = summary.files.as_slice() else {
