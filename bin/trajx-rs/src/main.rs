@@ -1,6 +1,7 @@
 //! `trajx-rs`: the daemon and its subcommands. It composes the trajx libraries and holds no
 //! algorithm of its own.
 
+mod datasetcmd;
 mod demo;
 mod detectcmd;
 mod replay;
@@ -33,8 +34,9 @@ enum Command {
         /// The site configuration (TOML).
         #[arg(long)]
         config: PathBuf,
-        /// Stop by itself after this many seconds (default: run until a signal).
-        #[arg(long)]
+        /// Stop by itself after this many seconds (default: run until a signal, or until every
+        /// sensor's file has ended).
+        #[arg(long, value_parser = positive_secs)]
         duration_secs: Option<f64>,
         /// Once the sensors are bound, write their addresses here as JSON (for tools and tests
         /// that start the daemon with port 0).
@@ -98,12 +100,17 @@ enum Command {
         /// Recording file(s).
         #[arg(required = true)]
         recordings: Vec<PathBuf>,
-        /// Output folder.
+        /// Output folder (with `--format parquet`: the dataset's root).
         #[arg(long)]
         out: PathBuf,
         /// Frame rate of the highD frames, Hz.
         #[arg(long, default_value_t = 25.0)]
         frame_rate_hz: f64,
+        /// `csv`: highD-style and per-sample CSV; `parquet`: the recording's files of the
+        /// trajectory dataset (tables trajectories, samples, recordings under
+        /// `<table>/site=<id>/date=<YYYY-MM-DD>/`, see trajx-dataset).
+        #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
+        format: ExportFormat,
     },
     /// Apply a homography to a CSV of points (pixels to road / UTM, or back with --reverse).
     Transform {
@@ -242,6 +249,10 @@ enum SimCommand {
         /// would.
         #[arg(long)]
         track: bool,
+        /// The site id written into the configuration and the recording's metadata
+        /// (`site_id`: where a fleet's recordings come from).
+        #[arg(long)]
+        site_id: Option<String>,
     },
 }
 
@@ -431,6 +442,15 @@ enum FormatArg {
     Darknet,
 }
 
+/// Formats of `export`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ExportFormat {
+    /// highD-style `tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv` and `samples.csv`.
+    Csv,
+    /// The Parquet trajectory dataset (trajx-dataset).
+    Parquet,
+}
+
 /// Which sensors the tracker uses.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum ModeArg {
@@ -449,6 +469,18 @@ impl From<ModeArg> for trajx_track::SensorMode {
             ModeArg::Camera => Self::CameraOnly,
             ModeArg::Radar => Self::RadarOnly,
         }
+    }
+}
+
+/// A duration argument: a finite number of seconds above zero (`Duration::from_secs_f64`
+/// panics on negative, NaN and infinite values).
+fn positive_secs(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(secs) if secs.is_finite() && secs > 0.0 => Ok(secs),
+        Ok(secs) => Err(format!(
+            "{secs} is not a positive, finite number of seconds"
+        )),
+        Err(e) => Err(format!("`{text}`: {e}")),
     }
 }
 
@@ -551,9 +583,10 @@ fn run(command: Command) -> Result<()> {
                     scenario,
                     out,
                     track,
+                    site_id,
                 },
         } => {
-            let r = simcmd::record(&scenario, &out, track)?;
+            let r = simcmd::record(&scenario, &out, track, site_id)?;
             println!(
                 "wrote {}: {} raw records, ground truth of {} vehicles",
                 r.mcap.display(),
@@ -607,7 +640,14 @@ fn run(command: Command) -> Result<()> {
             recordings,
             out,
             frame_rate_hz,
+            format: ExportFormat::Csv,
         } => tools::export(&recordings, &out, frame_rate_hz),
+        Command::Export {
+            recordings,
+            out,
+            frame_rate_hz,
+            format: ExportFormat::Parquet,
+        } => datasetcmd::export_parquet(&recordings, &out, frame_rate_hz),
         Command::Transform {
             homography,
             pairs,

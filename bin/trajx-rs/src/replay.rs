@@ -31,6 +31,19 @@ pub fn replay(
     }
     let cfg = cfg.with_overrides(overrides)?;
     let mut log_cfg = trajx_daemon::site::log_config(&cfg, out_dir, "replay");
+    // what was re-processed, and how: the dataset export's `recordings` row
+    let mut parameters = Vec::new();
+    if let Some(k) = keep_alive_secs {
+        parameters.push(format!("--keep-alive-secs={k}"));
+    }
+    if mode != SensorMode::Fused {
+        parameters.push(format!("--mode={mode:?}"));
+    }
+    parameters.extend(overrides.iter().cloned());
+    log_cfg
+        .site
+        .entries
+        .extend(crate::datasetcmd::replay_provenance(inputs, &parameters)?);
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;

@@ -82,7 +82,8 @@ pub struct Recorded {
     pub trajectories: Option<usize>,
 }
 
-/// `trajx-rs sim record`: runs a scenario to its end and writes into `out`:
+/// `trajx-rs sim record`: runs a scenario to its end and writes into `out` (with `site_id`
+/// in the configuration and the recording's metadata when given):
 ///
 /// - `<name>.mcap` (the scenario's name): the raw measurement channels (`/camera/detections`, `/radar/objects` as
 ///   decoded from the simulated ARS548 datagrams, as `demo --offline` feeds them), the site
@@ -94,7 +95,12 @@ pub struct Recorded {
 /// - `dgps_run<k>.nmea` / `.csv` per test-vehicle run, `ground_truth.json` / `.csv`,
 ///   `site.toml` (the site configuration), `site.json` (the simulator's site description) and
 ///   `setup_pose.json` (for `trajx-rs eval table --pose`).
-pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
+pub fn record(
+    scenario: &Path,
+    out: &Path,
+    track: bool,
+    site_id: Option<String>,
+) -> Result<Recorded> {
     let scenario = load(scenario)?;
     let mut sim = Simulation::new(&scenario).context("cannot start the simulator")?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -104,7 +110,9 @@ pub fn record(scenario: &Path, out: &Path, track: bool) -> Result<Recorded> {
             .with_context(|| format!("cannot clear {}", partial.display()))?;
     }
     let site = sim.site().clone();
-    let cfg = site_config(&site, out);
+    let mut cfg = site_config(&site, out);
+    cfg.site_id = site_id;
+    cfg.validate()?;
     let (mut raw, dgps) = simulate_raw(&mut sim)?;
     raw.sort_by_key(|r| (r.t(), r.sensor()));
     let raw_records = raw.len();

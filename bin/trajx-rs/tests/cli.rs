@@ -280,7 +280,8 @@ fn otvision_clip() -> PathBuf {
 
 /// The daemon with a real camera: the OpenTrafficCam clip decoded and detected with FastestDet
 /// on ONNX Runtime inside the daemon, its footpoints mapped to UTM with OTVision's reference
-/// points, tracked and recorded.
+/// points, tracked and recorded. The only sensor is a file, so the run ends when the file ends
+/// (no `--duration-secs`: however loaded the machine, every frame is recorded).
 #[test]
 fn daemon_runs_a_video_camera_with_the_onnx_detector() {
     let dir = tempfile::tempdir().unwrap();
@@ -289,13 +290,7 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
         dir.path(),
         &format!("path = {clip:?}, as_fast_as_possible = true"),
     );
-    let o = run(&[
-        "run",
-        "--config",
-        cfg_path.to_str().unwrap(),
-        "--duration-secs",
-        "8",
-    ]);
+    let o = run(&["run", "--config", cfg_path.to_str().unwrap()]);
     let s = stdout(&o);
     assert!(s.contains("trajectories"), "{s}");
     let log = single_recording(&rec);
@@ -311,6 +306,25 @@ fn daemon_runs_a_video_camera_with_the_onnx_detector() {
         log.trajectories().count() >= 1,
         "the passing cars become trajectories"
     );
+}
+
+/// A duration that is not a positive, finite number of seconds is a usage error when the
+/// arguments are parsed, before any configuration is read.
+#[test]
+fn invalid_durations_are_refused_at_parse_time() {
+    for bad in ["-1", "0", "NaN", "inf", "soon"] {
+        let o = Command::new(exe())
+            .args(["run", "--config", "no-such-site.toml"])
+            .arg(format!("--duration-secs={bad}"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("--duration-secs") && !err.contains("no-such-site"),
+            "{bad}: {err}"
+        );
+    }
 }
 
 /// Without the `live` feature a live camera is refused when the configuration is checked, with
@@ -387,30 +401,50 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
     assert!(log.trajectories().count() >= 1);
 }
 
-/// A radar on a SocketCAN interface that cannot be opened (this build machine's kernel has no
-/// AF_CAN at all; elsewhere the interface does not exist) is reported with the interface's name
-/// and retried with back-off while the daemon keeps running and stops cleanly.
+/// SIGTERM stops the daemon cleanly: the signal is taken once the daemon reports that it is
+/// running (no timer: the test reads the daemon's log until that line), every open track is
+/// finished and the run summary printed. (The daemon's behaviour on its sockets is tested in
+/// process, in `crates/trajx-daemon/tests/loopback.rs`.)
 #[test]
-fn a_socketcan_radar_that_cannot_open_is_reported_and_retried() {
+fn sigterm_stops_the_daemon_cleanly() {
+    use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("rec");
     let cfg = format!(
-        "[output]\ndir = {rec:?}\n[pipeline]\nrestart_backoff_initial_secs = 0.2\n\
-         [[radar]]\nid = 4\nformat = \"ars408_socketcan\"\ncan_interface = \"trajxcan9\"\n"
+        "[output]\ndir = {rec:?}\n[[radar]]\nid = 3\nformat = \"ars548\"\nlisten = \"127.0.0.1:0\"\n"
     );
     let cfg_path = dir.path().join("site.toml");
     std::fs::write(&cfg_path, cfg).unwrap();
-    let o = Command::new(exe())
+    let mut daemon = Command::new(exe())
         .args(["--log", "info", "run", "--config"])
         .arg(&cfg_path)
-        .args(["--duration-secs", "2"])
-        .output()
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    let failures = err
-        .matches("cannot open CAN interface \"trajxcan9\"")
-        .count();
-    assert!(failures >= 2, "reported and retried:\n{err}");
-    assert!(err.contains("daemon stopped"), "{err}");
+    let mut log = std::io::BufReader::new(daemon.stderr.take().unwrap());
+    let mut seen = String::new();
+    while !seen.contains("daemon running") {
+        seen.clear();
+        assert!(
+            log.read_line(&mut seen).unwrap() > 0,
+            "the daemon ended before it ran"
+        );
+    }
+    let ok = Command::new("kill")
+        .arg("-TERM")
+        .arg(daemon.id().to_string())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut log, &mut rest).unwrap();
+    let o = daemon.wait_with_output().unwrap();
+    assert!(o.status.success(), "{rest}");
+    assert!(
+        rest.contains("SIGTERM") && rest.contains("daemon stopped"),
+        "{rest}"
+    );
+    let s = String::from_utf8(o.stdout).unwrap();
+    assert!(s.contains("0 trajectories"), "{s}");
 }

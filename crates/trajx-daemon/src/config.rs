@@ -18,6 +18,11 @@ pub struct SiteConfig {
     /// Site name, written into the recording's metadata.
     #[serde(default = "default_site_name")]
     pub site: String,
+    /// Site id: where a fleet's recordings come from (MCAP metadata `site_id`, the dataset's
+    /// partition `site=<id>`). Letters, digits, `.`, `_` and `-`, not starting with `.` or `_`
+    /// (default: none; the dataset export then takes the site name's letters and digits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site_id: Option<String>,
     /// Daemon plumbing.
     #[serde(default)]
     pub pipeline: PipelineSection,
@@ -409,6 +414,17 @@ impl SiteConfig {
     /// # Errors
     /// The first bad value, with its key path.
     pub fn validate(&self) -> Result<()> {
+        if let Some(id) = &self.site_id
+            && (id.is_empty()
+                || id.starts_with(['.', '_'])
+                || !id
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-')))
+        {
+            bail!(
+                "at `site_id`: `{id}` must be letters, digits, `.`, `_` or `-`, not starting with `.` or `_`"
+            );
+        }
         self.tracker.validate().context("at `tracker`")?;
         self.finalise.validate().context("at `finalise`")?;
         self.footpoint.validate().context("at `footpoint`")?;

@@ -54,6 +54,8 @@ pub struct RunSummary {
     pub malformed: BTreeMap<u16, u64>,
     /// Datagrams received, per sensor id.
     pub received: BTreeMap<u16, u64>,
+    /// Restarts of a failed sensor task, per sensor id.
+    pub restarts: BTreeMap<u16, u64>,
     /// Processing latency from datagram receipt to the tracker step that consumed it:
     /// median and 99th percentile, seconds (includes the time-ordering window).
     pub latency_p50_secs: f64,
@@ -123,7 +125,8 @@ fn now() -> Timestamp {
 }
 
 /// Runs the daemon until `shutdown` is cancelled, sending the bound sensor addresses to `ready`
-/// once every sensor listens.
+/// once every sensor listens. A run whose sensors are all files (video files, image folders)
+/// also ends when the last file has ended.
 ///
 /// # Errors
 /// When the site cannot be set up (homography fit, sockets, output folder); errors of a running
@@ -176,7 +179,9 @@ pub async fn run(
                     let (tx, c, can) = (tx.clone(), Arc::clone(&c), can.clone());
                     async move {
                         let rx = SocketCanReceiver::open(can)?;
-                        radar_task(rx, capacity, tx, c, shutdown).await
+                        radar_task(rx, capacity, tx, c, shutdown)
+                            .await
+                            .map(|()| Exit::Again)
                     }
                 },
             )));
@@ -212,7 +217,9 @@ pub async fn run(
                         Some(r) => r,
                         None => Receiver::bind(rcfg)?,
                     };
-                    radar_task(receiver, capacity, tx, c, shutdown).await
+                    radar_task(receiver, capacity, tx, c, shutdown)
+                        .await
+                        .map(|()| Exit::Again)
                 }
             },
         )));
@@ -265,7 +272,9 @@ pub async fn run(
                         Some(s) => s,
                         None => bind(addr).await?,
                     };
-                    detections_task(socket, id, tx, c, shutdown).await
+                    detections_task(socket, id, tx, c, shutdown)
+                        .await
+                        .map(|()| Exit::Again)
                 }
             },
         )));
@@ -334,6 +343,10 @@ pub async fn run(
         received: counters
             .iter()
             .map(|(k, c)| (*k, c.received.load(Ordering::Relaxed)))
+            .collect(),
+        restarts: counters
+            .iter()
+            .map(|(k, c)| (*k, c.restarts.load(Ordering::Relaxed)))
             .collect(),
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
@@ -535,9 +548,18 @@ async fn bind(addr: SocketAddr) -> Result<UdpSocket> {
         .with_context(|| format!("cannot bind {addr}"))
 }
 
-/// Runs a sensor task, restarting it with exponential back-off when it fails, until shutdown.
-/// The first run gets the resource bound at start-up (so bind errors surface before the daemon
-/// reports ready); restarts bind their own.
+/// How a sensor task ended without an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Exit {
+    /// Shutdown was requested, or the stream ended and the sensor is reopened.
+    Again,
+    /// Its source has ended for good (a file): the sensor is done.
+    Done,
+}
+
+/// Runs a sensor task, restarting it with exponential back-off when it fails, until shutdown
+/// or until its source has ended ([`Exit::Done`]). The first run gets the resource bound at
+/// start-up (so bind errors surface before the daemon reports ready); restarts bind their own.
 async fn supervise<R, F, Fut>(
     name: String,
     shutdown: CancellationToken,
@@ -547,7 +569,7 @@ async fn supervise<R, F, Fut>(
     task: F,
 ) where
     F: Fn(Option<R>, CancellationToken) -> Fut,
-    Fut: Future<Output = Result<()>>,
+    Fut: Future<Output = Result<Exit>>,
 {
     let mut first = first;
     let mut delay = initial;
@@ -557,7 +579,8 @@ async fn supervise<R, F, Fut>(
             return;
         }
         match result {
-            Ok(()) => tracing::warn!(sensor = %name, "sensor task ended; restarting"),
+            Ok(Exit::Done) => return,
+            Ok(Exit::Again) => tracing::warn!(sensor = %name, "sensor task ended; restarting"),
             Err(e) => {
                 tracing::error!(sensor = %name, error = %format!("{e:#}"), "sensor task failed; restarting");
             }
@@ -683,15 +706,15 @@ fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFo
 
 /// A camera with its detector, on a blocking thread: frames from a video file or image folder
 /// at their capture pace (or as fast as possible), detected, sent as detection frames. At the
-/// end of a file it idles until shutdown; a source that fails returns the error and the
-/// supervisor restarts it.
+/// end of a file the camera is done ([`Exit::Done`]); a live stream that ends, or a source
+/// that fails, returns and the supervisor reopens it.
 fn frames_task(
     source: &CameraSource,
     sensor: SensorId,
     tx: &mpsc::Sender<Ingest>,
     c: &SensorCounters,
     shutdown: &CancellationToken,
-) -> Result<()> {
+) -> Result<Exit> {
     let CameraSource::Frames {
         path,
         live,
@@ -724,12 +747,9 @@ fn frames_task(
                     c.received.load(Ordering::Relaxed)
                 );
             }
-            // a file has ended: the camera is done, not dead; idle until shutdown
+            // a file has ended: the camera is done, not dead
             tracing::info!(%sensor, frames = c.received.load(Ordering::Relaxed), "camera source ended");
-            while !shutdown.is_cancelled() {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            return Ok(());
+            return Ok(Exit::Done);
         };
         if paced {
             let due = Duration::from_secs_f64(frame.t.secs_since(start).max(0.0));
@@ -746,7 +766,7 @@ fn frames_task(
             }
         }
     }
-    Ok(())
+    Ok(Exit::Again)
 }
 
 async fn detections_task(

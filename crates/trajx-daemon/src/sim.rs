@@ -53,6 +53,7 @@ pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>,
 pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
     SiteConfig {
         site: "simulated-overpass".into(),
+        site_id: None,
         pipeline: PipelineSection::default(),
         tracker: trajx_track::FusionConfig::default(),
         finalise: trajx_track::FinaliseConfig::default(),
