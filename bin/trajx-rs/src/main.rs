@@ -94,6 +94,15 @@ enum Command {
         #[command(subcommand)]
         command: EvalCommand,
     },
+    /// Rewrite a crashed or damaged recording as a finished, indexed MCAP file: every intact
+    /// chunk kept (damaged ones skipped, reading resumed after them); prints what was kept and
+    /// lost. The output must not exist.
+    Recover {
+        /// The crashed or damaged recording.
+        input: PathBuf,
+        /// The file to write (refused if it exists).
+        output: PathBuf,
+    },
     /// highD-style `tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv` and a per-sample CSV from
     /// a recording's trajectories.
     Export {
@@ -636,6 +645,7 @@ fn run(command: Command) -> Result<()> {
                 &out,
             )
         }
+        Command::Recover { input, output } => recover(&input, &output),
         Command::Export {
             recordings,
             out,
@@ -736,4 +746,43 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// `trajx-rs recover`: what was kept and lost, on standard output.
+fn recover(input: &Path, output: &Path) -> Result<()> {
+    let s = trajx_log::recover(input, output).with_context(|| {
+        format!(
+            "cannot recover {} into {}",
+            input.display(),
+            output.display()
+        )
+    })?;
+    let d = &s.damage;
+    println!(
+        "kept {} messages and {} metadata records/attachments from {} ({} bytes) in {}",
+        s.messages_kept,
+        s.metadata_kept,
+        input.display(),
+        s.input_bytes,
+        output.display()
+    );
+    println!(
+        "lost {} chunks, {} records, {} messages on lost channels, {} bytes skipped{}",
+        d.chunks_skipped,
+        d.records_skipped,
+        d.messages_unknown_channel,
+        d.bytes_skipped,
+        if s.input_complete {
+            " (the input was complete)"
+        } else {
+            ""
+        }
+    );
+    if let Some(t) = &s.truncated {
+        println!("input ends early: {t}");
+    }
+    for r in &d.reasons {
+        println!("  {r}");
+    }
+    Ok(())
 }
