@@ -19,6 +19,8 @@
 //!   ([`foxglove::site_transforms`]) and the map's scene ([`foxglove::scene_of_map`]).
 //! - [`export`]: highD-style CSV (`tracks.csv`, `tracksMeta.csv`, `recordingMeta.csv`) and a
 //!   plain per-sample CSV.
+//! - [`otc`]: OpenTrafficCam's `.otdet` and `.ottrk` (OTVision's detections and tracks, what
+//!   OTAnalytics reads), bz2 or plain JSON.
 //!
 //! # Channels
 //!
