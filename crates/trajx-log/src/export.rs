@@ -60,8 +60,9 @@
 //!   frame in UTC unless configured; `duration` in seconds; lane markings (`;`-separated,
 //!   metres, highD `y`). highD's reader parses both marking lists, so neither may be empty: a
 //!   carriageway without markings gets the one marking of the median (the other carriageway's
-//!   innermost, written `y;` so that pandas reads it as text), and [`write_highd`] refuses an
-//!   export with no markings at all.
+//!   innermost, written `y;` so that pandas reads it as text); without any markings the
+//!   observed area's `y` extent is one lane (upper `[y_min]`, lower `[y_min, y_max]`), lane 3
+//!   of every vehicle without an OpenDRIVE lane (a warning says so).
 //!
 //! # Per-sample CSV
 //!
@@ -685,6 +686,32 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             num_lane_changes: u32::try_from(lane_changes).unwrap_or(u32::MAX),
         });
     }
+    // Without any markings, one lane over the observed area (highD's reader needs both lists).
+    let (upper_markings, lower_markings) = if markings.is_empty() {
+        let (lo, hi) = rows_by_vehicle
+            .iter()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r.y), hi.max(r.y + r.height))
+            });
+        if lo.is_finite() {
+            tracing::warn!(
+                "no lane markings (site map or configuration): highD's markings are the \
+                 observed area's edges, one lane"
+            );
+            // the one lane between them, for vehicles without an OpenDRIVE lane
+            for r in rows_by_vehicle.iter_mut().flatten() {
+                if r.lane_id == 0 {
+                    r.lane_id = 3;
+                }
+            }
+            (vec![lo], vec![lo, hi])
+        } else {
+            (vec![0.0], vec![0.0, 0.0])
+        }
+    } else {
+        (upper_markings, lower_markings)
+    };
     let last_frame = spans.iter().map(|s| s.1).max().unwrap_or(0);
     let start = UtcTime::from_timestamp(t0);
     let week_day = config.week_day.clone().unwrap_or_else(|| {
@@ -798,14 +825,6 @@ pub fn write_highd(
     dir: &Path,
 ) -> Result<HighDExport, LogError> {
     let h = highd(trajectories, config)?;
-    if h.recording.upper_lane_markings.is_empty() {
-        return Err(LogError::Config {
-            field: "lane_markings",
-            value: "none".into(),
-            reason: "highD's reader needs lane markings: give the upper or lower carriageway's, \
-                     or a site map to take them from",
-        });
-    }
     std::fs::create_dir_all(dir).map_err(|e| LogError::io(dir, e))?;
     let prefix = format!("{:02}_", config.recording_id);
     let paths = [

@@ -320,9 +320,40 @@ fn highd_reader_loads_the_export_and_returns_the_trajectories() {
 }
 
 #[test]
-fn highd_export_without_lane_markings_is_refused() {
-    let trajs = with_lanes(common::otvision_utm_trajectories());
+fn highd_export_without_lane_markings_has_one_lane_over_the_observed_area() {
+    let trajs = common::otvision_utm_trajectories();
+    let cfg = HighDConfig {
+        frame_rate_hz: common::CLIP_FPS,
+        ..HighDConfig::default()
+    };
+    let h = highd(&trajs, &cfg).unwrap();
+    let (upper, lower) = (
+        &h.recording.upper_lane_markings,
+        &h.recording.lower_lane_markings,
+    );
+    assert_eq!((upper.len(), lower.len()), (1, 2));
+    assert!(h.tracks.iter().all(|r| r.lane_id == 3));
+    assert!(
+        h.tracks
+            .iter()
+            .all(|r| r.y >= lower[0] - 1e-9 && r.y + r.height <= lower[1] + 1e-9)
+    );
+    // and highD's reader loads it
     let dir = tempfile::tempdir().unwrap();
-    let err = write_highd(&trajs, &HighDConfig::default(), dir.path()).unwrap_err();
-    assert!(err.to_string().contains("lane markings"), "{err}");
+    write_highd(&trajs, &cfg, dir.path()).unwrap();
+    let samples = dir.path().join("samples.csv");
+    write_samples_csv(&trajs, &samples).unwrap();
+    let reader = shared_data("clients/highd/read_csv.py")
+        .expect("highD's reader must be in the shared data (clients/highd)");
+    let python = test_python().expect("the test Python (make setup) is required");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/read_highd.py");
+    let o = Command::new(python)
+        .arg(&script)
+        .arg(reader.parent().unwrap())
+        .arg(dir.path())
+        .arg("1")
+        .arg(&samples)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
