@@ -144,6 +144,10 @@ fn frame_secs(frame: u64, fps: f64, start: Timestamp) -> f64 {
 /// The tracker's input: every frame from the first to the last (frames without detections
 /// count as missed frames), each detection's box read with the file's origin, its class mapped
 /// to ours (the file's own name is kept for the output).
+/// Most frames from a detection file's first to its last frame number (about 4.6 days at
+/// 25 fps).
+const MAX_FRAME_SPAN: u64 = 10_000_000;
+
 fn camera_frames(det: &Otdet) -> Result<Vec<(u64, f64, Vec<CameraDetection>)>> {
     let origin = det.metadata.box_origin();
     let video = det.metadata.video();
@@ -155,6 +159,14 @@ fn camera_frames(det: &Otdet) -> Result<Vec<(u64, f64, Vec<CameraDetection>)>> {
     let (Some(&first), Some(&last)) = (by_frame.keys().next(), by_frame.keys().last()) else {
         return Ok(Vec::new());
     };
+    // bounded work per input: every frame between is a tracker step (frame 4294967295 in a
+    // file grew memory by 120 MB/s)
+    if last - first >= MAX_FRAME_SPAN {
+        bail!(
+            "frames {first} to {last} span more than {MAX_FRAME_SPAN} frames \
+             (the tracker steps through every frame between; is a frame number wrong?)"
+        );
+    }
     let mut out = Vec::new();
     for n in first..=last {
         let (secs, dets) = match by_frame.get(&n) {
@@ -455,7 +467,8 @@ pub fn track(o: &TrackOptions<'_>) -> Result<()> {
             (det, path, stem)
         }
     };
-    let frames = camera_frames(&det)?;
+    let frames =
+        camera_frames(&det).with_context(|| format!("detection file {}", input_path.display()))?;
     let pairs = o.pairs.map(crate::tools::read_pairs).transpose()?;
     let (tracks, total) = match (o.tracker, &pairs) {
         (TrackerKind::Iou, _) => track_iou(&det, &frames, o.cfg)?,

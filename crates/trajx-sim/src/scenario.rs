@@ -19,13 +19,13 @@ pub struct Scenario {
     pub name: String,
     /// Master seed: every random stream (traffic, camera, radar, dGPS) is derived from it.
     pub seed: u64,
-    /// Simulated duration, seconds.
+    /// Simulated duration, seconds: finite, positive, at most [`MAX_DURATION_SECS`] (a day).
     pub duration_secs: f64,
     /// Wall-clock time of the simulation start, seconds since the Unix epoch (UTC). Default
     /// 2026-06-15 21:00:00 UTC (an afternoon in California, as in the paper).
     pub start_unix_secs: i64,
     /// Internal integration step of the traffic model, seconds (sensors sample in between by
-    /// linear interpolation, and carry their own timestamps).
+    /// linear interpolation, and carry their own timestamps). From [`MIN_STEP_SECS`] to 0.1.
     pub step_secs: f64,
     /// Ground-truth recording interval, seconds (a multiple of `step_secs` is sampled).
     pub truth_interval_secs: f64,
@@ -44,6 +44,13 @@ pub struct Scenario {
     /// How the homography point pairs of the site description are surveyed.
     pub survey: crate::site::SurveyConfig,
 }
+
+/// Longest scenario accepted, seconds (one day): `duration_secs = 1e12` used to run (and grow)
+/// until memory ran out.
+pub const MAX_DURATION_SECS: f64 = 86_400.0;
+
+/// Shortest simulation step accepted, seconds.
+pub const MIN_STEP_SECS: f64 = 1e-4;
 
 impl Default for Scenario {
     fn default() -> Self {
@@ -127,8 +134,12 @@ impl Scenario {
             }
         };
         pos("duration_secs", self.duration_secs)?;
+        // bounded work per scenario: a day at most, steps of at least 0.1 ms
+        if self.duration_secs > MAX_DURATION_SECS {
+            return bad("duration_secs", self.duration_secs);
+        }
         pos("step_secs", self.step_secs)?;
-        if self.step_secs > 0.1 {
+        if !(MIN_STEP_SECS..=0.1).contains(&self.step_secs) {
             return bad("step_secs", self.step_secs);
         }
         pos("truth_interval_secs", self.truth_interval_secs)?;
