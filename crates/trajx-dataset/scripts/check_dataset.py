@@ -80,7 +80,7 @@ def check_readers(root):
         p = pl.scan_parquet(os.path.join(root, t, "**", "*.parquet"), hive_partitioning=True).collect()
         d = duckdb.sql(
             f"SELECT count(*) FROM read_parquet('{root}/{t}/*/*/*.parquet', hive_partitioning = true)"
-        ).fetchone()[0]
+        ).fetchall()[0][0]
         if not (a.num_rows == p.height == d):
             fail(f"{t}: pyarrow {a.num_rows}, polars {p.height}, duckdb {d} rows")
         for col in ("site", "date"):

@@ -87,7 +87,7 @@
 //! | `camera`, `radar` | bool | which sensors contributed |
 //! | `road_id`, `lane_id`, `s_m`, `t_m`, `heading_rel_rad` | string?, i32?, f64? | OpenDRIVE road, lane, position along and across the reference line, heading relative to the lane (null: no map or off it) |
 //! | `highd_frame` | u64? | the highD frame of the neighbour columns |
-//! | `dhw_m`, `thw_secs`, `ttc_secs` | f64? | highD `dhw`, `thw`, `ttc` (null: no preceding vehicle; `thw` also when standing, `ttc` when not closing) |
+//! | `dhw_m`, `thw_secs`, `ttc_secs` | f64? | highD `dhw`, `thw`, `ttc` (null: no preceding vehicle; `thw` also when standing, `ttc` when not closing; `dhw_m` and `thw_secs` are negative where two boxes overlap through measurement noise) |
 //! | `preceding_track_id`, `following_track_id` | u64? | highD `precedingId`, `followingId` as track ids |
 //! | `left_preceding_track_id`, `left_alongside_track_id`, `left_following_track_id` | u64? | highD's left neighbours |
 //! | `right_preceding_track_id`, `right_alongside_track_id`, `right_following_track_id` | u64? | highD's right neighbours |

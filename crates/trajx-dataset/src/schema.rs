@@ -480,7 +480,7 @@ pub const SAMPLE_COLUMNS: &[Column] = &[
         "thw_secs",
         F64,
         true,
-        "highD thw: dhw_m / speed, seconds (null: no preceding vehicle, or standing)",
+        "highD thw: dhw_m / speed, seconds, negative where dhw_m is (null: no preceding vehicle, or standing)",
     ),
     col(
         "ttc_secs",

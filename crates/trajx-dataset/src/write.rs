@@ -419,6 +419,10 @@ impl<'a> SampleRow<'a> {
     }
 }
 
+fn nonzero(v: f64) -> Option<f64> {
+    (v != 0.0).then_some(v)
+}
+
 fn positive(v: f64) -> Option<f64> {
     (v > 0.0).then_some(v)
 }
@@ -699,13 +703,15 @@ fn samples_table(
         rows.iter().map(|s| s.highd.map(|r| r.frame)).collect(),
     );
     c.opt_f64("dhw_m", of(&|s| s.preceding().map(|r| r.dhw)));
+    // highD writes 0 where thw / ttc are undefined (standing, not closing); thw is negative
+    // where the two boxes overlap through measurement noise, as dhw is
     c.opt_f64(
         "thw_secs",
-        of(&|s| s.preceding().and_then(|r| positive(r.thw))),
+        of(&|s| s.preceding().and_then(|r| nonzero(r.thw))),
     );
     c.opt_f64(
         "ttc_secs",
-        of(&|s| s.preceding().and_then(|r| positive(r.ttc))),
+        of(&|s| s.preceding().and_then(|r| nonzero(r.ttc))),
     );
     let names = [
         "preceding_track_id",
