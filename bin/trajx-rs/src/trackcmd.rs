@@ -1,7 +1,12 @@
 //! `trajx-rs track`: OTVision's IoU tracker, or our camera-only fusion tracker, on a detection
-//! file (OpenTrafficCam `.otdet`, bz2 or plain, an `.ottrk` read as its detections, or a
-//! MOTChallenge `det.txt`), or straight from a video through the detector (one command: the
+//! file (OpenTrafficCam `.otdet`, bz2 or plain, an `.ottrk` read as its detections, a
+//! MOTChallenge `det.txt`, or a trajx-rs MCAP recording's camera detections), or straight from a video through the detector (one command: the
 //! `.otdet`, the `.ottrk` and, with point pairs, the road / UTM trajectories).
+//!
+//! Boxes are read with the file's own convention (centre up to otdet 1.0, top-left corner from
+//! 1.1, see `trajx_log::otc::BoxOrigin`). OTVision's tracker reads `x, y` as the centre in every
+//! version, so on newer files its IoU is that of boxes shifted by half their size; on
+//! OTAnalytics' test file of the Cars-Cyclist clip both give the same tracks (`tests/otc.rs`).
 //!
 //! Which tracks are written follows OTVision's current tracker (`IouTracker.track_frame` and
 //! `TrackedChunk` of OTVision's `track` package): a track that ends because it was missed in
@@ -79,6 +84,9 @@ pub fn read_detection_file(path: &Path, fps: Option<f64>) -> Result<Otdet> {
     if json {
         return Otdet::read(path).with_context(|| format!("detection file {}", path.display()));
     }
+    if head.starts_with(b"\x89MCAP") {
+        return read_mcap_detections(path, fps);
+    }
     // MOTChallenge det.txt: 1-based pixels, no classes, no times
     let fps = fps.unwrap_or(DEFAULT_FPS);
     let seq =
@@ -121,6 +129,81 @@ pub fn read_detection_file(path: &Path, fps: Option<f64>) -> Result<Otdet> {
         image_size_px: 0,
         confidence_threshold: 0.0,
         classes: Vec::new(),
+    };
+    Ok(Otdet {
+        metadata: OtcMetadata::new_otdet(&video, &model),
+        frames,
+    })
+}
+
+/// The camera detection frames of a trajx-rs recording (`detect`'s MCAP, or the daemon's):
+/// frames numbered from 1 in time order, classes under our names, the frame rate from the
+/// median frame interval unless given.
+fn read_mcap_detections(path: &Path, fps: Option<f64>) -> Result<Otdet> {
+    let log = trajx_log::LogReader::open(path)
+        .with_context(|| format!("recording {}", path.display()))?;
+    let mut camera: Vec<trajx_core::DetectionFrame> = Vec::new();
+    for r in log.raw_measurements() {
+        if let trajx_log::RawRecord::Camera(f) =
+            r.with_context(|| format!("recording {}", path.display()))?
+        {
+            camera.push(f);
+        }
+    }
+    if camera.is_empty() {
+        bail!(
+            "{}: the recording holds no camera detections",
+            path.display()
+        );
+    }
+    let mut dts: Vec<f64> = camera
+        .windows(2)
+        .map(|w| w[1].t.secs_since(w[0].t))
+        .filter(|d| *d > 0.0)
+        .collect();
+    dts.sort_by(f64::total_cmp);
+    let fps = fps
+        .or_else(|| dts.get(dts.len() / 2).map(|d| 1.0 / d))
+        .unwrap_or(DEFAULT_FPS);
+    let start = camera[0].t;
+    let frames: Vec<OtcFrame> = camera
+        .iter()
+        .zip(1u64..)
+        .map(|(f, n)| OtcFrame {
+            frame: n,
+            occurrence_secs: f.t.as_secs_f64(),
+            detections: f
+                .detections
+                .iter()
+                .map(|d| {
+                    OtcDetection::from_bbox(d.class.name(), d.score, &d.bbox, BoxOrigin::TopLeft)
+                })
+                .collect(),
+        })
+        .collect();
+    let video = trajx_log::otc::VideoInfo {
+        filename: path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("recording")
+            .to_string(),
+        filetype: String::new(),
+        width_px: 0,
+        height_px: 0,
+        recorded_fps: fps,
+        number_of_frames: frames.len() as u64,
+        recorded_start: start,
+    };
+    let model = trajx_log::otc::ModelInfo {
+        name: "trajx-rs".into(),
+        weights: path.display().to_string(),
+        iou_threshold: 0.0,
+        image_size_px: 0,
+        confidence_threshold: 0.0,
+        classes: ObjectClass::ALL
+            .iter()
+            .map(|c| c.name().to_string())
+            .collect(),
     };
     Ok(Otdet {
         metadata: OtcMetadata::new_otdet(&video, &model),

@@ -72,6 +72,10 @@ fn start_otanalytics(python: &Path, ottrk: &Path, save_dir: &Path) -> std::proce
             s(&otflow),
         ])
         .args(["--save-dir", s(save_dir), "--count-intervals", "1"])
+        // its log beside the results, not in `logs/` of the working folder (two runs started in
+        // the same second would collide there)
+        .args(["--logfile", s(&save_dir.join("otanalytics.log"))])
+        .current_dir(save_dir)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -312,6 +316,25 @@ fn detect_then_track_is_the_one_command() {
     );
     let tracked = d1.join(format!("{CLIP}.ottrk"));
     run(&["track", s(&otdet), "--out", s(&tracked)]);
+    // detect's MCAP beside it tracks the same (classes there are ours: person is `unknown`)
+    let mcap = std::fs::read_dir(&d1)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .expect("detect writes an MCAP too");
+    let from_mcap = dir.path().join("mcap.ottrk");
+    run(&["track", s(&mcap), "--out", s(&from_mcap)]);
+    let frame_and_id = |p: &Path| -> Vec<(u64, u64)> {
+        let mut v: Vec<(u64, u64)> = Ottrk::read(p)
+            .unwrap()
+            .detections
+            .iter()
+            .map(|d| (d.frame, d.track_id))
+            .collect();
+        v.sort_unstable();
+        v
+    };
+    assert_eq!(frame_and_id(&from_mcap), frame_and_id(&tracked));
 
     // the one command: the same .ottrk, and road trajectories
     let d2 = dir.path().join("one");

@@ -25,7 +25,11 @@ fn all_frames() -> Vec<trajx_detect::source::Frame> {
         VideoFileSource::open(&clip(), Timestamp::from_secs_f64(START_SECS)).expect("clip opens");
     assert_eq!(src.frame_count(), 60);
     // 60 frames over 3 s in the container (the clip's name says FR20 too)
-    assert!((src.frame_rate_hz() - 20.0).abs() < 1e-9, "{}", src.frame_rate_hz());
+    assert!(
+        (src.frame_rate_hz() - 20.0).abs() < 1e-9,
+        "{}",
+        src.frame_rate_hz()
+    );
     let mut frames = Vec::new();
     while let Some(f) = src.next_frame().expect("every frame decodes") {
         frames.push(f);
@@ -294,4 +298,28 @@ fn truncated_and_corrupt_videos_are_typed_errors() {
         VideoFileSource::open(&path, Timestamp::EPOCH),
         Err(SourceError::VideoContainer { .. })
     ));
+}
+
+#[test]
+fn container_creation_time_when_set() {
+    // the clip's mvhd creation time is 0 (unset); a copy with it set to 2020-01-01 00:00:00 UTC
+    let src = VideoFileSource::open(&clip(), Timestamp::EPOCH).expect("clip opens");
+    assert_eq!(src.creation_time(), None);
+    let mut bytes = std::fs::read(clip()).expect("clip");
+    let at = bytes
+        .windows(4)
+        .position(|w| w == b"mvhd")
+        .expect("an mvhd box");
+    assert_eq!(bytes[at + 4], 0, "version 0: 32-bit times");
+    // seconds since 1904-01-01
+    let secs: u32 = 1_577_836_800 + 2_082_844_800;
+    bytes[at + 8..at + 12].copy_from_slice(&secs.to_be_bytes());
+    let dir = tempfile::tempdir().expect("temp dir");
+    let copy = dir.path().join("clip.mp4");
+    std::fs::write(&copy, bytes).expect("write copy");
+    let src = VideoFileSource::open(&copy, Timestamp::EPOCH).expect("copy opens");
+    assert_eq!(
+        src.creation_time().map(Timestamp::as_nanos),
+        Some(1_577_836_800_000_000_000)
+    );
 }
