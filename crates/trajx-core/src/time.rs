@@ -20,6 +20,16 @@ impl Timestamp {
         Self(ns)
     }
 
+    /// The system clock now (UTC). A clock before the epoch reads as the epoch; one beyond
+    /// the year 2262 saturates.
+    #[must_use]
+    pub fn now() -> Self {
+        let d = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        Self(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+    }
+
     /// Nanoseconds since the epoch.
     #[must_use]
     pub const fn as_nanos(self) -> i64 {

@@ -10,21 +10,21 @@ use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use tokio::net::UdpSocket;
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
-use trajx_core::{DetectionFrame, SensorId, SensorKind, Timestamp};
+use trajx_core::{SensorId, SensorKind, Timestamp};
 use trajx_log::{
     ClockOffset, Diagnostics, HealthStatus, LogRecord, LogSender, LogWriter, SensorHealth,
     WriteSummary,
 };
 use trajx_pipeline::{Output, Pipeline, PipelineStats, RawRecord};
-use trajx_sensors::can::{CanReceivedFrame, SocketCanConfig, SocketCanReceiver};
+use trajx_sensors::can::{SocketCanConfig, SocketCanReceiver};
 use trajx_sensors::udp::{
-    MulticastConfig, ReceivedFrame, Receiver, ReceiverConfig, ReceiverStats, StatsSnapshot,
+    Deliver, DetectionReceiver, MulticastConfig, Received, Receiver, ReceiverConfig, ReceiverStats,
+    StatsSnapshot, count_delivery,
 };
 
 use crate::config::{CameraSource, RadarFormatName, SiteConfig};
@@ -117,13 +117,6 @@ impl SensorCounters {
     }
 }
 
-fn now() -> Timestamp {
-    let ns = SystemTime::now()
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX));
-    Timestamp::from_nanos(ns)
-}
-
 /// Runs the daemon until `shutdown` is cancelled, sending the bound sensor addresses to `ready`
 /// once every sensor listens. A run whose sensors are all files (video files, image folders)
 /// also ends when the last file has ended.
@@ -157,7 +150,6 @@ pub async fn run(
 
     for r in &cfg.radar {
         let id = SensorId(r.id);
-        let capacity = cfg.pipeline.channel_capacity;
         let Some(listen) = r.listen else {
             // SocketCAN (validated: the interface is given). Opening fails on a host without
             // the interface or without AF_CAN; the supervisor reports it and retries.
@@ -179,9 +171,10 @@ pub async fn run(
                     let (tx, c, can) = (tx.clone(), Arc::clone(&c), can.clone());
                     async move {
                         let rx = SocketCanReceiver::open(can)?;
-                        radar_task(rx, capacity, tx, c, shutdown)
-                            .await
-                            .map(|()| Exit::Again)
+                        let sink = SensorSink::new(&tx, &c);
+                        let base = sink.base;
+                        let stats = rx.stats();
+                        receive(&c, base, stats, rx.run(sink, shutdown.cancelled_owned())).await
                     }
                 },
             )));
@@ -217,9 +210,11 @@ pub async fn run(
                         Some(r) => r,
                         None => Receiver::bind(rcfg)?,
                     };
-                    radar_task(receiver, capacity, tx, c, shutdown)
-                        .await
-                        .map(|()| Exit::Again)
+                    let sink = SensorSink::new(&tx, &c);
+                    let base = sink.base;
+                    let stats = receiver.stats();
+                    let run = receiver.run(sink, shutdown.cancelled_owned());
+                    receive(&c, base, stats, run).await
                 }
             },
         )));
@@ -251,30 +246,34 @@ pub async fn run(
                 continue;
             }
         };
-        let socket = bind(*listen).await?;
-        let addr = socket.local_addr()?;
+        let id = SensorId(cam.id);
+        let receiver = DetectionReceiver::bind(*listen, id)
+            .await
+            .with_context(|| format!("camera {}: cannot listen on {listen}", cam.id))?;
+        // a restart rebinds the address actually bound (an ephemeral port stays the same)
+        let addr = receiver.local_addr()?;
         bound.cameras.push((SensorId(cam.id), addr));
         let c = Arc::new(SensorCounters::new(SensorKind::Camera));
         counters.insert(cam.id, Arc::clone(&c));
-        let id = SensorId(cam.id);
         let tx = tx.clone();
         tasks.push(tokio::spawn(supervise(
             format!("camera {}", cam.id),
             shutdown.clone(),
             backoff,
             Arc::clone(&c),
-            Some(socket),
-            move |socket: Option<UdpSocket>, shutdown| {
-                let tx = tx.clone();
-                let c = Arc::clone(&c);
+            Some(receiver),
+            move |receiver: Option<DetectionReceiver>, shutdown| {
+                let (tx, c) = (tx.clone(), Arc::clone(&c));
                 async move {
-                    let socket = match socket {
-                        Some(s) => s,
-                        None => bind(addr).await?,
+                    let receiver = match receiver {
+                        Some(r) => r,
+                        None => DetectionReceiver::bind(addr, id).await?,
                     };
-                    detections_task(socket, id, tx, c, shutdown)
-                        .await
-                        .map(|()| Exit::Again)
+                    let sink = SensorSink::new(&tx, &c);
+                    let base = sink.base;
+                    let stats = receiver.stats();
+                    let run = receiver.run(sink, shutdown.cancelled_owned());
+                    receive(&c, base, stats, run).await
                 }
             },
         )));
@@ -429,7 +428,7 @@ impl Health {
             .map(Timestamp::from_nanos);
         let mut d = Diagnostics {
             t: data_time.unwrap_or_default(),
-            wall_time: Some(now()),
+            wall_time: Some(Timestamp::now()),
             ..Diagnostics::default()
         };
         d.counters.insert("pipeline.late".into(), s.reorder.late);
@@ -542,10 +541,52 @@ impl Latencies {
     }
 }
 
-async fn bind(addr: SocketAddr) -> Result<UdpSocket> {
-    UdpSocket::bind(addr)
-        .await
-        .with_context(|| format!("cannot bind {addr}"))
+/// The daemon's end of a `trajx_sensors` receiver (radar over UDP or SocketCAN, camera
+/// detection frames over UDP): each frame goes straight into the pipeline channel, stamped
+/// and counted, with the receiver's counters mirrored into the sensor's.
+struct SensorSink {
+    tx: mpsc::Sender<Ingest>,
+    c: Arc<SensorCounters>,
+    /// The sensor's counts before this receiver started (a restart adds its own to them).
+    base: (u64, u64),
+}
+
+impl SensorSink {
+    fn new(tx: &mpsc::Sender<Ingest>, c: &Arc<SensorCounters>) -> Self {
+        Self {
+            tx: tx.clone(),
+            c: Arc::clone(c),
+            base: c.snapshot_base(),
+        }
+    }
+}
+
+impl<T: Received> Deliver<T> for SensorSink {
+    fn deliver(&mut self, item: T, stats: &ReceiverStats, _sensor: SensorId) -> bool {
+        self.c.mirror(self.base, &stats.snapshot());
+        let (record, received) = item.into_record();
+        let taken = send(&self.tx, &self.c, record, received);
+        count_delivery(stats, taken);
+        true
+    }
+}
+
+/// Runs a receiver (its `run` into a [`SensorSink`] of `c` made with counts `base`) until
+/// shutdown, then mirrors its final counts (datagrams rejected or malformed after the last
+/// frame included).
+async fn receive<E>(
+    c: &SensorCounters,
+    base: (u64, u64),
+    stats: Arc<ReceiverStats>,
+    run: impl Future<Output = Result<(), E>>,
+) -> Result<Exit>
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    let result = run.await;
+    c.mirror(base, &stats.snapshot());
+    result?;
+    Ok(Exit::Again)
 }
 
 /// How a sensor task ended without an error.
@@ -594,7 +635,13 @@ async fn supervise<R, F, Fut>(
     }
 }
 
-fn send(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, record: RawRecord, received: Timestamp) {
+/// Stamps and queues one record for the pipeline; `false` when it was dropped (channel full).
+fn send(
+    tx: &mpsc::Sender<Ingest>,
+    c: &SensorCounters,
+    record: RawRecord,
+    received: Timestamp,
+) -> bool {
     let t = record.t();
     c.last_frame_ns.store(t.as_nanos(), Ordering::Relaxed);
     c.clock_offset_ns
@@ -604,92 +651,12 @@ fn send(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, record: RawRecord, receiv
         received,
         arrived: Instant::now(),
     };
-    if tx.try_send(ingest).is_err() {
+    let taken = tx.try_send(ingest).is_ok();
+    if !taken {
         // Overflow policy: drop the newest and count it; the tracker must not fall behind.
         c.dropped.fetch_add(1, Ordering::Relaxed);
     }
-}
-
-/// A radar reader of `trajx_sensors` (UDP receiver or SocketCAN reader): its counters, and its
-/// read loop spawned onto the runtime, handing cycles to a channel.
-trait RadarReader: Send + 'static {
-    /// One cycle as the reader hands it over.
-    type Item: Send + 'static;
-    fn stats(&self) -> Arc<ReceiverStats>;
-    fn spawn(
-        self,
-        tx: mpsc::Sender<Self::Item>,
-        stop: CancellationToken,
-    ) -> tokio::task::JoinHandle<Result<()>>;
-    /// The cycle and its receipt time.
-    fn split(item: Self::Item) -> (trajx_core::RadarFrame, Timestamp);
-}
-
-impl RadarReader for Receiver {
-    type Item = ReceivedFrame;
-    fn stats(&self) -> Arc<ReceiverStats> {
-        Receiver::stats(self)
-    }
-    fn spawn(
-        self,
-        tx: mpsc::Sender<ReceivedFrame>,
-        stop: CancellationToken,
-    ) -> tokio::task::JoinHandle<Result<()>> {
-        tokio::spawn(async move { Ok(self.run(tx, stop.cancelled_owned()).await?) })
-    }
-    fn split(f: ReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
-        (f.frame, f.received)
-    }
-}
-
-impl RadarReader for SocketCanReceiver {
-    type Item = CanReceivedFrame;
-    fn stats(&self) -> Arc<ReceiverStats> {
-        SocketCanReceiver::stats(self)
-    }
-    fn spawn(
-        self,
-        tx: mpsc::Sender<CanReceivedFrame>,
-        stop: CancellationToken,
-    ) -> tokio::task::JoinHandle<Result<()>> {
-        tokio::spawn(async move { Ok(self.run(tx, stop.cancelled_owned()).await?) })
-    }
-    fn split(f: CanReceivedFrame) -> (trajx_core::RadarFrame, Timestamp) {
-        (f.frame, f.received)
-    }
-}
-
-/// Forwards a radar reader's frames (decoding, allow-list and socket handling live in
-/// `trajx_sensors`) into the pipeline channel, mirroring its counters.
-async fn radar_task<R: RadarReader>(
-    reader: R,
-    capacity: usize,
-    tx: mpsc::Sender<Ingest>,
-    c: Arc<SensorCounters>,
-    shutdown: CancellationToken,
-) -> Result<()> {
-    let stats = reader.stats();
-    let base = c.snapshot_base();
-    let (rtx, mut rrx) = mpsc::channel::<R::Item>(capacity);
-    let mut run = reader.spawn(rtx, shutdown.clone());
-    loop {
-        tokio::select! {
-            f = rrx.recv() => match f {
-                Some(f) => {
-                    c.mirror(base, &stats.snapshot());
-                    let (frame, received) = R::split(f);
-                    send(&tx, &c, RawRecord::Radar(frame), received);
-                }
-                None => break,
-            },
-            () = shutdown.cancelled() => break,
-        }
-    }
-    c.mirror(base, &stats.snapshot());
-    match (&mut run).await {
-        Ok(r) => r,
-        Err(e) => Err(anyhow::anyhow!("radar receiver task: {e}")),
-    }
+    taken
 }
 
 fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFormat {
@@ -730,7 +697,7 @@ fn frames_task(
         anyhow::bail!("not a frame source");
     };
     let mut detector = crate::camera::detector(model, names, *format, *score_threshold)?;
-    let start = now();
+    let start = Timestamp::now();
     let mut frames = match (path, live) {
         (Some(path), None) => crate::camera::open_source(path, *rate_hz, start)?,
         (None, Some(pipeline)) => crate::camera::open_live(pipeline, *live_stall_timeout_secs)?,
@@ -759,7 +726,9 @@ fn frames_task(
         }
         c.received.fetch_add(1, Ordering::Relaxed);
         match detector.detect_frame(&frame, sensor) {
-            Ok(d) => send(tx, c, RawRecord::Camera(d), now()),
+            Ok(d) => {
+                send(tx, c, RawRecord::Camera(d), Timestamp::now());
+            }
             Err(e) => {
                 c.malformed.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(%sensor, error = %e, "detection failed on a frame");
@@ -767,35 +736,4 @@ fn frames_task(
         }
     }
     Ok(Exit::Again)
-}
-
-async fn detections_task(
-    socket: UdpSocket,
-    sensor: SensorId,
-    tx: mpsc::Sender<Ingest>,
-    c: Arc<SensorCounters>,
-    shutdown: CancellationToken,
-) -> Result<()> {
-    let mut buf = vec![0u8; 65_536];
-    loop {
-        let (n, from) = tokio::select! {
-            r = socket.recv_from(&mut buf) => r.context("camera socket")?,
-            () = shutdown.cancelled() => return Ok(()),
-        };
-        let received = now();
-        c.received.fetch_add(1, Ordering::Relaxed);
-        match serde_json::from_slice::<DetectionFrame>(&buf[..n]) {
-            Ok(mut f) => {
-                f.sensor = sensor;
-                for d in &mut f.detections {
-                    d.sensor = sensor;
-                }
-                send(&tx, &c, RawRecord::Camera(f), received);
-            }
-            Err(e) => {
-                c.malformed.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(%sensor, %from, bytes = n, error = %e, "malformed detection datagram");
-            }
-        }
-    }
 }

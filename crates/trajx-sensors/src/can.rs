@@ -34,11 +34,10 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use socketcan::EmbeddedFrame;
-use tokio::sync::mpsc;
-use trajx_core::{RadarFrame, SensorId, Timestamp};
+use trajx_core::{RadarFrame, RawRecord, SensorId, Timestamp};
 
 use crate::ars408::{Ars408Assembler, CanFrame};
-use crate::udp::{ReceiverStats, deliver, now};
+use crate::udp::{Deliver, Received, ReceiverStats, now};
 
 /// Configuration of one SocketCAN radar reader.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -97,6 +96,12 @@ pub struct CanReceivedFrame {
     pub frame: RadarFrame,
     /// When the frame completing it arrived (system clock, UTC).
     pub received: Timestamp,
+}
+
+impl Received for CanReceivedFrame {
+    fn into_record(self) -> (RawRecord, Timestamp) {
+        (RawRecord::Radar(self.frame), self.received)
+    }
 }
 
 /// The classical data frame inside a SocketCAN frame; `None` for remote and error frames.
@@ -168,7 +173,7 @@ impl SocketCanReceiver {
     /// [`SocketCanError::Receive`] when reading the socket fails.
     pub async fn run(
         self,
-        tx: mpsc::Sender<CanReceivedFrame>,
+        mut tx: impl Deliver<CanReceivedFrame>,
         shutdown: impl Future,
     ) -> Result<(), SocketCanError> {
         let Self {
@@ -203,12 +208,7 @@ impl SocketCanReceiver {
             for cycle in cycles {
                 let frame = cycle.to_radar_frame(config.sensor);
                 stats.record_offset(received.nanos_since(frame.t));
-                if !deliver(
-                    &tx,
-                    CanReceivedFrame { frame, received },
-                    &stats,
-                    config.sensor,
-                ) {
+                if !tx.deliver(CanReceivedFrame { frame, received }, &stats, config.sensor) {
                     return Ok(());
                 }
             }

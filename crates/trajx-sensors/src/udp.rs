@@ -17,7 +17,12 @@
 //! - **Overflow policy**: the channel is bounded; when it is full the newest frame is dropped
 //!   and counted as `dropped` (the receive loop never blocks on a slow consumer, so the kernel
 //!   buffer keeps draining and old frames already queued are delivered in order). When the
-//!   consumer closes the channel, the receiver stops.
+//!   consumer closes the channel, the receiver stops. A consumer with its own channel and
+//!   policy takes the frames directly by implementing [`Deliver`] (the daemon does: one hop
+//!   from the socket to its pipeline channel, whatever the receiver).
+//! - **Camera detection frames**: [`DetectionReceiver`] takes a camera's JSON
+//!   [`DetectionFrame`]s (from a detector process) on its own socket, with the same counters
+//!   and the same [`Deliver`] hand-over.
 //! - **Counters** ([`ReceiverStats`], atomics readable while running): datagrams `received`,
 //!   `rejected` (source), `malformed` (decode errors), frames `delivered` and `dropped`.
 
@@ -30,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use socket2::{Domain, Protocol, Socket, Type};
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
-use trajx_core::{RadarFrame, SensorId, Timestamp};
+use trajx_core::{DetectionFrame, RadarFrame, RawRecord, SensorId, Timestamp};
 
 use crate::{InvalidObjectPolicy, RadarDecoder, RadarFormat};
 
@@ -196,13 +201,9 @@ pub struct Receiver {
     recv_buffer_bytes: usize,
 }
 
-/// The current system time as a [`Timestamp`].
-#[must_use]
-pub fn now() -> Timestamp {
-    let d = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    Timestamp::from_nanos(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+/// The current system time as a [`Timestamp`] ([`Timestamp::now`]).
+pub(crate) fn now() -> Timestamp {
+    Timestamp::now()
 }
 
 impl Receiver {
@@ -265,7 +266,7 @@ impl Receiver {
     /// [`ReceiverError::Receive`] when reading the socket fails.
     pub async fn run(
         self,
-        tx: mpsc::Sender<ReceivedFrame>,
+        mut tx: impl Deliver<ReceivedFrame>,
         shutdown: impl Future,
     ) -> Result<(), ReceiverError> {
         let Self {
@@ -309,7 +310,7 @@ impl Receiver {
                     received,
                     source,
                 };
-                if !deliver(&tx, item, &stats, config.sensor) {
+                if !tx.deliver(item, &stats, config.sensor) {
                     return Ok(());
                 }
             }
@@ -318,15 +319,46 @@ impl Receiver {
     }
 }
 
-/// Hands one cycle to the bounded channel under the receivers' overflow policy: when the
-/// channel is full the newest (this) cycle is dropped and counted, never waited for. Returns
-/// `false` when the consumer has closed the channel (the receiver then stops).
-pub(crate) fn deliver<T>(
-    tx: &mpsc::Sender<T>,
-    item: T,
-    stats: &ReceiverStats,
-    sensor: SensorId,
-) -> bool {
+/// Where a receiver hands what it received: a bounded tokio channel, or a consumer with its
+/// own channel and overflow policy. The receiver never waits for it.
+pub trait Deliver<T>: Send {
+    /// Hands one item over, counting it in `stats` as `delivered` or `dropped`. Returns
+    /// `false` when the consumer is gone (the receiver then stops).
+    fn deliver(&mut self, item: T, stats: &ReceiverStats, sensor: SensorId) -> bool;
+}
+
+/// The receivers' overflow policy on a bounded channel: when the channel is full the newest
+/// (this) item is dropped and counted, never waited for.
+impl<T: Send> Deliver<T> for mpsc::Sender<T> {
+    fn deliver(&mut self, item: T, stats: &ReceiverStats, sensor: SensorId) -> bool {
+        deliver(self, item, stats, sensor)
+    }
+}
+
+/// Counts one item a consumer took (`true`) or dropped because its channel was full
+/// (`false`), for [`Deliver`] implementations with their own channel.
+pub fn count_delivery(stats: &ReceiverStats, taken: bool) {
+    let counter = if taken {
+        &stats.delivered
+    } else {
+        &stats.dropped
+    };
+    counter.fetch_add(1, Ordering::Relaxed);
+}
+
+/// What a receiver hands over, as the raw record it carries and its receipt time.
+pub trait Received: Send + 'static {
+    /// The record and when it arrived (system clock, UTC).
+    fn into_record(self) -> (RawRecord, Timestamp);
+}
+
+impl Received for ReceivedFrame {
+    fn into_record(self) -> (RawRecord, Timestamp) {
+        (RawRecord::Radar(self.frame), self.received)
+    }
+}
+
+fn deliver<T>(tx: &mpsc::Sender<T>, item: T, stats: &ReceiverStats, sensor: SensorId) -> bool {
     match tx.try_send(item) {
         Ok(()) => {
             stats.delivered.fetch_add(1, Ordering::Relaxed);
@@ -355,4 +387,123 @@ pub async fn run(
     shutdown: impl Future,
 ) -> Result<(), ReceiverError> {
     Receiver::bind(config)?.run(tx, shutdown).await
+}
+
+/// One camera detection frame as received.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReceivedDetections {
+    /// The frame, its sensor ids set to the receiving camera's.
+    pub frame: DetectionFrame,
+    /// When the datagram arrived (system clock, UTC).
+    pub received: Timestamp,
+    /// Who sent it.
+    pub source: SocketAddr,
+}
+
+impl Received for ReceivedDetections {
+    fn into_record(self) -> (RawRecord, Timestamp) {
+        (RawRecord::Camera(self.frame), self.received)
+    }
+}
+
+/// A camera's detection-frame receiver: one UDP socket taking JSON [`DetectionFrame`]s (one per
+/// datagram, as a detector process sends them), stamped at receipt, with the radar receivers'
+/// counters (`received` datagrams, `malformed` ones that are not a detection frame,
+/// `delivered` / `dropped` frames) and hand-over ([`Deliver`]).
+#[derive(Debug)]
+pub struct DetectionReceiver {
+    socket: UdpSocket,
+    bind: SocketAddr,
+    sensor: SensorId,
+    stats: Arc<ReceiverStats>,
+}
+
+impl DetectionReceiver {
+    /// Binds the camera's socket (inside a tokio runtime). Every frame it receives is
+    /// attributed to `sensor`, whatever id the sender wrote.
+    ///
+    /// # Errors
+    /// [`ReceiverError::Socket`] when the address cannot be bound.
+    pub async fn bind(bind: SocketAddr, sensor: SensorId) -> Result<Self, ReceiverError> {
+        let socket = UdpSocket::bind(bind)
+            .await
+            .map_err(|source| ReceiverError::Socket {
+                bind,
+                step: "bind",
+                source,
+            })?;
+        tracing::info!(%bind, %sensor, "camera detection receiver bound");
+        Ok(Self {
+            socket,
+            bind,
+            sensor,
+            stats: Arc::new(ReceiverStats::default()),
+        })
+    }
+
+    /// The counters, shared with the running receiver.
+    #[must_use]
+    pub fn stats(&self) -> Arc<ReceiverStats> {
+        Arc::clone(&self.stats)
+    }
+
+    /// The bound address (useful with port 0).
+    ///
+    /// # Errors
+    /// The OS error.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
+    /// Receives until `shutdown` completes or the consumer is gone.
+    ///
+    /// # Errors
+    /// [`ReceiverError::Receive`] when reading the socket fails.
+    pub async fn run(
+        self,
+        mut tx: impl Deliver<ReceivedDetections>,
+        shutdown: impl Future,
+    ) -> Result<(), ReceiverError> {
+        let Self {
+            socket,
+            bind,
+            sensor,
+            stats,
+        } = self;
+        let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
+        tokio::pin!(shutdown);
+        loop {
+            let (len, source) = tokio::select! {
+                () = async { (&mut shutdown).await; } => break,
+                r = socket.recv_from(&mut buf) => r.map_err(|source| ReceiverError::Receive {
+                    bind,
+                    source,
+                })?,
+            };
+            let received = now();
+            stats.received.fetch_add(1, Ordering::Relaxed);
+            let mut frame = match serde_json::from_slice::<DetectionFrame>(&buf[..len]) {
+                Ok(f) => f,
+                Err(e) => {
+                    stats.malformed.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!(%sensor, %source, bytes = len, error = %e, "malformed detection datagram");
+                    continue;
+                }
+            };
+            frame.sensor = sensor;
+            for d in &mut frame.detections {
+                d.sensor = sensor;
+            }
+            stats.record_offset(received.nanos_since(frame.t));
+            let item = ReceivedDetections {
+                frame,
+                received,
+                source,
+            };
+            if !tx.deliver(item, &stats, sensor) {
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
 }
