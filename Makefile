@@ -22,6 +22,7 @@ PY312 := $(shell for p in python3.12 $$HOME/.pyenv/versions/3.12*/bin/python3.12
 export TRAJX_OTANALYTICS_PYTHON := $(OTA_VENV)/bin/python
 
 .PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics bench-report
+.PHONY: setup-fleet fleet-test fleet-demo fleet-bench
 
 # npm's @foxglove/schemas (pinned by tools/foxglove-schemas/package-lock.json) as JSON files, for
 # the tests that validate every Foxglove message we write against Foxglove's published schemas.
@@ -79,6 +80,7 @@ test: setup setup-gstreamer setup-otanalytics
 		echo "NOTICE: GStreamer's good and libav plugins are missing: the daemon's live-stream" \
 			"test did not run"; \
 	fi
+	$(MAKE) --no-print-directory fleet-test
 
 # The live GStreamer source (trajx-detect feature `live`) builds against Debian's GStreamer
 # development packages; its tests use the base plugins (videotestsrc, videoconvert, appsink) and
@@ -120,4 +122,41 @@ bench-report: setup
 	$(PY) benches/report/run.py
 
 clean-setup:
-	rm -rf $(CURDIR)/.cache $(VENV) $(OTA_VENV) tools/foxglove-schemas/node_modules tools/foxglove-schemas/jsonschema
+	rm -rf $(CURDIR)/.cache $(VENV) $(OTA_VENV) $(FLEET_VENV) tools/foxglove-schemas/node_modules tools/foxglove-schemas/jsonschema
+
+# The fleet job (fleet/replay_fleet.py: trajx-rs replay + export --format parquet per recording
+# as a Ray task) in its own venv: Ray is a large install (~45 s) the rest does not need.
+FLEET_VENV := $(CURDIR)/.venv-fleet
+FLEET_PY := $(FLEET_VENV)/bin/python
+
+setup-fleet: $(FLEET_VENV)/.stamp
+
+$(FLEET_VENV)/.stamp: fleet/requirements.txt
+	python3 -m venv $(FLEET_VENV)
+	$(FLEET_PY) -m pip install --quiet -r fleet/requirements.txt
+	touch $@
+
+# On a local Ray with two worker slots, 8 simulated recordings of 20 s: Ray against one after
+# another (same bytes), a worker killed by its pid, re-runs with the same and a changed --set, a
+# broken recording. About 1 minute; part of `make test`.
+fleet-test: setup-fleet
+	cargo build --locked -p trajx-rs
+	$(FLEET_PY) fleet/test_fleet.py --binary target/debug/trajx-rs
+
+# 8 simulated recordings (two sites, different seeds and days), the fleet job on a local Ray,
+# then DuckDB over the dataset: vehicles per lane and hour, time-headway percentiles.
+fleet-demo: setup-fleet
+	cargo build --release --locked -p trajx-rs
+	rm -rf out/fleet-demo
+	$(FLEET_PY) fleet/make_recordings.py out/fleet-demo/recordings --count 8 --duration-secs 300 \
+		--binary target/release/trajx-rs
+	$(FLEET_PY) fleet/replay_fleet.py out/fleet-demo/recordings --out out/fleet-demo/dataset \
+		--binary target/release/trajx-rs --num-cpus 2 --summary out/fleet-demo/summary.json
+	$(FLEET_PY) fleet/query_demo.py out/fleet-demo/dataset
+
+# recordings/s and trajectories/s against 1 and 2 Ray worker slots, one simulated hour per
+# recording, with the split between replay, export and Ray's overhead (not a test).
+fleet-bench: setup-fleet
+	cargo build --release --locked -p trajx-rs
+	$(FLEET_PY) fleet/bench_fleet.py --binary target/release/trajx-rs --recordings 4 \
+		--duration-secs 3600 --workers 1 2 --out out/fleet-bench
