@@ -544,6 +544,11 @@ pub struct FusionTracker {
     pxx: Vec<f64>,
     edges: Vec<(usize, usize, f64)>,
     parent: Vec<usize>,
+    /// (component root, edge), and a component's rows, columns and dense costs.
+    by_root: Vec<(usize, usize)>,
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    cost: Vec<Option<f64>>,
 }
 
 fn floored_cov2(c: &[[f64; 2]; 2], floor_std: f64) -> Matrix2<f64> {
@@ -676,6 +681,10 @@ impl FusionTracker {
             pxx: Vec::new(),
             edges: Vec::new(),
             parent: Vec::new(),
+            by_root: Vec::new(),
+            rows: Vec::new(),
+            cols: Vec::new(),
+            cost: Vec::new(),
         })
     }
 
@@ -876,13 +885,17 @@ impl FusionTracker {
             }
         }
         // group edges by component root (stable: edges are generated in measurement order)
-        let mut by_root: Vec<(usize, usize)> = self
-            .edges
-            .iter()
-            .enumerate()
-            .map(|(e, &(m, _, _))| (find(&mut self.parent, m), e))
-            .collect();
+        let mut by_root = std::mem::take(&mut self.by_root);
+        by_root.clear();
+        for (e, &(m, _, _)) in self.edges.iter().enumerate() {
+            by_root.push((find(&mut self.parent, m), e));
+        }
         by_root.sort_unstable();
+        let (mut rows, mut cols, mut cost) = (
+            std::mem::take(&mut self.rows),
+            std::mem::take(&mut self.cols),
+            std::mem::take(&mut self.cost),
+        );
         let mut start = 0;
         while start < by_root.len() {
             let root = by_root[start].0;
@@ -895,13 +908,16 @@ impl FusionTracker {
                 let (m, c, _) = self.edges[group[0].1];
                 result[m] = Some(c);
             } else {
-                let mut rows: Vec<usize> = group.iter().map(|&(_, e)| self.edges[e].0).collect();
+                rows.clear();
+                rows.extend(group.iter().map(|&(_, e)| self.edges[e].0));
                 rows.sort_unstable();
                 rows.dedup();
-                let mut cols: Vec<usize> = group.iter().map(|&(_, e)| self.edges[e].1).collect();
+                cols.clear();
+                cols.extend(group.iter().map(|&(_, e)| self.edges[e].1));
                 cols.sort_unstable();
                 cols.dedup();
-                let mut cost = vec![None; rows.len() * cols.len()];
+                cost.clear();
+                cost.resize(rows.len() * cols.len(), None);
                 for &(_, e) in group {
                     let (m, c, w) = self.edges[e];
                     let (Ok(r), Ok(k)) = (rows.binary_search(&m), cols.binary_search(&c)) else {
@@ -920,6 +936,7 @@ impl FusionTracker {
             }
             start = end;
         }
+        (self.by_root, self.rows, self.cols, self.cost) = (by_root, rows, cols, cost);
         result
     }
 
