@@ -410,3 +410,57 @@ fn detect_then_track_is_the_one_command() {
         "trajx-rs fusion (camera only)"
     );
 }
+
+#[test]
+fn detect_takes_classes_start_and_rate() {
+    // an image folder named in OTVision's convention, two frames of FastestDet's sample (people)
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("cam_FR10_2022-03-04_05-06-07");
+    std::fs::create_dir_all(&folder).unwrap();
+    for n in ["0001.jpg", "0002.jpg"] {
+        std::fs::copy(data("detector/FastestDet/3.jpg"), folder.join(n)).unwrap();
+    }
+    let model = data("detector/FastestDet/FastestDet.onnx");
+    let names = data("detector/FastestDet/coco.names");
+    let detect = |out: &str, extra: &[&str]| -> Otdet {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "detect",
+            s(&folder),
+            "--model",
+            s(&model),
+            "--names",
+            s(&names),
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", s(&out)]);
+        run(&args);
+        Otdet::read(&out.join("cam_FR10_2022-03-04_05-06-07.otdet")).unwrap()
+    };
+    let all = detect("all", &[]);
+    // start and rate from the folder's name
+    assert_eq!(all.frames[0].occurrence_secs, 1_646_370_367.0);
+    assert!((all.frames[1].occurrence_secs - 1_646_370_367.1).abs() < 1e-6);
+    assert!(all.frames[0].detections.iter().all(|d| d.class == "person"));
+    assert!(!all.frames[0].detections.is_empty());
+    // --classes filters, --start and --fps override
+    let cars = detect(
+        "cars",
+        &[
+            "--classes",
+            "car,bus",
+            "--start",
+            "2020-01-01 00:00:00",
+            "--fps",
+            "4",
+        ],
+    );
+    assert!(
+        cars.frames.iter().all(|f| f.detections.is_empty()),
+        "no car in the sample"
+    );
+    assert_eq!(cars.frames[0].occurrence_secs, 1_577_836_800.0);
+    assert_eq!(cars.frames[1].occurrence_secs, 1_577_836_800.25);
+    let people = detect("people", &["--classes", "Person"]);
+    assert_eq!(people.frames[0].detections, all.frames[0].detections);
+}
