@@ -4,6 +4,7 @@
 mod datasetcmd;
 mod demo;
 mod detectcmd;
+mod outputs;
 mod replay;
 mod runcmd;
 mod simcmd;
@@ -23,9 +24,31 @@ struct Cli {
     /// Log filter (tracing `EnvFilter` syntax), e.g. `info`, `trajx_track=debug`.
     #[arg(long, global = true, default_value = "info", env = "TRAJX_LOG")]
     log: String,
+    /// Colour in the log lines: `auto` (only when standard error is a terminal), `always`,
+    /// `never`.
+    #[arg(long, global = true, value_enum, default_value_t = ColorChoice::Auto)]
+    color: ColorChoice,
     #[command(subcommand)]
     command: Command,
 }
+
+/// When the log lines are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ColorChoice {
+    /// Only on a terminal.
+    Auto,
+    /// Always (ANSI codes even into pipes and files).
+    Always,
+    /// Never.
+    Never,
+}
+
+/// The demo's default scene: the paper's experiment, found from the checkout the binary was
+/// built in, so `demo` runs from any folder.
+const DEFAULT_SCENARIO: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../fixtures/scenarios/paper_experiment.toml"
+);
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -49,8 +72,9 @@ enum Command {
     /// Run the simulator's highway-merge scene as live sensors on loopback through the daemon,
     /// then print vehicles, trajectories and accuracy against the simulator's ground truth.
     Demo {
-        /// Scenario file (TOML).
-        #[arg(long, default_value = "fixtures/scenarios/paper_experiment.toml")]
+        /// Scenario file (TOML; default: the paper's experiment in the checkout's
+        /// `fixtures/scenarios/paper_experiment.toml`).
+        #[arg(long, default_value = DEFAULT_SCENARIO)]
         scenario: PathBuf,
         /// Simulated seconds per wall-clock second.
         #[arg(long, default_value_t = 20.0)]
@@ -115,11 +139,43 @@ enum Command {
         /// Frame rate of the highD frames, Hz.
         #[arg(long, default_value_t = 25.0)]
         frame_rate_hz: f64,
+        /// highD `locationId` (default 1).
+        #[arg(long)]
+        location_id: Option<u32>,
+        /// highD `speedLimit`, m/s (default: -1, unknown).
+        #[arg(long)]
+        speed_limit_mps: Option<f64>,
+        /// highD `upperLaneMarkings` (highD `y`, metres, `;`-separated; default: from the
+        /// recording's map).
+        #[arg(long, value_delimiter = ';', allow_hyphen_values = true)]
+        upper_lane_markings: Vec<f64>,
+        /// highD `lowerLaneMarkings` (as above).
+        #[arg(long, value_delimiter = ';', allow_hyphen_values = true)]
+        lower_lane_markings: Vec<f64>,
+        /// highD `month`, `MM.YYYY` (default: the first frame's, UTC).
+        #[arg(long)]
+        month: Option<String>,
+        /// highD `weekDay`, `Mon` ... `Sun` (default: the first frame's, UTC).
+        #[arg(long)]
+        week_day: Option<String>,
+        /// highD `startTime`, `hh:mm` (default: the first frame's, UTC).
+        #[arg(long)]
+        start_time: Option<String>,
         /// `csv`: highD-style and per-sample CSV; `parquet`: the recording's files of the
         /// trajectory dataset (tables trajectories, samples, recordings under
         /// `<table>/site=<id>/date=<YYYY-MM-DD>/`, see trajx-dataset).
         #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
         format: ExportFormat,
+    },
+    /// Draw a recording's trajectories on its map (lane lines from the OpenDRIVE map,
+    /// trajectories coloured by class, the sensors' fields of view): `<out>/map.png` and `.svg`.
+    Plot {
+        /// Recording file(s).
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out/plot")]
+        out: PathBuf,
     },
     /// Apply a homography to a CSV of points (pixels to road / UTM, or back with --reverse).
     Transform {
@@ -502,21 +558,42 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_logging(&cli.log);
+    init_logging(&cli.log, cli.color);
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
     }
 }
 
-fn init_logging(filter: &str) {
+/// The error and its causes, each cause once: a cause whose text the message already holds
+/// (libraries that print their source and also return it as `source()`) is left out.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg
+}
+
+fn init_logging(filter: &str, color: ColorChoice) {
+    use std::io::IsTerminal as _;
     let filter = tracing_subscriber::EnvFilter::try_new(filter)
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let ansi = match color {
+        ColorChoice::Always => true,
+        ColorChoice::Never => false,
+        ColorChoice::Auto => std::io::stderr().is_terminal(),
+    };
     tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(ansi)
         .with_writer(std::io::stderr)
         .init();
 }
@@ -555,15 +632,17 @@ fn run(command: Command) -> Result<()> {
             keep_alive_secs,
             overrides,
             out,
-        } => replay::replay(
-            &recordings,
-            config.as_deref(),
-            mode.into(),
-            keep_alive_secs,
-            &overrides,
-            &out,
-        )
-        .map(|_| ()),
+        } => outputs::check_recordings(&recordings).and_then(|()| {
+            replay::replay(
+                &recordings,
+                config.as_deref(),
+                mode.into(),
+                keep_alive_secs,
+                &overrides,
+                &out,
+            )
+            .map(|_| ())
+        }),
         Command::Sim {
             command:
                 SimCommand::Config {
@@ -650,14 +729,37 @@ fn run(command: Command) -> Result<()> {
             recordings,
             out,
             frame_rate_hz,
+            location_id,
+            speed_limit_mps,
+            upper_lane_markings,
+            lower_lane_markings,
+            month,
+            week_day,
+            start_time,
             format: ExportFormat::Csv,
-        } => tools::export(&recordings, &out, frame_rate_hz),
+        } => outputs::export_csv(
+            &recordings,
+            &out,
+            &outputs::HighDOptions {
+                frame_rate_hz,
+                location_id,
+                speed_limit_mps,
+                upper_lane_markings_m: upper_lane_markings,
+                lower_lane_markings_m: lower_lane_markings,
+                month,
+                week_day,
+                start_time,
+            },
+        ),
         Command::Export {
             recordings,
             out,
             frame_rate_hz,
             format: ExportFormat::Parquet,
-        } => datasetcmd::export_parquet(&recordings, &out, frame_rate_hz),
+            ..
+        } => outputs::check_recordings(&recordings)
+            .and_then(|()| datasetcmd::export_parquet(&recordings, &out, frame_rate_hz)),
+        Command::Plot { recordings, out } => outputs::plot(&recordings, &out).map(|_| ()),
         Command::Transform {
             homography,
             pairs,

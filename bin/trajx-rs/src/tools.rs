@@ -33,13 +33,26 @@ pub fn eval_mot(
         None => Matching::Iou { min_iou },
     };
     let s = trajx_eval::mot::evaluate(&gt_seq, &test_seq, matching)?;
+    let h = trajx_eval::mot::hota(&gt_seq, &test_seq, matching)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        // CLEAR MOT and identity metrics as before, HOTA beside them
+        let mut v = serde_json::to_value(&s)?;
+        if let Some(m) = v.as_object_mut() {
+            m.insert("hota".into(), h.hota_mean.into());
+            m.insert("det_a".into(), h.det_a_mean.into());
+            m.insert("ass_a".into(), h.ass_a_mean.into());
+            m.insert("loc_a".into(), h.loc_a_mean.into());
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "| IDF1 | IDP | IDR | Rcll | Prcn | GT | MT | PT | ML | FP | FN | IDs | FM | MOTA | MOTP |"
+            "| HOTA | DetA | AssA | IDF1 | IDP | IDR | Rcll | Prcn | GT | MT | PT | ML | FP | FN | IDs | FM | MOTA | MOTP |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        print!(
+            "| {:.6} | {:.6} | {:.6} ",
+            h.hota_mean, h.det_a_mean, h.ass_a_mean
+        );
         println!(
             "| {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} | {} | {} | {} | {} | {} | {} | {} | {:.6} | {:.6} |",
             s.idf1,
@@ -59,23 +72,6 @@ pub fn eval_mot(
             s.motp
         );
     }
-    Ok(())
-}
-
-/// `trajx-rs export`: highD-style and per-sample CSV from a recording's trajectories.
-pub fn export(recordings: &[PathBuf], out: &Path, frame_rate_hz: f64) -> Result<()> {
-    let trajectories = crate::demo::read_trajectories(recordings)?;
-    let cfg = trajx_log::export::HighDConfig {
-        frame_rate_hz,
-        ..Default::default()
-    };
-    trajx_log::export::write_highd(&trajectories, &cfg, out)?;
-    let n = trajx_log::export::write_samples_csv(&trajectories, &out.join("samples.csv"))?;
-    println!(
-        "{} trajectories -> {} (highD-style), {n} samples -> samples.csv",
-        trajectories.len(),
-        out.display()
-    );
     Ok(())
 }
 
@@ -247,6 +243,7 @@ pub fn eval_table(
     out: &Path,
 ) -> Result<()> {
     use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, RunInput};
+    crate::outputs::check_recordings(recordings)?;
     let pose: trajx_eval::frames::SetupPose = serde_json::from_str(
         &std::fs::read_to_string(pose)
             .with_context(|| format!("cannot read {}", pose.display()))?,
@@ -256,8 +253,10 @@ pub fn eval_table(
         forward_m: antenna[0],
         left_m: antenna[1],
     };
+    let bar = crate::outputs::spinner("eval table: camera-only and radar-only replays, Table I");
     let (raw, cfg) = crate::replay::read_recording(recordings)?;
     let cfg = cfg.context("the recording holds no site configuration")?;
+    let (records, _) = crate::outputs::read_records(recordings)?;
     let fused = crate::demo::read_trajectories(recordings)?;
     let camera = crate::replay::run_offline(
         &cfg,
@@ -289,6 +288,7 @@ pub fn eval_table(
                 .with_context(|| format!("dGPS log {}", p.display()))
         })
         .collect::<Result<Vec<_>>>()?;
+    let site = cfg;
     let cfg = match clock_offset_secs {
         Some(c) => EvalConfig {
             clock_offset_secs: c,
@@ -300,7 +300,15 @@ pub fn eval_table(
         },
     };
     let report = trajx_eval::evaluate(&runs, &cfg)?;
-    for p in report.write_outputs(out)? {
+    let mut written = report.write_outputs(out)?;
+    let pic = crate::outputs::map_picture(&records, Some(&site), "fused trajectories on the map")?;
+    written.extend(trajx_eval::plots::write_map_picture(
+        &pic,
+        &out.join("plots/map"),
+        &trajx_eval::plots::PlotConfig::default(),
+    )?);
+    bar.finish_and_clear();
+    for p in written {
         println!("wrote {}", p.display());
     }
     println!("{}", report.to_markdown());

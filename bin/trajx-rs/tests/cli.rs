@@ -448,3 +448,216 @@ fn sigterm_stops_the_daemon_cleanly() {
     let s = String::from_utf8(o.stdout).unwrap();
     assert!(s.contains("0 trajectories"), "{s}");
 }
+
+/// A file that is not MCAP: `export`, `replay` and `eval table` fail, naming the file and why.
+#[test]
+fn export_replay_and_eval_refuse_a_file_that_is_not_mcap() {
+    let dir = tempfile::tempdir().unwrap();
+    let bogus = dir.path().join("notes.mcap");
+    std::fs::write(&bogus, "these are my notes, not a recording\n").unwrap();
+    let b = bogus.to_str().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    for args in [
+        vec!["export", b, "--out", o],
+        vec!["replay", b, "--out", o],
+        vec![
+            "eval",
+            "table",
+            "--recording",
+            b,
+            "--dgps",
+            b,
+            "--pose",
+            b,
+            "--antenna",
+            "0",
+            "0",
+            "--out",
+            o,
+        ],
+    ] {
+        let r = run(&args);
+        assert!(!r.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains(b) && err.contains("is not an MCAP recording"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A missing recording: the OS error once, with the file.
+#[test]
+fn a_missing_file_is_named_with_its_cause_once() {
+    let r = run(&[
+        "export",
+        "no/such/recording.mcap",
+        "--out",
+        "/tmp/never-written",
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("no/such/recording.mcap"), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+}
+
+/// Colour only on a terminal: piped output carries no ANSI codes unless asked.
+#[test]
+fn colour_only_when_asked_or_on_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let bogus = dir.path().join("x.mcap");
+    // MCAP's magic and nothing else: the reader warns (a log line) before export gives up
+    std::fs::write(&bogus, b"\x89MCAP0\r\n").unwrap();
+    let b = bogus.to_str().unwrap();
+    let o = dir.path().join("out");
+    for (color, ansi) in [("auto", false), ("never", false), ("always", true)] {
+        let r = run(&["--color", color, "export", b, "--out", o.to_str().unwrap()]);
+        assert!(!r.status.success());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains("WARN"), "{color}: no log line in {err}");
+        assert_eq!(err.contains('\u{1b}'), ansi, "--color {color}: {err:?}");
+        assert!(err.contains("no trajectories in"), "{err}");
+    }
+}
+
+/// `demo`'s default scenario does not depend on the folder it is started from.
+#[test]
+fn demo_default_scenario_is_found_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(exe())
+        .current_dir(dir.path())
+        .args(["demo", "--help"])
+        .output()
+        .unwrap();
+    let help = stdout(&o);
+    let default = help
+        .split("[default: ")
+        .skip(1)
+        .find(|s| {
+            s.split(']')
+                .next()
+                .is_some_and(|d| d.ends_with("paper_experiment.toml"))
+        })
+        .and_then(|s| s.split(']').next())
+        .unwrap_or_else(|| panic!("no default scenario in {help}"));
+    let path = Path::new(default);
+    assert!(path.is_absolute(), "{default}");
+    assert!(path.exists(), "{default}");
+    // and the scenario loads from there
+    trajx_sim::Scenario::load(path).unwrap();
+}
+
+/// HOTA beside CLEAR MOT and IDF1, TrackEval's value on TUD-Campus.
+#[test]
+fn eval_mot_reports_hota_beside_clear_mot() {
+    let gt = shared_data("mot/tud-campus/gt.txt").expect("TUD-Campus ground truth");
+    let test = shared_data("mot/tud-campus/test.txt").expect("TUD-Campus results");
+    let (g, t) = (gt.to_str().unwrap(), test.to_str().unwrap());
+    let v: serde_json::Value = serde_json::from_str(&stdout(&run(&[
+        "eval", "mot", "--json", "--gt", g, "--test", t,
+    ])))
+    .unwrap();
+    assert!(
+        (v["hota"].as_f64().unwrap() - 0.391_397_437_845_113_9).abs() < 1e-9,
+        "{v}"
+    );
+    assert!((v["idf1"].as_f64().unwrap() - 0.557659).abs() < 1e-6);
+    let table = stdout(&run(&["eval", "mot", "--gt", g, "--test", t]));
+    assert!(
+        table.starts_with("| HOTA | DetA | AssA | IDF1 |"),
+        "{table}"
+    );
+    assert!(table.contains("| 0.391397 |"), "{table}");
+}
+
+/// `plot` draws any recording on its map, and `export` takes the lane markings from that map:
+/// highD's reader loads them, the lower carriageway's lanes between them.
+#[test]
+fn plot_and_export_a_recording_on_its_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let scenario = trajx_core::support::fixture("scenarios/merge_xodr.toml");
+    let o = Command::new(exe())
+        .args(["--log", "error", "sim", "record", "--track", "--scenario"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    stdout(&o);
+    let mcap = rec.join("merge_xodr.mcap");
+    let plots = dir.path().join("plots");
+    let o = Command::new(exe())
+        .arg("plot")
+        .arg(&mcap)
+        .arg("--out")
+        .arg(&plots)
+        .output()
+        .unwrap();
+    stdout(&o);
+    let svg = std::fs::read_to_string(plots.join("map.svg")).unwrap();
+    assert!(
+        svg.contains("car (") && svg.contains("radar 2 field of view"),
+        "legend"
+    );
+    assert!(std::fs::metadata(plots.join("map.png")).unwrap().len() > 20_000);
+    if let Ok(keep) = std::env::var("TRAJX_KEEP_PLOTS") {
+        std::fs::create_dir_all(&keep).unwrap();
+        std::fs::copy(plots.join("map.png"), Path::new(&keep).join("plot_map.png")).unwrap();
+    }
+    let exp = dir.path().join("export");
+    let o = Command::new(exe())
+        .arg("export")
+        .arg(&mcap)
+        .args(["--out"])
+        .arg(&exp)
+        .args(["--location-id", "4", "--speed-limit-mps", "33.3"])
+        .output()
+        .unwrap();
+    stdout(&o);
+    let py = trajx_core::support::test_python().expect("the test Python (make setup)");
+    let reader = shared_data("clients/highd/read_csv.py").expect("highD's reader");
+    let script = "
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import read_csv
+p = sys.argv[2] + '/01_'
+a = {'input_path': p + 'tracks.csv', 'input_static_path': p + 'tracksMeta.csv',
+     'input_meta_path': p + 'recordingMeta.csv'}
+m = read_csv.read_meta_info(a)
+t = read_csv.read_track_csv(a)
+print(json.dumps({'upper': m['upperLaneMarkings'].tolist(), 'lower': m['lowerLaneMarkings'].tolist(),
+                  'location': m['locationId'], 'speed': m['speedLimit'],
+                  'lanes': [int(l) for tr in t for l in tr['laneId']]}))
+";
+    let o = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .arg(reader.parent().unwrap())
+        .arg(&exp)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["location"], 4);
+    assert!((v["speed"].as_f64().unwrap() - 33.3).abs() < 1e-12);
+    // the map's lanes: one carriageway (the scene drives one way), more than the fallback's
+    // one lane; the samples on the map's lanes numbered from them
+    let (upper, lower) = (
+        v["upper"].as_array().unwrap(),
+        v["lower"].as_array().unwrap(),
+    );
+    assert!(upper.len().max(lower.len()) >= 3, "{v}");
+    let lanes: Vec<i64> = v["lanes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_i64().unwrap())
+        .collect();
+    let inside = lanes.iter().filter(|l| **l >= 2).count();
+    assert!(
+        inside * 10 >= lanes.len() * 9,
+        "{inside} of {} frames on a lane: {v}",
+        lanes.len()
+    );
+}

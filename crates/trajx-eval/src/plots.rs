@@ -326,6 +326,9 @@ fn legend_strip<DB: DrawingBackend>(
     Ok(())
 }
 
+/// A point of a mean curve with its band: distance, mean, standard deviation.
+type BandPoint = (f64, f64, f64);
+
 /// The modes side by side: per quantity one axis with each mode's mean error and one-sigma
 /// band against distance.
 fn draw_compare_panels<DB: DrawingBackend>(
@@ -349,7 +352,7 @@ fn draw_compare_panels<DB: DrawingBackend>(
     legend_strip(&strip, &entries)?;
     let panels = body.split_evenly((Quantity::ALL.len(), 1));
     for (area, q) in panels.iter().zip(Quantity::ALL) {
-        let curves: Vec<(Mode, Vec<(f64, f64, f64)>)> = report
+        let curves: Vec<(Mode, Vec<BandPoint>)> = report
             .modes
             .iter()
             .map(|(mode, m)| {

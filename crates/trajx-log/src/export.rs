@@ -31,8 +31,10 @@
 //!   `l0 < ... < ln`, a vehicle's lane is 1 plus the number of markings above its box centre,
 //!   so the upper lanes are `2..=m+1`, the median `m+2`, the lower lanes `m+3..=m+n+2` (a
 //!   recording with two lanes per carriageway has lanes 2, 3 and 5, 6, as highD's do). The
-//!   markings come from the site's map or configuration ([`HighDConfig`]). Without markings,
-//!   from the OpenDRIVE lanes of a road whose reference line runs along `+x`: with `L` left
+//!   markings come from the site's map or configuration ([`HighDConfig`]); highD's roads are
+//!   straight along `x`, so a sample on an OpenDRIVE lane (a curved road's lateral position
+//!   changes along `x`) is numbered from its lane instead, as a road whose reference line runs
+//!   along `+x` would number it: with `L` left
 //!   lanes (the most positive lane id seen on the road), left lane `k > 0` (traffic towards
 //!   `-s`, upper carriageway) is `L - k + 2` (the outermost lane `L` on top is 2, lane 1 by the
 //!   centre line is `L + 1`), the centre line's place is the median `L + 2`, and right lane
@@ -365,20 +367,22 @@ fn adjacent_lane(lane: i32, dir: f64, side: i32) -> i32 {
     if next == 0 { next + step } else { next }
 }
 
-/// highD's lane number of a vehicle whose box centre is at `y_m` (highD frame): 1 plus the
-/// markings above it when there are markings (`markings_m` sorted), else from its OpenDRIVE
-/// lane and the number of left lanes of its road (see the module documentation), else 0.
+/// highD's lane number of a vehicle whose box centre is at `y_m` (highD frame): from its
+/// OpenDRIVE lane and the number of left lanes of its road when it has one (see the module
+/// documentation), else 1 plus the markings above it (`markings_m` sorted), else 0.
 fn highd_lane_id(
     markings_m: &[f64],
     y_m: f64,
     lane: Option<&LaneInfo>,
     left_lanes: &HashMap<&str, i32>,
 ) -> i32 {
-    if !markings_m.is_empty() {
+    let Some(l) = lane else {
+        if markings_m.is_empty() {
+            return 0;
+        }
         let above = markings_m.partition_point(|m| *m < y_m);
         return i32::try_from(above).map_or(i32::MAX, |n| n + 1);
-    }
-    let Some(l) = lane else { return 0 };
+    };
     let left = left_lanes.get(l.road_id.as_str()).copied().unwrap_or(0);
     match l.lane_id {
         0 => 0,

@@ -148,7 +148,8 @@ fn highd_csvs_load_with_pandas_with_consistent_ids() {
 /// sample's Map and WGS84 position.
 #[test]
 fn highd_reader_loads_the_export_and_returns_the_trajectories() {
-    let trajs = with_lanes(common::otvision_utm_trajectories());
+    // without OpenDRIVE lanes: laneId from the markings
+    let trajs = common::otvision_utm_trajectories();
     // Lane borders 3.5 m apart around car 15's lane (Setup y of its samples' centre).
     let car15 = trajs.iter().find(|t| t.track_id == TrackId(15)).unwrap();
     let y15: f64 =
