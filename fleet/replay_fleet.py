@@ -20,7 +20,7 @@ twice (a retry after a lost worker) writes the same bytes again.
 - A task that fails (the binary exits non-zero, or its worker process dies) is retried
   (`--max-retries`, Ray's task retries); a recording still failing is reported with its error
   and the others go on.
-- Progress: one line per finished recording. Summary (stdout and `--summary`, JSON): done,
+- Progress: one line per finished recording. Summary (stdout, and JSON in `<out>/_fleet_summary.json` or `--summary`): done,
   skipped, failed with their errors, trajectories, samples, wall time, recordings/s,
   trajectories/s, and the time split (replay, export, and the rest: Ray's scheduling, start-up
   and idle slots).
@@ -66,6 +66,8 @@ import pyarrow.parquet as pq
 import ray
 
 TABLES = ("trajectories", "samples", "recordings")
+# the last run's summary, beside the tables (a leading `_`: dataset readers skip it)
+SUMMARY_NAME = "_fleet_summary.json"
 PR_SET_PDEATHSIG = 1
 
 
@@ -296,10 +298,10 @@ def run(args):
         f"Ray and the rest {summary['ray_overhead_secs'] + summary['task_other_secs']:.1f} s over {slots} slot(s)",
         flush=True,
     )
-    if args.summary:
-        with open(args.summary + ".tmp", "w") as f:
-            json.dump(summary, f, indent=1)
-        os.replace(args.summary + ".tmp", args.summary)
+    path = args.summary or os.path.join(dataset, SUMMARY_NAME)
+    with open(path + ".tmp", "w") as f:
+        json.dump(summary, f, indent=1)
+    os.replace(path + ".tmp", path)
     return summary
 
 
@@ -313,7 +315,7 @@ def parser():
     ap.add_argument("--num-cpus", type=int, help="worker slots of the local Ray (default: the CPUs)")
     ap.add_argument("--max-retries", type=int, default=3, help="retries of a failed task (default 3)")
     ap.add_argument("--force", action="store_true", help="re-make recordings that are up to date")
-    ap.add_argument("--summary", help="write the summary here (JSON)")
+    ap.add_argument("--summary", help=f"write the summary here (JSON; default <out>/{SUMMARY_NAME})")
     ap.add_argument("--work-dir", help="shared folder for per-attempt markers (the summary then counts attempts)")
     ap.add_argument("--fault-hang-once", help=argparse.SUPPRESS)  # test hook, see _fault_hang_once
     return ap

@@ -40,7 +40,7 @@ def files_of(dataset):
     """Relative path -> bytes of every file under the dataset (the summary is not one)."""
     out = {}
     for f in glob.glob(os.path.join(dataset, "**", "*"), recursive=True):
-        if os.path.isfile(f):
+        if os.path.isfile(f) and os.path.basename(f) != replay_fleet.SUMMARY_NAME:
             out[os.path.relpath(f, dataset)] = open(f, "rb").read()
     hidden = [f for f in glob.glob(os.path.join(dataset, "**", ".*"), recursive=True)]
     assert not hidden, f"temporary files left: {hidden}"
