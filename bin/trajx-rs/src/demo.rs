@@ -145,11 +145,17 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     let camera = replay::run_offline(&cfg, SensorMode::CameraOnly, raw.clone(), None, || {})?;
     let radar = replay::run_offline(&cfg, SensorMode::RadarOnly, raw, None, || {})?;
 
-    // MOT over every vehicle, on road points, where camera and radar both see (35-135 m)
+    // MOT over every vehicle, on road points, in the evaluation zone where camera and radar
+    // both see (the evaluation's distance interval, 35-135 m)
+    let eval_cfg = EvalConfig {
+        clock_search: Some(ClockSearch::default()),
+        ..EvalConfig::default()
+    };
+    let zone = format!("{:.0}-{:.0} m", eval_cfg.d_min_m, eval_cfg.d_max_m);
     let truth: Vec<Trajectory> = sim
         .ground_truth()
         .iter()
-        .map(|v| clip(&v.to_trajectory()))
+        .map(|v| clip(&v.to_trajectory(), &eval_cfg))
         .collect();
     let vehicles_in_view = truth.iter().filter(|t| !t.points.is_empty()).count();
     let times = grid_times(sim.start_time(), scenario.duration_secs, 10.0);
@@ -163,7 +169,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
         (Mode::Camera, &camera),
         (Mode::Radar, &radar),
     ] {
-        let clipped: Vec<Trajectory> = trs.iter().map(clip).collect();
+        let clipped: Vec<Trajectory> = trs.iter().map(|t| clip(t, &eval_cfg)).collect();
         let seq = MotSequence::from_trajectories(&clipped, &times);
         mot.insert(mode, trajx_eval::mot::evaluate(&gt_seq, &seq, matching)?);
     }
@@ -197,13 +203,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     let report = if runs.is_empty() {
         None
     } else {
-        let r = trajx_eval::evaluate(
-            &runs,
-            &EvalConfig {
-                clock_search: Some(ClockSearch::default()),
-                ..EvalConfig::default()
-            },
-        )?;
+        let r = trajx_eval::evaluate(&runs, &eval_cfg)?;
         // table1.md, eval_report.json, a de-bias profile per mode, and the plots
         r.write_outputs(&opts.out)?;
         Some(r)
@@ -230,7 +230,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
             cfg.pipeline.reorder_window_secs
         );
     }
-    println!("vehicles in view (35-135 m): {vehicles_in_view}");
+    println!("vehicles in view ({zone}): {vehicles_in_view}");
     println!();
     println!(
         "| tracks | trajectories | MOTA | IDF1 | ID switches | fragmentations | mostly tracked |"
@@ -257,7 +257,7 @@ pub async fn demo(opts: &DemoOptions) -> Result<()> {
     if let Some(r) = &report {
         println!();
         println!(
-            "Accuracy of the test vehicle against its dGPS over 35-135 m ({} runs):",
+            "Accuracy of the test vehicle against its dGPS over {zone} ({} runs):",
             runs.len()
         );
         println!("{}", r.to_markdown());
@@ -302,12 +302,12 @@ pub fn read_trajectories(files: &[PathBuf]) -> Result<Vec<Trajectory>> {
     Ok(out)
 }
 
-/// The part of a trajectory inside the evaluation zone: 35-135 m down the road, where the
-/// camera and the radar both see (paper IV).
-fn clip(t: &Trajectory) -> Trajectory {
+/// The part of a trajectory inside the evaluation zone, the evaluation's distance interval
+/// down the road (35-135 m by default, where the camera and the radar both see, paper IV).
+fn clip(t: &Trajectory, eval: &EvalConfig) -> Trajectory {
     let mut c = t.clone();
     c.points
-        .retain(|p| (35.0..=135.0).contains(&p.position_m[0]));
+        .retain(|p| (eval.d_min_m..=eval.d_max_m).contains(&p.position_m[0]));
     c
 }
 

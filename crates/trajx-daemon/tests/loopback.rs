@@ -127,10 +127,12 @@ fn replay(recording: &[PathBuf], cfg: &SiteConfig, dir: &Path) -> Vec<PathBuf> {
 /// Mean distance between a trajectory and the truth over the truth's samples in the zone that
 /// the trajectory covers, and the share of those samples it covers.
 fn fit(tr: &Trajectory, truth: &VehicleTruth) -> (f64, f64) {
+    // the evaluation zone, where camera and radar both see
+    let zone = trajx_eval::eval::EvalConfig::default();
     let zone: Vec<_> = truth
         .samples
         .iter()
-        .filter(|s| (35.0..=135.0).contains(&s.position_m[0]))
+        .filter(|s| (zone.d_min_m..=zone.d_max_m).contains(&s.position_m[0]))
         .collect();
     let mut sum = 0.0;
     let mut n = 0usize;
