@@ -7,9 +7,11 @@ hashing, the task's own Python, idle slots at the end).
     bench_fleet.py --binary target/release/trajx-rs --recordings 4 --duration-secs 3600 \\
         --workers 1 2 --out out/fleet-bench
 
-Ray's overhead is (slots x wall time - replay - export) / (replay + export): the capacity
-the job paid for beyond the work itself. Every run starts a fresh local Ray (its start-up is
-part of the wall time, as for a user) and re-makes every file (--force).
+Ray's overhead is (slots x the job's wall time - replay - export) / (replay + export): the
+capacity the job paid for beyond the work itself (scheduling, worker start-up, the tasks' own
+Python, slots idle at the end); `+start` adds the local Ray's start-up (slots x its seconds).
+Every run starts a fresh local Ray (its start-up is in the wall time and the rates, as for a
+user) and re-makes every file (--force). rec/s and traj/s are over the wall time.
 """
 
 import argparse
@@ -59,7 +61,7 @@ def main():
             ray.shutdown()
         wall = s["wall_secs"] + init_secs
         work = s["replay_secs"] + s["export_secs"]
-        overhead = w * wall - work
+        overhead = w * s["wall_secs"] - work
         rows.append(
             {
                 "workers": w,
@@ -71,6 +73,7 @@ def main():
                 "export_secs": s["export_secs"],
                 "overhead_secs": overhead,
                 "overhead_pct": 100.0 * overhead / work if work > 0 else float("nan"),
+                "overhead_with_start_pct": 100.0 * (overhead + w * init_secs) / work if work > 0 else float("nan"),
                 "trajectories": s["trajectories"],
                 "failed": s["failed"],
             }
@@ -78,13 +81,14 @@ def main():
     print()
     print(f"{len(recs)} recordings x {a.duration_secs:.0f} s simulated, {os.cpu_count()} CPUs")
     print(
-        f"{'workers':>7} {'wall s':>8} {'rec/s':>7} {'traj/s':>8} {'replay s':>9} {'export s':>9} "
-        f"{'Ray+rest s':>10} {'overhead':>9}"
+        f"{'workers':>7} {'wall s':>8} {'Ray start s':>11} {'rec/s':>7} {'traj/s':>8} {'replay s':>9} "
+        f"{'export s':>9} {'overhead s':>10} {'overhead':>9} {'+start':>7}"
     )
     for r in rows:
         print(
-            f"{r['workers']:>7} {r['wall_secs']:>8.1f} {r['recordings_per_sec']:>7.3f} {r['trajectories_per_sec']:>8.1f} "
-            f"{r['replay_secs']:>9.1f} {r['export_secs']:>9.1f} {r['overhead_secs']:>10.1f} {r['overhead_pct']:>8.1f}%"
+            f"{r['workers']:>7} {r['wall_secs']:>8.1f} {r['ray_init_secs']:>11.1f} {r['recordings_per_sec']:>7.3f} "
+            f"{r['trajectories_per_sec']:>8.1f} {r['replay_secs']:>9.1f} {r['export_secs']:>9.1f} "
+            f"{r['overhead_secs']:>10.1f} {r['overhead_pct']:>8.1f}% {r['overhead_with_start_pct']:>6.1f}%"
         )
     with open(os.path.join(a.out, "bench.json"), "w") as f:
         json.dump(rows, f, indent=1)
