@@ -740,15 +740,16 @@ fn run(command: Command) -> Result<()> {
         } => outputs::export_csv(
             &recordings,
             &out,
-            &outputs::HighDOptions {
+            trajx_log::export::HighDConfig {
                 frame_rate_hz,
-                location_id,
+                location_id: location_id.unwrap_or(1),
                 speed_limit_mps,
                 upper_lane_markings_m: upper_lane_markings,
                 lower_lane_markings_m: lower_lane_markings,
                 month,
                 week_day,
                 start_time,
+                ..trajx_log::export::HighDConfig::default()
             },
         ),
         Command::Export {

@@ -74,27 +74,6 @@ pub fn read_records(
     Ok((out, cfg))
 }
 
-/// The recordMeta options of `export` that the recording does not carry.
-#[derive(Debug, Clone, Default)]
-pub struct HighDOptions {
-    /// highD frame rate, Hz.
-    pub frame_rate_hz: f64,
-    /// `locationId`.
-    pub location_id: Option<u32>,
-    /// `speedLimit`, m/s.
-    pub speed_limit_mps: Option<f64>,
-    /// Upper carriageway's markings, highD `y` (metres); overrides the map's.
-    pub upper_lane_markings_m: Vec<f64>,
-    /// Lower carriageway's markings, highD `y` (metres); overrides the map's.
-    pub lower_lane_markings_m: Vec<f64>,
-    /// `month` (`MM.YYYY`).
-    pub month: Option<String>,
-    /// `weekDay` (`Mon` ... `Sun`).
-    pub week_day: Option<String>,
-    /// `startTime` (`hh:mm`).
-    pub start_time: Option<String>,
-}
-
 /// `y` of a polyline where it crosses `x = x_m`, with the sign of its direction along `x` there.
 fn crossing(points: &[[f64; 2]], x_m: f64) -> Option<(f64, f64)> {
     points.windows(2).find_map(|w| {
@@ -165,9 +144,13 @@ pub fn markings_from_map(
 }
 
 /// `trajx-rs export --format csv`: highD's three files and the per-sample CSV (with Map and
-/// WGS84 positions) of a recording's trajectories; lane markings from the options, else from
-/// the recording's map.
-pub fn export_csv(recordings: &[PathBuf], out: &Path, o: &HighDOptions) -> Result<()> {
+/// WGS84 positions) of a recording's trajectories; lane markings from `highd`, else from the
+/// recording's map.
+pub fn export_csv(
+    recordings: &[PathBuf],
+    out: &Path,
+    mut highd: trajx_log::export::HighDConfig,
+) -> Result<()> {
     let bar = spinner("export");
     let (records, cfg) = read_records(recordings)?;
     if records.is_empty() {
@@ -180,12 +163,8 @@ pub fn export_csv(recordings: &[PathBuf], out: &Path, o: &HighDOptions) -> Resul
                 .join(", ")
         );
     }
-    let (mut upper, mut lower) = (
-        o.upper_lane_markings_m.clone(),
-        o.lower_lane_markings_m.clone(),
-    );
-    if upper.is_empty()
-        && lower.is_empty()
+    if highd.upper_lane_markings_m.is_empty()
+        && highd.lower_lane_markings_m.is_empty()
         && let Some(cfg) = &cfg
         && let Some(m) = trajx_daemon::site::map_site(cfg)?
     {
@@ -197,24 +176,17 @@ pub fn export_csv(recordings: &[PathBuf], out: &Path, o: &HighDOptions) -> Resul
         let mid = 0.5
             * (xs.iter().copied().fold(f64::INFINITY, f64::min)
                 + xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-        (upper, lower) = markings_from_map(&m.map, &m.map_from_setup, mid, &records);
-        tracing::info!(?upper, ?lower, "lane markings from the recording's map");
+        (highd.upper_lane_markings_m, highd.lower_lane_markings_m) =
+            markings_from_map(&m.map, &m.map_from_setup, mid, &records);
+        tracing::info!(
+            upper = ?highd.upper_lane_markings_m,
+            lower = ?highd.lower_lane_markings_m,
+            "lane markings from the recording's map"
+        );
     }
     let trajectories: Vec<trajx_core::Trajectory> =
         records.iter().map(|r| r.trajectory.clone()).collect();
-    let defaults = trajx_log::export::HighDConfig::default();
-    let cfg = trajx_log::export::HighDConfig {
-        frame_rate_hz: o.frame_rate_hz,
-        location_id: o.location_id.unwrap_or(defaults.location_id),
-        speed_limit_mps: o.speed_limit_mps,
-        upper_lane_markings_m: upper,
-        lower_lane_markings_m: lower,
-        month: o.month.clone(),
-        week_day: o.week_day.clone(),
-        start_time: o.start_time.clone(),
-        ..defaults
-    };
-    let written = trajx_log::export::write_highd(&trajectories, &cfg, out)
+    let written = trajx_log::export::write_highd(&trajectories, &highd, out)
         .with_context(|| format!("cannot export to {}", out.display()))?;
     let n = trajx_log::export::write_samples(&records, &out.join("samples.csv"))?;
     bar.finish_and_clear();

@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -245,34 +246,14 @@ fn draw_mean_panels<DB: DrawingBackend>(
             .collect();
         let xr = range_of(d.iter().copied(), 1.0);
         let yr = range_of(pts.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]), 0.2);
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!(
-                    "{}: mean error {} over {} runs, one-sigma band",
-                    mode.title(),
-                    q.title(),
-                    m.runs_associated
-                ),
-                ("sans-serif", 16),
-            )
-            .margin(6)
-            .margin_right(RIGHT_MARGIN_PX)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xr, yr)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("reference distance [m]")
-            .y_desc(q.title())
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + p.2)).collect();
-        band.extend(pts.iter().rev().map(|p| (p.0, p.1 - p.2)));
-        chart
-            .draw_series(std::iter::once(Polygon::new(band, RED.mix(0.2).filled())))
-            .map_err(|e| e.to_string())?;
+        let caption = format!(
+            "{}: mean error {} over {} runs, one-sigma band",
+            mode.title(),
+            q.title(),
+            m.runs_associated
+        );
+        let mut chart = error_chart(area, caption, q, xr, yr)?;
+        draw_band(&mut chart, &pts, RED, 0.2)?;
         chart
             .draw_series(LineSeries::new(
                 pts.iter().map(|p| (p.0, p.1)),
@@ -329,6 +310,53 @@ fn legend_strip<DB: DrawingBackend>(
 /// A point of a mean curve with its band: distance, mean, standard deviation.
 type BandPoint = (f64, f64, f64);
 
+/// A chart of an error against distance.
+type ErrorChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The axes of an error against distance, with the right margin and the mesh drawn.
+fn error_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    q: Quantity,
+    xr: std::ops::Range<f64>,
+    yr: std::ops::Range<f64>,
+) -> Result<ErrorChart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(6)
+        .margin_right(RIGHT_MARGIN_PX)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xr, yr)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("reference distance [m]")
+        .y_desc(q.title())
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// The one-sigma band of a mean curve, filled with `color` at `alpha`.
+fn draw_band<DB: DrawingBackend>(
+    chart: &mut ErrorChart<'_, DB>,
+    pts: &[BandPoint],
+    color: RGBColor,
+    alpha: f64,
+) -> DrawResult {
+    let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + p.2)).collect();
+    band.extend(pts.iter().rev().map(|p| (p.0, p.1 - p.2)));
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            band,
+            color.mix(alpha).filled(),
+        )))
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 /// The modes side by side: per quantity one axis with each mode's mean error and one-sigma
 /// band against distance.
 fn draw_compare_panels<DB: DrawingBackend>(
@@ -372,31 +400,10 @@ fn draw_compare_panels<DB: DrawingBackend>(
                 .flat_map(|(_, p)| p.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2])),
             0.2,
         );
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!("mean error {} against distance, one-sigma bands", q.title()),
-                ("sans-serif", 16),
-            )
-            .margin(6)
-            .margin_right(RIGHT_MARGIN_PX)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(xr, yr)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("reference distance [m]")
-            .y_desc(q.title())
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let caption = format!("mean error {} against distance, one-sigma bands", q.title());
+        let mut chart = error_chart(area, caption, q, xr, yr)?;
         for (mode, pts) in &curves {
-            let c = mode_color(*mode);
-            let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + p.2)).collect();
-            band.extend(pts.iter().rev().map(|p| (p.0, p.1 - p.2)));
-            chart
-                .draw_series(std::iter::once(Polygon::new(band, c.mix(0.12).filled())))
-                .map_err(|e| e.to_string())?;
+            draw_band(&mut chart, pts, mode_color(*mode), 0.12)?;
         }
         for (mode, pts) in &curves {
             chart

@@ -384,6 +384,38 @@ pub struct MapLine {
     pub z_m: f64,
 }
 
+/// A line strip through `points` at height `z_m` in its entity's frame, `thickness_m` wide.
+fn line_strip(
+    points: impl Iterator<Item = [f64; 2]>,
+    z_m: f64,
+    thickness_m: f64,
+    color: Color,
+) -> LinePrimitive {
+    LinePrimitive {
+        line_type: 0,
+        pose: Pose {
+            position: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            orientation: Quaternion::IDENTITY,
+        },
+        thickness: thickness_m,
+        scale_invariant: false,
+        points: points
+            .map(|p| Point3 {
+                x: p[0],
+                y: p[1],
+                z: z_m,
+            })
+            .collect(),
+        color,
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }
+}
+
 /// Width of the map's lane borders in Foxglove, metres.
 const BORDER_THICKNESS_M: f64 = 0.15;
 /// Width of the map's centre lines in Foxglove, metres.
@@ -422,31 +454,7 @@ pub fn scene_of_map(t: Timestamp, lines: &[MapLine]) -> SceneUpdate {
         e.lines = lines
             .iter()
             .filter(|l| l.kind == kind && l.points_m.len() >= 2)
-            .map(|l| LinePrimitive {
-                line_type: 0,
-                pose: Pose {
-                    position: Vector3 {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                    },
-                    orientation: Quaternion::IDENTITY,
-                },
-                thickness,
-                scale_invariant: false,
-                points: l
-                    .points_m
-                    .iter()
-                    .map(|p| Point3 {
-                        x: p[0],
-                        y: p[1],
-                        z: l.z_m,
-                    })
-                    .collect(),
-                color,
-                colors: Vec::new(),
-                indices: Vec::new(),
-            })
+            .map(|l| line_strip(l.points_m.iter().copied(), l.z_m, thickness, color))
             .collect();
         e.metadata = vec![kv("lines", e.lines.len())];
         e
@@ -599,31 +607,12 @@ pub fn scene_of_trajectory(rec: &TrajectoryRecord) -> SceneUpdate {
         format!("trajectory/{}", tr.track_id.0),
         0.0,
     );
-    e.lines.push(LinePrimitive {
-        line_type: 0,
-        pose: Pose {
-            position: Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            },
-            orientation: Quaternion::IDENTITY,
-        },
-        thickness: 0.3,
-        scale_invariant: false,
-        points: tr
-            .points
-            .iter()
-            .map(|p| Point3 {
-                x: p.position_m[0],
-                y: p.position_m[1],
-                z: 0.0,
-            })
-            .collect(),
-        color: Color::of_class(tr.class, 1.0),
-        colors: Vec::new(),
-        indices: Vec::new(),
-    });
+    e.lines.push(line_strip(
+        tr.points.iter().map(|p| p.position_m),
+        0.0,
+        0.3,
+        Color::of_class(tr.class, 1.0),
+    ));
     e.metadata = vec![
         kv("track_id", tr.track_id.0),
         kv("class", tr.class),

@@ -193,24 +193,7 @@ fn highd_reader_loads_the_export_and_returns_the_trajectories() {
     let samples = dir.path().join("samples.csv");
     write_samples(&records, &samples).unwrap();
 
-    let reader = shared_data("clients/highd/read_csv.py")
-        .expect("highD's reader must be in the shared data (clients/highd)");
-    let python = test_python().expect("the test Python (make setup) is required");
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/read_highd.py");
-    let o = Command::new(python)
-        .arg(&script)
-        .arg(reader.parent().unwrap())
-        .arg(dir.path())
-        .arg("4")
-        .arg(&samples)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "highD's reader failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let got = highd_reader(dir.path(), 4, &samples);
 
     // recordingMeta
     let meta = &got["meta"];
@@ -344,6 +327,16 @@ fn highd_export_without_lane_markings_has_one_lane_over_the_observed_area() {
     write_highd(&trajs, &cfg, dir.path()).unwrap();
     let samples = dir.path().join("samples.csv");
     write_samples_csv(&trajs, &samples).unwrap();
+    let got = highd_reader(dir.path(), 1, &samples);
+    assert_eq!(
+        got["meta"]["upperLaneMarkings"].as_array().unwrap().len(),
+        1
+    );
+}
+
+/// What highD's own reader (`read_csv.py`, from the shared data) returns for recording `id` in
+/// `dir`, with the per-sample CSV's Map and WGS84 columns (`scripts/read_highd.py`).
+fn highd_reader(dir: &std::path::Path, id: u32, samples: &std::path::Path) -> serde_json::Value {
     let reader = shared_data("clients/highd/read_csv.py")
         .expect("highD's reader must be in the shared data (clients/highd)");
     let python = test_python().expect("the test Python (make setup) is required");
@@ -351,10 +344,15 @@ fn highd_export_without_lane_markings_has_one_lane_over_the_observed_area() {
     let o = Command::new(python)
         .arg(&script)
         .arg(reader.parent().unwrap())
-        .arg(dir.path())
-        .arg("1")
-        .arg(&samples)
+        .arg(dir)
+        .arg(id.to_string())
+        .arg(samples)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "highD's reader failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
 }
