@@ -12,7 +12,7 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 use trajx_core::support::shared_data;
-use trajx_log::otc::{Otdet, Ottrk, read_json, write_json};
+use trajx_log::otc::{ModelInfo, OtcMetadata, Otdet, Ottrk, read_json, write_json};
 
 const CLIP: &str = "Testvideo_Cars-Cyclist_FR20_2020-01-01_00-00-00";
 
@@ -165,6 +165,27 @@ fn otanalytics_counts_our_tracks_as_its_own() {
         "--out",
         s(&ours),
     ]);
+    // the same detections under the metadata our `detect` writes (otdet 1.4)
+    let reference_md = &detections.metadata;
+    let fresh = Otdet {
+        metadata: OtcMetadata::new_otdet(
+            &reference_md.video().unwrap(),
+            &ModelInfo {
+                name: "YOLOv8".into(),
+                weights: "unknown.onnx".into(),
+                iou_threshold: 0.45,
+                image_size_px: 640,
+                confidence_threshold: 0.25,
+                classes: reference_md.class_names().into_values().collect(),
+            },
+        ),
+        frames: detections.frames.clone(),
+    };
+    let fresh_otdet = dir.path().join("fresh").join(format!("{CLIP}.otdet"));
+    std::fs::create_dir_all(fresh_otdet.parent().unwrap()).unwrap();
+    fresh.write(&fresh_otdet).unwrap();
+    let fresh_ottrk = fresh_otdet.with_extension("ottrk");
+    run(&["track", s(&fresh_otdet), "--out", s(&fresh_ottrk)]);
     let ours_doc = Ottrk::read(&ours).unwrap();
     assert_eq!(ours_doc.metadata.as_json()["ottrk_version"], "1.1");
     assert_eq!(ours_doc.detections.len(), reference.detections.len());
@@ -173,8 +194,16 @@ fn otanalytics_counts_our_tracks_as_its_own() {
     let (d_theirs, d_ours) = (dir.path().join("theirs-out"), dir.path().join("ours-out"));
     let a = start_otanalytics(&python, &theirs, &d_theirs);
     let b = start_otanalytics(&python, &ours, &d_ours);
+    let d_fresh = dir.path().join("fresh-out");
+    let c = start_otanalytics(&python, &fresh_ottrk, &d_fresh);
     wait(a, "its own .ottrk");
     wait(b, "our .ottrk");
+    wait(c, "our .ottrk with our own metadata");
+    assert_eq!(
+        events_by_road_user(&d_fresh),
+        events_by_road_user(&d_theirs),
+        "events differ with our metadata"
+    );
 
     let (ev_theirs, ev_ours) = (events_by_road_user(&d_theirs), events_by_road_user(&d_ours));
     assert!(
@@ -195,6 +224,8 @@ fn otanalytics_counts_our_tracks_as_its_own() {
         "the reference counts something:\n{c_theirs}"
     );
     assert_eq!(c_ours, c_theirs, "counts differ");
+    let c_fresh = std::fs::read_to_string(d_fresh.join(&counts)).unwrap();
+    assert_eq!(c_fresh, c_theirs, "counts differ with our metadata");
     let assignments = format!("{CLIP}.road_user_assignments.csv");
     assert_eq!(
         csv_rows_without(&d_ours.join(&assignments), "road_user_id"),
