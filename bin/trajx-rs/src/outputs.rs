@@ -260,8 +260,14 @@ pub fn map_picture(
                 poly.push(map_from_setup.transform_point(mount.transform_point(p)));
             }
             pic.fields_of_view.push((
-                trajx_log::foxglove::sensor_frame(SensorKind::Radar, trajx_core::SensorId(r.id))
-                    .replace('/', " "),
+                format!(
+                    "{} field of view",
+                    trajx_log::foxglove::sensor_frame(
+                        SensorKind::Radar,
+                        trajx_core::SensorId(r.id)
+                    )
+                    .replace('/', " ")
+                ),
                 poly,
             ));
         }
@@ -274,7 +280,7 @@ pub fn map_picture(
                 })
                 .collect();
             pic.fields_of_view.push((
-                format!("camera {} (surveyed area)", cam.id),
+                format!("camera {} surveyed area", cam.id),
                 convex_hull(&pts),
             ));
         }

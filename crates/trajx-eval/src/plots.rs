@@ -278,16 +278,37 @@ fn mode_color(mode: Mode) -> RGBColor {
     }
 }
 
-/// A legend in a strip of its own: a short line and the label of each entry, left to right.
+/// A legend in a strip of its own: a short line and the label of each entry, left to right,
+/// in two rows of a smaller font when one row does not fit.
 fn legend_strip<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(&str, RGBColor)],
 ) -> DrawResult {
-    let style = ("sans-serif", 16).into_font().color(&BLACK);
-    let h = i32::try_from(area.dim_in_pixel().1).unwrap_or(0);
-    let y = h / 2;
+    let (w, h) = area.dim_in_pixel();
+    let (w, h) = (i32::try_from(w).unwrap_or(0), i32::try_from(h).unwrap_or(0));
+    let width_of = |style: &TextStyle<'_>| -> Result<i32, String> {
+        entries.iter().try_fold(70, |x, (label, _)| {
+            let (tw, _) = area
+                .estimate_text_size(label, style)
+                .map_err(|e| e.to_string())?;
+            Ok(x + 34 + i32::try_from(tw).unwrap_or(100) + 30)
+        })
+    };
+    let mut style = ("sans-serif", 16).into_font().color(&BLACK);
+    let mut y = h / 2;
+    let two_rows = width_of(&style)? > w;
+    if two_rows {
+        style = ("sans-serif", 13).into_font().color(&BLACK);
+        y = h / 4;
+    }
     let mut x = 70;
     for (label, color) in entries {
+        let (tw, _) = area
+            .estimate_text_size(label, &style)
+            .map_err(|e| e.to_string())?;
+        if two_rows && x + 34 + i32::try_from(tw).unwrap_or(100) > w {
+            (x, y) = (70, 3 * h / 4);
+        }
         area.draw(&PathElement::new(
             vec![(x, y), (x + 28, y)],
             color.stroke_width(3),
@@ -299,10 +320,7 @@ fn legend_strip<DB: DrawingBackend>(
             style.clone(),
         ))
         .map_err(|e| e.to_string())?;
-        let (w, _) = area
-            .estimate_text_size(label, &style)
-            .map_err(|e| e.to_string())?;
-        x += 34 + i32::try_from(w).unwrap_or(100) + 30;
+        x += 34 + i32::try_from(tw).unwrap_or(100) + 30;
     }
     Ok(())
 }
@@ -428,7 +446,8 @@ pub struct MapPicture {
     pub centre_lines_m: Vec<Vec<[f64; 2]>>,
     /// Trajectories with their class.
     pub trajectories: Vec<(ObjectClass, Vec<[f64; 2]>)>,
-    /// Sensors' fields of view as closed polygons, with their names (`radar 1`, `camera 0`).
+    /// Sensors' fields of view as closed polygons, with their legend labels (`radar 1 field of
+    /// view`).
     pub fields_of_view: Vec<(String, Vec<[f64; 2]>)>,
     /// Space around the trajectories and fields of view, metres.
     pub margin_m: f64,
@@ -516,9 +535,11 @@ fn draw_map_picture<DB: DrawingBackend>(
         pic.fields_of_view
             .iter()
             .zip(FOV_COLORS.iter().cycle())
-            .map(|((name, _), c)| (format!("{name} field of view"), *c)),
+            .map(|((name, _), c)| (name.clone(), *c)),
     );
-    labels.push(("lane lines".to_owned(), RGBColor(90, 90, 90)));
+    if !pic.lane_lines_m.is_empty() {
+        labels.push(("lane lines".to_owned(), RGBColor(90, 90, 90)));
+    }
     let entries: Vec<(&str, RGBColor)> = labels.iter().map(|(l, c)| (l.as_str(), *c)).collect();
     legend_strip(&strip, &entries)?;
     // the plotting area's size in pixels, for one scale on both axes

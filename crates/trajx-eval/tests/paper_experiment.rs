@@ -328,7 +328,7 @@ fn map_picture_shows_classes_and_fields_of_view() {
             (ObjectClass::Truck, traj(-8.75, 5.0)),
         ],
         fields_of_view: vec![(
-            "radar 1".into(),
+            "radar 1 field of view".into(),
             vec![[0.0, 0.0], [180.0, -100.0], [180.0, 100.0]],
         )],
         margin_m: 10.0,
