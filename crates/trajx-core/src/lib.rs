@@ -31,6 +31,7 @@ mod class;
 mod frame;
 mod ids;
 mod measurement;
+#[cfg(any(test, feature = "test-support"))]
 pub mod support;
 mod time;
 mod trajectory;

@@ -199,8 +199,8 @@ pub struct DetectorConfig {
     /// Inference runs on a blank frame when the detector is built, so the first real frame does
     /// not pay for allocations and kernel selection.
     pub warmup_runs: usize,
-    /// The ONNX Runtime shared library; `None` reads `$ORT_DYLIB_PATH`, else the workspace's
-    /// `.cache/onnxruntime/libonnxruntime.so.1.31.1` that `make setup` creates.
+    /// The ONNX Runtime shared library; `None` reads `$ORT_DYLIB_PATH`, else
+    /// `libonnxruntime.so` beside the executable ([`crate::resolve_ort_dylib`]).
     pub ort_dylib_path: Option<PathBuf>,
 }
 

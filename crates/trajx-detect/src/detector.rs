@@ -51,8 +51,12 @@ fn model_class_names(session: &Session, model: &Path) -> Result<Vec<String>, Det
         .map_err(|e| err(format!("the model's `names` metadata: {e}")))
 }
 
-/// The ONNX Runtime shared library to load: the config's, else `$ORT_DYLIB_PATH`, else the
-/// workspace's `.cache/onnxruntime/libonnxruntime.so.1.31.1` (what `make setup` creates).
+/// The file name ONNX Runtime's shared library has beside an installed executable.
+pub const ORT_DYLIB_NAME: &str = "libonnxruntime.so";
+
+/// The ONNX Runtime shared library to load: the config's, else `$ORT_DYLIB_PATH` (which
+/// `make` exports for the one `make setup` fetched), else [`ORT_DYLIB_NAME`] beside the running
+/// executable. Never a path of the build machine's source tree.
 ///
 /// # Errors
 /// [`DetectError::RuntimeMissing`] when the chosen file does not exist.
@@ -63,7 +67,10 @@ pub fn resolve_ort_dylib(configured: Option<&Path>) -> Result<PathBuf, DetectErr
             .map(PathBuf::from)
     });
     let path = path.unwrap_or_else(|| {
-        trajx_core::support::workspace_root().join(".cache/onnxruntime/libonnxruntime.so.1.31.1")
+        std::env::current_exe()
+            .ok()
+            .and_then(|exe| exe.parent().map(|dir| dir.join(ORT_DYLIB_NAME)))
+            .unwrap_or_else(|| PathBuf::from(ORT_DYLIB_NAME))
     });
     if path.is_file() {
         Ok(path)
