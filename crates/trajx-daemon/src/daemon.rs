@@ -171,10 +171,10 @@ pub async fn run(
                     let (tx, c, can) = (tx.clone(), Arc::clone(&c), can.clone());
                     async move {
                         let rx = SocketCanReceiver::open(can)?;
-                        let sink = SensorSink::new(&tx, &c);
-                        let base = sink.base;
-                        let stats = rx.stats();
-                        receive(&c, base, stats, rx.run(sink, shutdown.cancelled_owned())).await
+                        receive(&tx, &c, rx.stats(), |sink| {
+                            rx.run(sink, shutdown.cancelled_owned())
+                        })
+                        .await
                     }
                 },
             )));
@@ -210,11 +210,10 @@ pub async fn run(
                         Some(r) => r,
                         None => Receiver::bind(rcfg)?,
                     };
-                    let sink = SensorSink::new(&tx, &c);
-                    let base = sink.base;
-                    let stats = receiver.stats();
-                    let run = receiver.run(sink, shutdown.cancelled_owned());
-                    receive(&c, base, stats, run).await
+                    receive(&tx, &c, receiver.stats(), |sink| {
+                        receiver.run(sink, shutdown.cancelled_owned())
+                    })
+                    .await
                 }
             },
         )));
@@ -269,11 +268,10 @@ pub async fn run(
                         Some(r) => r,
                         None => DetectionReceiver::bind(addr, id).await?,
                     };
-                    let sink = SensorSink::new(&tx, &c);
-                    let base = sink.base;
-                    let stats = receiver.stats();
-                    let run = receiver.run(sink, shutdown.cancelled_owned());
-                    receive(&c, base, stats, run).await
+                    receive(&tx, &c, receiver.stats(), |sink| {
+                        receiver.run(sink, shutdown.cancelled_owned())
+                    })
+                    .await
                 }
             },
         )));
@@ -571,19 +569,22 @@ impl<T: Received> Deliver<T> for SensorSink {
     }
 }
 
-/// Runs a receiver (its `run` into a [`SensorSink`] of `c` made with counts `base`) until
+/// Runs a receiver (`run` into a [`SensorSink`] of the sensor, `stats` its counters) until
 /// shutdown, then mirrors its final counts (datagrams rejected or malformed after the last
 /// frame included).
-async fn receive<E>(
-    c: &SensorCounters,
-    base: (u64, u64),
+async fn receive<E, Fut>(
+    tx: &mpsc::Sender<Ingest>,
+    c: &Arc<SensorCounters>,
     stats: Arc<ReceiverStats>,
-    run: impl Future<Output = Result<(), E>>,
+    run: impl FnOnce(SensorSink) -> Fut,
 ) -> Result<Exit>
 where
+    Fut: Future<Output = Result<(), E>>,
     E: std::error::Error + Send + Sync + 'static,
 {
-    let result = run.await;
+    let sink = SensorSink::new(tx, c);
+    let base = sink.base;
+    let result = run(sink).await;
     c.mirror(base, &stats.snapshot());
     result?;
     Ok(Exit::Again)

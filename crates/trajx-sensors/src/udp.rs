@@ -279,16 +279,9 @@ impl Receiver {
             RadarDecoder::new(config.format, config.sensor).with_policy(config.invalid_objects);
         let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
         tokio::pin!(shutdown);
-        loop {
-            let (len, source) = tokio::select! {
-                () = async { (&mut shutdown).await; } => break,
-                r = socket.recv_from(&mut buf) => r.map_err(|source| ReceiverError::Receive {
-                    bind: config.bind,
-                    source,
-                })?,
-            };
-            let received = now();
-            stats.received.fetch_add(1, Ordering::Relaxed);
+        while let Some((len, source, received)) =
+            next_datagram(&socket, &mut buf, config.bind, &stats, shutdown.as_mut()).await?
+        {
             if !config.allowed_sources.is_empty() && !config.allowed_sources.contains(&source.ip())
             {
                 stats.rejected.fetch_add(1, Ordering::Relaxed);
@@ -317,6 +310,23 @@ impl Receiver {
         }
         Ok(())
     }
+}
+
+/// The next datagram into `buf`: its length, sender and receipt time (system clock, UTC),
+/// counted as `received`; `None` once `shutdown` has completed.
+async fn next_datagram<F: Future>(
+    socket: &UdpSocket,
+    buf: &mut [u8],
+    bind: SocketAddr,
+    stats: &ReceiverStats,
+    shutdown: std::pin::Pin<&mut F>,
+) -> Result<Option<(usize, SocketAddr, Timestamp)>, ReceiverError> {
+    let (len, source) = tokio::select! {
+        _ = shutdown => return Ok(None),
+        r = socket.recv_from(buf) => r.map_err(|source| ReceiverError::Receive { bind, source })?,
+    };
+    stats.received.fetch_add(1, Ordering::Relaxed);
+    Ok(Some((len, source, now())))
 }
 
 /// Where a receiver hands what it received: a bounded tokio channel, or a consumer with its
@@ -472,16 +482,9 @@ impl DetectionReceiver {
         } = self;
         let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
         tokio::pin!(shutdown);
-        loop {
-            let (len, source) = tokio::select! {
-                () = async { (&mut shutdown).await; } => break,
-                r = socket.recv_from(&mut buf) => r.map_err(|source| ReceiverError::Receive {
-                    bind,
-                    source,
-                })?,
-            };
-            let received = now();
-            stats.received.fetch_add(1, Ordering::Relaxed);
+        while let Some((len, source, received)) =
+            next_datagram(&socket, &mut buf, bind, &stats, shutdown.as_mut()).await?
+        {
             let mut frame = match serde_json::from_slice::<DetectionFrame>(&buf[..len]) {
                 Ok(f) => f,
                 Err(e) => {
