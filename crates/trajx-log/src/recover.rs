@@ -1,7 +1,7 @@
 //! `mcap recover` for our files: everything readable of a crashed or damaged file, rewritten as
 //! a finished, indexed MCAP file.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs::{File, OpenOptions};
 use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
@@ -10,6 +10,42 @@ use mcap::records::{MessageHeader, Metadata};
 
 use crate::LogError;
 use crate::scan::{Damage, Rec, Scanner};
+
+/// Schema and channel definitions by input id.
+#[derive(Default)]
+struct Defs {
+    schemas: HashMap<u16, (String, String, Vec<u8>)>,
+    channels: HashMap<u16, (u16, String, String, BTreeMap<String, String>)>,
+}
+
+impl Defs {
+    /// Keeps `r` if it is a schema or a channel; the id of a channel kept.
+    fn take(&mut self, r: Rec) -> Option<u16> {
+        match r {
+            Rec::Schema {
+                id,
+                name,
+                encoding,
+                data,
+            } => {
+                self.schemas.insert(id, (name, encoding, data));
+                None
+            }
+            Rec::Channel {
+                id,
+                schema_id,
+                topic,
+                message_encoding,
+                metadata,
+            } => {
+                self.channels
+                    .insert(id, (schema_id, topic, message_encoding, metadata));
+                Some(id)
+            }
+            _ => None,
+        }
+    }
+}
 
 /// What [`recover`] kept and lost.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,39 +99,10 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
 
     // Input ids to output ids; the input's summary section as a fallback for definitions in
     // lost chunks.
-    let mut schema_defs: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
-    let mut channel_defs: HashMap<
-        u16,
-        (
-            u16,
-            String,
-            String,
-            std::collections::BTreeMap<String, String>,
-        ),
-    > = HashMap::new();
-    let mut fallback_schemas = HashMap::new();
-    let mut fallback_channels = HashMap::new();
+    let mut defs = Defs::default();
+    let mut fallback = Defs::default();
     for r in summary_ids {
-        match r {
-            Rec::Schema {
-                id,
-                name,
-                encoding,
-                data,
-            } => {
-                fallback_schemas.insert(id, (name, encoding, data));
-            }
-            Rec::Channel {
-                id,
-                schema_id,
-                topic,
-                message_encoding,
-                metadata,
-            } => {
-                fallback_channels.insert(id, (schema_id, topic, message_encoding, metadata));
-            }
-            _ => {}
-        }
+        fallback.take(r);
     }
     let mut schema_out: HashMap<u16, u16> = HashMap::new();
     let mut channel_out: HashMap<u16, u16> = HashMap::new();
@@ -103,23 +110,13 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
     let mut metadata_kept = 0u64;
     while let Some(r) = scan.next_record().map_err(|e| LogError::io(input, e))? {
         match r {
-            Rec::Schema {
-                id,
-                name,
-                encoding,
-                data,
-            } => {
-                schema_defs.insert(id, (name, encoding, data));
+            r @ Rec::Schema { .. } => {
+                defs.take(r);
             }
-            Rec::Channel {
-                id,
-                schema_id,
-                topic,
-                message_encoding,
-                metadata,
-            } => {
-                channel_defs.insert(id, (schema_id, topic, message_encoding, metadata));
-                channel_out.remove(&id);
+            r @ Rec::Channel { .. } => {
+                if let Some(id) = defs.take(r) {
+                    channel_out.remove(&id);
+                }
             }
             Rec::Message {
                 channel_id,
@@ -131,9 +128,10 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
                 let out_id = if let Some(&o) = channel_out.get(&channel_id) {
                     o
                 } else {
-                    let def = channel_defs
+                    let def = defs
+                        .channels
                         .get(&channel_id)
-                        .or_else(|| fallback_channels.get(&channel_id))
+                        .or_else(|| fallback.channels.get(&channel_id))
                         .cloned();
                     let Some((schema_id, topic, enc, meta)) = def else {
                         scan.damage.messages_unknown_channel += 1;
@@ -144,9 +142,10 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
                     } else if let Some(&s) = schema_out.get(&schema_id) {
                         s
                     } else {
-                        let Some((name, senc, sdata)) = schema_defs
+                        let Some((name, senc, sdata)) = defs
+                            .schemas
                             .get(&schema_id)
-                            .or_else(|| fallback_schemas.get(&schema_id))
+                            .or_else(|| fallback.schemas.get(&schema_id))
                         else {
                             scan.damage.messages_unknown_channel += 1;
                             continue;

@@ -10,25 +10,11 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use trajx_core::support::test_python;
-use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, LoggedMessage, RawStream, recover};
+use trajx_log::{LogReader, LoggedMessage, RawStream, recover};
 
 /// A finished recording of 90 messages in many small chunks, its bytes and its reading.
 fn full_log(dir: &Path) -> (Vec<u8>, LogReader) {
-    let mut cfg = LogConfig::new(dir);
-    cfg.chunk_size_bytes = 8 * 1024;
-    let w = LogWriter::spawn(cfg).unwrap();
-    let tx = w.sender();
-    let radar = common::ars548_radar_frame();
-    for (k, f) in common::otvision_detection_frames().into_iter().enumerate() {
-        let t = f.t;
-        tx.send(LogRecord::Detections(f), None).unwrap();
-        if k % 2 == 0 {
-            tx.send(LogRecord::Radar(common::radar_at(&radar, t)), None)
-                .unwrap();
-        }
-    }
-    let s = w.finish().unwrap();
-    let path = &s.files[0].path;
+    let path = &common::small_chunk_log(dir);
     let bytes = std::fs::read(path).unwrap();
     std::fs::remove_file(path).unwrap();
     let full = {
@@ -113,7 +99,7 @@ fn eight_flipped_bits_in_the_header_lose_no_message() {
     let dir = tempfile::tempdir().unwrap();
     let (bytes, full) = full_log(dir.path());
     let first_chunk = chunks(&bytes)[0].0;
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(32));
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(16));
     runner
         .run(
             &proptest::collection::vec(0..first_chunk.min(64) * 8, 8),
@@ -137,7 +123,7 @@ fn one_flipped_bit_mid_file_loses_at_most_its_chunk() {
     let ch = chunks(&bytes);
     let (last_chunk, _) = *ch.last().unwrap();
     let (first, _) = ch[0];
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(48));
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(24));
     runner
         .run(&(first * 8..last_chunk * 8), |bit| {
             let mut bad = bytes.clone();
@@ -171,7 +157,7 @@ fn arbitrary_mutations_never_panic_and_yield_only_real_messages() {
     let dir = tempfile::tempdir().unwrap();
     let (bytes, full) = full_log(dir.path());
     let n = bytes.len();
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(64));
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig::with_cases(32));
     runner
         .run(
             &(

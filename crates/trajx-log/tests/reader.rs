@@ -5,26 +5,14 @@
 mod common;
 
 use proptest::prelude::*;
-use trajx_log::{LogConfig, LogReader, LogRecord, LogWriter, RawRecord, RawStream};
+use trajx_log::{LogReader, RawRecord, RawStream};
 
 fn full_log(dir: &std::path::Path) -> (Vec<u8>, LogReader) {
-    let mut cfg = LogConfig::new(dir);
-    // small chunks, so a cut falls between many complete chunks
-    cfg.chunk_size_bytes = 8 * 1024;
-    let w = LogWriter::spawn(cfg).unwrap();
-    let tx = w.sender();
-    let radar = common::ars548_radar_frame();
-    for (k, f) in common::otvision_detection_frames().into_iter().enumerate() {
-        let t = f.t;
-        tx.send(LogRecord::Detections(f), None).unwrap();
-        if k % 2 == 0 {
-            tx.send(LogRecord::Radar(common::radar_at(&radar, t)), None)
-                .unwrap();
-        }
-    }
-    let s = w.finish().unwrap();
-    let path = &s.files[0].path;
-    (std::fs::read(path).unwrap(), LogReader::open(path).unwrap())
+    let path = common::small_chunk_log(dir);
+    (
+        std::fs::read(&path).unwrap(),
+        LogReader::open(&path).unwrap(),
+    )
 }
 
 #[test]

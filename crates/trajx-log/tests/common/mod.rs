@@ -210,3 +210,23 @@ pub fn otvision_utm_trajectories() -> Vec<Trajectory> {
         })
         .collect()
 }
+
+/// A finished recording of the clip's 60 detection frames and 30 radar frames (90 messages)
+/// in many small chunks, written into `dir`: its path.
+pub fn small_chunk_log(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut cfg = trajx_log::LogConfig::new(dir);
+    // small chunks, so a cut or a flipped bit falls between many complete chunks
+    cfg.chunk_size_bytes = 8 * 1024;
+    let w = trajx_log::LogWriter::spawn(cfg).unwrap();
+    let tx = w.sender();
+    let radar = ars548_radar_frame();
+    for (k, f) in otvision_detection_frames().into_iter().enumerate() {
+        let t = f.t;
+        tx.send(trajx_log::LogRecord::Detections(f), None).unwrap();
+        if k % 2 == 0 {
+            tx.send(trajx_log::LogRecord::Radar(radar_at(&radar, t)), None)
+                .unwrap();
+        }
+    }
+    w.finish().unwrap().files[0].path.clone()
+}
