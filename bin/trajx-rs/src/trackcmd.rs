@@ -24,7 +24,7 @@ use trajx_geometry::{Homography, HomographyConfig};
 use trajx_log::otc::{
     BoxOrigin, OtcDetection, OtcFrame, OtcMetadata, Otdet, OutTrack, TrackerInfo, write_ottrk,
 };
-use trajx_track::{IouConfig, IouTrack, IouTracker};
+use trajx_track::{IouConfig, IouTracker};
 
 /// The tracker to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -275,16 +275,6 @@ fn camera_frames(det: &Otdet) -> Result<Vec<(u64, f64, Vec<CameraDetection>)>> {
     Ok(out)
 }
 
-/// OTVision's keep rule for a track that ended by misses: best confidence `>= sigma_h` and
-/// frame span `last_frame - first_frame >= t_min`.
-fn otvision_keeps(cfg: &IouConfig, t: &IouTrack) -> bool {
-    let span = match (t.hits.first(), t.hits.last()) {
-        (Some(a), Some(b)) => b.frame - a.frame,
-        _ => 0,
-    };
-    t.max_score >= cfg.sigma_h && span >= u64::try_from(cfg.t_min).unwrap_or(u64::MAX)
-}
-
 /// A detection of the input, by frame and index.
 fn input_detection<'a>(
     index: &BTreeMap<u64, (f64, &'a [OtcDetection])>,
@@ -308,7 +298,7 @@ fn track_iou(
     for (n, _, dets) in frames {
         for t in tracker.process(*n, dets) {
             total += 1;
-            if otvision_keeps(&cfg, &t) {
+            if cfg.keeps_as_otvision(&t) {
                 kept.push(t);
             }
         }

@@ -7,6 +7,12 @@
 //! frames, then finishes. A finished track is *kept* if its best score reached `sigma_h` and it
 //! has at least `t_min` detections ([`IouConfig::keeps`]).
 //!
+//! That is Bochinski et al.'s published rule, which the reference files of the crate tests
+//! follow. OTVision's current code differs: a track that dies mid-clip is kept when its best
+//! score reached `sigma_h` and its *frame span* (`last_frame - first_frame`) is at least
+//! `t_min`, and every track still alive at the clip's end is kept unfiltered
+//! ([`IouConfig::keeps_as_otvision`]); `trajx-rs track` applies that rule when it writes `.ottrk`.
+//!
 //! The order in which tracks pick is that of OpenTrafficCam's implementation (verified on its
 //! test data, see the crate tests): tracks matched in the previous frame first (in their previous
 //! order), then tracks alive but missed, then tracks created in the previous frame (in detection
@@ -59,10 +65,24 @@ impl IouConfig {
         Ok(())
     }
 
-    /// The published keep rule: best score `>= sigma_h` and at least `t_min` detections.
+    /// The published keep rule (Bochinski et al. 2017): best score `>= sigma_h` and at least
+    /// `t_min` detections.
     #[must_use]
     pub fn keeps(&self, track: &IouTrack) -> bool {
         track.max_score >= self.sigma_h && track.hits.len() >= self.t_min
+    }
+
+    /// OTVision's keep rule for a track that ended by misses (its `tracker_plugin_iou.py`):
+    /// best score `>= sigma_h` and frame span `last_frame - first_frame >= t_min`. OTVision
+    /// keeps the tracks still alive at the end of a clip without this test.
+    #[must_use]
+    pub fn keeps_as_otvision(&self, track: &IouTrack) -> bool {
+        let span_frames = match (track.hits.first(), track.hits.last()) {
+            (Some(a), Some(b)) => b.frame.saturating_sub(a.frame),
+            _ => 0,
+        };
+        track.max_score >= self.sigma_h
+            && span_frames >= u64::try_from(self.t_min).unwrap_or(u64::MAX)
     }
 }
 
@@ -249,6 +269,31 @@ mod tests {
         let done = tr.process(6, &[]);
         assert_eq!(done.len(), 1);
         assert!(cfg.keeps(&done[0]));
+    }
+
+    #[test]
+    fn otvision_keeps_by_frame_span_where_the_paper_counts_detections() {
+        let cfg = IouConfig {
+            t_miss_max: 2,
+            t_min: 3,
+            ..IouConfig::default()
+        };
+        let mut tr = IouTracker::new(cfg).unwrap();
+        // two detections three frames apart: span 3 >= t_min, but only 2 hits < t_min
+        tr.process(0, &[det(0.0, 0.9)]);
+        tr.process(1, &[]);
+        tr.process(2, &[]);
+        tr.process(3, &[det(1.0, 0.9)]);
+        let done = tr.finish_all();
+        assert_eq!(done.len(), 1);
+        assert!(cfg.keeps_as_otvision(&done[0]));
+        assert!(!cfg.keeps(&done[0]));
+        // a low best score fails both
+        let weak = IouTrack {
+            max_score: 0.0,
+            ..done[0].clone()
+        };
+        assert!(!cfg.keeps_as_otvision(&weak));
     }
 
     #[test]
