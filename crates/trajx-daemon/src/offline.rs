@@ -1,6 +1,6 @@
 //! The offline run behind `replay`, `demo --offline` and `sim record --track`: recorded raw
 //! measurements through the same pipeline as the live daemon, as fast as the CPU allows,
-//! deterministic, logged through the same [`log_record`](crate::record::log_record).
+//! deterministic, logged through the same [`crate::record::log_record`].
 
 use std::path::PathBuf;
 

@@ -72,5 +72,5 @@ pub use config::{
     ColourOrder, DetectorConfig, ExecutionProvider, InputSpec, NmsMode, OutputFormat, ResizeFilter,
     ResizeMode, load_class_names, parse_names_metadata,
 };
-pub use detector::{Detection, Detector, resolve_ort_dylib};
+pub use detector::{Detection, Detector, ORT_DYLIB_NAME, resolve_ort_dylib};
 pub use error::{DetectError, SourceError};
