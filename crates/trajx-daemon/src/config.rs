@@ -11,6 +11,18 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use trajx_track::{FinaliseConfig, FusionConfig};
 
+/// Longest duration a configuration may give, seconds (one day).
+pub const MAX_DURATION_SECS: f64 = 86_400.0;
+
+/// Shortest health interval, seconds (`1e-300` panicked the health task at start).
+pub const MIN_HEALTH_INTERVAL_SECS: f64 = 0.001;
+
+/// Largest queue capacity (2^20 records).
+pub const MAX_CAPACITY: usize = 1 << 20;
+
+/// Smallest file size for rotation, bytes (1 MiB: `rotate_bytes = 0` wrote 1,850 files in 6 s).
+pub const MIN_ROTATE_BYTES: u64 = 1 << 20;
+
 /// The whole configuration.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -413,6 +425,9 @@ impl SiteConfig {
     ///
     /// # Errors
     /// The first bad value, with its key path.
+    /// Every duration is finite and at most [`MAX_DURATION_SECS`]; `health_interval_secs` at
+    /// least [`MIN_HEALTH_INTERVAL_SECS`]; `channel_capacity` from 1 to [`MAX_CAPACITY`];
+    /// `output.rotate_bytes` at least [`MIN_ROTATE_BYTES`].
     pub fn validate(&self) -> Result<()> {
         if let Some(id) = &self.site_id
             && (id.is_empty()
@@ -441,20 +456,35 @@ impl SiteConfig {
                 p.restart_backoff_max_secs,
             ),
         ] {
-            if !v.is_finite() || v < 0.0 {
-                bail!("at `{key}`: must be finite and >= 0, got {v}");
+            if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
+                bail!(
+                    "at `{key}`: must be finite, from 0 to {MAX_DURATION_SECS} s (a day), got {v}"
+                );
             }
         }
-        if p.health_interval_secs <= 0.0 {
-            bail!("at `pipeline.health_interval_secs`: must be > 0");
+        if p.health_interval_secs < MIN_HEALTH_INTERVAL_SECS {
+            bail!(
+                "at `pipeline.health_interval_secs`: must be at least {MIN_HEALTH_INTERVAL_SECS} s, got {}",
+                p.health_interval_secs
+            );
         }
-        if p.channel_capacity == 0 {
-            bail!("at `pipeline.channel_capacity`: must be >= 1");
+        if !(1..=MAX_CAPACITY).contains(&p.channel_capacity) {
+            bail!(
+                "at `pipeline.channel_capacity`: must be from 1 to {MAX_CAPACITY}, got {}",
+                p.channel_capacity
+            );
         }
         if let Some(s) = self.output.rotate_secs
-            && (!s.is_finite() || s <= 0.0)
+            && (!s.is_finite() || s <= 0.0 || s > MAX_DURATION_SECS)
         {
-            bail!("at `output.rotate_secs`: must be finite and > 0, got {s}");
+            bail!(
+                "at `output.rotate_secs`: must be finite, > 0 and at most {MAX_DURATION_SECS} s, got {s}"
+            );
+        }
+        if let Some(b) = self.output.rotate_bytes
+            && b < MIN_ROTATE_BYTES
+        {
+            bail!("at `output.rotate_bytes`: must be at least {MIN_ROTATE_BYTES} (1 MiB), got {b}");
         }
         let mut ids = HashSet::new();
         for (i, r) in self.radar.iter().enumerate() {

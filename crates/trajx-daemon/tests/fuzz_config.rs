@@ -65,3 +65,25 @@ fn site_config_never_panics_on_arbitrary_or_mutated_text() {
         },
     );
 }
+
+/// Finding 5 of issue 22: numbers that `check-config` passed and `run` then panicked on (or
+/// that wrote a file per record) are refused, naming the key.
+#[test]
+fn out_of_range_numbers_are_refused_naming_the_key() {
+    let cfg = SiteConfig::parse(&base_config()).unwrap();
+    for (key, value) in [
+        ("pipeline.health_interval_secs", "1e300"),
+        ("pipeline.health_interval_secs", "1e-300"),
+        ("pipeline.restart_backoff_initial_secs", "1e300"),
+        ("pipeline.channel_capacity", "9223372036854775807"),
+        ("output.rotate_bytes", "0"),
+        ("output.rotate_secs", "1e300"),
+    ] {
+        let e = cfg
+            .with_overrides(&[format!("{key}={value}")])
+            .map(|_| ())
+            .unwrap_err();
+        let text = format!("{e:#}");
+        assert!(text.contains(key), "{key} = {value}: {text}");
+    }
+}
