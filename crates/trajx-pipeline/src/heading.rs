@@ -24,9 +24,9 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
-use trajx_core::{ObjectClass, Timestamp, TrackId, TrackState};
+use trajx_core::{Timestamp, TrackId, TrackState};
 
-use crate::site::{FootpointPolicy, HeadingHint};
+use crate::site::{FootpointPolicy, HeadingHint, nominal_length_m};
 
 #[derive(Debug, Clone, Copy)]
 struct Sample {
@@ -40,17 +40,6 @@ struct Sample {
 #[derive(Debug, Clone, Default)]
 pub struct TrackHistory {
     tracks: BTreeMap<TrackId, VecDeque<Sample>>,
-}
-
-/// Nominal length of a class, metres (the footpoint model's nominal dimensions: car 4.6 m,
-/// truck and bus 12 m, motorcycle 2.1 m).
-#[must_use]
-pub fn nominal_length_m(class: ObjectClass) -> f64 {
-    match class {
-        ObjectClass::Truck | ObjectClass::Bus => 12.0,
-        ObjectClass::Motorcycle => 2.1,
-        ObjectClass::Car | ObjectClass::Unknown => 4.6,
-    }
 }
 
 impl TrackHistory {
@@ -144,6 +133,7 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
+    use trajx_core::ObjectClass;
     use trajx_core::Sensors;
 
     fn state(t_secs: f64, x: f64, y: f64, class: ObjectClass) -> TrackState {

@@ -142,6 +142,17 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
     BBox::new(min(&xs), min(&ys), max(&xs), max(&ys)).ok()
 }
 
+/// Nominal length of a class, metres (the footpoint model's nominal dimensions: car 4.6 m,
+/// truck and bus 12 m, motorcycle 2.1 m).
+#[must_use]
+pub fn nominal_length_m(class: ObjectClass) -> f64 {
+    match class {
+        ObjectClass::Truck | ObjectClass::Bus => 12.0,
+        ObjectClass::Motorcycle => 2.1,
+        ObjectClass::Car | ObjectClass::Unknown => 4.6,
+    }
+}
+
 /// How the camera footpoint is corrected and how uncertain it is: when a live track's velocity
 /// estimate is trusted as the heading of the footpoint correction (paper III-B: "driving
 /// direction information from the object's history"), how the heading's uncertainty enters
@@ -447,7 +458,7 @@ impl CameraSite {
             // the paper's default, the bottom-edge centre, for a heading nobody knows: its
             // error across the line of sight is about (L / 2) sin(beta - pi)
             let mut m = at(None, det.class)?;
-            let half_length_m = 0.5 * crate::heading::nominal_length_m(det.class);
+            let half_length_m = 0.5 * nominal_length_m(det.class);
             add_across_ray(
                 &mut m.position_cov,
                 self.camera_position_m,
