@@ -137,6 +137,32 @@ pub fn add_congruence(base: &StateMat, j: &StateMat, d: &StateMat) -> StateMat {
     out
 }
 
+/// The 4x4 product `a b`, written out over columns (the generic product was not inlined and
+/// showed in the RTS profile). Each output column is accumulated as
+/// `a.col(0) b[0,j] + a.col(1) b[1,j] + ...` in that order, as nalgebra does, so the result
+/// is bitwise the same as `a * b`.
+#[must_use]
+#[inline]
+pub fn mul4(a: &StateMat, b: &StateMat) -> StateMat {
+    let mut out = StateMat::zeros();
+    for j in 0..4 {
+        let mut acc = [0.0; 4];
+        for (r, v) in acc.iter_mut().enumerate() {
+            *v = a[(r, 0)] * b[(0, j)];
+        }
+        for k in 1..4 {
+            let bkj = b[(k, j)];
+            for (r, v) in acc.iter_mut().enumerate() {
+                *v += a[(r, k)] * bkj;
+            }
+        }
+        for (r, v) in acc.iter().enumerate() {
+            out[(r, j)] = *v;
+        }
+    }
+    out
+}
+
 /// A state covariance as a row-major array.
 #[must_use]
 pub fn cov4_from(m: &StateMat) -> Cov4 {
@@ -367,7 +393,8 @@ impl Gaussian {
         let k = chol.solve(&ph_t.transpose()).transpose();
         let x = self.x + k * y;
         let i_kh = StateMat::identity() - k * h;
-        let p = symmetrise(&(i_kh * self.p * i_kh.transpose() + k * r * k.transpose()));
+        let p =
+            symmetrise(&(mul4(&mul4(&i_kh, &self.p), &i_kh.transpose()) + k * r * k.transpose()));
         let nis = y.dot(&chol.solve(&y));
         Ok((Self { x, p }, nis))
     }
@@ -397,7 +424,8 @@ impl Gaussian {
                 i_kh[(r, c)] -= k[(r, c)];
             }
         }
-        let p = symmetrise(&(i_kh * self.p * i_kh.transpose() + k * r * k.transpose()));
+        let p =
+            symmetrise(&(mul4(&mul4(&i_kh, &self.p), &i_kh.transpose()) + k * r * k.transpose()));
         let nis = (y.transpose() * s_inv * y)[(0, 0)];
         Ok((Self { x, p }, nis))
     }
@@ -416,10 +444,12 @@ impl Gaussian {
             detail: format!("innovation covariance not positive definite: {s:?}"),
         })?;
         let y = z - self.x;
-        let k = self.p * s_inv;
+        let k = mul4(&self.p, &s_inv);
         let x = self.x + k * y;
         let i_k = StateMat::identity() - k;
-        let p = symmetrise(&(i_k * self.p * i_k.transpose() + k * r * k.transpose()));
+        let p = symmetrise(
+            &(mul4(&mul4(&i_k, &self.p), &i_k.transpose()) + mul4(&mul4(&k, r), &k.transpose())),
+        );
         let nis = y.dot(&(s_inv * y));
         Ok((Self { x, p }, nis))
     }

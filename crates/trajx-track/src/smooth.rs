@@ -15,7 +15,7 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
 use crate::kalman::{
-    CvModel, Gaussian, StateMat, add_congruence, spd4_inverse, symmetrise, transition_times,
+    CvModel, Gaussian, StateMat, add_congruence, mul4, spd4_inverse, symmetrise, transition_times,
 };
 
 /// One smoothed sample.
@@ -39,7 +39,7 @@ fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, Tra
         detail: format!("predicted covariance not positive definite: {p_pred:?}"),
     })?;
     // J = P F^T Pp^-1 = (Pp^-1 F P)^T   (P, Pp symmetric)
-    Ok((inv * transition_times(f, p_k)).transpose())
+    Ok(mul4(&inv, &transition_times(f, p_k)).transpose())
 }
 
 /// Smooths a finished track.
