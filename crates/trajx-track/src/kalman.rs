@@ -163,6 +163,38 @@ pub fn mul4(a: &StateMat, b: &StateMat) -> StateMat {
     out
 }
 
+/// `(I - K H) P (I - K H)^T` for a position measurement (`H = [I 0]`): `i_kh` has the
+/// identity in its last two columns, and only its first two are multiplied. The sums run in
+/// the order of the full products ([`mul4`]) with the exact zero and one terms left out, so
+/// for finite inputs the result is bitwise that of the full products.
+#[must_use]
+#[inline]
+fn joseph_position(i_kh: &StateMat, p: &StateMat) -> StateMat {
+    // A = i_kh P
+    let mut a = StateMat::zeros();
+    for j in 0..4 {
+        for r in 0..4 {
+            let mut v = i_kh[(r, 0)] * p[(0, j)] + i_kh[(r, 1)] * p[(1, j)];
+            if r >= 2 {
+                v += p[(r, j)];
+            }
+            a[(r, j)] = v;
+        }
+    }
+    // A i_kh^T
+    let mut out = StateMat::zeros();
+    for j in 0..4 {
+        for r in 0..4 {
+            let mut v = a[(r, 0)] * i_kh[(j, 0)] + a[(r, 1)] * i_kh[(j, 1)];
+            if j >= 2 {
+                v += a[(r, j)];
+            }
+            out[(r, j)] = v;
+        }
+    }
+    out
+}
+
 /// A state covariance as a row-major array.
 #[must_use]
 pub fn cov4_from(m: &StateMat) -> Cov4 {
@@ -424,8 +456,7 @@ impl Gaussian {
                 i_kh[(r, c)] -= k[(r, c)];
             }
         }
-        let p =
-            symmetrise(&(mul4(&mul4(&i_kh, &self.p), &i_kh.transpose()) + k * r * k.transpose()));
+        let p = symmetrise(&(joseph_position(&i_kh, &self.p) + k * r * k.transpose()));
         let nis = (y.transpose() * s_inv * y)[(0, 0)];
         Ok((Self { x, p }, nis))
     }
