@@ -42,12 +42,22 @@ pub async fn stream(
 ) -> Result<()> {
     let text = std::fs::read_to_string(ready_file)
         .with_context(|| format!("cannot read the ready file {}", ready_file.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).context("ready file is not JSON")?;
+    let name = ready_file.display();
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("the ready file {name} is not JSON"))?;
     let parse = |key: &str| -> Result<Vec<(SensorId, SocketAddr)>> {
         let map: BTreeMap<String, String> = serde_json::from_value(v[key].clone())
-            .with_context(|| format!("ready file: `{key}`"))?;
+            .with_context(|| format!("ready file {name}: `{key}`"))?;
         map.into_iter()
-            .map(|(id, a)| Ok((SensorId(id.parse()?), a.parse()?)))
+            .map(|(id, a)| {
+                let sensor = id.parse().with_context(|| {
+                    format!("ready file {name}: `{key}`: `{id}` is not a sensor id")
+                })?;
+                let addr = a.parse().with_context(|| {
+                    format!("ready file {name}: `{key}`.`{id}`: `{a}` is not a socket address")
+                })?;
+                Ok((SensorId(sensor), addr))
+            })
             .collect()
     };
     let ready = Ready {

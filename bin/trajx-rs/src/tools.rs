@@ -86,16 +86,22 @@ pub(crate) fn read_pairs(path: &Path) -> Result<PointLists> {
     let mut dst = Vec::new();
     if path.extension().is_some_and(|e| e == "otrfpts") {
         // {"1": {"x_px":..,"y_px":..,"lon_utm"|"x_utm":..,"lat_utm"|"y_utm":..}, ...}
-        let v: serde_json::Value = serde_json::from_str(&text).context("not JSON")?;
-        let obj = v
-            .as_object()
-            .context("an .otrfpts file is a JSON object of points")?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not JSON", path.display()))?;
+        let obj = v.as_object().with_context(|| {
+            format!(
+                "{}: an .otrfpts file is a JSON object of points",
+                path.display()
+            )
+        })?;
         for (k, p) in obj {
             let num = |names: &[&str]| -> Result<f64> {
                 names
                     .iter()
                     .find_map(|n| p.get(*n).and_then(serde_json::Value::as_f64))
-                    .with_context(|| format!("point {k}: missing {}", names.join("/")))
+                    .with_context(|| {
+                        format!("{}: point {k}: missing {}", path.display(), names.join("/"))
+                    })
             };
             src.push([num(&["x_px"])?, num(&["y_px"])?]);
             dst.push([num(&["x_utm", "lon_utm"])?, num(&["y_utm", "lat_utm"])?]);
@@ -108,6 +114,11 @@ pub(crate) fn read_pairs(path: &Path) -> Result<PointLists> {
             }
             let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
             match v {
+                Ok(v) if v.len() >= 4 && v[..4].iter().any(|x| !x.is_finite()) => bail!(
+                    "{}:{}: every coordinate must be finite, got `{line}`",
+                    path.display(),
+                    n + 1
+                ),
                 Ok(v) if v.len() >= 4 => {
                     src.push([v[0], v[1]]);
                     dst.push([v[2], v[3]]);
@@ -299,14 +310,26 @@ pub fn eval_table(
             ..EvalConfig::default()
         },
     };
-    let report = trajx_eval::evaluate(&runs, &cfg)?;
-    let mut written = report.write_outputs(out)?;
-    let pic = crate::outputs::map_picture(&records, Some(&site), "fused trajectories on the map")?;
-    written.extend(trajx_eval::plots::write_map_picture(
-        &pic,
-        &out.join("plots/map"),
-        &trajx_eval::plots::PlotConfig::default(),
-    )?);
+    let names = recordings
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let report = trajx_eval::evaluate(&runs, &cfg)
+        .with_context(|| format!("evaluating {names} against the dGPS logs"))?;
+    let mut written = report
+        .write_outputs(out)
+        .with_context(|| format!("cannot write the evaluation into {}", out.display()))?;
+    let pic = crate::outputs::map_picture(&records, Some(&site), "fused trajectories on the map")
+        .with_context(|| format!("map picture of {names}"))?;
+    written.extend(
+        trajx_eval::plots::write_map_picture(
+            &pic,
+            &out.join("plots/map"),
+            &trajx_eval::plots::PlotConfig::default(),
+        )
+        .with_context(|| format!("cannot write the map picture into {}", out.display()))?,
+    );
     bar.finish_and_clear();
     for p in written {
         println!("wrote {}", p.display());
