@@ -236,6 +236,10 @@ pub enum CameraSource {
     DetectionsUdp {
         /// Local address to listen on.
         listen: SocketAddr,
+        /// Accept datagrams only from these addresses (empty: from anyone); the others are
+        /// counted as `rejected`, apart from `malformed` ones.
+        #[serde(default)]
+        allowed_sources: Vec<IpAddr>,
     },
     /// Frames detected here with an ONNX model (ONNX Runtime from `$ORT_DYLIB_PATH`): from a
     /// video file (MP4/H.264) or an image folder (`path`, paced at the capture times), or from a

@@ -52,6 +52,8 @@ pub struct RunSummary {
     pub log_drops: u64,
     /// Malformed datagrams, per sensor id.
     pub malformed: BTreeMap<u16, u64>,
+    /// Datagrams from a source outside the sensor's allow-list, per sensor id.
+    pub rejected: BTreeMap<u16, u64>,
     /// Datagrams received, per sensor id.
     pub received: BTreeMap<u16, u64>,
     /// Restarts of a failed sensor task, per sensor id.
@@ -79,6 +81,8 @@ struct Ingest {
 struct SensorCounters {
     kind: SensorKind,
     received: AtomicU64,
+    /// Datagrams from a source outside the sensor's allow-list.
+    rejected: AtomicU64,
     malformed: AtomicU64,
     dropped: AtomicU64,
     restarts: AtomicU64,
@@ -89,25 +93,29 @@ struct SensorCounters {
 }
 
 impl SensorCounters {
-    /// The received / malformed counts before a (re)started receiver, to add its own to.
-    fn snapshot_base(&self) -> (u64, u64) {
+    /// The received / malformed / rejected counts before a (re)started receiver, to add its
+    /// own to.
+    fn snapshot_base(&self) -> (u64, u64, u64) {
         (
             self.received.load(Ordering::Relaxed),
             self.malformed.load(Ordering::Relaxed),
+            self.rejected.load(Ordering::Relaxed),
         )
     }
 
-    /// Mirrors a radar receiver's counters (rejected sources count as malformed input).
-    fn mirror(&self, base: (u64, u64), s: &StatsSnapshot) {
+    /// Mirrors a receiver's counters (rejected sources and malformed datagrams apart).
+    fn mirror(&self, base: (u64, u64, u64), s: &StatsSnapshot) {
         self.received.store(base.0 + s.received, Ordering::Relaxed);
         self.malformed
-            .store(base.1 + s.malformed + s.rejected, Ordering::Relaxed);
+            .store(base.1 + s.malformed, Ordering::Relaxed);
+        self.rejected.store(base.2 + s.rejected, Ordering::Relaxed);
     }
 
     fn new(kind: SensorKind) -> Self {
         Self {
             kind,
             received: AtomicU64::new(0),
+            rejected: AtomicU64::new(0),
             malformed: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             restarts: AtomicU64::new(0),
@@ -219,8 +227,11 @@ pub async fn run(
         )));
     }
     for cam in &cfg.camera {
-        let listen = match &cam.source {
-            CameraSource::DetectionsUdp { listen } => listen,
+        let (listen, allowed_sources) = match &cam.source {
+            CameraSource::DetectionsUdp {
+                listen,
+                allowed_sources,
+            } => (listen, allowed_sources.clone()),
             CameraSource::Frames { .. } => {
                 let c = Arc::new(SensorCounters::new(SensorKind::Camera));
                 counters.insert(cam.id, Arc::clone(&c));
@@ -248,7 +259,8 @@ pub async fn run(
         let id = SensorId(cam.id);
         let receiver = DetectionReceiver::bind(*listen, id)
             .await
-            .with_context(|| format!("camera {}: cannot listen on {listen}", cam.id))?;
+            .with_context(|| format!("camera {}: cannot listen on {listen}", cam.id))?
+            .with_allowed_sources(allowed_sources.clone());
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         let addr = receiver.local_addr()?;
         bound.cameras.push((SensorId(cam.id), addr));
@@ -262,11 +274,13 @@ pub async fn run(
             Arc::clone(&c),
             Some(receiver),
             move |receiver: Option<DetectionReceiver>, shutdown| {
-                let (tx, c) = (tx.clone(), Arc::clone(&c));
+                let (tx, c, allowed) = (tx.clone(), Arc::clone(&c), allowed_sources.clone());
                 async move {
                     let receiver = match receiver {
                         Some(r) => r,
-                        None => DetectionReceiver::bind(addr, id).await?,
+                        None => DetectionReceiver::bind(addr, id)
+                            .await?
+                            .with_allowed_sources(allowed),
                     };
                     receive(&tx, &c, receiver.stats(), |sink| {
                         receiver.run(sink, shutdown.cancelled_owned())
@@ -336,6 +350,10 @@ pub async fn run(
         malformed: counters
             .iter()
             .map(|(k, c)| (*k, c.malformed.load(Ordering::Relaxed)))
+            .collect(),
+        rejected: counters
+            .iter()
+            .map(|(k, c)| (*k, c.rejected.load(Ordering::Relaxed)))
             .collect(),
         received: counters
             .iter()
@@ -452,9 +470,11 @@ impl Health {
         for (id, c) in counters {
             let received = c.received.load(Ordering::Relaxed);
             let malformed = c.malformed.load(Ordering::Relaxed);
+            let rejected = c.rejected.load(Ordering::Relaxed);
             let dropped = c.dropped.load(Ordering::Relaxed);
             for (k, v) in [
                 ("received", received),
+                ("rejected", rejected),
                 ("malformed", malformed),
                 ("dropped", dropped),
                 ("restarts", c.restarts.load(Ordering::Relaxed)),
@@ -483,7 +503,10 @@ impl Health {
                 status,
                 last_frame: (last != 0).then(|| Timestamp::from_nanos(last)),
                 rate_hz: Some(rate_hz),
-                detail: format!("received {received}, malformed {malformed}, dropped {dropped}"),
+                detail: format!(
+                    "received {received}, rejected {rejected}, malformed {malformed}, \
+                     dropped {dropped}"
+                ),
             });
             if last != 0 {
                 #[allow(clippy::cast_precision_loss)]
@@ -546,7 +569,7 @@ struct SensorSink {
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
     /// The sensor's counts before this receiver started (a restart adds its own to them).
-    base: (u64, u64),
+    base: (u64, u64, u64),
 }
 
 impl SensorSink {

@@ -85,6 +85,7 @@ pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             name: "overpass camera".into(),
             source: CameraSource::DetectionsUdp {
                 listen: SocketAddr::from(([127, 0, 0, 1], 0)),
+                allowed_sources: Vec::new(),
             },
             homography: HomographySection {
                 pairs: site

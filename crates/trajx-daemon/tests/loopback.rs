@@ -293,3 +293,34 @@ async fn a_socketcan_radar_that_cannot_open_is_retried_with_back_off() {
     assert_eq!(summary.restarts.get(&4), Some(&4), "{:?}", summary.restarts);
     assert_eq!(summary.received.get(&4), Some(&0));
 }
+
+/// A camera's `allowed_sources` works like a radar's: with only a foreign address allowed,
+/// every camera datagram is counted as rejected (not malformed), none reaches the tracker, and
+/// the radar's data still does.
+#[tokio::test(start_paused = true)]
+async fn a_camera_allow_list_rejects_other_sources_and_counts_them_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sim = Simulation::new(&scenario()).unwrap();
+    let mut cfg = site_config(sim.site(), &dir.path().join("live"));
+    let camera_id = cfg.camera[0].id;
+    match &mut cfg.camera[0].source {
+        trajx_daemon::config::CameraSource::DetectionsUdp {
+            allowed_sources, ..
+        } => *allowed_sources = vec![std::net::IpAddr::from([192, 0, 2, 1])],
+        other => panic!("the simulated camera sends detection datagrams, got {other:?}"),
+    }
+    let stop = CancellationToken::new();
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+    let daemon = tokio::spawn(trajx_daemon::run(cfg, stop.clone(), Some(ready_tx)));
+    let ready = ready_rx.await.unwrap();
+    let streamed = stream_scene(&mut sim, &ready, 1.0).await.unwrap();
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    stop.cancel();
+    let summary = daemon.await.unwrap().unwrap();
+    assert_eq!(
+        summary.rejected.get(&camera_id).copied(),
+        Some(streamed.camera_frames)
+    );
+    assert_eq!(summary.malformed.get(&camera_id).copied(), Some(0));
+    assert!(summary.stats.trajectories > 0, "the radar still tracks");
+}

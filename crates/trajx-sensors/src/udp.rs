@@ -21,8 +21,12 @@
 //!   policy takes the frames directly by implementing [`Deliver`] (the daemon does: one hop
 //!   from the socket to its pipeline channel, whatever the receiver).
 //! - **Camera detection frames**: [`DetectionReceiver`] takes a camera's JSON
-//!   [`DetectionFrame`]s (from a detector process) on its own socket, with the same counters
-//!   and the same [`Deliver`] hand-over.
+//!   [`DetectionFrame`]s (from a detector process) on its own socket, with the same
+//!   allow-list ([`DetectionReceiver::with_allowed_sources`]), counters and [`Deliver`]
+//!   hand-over.
+//! - **Logging**: a rejected or malformed datagram is logged at `debug` only; its count is in
+//!   the counters, which the daemon summarises once per health tick (a flood of junk must not
+//!   turn into a flood of log lines).
 //! - **Counters** ([`ReceiverStats`], atomics readable while running): datagrams `received`,
 //!   `rejected` (source), `malformed` (decode errors), frames `delivered` and `dropped`.
 
@@ -425,6 +429,7 @@ pub struct DetectionReceiver {
     socket: UdpSocket,
     bind: SocketAddr,
     sensor: SensorId,
+    allowed_sources: Vec<IpAddr>,
     stats: Arc<ReceiverStats>,
 }
 
@@ -447,8 +452,18 @@ impl DetectionReceiver {
             socket,
             bind,
             sensor,
+            allowed_sources: Vec::new(),
             stats: Arc::new(ReceiverStats::default()),
         })
+    }
+
+    /// Accepts datagrams only from these addresses (empty: from anyone); the others are
+    /// counted as `rejected` and dropped before parsing, as [`ReceiverConfig::allowed_sources`]
+    /// does for radars.
+    #[must_use]
+    pub fn with_allowed_sources(mut self, allowed_sources: Vec<IpAddr>) -> Self {
+        self.allowed_sources = allowed_sources;
+        self
     }
 
     /// The counters, shared with the running receiver.
@@ -478,6 +493,7 @@ impl DetectionReceiver {
             socket,
             bind,
             sensor,
+            allowed_sources,
             stats,
         } = self;
         let mut buf = vec![0u8; MAX_DATAGRAM_BYTES];
@@ -485,11 +501,16 @@ impl DetectionReceiver {
         while let Some((len, source, received)) =
             next_datagram(&socket, &mut buf, bind, &stats, shutdown.as_mut()).await?
         {
+            if !allowed_sources.is_empty() && !allowed_sources.contains(&source.ip()) {
+                stats.rejected.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(%sensor, %source, "camera datagram from a source outside the allow-list");
+                continue;
+            }
             let mut frame = match serde_json::from_slice::<DetectionFrame>(&buf[..len]) {
                 Ok(f) => f,
                 Err(e) => {
                     stats.malformed.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(%sensor, %source, bytes = len, error = %e, "malformed detection datagram");
+                    tracing::debug!(%sensor, %source, bytes = len, error = %e, "malformed detection datagram");
                     continue;
                 }
             };

@@ -317,3 +317,59 @@ async fn multicast_on_loopback() {
     run.stop.send(()).unwrap();
     run.task.await.unwrap().unwrap();
 }
+
+/// Camera detection frames get the radars' allow-list: a foreign source is counted as
+/// `rejected`, apart from `malformed` datagrams, and neither reaches the channel. The last
+/// datagram sent is a good frame from the allowed source, so once it has arrived every earlier
+/// datagram has been counted (one socket, read in order): no waiting on the clock.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn camera_frames_from_foreign_sources_are_rejected_apart_from_malformed_ones() {
+    use trajx_core::DetectionFrame;
+    use trajx_sensors::udp::{DetectionReceiver, ReceivedDetections};
+
+    let receiver = DetectionReceiver::bind(SocketAddr::new(LOCAL, 0), SensorId(3))
+        .await
+        .unwrap()
+        .with_allowed_sources(vec![LOCAL]);
+    let addr = receiver.local_addr().unwrap();
+    let stats = receiver.stats();
+    let (tx, mut rx) = mpsc::channel::<ReceivedDetections>(64);
+    let (stop, stop_rx) = oneshot::channel::<()>();
+    let task = tokio::spawn(receiver.run(tx, async move {
+        let _ = stop_rx.await;
+    }));
+    let good = UdpSocket::bind((LOCAL, 0)).await.unwrap();
+    let foreign = UdpSocket::bind((Ipv4Addr::new(127, 0, 0, 2), 0))
+        .await
+        .unwrap();
+    let frame = |i: u32| {
+        serde_json::to_vec(&DetectionFrame {
+            t: cycle_time(i),
+            sensor: SensorId(9),
+            detections: Vec::new(),
+        })
+        .unwrap()
+    };
+    const N: u32 = 20;
+    for i in 0..N {
+        foreign.send_to(&frame(i), addr).await.unwrap();
+        good.send_to(b"{\"not\": \"a frame\"}", addr).await.unwrap();
+        good.send_to(&frame(i), addr).await.unwrap();
+    }
+    for i in 0..N {
+        let got = tokio::time::timeout(Duration::from_secs(10), rx.recv())
+            .await
+            .expect("timed out waiting for camera frames")
+            .expect("receiver closed the channel");
+        assert_eq!(got.frame.t, cycle_time(i));
+        assert_eq!(got.frame.sensor, SensorId(3));
+        assert_eq!(got.source.ip(), LOCAL);
+    }
+    let s = stats.snapshot();
+    assert_eq!(s.received, u64::from(3 * N));
+    assert_eq!(s.rejected, u64::from(N));
+    assert_eq!(s.malformed, u64::from(N));
+    assert_eq!((s.delivered, s.dropped), (u64::from(N), 0));
+    stop.send(()).unwrap();
+    task.await.unwrap().unwrap();
+}
