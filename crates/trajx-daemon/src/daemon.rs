@@ -54,6 +54,9 @@ pub struct RunSummary {
     pub malformed: BTreeMap<u16, u64>,
     /// Datagrams from a source outside the sensor's allow-list, per sensor id.
     pub rejected: BTreeMap<u16, u64>,
+    /// Datagrams the kernel dropped before the daemon read them (socket receive buffer full),
+    /// per sensor id (Linux, from `/proc/net/udp`; 0 elsewhere and for non-UDP sources).
+    pub kernel_dropped: BTreeMap<u16, u64>,
     /// Datagrams received, per sensor id.
     pub received: BTreeMap<u16, u64>,
     /// Restarts of a failed sensor task, per sensor id.
@@ -83,6 +86,10 @@ struct SensorCounters {
     received: AtomicU64,
     /// Datagrams from a source outside the sensor's allow-list.
     rejected: AtomicU64,
+    /// Datagrams the kernel dropped (socket receive buffer full), over the sensor's sockets.
+    kernel_dropped: AtomicU64,
+    /// The running receiver's counters, for the health reporter to refresh its kernel drops.
+    live: std::sync::Mutex<Option<Arc<ReceiverStats>>>,
     malformed: AtomicU64,
     dropped: AtomicU64,
     restarts: AtomicU64,
@@ -95,20 +102,36 @@ struct SensorCounters {
 impl SensorCounters {
     /// The received / malformed / rejected counts before a (re)started receiver, to add its
     /// own to.
-    fn snapshot_base(&self) -> (u64, u64, u64) {
-        (
-            self.received.load(Ordering::Relaxed),
-            self.malformed.load(Ordering::Relaxed),
-            self.rejected.load(Ordering::Relaxed),
-        )
+    fn snapshot_base(&self) -> CounterBase {
+        CounterBase {
+            received: self.received.load(Ordering::Relaxed),
+            malformed: self.malformed.load(Ordering::Relaxed),
+            rejected: self.rejected.load(Ordering::Relaxed),
+            kernel_dropped: self.kernel_dropped.load(Ordering::Relaxed),
+        }
     }
 
     /// Mirrors a receiver's counters (rejected sources and malformed datagrams apart).
-    fn mirror(&self, base: (u64, u64, u64), s: &StatsSnapshot) {
-        self.received.store(base.0 + s.received, Ordering::Relaxed);
+    fn mirror(&self, base: CounterBase, s: &StatsSnapshot) {
+        self.received
+            .store(base.received + s.received, Ordering::Relaxed);
         self.malformed
-            .store(base.1 + s.malformed, Ordering::Relaxed);
-        self.rejected.store(base.2 + s.rejected, Ordering::Relaxed);
+            .store(base.malformed + s.malformed, Ordering::Relaxed);
+        self.rejected
+            .store(base.rejected + s.rejected, Ordering::Relaxed);
+        self.kernel_dropped
+            .store(base.kernel_dropped + s.kernel_dropped, Ordering::Relaxed);
+    }
+
+    /// Kernel drops so far: the finished sockets' plus the running receiver's, read now.
+    fn kernel_dropped_now(&self) -> u64 {
+        let finished = self.kernel_dropped.load(Ordering::Relaxed);
+        let live = self
+            .live
+            .lock()
+            .ok()
+            .and_then(|l| l.as_ref().and_then(|s| s.refresh_kernel_drops()));
+        finished + live.unwrap_or(0)
     }
 
     fn new(kind: SensorKind) -> Self {
@@ -116,6 +139,8 @@ impl SensorCounters {
             kind,
             received: AtomicU64::new(0),
             rejected: AtomicU64::new(0),
+            kernel_dropped: AtomicU64::new(0),
+            live: std::sync::Mutex::new(None),
             malformed: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             restarts: AtomicU64::new(0),
@@ -355,6 +380,10 @@ pub async fn run(
             .iter()
             .map(|(k, c)| (*k, c.rejected.load(Ordering::Relaxed)))
             .collect(),
+        kernel_dropped: counters
+            .iter()
+            .map(|(k, c)| (*k, c.kernel_dropped.load(Ordering::Relaxed)))
+            .collect(),
         received: counters
             .iter()
             .map(|(k, c)| (*k, c.received.load(Ordering::Relaxed)))
@@ -366,7 +395,14 @@ pub async fn run(
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
     };
-    tracing::info!(trajectories = summary.stats.trajectories, "daemon stopped");
+    tracing::info!(
+        trajectories = summary.stats.trajectories,
+        malformed = summary.malformed.values().sum::<u64>(),
+        rejected = summary.rejected.values().sum::<u64>(),
+        kernel_dropped = summary.kernel_dropped.values().sum::<u64>(),
+        channel_drops = summary.channel_drops,
+        "daemon stopped"
+    );
     Ok(summary)
 }
 
@@ -471,10 +507,12 @@ impl Health {
             let received = c.received.load(Ordering::Relaxed);
             let malformed = c.malformed.load(Ordering::Relaxed);
             let rejected = c.rejected.load(Ordering::Relaxed);
+            let kernel_dropped = c.kernel_dropped_now();
             let dropped = c.dropped.load(Ordering::Relaxed);
             for (k, v) in [
                 ("received", received),
                 ("rejected", rejected),
+                ("kernel_dropped", kernel_dropped),
                 ("malformed", malformed),
                 ("dropped", dropped),
                 ("restarts", c.restarts.load(Ordering::Relaxed)),
@@ -491,7 +529,7 @@ impl Health {
             let last = c.last_frame_ns.load(Ordering::Relaxed);
             let status = if rate_hz <= 0.0 {
                 HealthStatus::Lost
-            } else if malformed > 0 || dropped > 0 {
+            } else if malformed > 0 || dropped > 0 || kernel_dropped > 0 {
                 HealthStatus::Degraded
             } else {
                 HealthStatus::Ok
@@ -505,7 +543,7 @@ impl Health {
                 rate_hz: Some(rate_hz),
                 detail: format!(
                     "received {received}, rejected {rejected}, malformed {malformed}, \
-                     dropped {dropped}"
+                     dropped {dropped}, kernel dropped {kernel_dropped}"
                 ),
             });
             if last != 0 {
@@ -569,7 +607,7 @@ struct SensorSink {
     tx: mpsc::Sender<Ingest>,
     c: Arc<SensorCounters>,
     /// The sensor's counts before this receiver started (a restart adds its own to them).
-    base: (u64, u64, u64),
+    base: CounterBase,
 }
 
 impl SensorSink {
@@ -592,6 +630,15 @@ impl<T: Received> Deliver<T> for SensorSink {
     }
 }
 
+/// A sensor's counts before its current receiver started (restarts add up).
+#[derive(Debug, Clone, Copy)]
+struct CounterBase {
+    received: u64,
+    malformed: u64,
+    rejected: u64,
+    kernel_dropped: u64,
+}
+
 /// Runs a receiver (`run` into a [`SensorSink`] of the sensor, `stats` its counters) until
 /// shutdown, then mirrors its final counts (datagrams rejected or malformed after the last
 /// frame included).
@@ -607,7 +654,13 @@ where
 {
     let sink = SensorSink::new(tx, c);
     let base = sink.base;
+    if let Ok(mut live) = c.live.lock() {
+        *live = Some(Arc::clone(&stats));
+    }
     let result = run(sink).await;
+    if let Ok(mut live) = c.live.lock() {
+        *live = None;
+    }
     c.mirror(base, &stats.snapshot());
     result?;
     Ok(Exit::Again)

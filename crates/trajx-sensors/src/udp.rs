@@ -29,6 +29,11 @@
 //!   turn into a flood of log lines).
 //! - **Counters** ([`ReceiverStats`], atomics readable while running): datagrams `received`,
 //!   `rejected` (source), `malformed` (decode errors), frames `delivered` and `dropped`.
+//! - **Kernel drops**: datagrams the kernel dropped because the socket's receive buffer was
+//!   full never reach the receiver; on Linux [`udp_kernel_drops`] reads them from
+//!   `/proc/net/udp` (the `drops` column of the socket, found by its inode,
+//!   [`Receiver::socket_inode`]), so a flood that overruns the buffer is seen, not reported as
+//!   "dropped 0". Elsewhere it reads `None`.
 
 use std::future::Future;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -109,6 +114,10 @@ pub struct ReceiverStats {
     offset_min_ns: AtomicI64,
     offset_max_ns: AtomicI64,
     offsets_seen: AtomicU64,
+    /// The socket's inode (0: unknown), for [`ReceiverStats::refresh_kernel_drops`].
+    socket_inode: AtomicU64,
+    /// Kernel drops at the last refresh.
+    kernel_dropped: AtomicU64,
 }
 
 /// A copy of the counters at one moment.
@@ -124,6 +133,10 @@ pub struct StatsSnapshot {
     pub delivered: u64,
     /// Frames dropped because the channel was full.
     pub dropped: u64,
+    /// Datagrams the kernel dropped before the receiver saw them (receive buffer full), at the
+    /// last [`ReceiverStats::refresh_kernel_drops`] (Linux; 0 elsewhere).
+    #[serde(default)]
+    pub kernel_dropped: u64,
     /// Receipt minus frame time of the last frame, ns (`None` before the first frame).
     pub offset_last_ns: Option<i64>,
     /// Smallest such offset, ns.
@@ -144,10 +157,28 @@ impl ReceiverStats {
             malformed: self.malformed.load(Ordering::Relaxed),
             delivered: self.delivered.load(Ordering::Relaxed),
             dropped: self.dropped.load(Ordering::Relaxed),
+            kernel_dropped: self.kernel_dropped.load(Ordering::Relaxed),
             offset_last_ns: opt(&self.offset_last_ns),
             offset_min_ns: opt(&self.offset_min_ns),
             offset_max_ns: opt(&self.offset_max_ns),
         }
+    }
+
+    /// Counters for a socket with this inode (see [`udp_kernel_drops`]).
+    fn for_socket(inode: Option<u64>) -> Self {
+        let s = Self::default();
+        s.socket_inode.store(inode.unwrap_or(0), Ordering::Relaxed);
+        s
+    }
+
+    /// Reads the socket's kernel drops now (while it is open) and keeps them for
+    /// [`ReceiverStats::snapshot`]; returns them, or `None` where they cannot be read. The
+    /// receivers refresh once when they stop; a monitor calls it once per report.
+    pub fn refresh_kernel_drops(&self) -> Option<u64> {
+        let inode = self.socket_inode.load(Ordering::Relaxed);
+        let drops = (inode != 0).then(|| udp_kernel_drops(inode)).flatten()?;
+        self.kernel_dropped.fetch_max(drops, Ordering::Relaxed);
+        Some(drops)
     }
 
     pub(crate) fn record_offset(&self, ns: i64) {
@@ -210,6 +241,39 @@ pub(crate) fn now() -> Timestamp {
     Timestamp::now()
 }
 
+/// The inode of a socket (Linux: the `socket:[N]` link of its descriptor in `/proc/self/fd`),
+/// by which `/proc/net/udp` names it; `None` where that cannot be read.
+fn inode_of(socket: &impl std::os::fd::AsRawFd) -> Option<u64> {
+    let link = std::fs::read_link(format!("/proc/self/fd/{}", socket.as_raw_fd())).ok()?;
+    let link = link.to_str()?;
+    link.strip_prefix("socket:[")?
+        .strip_suffix(']')?
+        .parse()
+        .ok()
+}
+
+/// Datagrams the kernel dropped for the UDP socket with this inode (its receive buffer was
+/// full, or the datagram failed a checksum), from the `drops` column of `/proc/net/udp` and
+/// `/proc/net/udp6`; `None` when no table lists the socket (closed, or not Linux).
+#[must_use]
+pub fn udp_kernel_drops(inode: u64) -> Option<u64> {
+    ["/proc/net/udp", "/proc/net/udp6"]
+        .iter()
+        .find_map(|table| {
+            let text = std::fs::read_to_string(table).ok()?;
+            parse_udp_drops(&text, inode)
+        })
+}
+
+/// The `drops` of the row with `inode` in a `/proc/net/udp` table (columns: sl, local, remote,
+/// st, tx:rx queue, tr:tm, retrnsmt, uid, timeout, inode, ref, pointer, drops).
+fn parse_udp_drops(table: &str, inode: u64) -> Option<u64> {
+    table.lines().skip(1).find_map(|line| {
+        let cols: Vec<&str> = line.split_whitespace().collect();
+        (cols.get(9)?.parse::<u64>().ok()? == inode).then(|| cols.get(12)?.parse().ok())?
+    })
+}
+
 impl Receiver {
     /// Creates, configures and binds the socket (must be called inside a tokio runtime).
     ///
@@ -236,10 +300,11 @@ impl Receiver {
         let recv_buffer_bytes = socket.recv_buffer_size().map_err(err("read SO_RCVBUF"))?;
         let socket = UdpSocket::from_std(socket.into()).map_err(err("register with tokio"))?;
         tracing::info!(%bind, recv_buffer_bytes, format = ?config.format, "radar receiver bound");
+        let stats = Arc::new(ReceiverStats::for_socket(inode_of(&socket)));
         Ok(Self {
             socket,
             config,
-            stats: Arc::new(ReceiverStats::default()),
+            stats,
             recv_buffer_bytes,
         })
     }
@@ -256,6 +321,13 @@ impl Receiver {
     /// The OS error.
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
         self.socket.local_addr()
+    }
+
+    /// The socket's inode, by which [`udp_kernel_drops`] finds its kernel drops (`None` where
+    /// `/proc` cannot tell).
+    #[must_use]
+    pub fn socket_inode(&self) -> Option<u64> {
+        inode_of(&self.socket)
     }
 
     /// The receive buffer the kernel granted, bytes (Linux reports twice the usable size).
@@ -326,7 +398,11 @@ async fn next_datagram<F: Future>(
     shutdown: std::pin::Pin<&mut F>,
 ) -> Result<Option<(usize, SocketAddr, Timestamp)>, ReceiverError> {
     let (len, source) = tokio::select! {
-        _ = shutdown => return Ok(None),
+        _ = shutdown => {
+            // the last chance to read the kernel's drops: the socket closes with the receiver
+            stats.refresh_kernel_drops();
+            return Ok(None);
+        }
         r = socket.recv_from(buf) => r.map_err(|source| ReceiverError::Receive { bind, source })?,
     };
     stats.received.fetch_add(1, Ordering::Relaxed);
@@ -448,13 +524,21 @@ impl DetectionReceiver {
                 source,
             })?;
         tracing::info!(%bind, %sensor, "camera detection receiver bound");
+        let stats = Arc::new(ReceiverStats::for_socket(inode_of(&socket)));
         Ok(Self {
             socket,
             bind,
             sensor,
             allowed_sources: Vec::new(),
-            stats: Arc::new(ReceiverStats::default()),
+            stats,
         })
+    }
+
+    /// The socket's inode, by which [`udp_kernel_drops`] finds its kernel drops (`None` where
+    /// `/proc` cannot tell).
+    #[must_use]
+    pub fn socket_inode(&self) -> Option<u64> {
+        inode_of(&self.socket)
     }
 
     /// Accepts datagrams only from these addresses (empty: from anyone); the others are
@@ -529,5 +613,21 @@ impl DetectionReceiver {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_udp_drops;
+
+    #[test]
+    fn the_drops_column_of_the_socket_s_row_is_read() {
+        let table = "   sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid  timeout inode ref pointer drops\n\
+  12: 0100007F:A1B2 00000000:0000 07 00000000:00000000 00:00000000 00000000     0        0 456789 2 0000000000000000 17\n\
+  13: 0100007F:A1B3 00000000:0000 07 00000000:00000000 00:00000000 00000000     0        0 456790 2 0000000000000000 0\n";
+        assert_eq!(parse_udp_drops(table, 456_789), Some(17));
+        assert_eq!(parse_udp_drops(table, 456_790), Some(0));
+        assert_eq!(parse_udp_drops(table, 1), None);
+        assert_eq!(parse_udp_drops("garbage\nmore garbage here", 1), None);
     }
 }

@@ -373,3 +373,35 @@ async fn camera_frames_from_foreign_sources_are_rejected_apart_from_malformed_on
     stop.send(()).unwrap();
     task.await.unwrap().unwrap();
 }
+
+/// Datagrams the kernel drops (a receive buffer overrun) are visible: a receiver with the
+/// smallest buffer that nobody reads from overflows, and `udp_kernel_drops` reads its drops.
+#[cfg(target_os = "linux")]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn kernel_drops_of_an_overrun_socket_are_read() {
+    let mut cfg = config(RadarFormat::Ars548, vec![]);
+    cfg.recv_buffer_bytes = 1; // the kernel rounds it up to its minimum (a few kB)
+    let receiver = Receiver::bind(cfg).unwrap();
+    let addr = receiver.local_addr().unwrap();
+    let inode = receiver.socket_inode().expect("a socket inode on Linux");
+    assert_eq!(trajx_sensors::udp::udp_kernel_drops(inode), Some(0));
+    let sender = std::net::UdpSocket::bind((LOCAL, 0)).unwrap();
+    let payload = [0u8; 1000];
+    for _ in 0..200 {
+        sender.send_to(&payload, addr).unwrap();
+    }
+    let drops = trajx_sensors::udp::udp_kernel_drops(inode).unwrap();
+    assert!(
+        drops >= 150,
+        "200 datagrams of 1 kB into a few kB of buffer: {drops} dropped"
+    );
+    // the receiver's counters carry them too
+    let stats = receiver.stats();
+    assert_eq!(stats.snapshot().kernel_dropped, 0, "not read yet");
+    assert_eq!(stats.refresh_kernel_drops(), Some(drops));
+    assert_eq!(stats.snapshot().kernel_dropped, drops);
+    drop(receiver);
+    // a closed socket is listed nowhere; the last reading stays
+    assert_eq!(trajx_sensors::udp::udp_kernel_drops(inode), None);
+    assert_eq!(stats.snapshot().kernel_dropped, drops);
+}
