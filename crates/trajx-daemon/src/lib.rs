@@ -4,6 +4,27 @@
 //! [`CancellationToken`](tokio_util::sync::CancellationToken) and a ready channel in, a
 //! [`RunSummary`] out), the offline run behind `replay` ([`offline::run_offline`]), and the one
 //! mapping from pipeline output to log records that both call ([`log_record`]).
+//!
+//! Embedding the daemon: load a site, run it until the token is cancelled (a signal, a
+//! deadline, the end of every file source), read what it did.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! use tokio_util::sync::CancellationToken;
+//!
+//! # async fn example() -> anyhow::Result<()> {
+//! let cfg = trajx_daemon::SiteConfig::load(Path::new("site.toml"))?;
+//! let stop = CancellationToken::new();
+//! let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+//! let daemon = tokio::spawn(trajx_daemon::run(cfg, stop.clone(), Some(ready_tx)));
+//! let ready = ready_rx.await?; // every sensor listens: `ready.radars`, `ready.cameras`
+//! println!("radars on {:?}", ready.radars);
+//! stop.cancel();
+//! let summary = daemon.await??;
+//! println!("{} trajectories in {:?}", summary.stats.trajectories, summary.files);
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod camera;
 pub mod config;
