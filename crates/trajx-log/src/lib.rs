@@ -87,7 +87,7 @@ pub use records::{
     SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,
 };
 pub use recover::{RecoverSummary, recover};
-pub use scan::{Damage, MAX_CHUNK_UNCOMPRESSED_BYTES};
+pub use scan::{Damage, MAX_CHUNK_UNCOMPRESSED_BYTES, MAX_DAMAGE_REASONS};
 pub use schemas::{
     ChannelSpec, FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOCATION_FIX, FOXGLOVE_SCENE_UPDATE,
     MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics,
