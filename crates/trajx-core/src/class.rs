@@ -73,6 +73,72 @@ impl ObjectClass {
     }
 }
 
+/// The weighted votes behind a trajectory's class, one per class: trajx-track's finalisation
+/// adds each camera detection's score to its class and each radar class guess's
+/// `radar_class_weight` times its existence probability (so a vote of 1 is worth one camera
+/// detection of score 1), and the class with the most votes wins ([`ObjectClass::Unknown`]
+/// only when nothing else has any). All zero when nothing voted (and for trajectories that do
+/// not come from a tracker, such as simulated ground truth).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ClassVotes {
+    /// Votes for [`ObjectClass::Car`].
+    pub car: f64,
+    /// Votes for [`ObjectClass::Bus`].
+    pub bus: f64,
+    /// Votes for [`ObjectClass::Truck`].
+    pub truck: f64,
+    /// Votes for [`ObjectClass::Motorcycle`].
+    pub motorcycle: f64,
+    /// Votes for [`ObjectClass::Unknown`].
+    pub unknown: f64,
+}
+
+impl ClassVotes {
+    /// From votes indexed as [`ObjectClass::ALL`].
+    #[must_use]
+    pub const fn from_array(votes: [f64; 5]) -> Self {
+        let [car, bus, truck, motorcycle, unknown] = votes;
+        Self {
+            car,
+            bus,
+            truck,
+            motorcycle,
+            unknown,
+        }
+    }
+
+    /// The votes indexed as [`ObjectClass::ALL`].
+    #[must_use]
+    pub const fn to_array(self) -> [f64; 5] {
+        [
+            self.car,
+            self.bus,
+            self.truck,
+            self.motorcycle,
+            self.unknown,
+        ]
+    }
+
+    /// The votes for `class`.
+    #[must_use]
+    pub const fn get(self, class: ObjectClass) -> f64 {
+        self.to_array()[class.index()]
+    }
+
+    /// The sum over all classes.
+    #[must_use]
+    pub fn total(self) -> f64 {
+        self.to_array().iter().sum()
+    }
+
+    /// The share of `class` in the total, `[0, 1]`; `None` when nothing voted.
+    #[must_use]
+    pub fn share(self, class: ObjectClass) -> Option<f64> {
+        let total = self.total();
+        (total > 0.0).then(|| self.get(class) / total)
+    }
+}
+
 impl std::fmt::Display for ObjectClass {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
@@ -91,5 +157,10 @@ mod tests {
         }
         assert_eq!(ObjectClass::from_name("Motorbike"), ObjectClass::Motorcycle);
         assert_eq!(ObjectClass::from_coco_id(0), ObjectClass::Unknown);
+        let v = ClassVotes::from_array([3.0, 0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(v.to_array(), [3.0, 0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(v.get(ObjectClass::Truck), 1.0);
+        assert_eq!(v.share(ObjectClass::Car), Some(0.75));
+        assert_eq!(ClassVotes::default().share(ObjectClass::Car), None);
     }
 }

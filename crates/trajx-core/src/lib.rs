@@ -37,7 +37,7 @@ mod time;
 mod trajectory;
 
 pub use bbox::BBox;
-pub use class::ObjectClass;
+pub use class::{ClassVotes, ObjectClass};
 pub use frame::{DetectionFrame, RadarFrame, RawRecord, SensorFrame, TrackState};
 pub use ids::{SensorId, SensorKind, TrackId};
 pub use measurement::{

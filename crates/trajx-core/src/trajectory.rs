@@ -1,6 +1,6 @@
 use serde::{Deserialize, Serialize};
 
-use crate::{Cov4, ObjectClass, Timestamp, TrackId};
+use crate::{ClassVotes, Cov4, ObjectClass, Timestamp, TrackId};
 
 /// How a trajectory sample came about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -107,6 +107,9 @@ pub struct Trajectory {
     pub track_id: TrackId,
     /// One class for the whole track.
     pub class: ObjectClass,
+    /// The votes that decided `class` (absent in files written before it existed: all zero).
+    #[serde(default)]
+    pub class_votes: ClassVotes,
     /// Vehicle length, metres, when known.
     pub length_m: Option<f64>,
     /// Vehicle width, metres, when known.
@@ -208,6 +211,7 @@ mod tests {
         let tr = Trajectory {
             track_id: TrackId(1),
             class: ObjectClass::Car,
+            class_votes: ClassVotes::default(),
             length_m: None,
             width_m: None,
             height_m: None,

@@ -49,6 +49,7 @@ fn straight(id: u64, x0: f64, v: f64, lane: i32, length: f64) -> TrajectoryRecor
     TrajectoryRecord::new(Trajectory {
         track_id: TrackId(id),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::from_array([3.5, 0.0, 1.25, 0.0, 0.0]),
         length_m: Some(length),
         width_m: Some(2.0),
         height_m: None,

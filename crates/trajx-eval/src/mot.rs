@@ -1124,6 +1124,7 @@ mod tests {
         Trajectory {
             track_id: TrackId(id),
             class: ObjectClass::Car,
+            class_votes: trajx_core::ClassVotes::default(),
             length_m: None,
             width_m: None,
             height_m: None,

@@ -230,6 +230,7 @@ fn trajectory(
     Trajectory {
         track_id: TrackId(id),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::default(),
         length_m: Some(4.8),
         width_m: Some(1.9),
         height_m: Some(1.5),

@@ -107,6 +107,7 @@ fn measured_with_clock(id: u64, lateral_m: f64, clock_offset_secs: f64) -> Traje
     Trajectory {
         track_id: TrackId(id),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::default(),
         length_m: None,
         width_m: None,
         height_m: None,

@@ -1061,6 +1061,7 @@ mod tests {
         Trajectory {
             track_id: TrackId(id),
             class: ObjectClass::Car,
+            class_votes: trajx_core::ClassVotes::default(),
             length_m: Some(length),
             width_m: Some(2.0),
             height_m: None,

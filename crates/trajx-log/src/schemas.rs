@@ -173,6 +173,7 @@ fn array_of(item: Value, n: Option<usize>) -> Value {
 fn defs() -> Value {
     let num = json!({ "type": "number" });
     let opt_num = json!({ "type": ["number", "null"] });
+    let vote = json!({ "type": "number", "minimum": 0 });
     json!({
         "timestamp": { "type": "integer", "description": "nanoseconds since the Unix epoch, UTC" },
         "sensor_id": { "type": "integer", "minimum": 0, "maximum": 65535 },
@@ -248,9 +249,14 @@ fn defs() -> Value {
             "sensors": r("sensors"),
             "lane": nullable("lane_info"),
         }), "one trajectory sample"),
+        "class_votes": obj(json!({
+            "car": vote, "bus": vote, "truck": vote, "motorcycle": vote, "unknown": vote,
+        }), "the weighted votes behind a trajectory's class: camera detection scores plus \
+             radar class guesses times radar_class_weight times existence probability"),
         "trajectory": obj(json!({
             "track_id": r("track_id"),
             "class": r("object_class"),
+            "class_votes": r("class_votes"),
             "length_m": opt_num,
             "width_m": opt_num,
             "height_m": opt_num,

@@ -73,6 +73,7 @@ fn lane_change_and_off_map_samples_on_highway_exit() {
     let mut tr = Trajectory {
         track_id: TrackId(7),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::default(),
         length_m: None,
         width_m: None,
         height_m: None,
@@ -165,6 +166,7 @@ fn road_transition_on_town04() {
     let mut tr = Trajectory {
         track_id: TrackId(1),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::default(),
         length_m: None,
         width_m: None,
         height_m: None,

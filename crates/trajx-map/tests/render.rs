@@ -86,6 +86,7 @@ fn pixels_land_where_the_map_says() {
     let traj = Trajectory {
         track_id: TrackId(3),
         class: ObjectClass::Car,
+        class_votes: trajx_core::ClassVotes::default(),
         length_m: None,
         width_m: None,
         height_m: None,

@@ -94,6 +94,7 @@ impl VehicleTruth {
         Trajectory {
             track_id: TrackId(self.id),
             class: self.class,
+            class_votes: trajx_core::ClassVotes::default(),
             length_m: Some(self.length_m),
             width_m: Some(self.width_m),
             height_m: Some(self.height_m),

@@ -3,7 +3,8 @@
 //!
 //! * **Class**: score-weighted vote over the track's camera detections; radar class guesses vote
 //!   with `radar_class_weight` times their existence probability (1 when not reported).
-//!   `Unknown` wins only when nothing else has a vote.
+//!   `Unknown` wins only when nothing else has a vote. The votes of every class go with the
+//!   trajectory ([`Trajectory::class_votes`]).
 //! * **Dimensions**: the width comes from the camera's `width_m` when the camera saw the track,
 //!   else from the radar; length and height from the radar only. Each is a trimmed mean
 //!   (`trim_fraction` of the values dropped at each end, by value) weighted by
@@ -25,7 +26,8 @@
 
 use serde::{Deserialize, Serialize};
 use trajx_core::{
-    ObjectClass, SampleKind, Sensors, Timestamp, Trajectory, TrajectoryFrame, TrajectoryPoint,
+    ClassVotes, ObjectClass, SampleKind, Sensors, Timestamp, Trajectory, TrajectoryFrame,
+    TrajectoryPoint,
 };
 
 use crate::TrackError;
@@ -143,6 +145,7 @@ fn dims_and_class(
     cfg: &FinaliseConfig,
 ) -> (
     ObjectClass,
+    ClassVotes,
     Option<f64>,
     Option<f64>,
     Option<f64>,
@@ -192,6 +195,7 @@ fn dims_and_class(
         trimmed_weighted_mean(&mut cam_w, tf).or_else(|| trimmed_weighted_mean(&mut rad_w, tf));
     (
         best_class(&votes),
+        ClassVotes::from_array(votes),
         trimmed_weighted_mean(&mut rad_l, tf),
         width,
         trimmed_weighted_mean(&mut rad_h, tf),
@@ -240,7 +244,8 @@ pub fn finalise(track: &FinishedTrack, cfg: &FinaliseConfig) -> Result<Trajector
         }
         Some(hz) => resample(track, &samples, hz, &mut points)?,
     }
-    let (class, length_m, width_m, height_m, radar_heading) = dims_and_class(track, cfg);
+    let (class, class_votes, length_m, width_m, height_m, radar_heading) =
+        dims_and_class(track, cfg);
     // heading
     let moving = |p: &TrajectoryPoint| {
         p.velocity_mps[0].hypot(p.velocity_mps[1]) >= cfg.min_heading_speed_mps
@@ -260,6 +265,7 @@ pub fn finalise(track: &FinishedTrack, cfg: &FinaliseConfig) -> Result<Trajector
     Ok(Trajectory {
         track_id: track.track_id,
         class,
+        class_votes,
         length_m,
         width_m,
         height_m,

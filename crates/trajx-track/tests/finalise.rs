@@ -98,6 +98,13 @@ fn stopping_vehicle_keeps_its_heading_and_dimensions_favour_near_measurements() 
     assert!(track.steps.iter().all(|s| s.kind == SampleKind::Measured));
     let traj = finalise(track, &FinaliseConfig::default()).unwrap();
     assert_eq!(traj.class, ObjectClass::Car);
+    // the votes travel with it: 64 camera detections of score 0.9 for car, 80 radar guesses of
+    // truck at radar_class_weight 0.25 times existence probability 0.9
+    let v = traj.class_votes;
+    assert!((v.car - 64.0 * 0.9).abs() < 1e-9, "{v:?}");
+    assert!((v.truck - 80.0 * 0.25 * 0.9).abs() < 1e-9, "{v:?}");
+    assert_eq!((v.bus, v.motorcycle, v.unknown), (0.0, 0.0, 0.0));
+    assert!((v.share(ObjectClass::Car).unwrap() - 57.6 / 75.6).abs() < 1e-12);
     assert!(
         (traj.length_m.unwrap() - 4.5).abs() < 1e-9,
         "{:?}",

@@ -193,6 +193,11 @@ pub fn otvision_utm_trajectories() -> Vec<Trajectory> {
             Trajectory {
                 track_id: TrackId(id),
                 class,
+                class_votes: trajx_core::ClassVotes {
+                    car: 0.5,
+                    truck: 2.25,
+                    ..trajx_core::ClassVotes::default()
+                },
                 length_m: Some(if class == ObjectClass::Truck {
                     12.0
                 } else {
