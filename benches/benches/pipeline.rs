@@ -5,7 +5,11 @@
 //!   with about 20 vehicles in view: the processing part of datagram-to-track latency.
 //! * `replay/traffic_long`: the 300 s long traffic scene's raw records through the pipeline, as
 //!   `trajx-rs replay` does; report recorded seconds per wall-clock second.
-#![allow(clippy::unwrap_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use trajx_core::RawRecord;

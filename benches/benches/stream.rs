@@ -3,7 +3,11 @@
 //! births and deaths): the fusion tracker, camera only, over 300 frames at N = 10, 50, 200
 //! (throughput: frames). `make bench-report` times the same work against ioutrack-rs SORT side
 //! by side; this is the in-repository benchmark of it.
-#![allow(clippy::unwrap_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use trajx_benches::report::{StreamConfig, box_stream, stream_camera_frame};

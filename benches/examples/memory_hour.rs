@@ -2,7 +2,10 @@
 //! traffic scene's settings, 20 vehicles per minute) through the pipeline, printing the
 //! process's resident set every five simulated minutes. Run with
 //! `cargo run --release -p trajx-benches --example memory_hour`.
-#![allow(clippy::unwrap_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 fn rss_kib() -> u64 {
     // /proc/self/statm: size resident ... in pages

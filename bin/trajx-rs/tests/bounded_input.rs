@@ -1,8 +1,6 @@
 //! Bounded work per input through the CLI (issue 22, finding 6): one number in a file never
 //! turns into an unbounded allocation; it is refused, naming the file.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use std::process::Command;
 
 fn exe() -> &'static str {

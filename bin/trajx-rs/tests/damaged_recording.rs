@@ -4,7 +4,10 @@
 //! truncated one that the PyPI `mcap` reader opens. `eval table` reads through the same
 //! `replay::read_recording`.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};

@@ -5,7 +5,10 @@
 //! A replay with a `--set` override, exported again, names the raw recording, its SHA-256 and
 //! the override in its `recordings` row.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

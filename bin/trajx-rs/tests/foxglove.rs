@@ -6,7 +6,10 @@
 //! time span equals its data's within 1 s, and every `frame_id` resolves through `/tf`, whose
 //! root is the map.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod support;
 

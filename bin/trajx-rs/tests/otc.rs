@@ -4,7 +4,10 @@
 //! tracks and road trajectories. OTVision's and OTAnalytics' files are GPL-3.0: read in place
 //! from `../shared/data`.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,10 @@
 //! 3 straight drives) through the whole pipeline, offline: the three-column Table I, the plots
 //! and a de-bias profile; applying the profile to the same runs drives the mean bias to zero.
 
-#![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod support;
 

@@ -4,7 +4,10 @@
 //! bit for bit the recorded trajectories), the dGPS logs beside it, and the same bytes for the
 //! same seed.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod support;
 

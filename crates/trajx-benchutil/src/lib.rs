@@ -50,7 +50,6 @@ impl ValueFormatter for NsFormatter {
         let n = match throughput {
             Throughput::Elements(n) | Throughput::Bytes(n) | Throughput::BytesDecimal(n) => *n,
         };
-        #[allow(clippy::cast_precision_loss)]
         let per_s = |ns: f64| n as f64 * 1e9 / ns;
         let typical = per_s(typical_ns);
         let (div, unit) = if typical < 1e3 {
@@ -94,9 +93,7 @@ impl Measurement for ThreadCpu {
     }
 
     fn to_f64(&self, value: &Duration) -> f64 {
-        #[allow(clippy::cast_precision_loss)]
-        let v = value.as_nanos() as f64;
-        v
+        value.as_nanos() as f64
     }
 
     fn formatter(&self) -> &dyn ValueFormatter {

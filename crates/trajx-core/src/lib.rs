@@ -43,7 +43,7 @@ pub use ids::{SensorId, SensorKind, TrackId};
 pub use measurement::{
     CameraDetection, CameraMeasurement, Measurement, RadarMeasurement, RadarObject, ReferencePoint,
 };
-pub use time::Timestamp;
+pub use time::{MAX_DURATION_SECS, Timestamp, secs_duration};
 pub use trajectory::{LaneInfo, SampleKind, Sensors, Trajectory, TrajectoryFrame, TrajectoryPoint};
 
 /// A 2-D covariance matrix, row-major, in square units of the quantity it describes.

@@ -39,7 +39,6 @@ impl Timestamp {
     /// From (possibly fractional) seconds since the epoch, rounded to the nearest nanosecond.
     /// Saturates at the i64 range; NaN maps to the epoch.
     #[must_use]
-    #[allow(clippy::cast_possible_truncation)]
     pub fn from_secs_f64(secs: f64) -> Self {
         // `as` saturates and maps NaN to 0, which is the documented behaviour.
         Self((secs * 1e9).round() as i64)
@@ -48,7 +47,6 @@ impl Timestamp {
     /// Seconds since the epoch as f64 (sub-microsecond precision is lost far from the epoch;
     /// use [`Timestamp::secs_since`] for differences).
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn as_secs_f64(self) -> f64 {
         self.0 as f64 * 1e-9
     }
@@ -61,14 +59,12 @@ impl Timestamp {
 
     /// `self - earlier` in seconds, exact to the nanosecond for spans under ~100 days.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn secs_since(self, earlier: Self) -> f64 {
         self.nanos_since(earlier) as f64 * 1e-9
     }
 
     /// This time shifted by `dt_secs` seconds (may be negative), saturating.
     #[must_use]
-    #[allow(clippy::cast_possible_truncation)]
     pub fn add_secs(self, dt_secs: f64) -> Self {
         Self(self.0.saturating_add((dt_secs * 1e9).round() as i64))
     }
@@ -86,6 +82,23 @@ impl std::fmt::Display for Timestamp {
         let nanos = self.0.rem_euclid(1_000_000_000);
         write!(f, "{secs}.{nanos:09}s")
     }
+}
+
+/// The longest span [`secs_duration`] returns: about 116 days, far beyond any configured
+/// duration (they are at most a day) yet small enough to add to any `Instant` without overflow.
+pub const MAX_DURATION_SECS: f64 = 1e7;
+
+/// `secs` seconds as a [`std::time::Duration`] for timers and pacing, never panicking on
+/// outside input (unlike `Duration::from_secs_f64`, which the workspace's `clippy.toml`
+/// disallows): negative and NaN give zero, spans beyond [`MAX_DURATION_SECS`] are capped there.
+#[must_use]
+pub fn secs_duration(secs: f64) -> std::time::Duration {
+    let secs = if secs.is_nan() {
+        0.0
+    } else {
+        secs.clamp(0.0, MAX_DURATION_SECS)
+    };
+    std::time::Duration::try_from_secs_f64(secs).unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -118,5 +131,16 @@ mod tests {
             let a = Timestamp::from_nanos(t);
             prop_assert_eq!(a.add_nanos(dt).nanos_since(a), dt);
         }
+    }
+
+    #[test]
+    fn secs_duration_never_panics_and_saturates() {
+        use std::time::Duration;
+        assert_eq!(secs_duration(1.5), Duration::from_millis(1500));
+        assert_eq!(secs_duration(-1.0), Duration::ZERO);
+        assert_eq!(secs_duration(f64::NAN), Duration::ZERO);
+        assert_eq!(secs_duration(f64::INFINITY).as_secs(), 10_000_000);
+        assert_eq!(secs_duration(1e300).as_secs(), 10_000_000);
+        let _ = std::time::Instant::now() + secs_duration(1e300);
     }
 }

@@ -2,7 +2,10 @@
 //! send the daemon as datagrams, what recordings hold) over arbitrary and mutated bytes: decoding
 //! never panics, and a decoded frame's boxes and times can be used without panicking. Bounded
 //! case counts; `TRAJX_FUZZ_CASES=N` for a longer run.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

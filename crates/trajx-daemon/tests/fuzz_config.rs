@@ -1,7 +1,10 @@
 //! Fuzz properties (issue 22, finding 4): the site configuration (TOML, plus `--set`
 //! overrides) over arbitrary and mutated text: parsing and validation never panic. Bounded case
 //! counts; `TRAJX_FUZZ_CASES=N` for a longer run.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../../trajx-core/tests/common/fuzz.rs"]
 mod fuzz_support;

@@ -145,7 +145,6 @@ fn fit(tr: &Trajectory, truth: &VehicleTruth) -> (f64, f64) {
     if n == 0 {
         return (f64::INFINITY, 0.0);
     }
-    #[expect(clippy::cast_precision_loss, reason = "sample counts are small")]
     (sum / n as f64, n as f64 / zone.len().max(1) as f64)
 }
 

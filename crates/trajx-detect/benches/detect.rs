@@ -24,7 +24,11 @@
 //! ONNX Runtime threads: `$TRAJX_BENCH_THREADS` (default 1, the fairest on a shared 2-core
 //! machine). `crates/trajx-detect/scripts/bench_compare.py` runs the same stages through Python
 //! `onnxruntime` with the same thread count and prints the ratios against these results.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use std::hint::black_box;
 
@@ -106,7 +110,10 @@ fn stages<M: Measurement>(c: &mut Criterion<M>, group: &str) {
 fn sum_bytes(src: &[u8]) -> u64 {
     // SAFETY: SSE2 is part of every x86-64 CPU (the target's baseline); the function touches
     // memory through slices and by-value casts only.
-    #[allow(unsafe_code)]
+    #[expect(
+        unsafe_code,
+        reason = "the SSE2 memory-bandwidth floor of the benchmark (SAFETY above)"
+    )]
     unsafe {
         sum_bytes_sse2(src)
     }

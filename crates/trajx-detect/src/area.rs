@@ -102,7 +102,6 @@ pub(crate) const MAX_TAPS: usize = 16;
 /// `S = src / g`, are integers that sum to `S` per cell. Recovered from the normalised weights
 /// (`w * S` within 0.01 of an integer, checked) and `None` where the taps are not that (a
 /// clipped last cell, a tap dropped as too small) or a weight exceeds `max_weight`.
-#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
 pub(crate) fn exact_weights(
     src: usize,
     taps: &[(usize, &[f32])],
@@ -172,7 +171,6 @@ pub(crate) struct AreaPlan {
 /// Q16 weight of a normalised float weight: an even number (a Q15 weight, doubled) saturated to
 /// `u16::MAX - 1`. Even, so that the signed multiplies of the AVX2 kernel give the same bits
 /// ([`avx2`]); a weight of 1 is 65534, 3e-5 low, which the rounding bias absorbs.
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 fn q16(w: f32) -> u16 {
     2 * (f64::from(w) * 32768.0).round().clamp(0.0, 32767.0) as u16
 }
@@ -215,9 +213,7 @@ impl AreaPlan {
         // Mean truncation of each product: half a Q8 step per vertical tap (passed through the
         // horizontal weights, which sum to 1) and per non-zero horizontal tap.
         let x_sum: usize = x_taps.iter().map(|t| t.1.len()).sum();
-        #[allow(clippy::cast_precision_loss)]
         let bias = (tap_sum as f64 / dst[1] as f64 + x_sum as f64 / dst[0] as f64) / 2.0;
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let round_q8 = 128 + bias.round() as u16;
         #[cfg(target_arch = "x86_64")]
         let avx2 = avx2::Tables::new(&y_range, &y_w, taps_x, &x_w, round_q8);
@@ -462,7 +458,10 @@ pub(crate) fn resize(plan: &AreaPlan, src: &[u8], bufs: &mut AreaBuffers, target
         let avx2 = bufs.kernel != AreaKernel::Portable && avx2::available();
         // SAFETY: each kernel needs the instructions its `available` has just found on this
         // CPU; both read and write memory through slices and by-value casts only.
-        #[allow(unsafe_code)]
+        #[expect(
+            unsafe_code,
+            reason = "a SIMD kernel whose CPU features were detected at run time (SAFETY above)"
+        )]
         unsafe {
             if avx512 {
                 avx512::resize_avx512(
@@ -582,12 +581,10 @@ impl PlanePlan {
                     && sy * 255 <= i32::from(u16::MAX)
                     && sx.checked_mul(sy).is_some_and(|d| d <= MAX_EXACT_DIVISOR) =>
             {
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let y_w = y
                     .iter()
                     .map(|c| c.iter().map(|&v| v as u16).collect())
                     .collect();
-                #[allow(clippy::cast_precision_loss)]
                 let scale = 1.0 / (sx * sy) as f32;
                 Some((ExactPlane { y_w, scale }, x))
             }
@@ -606,7 +603,6 @@ impl PlanePlan {
                 if let Some(slot) = window.get_mut(first - start + k) {
                     // The integer weight on the integer path (exact in f32), else the
                     // normalised one; the window's zero padding stays zero.
-                    #[allow(clippy::cast_precision_loss)]
                     let integer = exact
                         .as_ref()
                         .and_then(|(_, x)| x.get(j)?.get(k))
@@ -679,7 +675,10 @@ pub(crate) fn resize_plane(
         let avx2 = bufs.kernel != AreaKernel::Portable && avx2::available();
         // SAFETY: each kernel needs the instructions its `available` has just found on this
         // CPU; both read and write memory through slices and by-value casts only.
-        #[allow(unsafe_code)]
+        #[expect(
+            unsafe_code,
+            reason = "a SIMD kernel whose CPU features were detected at run time (SAFETY above)"
+        )]
         unsafe {
             if let Some(tables) = avx512 {
                 avx512::resize_avx512(

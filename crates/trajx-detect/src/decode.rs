@@ -104,7 +104,6 @@ pub fn decode(
 /// Best score and class for each of `plane` cells, eight cells to a vector (read with [`lane`]),
 /// from class planes laid out one after the other: the same as a per-cell [`argmax`] (the first
 /// of equal scores wins, NaN never).
-#[allow(clippy::cast_precision_loss)]
 fn best_classes(classes: &[f32], plane: usize) -> (Vec<f32x8>, Vec<f32x8>) {
     let lanes = plane.div_ceil(8);
     let mut score = vec![f32x8::splat(f32::NEG_INFINITY); lanes];
@@ -133,7 +132,6 @@ fn lane(v: &[f32x8], i: usize) -> f32 {
     v.get(i / 8).map_or(f32::NAN, |x| x.as_array()[i % 8])
 }
 
-#[allow(clippy::cast_precision_loss)]
 fn decode_fastestdet(
     outputs: &[OutputTensor<'_>],
     p: &DecodeParams<'_>,
@@ -171,7 +169,6 @@ fn decode_fastestdet(
             let cell = row * gw + col;
             let obj = at(0, cell);
             // Class indices below 2^24 are exact in f32.
-            #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
             let (cls, cls_score) = (lane(&best_class, cell) as usize, lane(&best_score, cell));
             if obj.max(f64::from(cls_score)) < below {
                 continue;
@@ -262,7 +259,6 @@ fn decode_ultralytics(
     Ok(())
 }
 
-#[allow(clippy::cast_precision_loss)]
 fn decode_darknet(
     outputs: &[OutputTensor<'_>],
     p: &DecodeParams<'_>,

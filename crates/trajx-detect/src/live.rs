@@ -23,7 +23,7 @@
 //! the pipeline's bus become [`SourceError::Stream`]. Wrap the source in
 //! [`crate::source::Restarting`] to reopen it after either.
 
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use gstreamer as gst;
 use gstreamer::prelude::*;
@@ -166,7 +166,7 @@ impl FrameSource for LiveSource {
         if let Some(e) = self.bus_error() {
             return Err(e);
         }
-        let timeout = Duration::from_secs_f64(self.config.stall_timeout_secs);
+        let timeout = trajx_core::secs_duration(self.config.stall_timeout_secs);
         let timeout_ns = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
         let Some(sample) = self
             .sink

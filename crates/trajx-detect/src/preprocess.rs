@@ -81,11 +81,7 @@ impl AxisWeights {
         let first = taps.first().map_or(0, |t| t.0);
         self.first.push(first);
         // Taps are contiguous and ascending by construction.
-        self.weights.extend(taps.iter().map(|t| {
-            #[allow(clippy::cast_possible_truncation)]
-            let w = t.1 as f32;
-            w
-        }));
+        self.weights.extend(taps.iter().map(|t| t.1 as f32));
         self.offsets.push(self.weights.len());
     }
 
@@ -120,8 +116,6 @@ impl AxisWeights {
     /// OpenCV's two-tap interpolation with its 11-bit fixed-point weights: `INTER_LINEAR`
     /// (half-pixel centres) or, with `area_mode`, the variant OpenCV's `INTER_AREA` falls back to
     /// when one axis is enlarged.
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
     fn two_tap(src: usize, dst: usize, area_mode: bool) -> Self {
         let mut out = Self::default();
         let scale = src as f64 / dst as f64;
@@ -157,8 +151,6 @@ impl AxisWeights {
     }
 
     /// OpenCV `INTER_AREA` taps for shrinking (pixel-coverage averaging); `dst <= src`.
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
-    #[allow(clippy::cast_sign_loss)]
     fn area(src: usize, dst: usize) -> Self {
         let mut out = Self::default();
         let scale = src as f64 / dst as f64;
@@ -263,7 +255,6 @@ impl Preprocessor {
         let mut lut = [[0.0f32; 256]; 3];
         for (plane, table) in lut.iter_mut().enumerate() {
             for (v, slot) in table.iter_mut().enumerate() {
-                #[allow(clippy::cast_precision_loss)]
                 let value = v as f32;
                 *slot = (value * spec.scale - spec.mean[plane]) / spec.std[plane];
             }
@@ -303,8 +294,6 @@ impl Preprocessor {
 
     /// Content size, its top-left corner in the model input, and the mapping back to the
     /// original pixels, for a frame of `width` x `height`.
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
-    #[allow(clippy::cast_sign_loss)]
     fn layout(&self, width: u32, height: u32) -> ([usize; 2], [usize; 2], InputTransform) {
         let (src_w, src_h) = (width as usize, height as usize);
         let [in_w, in_h] = self.input_size_px;
@@ -429,8 +418,6 @@ impl Preprocessor {
     /// Fills `out` (length [`Preprocessor::tensor_len`], planar `[3, H, W]`) from `image` and
     /// returns the mapping back to original pixels. `image` must be non-empty (the detector
     /// checks).
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
-    #[allow(clippy::cast_sign_loss)]
     pub fn run(&mut self, image: &RgbImage, out: &mut [f32]) -> InputTransform {
         let (src_w, src_h) = (image.width() as usize, image.height() as usize);
         let [in_w, in_h] = self.input_size_px;
@@ -633,7 +620,10 @@ fn write_yuv_as_rgb(
         if avx512 {
             // SAFETY: the CPU has AVX-512 F (checked above); the function touches memory
             // through its slices only.
-            #[allow(unsafe_code)]
+            #[expect(
+                unsafe_code,
+                reason = "a SIMD kernel whose CPU features were detected at run time (SAFETY above)"
+            )]
             unsafe {
                 if plain {
                     convert_row_avx512::<true>(rows, channel_affine, dst);
@@ -750,7 +740,10 @@ mod tests {
                 let [r, g, b] = &mut fast;
                 let dst = [&mut r[..], &mut g[..], &mut b[..]];
                 // SAFETY: AVX-512 F checked above.
-                #[allow(unsafe_code)]
+                #[expect(
+                    unsafe_code,
+                    reason = "a SIMD kernel whose CPU features were detected at run time (SAFETY above)"
+                )]
                 unsafe {
                     if plain {
                         convert_row_avx512::<true>(rows, affine, dst);
@@ -986,7 +979,6 @@ mod tests {
     }
 
     /// A synthetic frame with edges, gradients and texture on every channel.
-    #[allow(clippy::cast_possible_truncation)]
     fn kernel_frame(w: u32, h: u32) -> RgbImage {
         RgbImage::from_fn(w, h, |x, y| {
             let v = |a: u32, b: u32| ((x * a + y * b + (x * y) / 7) % 256) as u8;

@@ -265,7 +265,6 @@ impl ImageFolderSource {
                     .into_iter()
                     .enumerate()
                     .map(|(i, p)| {
-                        #[allow(clippy::cast_precision_loss)]
                         let dt = i as f64 / rate_hz;
                         (p, start.add_secs(dt))
                     })
@@ -362,7 +361,7 @@ impl<S, F> std::fmt::Debug for Restarting<S, F> {
 }
 
 fn sleep_secs(secs: f64) {
-    std::thread::sleep(std::time::Duration::from_secs_f64(secs.max(0.0)));
+    std::thread::sleep(trajx_core::secs_duration(secs));
 }
 
 impl<S: FrameSource, F: FnMut() -> Result<S, SourceError> + Send> Restarting<S, F> {

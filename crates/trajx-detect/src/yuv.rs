@@ -51,7 +51,6 @@ pub fn rgb_from_yuv(y: f32, u: f32, v: f32) -> [f32; 3] {
 /// (NaN gives 0): clamped first, then rounded by adding 2^23, the same levels as rounding
 /// first without a library call per value on CPUs without SSE4.1.
 #[must_use]
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub fn level(v: f32) -> u8 {
     nearest_level(v) as u8
 }

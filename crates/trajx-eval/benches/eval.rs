@@ -2,7 +2,11 @@
 //! put into the Setup frame, associated, errors against 101 distances, Table I), with a fixed
 //! and with an estimated clock offset; and the MOT metrics and HOTA on TUD-Campus.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use trajx_eval::eval::{ClockSearch, EvalConfig, ReferenceInput, RunInput};

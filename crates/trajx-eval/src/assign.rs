@@ -89,7 +89,6 @@ pub fn linear_sum_assignment(costs: &CostMatrix) -> Vec<(usize, usize)> {
         return Vec::new();
     };
     // py-motmetrics: c = max|cost| + 1, large = 2 r c + 1 with r = min(rows, cols).
-    #[allow(clippy::cast_precision_loss)]
     let large = 2.0 * (n.min(m) as f64) * (max_abs + 1.0) + 1.0;
     let cleaned = |r: usize, c: usize| {
         let v = costs.get(r, c);

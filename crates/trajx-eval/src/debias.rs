@@ -110,7 +110,6 @@ impl BiasProfile {
                     .filter(|(d, _)| (**d - dk).abs() <= half_window_m)
                     .filter_map(|(_, b)| *b)
                     .collect();
-                #[allow(clippy::cast_precision_loss)]
                 if !vals.is_empty() {
                     *v = Some(vals.iter().sum::<f64>() / vals.len() as f64);
                 }

@@ -295,9 +295,7 @@ impl EvalConfig {
         if n > 1e6 {
             return Err(bad());
         }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = n as usize;
-        #[allow(clippy::cast_precision_loss)]
         Ok((0..=n)
             .map(|k| self.d_min_m + k as f64 * self.d_step_m)
             .collect())
@@ -305,8 +303,10 @@ impl EvalConfig {
 }
 
 /// Where the reference of a run comes from.
-// One value per run, built once: the size difference between the variants does not matter.
-#[allow(clippy::large_enum_variant)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one value per run, built once: the size difference between the variants does not matter"
+)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ReferenceInput {
@@ -495,13 +495,11 @@ fn fit(at_d: &[Option<ReferenceSample>], tr: &Trajectory, offset_ns: i64) -> (f6
         }
     }
     let total = at_d.iter().flatten().count();
-    #[allow(clippy::cast_precision_loss)]
     let cov = if total == 0 {
         0.0
     } else {
         n as f64 / total as f64
     };
-    #[allow(clippy::cast_precision_loss)]
     let mean = if n == 0 {
         f64::INFINITY
     } else {
@@ -581,7 +579,6 @@ fn associate(
 
 /// Clock objective: mean squared position error about each run's mean, over all runs.
 fn clock_objective(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], offset_secs: f64) -> f64 {
-    #[allow(clippy::cast_possible_truncation)]
     let off = (offset_secs * 1e9).round() as i64;
     let mut total = 0.0;
     let mut n_total = 0usize;
@@ -601,7 +598,6 @@ fn clock_objective(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], offset_
         if errs.is_empty() {
             continue;
         }
-        #[allow(clippy::cast_precision_loss)]
         let k = errs.len() as f64;
         let mx = errs.iter().map(|e| e[0]).sum::<f64>() / k;
         let my = errs.iter().map(|e| e[1]).sum::<f64>() / k;
@@ -611,7 +607,6 @@ fn clock_objective(chosen: &[(&[Option<ReferenceSample>], &Trajectory)], offset_
             .sum::<f64>();
         n_total += errs.len();
     }
-    #[allow(clippy::cast_precision_loss)]
     if n_total == 0 {
         f64::INFINITY
     } else {
@@ -626,7 +621,6 @@ fn centred_pairs(
     chosen: &[(&[Option<ReferenceSample>], &Trajectory)],
     offset_secs: f64,
 ) -> Vec<Centred> {
-    #[allow(clippy::cast_possible_truncation)]
     let off = (offset_secs * 1e9).round() as i64;
     chosen
         .iter()
@@ -649,7 +643,6 @@ fn centred_pairs(
             if pairs.len() < 2 {
                 return None;
             }
-            #[allow(clippy::cast_precision_loss)]
             let k = pairs.len() as f64;
             let mut m = [0.0; 4];
             for (e, v) in &pairs {
@@ -731,7 +724,6 @@ fn jackknife_std_error(
             estimate(&rest)
         })
         .collect();
-    #[allow(clippy::cast_precision_loss)]
     let n = leave_out.len() as f64;
     let mean = leave_out.iter().sum::<f64>() / n;
     let ss = leave_out.iter().map(|x| (x - mean).powi(2)).sum::<f64>();
@@ -754,7 +746,6 @@ fn regression_std_error(
         }
     }
     let dof = n.checked_sub(groups + 1).filter(|&d| d > 0)?;
-    #[allow(clippy::cast_precision_loss)]
     let sigma2 = sq / dof as f64;
     (den > 1e-12).then(|| (sigma2 / den).sqrt())
 }
@@ -772,11 +763,9 @@ fn estimate_clock(
     };
     // At most 20 001 grid points, whatever the configuration.
     let step = search.grid_step_secs.max(1e-6).max(max / 10_000.0);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = (max / step).ceil() as i64;
     let mut best = (0.0, f(0.0));
     for k in -n..=n {
-        #[allow(clippy::cast_precision_loss)]
         let x = (k as f64 * step).clamp(-max, max);
         let v = f(x);
         if v < best.1 {
@@ -837,7 +826,6 @@ fn mean_std(v: &[f64]) -> Option<(f64, f64)> {
     if v.is_empty() {
         return None;
     }
-    #[allow(clippy::cast_precision_loss)]
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
@@ -889,7 +877,6 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
             ));
         }
     }
-    #[allow(clippy::cast_possible_truncation)]
     let fixed_ns = (cfg.clock_offset_secs * 1e9).round() as i64;
 
     // Clock offset: associate at the configured offset, then search.
@@ -925,7 +912,6 @@ pub fn evaluate(runs: &[RunInput], cfg: &EvalConfig) -> Result<EvalReport, EvalE
             }
         }
     }
-    #[allow(clippy::cast_possible_truncation)]
     let off_ns = (offset_secs * 1e9).round() as i64;
 
     let mut run_reports = Vec::with_capacity(runs.len());

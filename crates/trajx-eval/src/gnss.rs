@@ -234,7 +234,6 @@ pub fn civil_from_timestamp(t: Timestamp) -> (i32, u32, u32) {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     (y as i32, m as u32, d as u32)
 }
 
@@ -263,7 +262,6 @@ fn parse_tod(s: &str) -> Option<i64> {
     if !(0..24).contains(&h) || !(0..60).contains(&m) || !(0.0..61.0).contains(&sec) {
         return None;
     }
-    #[allow(clippy::cast_possible_truncation)]
     let sec_ns = (sec * 1e9).round() as i64;
     Some((h * 3600 + m * 60) * 1_000_000_000 + sec_ns)
 }
@@ -434,7 +432,6 @@ fn epoch_at(parts: &mut Vec<Partial>, tod: i64) -> &mut Partial {
     &mut parts[i]
 }
 
-#[allow(clippy::too_many_lines)]
 fn decode(kind: &str, f: &[&str], parts: &mut Vec<Partial>, report: &mut NmeaReport) -> Decoded {
     let get = |i: usize| f.get(i).copied().unwrap_or("");
     macro_rules! num {
@@ -477,7 +474,6 @@ fn decode(kind: &str, f: &[&str], parts: &mut Vec<Partial>, report: &mut NmeaRep
             p.e.lon_deg = Some(lon);
             p.e.alt_msl_m = alt;
             p.e.geoid_sep_m = sep;
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             {
                 p.e.num_satellites = sats.map(|s| s as u32);
             }
@@ -740,7 +736,6 @@ pub fn parse_csv_runs(
     parse_csv_inner(text, cfg, true)
 }
 
-#[allow(clippy::too_many_lines)]
 fn parse_csv_inner(
     text: &str,
     cfg: &NmeaConfig,
@@ -878,7 +873,6 @@ fn parse_time(s: &str) -> Option<Timestamp> {
     let h: i64 = t.next()?.parse().ok()?;
     let mi: i64 = t.next()?.parse().ok()?;
     let sec: f64 = t.next()?.parse().ok()?;
-    #[allow(clippy::cast_possible_truncation)]
     let ns = days_from_civil(y, m, day) * NS_PER_DAY
         + (h * 3600 + mi * 60) * 1_000_000_000
         + (sec * 1e9).round() as i64;

@@ -224,7 +224,6 @@ pub fn parse_motchallenge(text: &str, opts: &MotChallengeOptions) -> Result<MotS
         } else {
             None
         };
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         seq.push(
             frame_f as i64,
             MotObject {
@@ -538,7 +537,6 @@ impl MotAccumulator {
         s.num_ascend = self.num_ascend;
         s.num_migrate = self.num_migrate;
         for (o, &f) in &obj_freq {
-            #[allow(clippy::cast_precision_loss)]
             let ratio = obj_tracked.get(o).copied().unwrap_or(0) as f64 / f as f64;
             if ratio >= 0.8 {
                 s.mostly_tracked += 1;
@@ -565,7 +563,6 @@ impl MotAccumulator {
         s.idfn = idfn;
         s.idtp = s.num_objects.saturating_sub(idfn);
         let div = |a: f64, b: f64| if b == 0.0 { f64::NAN } else { a / b };
-        #[allow(clippy::cast_precision_loss)]
         {
             let f = |v: usize| v as f64;
             s.motp = div(dist_sum, f(s.num_detections));
@@ -603,12 +600,10 @@ impl MotAccumulator {
         if n == 0 {
             return (0, 0);
         }
-        #[allow(clippy::cast_precision_loss)]
         let oc: Vec<f64> = oids
             .iter()
             .map(|o| self.object_frames.get(o).map_or(0, HashSet::len) as f64)
             .collect();
-        #[allow(clippy::cast_precision_loss)]
         let hc: Vec<f64> = hids
             .iter()
             .map(|h| self.hypothesis_frames.get(h).map_or(0, HashSet::len) as f64)
@@ -642,7 +637,6 @@ impl MotAccumulator {
         let hidx: HashMap<u64, usize> = hids.iter().enumerate().map(|(i, &h)| (h, i)).collect();
         for (&(o, h), &ex) in &self.raw_pairs {
             if let (Some(&r), Some(&c)) = (oidx.get(&o), hidx.get(&h)) {
-                #[allow(clippy::cast_precision_loss)]
                 let ex = ex as f64;
                 fp.set(r, c, fp.get(r, c) - ex);
                 fnm.set(r, c, fnm.get(r, c) - ex);
@@ -659,7 +653,6 @@ impl MotAccumulator {
             sum_fp += fp.get(r, c);
             sum_fn += fnm.get(r, c);
         }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         (
             sum_fp.round().max(0.0) as usize,
             sum_fn.round().max(0.0) as usize,
@@ -849,7 +842,6 @@ fn similarity(
 ///
 /// # Errors
 /// As [`evaluate`].
-#[allow(clippy::too_many_lines, clippy::cast_precision_loss)]
 pub fn hota(
     gt: &MotSequence,
     test: &MotSequence,
@@ -1066,7 +1058,6 @@ mod tests {
                 let mut seq = MotSequence::new();
                 for (f, ids) in frames.iter().enumerate() {
                     for &id in ids {
-                        #[allow(clippy::cast_precision_loss)]
                         seq.push(f as i64, obj(id, id as f64 * 10.0));
                     }
                 }

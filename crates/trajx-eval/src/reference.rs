@@ -115,7 +115,6 @@ impl ReferenceTrack {
                 (d_m - ra) / (rb - ra)
             };
             let span_ns = w[1].t.nanos_since(w[0].t);
-            #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
             let t = w[0].t.add_nanos((f * span_ns as f64).round() as i64);
             return Some(lerp_sample(&w[0], &w[1], f, t));
         }

@@ -196,7 +196,6 @@ pub fn nmea_epoch(
     heading_deg: f64,
 ) -> String {
     let tod = time_of_day_ns(t);
-    #[allow(clippy::cast_precision_loss)]
     let secs = (tod % 60_000_000_000) as f64 * 1e-9;
     let hh = tod / 3_600_000_000_000;
     let mm = (tod / 60_000_000_000) % 60;
@@ -262,9 +261,7 @@ pub fn synthetic_runs(n: usize, seed: u64, cfg: &SynthConfig) -> Vec<SynthRun> {
     let base = Timestamp::from_nanos(1_780_344_000_000_000_000);
     for i in 0..n {
         let entry = i % 10 < 7;
-        #[allow(clippy::cast_precision_loss, clippy::cast_possible_wrap)]
         let t0 = base.add_nanos(i as i64 * 300_000_000_000);
-        #[allow(clippy::cast_precision_loss)]
         let fi = i as f64;
         let path = Path {
             x0_m: cfg.start_range_m,
@@ -277,7 +274,6 @@ pub fn synthetic_runs(n: usize, seed: u64, cfg: &SynthConfig) -> Vec<SynthRun> {
         // Reference log.
         let mut nmea = String::new();
         let dt_g = 1.0 / cfg.gnss_rate_hz;
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let steps = (dur / dt_g).floor() as usize;
         let antenna_at = |tau: f64| {
             let (p, _, yaw) = path.state(tau);
@@ -286,7 +282,6 @@ pub fn synthetic_runs(n: usize, seed: u64, cfg: &SynthConfig) -> Vec<SynthRun> {
             [p[0] + c * o[0] - s * o[1], p[1] + s * o[0] + c * o[1]]
         };
         for k in 0..=steps {
-            #[allow(clippy::cast_precision_loss)]
             let tau = k as f64 * dt_g;
             let t = t0.add_secs(tau);
             let a = antenna_at(tau);
@@ -312,12 +307,10 @@ pub fn synthetic_runs(n: usize, seed: u64, cfg: &SynthConfig) -> Vec<SynthRun> {
         let mut tracks = BTreeMap::new();
         for (&mode, m) in &cfg.modes {
             let dt = 1.0 / m.rate_hz;
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let steps = (dur / dt).floor() as usize;
             let mut pts = Vec::with_capacity(steps + 1);
             let mut other = Vec::with_capacity(steps + 1);
             for k in 0..=steps {
-                #[allow(clippy::cast_precision_loss)]
                 let tau_infra = k as f64 * dt;
                 let tau_ref = tau_infra - cfg.clock_offset_secs;
                 if tau_ref < 0.0 || tau_ref > dur {

@@ -1,8 +1,6 @@
 //! The frames on a real GNSS/INS log (gpsd's OxTS capture `rst39.log`: 10 Hz GGA, 1 Hz RMC,
 //! HDT and 25 Hz PASHR heading, a car turning left at about 4.6 m/s).
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use trajx_core::support::shared_data;
 use trajx_eval::frames::{AntennaOffset, SetupPose, reference_from_gnss};
 use trajx_eval::gnss::{NmeaConfig, read_nmea};

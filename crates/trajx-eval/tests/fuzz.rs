@@ -2,7 +2,10 @@
 //! outside input in trajx-eval: NMEA logs, GNSS CSV, MOTChallenge files. They never panic,
 //! and what they accept holds only finite numbers. Bounded case counts: a few seconds each in
 //! `make test`; `TRAJX_FUZZ_CASES=100000` for a longer run.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../../trajx-core/tests/common/fuzz.rs"]
 mod fuzz_support;

@@ -1,7 +1,10 @@
 //! The real NMEA captures of gpsd's regression suite decode to the values gpsd itself decoded
 //! (its `.chk` files), apart from gpsd's GPS-week-rollover dates: our dates come from RMC / ZDA.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::HashSet;
 

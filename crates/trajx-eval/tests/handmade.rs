@@ -1,7 +1,10 @@
 //! A hand-made case with known offsets: a constant bias, a known clock offset and a known
 //! antenna offset are recovered exactly (to numerical precision).
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::BTreeMap;
 

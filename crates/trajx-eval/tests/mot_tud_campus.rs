@@ -1,7 +1,5 @@
 //! py-motmetrics parity on the TUD-Campus sequence shipped with py-motmetrics 1.4.0.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use trajx_core::support::{shared_data, test_python};
 use trajx_eval::mot::{self, Matching, MotChallengeOptions};
 

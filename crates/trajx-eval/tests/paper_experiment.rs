@@ -2,8 +2,6 @@
 //! dGPS logs as NMEA at 100 Hz): Table I for camera, radar and fused tracks, the figures, a
 //! de-bias file, and de-biasing drives the mean bias towards zero.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 use trajx_eval::debias::BiasProfile;
 use trajx_eval::eval::{ClockMethod, ClockSearch, EvalConfig, Mode, Quantity, RunInput};
 use trajx_eval::synth::{SynthConfig, synthetic_runs};

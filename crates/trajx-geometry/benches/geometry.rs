@@ -13,7 +13,11 @@
 //! Every bench runs twice: group `geometry` measures wall time (criterion's default), group
 //! `geometry_cpu` the CPU time of the benchmarking thread (`cpu-time`'s `ThreadTime`), which
 //! stays meaningful on a machine shared with other jobs; the OpenCV script compares both.
-#![allow(clippy::unwrap_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use std::hint::black_box;
 
@@ -58,14 +62,12 @@ fn camera() -> CameraModel {
     .unwrap()
 }
 
-#[allow(clippy::cast_precision_loss)]
 fn grid_1m() -> Vec<[f64; 2]> {
     (0..1_000_000usize)
         .map(|i| [(i % 1000) as f64 * 1.92, (i / 1000) as f64 * 1.08])
         .collect()
 }
 
-#[allow(clippy::cast_possible_truncation)]
 fn image_rgb() -> Vec<u8> {
     let mut img = vec![0u8; W * H * 3];
     for y in 0..H {
@@ -79,7 +81,6 @@ fn image_rgb() -> Vec<u8> {
     img
 }
 
-#[allow(clippy::cast_precision_loss)]
 fn ransac_pairs() -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
     let h = homography();
     let (mut src, mut dst) = (Vec::new(), Vec::new());

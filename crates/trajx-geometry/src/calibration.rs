@@ -334,10 +334,8 @@ pub fn calibrate(
         });
         total += sum;
         count += v.object_points.len();
-        #[allow(clippy::cast_precision_loss)]
         per_view.push((sum / v.object_points.len() as f64).sqrt());
     }
-    #[allow(clippy::cast_precision_loss)]
     let rms = (total / count as f64).sqrt();
     let model = CameraModel::new(
         width_px,
@@ -527,7 +525,6 @@ fn focal_rel_std(
     let k = idx.len();
     let sub = DMatrix::from_fn(k, k, |a, b| jtj[(idx[a], idx[b])]);
     let dof = m.saturating_sub(k).max(1);
-    #[allow(clippy::cast_precision_loss)]
     let s2 = cost / dof as f64;
     // Scale to unit diagonal before inverting, for conditioning.
     let d: Vec<f64> = (0..k)

@@ -189,7 +189,6 @@ pub struct Footpoint {
 /// [`FootpointError::OffRoad`] when the box's lower edge does not map onto the road,
 /// [`FootpointError::BadParameter`] for invalid noise, model or heading values,
 /// [`FootpointError::AtCamera`] when the footpoint is at the camera position.
-#[allow(clippy::too_many_arguments)]
 pub fn footpoint(
     bbox: &BBox,
     class: ObjectClass,

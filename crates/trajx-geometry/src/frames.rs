@@ -676,7 +676,6 @@ fn centred(src: &[[f64; 2]], dst: &[[f64; 2]], need: usize) -> Result<Centred, F
             check_finite(&format!("{name}[{i}].y"), p[1])?;
         }
     }
-    #[allow(clippy::cast_precision_loss)]
     let n = src.len() as f64;
     let mean = |pts: &[[f64; 2]]| {
         let (sx, sy) = pts
@@ -765,7 +764,6 @@ pub fn rms_residual_m(
             (p[0] - d[0]).powi(2) + (p[1] - d[1]).powi(2)
         })
         .sum();
-    #[allow(clippy::cast_precision_loss)]
     let n = src.len().min(dst.len()) as f64;
     (sum / n).sqrt()
 }

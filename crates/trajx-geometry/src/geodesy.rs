@@ -287,7 +287,6 @@ pub fn utm_zone(lat_deg: f64, lon_deg: f64) -> Result<u8, GeodesyError> {
         return Err(GeodesyError::OutsideUtm { lat_deg });
     }
     let lon = (lon_deg + 180.0).rem_euclid(360.0) - 180.0;
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let mut zone = (((lon + 180.0) / 6.0).floor() as u8 % 60) + 1;
     if (56.0..64.0).contains(&lat_deg) && (3.0..12.0).contains(&lon) {
         zone = 32;

@@ -60,8 +60,10 @@
 //! assert!(m.position_cov[0][0] > m.position_cov[1][1]);
 //! ```
 
-// `!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![expect(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > 0.0)` is the NaN-rejecting comparison this crate uses on purpose"
+)]
 
 pub mod calibration;
 pub mod camera;

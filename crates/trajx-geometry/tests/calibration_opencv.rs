@@ -1,6 +1,9 @@
 //! Zhang calibration against OpenCV's `calibrateCamera` on the same synthetic corners
 //! (`fixtures/geometry/checkerboard_opencv.json`, made by `scripts/make_calibration_fixture.py`).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use trajx_geometry::{CalibrationConfig, CalibrationView, calibrate};
 

@@ -2,7 +2,10 @@
 //! TOML, JSON) over arbitrary and mutated text never panic, and a calibration that parses
 //! holds a usable model (projecting a point does not panic). Bounded case counts;
 //! `TRAJX_FUZZ_CASES=N` for a longer run.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../../trajx-core/tests/common/fuzz.rs"]
 mod fuzz_support;

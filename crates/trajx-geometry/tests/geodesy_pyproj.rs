@@ -1,6 +1,5 @@
 //! Geodesy checked against an independent implementation: PROJ through pyproj, run in the
 //! test Python (`crates/trajx-geometry/requirements.txt`).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::Write;
 use std::process::{Command, Stdio};

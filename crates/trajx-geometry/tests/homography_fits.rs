@@ -1,5 +1,8 @@
 //! Homography fits on real surveyed points (OTVision) and with synthetic outliers.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -134,7 +137,6 @@ fn otvision_detections_become_valid_measurements() {
         n += 1;
     }
     assert_eq!(n, 475);
-    #[allow(clippy::cast_precision_loss)]
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     eprintln!(
         "OTVision: {n} measurements; bottom-edge vs box-centre ground points up to {worst_gap:.2} m \

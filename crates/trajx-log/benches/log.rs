@@ -5,7 +5,11 @@
 //! Besides criterion's timings it prints two measurements once per run (stderr):
 //! bytes per trajectory sample (JSON, and in the zstd-compressed file), and the CPU time of
 //! the whole process while it logs 100 vehicles at 30 Hz in real time.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -156,7 +160,7 @@ fn realtime_load(secs: f64) {
         if k % 3 != 2 {
             let _ = tx.try_send(LogRecord::Radar(common::radar_at(&radar, t)));
         }
-        let due = start + Duration::from_secs_f64((k + 1) as f64 / 30.0);
+        let due = start + Duration::from_nanos((k as u64 + 1) * 1_000_000_000 / 30);
         std::thread::sleep(due.saturating_duration_since(Instant::now()));
     }
     let wall = start.elapsed().as_secs_f64();

@@ -2,7 +2,10 @@
 //! bit in the middle, arbitrary mutations. Reading never trusts a length (no huge allocation,
 //! no abort), a damaged chunk is skipped and counted, and the chunks after it are still read;
 //! `recover` writes a finished file that the PyPI `mcap` reader opens.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

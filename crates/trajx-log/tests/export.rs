@@ -1,5 +1,8 @@
 //! highD-style and per-sample CSV exports of real trajectories, loaded back with pandas.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

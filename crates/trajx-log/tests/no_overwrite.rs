@@ -1,6 +1,5 @@
 //! A recording never replaces an existing file (issue 22, finding 2): a writer restarted within
 //! the same second as the previous one used to truncate the crashed run's file.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::{Duration, SystemTime};
 

@@ -1,6 +1,5 @@
 //! OpenTrafficCam files on OTVision's and OTAnalytics' own test data (GPL-3.0, read in place
 //! from `../shared/data`): every version this reads, bz2 and plain, written back bit for bit.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
 

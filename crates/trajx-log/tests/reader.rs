@@ -1,6 +1,9 @@
 //! The reader on files cut at any byte: never an error or a panic, and what it recovers is a
 //! prefix of the complete file's messages, growing with the length kept.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

@@ -1,6 +1,9 @@
 //! Round trip: every channel written by `LogWriter`, read back by our reader and,
 //! independently, by the PyPI `mcap` package with JSON Schema validation.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

@@ -1,5 +1,8 @@
 //! Writer behaviour: a real SIGKILL mid-run, rotation by size and by duration, drop counting.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 mod common;
 

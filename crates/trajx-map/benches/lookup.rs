@@ -3,7 +3,7 @@
 //! Two clocks: criterion's wall time, and this thread's CPU time (`town04_locate_cpu`), which
 //! is what "per second on one core" means on a machine whose cores are shared with other jobs
 //! (wall time then includes the time the thread waited for a core).
-#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+#![expect(missing_docs, reason = "criterion's macros make undocumented items")]
 
 use criterion::{BenchmarkId, Criterion, Throughput, black_box, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};

@@ -170,7 +170,6 @@ impl Geometry {
                 };
                 // Truncation is intended: the count of whole steps.
                 let step = spiral_step(length_m);
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let n = (length_m.max(0.0) / step)
                     .ceil()
                     .min(SPIRAL_MAX_NODES + 1.0) as usize;
@@ -178,7 +177,6 @@ impl Geometry {
                 let mut p = [0.0, 0.0];
                 nodes.push(p);
                 for i in 0..n {
-                    #[allow(clippy::cast_precision_loss)]
                     let a = i as f64 * step;
                     let b = (a + step).min(length_m);
                     let d = spiral_integral(curv_start, dk, a, b);
@@ -232,9 +230,7 @@ impl Geometry {
                     0.0
                 };
                 let step = spiral_step(self.length_m);
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let i = ((ds / step).floor() as usize).min(nodes.len().saturating_sub(1));
-                #[allow(clippy::cast_precision_loss)]
                 let a = i as f64 * step;
                 let base = nodes.get(i).copied().unwrap_or([0.0, 0.0]);
                 let d = if ds > a {

@@ -183,10 +183,8 @@ impl Map {
                 } else {
                     seg_max
                 };
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let n = ((b - a) / step).ceil().clamp(1.0, MAX_CHORDS_PER_GEOMETRY) as usize;
                 for i in 0..n {
-                    #[allow(clippy::cast_precision_loss)]
                     cuts.push(a + (b - a) * i as f64 / n as f64);
                 }
             }
@@ -263,7 +261,6 @@ impl Map {
         // at most MAX_CELLS cells: a map spread far and wide gets coarser cells
         let area = (hi[0] - lo[0]).max(0.0) * (hi[1] - lo[1]).max(0.0);
         let cell_m = cell_m.max((area / MAX_CELLS).sqrt());
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let dims = |k: usize| {
             (((hi[k] - lo[k]) / cell_m).floor() as usize)
                 .saturating_add(1)
@@ -272,7 +269,6 @@ impl Map {
         let (nx, ny) = (dims(0), dims(1));
         let mut counts = vec![0u32; nx * ny + 1];
         let cell_range = |bl: [f64; 2], bh: [f64; 2]| {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let c = |v: f64, o: f64, n: usize| {
                 (((v - o) / cell_m).floor().max(0.0) as usize).min(n - 1)
             };
@@ -396,7 +392,6 @@ impl Map {
         if fx.is_nan() || fy.is_nan() || fx < 0.0 || fy < 0.0 {
             return &[];
         }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let (x, y) = (fx as usize, fy as usize);
         if x >= self.nx || y >= self.ny {
             return &[];

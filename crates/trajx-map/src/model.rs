@@ -270,7 +270,10 @@ pub struct LaneSection {
 
 /// Lane types of OpenDRIVE 1.4-1.7.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[allow(missing_docs)]
+#[expect(
+    missing_docs,
+    reason = "the variants are the OpenDRIVE standard's own names, documented there"
+)]
 pub enum LaneType {
     Driving,
     Shoulder,
@@ -369,7 +372,10 @@ impl Lane {
 
 /// Road-mark line types.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[allow(missing_docs)]
+#[expect(
+    missing_docs,
+    reason = "the variants are the OpenDRIVE standard's own names, documented there"
+)]
 pub enum RoadMarkType {
     None,
     Solid,
@@ -411,7 +417,10 @@ impl RoadMarkType {
 
 /// Road-mark colours.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[allow(missing_docs)]
+#[expect(
+    missing_docs,
+    reason = "the variants are the OpenDRIVE standard's own names, documented there"
+)]
 pub enum RoadMarkColor {
     /// `standard` (white) and anything not listed.
     Standard,

@@ -68,11 +68,7 @@ impl<'input> Ctx<'_, 'input> {
                     .ok()
                     .filter(|x| x.fract() == 0.0 && x.abs() < 1e6)
                     // Checked above: integral and small.
-                    .map(|x| {
-                        #[allow(clippy::cast_possible_truncation)]
-                        let i = x as i32;
-                        i
-                    })
+                    .map(|x| x as i32)
             })
             .ok_or_else(|| {
                 self.malformed(node, format!("attribute {name}={v:?} is not an integer"))

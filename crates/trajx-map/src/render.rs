@@ -130,9 +130,7 @@ fn samples(a: f64, b: f64, step: f64) -> Vec<f64> {
     if b <= a {
         return vec![a];
     }
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((b - a) / step).ceil().clamp(1.0, MAX_SAMPLES) as usize;
-    #[allow(clippy::cast_precision_loss)]
     (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect()
 }
 
@@ -352,9 +350,7 @@ fn draw_key(l: &LanePolygon) -> (i64, bool) {
 
 /// The 2 m elevation layer of `z_m`. Marks are drawn right after the lanes of their layer.
 fn layer(z_m: f64) -> i64 {
-    #[allow(clippy::cast_possible_truncation)]
-    let l = (z_m / 2.0).floor().clamp(-1e6, 1e6) as i64;
-    l
+    (z_m / 2.0).floor().clamp(-1e6, 1e6) as i64
 }
 
 fn scene(map: &Map, overlays: &[Overlay], opts: &RenderOptions) -> Scene {
@@ -397,7 +393,6 @@ fn scene(map: &Map, overlays: &[Overlay], opts: &RenderOptions) -> Scene {
     };
     let max_side = f64::from(opts.max_side_px.max(16));
     px = px.min(max_side / w_m).min(max_side / h_m);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let size = (
         (w_m * px).round().max(1.0) as u32,
         (h_m * px).round().max(1.0) as u32,
@@ -450,7 +445,6 @@ fn draw<DB: DrawingBackend>(
             .map_err(e)?;
         chart
             .draw_series(sc.marks[mi..m_end].iter().map(|m| {
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let w = (m.width_m * sc.px_per_m).round().max(min_mark_px) as u32;
                 PathElement::new(
                     m.points_m.iter().map(tup).collect::<Vec<_>>(),

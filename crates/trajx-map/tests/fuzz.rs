@@ -1,7 +1,10 @@
 //! Fuzz properties (issue 22, finding 4): OpenDRIVE parsing over arbitrary and mutated text
 //! never panics (errors are typed), and a map that parses builds its index. Bounded case
 //! counts; `TRAJX_FUZZ_CASES=N` for a longer run.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../../trajx-core/tests/common/fuzz.rs"]
 mod fuzz_support;

@@ -191,7 +191,6 @@ proptest! {
     #[test]
     fn reference_line_law_holds_anywhere(m in 0..MAPS.len(), r in 0.0..1.0f64, u in 0.0..1.0f64) {
         let map = &maps()[m];
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
         let ri = ((r * map.roads().len() as f64) as usize).min(map.roads().len() - 1);
         let road = &map.roads()[ri];
         let res = check_reference_line(road, u * road.length_m);
@@ -201,7 +200,6 @@ proptest! {
     #[test]
     fn round_trip_holds_anywhere(m in 0..MAPS.len(), r in 0.0..1.0f64, u in 0.005..0.995f64, frac in 0.001..0.999f64) {
         let map = &maps()[m];
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
         let ri = ((r * map.roads().len() as f64) as usize).min(map.roads().len() - 1);
         let road = &map.roads()[ri];
         let s = u * road.length_m;

@@ -1,6 +1,5 @@
 //! Bounded work per input (issue 22, finding 6): OpenDRIVE nesting depth and element count
 //! have limits that are typed errors, never a stack overflow or an unbounded allocation.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use trajx_map::{MapError, parse_str};
 

@@ -113,7 +113,6 @@ fn pixels_land_where_the_map_says() {
     }
     let (x0, y1) = (lo[0] - 10.0, hi[1] + 10.0);
     let px = |p: [f64; 2]| -> image::Rgb<u8> {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let (u, v) = (((p[0] - x0) * 4.0) as u32, ((y1 - p[1]) * 4.0) as u32);
         *img.get_pixel(u.min(img.width() - 1), v.min(img.height() - 1))
     };

@@ -21,7 +21,10 @@
 //! frames through `RadarSite::measure`). `--set` takes the tracker fields `keep_alive_secs`, `box_max_age_secs`, `sigma_iou`,
 //! `camera_gate_chi2`, `initial_speed_std_mps`, `confirm_hits`.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../tests/support/sim_site.rs"]
 mod sim_site;
@@ -74,7 +77,6 @@ fn parse_args() -> (String, FusionConfig) {
                 "sigma_iou" => cfg.sigma_iou = f,
                 "camera_gate_chi2" => cfg.camera_gate_chi2 = f,
                 "initial_speed_std_mps" => cfg.initial_speed_std_mps = f,
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 "confirm_hits" => cfg.confirm_hits = f as usize,
                 _ => panic!("unknown key {k}"),
             }
@@ -89,7 +91,6 @@ fn parse_args() -> (String, FusionConfig) {
     (name, cfg)
 }
 
-#[allow(clippy::too_many_lines)]
 fn main() {
     let (name, cfg) = parse_args();
     let scene = sim_site::scene(&name);

@@ -9,7 +9,10 @@
 //! cargo run --release -p trajx-pipeline --example mot_modes -- [scenario.toml] [max_heading_std_rad] [unknown_heading_std_rad]
 //! ```
 
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "../tests/support/sim_site.rs"]
 mod sim_site;
@@ -40,9 +43,7 @@ fn main() {
     }
     let ghosts = std::env::var_os("MOT_GHOSTS").is_some();
     let scene = sim_site::scene(&name);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = (scene.duration_secs * 10.0).floor() as u64;
-    #[allow(clippy::cast_precision_loss)]
     let times: Vec<Timestamp> = (0..=n)
         .map(|k| scene.start.add_secs(k as f64 / 10.0))
         .collect();

@@ -130,7 +130,6 @@ impl TrackHistory {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used)]
 
     use super::*;
     use trajx_core::ObjectClass;

@@ -64,7 +64,6 @@ impl<T: Timed> ReorderBuffer<T> {
         if !window_secs.is_finite() || window_secs < 0.0 {
             return Err(ReorderError::BadWindow { window_secs });
         }
-        #[allow(clippy::cast_possible_truncation)]
         let window_ns = (window_secs * 1e9).round() as i64;
         Ok(Self {
             window_ns,

@@ -493,7 +493,6 @@ impl CameraSite {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used)]
 
     use super::*;
     use trajx_core::{Sensors, Timestamp, TrackId};

@@ -2,7 +2,10 @@
 //! mapped through the homography fitted on the simulator's surveyed points, land on the true
 //! front centre.
 
-#![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::BTreeMap;
 
@@ -105,7 +108,6 @@ fn clean_boxes_map_to_the_front_tyre_contact_at_every_range() {
                 .filter(|(x, _)| (lo..hi).contains(x))
                 .map(|(_, d)| d)
                 .collect();
-            #[allow(clippy::cast_precision_loss)]
             let n = sel.len() as f64;
             let mx = sel.iter().map(|d| d[0]).sum::<f64>() / n;
             let my = sel.iter().map(|d| d[1]).sum::<f64>() / n;

@@ -12,7 +12,10 @@
 //! fragmentations camera-only (MOTA 0.526, IDF1 0.679), the test vehicle's detections spread
 //! over 18 track segments (example `camera_coverage`).
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 #[path = "support/sim_site.rs"]
 mod sim_site;
@@ -29,9 +32,7 @@ fn clip(t: &Trajectory) -> Trajectory {
 }
 
 fn grid(scene: &sim_site::Scene) -> Vec<Timestamp> {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = (scene.duration_secs * 10.0).floor() as u64;
-    #[allow(clippy::cast_precision_loss)]
     (0..=n)
         .map(|k| scene.start.add_secs(k as f64 / 10.0))
         .collect()

@@ -1,7 +1,5 @@
 //! Finished trajectories are placed on the site's OpenDRIVE map (esmini's straight road).
 
-#![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
-
 use std::sync::Arc;
 
 use trajx_core::{

@@ -1,6 +1,10 @@
 //! Decoding cost: the real ARS548 object list (50 objects), a full ARS408 cycle (100 objects,
 //! 301 CAN frames, over cannelloni), and a generic list of 50 objects.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;

@@ -3,7 +3,11 @@
 //! the bounded channel. The sender keeps at most `WINDOW` datagrams in flight (sent minus
 //! delivered), so the figure is the rate the receiver sustains **without loss**; every
 //! iteration asserts that all datagrams were delivered and none dropped or malformed.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
 use std::sync::Arc;

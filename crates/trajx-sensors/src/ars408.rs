@@ -97,7 +97,6 @@ impl CanFrame {
                     "can id"
                 },
                 index: None,
-                #[allow(clippy::cast_precision_loss)]
                 value: if data.len() > 8 {
                     data.len() as f64
                 } else {
@@ -391,7 +390,6 @@ fn raw(
     let r = ((v - offset) / factor).round();
     if r.is_finite() && r >= 0.0 && r <= f64::from(max_raw) {
         // in 0..=max_raw, checked above
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         Ok(r as u32)
     } else {
         Err(EncodeError::OutOfRange {
@@ -418,7 +416,6 @@ fn small(field: &'static str, v: u8, max: u8) -> Result<u8, EncodeError> {
     }
 }
 
-#[allow(clippy::cast_possible_truncation)] // every value is masked to its byte
 fn bytes_of(words: &[u32]) -> Vec<u8> {
     words.iter().map(|&w| (w & 0xFF) as u8).collect()
 }

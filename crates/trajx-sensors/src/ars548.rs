@@ -142,7 +142,6 @@ impl SensorTime {
             u32::try_from(ns.div_euclid(1_000_000_000)).map_err(|_| EncodeError::OutOfRange {
                 field: "timestamp",
                 index: None,
-                #[allow(clippy::cast_precision_loss)]
                 value: ns as f64 * 1e-9,
                 min: 0.0,
                 max: f64::from(u32::MAX),
@@ -721,7 +720,6 @@ impl Ars548Object {
     /// the movement status is dynamic when the speed exceeds 0.1 m/s. Values are rounded to
     /// binary32, the format's resolution.
     #[must_use]
-    #[allow(clippy::cast_possible_truncation)]
     pub fn from_radar_object(o: &RadarObject) -> Self {
         let f = |v: f64| v as f32;
         let sqrt0 = |v: f64| f(v.max(0.0).sqrt());
@@ -1264,7 +1262,10 @@ fn read_list_prefix(
     Ok((someip, e2e, time, edq, extq))
 }
 
-#[allow(clippy::too_many_arguments)] // a private helper mirroring the wire layout
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a private helper mirroring the wire layout"
+)]
 fn write_list_prefix(
     out: &mut Vec<u8>,
     method: u16,

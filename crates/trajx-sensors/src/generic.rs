@@ -365,7 +365,6 @@ pub fn decode_with(datagram: &[u8], sensor: SensorId) -> Result<GenericObjectLis
 /// # Errors
 /// [`EncodeError::TooMany`] beyond 800 objects, [`EncodeError::Invalid`] for an object the
 /// decoder would reject.
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub fn encode(list: &GenericObjectList) -> Result<Vec<u8>, EncodeError> {
     let count = list.objects.len();
     if count > MAX_OBJECTS {

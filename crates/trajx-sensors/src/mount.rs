@@ -278,7 +278,6 @@ pub fn radar_measurement(
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used)]
     use super::*;
     use proptest::prelude::*;
     use std::f64::consts::FRAC_PI_2;

@@ -1,6 +1,9 @@
 //! The ARS408 test vectors TV-408-1 .. TV-408-6 of `../shared/specs/ars408-can.md`, cycle
 //! assembly, cannelloni framing, and the encode/decode laws.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use proptest::prelude::*;
 use trajx_core::{ObjectClass, RadarObject, ReferencePoint, SensorId, Timestamp};

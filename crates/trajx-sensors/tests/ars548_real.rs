@@ -1,6 +1,9 @@
 //! The two real ARS548 datagrams (tier4/nebula test resources, Apache-2.0) against the ground
 //! truth YAML of nebula's decoder, all 50 objects and all 308 detections.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use serde_yaml::Value;
 use trajx_core::support::shared_data;

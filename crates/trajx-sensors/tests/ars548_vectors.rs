@@ -1,10 +1,9 @@
 //! The derived test vectors TV-548-1 .. TV-548-4 of `../shared/specs/ars548-udp.md`, the
 //! encode/decode laws, and arbitrary bytes through every ARS548 decoder.
-#![allow(
+#![expect(
     clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::float_cmp,
-    clippy::explicit_counter_loop
+    clippy::explicit_counter_loop,
+    reason = "test code: a failed step should stop the test"
 )]
 
 use proptest::prelude::*;

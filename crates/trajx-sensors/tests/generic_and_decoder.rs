@@ -1,6 +1,5 @@
 //! The generic object-list datagram (laws, checksum checked by Python's zlib, rejections) and
 //! the format-agnostic [`RadarDecoder`] on every format.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use proptest::prelude::*;
 use trajx_core::support::{shared_data, test_python};

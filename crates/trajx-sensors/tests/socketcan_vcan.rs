@@ -7,7 +7,6 @@
 //! ignored by default; run it with `cargo test -p trajx-sensors --features socketcan --test
 //! socketcan_vcan -- --ignored` on a host that has the interface.
 #![cfg(feature = "socketcan")]
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Duration;
 

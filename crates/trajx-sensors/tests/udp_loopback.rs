@@ -2,7 +2,10 @@
 //! order (unicast and multicast); malformed and foreign datagrams are counted and do not disturb
 //! the good ones; a full channel drops the newest frames and counts them.
 #![cfg(feature = "udp")]
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::time::Duration;

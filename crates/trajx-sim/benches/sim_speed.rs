@@ -1,6 +1,10 @@
 //! Simulated seconds per wall-clock second for the longer traffic scene, and for the same span
 //! on the OpenDRIVE road of `merge_xodr.toml` (lanes from a map instead of the parametric road).
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use trajx_sim::{RadarOutput, Scenario, Simulation};
@@ -21,7 +25,6 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     // Throughput "elements" = simulated milliseconds, so criterion's elem/s / 1000 is the
     // real-time factor.
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
     let mut frames = scene();
     frames.radar.output = RadarOutput::Frames;
@@ -37,7 +40,6 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("merge_xodr");
     g.sample_size(10);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     g.throughput(Throughput::Elements((SPAN_SECS * 1000.0) as u64));
     let path = trajx_core::support::fixture("scenarios/merge_xodr.toml");
     let mut map = Scenario::load(&path).expect("fixtures/scenarios/merge_xodr.toml");

@@ -8,7 +8,10 @@
 //!   detections mapped to the road through the true camera (bottom-centre of the box; green),
 //!   radar objects in Setup (red; ghosts orange), over the road (lane lines dashed).
 //! - `camera_frame.png`: one camera frame, clean boxes (grey) and reported boxes (green).
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::too_many_lines)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::HashMap;
 use std::path::PathBuf;

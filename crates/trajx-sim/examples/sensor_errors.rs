@@ -9,11 +9,9 @@
 //! Both are compared with the test vehicle's true front centre at the measurement time. These are
 //! raw single measurements, before any tracking: a tracker averages the white part of the noise
 //! but not the AR(1)-correlated part, nor the biases.
-#![allow(
+#![expect(
     clippy::unwrap_used,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss
+    reason = "test code: a failed step should stop the test"
 )]
 
 use std::path::PathBuf;

@@ -11,11 +11,9 @@
 //! here is the simulator's truth (no dGPS noise, no clock offset), so these are the sensor and
 //! tracker errors alone; the paper's figures also contain its ground-truth errors. A run whose
 //! trajectory does not stay within 3 m of the truth is reported as not associated.
-#![allow(
+#![expect(
     clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::cast_precision_loss,
-    clippy::too_many_lines
+    reason = "test code: a failed step should stop the test"
 )]
 
 use std::path::PathBuf;

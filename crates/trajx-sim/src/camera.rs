@@ -374,7 +374,6 @@ impl CameraModel {
         // False positives on the road part of the image (below the horizon).
         let n_fp = Poisson::new(cfg.false_positives_per_frame)
             .map_or(0.0, |d: Poisson<f64>| d.sample(rng));
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         for _ in 0..(n_fp as u32) {
             let h = 30.0 + 120.0 * rng.r#gen::<f64>();
             let w = h * (1.0 + 0.6 * rng.r#gen::<f64>());
@@ -429,7 +428,6 @@ fn visible_fraction<'a>(b: &[f64; 4], nearer: impl Iterator<Item = &'a [f64; 4]>
     if overlapping.is_empty() {
         return 1.0;
     }
-    #[allow(clippy::cast_precision_loss)]
     for i in 0..N {
         let u = b[0] + (b[2] - b[0]) * (i as f64 + 0.5) / N as f64;
         for j in 0..N {
@@ -442,10 +440,7 @@ fn visible_fraction<'a>(b: &[f64; 4], nearer: impl Iterator<Item = &'a [f64; 4]>
             }
         }
     }
-    #[allow(clippy::cast_precision_loss)]
-    {
-        free as f64 / (N * N) as f64
-    }
+    free as f64 / (N * N) as f64
 }
 
 #[cfg(test)]

@@ -170,7 +170,10 @@ impl DgpsModel {
         &self.geo
     }
 
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the true state of one antenna at one time, each a named value"
+    )]
     /// A fix at true time `t_true` (seconds since the simulation start `t0`) of an antenna at
     /// Setup position `antenna_setup_m` moving with Setup `heading_rad` and speed.
     ///
@@ -259,7 +262,6 @@ fn sentence(body: &str) -> String {
 pub fn civil_from_unix(t: Timestamp) -> (i64, u32, u32, f64) {
     let ns = t.as_nanos();
     let days = ns.div_euclid(86_400_000_000_000);
-    #[allow(clippy::cast_precision_loss)]
     let sod = ns.rem_euclid(86_400_000_000_000) as f64 * 1e-9;
     // Howard Hinnant's days_from_civil inverse.
     let z = days + 719_468;
@@ -271,13 +273,11 @@ pub fn civil_from_unix(t: Timestamp) -> (i64, u32, u32, f64) {
     let mp = (5 * doy + 2) / 153;
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     (if m <= 2 { y + 1 } else { y }, m as u32, d as u32, sod)
 }
 
 fn hhmmss(sod: f64) -> String {
     // centisecond resolution, as high-rate receivers send
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let cs = (sod * 100.0).round() as u64;
     let (h, rem) = (cs / 360_000, cs % 360_000);
     let (m, rem) = (rem / 6000, rem % 6000);

@@ -7,7 +7,6 @@
 //! is dropped. The stream ends with the scenario or when the camera channel is closed.
 
 use std::net::SocketAddr;
-use std::time::Duration;
 
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
@@ -67,7 +66,7 @@ pub async fn stream(
     for ev in sim.by_ref() {
         if cfg.speedup.is_finite() && cfg.speedup > 0.0 {
             let due = ev.t.secs_since(t0).max(0.0) / cfg.speedup;
-            tokio::time::sleep_until(wall0 + Duration::from_secs_f64(due)).await;
+            tokio::time::sleep_until(wall0 + trajx_core::secs_duration(due)).await;
         }
         match ev.kind {
             SimEventKind::CameraFrame(f) => {

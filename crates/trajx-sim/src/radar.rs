@@ -220,7 +220,10 @@ impl RadarModel {
         (best.0, best.1)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one radar object's measured quantities, each a named value"
+    )]
     fn make_object(
         &self,
         t: Timestamp,
@@ -300,7 +303,6 @@ impl RadarModel {
     }
 
     /// One radar cycle at `t` over the vehicles in `states`.
-    #[allow(clippy::too_many_lines)]
     pub fn observe(
         &mut self,
         t: Timestamp,
@@ -401,7 +403,6 @@ impl RadarModel {
         // Ghosts: births, then reports of the living ones.
         let births =
             Poisson::new(self.cfg.ghosts_per_cycle).map_or(0.0, |d: Poisson<f64>| d.sample(rng));
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         for _ in 0..(births as u32) {
             if seen.is_empty() {
                 break;

@@ -80,7 +80,6 @@ fn segment(n: usize, s0: f64, step: f64, s: f64) -> (usize, f64) {
         return (0, 0.0);
     }
     let u = ((s - s0) / step).clamp(0.0, (n - 1) as f64);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let i = (u.floor() as usize).min(n - 2);
     (i, u - i as f64)
 }
@@ -404,7 +403,6 @@ impl Road {
     pub fn centre_line(&self, lane: u8) -> Vec<[f64; 2]> {
         match &self.map {
             None => {
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let n = self.length_m().max(0.0).ceil() as usize;
                 (0..=n)
                     .map(|i| {
@@ -436,7 +434,6 @@ impl MapLanes {
         // beyond either end the line goes on straight (vehicles leave the road over their
         // own length after its end)
         let u = s / self.step;
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let i = (u.clamp(0.0, (n - 1) as f64).floor() as usize).min(n - 2);
         let w = u - i as f64;
         let (a, b) = (self.ref_p[i], self.ref_p[i + 1]);
@@ -713,7 +710,6 @@ fn sample_chain(
         let Some(road) = map.doc().road(&lr.road) else {
             return Err(format!("no road with id {:?} in the map", lr.road));
         };
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = (road.length_m / step).ceil().max(1.0) as usize;
         let mut first = true;
         for i in 0..=n {

@@ -328,7 +328,6 @@ impl Simulation {
         }
         self.traffic.step(self.t_secs, dt, &mut self.rng_traffic);
         self.steps += 1;
-        #[allow(clippy::cast_precision_loss)]
         {
             self.t_secs = self.steps as f64 * dt;
         }

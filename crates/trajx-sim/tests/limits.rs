@@ -1,6 +1,9 @@
 //! Bounded work per scenario (issue 22, finding 6): `duration_secs = 1e12` made `sim record`
 //! grow by 55 MB/s until memory ran out; it is now refused naming the field.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use trajx_sim::{Scenario, SimError};
 

@@ -1,5 +1,4 @@
 //! The live stream over loopback (run with `--features live`).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
 

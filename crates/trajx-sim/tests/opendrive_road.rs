@@ -1,7 +1,10 @@
 //! The road from an OpenDRIVE map (`fixtures/scenarios/merge_xodr.toml` on esmini's
 //! `highway_merge.xodr`): vehicles drive on the map's lane centre lines as trajx-map locates
 //! them, ramp vehicles merge into the through lanes, and a seed fixes every byte.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::cast_precision_loss)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};

@@ -1,5 +1,4 @@
 //! The sensor models against their own specification.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::cast_precision_loss)]
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -1,5 +1,8 @@
 //! The simulation as a whole: determinism, traffic, scenario files, dGPS and wire formats.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::cast_precision_loss)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};

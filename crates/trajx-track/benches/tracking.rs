@@ -4,7 +4,11 @@
 //! and smoothing benches are repeated with thread CPU time (groups `*_cpu`), because the
 //! machine is shared and wall time includes waiting for a core.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    missing_docs,
+    reason = "bench code: a failed set-up should stop the bench; criterion's macros make undocumented items"
+)]
 
 use cpu_time::ThreadTime;
 use criterion::measurement::Measurement;

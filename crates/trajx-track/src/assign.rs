@@ -21,7 +21,6 @@ pub fn solve(rows: usize, cols: usize, cost: &[Option<f64>]) -> Vec<Option<usize
             max_abs = max_abs.max(c.abs());
         }
     }
-    #[allow(clippy::cast_precision_loss)]
     let big = (max_abs + 1.0) * (rows.max(cols) as f64 + 1.0) * 2.0;
     let at = |r: usize, c: usize| match cost[r * cols + c] {
         Some(v) if v.is_finite() => v,
@@ -55,7 +54,10 @@ mod tests {
 
     fn brute(rows: usize, cols: usize, cost: &[Option<f64>]) -> (usize, f64) {
         // best (count, -cost) over all partial injections rows -> cols
-        #[allow(clippy::too_many_arguments)]
+        #[expect(
+            clippy::too_many_arguments,
+            reason = "a recursive brute-force search that threads its state through the calls"
+        )]
         fn rec(
             r: usize,
             rows: usize,

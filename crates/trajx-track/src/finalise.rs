@@ -125,11 +125,6 @@ impl FinaliseConfig {
 #[must_use]
 pub fn trimmed_weighted_mean(values: &mut [(f64, f64)], trim_fraction: f64) -> Option<f64> {
     values.sort_by(|a, b| a.0.total_cmp(&b.0));
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     let k = (values.len() as f64 * trim_fraction).floor() as usize;
     let kept = values.get(k..values.len().saturating_sub(k))?;
     let (mut sw, mut swx) = (0.0, 0.0);
@@ -283,7 +278,6 @@ fn resample(
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
         return Ok(());
     };
-    #[allow(clippy::cast_possible_truncation)]
     let period_ns = ((1e9 / hz).round() as i64).max(1);
     let mut t = first.t;
     while t <= last.t {

@@ -2,7 +2,10 @@
 //! going backwards beyond the tolerance is an error, an empty frame is fine, bad configs name
 //! their field.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use proptest::prelude::*;
 use trajx_core::{

@@ -13,7 +13,10 @@
 //! ([`FusionConfig::radar_position_gate_chi2`]) keeps it on the track; without it the radar
 //! starts a second track.
 
-#![allow(clippy::unwrap_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,

@@ -2,7 +2,10 @@
 //! `process` then decides, and `StepOutput::associations` names the track each measurement
 //! updated or started.
 
-#![allow(clippy::unwrap_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, SensorFrame, SensorId, Timestamp,

@@ -1,7 +1,10 @@
 //! Filter laws as property tests: covariances stay symmetric positive definite, a measurement
 //! never increases the covariance, and the RTS covariance never exceeds the forward one.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;

@@ -1,7 +1,10 @@
 //! Finalisation rules: heading held while stopped, dimensions weighted towards the sensor and
 //! trimmed, class vote, resampling flags.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,

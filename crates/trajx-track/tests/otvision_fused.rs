@@ -4,7 +4,10 @@
 //! (`transform/utm-reference.csv`, with OTVision's own IoU track ids for the default config).
 //! The covariance is not in the data: an isotropic 0.5 m standard deviation is assumed.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -33,7 +36,6 @@ fn rows() -> Vec<Row> {
         let frame: u64 = f[0].parse().unwrap();
         let (e, n) = (num(8), num(9));
         let (e0, n0) = *origin.get_or_insert((e, n));
-        #[allow(clippy::cast_possible_wrap)]
         let t = Timestamp::from_nanos(frame as i64 * 50_000_000);
         let detection = CameraDetection {
             t,
@@ -73,7 +75,6 @@ fn fused_camera_only_on_real_detections() {
     // (t_ns, index in frame) -> row
     let mut row_of = BTreeMap::new();
     for (frame, idx) in &frames {
-        #[allow(clippy::cast_possible_wrap)]
         let t = Timestamp::from_nanos(*frame as i64 * 50_000_000);
         for (k, &i) in idx.iter().enumerate() {
             row_of.insert((t.as_nanos(), k), i);

@@ -52,7 +52,6 @@ fn input() -> Input {
     for (k, frame) in data {
         let n: u64 = k.parse().expect("numeric frame key");
         // 20 fps; the tracker is frame-based, so the time only labels the detections
-        #[allow(clippy::cast_possible_wrap)]
         let t = Timestamp::from_nanos(n as i64 * 50_000_000);
         let mut dets = Vec::new();
         for (i, d) in frame["detections"]
@@ -84,7 +83,6 @@ type Partition = BTreeSet<Vec<(u64, usize)>>;
 fn check_config(name: &str, input: &Input) {
     let reference = load(&format!("{name}.tracks.json"));
     let p = &reference["metadata"]["tracking"]["tracker"];
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let cfg = IouConfig {
         sigma_l: f(p, "sigma_l"),
         sigma_h: f(p, "sigma_h"),

@@ -12,7 +12,10 @@
 //! The fused tracker must keep one pure track per vehicle (no identity switch, no
 //! fragmentation); the baseline IoU tracker, fed the same camera detections, must show both.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -203,7 +206,6 @@ struct Scene {
     dropout_t_secs: f64,
 }
 
-#[allow(clippy::too_many_lines)]
 fn scene() -> Scene {
     let cam = Camera::new(8.0, -0.12, 8f64.to_radians());
     let vs = vehicles();

@@ -373,7 +373,6 @@ fn to_f32(values: __m128i, scale: __m256, mean: __m256, std: __m256, plain: bool
 /// Horizontal results of the block (already rounding-biased) shifted to 8 bits, scaled and
 /// written into the planes.
 #[target_feature(enable = "avx2")]
-#[allow(clippy::many_single_char_names)]
 fn write_block(
     plan: &AreaPlan,
     oy0: usize,

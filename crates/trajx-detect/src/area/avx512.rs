@@ -162,7 +162,6 @@ fn table_stride(exact: bool, quads: usize) -> usize {
 /// Q16 integer weights of one cell that sum to exactly 2^16 (the largest weight takes the
 /// rounding remainder), each below 2^16 so that it splits into two unsigned bytes (a single
 /// weight of 1 is held as 2^16 - 1).
-#[allow(clippy::cast_possible_truncation)]
 fn q16_weights(w: &[f32]) -> Vec<i32> {
     let mut q: Vec<i32> = w
         .iter()
@@ -269,7 +268,6 @@ impl Tables {
                             let byte = 4 * lane + k;
                             // Below 128 by the window test above; the bytes of a weight
                             // under 2^16 (an integer weight is under 128: one byte).
-                            #[allow(clippy::cast_possible_truncation)]
                             {
                                 index[byte] = (b0 + c * tap - base) as u8;
                                 high[byte] = (wk >> 8) as u8;
@@ -290,7 +288,6 @@ impl Tables {
         for (i, &(first, w)) in y_taps.iter().enumerate() {
             t.y_first.push(first);
             t.y_range.push((t.y_w.len(), t.y_w.len() + w.len()));
-            #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
             match &integer {
                 // Integers under 2^24: exact in f32.
                 Some((_, _, y)) => t.y_w.extend(y[i].iter().map(|&v| v as f32)),
@@ -298,7 +295,6 @@ impl Tables {
             }
         }
         if let Some(([sx, sy], _, y)) = &integer {
-            #[allow(clippy::cast_precision_loss)]
             {
                 t.out_scale = 1.0 / (sx * sy) as f32;
             }
@@ -894,7 +890,6 @@ fn deinterleave_indices(c: usize) -> ([u32; LANES], [u32; LANES], u16) {
     let mut mask = 0u16;
     for i in 0..LANES {
         let v = 3 * i + c;
-        #[allow(clippy::cast_possible_truncation)]
         if v < 32 {
             from_ab[i] = v as u32;
         } else {

@@ -5,7 +5,11 @@
 //! - Radar: a real Continental ARS548 object list decoded by tier4/nebula (Apache-2.0).
 //! - Trajectories: the tracks OTVision produced for that clip, transformed to UTM by its
 //!   reference points (`transform/utm-reference.csv`), in a local metric frame.
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    dead_code,
+    clippy::unwrap_used,
+    reason = "a module shared by several test binaries: each uses part of it"
+)]
 
 use std::collections::BTreeMap;
 

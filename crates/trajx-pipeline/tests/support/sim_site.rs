@@ -3,7 +3,11 @@
 //! interest, camera footpoint parameters and radar mount as `trajx-rs demo`), the scene's raw
 //! records in emission order with the camera's truth labels, and a pipeline run per mode.
 
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+#![expect(
+    dead_code,
+    clippy::unwrap_used,
+    reason = "a module shared by several test binaries: each uses part of it"
+)]
 
 use trajx_core::{RawRecord, SensorId, Trajectory};
 use trajx_geometry::{HomographyConfig, PixelNoise, Polygon, Pose2, RansacConfig, fit_homography};
