@@ -12,8 +12,10 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
-    /// The MCAP library refused a write or a read.
-    #[error("MCAP {context} in {path}: {source}")]
+    /// The MCAP library refused a write or a read. The message names the root cause (for an
+    /// I/O error the operating system's words, e.g. "No space left on device (os error 28)",
+    /// not only the library's "I/O error from writing, or reading a compression stream").
+    #[error("MCAP {context} in {path}: {}", root_cause(source))]
     Mcap {
         /// The file.
         path: PathBuf,
@@ -117,7 +119,33 @@ pub enum LogError {
     },
 }
 
+/// The innermost error of `e`'s source chain, in its own words.
+fn root_cause(e: &mcap::McapError) -> String {
+    let mut cause: &dyn std::error::Error = e;
+    while let Some(next) = cause.source() {
+        cause = next;
+    }
+    if let mcap::McapError::Io(io) = e {
+        return io.to_string();
+    }
+    cause.to_string()
+}
+
 impl LogError {
+    /// The I/O error at the root of this error, if any (disk full: `ErrorKind::StorageFull`,
+    /// raw OS error 28).
+    #[must_use]
+    pub fn io_cause(&self) -> Option<&std::io::Error> {
+        match self {
+            Self::Io { source, .. }
+            | Self::Mcap {
+                source: mcap::McapError::Io(source),
+                ..
+            } => Some(source),
+            _ => None,
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),

@@ -2,11 +2,10 @@
 //! MCAP files with a periodic flush and rotation by size and duration.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
-use std::fs::File;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, SyncSender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
@@ -24,6 +23,12 @@ use crate::schemas::{ChannelSpec, MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spe
 use crate::{LogError, utc};
 
 mod queue;
+mod storage;
+
+pub use storage::{DiskFullSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure};
+
+/// Most write failures a [`WriteSummary`] lists (the count goes on).
+const MAX_FAILURES_LISTED: usize = 100;
 
 /// Chunk compression.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -82,6 +87,16 @@ pub struct LogConfig {
     pub map_scene: Option<foxglove::SceneUpdate>,
     /// Name of the writer thread (default `trajx-log`).
     pub thread_name: String,
+    /// Where the files are created (default [`FileSystem`]).
+    pub storage: Arc<dyn LogStorage>,
+    /// After a write error (a full disk, a failing device): `None` (the default) stops
+    /// writing for good and [`LogWriter::finish`] returns the error; with a [`RetryPolicy`]
+    /// the file is abandoned (kept unfinished when it holds data, removed when empty),
+    /// records are dropped and counted while recording is stopped
+    /// ([`LogSender::recording_stopped`]), a new file is tried after the policy's delay
+    /// (doubling on each failure), and [`LogWriter::finish`] lists the failures in
+    /// [`WriteSummary::failures`] instead of failing.
+    pub retry: Option<RetryPolicy>,
 }
 
 impl LogConfig {
@@ -104,6 +119,8 @@ impl LogConfig {
             transforms: Vec::new(),
             map_scene: None,
             thread_name: "trajx-log".into(),
+            storage: FileSystem::shared(),
+            retry: None,
         }
     }
 
@@ -123,6 +140,20 @@ impl LogConfig {
                 value: d.to_string(),
                 reason: "must be a positive number of seconds",
             });
+        }
+        if let Some(r) = self.retry {
+            for (field, v) in [
+                ("retry.initial_secs", r.initial_secs),
+                ("retry.max_secs", r.max_secs),
+            ] {
+                if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {
+                    return Err(LogError::Config {
+                        field,
+                        value: v.to_string(),
+                        reason: "must be finite, from 0 to 86400 s (a day)",
+                    });
+                }
+            }
         }
         if self.queue_capacity == 0 {
             return Err(LogError::Config {
@@ -235,6 +266,10 @@ pub enum SendFailure {
 struct Counters {
     dropped_full: AtomicU64,
     dropped_gone: AtomicU64,
+    /// Records dropped while recording was stopped after a write error.
+    dropped_stopped: AtomicU64,
+    /// Recording is stopped after a write error (a [`RetryPolicy`] retries).
+    stopped: AtomicBool,
 }
 
 /// A cloneable handle that queues records for the writer thread.
@@ -305,6 +340,19 @@ impl LogSender {
         self.counters.dropped_full.load(Ordering::Relaxed)
             + self.counters.dropped_gone.load(Ordering::Relaxed)
     }
+
+    /// Whether recording is stopped after a write error, until a new file can be written
+    /// ([`LogConfig::retry`]).
+    #[must_use]
+    pub fn recording_stopped(&self) -> bool {
+        self.counters.stopped.load(Ordering::Relaxed)
+    }
+
+    /// Records dropped so far because recording was stopped after a write error.
+    #[must_use]
+    pub fn dropped_while_stopped(&self) -> u64 {
+        self.counters.dropped_stopped.load(Ordering::Relaxed)
+    }
 }
 
 /// One finished log file.
@@ -338,6 +386,13 @@ pub struct WriteSummary {
     pub rejected: u64,
     /// Flushes (chunk closes) done on the flush timer or on request.
     pub flushes: u64,
+    /// Write errors survived with a [`RetryPolicy`] (the first
+    /// [`MAX_FAILURES_LISTED`](self) of them; `write_errors` counts all).
+    pub failures: Vec<WriteFailure>,
+    /// Write errors survived with a [`RetryPolicy`].
+    pub write_errors: u64,
+    /// Records dropped while recording was stopped after a write error.
+    pub dropped_recording_stopped: u64,
 }
 
 impl WriteSummary {
@@ -412,6 +467,8 @@ impl LogWriter {
         let mut summary = handle.join().map_err(|_| LogError::WriterPanicked)??;
         summary.dropped_queue_full = self.sender.counters.dropped_full.load(Ordering::Relaxed);
         summary.dropped_writer_gone = self.sender.counters.dropped_gone.load(Ordering::Relaxed);
+        summary.dropped_recording_stopped =
+            self.sender.counters.dropped_stopped.load(Ordering::Relaxed);
         Ok(summary)
     }
 }
@@ -427,18 +484,33 @@ impl Drop for LogWriter {
     }
 }
 
-/// `BufWriter<File>` that tracks its position and the highest byte written, and publishes the
+/// The storage's stream ([`LogFile`]) that tracks its position and the highest byte written, and publishes the
 /// size through `probe`, so the writer thread knows the file size while the MCAP writer owns
 /// the stream, without asking the file system.
 struct CountingFile {
-    inner: BufWriter<File>,
+    inner: Box<dyn LogFile>,
     pos: u64,
     size: u64,
     probe: Arc<AtomicU64>,
+    /// Set when the file is abandoned after a write error: every later write fails, so
+    /// the MCAP writer's drop cannot append a summary after the damage.
+    abandoned: Arc<AtomicBool>,
+}
+
+impl CountingFile {
+    fn check(&self) -> std::io::Result<()> {
+        if self.abandoned.load(Ordering::Relaxed) {
+            return Err(std::io::Error::other(
+                "log file abandoned after a write error",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Write for CountingFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.check()?;
         let n = self.inner.write(buf)?;
         self.pos += n as u64;
         self.size = self.size.max(self.pos);
@@ -447,12 +519,14 @@ impl Write for CountingFile {
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
+        self.check()?;
         self.inner.flush()
     }
 }
 
 impl Seek for CountingFile {
     fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.check()?;
         self.pos = self.inner.seek(to)?;
         Ok(self.pos)
     }
@@ -527,7 +601,12 @@ struct WriterThread {
     custom: HashMap<&'static str, ChannelSpec>,
     summary: WriteSummary,
     size_probe: Arc<AtomicU64>,
+    /// The open file's abandon flag ([`CountingFile::abandoned`]).
+    abandon_flag: Arc<AtomicBool>,
     error: Option<LogError>,
+    /// Recording stopped after a write error, with a [`RetryPolicy`]: when to try a new file,
+    /// and the delay that led there.
+    stopped: Option<(Instant, Duration)>,
 }
 
 impl WriterThread {
@@ -543,7 +622,9 @@ impl WriterThread {
             custom: HashMap::new(),
             summary: WriteSummary::default(),
             size_probe: Arc::new(AtomicU64::new(0)),
+            abandon_flag: Arc::new(AtomicBool::new(false)),
             error: None,
+            stopped: None,
         }
     }
 
@@ -565,8 +646,17 @@ impl WriterThread {
                             self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
                             continue;
                         }
+                        if self
+                            .stopped
+                            .is_some_and(|(retry_at, _)| self.now < retry_at)
+                        {
+                            self.counters
+                                .dropped_stopped
+                                .fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
                         match self.handle(&record, received) {
-                            Ok(()) => {}
+                            Ok(()) => self.resumed(),
                             // A record serde cannot encode is refused; the file is intact.
                             Err(e @ LogError::Encode { .. }) => {
                                 tracing::warn!(error = %e, "log record rejected");
@@ -612,9 +702,67 @@ impl WriterThread {
     }
 
     fn fail(&mut self, e: LogError) {
+        if let Some(policy) = self.config.retry {
+            self.abandon(e, policy);
+            return;
+        }
         tracing::error!(error = %e, "log writer stopped writing");
         if self.error.is_none() {
             self.error = Some(e);
+        }
+    }
+
+    /// A write error with a [`RetryPolicy`]: the open file is abandoned (kept when it holds
+    /// data, removed when empty), recording stops, and a new file is tried after the delay.
+    fn abandon(&mut self, e: LogError, policy: RetryPolicy) {
+        let path = match self.file.take() {
+            Some(f) => {
+                // the writer's drop must not write after the damage
+                self.abandon_flag.store(true, Ordering::Relaxed);
+                drop(f.writer);
+                remove_if_empty(&f.path);
+                f.path
+            }
+            None => match &e {
+                LogError::Io { path, .. } | LogError::Mcap { path, .. } => path.clone(),
+                _ => self.config.dir.clone(),
+            },
+        };
+        let delay = match self.stopped {
+            None => Duration::from_secs_f64(policy.initial_secs),
+            Some((_, d)) => (d * 2)
+                .max(Duration::from_millis(1))
+                .min(Duration::from_secs_f64(policy.max_secs)),
+        };
+        let delay = delay.min(Duration::from_secs_f64(policy.max_secs));
+        tracing::error!(
+            path = %path.display(),
+            error = %e,
+            retry_in_secs = delay.as_secs_f64(),
+            "recording stopped: a write failed; records are dropped and counted until a new \
+             file can be written"
+        );
+        self.summary.write_errors += 1;
+        if self.summary.failures.len() < MAX_FAILURES_LISTED {
+            self.summary.failures.push(WriteFailure {
+                path,
+                error: e.to_string(),
+            });
+        }
+        self.stopped = Some((Instant::now() + delay, delay));
+        self.counters.stopped.store(true, Ordering::Relaxed);
+    }
+
+    /// A record was written: a stopped recording has resumed.
+    fn resumed(&mut self) {
+        if self.stopped.take().is_some() {
+            self.counters.stopped.store(false, Ordering::Relaxed);
+            let path = self.file.as_ref().map(|f| f.path.display().to_string());
+            tracing::warn!(
+                path = path.as_deref().unwrap_or_default(),
+                dropped = self.counters.dropped_stopped.load(Ordering::Relaxed),
+                "recording resumed in a new file"
+            );
         }
     }
 
@@ -795,14 +943,25 @@ impl WriterThread {
     fn open(&mut self, first_log_time: Timestamp) -> Result<(), LogError> {
         let name = log_file_name(&self.config.prefix, SystemTime::now(), self.seq_file);
         self.seq_file += 1;
-        let (path, file) = crate::create_new_log_file(&self.config.dir, &name)?;
+        let (path, file) = self.config.storage.create(&self.config.dir, &name)?;
         let probe = Arc::clone(&self.size_probe);
         probe.store(0, Ordering::Relaxed);
+        self.abandon_flag = Arc::new(AtomicBool::new(false));
         let sink = CountingFile {
-            inner: BufWriter::with_capacity(256 * 1024, file),
+            inner: file,
             pos: 0,
             size: 0,
             probe,
+            abandoned: Arc::clone(&self.abandon_flag),
+        };
+        // a file that fails while it is set up is abandoned, and removed while empty
+        let cleanup = {
+            let (flag, path) = (Arc::clone(&self.abandon_flag), path.clone());
+            move |e: LogError| {
+                flag.store(true, Ordering::Relaxed);
+                remove_if_empty(&path);
+                e
+            }
         };
         let compression = match self.config.compression {
             LogCompression::Zstd => Some(mcap::Compression::Zstd),
@@ -816,13 +975,13 @@ impl WriterThread {
             .profile("")
             .library(concat!("trajx-log/", env!("CARGO_PKG_VERSION")))
             .create(sink)
-            .map_err(|e| LogError::mcap(&path, "create", e))?;
+            .map_err(|e| cleanup(LogError::mcap(&path, "create", e)))?;
         writer
             .write_metadata(&Metadata {
                 name: SITE_METADATA.into(),
                 metadata: self.config.site.to_map(),
             })
-            .map_err(|e| LogError::mcap(&path, "write site metadata", e))?;
+            .map_err(|e| cleanup(LogError::mcap(&path, "write site metadata", e)))?;
         let log_ns = u64::try_from(first_log_time.as_nanos()).unwrap_or(0);
         for a in &self.config.attachments {
             writer
@@ -833,7 +992,7 @@ impl WriterThread {
                     media_type: a.media_type.clone(),
                     data: std::borrow::Cow::Borrowed(&a.data),
                 })
-                .map_err(|e| LogError::mcap(&path, format!("attach {}", a.name), e))?;
+                .map_err(|e| cleanup(LogError::mcap(&path, format!("attach {}", a.name), e)))?;
         }
         tracing::info!(path = %path.display(), "log file opened");
         self.file = Some(OpenFile {
@@ -881,17 +1040,17 @@ impl WriterThread {
         let Some(mut f) = self.file.take() else {
             return Ok(());
         };
-        f.writer
-            .finish()
-            .map_err(|e| LogError::mcap(&f.path, "finish", e))?;
+        f.writer.finish().map_err(|e| {
+            // the writer's drop must not try again after the damage
+            self.abandon_flag.store(true, Ordering::Relaxed);
+            LogError::mcap(&f.path, "finish", e)
+        })?;
         let mut sink = f.writer.into_inner();
         sink.flush().map_err(|e| LogError::io(&f.path, e))?;
         let bytes = sink.size;
-        let file = sink
-            .inner
-            .into_inner()
-            .map_err(|e| LogError::io(&f.path, e.into_error()))?;
-        file.sync_all().map_err(|e| LogError::io(&f.path, e))?;
+        sink.inner
+            .sync_all()
+            .map_err(|e| LogError::io(&f.path, e))?;
         tracing::info!(path = %f.path.display(), messages = f.messages, bytes, "log file finished");
         self.summary.files.push(FileSummary {
             path: f.path,
@@ -907,6 +1066,14 @@ impl WriterThread {
                 .map(Timestamp::from_nanos),
         });
         Ok(())
+    }
+}
+
+/// Removes an abandoned log file that holds nothing (a retry that failed at once), so a long
+/// disk-full spell leaves no trail of empty files.
+fn remove_if_empty(path: &Path) {
+    if std::fs::metadata(path).is_ok_and(|m| m.len() == 0) {
+        let _ = std::fs::remove_file(path);
     }
 }
 

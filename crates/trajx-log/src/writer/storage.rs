@@ -1,0 +1,163 @@
+//! Where a writer's files go: the file system by default, or a stand-in (a test's disk that
+//! fills up and is freed again).
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::LogError;
+
+/// Buffer in front of a log file on disk, bytes.
+const FILE_BUFFER_BYTES: usize = 256 * 1024;
+
+/// An open log file: the stream the MCAP writer writes (buffered as the storage sees fit).
+pub trait LogFile: Write + Seek + Send {
+    /// Writes out what is buffered and syncs the file to its device (once, when the file is
+    /// finished).
+    ///
+    /// # Errors
+    /// The I/O error of writing or syncing.
+    fn sync_all(&mut self) -> std::io::Result<()>;
+}
+
+impl LogFile for BufWriter<File> {
+    fn sync_all(&mut self) -> std::io::Result<()> {
+        self.flush()?;
+        self.get_ref().sync_all()
+    }
+}
+
+/// Creates a writer's files ([`crate::LogConfig::storage`]).
+pub trait LogStorage: Send + Sync + std::fmt::Debug {
+    /// Creates the file `name` in `dir`, never replacing one; returns its path and stream.
+    ///
+    /// # Errors
+    /// [`LogError::Io`] naming the file when it cannot be created.
+    fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError>;
+}
+
+/// Files on disk ([`crate::create_new_log_file`]: a taken name gets a suffix), behind a
+/// 256 KiB buffer. The default storage.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FileSystem;
+
+impl FileSystem {
+    /// The shared default.
+    #[must_use]
+    pub fn shared() -> Arc<dyn LogStorage> {
+        Arc::new(Self)
+    }
+}
+
+impl LogStorage for FileSystem {
+    fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError> {
+        let (path, file) = crate::create_new_log_file(dir, name)?;
+        Ok((
+            path,
+            Box::new(BufWriter::with_capacity(FILE_BUFFER_BYTES, file)),
+        ))
+    }
+}
+
+/// What the writer does after a write error, such as a full disk
+/// ([`crate::LogConfig::retry`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetryPolicy {
+    /// Delay before the first new file is tried, seconds (0: on the next record).
+    pub initial_secs: f64,
+    /// Longest delay between two tries, seconds (the delay doubles up to it).
+    pub max_secs: f64,
+}
+
+impl Default for RetryPolicy {
+    fn default() -> Self {
+        Self {
+            initial_secs: 1.0,
+            max_secs: 60.0,
+        }
+    }
+}
+
+/// One write error of a writer with a [`RetryPolicy`]: the file it stopped, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WriteFailure {
+    /// The file abandoned (kept unfinished when it holds data: its chunks up to the error
+    /// are readable, and `trajx-rs recover` finishes it; removed when empty), or the one
+    /// that could not be created.
+    pub path: PathBuf,
+    /// The error, with its root cause in plain words (e.g. "No space left on device (os
+    /// error 28)").
+    pub error: String,
+}
+
+/// A disk that can be made full: files on disk ([`crate::create_new_log_file`]), unbuffered,
+/// whose creation and writes fail with the operating system's "No space left on device" (raw
+/// OS error 28, `ErrorKind::StorageFull`) while the switch is on. For tests and drills of
+/// what a writer does on a full disk, without root and without filling a real one.
+#[derive(Debug, Clone, Default)]
+pub struct DiskFullSwitch {
+    full: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl DiskFullSwitch {
+    /// A disk with space.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Makes the disk full (`true`) or frees it (`false`); open files see it at once.
+    pub fn set_full(&self, full: bool) {
+        self.full.store(full, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    fn check(full: &std::sync::atomic::AtomicBool) -> std::io::Result<()> {
+        if full.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(std::io::Error::from_raw_os_error(28));
+        }
+        Ok(())
+    }
+}
+
+/// A file of a [`DiskFullSwitch`].
+struct SwitchedFile {
+    file: File,
+    full: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Write for SwitchedFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        DiskFullSwitch::check(&self.full)?;
+        self.file.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for SwitchedFile {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(to)
+    }
+}
+
+impl LogFile for SwitchedFile {
+    fn sync_all(&mut self) -> std::io::Result<()> {
+        DiskFullSwitch::check(&self.full)?;
+        self.file.sync_all()
+    }
+}
+
+impl LogStorage for DiskFullSwitch {
+    fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError> {
+        Self::check(&self.full).map_err(|e| LogError::Io {
+            path: dir.join(name),
+            source: e,
+        })?;
+        let (path, file) = crate::create_new_log_file(dir, name)?;
+        let full = Arc::clone(&self.full);
+        Ok((path, Box::new(SwitchedFile { file, full })))
+    }
+}
