@@ -40,12 +40,24 @@
 //! Null means "not known" or "none" (highD writes 0 for "none"; here it is null, so
 //! aggregates such as headway percentiles need no filter).
 //!
-//! The neighbour columns of `samples` are highD's, computed by
-//! [`trajx_log::export::highd`] (the same code as the highD-style CSV export, see its
-//! documentation for the definitions) on frames at [`DatasetConfig::highd_frame_rate_hz`]
-//! from the recording's earliest sample; each sample takes the values of its vehicle's frame
-//! nearest in time (within half a frame for samples inside the vehicle's frames), named in
-//! `highd_frame`. Neighbour ids are track ids.
+//! The neighbour columns of `samples` are highD's (dhw, thw, ttc, precedingId, followingId
+//! and the six side neighbours), computed by the same search as the highD-style CSV export,
+//! [`trajx_log::export::Neighbourhood`] (see [`trajx_log::export`] for the definitions), but
+//! at each sample's own time instead of at highD's frames: at the time `t` of a sample, every
+//! other trajectory of the recording whose first and last samples enclose `t` takes part
+//! with its state interpolated to `t` (position and velocity linearly between its two
+//! samples around `t`; lane: road, lane id and relative heading of its nearer sample, `s`
+//! and `t` interpolated between the two on the same road). The time tolerance is therefore
+//! zero: no value is taken from another time, and a vehicle not observed at `t` (before its
+//! first or after its last sample) is nobody's neighbour, nothing is extrapolated. Vehicles
+//! are neighbours only on the same OpenDRIVE road and in the same driving direction (the sign
+//! of the vehicle's progress in `s`); the preceding vehicle is the nearest ahead in the same
+//! lane, along the lane (`s`); `dhw_m` is the gap from the ego's front to its rear (its front
+//! `s` minus its length), `thw_secs = dhw_m / speed` (speed above 0.1 m/s), `ttc_secs =
+//! dhw_m / (speed - preceding speed)` when closing by more than 1 mm/s with a positive gap.
+//! Where highD writes 0 (no such vehicle, or thw / ttc undefined) the column is null. At
+//! the times of the highD-style export's frames the values equal its `tracks.csv` bit for
+//! bit (`highd_frame` names a sample's nearest frame). Neighbour ids are track ids.
 //!
 //! # `trajectories` (one row per trajectory)
 //!
@@ -55,6 +67,8 @@
 //! | `track_id` | u64 | the tracker's track id, unique within a recording |
 //! | `highd_id` | u32? | id in the highD-style export (null: shorter than one frame) |
 //! | `class` | string | `car`, `truck`, `bus`, `motorcycle`, `unknown` |
+//! | `class_votes_car`, `class_votes_bus`, `class_votes_truck`, `class_votes_motorcycle`, `class_votes_unknown` | f64 | the votes behind `class` ([`trajx_core::ClassVotes`]): camera detection scores plus radar class guesses times `radar_class_weight` times their existence probability, dimensionless (1: one camera detection of score 1) |
+//! | `class_vote_share` | f64? | `class`'s votes over all votes, `[0, 1]` (null: nothing voted) |
 //! | `length_m`, `width_m`, `height_m` | f64? | dimensions (null: unknown) |
 //! | `frame` | string | frame of the samples' `x_m`, `y_m`: `setup`, `road`, `map` |
 //! | `first_t_ns`, `last_t_ns` | i64 | first and last sample time |
@@ -67,7 +81,7 @@
 //! | `traveled_distance_m` | f64 | path length through the samples |
 //! | `min_speed_mps`, `mean_speed_mps`, `max_speed_mps` | f64 | over the samples |
 //! | `max_abs_acceleration_mps2` | f64? | largest acceleration magnitude of the samples |
-//! | `min_dhw_m`, `min_thw_secs`, `min_ttc_secs` | f64? | highD `minDHW`, `minTHW`, `minTTC` (null: none) |
+//! | `min_dhw_m`, `min_thw_secs`, `min_ttc_secs` | f64? | highD `minDHW`, `minTHW`, `minTTC` over the trajectory's samples: smallest positive `dhw_m`, `thw_secs`, `ttc_secs` (null: none) |
 //!
 //! # `samples` (one row per trajectory sample, as the tracker smoothed it)
 //!
@@ -86,8 +100,8 @@
 //! | `kind` | string | provenance: `measured`, `predicted`, `interpolated` |
 //! | `camera`, `radar` | bool | which sensors contributed |
 //! | `road_id`, `lane_id`, `s_m`, `t_m`, `heading_rel_rad` | string?, i32?, f64? | OpenDRIVE road, lane, position along and across the reference line, heading relative to the lane (null: no map or off it) |
-//! | `highd_frame` | u64? | the highD frame of the neighbour columns |
-//! | `dhw_m`, `thw_secs`, `ttc_secs` | f64? | highD `dhw`, `thw`, `ttc` (null: no preceding vehicle; `thw` also when standing, `ttc` when not closing; `dhw_m` and `thw_secs` are negative where two boxes overlap through measurement noise) |
+//! | `highd_frame` | u64? | the frame of the highD-style export nearest the sample, within the trajectory's frames (to join `tracks.csv`) |
+//! | `dhw_m`, `thw_secs`, `ttc_secs` | f64? | highD `dhw`, `thw`, `ttc` at the sample's time (null: no preceding vehicle; `thw` also when standing, `ttc` when not closing; `dhw_m` and `thw_secs` are negative where two boxes overlap through measurement noise) |
 //! | `preceding_track_id`, `following_track_id` | u64? | highD `precedingId`, `followingId` as track ids |
 //! | `left_preceding_track_id`, `left_alongside_track_id`, `left_following_track_id` | u64? | highD's left neighbours |
 //! | `right_preceding_track_id`, `right_alongside_track_id`, `right_following_track_id` | u64? | highD's right neighbours |
@@ -107,7 +121,7 @@
 //! | `schema_version` | u32 | [`SCHEMA_VERSION`] |
 //! | `num_trajectories`, `num_samples` | u64 | rows in the other two tables |
 //! | `first_t_ns`, `last_t_ns` | i64? | earliest and latest sample (null: no trajectory) |
-//! | `highd_frame_rate_hz` | f64 | frame rate behind the neighbour columns |
+//! | `highd_frame_rate_hz` | f64 | frame rate of the highD-style frames of `samples.highd_frame` |
 //!
 //! The same lists, with one description per column, are [`schema::TRAJECTORY_COLUMNS`],
 //! [`schema::SAMPLE_COLUMNS`] and [`schema::RECORDING_COLUMNS`].

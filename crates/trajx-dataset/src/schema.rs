@@ -9,7 +9,7 @@ use serde::Serialize;
 
 /// Version of the dataset layout, written to every file (`trajx.dataset.schema_version`).
 /// Raised whenever a column is added, removed or changes meaning.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The type of a column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -146,6 +146,9 @@ impl Table {
     }
 }
 
+/// What the `class_votes_*` columns mean.
+const CLASS_VOTES_DESCRIPTION: &str = "votes for car in the decision of class (trajx-track finalisation): the sum of the scores of the track's camera detections of this class plus, for each radar class guess of it, radar_class_weight times its existence probability (1 is worth one camera detection of score 1; dimensionless); 0 when none, and for every class of trajectories from files written before schema version 2";
+
 /// Columns of `trajectories`.
 pub const TRAJECTORY_COLUMNS: &[Column] = &[
     col(
@@ -171,6 +174,37 @@ pub const TRAJECTORY_COLUMNS: &[Column] = &[
         Utf8,
         false,
         "vehicle class of the whole trajectory: car, truck, bus, motorcycle, unknown",
+    ),
+    col("class_votes_car", F64, false, CLASS_VOTES_DESCRIPTION),
+    col(
+        "class_votes_bus",
+        F64,
+        false,
+        "votes for bus, as class_votes_car",
+    ),
+    col(
+        "class_votes_truck",
+        F64,
+        false,
+        "votes for truck, as class_votes_car",
+    ),
+    col(
+        "class_votes_motorcycle",
+        F64,
+        false,
+        "votes for motorcycle, as class_votes_car",
+    ),
+    col(
+        "class_votes_unknown",
+        F64,
+        false,
+        "votes for unknown, as class_votes_car",
+    ),
+    col(
+        "class_vote_share",
+        F64,
+        true,
+        "the class's votes over all votes, [0, 1] (null: nothing voted)",
     ),
     col(
         "length_m",
@@ -306,19 +340,19 @@ pub const TRAJECTORY_COLUMNS: &[Column] = &[
         "min_dhw_m",
         F64,
         true,
-        "highD minDHW: smallest positive distance headway, metres (null: never a preceding vehicle)",
+        "highD minDHW: smallest positive samples.dhw_m of the trajectory, metres (null: never a preceding vehicle)",
     ),
     col(
         "min_thw_secs",
         F64,
         true,
-        "highD minTHW: smallest positive time headway, seconds (null: none)",
+        "highD minTHW: smallest positive samples.thw_secs, seconds (null: none)",
     ),
     col(
         "min_ttc_secs",
         F64,
         true,
-        "highD minTTC: smallest positive time to collision, seconds (null: none)",
+        "highD minTTC: smallest positive samples.ttc_secs, seconds (null: none)",
     ),
 ];
 
@@ -468,37 +502,37 @@ pub const SAMPLE_COLUMNS: &[Column] = &[
         "highd_frame",
         U64,
         true,
-        "the frame of the recording's highD-style export the neighbour columns come from (the frame nearest the sample within the trajectory's frames; frame times: recordings.highd_frame_rate_hz from the earliest sample); null: the trajectory has no highD frame",
+        "the frame of the recording's highD-style export nearest the sample within the trajectory's frames, to join tracks.csv (frame times: recordings.highd_frame_rate_hz from the earliest sample); null: the trajectory has no highD frame",
     ),
     col(
         "dhw_m",
         F64,
         true,
-        "highD dhw: gap along the lane from the front to the preceding vehicle's rear, metres (null: no preceding vehicle)",
+        "highD dhw at the sample's time: gap along the lane (s) from the front to the rear of the preceding vehicle (nearest ahead in the same lane, same road and driving direction, its state interpolated to this time; vehicles not observed at this time do not count), metres; negative where the two overlap through measurement noise (null: no preceding vehicle; highD writes 0)",
     ),
     col(
         "thw_secs",
         F64,
         true,
-        "highD thw: dhw_m / speed, seconds, negative where dhw_m is (null: no preceding vehicle, or standing)",
+        "highD thw: dhw_m / speed, seconds, negative where dhw_m is (null: no preceding vehicle, or a speed of at most 0.1 m/s)",
     ),
     col(
         "ttc_secs",
         F64,
         true,
-        "highD ttc: dhw_m / closing speed, seconds (null: no preceding vehicle, or not closing)",
+        "highD ttc: dhw_m / (speed - preceding speed), seconds (null: no preceding vehicle, not closing by more than 1 mm/s, or dhw_m <= 0)",
     ),
     col(
         "preceding_track_id",
         U64,
         true,
-        "highD precedingId as a track id: nearest vehicle ahead in the same lane (null: none)",
+        "highD precedingId as a track id: nearest vehicle ahead in the same lane at the sample's time, as dhw_m (null: none; highD writes 0)",
     ),
     col(
         "following_track_id",
         U64,
         true,
-        "highD followingId: nearest vehicle behind in the same lane",
+        "highD followingId as a track id: nearest vehicle behind in the same lane at the sample's time (null: none)",
     ),
     col(
         "left_preceding_track_id",
@@ -618,6 +652,6 @@ pub const RECORDING_COLUMNS: &[Column] = &[
         "highd_frame_rate_hz",
         F64,
         false,
-        "frame rate of the highD frames behind the neighbour columns, Hz",
+        "frame rate of the highD-style frames of samples.highd_frame, Hz",
     ),
 ];

@@ -12,15 +12,37 @@ use trajx_log::TrajectoryRecord;
 
 use super::*;
 
+/// The scenes' time origin: 2026-06-15 21:00 UTC.
+const T0_NS: i64 = 1_781_557_200_000_000_000;
+
 /// A vehicle driving along `+x` at `v` m/s in lane `lane` of road "1" (`s = x`), sampled
-/// every 0.05 s for 2 s from t = 1 h past an epoch day.
+/// every 0.05 s for 2 s from [`T0_NS`].
 fn straight(id: u64, x0: f64, v: f64, lane: i32, length: f64) -> TrajectoryRecord {
-    let points = (0..=40)
+    sampled(id, x0, v, lane, length, (0, 50_000_000, 40))
+}
+
+/// As [`straight`] (at `x0` at [`T0_NS`]), sampled at `T0_NS + offset + k * period` for `k` in
+/// `0..=last` (`grid`: offset, period in nanoseconds, last `k`).
+fn sampled(
+    id: u64,
+    x0: f64,
+    v: f64,
+    lane: i32,
+    length: f64,
+    grid: (i64, i64, i64),
+) -> TrajectoryRecord {
+    let (offset_ns, period_ns, last) = grid;
+    let points = (0..=last)
         .map(|k| {
-            let t_s = f64::from(k) * 0.05;
+            let dt_ns = offset_ns + k * period_ns;
+            #[expect(
+                clippy::cast_precision_loss,
+                reason = "test times are a few seconds in nanoseconds"
+            )]
+            let t_s = dt_ns as f64 * 1e-9;
             let x = x0 + v * t_s;
             TrajectoryPoint {
-                t: Timestamp::from_nanos(1_781_557_200_000_000_000 + i64::from(k) * 50_000_000),
+                t: Timestamp::from_nanos(T0_NS + dt_ns),
                 position_m: [x, -1.75],
                 velocity_mps: [v, 0.0],
                 heading_rad: 0.0,
@@ -210,6 +232,105 @@ fn writes_three_partitioned_files_with_headways_and_metadata() {
         let n = std::fs::read_dir(f.parent().unwrap()).unwrap().count();
         assert_eq!(n, 1, "{}", f.display());
     }
+}
+
+#[test]
+fn neighbour_columns_are_at_each_samples_own_time() {
+    // a: lane -2, front at 30 t, 5 m long, every 50 ms for 2 s. b: 4 m long, ahead of a in
+    // lane -2 at 50 + 25 t, observed every 40 ms from 10 ms to 1.01 s only. c: lane -1 (a's
+    // left, driving +s), alongside a at 30 t + 1, every 50 ms. d: lane -2, 30 m behind a,
+    // observed for 1 s, going the other way along the road (s decreasing): never a neighbour.
+    let recs = [
+        straight(1, 0.0, 30.0, -2, 5.0),
+        sampled(2, 50.0, 25.0, -2, 4.0, (10_000_000, 40_000_000, 25)),
+        straight(3, 1.0, 30.0, -1, 4.5),
+        sampled(4, -30.0, -30.0, -2, 4.5, (0, 50_000_000, 20)),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_recording(dir.path(), &info(), &recs, &DatasetConfig::default()).unwrap();
+    let (s, _) = read(&w.files[1]);
+    let f64col = |name: &str| {
+        s.column_by_name(name)
+            .unwrap()
+            .as_primitive::<Float64Type>()
+            .clone()
+    };
+    let u64col = |name: &str| {
+        s.column_by_name(name)
+            .unwrap()
+            .as_primitive::<UInt64Type>()
+            .clone()
+    };
+    let (track, t) = (
+        u64col("track_id"),
+        s.column_by_name("t_ns").unwrap().clone(),
+    );
+    let t = t.as_primitive::<arrow_array::types::Int64Type>();
+    let (dhw, thw, ttc) = (f64col("dhw_m"), f64col("thw_secs"), f64col("ttc_secs"));
+    let (prec, foll) = (u64col("preceding_track_id"), u64col("following_track_id"));
+    let left_along = u64col("left_alongside_track_id");
+    let row = |id: u64, dt_ns: i64| {
+        (0..s.num_rows())
+            .find(|&i| track.value(i) == id && t.value(i) == T0_NS + dt_ns)
+            .unwrap()
+    };
+    // a's samples at 50 ms (one of b's) and at 100, 150, 1000 ms (between two of b's: b
+    // interpolated there): gap = 50 + 25 t - 4 - 30 t
+    for dt_ms in [50_i64, 100, 150, 1000] {
+        let i = row(1, dt_ms * 1_000_000);
+        #[expect(clippy::cast_precision_loss, reason = "small test times")]
+        let ts = dt_ms as f64 * 1e-3;
+        let gap = 46.0 - 5.0 * ts;
+        assert_eq!(prec.value(i), 2, "{dt_ms} ms");
+        assert!(
+            (dhw.value(i) - gap).abs() < 1e-9,
+            "{dt_ms} ms: {}",
+            dhw.value(i)
+        );
+        assert!((thw.value(i) - gap / 30.0).abs() < 1e-9);
+        assert!((ttc.value(i) - gap / 5.0).abs() < 1e-9);
+        assert_eq!(left_along.value(i), 3);
+        assert!(foll.is_null(i), "d drives the other way");
+    }
+    // before b's first and after its last sample nobody precedes a: nothing is extrapolated
+    for dt_ms in [0_i64, 1050, 2000] {
+        let i = row(1, dt_ms * 1_000_000);
+        assert!(prec.is_null(i) && dhw.is_null(i) && thw.is_null(i) && ttc.is_null(i));
+        assert_eq!(left_along.value(i), 3);
+    }
+    // b at its own times (between a's samples): a follows it, nobody precedes it
+    let i = row(2, 130_000_000);
+    assert_eq!(foll.value(i), 1);
+    assert!(prec.is_null(i) && dhw.is_null(i));
+    // at a highD frame's time the values are tracks.csv's: frame 6 is at 0.2 s, a sample of a
+    let trs: Vec<Trajectory> = recs.iter().map(|r| r.trajectory.clone()).collect();
+    let h = trajx_log::export::highd(&trs, &trajx_log::export::HighDConfig::default()).unwrap();
+    let a_id = h.meta.iter().find(|m| m.track_id == TrackId(1)).unwrap().id;
+    let frame = h
+        .tracks
+        .iter()
+        .find(|r| r.id == a_id && r.frame == 6)
+        .unwrap();
+    let i = row(1, 200_000_000);
+    assert_eq!(dhw.value(i).to_bits(), frame.dhw.to_bits());
+    assert_eq!(thw.value(i).to_bits(), frame.thw.to_bits());
+    assert_eq!(ttc.value(i).to_bits(), frame.ttc.to_bits());
+
+    // the trajectories table: minima over the samples, votes
+    let (tt, _) = read(&w.files[0]);
+    let col = |name: &str| {
+        tt.column_by_name(name)
+            .unwrap()
+            .as_primitive::<Float64Type>()
+            .clone()
+    };
+    // a's smallest gap: at its last sample with b observed, 1.0 s
+    assert!((col("min_dhw_m").value(0) - 41.0).abs() < 1e-9);
+    assert!(col("min_dhw_m").is_null(1));
+    assert_eq!(col("class_votes_car").value(0), 3.5);
+    assert_eq!(col("class_votes_truck").value(0), 1.25);
+    assert_eq!(col("class_votes_bus").value(0), 0.0);
+    assert!((col("class_vote_share").value(0) - 3.5 / 4.75).abs() < 1e-12);
 }
 
 #[test]

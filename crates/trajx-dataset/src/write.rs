@@ -17,9 +17,9 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use trajx_core::{SampleKind, Timestamp, TrackId, Trajectory};
+use trajx_core::{ObjectClass, SampleKind, Timestamp, TrackId, Trajectory};
 use trajx_log::TrajectoryRecord;
-use trajx_log::export::{HighD, HighDConfig, HighDTrackRow};
+use trajx_log::export::{HighD, HighDConfig, HighDTrackRow, Neighbourhood, Neighbours};
 use trajx_log::utc::UtcTime;
 
 use crate::DatasetError;
@@ -28,8 +28,9 @@ use crate::schema::{SCHEMA_VERSION, Table};
 /// Settings of the dataset writer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetConfig {
-    /// Frame rate of the highD-style frames the neighbour columns (`dhw_m`, `thw_secs`,
-    /// `ttc_secs`, neighbour ids) are computed on, Hz (highD: 25).
+    /// Frame rate of the highD-style frames behind `highd_id`, `highd_frame` and
+    /// `num_lane_changes`, Hz (highD: 25; the neighbour columns are at each sample's own
+    /// time).
     pub highd_frame_rate_hz: f64,
     /// zstd compression level of every column, 1-22 (default 3).
     pub zstd_level: i32,
@@ -331,12 +332,11 @@ struct HighDVehicle<'a> {
     meta: &'a trajx_log::export::HighDTrackMeta,
 }
 
-/// Index of the highD export by track id, and highD id to track id.
+/// Index of the highD export by track id.
 struct HighDIndex<'a> {
     t0: Timestamp,
     fps: f64,
     vehicles: HashMap<TrackId, HighDVehicle<'a>>,
-    track_of: HashMap<u32, TrackId>,
 }
 
 impl<'a> HighDIndex<'a> {
@@ -347,13 +347,11 @@ impl<'a> HighDIndex<'a> {
             .min()
             .unwrap_or_default();
         let mut vehicles = HashMap::new();
-        let mut track_of = HashMap::new();
         let mut rest: &[HighDTrackRow] = &h.tracks;
         for m in &h.meta {
             let n = rest.iter().take_while(|r| r.id == m.id).count();
             let (rows, tail) = rest.split_at(n);
             rest = tail;
-            track_of.insert(m.id, m.track_id);
             vehicles.insert(
                 m.track_id,
                 HighDVehicle {
@@ -363,12 +361,7 @@ impl<'a> HighDIndex<'a> {
                 },
             );
         }
-        Self {
-            t0,
-            fps,
-            vehicles,
-            track_of,
-        }
+        Self { t0, fps, vehicles }
     }
 
     /// The vehicle's row of the frame nearest `t` within its frames.
@@ -384,12 +377,6 @@ impl<'a> HighDIndex<'a> {
         let i = v.rows.partition_point(|r| r.frame < frame);
         v.rows.get(i).filter(|r| r.frame == frame)
     }
-
-    fn track(&self, highd_id: u32) -> Option<u64> {
-        (highd_id != 0)
-            .then(|| self.track_of.get(&highd_id).map(|t| t.0))
-            .flatten()
-    }
 }
 
 fn first_lane(t: &Trajectory) -> Option<&trajx_core::LaneInfo> {
@@ -400,31 +387,34 @@ fn last_lane(t: &Trajectory) -> Option<&trajx_core::LaneInfo> {
     t.points.iter().rev().find_map(|p| p.lane.as_ref())
 }
 
-/// One row of `samples`: a trajectory record's sample with its acceleration and highD frame.
+/// One row of `samples`: a trajectory record's sample with its acceleration, highD frame and
+/// neighbours at its time.
 struct SampleRow<'a> {
     rec: &'a TrajectoryRecord,
     i: usize,
     accel: Option<[f64; 2]>,
     highd: Option<&'a HighDTrackRow>,
+    nb: Neighbours,
 }
 
 impl<'a> SampleRow<'a> {
     fn point(&self) -> &'a trajx_core::TrajectoryPoint {
         &self.rec.trajectory.points[self.i]
     }
-
-    /// The highD row, when it has a preceding vehicle.
-    fn preceding(&self) -> Option<&'a HighDTrackRow> {
-        self.highd.filter(|r| r.neighbours[0] != 0)
-    }
 }
 
-fn nonzero(v: f64) -> Option<f64> {
-    (v != 0.0).then_some(v)
+/// Per trajectory (in `records` order), the highD neighbours at each of its samples.
+fn neighbours(records: &[&TrajectoryRecord]) -> Vec<Vec<Neighbours>> {
+    let hood = Neighbourhood::new(records.iter().map(|r| &r.trajectory).collect());
+    (0..records.len()).map(|vi| hood.at_samples(vi)).collect()
 }
 
-fn positive(v: f64) -> Option<f64> {
-    (v > 0.0).then_some(v)
+/// The smallest positive value of one neighbour column over a trajectory's samples.
+fn min_positive(nbs: &[Neighbours], f: fn(&Neighbours) -> Option<f64>) -> Option<f64> {
+    nbs.iter()
+        .filter_map(f)
+        .filter(|v| *v > 0.0)
+        .reduce(f64::min)
 }
 
 fn trajectories_table(
@@ -432,6 +422,7 @@ fn trajectories_table(
     records: &[&TrajectoryRecord],
     idx: &HighDIndex<'_>,
     accel: &[Vec<Option<[f64; 2]>>],
+    nbs: &[Vec<Neighbours>],
 ) -> Result<RecordBatch, DatasetError> {
     let trs: Vec<&Trajectory> = records.iter().map(|r| &r.trajectory).collect();
     let n = trs.len();
@@ -466,6 +457,19 @@ fn trajectories_table(
     c.str(
         "class",
         &trs.iter().map(|t| t.class.name()).collect::<Vec<_>>(),
+    );
+    for (class, name) in [
+        (ObjectClass::Car, "class_votes_car"),
+        (ObjectClass::Bus, "class_votes_bus"),
+        (ObjectClass::Truck, "class_votes_truck"),
+        (ObjectClass::Motorcycle, "class_votes_motorcycle"),
+        (ObjectClass::Unknown, "class_votes_unknown"),
+    ] {
+        c.f64(name, trs.iter().map(|t| t.class_votes.get(class)).collect());
+    }
+    c.opt_f64(
+        "class_vote_share",
+        trs.iter().map(|t| t.class_votes.share(t.class)).collect(),
     );
     c.opt_f64("length_m", trs.iter().map(|t| t.length_m).collect());
     c.opt_f64("width_m", trs.iter().map(|t| t.width_m).collect());
@@ -579,15 +583,12 @@ fn trajectories_table(
             })
             .collect(),
     );
-    let meta_min = |f: fn(&trajx_log::export::HighDTrackMeta) -> f64| -> Vec<Option<f64>> {
-        highd
-            .iter()
-            .map(|h| h.and_then(|h| positive(f(h.meta))))
-            .collect()
+    let min = |f: fn(&Neighbours) -> Option<f64>| -> Vec<Option<f64>> {
+        nbs.iter().map(|n| min_positive(n, f)).collect()
     };
-    c.opt_f64("min_dhw_m", meta_min(|m| m.min_dhw));
-    c.opt_f64("min_thw_secs", meta_min(|m| m.min_thw));
-    c.opt_f64("min_ttc_secs", meta_min(|m| m.min_ttc));
+    c.opt_f64("min_dhw_m", min(|n| n.dhw_m));
+    c.opt_f64("min_thw_secs", min(|n| n.thw_secs));
+    c.opt_f64("min_ttc_secs", min(|n| n.ttc_secs));
     c.finish()
 }
 
@@ -600,9 +601,10 @@ fn samples_table(
     records: &[&TrajectoryRecord],
     idx: &HighDIndex<'_>,
     accel: &[Vec<Option<[f64; 2]>>],
+    nbs: &[Vec<Neighbours>],
 ) -> Result<RecordBatch, DatasetError> {
     let mut rows: Vec<SampleRow<'_>> = Vec::new();
-    for (rec, acc) in records.iter().zip(accel) {
+    for ((rec, acc), nb) in records.iter().zip(accel).zip(nbs) {
         let tr = &rec.trajectory;
         let v = idx.vehicles.get(&tr.track_id);
         for (i, p) in tr.points.iter().enumerate() {
@@ -611,6 +613,7 @@ fn samples_table(
                 i,
                 accel: acc[i],
                 highd: v.and_then(|v| idx.row(v, p.t)),
+                nb: nb.get(i).copied().unwrap_or_default(),
             });
         }
     }
@@ -702,17 +705,12 @@ fn samples_table(
         "highd_frame",
         rows.iter().map(|s| s.highd.map(|r| r.frame)).collect(),
     );
-    c.opt_f64("dhw_m", of(&|s| s.preceding().map(|r| r.dhw)));
-    // highD writes 0 where thw / ttc are undefined (standing, not closing); thw is negative
-    // where the two boxes overlap through measurement noise, as dhw is
-    c.opt_f64(
-        "thw_secs",
-        of(&|s| s.preceding().and_then(|r| nonzero(r.thw))),
-    );
-    c.opt_f64(
-        "ttc_secs",
-        of(&|s| s.preceding().and_then(|r| nonzero(r.ttc))),
-    );
+    // highD writes 0 where there is no preceding vehicle and where thw / ttc are undefined
+    // (standing, not closing): null here. thw is negative where the two boxes overlap through
+    // measurement noise, as dhw is
+    c.opt_f64("dhw_m", of(&|s| s.nb.dhw_m));
+    c.opt_f64("thw_secs", of(&|s| s.nb.thw_secs));
+    c.opt_f64("ttc_secs", of(&|s| s.nb.ttc_secs));
     let names = [
         "preceding_track_id",
         "following_track_id",
@@ -727,7 +725,11 @@ fn samples_table(
         c.opt_u64(
             name,
             rows.iter()
-                .map(|s| s.highd.and_then(|r| idx.track(r.neighbours[k])))
+                .map(|s| {
+                    s.nb.vehicles[k]
+                        .and_then(|vi| records.get(vi))
+                        .map(|r| r.trajectory.track_id.0)
+                })
                 .collect(),
         );
     }
@@ -880,8 +882,9 @@ pub fn write_recording(
     let stamp = serde_json::to_string(&stamp).unwrap_or_default();
     let part = partition(&info.site_id, &date);
     let file_name = format!("{}.parquet", info.recording_id);
-    let traj = trajectories_table(info, &records, &idx, &accel)?;
-    let samples = samples_table(info, &records, &idx, &accel)?;
+    let nbs = neighbours(&records);
+    let traj = trajectories_table(info, &records, &idx, &accel, &nbs)?;
+    let samples = samples_table(info, &records, &idx, &accel, &nbs)?;
     let counts = (traj.num_rows(), samples.num_rows());
     let rec = recordings_table(info, &date, counts, span, cfg)?;
     let write = |table: Table, batch: &RecordBatch| {

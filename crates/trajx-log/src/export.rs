@@ -40,7 +40,10 @@
 //!   centre line is `L + 1`), the centre line's place is the median `L + 2`, and right lane
 //!   `-k` (traffic towards `+s`, lower carriageway) is `L + 2 + k`. 0 when neither is known.
 //! - **Lanes and neighbours**: only where a sample has lane information
-//!   ([`trajx_core::TrajectoryPoint::lane`], the nearest sample's lane for a resampled frame).
+//!   ([`trajx_core::TrajectoryPoint::lane`]; for a resampled frame the nearest sample's lane,
+//!   with `s` and `t` interpolated between the two samples around the frame when both are on
+//!   the same road). The search is [`Neighbourhood`]'s, which the Parquet dataset also runs at
+//!   every sample's own time.
 //!   Vehicles are neighbours only on the same OpenDRIVE road. The driving direction along `s`
 //!   is the sign of the vehicle's own progress in `s` (when it moved under 0.5 m: `+s` for
 //!   negative lane ids, `-s` for positive ones, i.e. right-hand traffic). Left and right are
@@ -327,24 +330,39 @@ fn frame_span(t0: Timestamp, start: Timestamp, end: Timestamp, fps: f64) -> Opti
     (a <= b && frame_time(t0, b, fps) <= end).then_some((a, b))
 }
 
-fn nearest_lane(tr: &Trajectory, t: Timestamp) -> Option<LaneInfo> {
+/// The lane information of `tr` at `t`: the lane (road, lane id, relative heading) of its
+/// sample nearest in time, with `s` and `t` interpolated linearly between the two samples
+/// around `t` when both are on the same road; `None` when the nearest sample has none.
+fn lane_at(tr: &Trajectory, t: Timestamp) -> Option<LaneInfo> {
     let pts = &tr.points;
     let i = pts.partition_point(|p| p.t <= t);
     let before = i.checked_sub(1).map(|j| &pts[j]);
     let after = pts.get(i);
-    let p = match (before, after) {
-        (Some(b), Some(a)) => {
-            if t.nanos_since(b.t) <= a.t.nanos_since(t) {
-                b
-            } else {
-                a
-            }
-        }
-        (Some(b), None) => b,
-        (None, Some(a)) => a,
+    let (b, a) = match (before, after) {
+        (Some(b), Some(a)) if b.t != t => (b, a),
+        (Some(b), _) => return b.lane.clone(),
+        (None, Some(a)) => return a.lane.clone(),
         (None, None) => return None,
     };
-    p.lane.clone()
+    let nearest = if t.nanos_since(b.t) <= a.t.nanos_since(t) {
+        b
+    } else {
+        a
+    };
+    let mut lane = nearest.lane.clone()?;
+    if let (Some(lb), Some(la)) = (&b.lane, &a.lane)
+        && lb.road_id == la.road_id
+    {
+        let span = a.t.secs_since(b.t);
+        let w = if span > 0.0 {
+            t.secs_since(b.t) / span
+        } else {
+            0.0
+        };
+        lane.s_m = lb.s_m + w * (la.s_m - lb.s_m);
+        lane.t_m = lb.t_m + w * (la.t_m - lb.t_m);
+    }
+    Some(lane)
 }
 
 /// Axis-aligned box `(x_min, y_min, extent_x, extent_y)` of a footprint whose front centre is
@@ -391,6 +409,209 @@ fn highd_lane_id(
     }
 }
 
+/// highD's neighbours of one vehicle at one time (module documentation: *Lanes and
+/// neighbours*, *dhw, thw, ttc*), found by [`Neighbourhood`]. Vehicles are indices into the
+/// neighbourhood's trajectories ([`Neighbourhood::trajectory`]); `None` is highD's 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Neighbours {
+    /// Distance headway: gap along the lane from the front to the preceding vehicle's rear,
+    /// metres (negative where the two overlap through measurement noise; `None`: no preceding
+    /// vehicle).
+    pub dhw_m: Option<f64>,
+    /// Time headway `dhw / speed`, seconds (`None`: no preceding vehicle, or a speed of at most
+    /// 0.1 m/s).
+    pub thw_secs: Option<f64>,
+    /// Time to collision `dhw / (speed - preceding speed)`, seconds (`None`: no preceding
+    /// vehicle, not closing by more than 1 mm/s, or `dhw <= 0`).
+    pub ttc_secs: Option<f64>,
+    /// `x` velocity of the preceding vehicle in the trajectory frame, m/s.
+    pub preceding_x_velocity_mps: Option<f64>,
+    /// Preceding, following, left preceding, left alongside, left following, right
+    /// preceding, right alongside, right following (highD's order).
+    pub vehicles: [Option<usize>; 8],
+}
+
+/// The highD neighbour search over one set of trajectories, at any time: [`highd`] runs it at
+/// its frame times, the Parquet dataset at every sample's own time
+/// ([`Neighbourhood::at_samples`]). A vehicle's state at a time is its trajectory
+/// interpolated there ([`Trajectory::interpolate`]; its lane that of its sample nearest in
+/// time, `s` and `t` interpolated between the samples around it on the same road), so only
+/// vehicles whose trajectories span that time take part: nothing is extrapolated.
+#[derive(Debug, Clone)]
+pub struct Neighbourhood<'a> {
+    trajectories: Vec<&'a Trajectory>,
+    lengths_m: Vec<f64>,
+    /// Driving direction along `s` per vehicle, from its own progress.
+    lane_dir: Vec<f64>,
+    /// Vehicle indices by first sample time.
+    by_start: Vec<usize>,
+}
+
+impl<'a> Neighbourhood<'a> {
+    /// The neighbourhood of these trajectories (unknown lengths count as 0).
+    #[must_use]
+    pub fn new(trajectories: Vec<&'a Trajectory>) -> Self {
+        let lengths_m = trajectories
+            .iter()
+            .map(|t| t.length_m.unwrap_or(0.0))
+            .collect();
+        let lane_dir = trajectories
+            .iter()
+            .map(|tr| {
+                let lanes: Vec<&LaneInfo> =
+                    tr.points.iter().filter_map(|p| p.lane.as_ref()).collect();
+                match (lanes.first(), lanes.last()) {
+                    (Some(f), Some(l))
+                        if f.road_id == l.road_id && (l.s_m - f.s_m).abs() >= 0.5 =>
+                    {
+                        (l.s_m - f.s_m).signum()
+                    }
+                    (Some(f), _) => {
+                        if f.lane_id < 0 {
+                            1.0
+                        } else {
+                            -1.0
+                        }
+                    }
+                    _ => 1.0,
+                }
+            })
+            .collect();
+        let mut by_start: Vec<usize> = (0..trajectories.len()).collect();
+        by_start.sort_by_key(|&i| (trajectories[i].start(), i));
+        Self {
+            trajectories,
+            lengths_m,
+            lane_dir,
+            by_start,
+        }
+    }
+
+    /// Vehicle `i`'s trajectory.
+    #[must_use]
+    pub fn trajectory(&self, i: usize) -> Option<&'a Trajectory> {
+        self.trajectories.get(i).copied()
+    }
+
+    /// Vehicle `vi`'s state at `t` (`None` outside its trajectory's span).
+    fn state_at(&self, vi: usize, t: Timestamp) -> Option<Sample> {
+        let tr = self.trajectories.get(vi)?;
+        let p = tr.interpolate(t)?;
+        Some(Sample {
+            vi,
+            pos: p.position_m,
+            vel: p.velocity_mps,
+            heading: p.heading_rad,
+            lane: lane_at(tr, t),
+        })
+    }
+
+    /// The neighbours of vehicle `vi` at each of its own samples' times, among the other
+    /// vehicles whose trajectories span that time (empty for an unknown vehicle).
+    #[must_use]
+    pub fn at_samples(&self, vi: usize) -> Vec<Neighbours> {
+        let Some(tr) = self.trajectories.get(vi) else {
+            return Vec::new();
+        };
+        let (Some(start), Some(end)) = (tr.start(), tr.end()) else {
+            return Vec::new();
+        };
+        let n = self
+            .by_start
+            .partition_point(|&j| self.trajectories[j].start() <= Some(end));
+        let candidates: Vec<usize> = self.by_start[..n]
+            .iter()
+            .copied()
+            .filter(|&j| j != vi && self.trajectories[j].end() >= Some(start))
+            .collect();
+        tr.points
+            .iter()
+            .map(|p| {
+                let Some(ego) = self.state_at(vi, p.t) else {
+                    return Neighbours::default();
+                };
+                let others: Vec<Sample> = candidates
+                    .iter()
+                    .filter_map(|&j| self.state_at(j, p.t))
+                    .collect();
+                self.find(&ego, &others)
+            })
+            .collect()
+    }
+
+    /// highD's neighbours of `ego` among `others` (the vehicles' states at one time; `ego`
+    /// itself among them is skipped).
+    fn find(&self, ego: &Sample, others: &[Sample]) -> Neighbours {
+        let mut out = Neighbours::default();
+        let Some(lane) = &ego.lane else {
+            return out;
+        };
+        let len = self.lengths_m[ego.vi];
+        let speed = ego.vel[0].hypot(ego.vel[1]);
+        let dir = self.lane_dir[ego.vi];
+        let mut prec: Option<(f64, &Sample)> = None;
+        let mut foll: Option<(f64, &Sample)> = None;
+        // [left, right] x [preceding, alongside, following]: (|d|, vehicle)
+        let mut side: [[Option<(f64, usize)>; 3]; 2] = [[None; 3]; 2];
+        let left = adjacent_lane(lane.lane_id, dir, 1);
+        let right = adjacent_lane(lane.lane_id, dir, -1);
+        // same-road, same-direction vehicles; d along the driving direction
+        for o in others {
+            let Some(ol) = o.lane.as_ref().filter(|l| l.road_id == lane.road_id) else {
+                continue;
+            };
+            if o.vi == ego.vi || self.lane_dir[o.vi] != dir {
+                continue;
+            }
+            let d = dir * (ol.s_m - lane.s_m);
+            let olen = self.lengths_m[o.vi];
+            if ol.lane_id == lane.lane_id {
+                if d > 0.0 && prec.is_none_or(|(pd, _)| d < pd) {
+                    prec = Some((d, o));
+                }
+                if d < 0.0 && foll.is_none_or(|(fd, _)| d > fd) {
+                    foll = Some((d, o));
+                }
+                continue;
+            }
+            let si = if ol.lane_id == left {
+                0
+            } else if ol.lane_id == right {
+                1
+            } else {
+                continue;
+            };
+            let slot = if d - olen >= 0.0 {
+                0
+            } else if d <= -len {
+                2
+            } else {
+                1
+            };
+            let key = d.abs();
+            if side[si][slot].is_none_or(|(best, _)| key < best) {
+                side[si][slot] = Some((key, o.vi));
+            }
+        }
+        if let Some((d, p)) = prec {
+            let dhw = d - self.lengths_m[p.vi];
+            let pspeed = p.vel[0].hypot(p.vel[1]);
+            out.dhw_m = Some(dhw);
+            out.thw_secs = (speed > 0.1).then(|| dhw / speed);
+            out.ttc_secs = (speed - pspeed > 1e-3 && dhw > 0.0).then(|| dhw / (speed - pspeed));
+            out.preceding_x_velocity_mps = Some(p.vel[0]);
+            out.vehicles[0] = Some(p.vi);
+        }
+        out.vehicles[1] = foll.map(|(_, f)| f.vi);
+        for (si, slots) in side.iter().enumerate() {
+            for (j, s) in slots.iter().enumerate() {
+                out.vehicles[2 + 3 * si + j] = s.map(|(_, vi)| vi);
+            }
+        }
+        out
+    }
+}
+
 /// Builds the highD-style tables from trajectories (empty trajectories are skipped).
 ///
 /// # Errors
@@ -417,30 +638,24 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
         .unwrap_or_default();
     // Per vehicle: frame span and resampled states.
     let mut spans = Vec::new();
-    let mut by_frame: BTreeMap<u64, Vec<Sample>> = BTreeMap::new();
     let mut kept: Vec<&Trajectory> = Vec::new();
     for tr in &order {
         let (Some(start), Some(end)) = (tr.start(), tr.end()) else {
             continue;
         };
-        let Some((a, b)) = frame_span(t0, start, end, fps) else {
+        let Some(span) = frame_span(t0, start, end, fps) else {
             continue;
         };
-        let vi = kept.len();
         kept.push(tr);
-        spans.push((a, b));
+        spans.push(span);
+    }
+    let hood = Neighbourhood::new(kept.clone());
+    let mut by_frame: BTreeMap<u64, Vec<Sample>> = BTreeMap::new();
+    for (vi, &(a, b)) in spans.iter().enumerate() {
         for k in a..=b {
-            let t = frame_time(t0, k, fps);
-            let Some(p) = tr.interpolate(t) else {
-                continue;
-            };
-            by_frame.entry(k).or_default().push(Sample {
-                vi,
-                pos: p.position_m,
-                vel: p.velocity_mps,
-                heading: p.heading_rad,
-                lane: nearest_lane(tr, t),
-            });
+            if let Some(s) = hood.state_at(vi, frame_time(t0, k, fps)) {
+                by_frame.entry(k).or_default().push(s);
+            }
         }
     }
     let upper_markings = complete_markings(
@@ -476,26 +691,6 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
         .iter()
         .map(|t| (t.length_m.unwrap_or(0.0), t.width_m.unwrap_or(0.0)))
         .collect();
-    // Driving direction along s per vehicle, from its own progress.
-    let lane_dir: Vec<f64> = kept
-        .iter()
-        .map(|tr| {
-            let lanes: Vec<&LaneInfo> = tr.points.iter().filter_map(|p| p.lane.as_ref()).collect();
-            match (lanes.first(), lanes.last()) {
-                (Some(f), Some(l)) if f.road_id == l.road_id && (l.s_m - f.s_m).abs() >= 0.5 => {
-                    (l.s_m - f.s_m).signum()
-                }
-                (Some(f), _) => {
-                    if f.lane_id < 0 {
-                        1.0
-                    } else {
-                        -1.0
-                    }
-                }
-                _ => 1.0,
-            }
-        })
-        .collect();
     let x_dir: Vec<f64> = kept
         .iter()
         .map(|tr| {
@@ -516,7 +711,6 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
         for ego in samples {
             let (len, wid) = dims[ego.vi];
             let (x, y, ex, ey) = footprint_box(ego.pos, ego.heading, len, wid);
-            let speed = ego.vel[0].hypot(ego.vel[1]);
             let (front, back) = if x_dir[ego.vi] > 0.0 {
                 (area.1 - (x + ex), x - area.0)
             } else {
@@ -524,7 +718,8 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             };
             // highD's y points the other way
             let y_highd = -(y + ey);
-            let mut row = HighDTrackRow {
+            let nb = hood.find(ego, samples);
+            let row = HighDTrackRow {
                 frame: k + 1,
                 id: ids[ego.vi],
                 x,
@@ -541,77 +736,13 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
                 ),
                 front_sight_distance: front,
                 back_sight_distance: back,
+                dhw: nb.dhw_m.unwrap_or(0.0),
+                thw: nb.thw_secs.unwrap_or(0.0),
+                ttc: nb.ttc_secs.unwrap_or(0.0),
+                preceding_x_velocity: nb.preceding_x_velocity_mps.unwrap_or(0.0),
+                neighbours: nb.vehicles.map(|v| v.map_or(0, |vi| ids[vi])),
                 ..HighDTrackRow::default()
             };
-            if let Some(lane) = &ego.lane {
-                let dir = lane_dir[ego.vi];
-                // (d along the driving direction, other) for same-road, same-direction vehicles
-                let others = samples.iter().filter(|o| {
-                    o.vi != ego.vi
-                        && lane_dir[o.vi] == dir
-                        && o.lane.as_ref().is_some_and(|l| l.road_id == lane.road_id)
-                });
-                let mut prec: Option<(f64, &Sample)> = None;
-                let mut foll: Option<(f64, &Sample)> = None;
-                // [left, right] x [preceding, alongside, following]
-                let mut side: [[Option<(f64, u32)>; 3]; 2] = [[None; 3]; 2];
-                let left = adjacent_lane(lane.lane_id, dir, 1);
-                let right = adjacent_lane(lane.lane_id, dir, -1);
-                for o in others {
-                    let Some(ol) = &o.lane else { continue };
-                    let d = dir * (ol.s_m - lane.s_m);
-                    let olen = dims[o.vi].0;
-                    if ol.lane_id == lane.lane_id {
-                        if d > 0.0 && prec.is_none_or(|(pd, _)| d < pd) {
-                            prec = Some((d, o));
-                        }
-                        if d < 0.0 && foll.is_none_or(|(fd, _)| d > fd) {
-                            foll = Some((d, o));
-                        }
-                        continue;
-                    }
-                    let si = if ol.lane_id == left {
-                        0
-                    } else if ol.lane_id == right {
-                        1
-                    } else {
-                        continue;
-                    };
-                    let id = ids[o.vi];
-                    let slot = if d - olen >= 0.0 {
-                        0
-                    } else if d <= -len {
-                        2
-                    } else {
-                        1
-                    };
-                    let key = d.abs();
-                    if side[si][slot].is_none_or(|(best, _)| key < best) {
-                        side[si][slot] = Some((key, id));
-                    }
-                }
-                if let Some((d, p)) = prec {
-                    let dhw = d - dims[p.vi].0;
-                    let pspeed = p.vel[0].hypot(p.vel[1]);
-                    row.dhw = dhw;
-                    row.thw = if speed > 0.1 { dhw / speed } else { 0.0 };
-                    row.ttc = if speed - pspeed > 1e-3 && dhw > 0.0 {
-                        dhw / (speed - pspeed)
-                    } else {
-                        0.0
-                    };
-                    row.preceding_x_velocity = p.vel[0];
-                    row.neighbours[0] = ids[p.vi];
-                }
-                if let Some((_, f)) = foll {
-                    row.neighbours[1] = ids[f.vi];
-                }
-                for (si, slots) in side.iter().enumerate() {
-                    for (j, s) in slots.iter().enumerate() {
-                        row.neighbours[2 + 3 * si + j] = s.map_or(0, |(_, id)| id);
-                    }
-                }
-            }
             rows_by_vehicle[ego.vi].push(row);
         }
     }
