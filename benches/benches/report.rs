@@ -6,12 +6,14 @@
 //! `cargo bench --workspace`) it prints its usage and exits: the comparisons belong to the
 //! report, which runs both sides interleaved, pinned to one core.
 //!
-//! Workloads (`value` is the second figure each prints):
+//! Workloads (`value` is the second figure each prints; the MCAP ones: the file's bytes):
 //! - `mcap-trajx N DIR` / `mcap-bare N DIR`: N camera detection frames (one detection each,
 //!   about 200 bytes of JSON, [`trajx_benches::report::detection_frame`]) written to a zstd MCAP
-//!   file in DIR, through trajx-log's writer or through the `mcap` crate alone (serde_json into
-//!   one reused buffer, same chunk size and compression, no compression threads). Time: from
-//!   the writer's creation to the finished file. `mcap-json I`: the JSON of frame I.
+//!   file in DIR, through trajx-log's writer (its defaults: zstd level 1, 1 MiB chunks) or
+//!   through the `mcap` crate alone (serde_json into one reused buffer, the same chunk size and
+//!   zstd level, no compression threads, each frame dropped once written, the file synced as
+//!   the writer syncs it). Time: from the writer's creation to the finished, synced file.
+//!   `mcap-json I`: the JSON of frame I.
 //! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED`: the tracker rows' stream
 //!   ([`trajx_benches::report::box_stream`]) as CSV for the Python side, and the fusion
 //!   tracker (camera only) over it: seconds per frame; value: live tracks at the end.
@@ -40,7 +42,8 @@ fn usage() {
     );
 }
 
-fn mcap_trajx(n: usize, dir: &str) -> f64 {
+/// trajx-log's writer at its defaults (Foxglove channels off): seconds and file bytes.
+fn mcap_trajx(n: usize, dir: &str) -> (f64, u64) {
     let frames: Vec<_> = (0..n).map(detection_frame).collect();
     let sub = tempfile::tempdir_in(dir).unwrap();
     let start = Instant::now();
@@ -55,18 +58,24 @@ fn mcap_trajx(n: usize, dir: &str) -> f64 {
     let s = w.finish().unwrap();
     let secs = start.elapsed().as_secs_f64();
     assert_eq!(s.messages(), n as u64);
-    secs
+    (secs, s.files.iter().map(|f| f.bytes).sum())
 }
 
-fn mcap_bare(n: usize, dir: &str) -> f64 {
+/// The `mcap` crate alone, doing the work trajx-log's writer does for these messages: serde_json
+/// into one reused buffer, the writer's chunk size and zstd level, no compression threads, each
+/// frame dropped once written (the writer frees what it is sent) and the finished file synced
+/// (the writer fsyncs every file it finishes).
+fn mcap_bare(n: usize, dir: &str) -> (f64, u64) {
     let frames: Vec<_> = (0..n).map(detection_frame).collect();
     let sub = tempfile::tempdir_in(dir).unwrap();
+    let defaults = LogConfig::new(sub.path());
     let start = Instant::now();
     let file = std::fs::File::create(sub.path().join("bare.mcap")).unwrap();
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(defaults.zstd_level)
         .compression_threads(0)
-        .chunk_size(Some(1 << 20))
+        .chunk_size(Some(defaults.chunk_size_bytes))
         .create(BufWriter::with_capacity(256 * 1024, file))
         .unwrap();
     let schema = w
@@ -83,9 +92,9 @@ fn mcap_bare(n: usize, dir: &str) -> f64 {
         .add_channel(schema, "/camera/detections", "json", &BTreeMap::new())
         .unwrap();
     let mut buf = Vec::with_capacity(1024);
-    for (i, f) in frames.iter().enumerate() {
+    for (i, f) in frames.into_iter().enumerate() {
         buf.clear();
-        serde_json::to_writer(&mut buf, f).unwrap();
+        serde_json::to_writer(&mut buf, &f).unwrap();
         let t = u64::try_from(f.t.as_nanos()).unwrap();
         w.write_to_known_channel(
             &mcap::records::MessageHeader {
@@ -99,8 +108,10 @@ fn mcap_bare(n: usize, dir: &str) -> f64 {
         .unwrap();
     }
     w.finish().unwrap();
-    drop(w);
-    start.elapsed().as_secs_f64()
+    let file = w.into_inner().into_inner().unwrap();
+    file.sync_all().unwrap();
+    let secs = start.elapsed().as_secs_f64();
+    (secs, file.metadata().unwrap().len())
 }
 
 /// Writes the tracker stream as CSV (`frame,t_ns,x1,y1,x2,y2,score`) for the Python side.
@@ -273,12 +284,12 @@ fn main() {
     for _ in 0..reps {
         let (secs, items): (f64, f64) = match workload.as_str() {
             "mcap-trajx" => {
-                let n = arg(1).parse().unwrap();
-                (mcap_trajx(n, arg(2)), n as f64)
+                let (secs, bytes) = mcap_trajx(arg(1).parse().unwrap(), arg(2));
+                (secs, bytes as f64)
             }
             "mcap-bare" => {
-                let n = arg(1).parse().unwrap();
-                (mcap_bare(n, arg(2)), n as f64)
+                let (secs, bytes) = mcap_bare(arg(1).parse().unwrap(), arg(2));
+                (secs, bytes as f64)
             }
             "mcap-json" => {
                 // the JSON of camera frame I, for the Python side's same-bytes check

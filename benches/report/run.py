@@ -17,6 +17,11 @@ compared), the tracker stream is written by the Rust generator (benches/src/repo
 the same formulas.
 
     .venv/bin/python benches/report/run.py [--rounds 7] [--core 1] [--out benches/REPORT.md]
+        [--only mcap,tracker,rts,geometry]
+
+With `--only`, only those groups run, and only their rows of the existing report are replaced
+(a line under "Partial runs" says when, with the load); a "## Limits" section of the existing
+report (what limits each goal not met, measured) is kept in every run.
 """
 
 import os
@@ -137,6 +142,9 @@ def py_mcap(frames, path):
             data = json.dumps(fr, separators=(",", ":")).encode()
             w.add_message(cid, log_time=fr["t"], data=data, publish_time=fr["t"], sequence=i)
         w.finish()
+        # synced, as both Rust sides sync their finished file
+        f.flush()
+        os.fsync(f.fileno())
     return time.perf_counter() - start
 
 
@@ -232,7 +240,14 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "benches", "REPORT.md"))
     ap.add_argument("--mcap-messages", type=int, default=100_000)
     ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--only", default="mcap,tracker,rts,geometry",
+                    help="comma-separated groups to run (mcap, tracker, rts, geometry); the other "
+                         "rows of the existing report are kept")
     args = ap.parse_args()
+    groups = set(args.only.split(","))
+    unknown = groups - {"mcap", "tracker", "rts", "geometry"}
+    if unknown:
+        sys.exit(f"bench-report: unknown groups {sorted(unknown)}")
 
     exe = build_timer()
     core = args.core if args.core is not None else max(os.sched_getaffinity(0))
@@ -269,28 +284,42 @@ def main():
         t.setdefault(key, []).append(value)
 
     rows_per_round = []
+    mcap_mb = {}
+
+    def rust_mb(side, *args):
+        secs, size = rust(*args)
+        mcap_mb[side] = size / 1e6
+        return secs
+
+    def py_mb():
+        mcap_mb["py"] = os.path.getsize(os.path.join(tmp, "py.mcap")) / 1e6
     for rnd in range(args.rounds):
         # MCAP: three sides, rotated
         sides = [
-            ("mcap_ours", lambda: rust(exe, "mcap-trajx", n_msg, tmp)[0]),
-            ("mcap_bare", lambda: rust(exe, "mcap-bare", n_msg, tmp)[0]),
+            ("mcap_ours", lambda: rust_mb("ours", exe, "mcap-trajx", n_msg, tmp)),
+            ("mcap_bare", lambda: rust_mb("bare", exe, "mcap-bare", n_msg, tmp)),
             ("mcap_py", lambda: py_mcap(frames, os.path.join(tmp, "py.mcap"))),
-        ]
+        ] if "mcap" in groups else []
         for key, fn in sides[rnd % 3:] + sides[:rnd % 3]:
             put(key, fn())
+        if sides:
+            py_mb()
         pairs = []
-        for n in sizes:
+        for n in (sizes if "tracker" in groups else []):
             pairs.append((f"track_ours_{n}", lambda n=n: rust(exe, "track-fusion", n, args.frames, 1)[0],
                           f"track_sort_{n}", lambda n=n: sort_per_frame(streams[n])))
-        pairs.append(("rts_ours", lambda: rust(exe, "rts", 300, 200)[0],
+        rts_pairs, geo_pairs = [], []
+        rts_pairs.append(("rts_ours", lambda: rust(exe, "rts", 300, 200)[0],
                       "rts_filterpy", lambda: filterpy_rts(z, 5)[0]))
-        pairs.append(("hom_ours", lambda: rust(exe, "homography", 10)[0],
+        geo_pairs.append(("hom_ours", lambda: rust(exe, "homography", 10)[0],
                       "hom_cv", lambda: median_time(10, lambda: cv2.perspectiveTransform(pts_cv, HOM))))
-        pairs.append(("und_ours", lambda: rust(exe, "undistort", 3)[0],
+        geo_pairs.append(("und_ours", lambda: rust(exe, "undistort", 3)[0],
                       "und_cv_default", lambda: median_time(3, lambda: cv2.undistortPoints(pts_cv, K, DIST, P=K))))
-        pairs.append(("und_ours2", lambda: rust(exe, "undistort", 3)[0],
+        geo_pairs.append(("und_ours2", lambda: rust(exe, "undistort", 3)[0],
                       "und_cv_tight", lambda: median_time(
                           3, lambda: cv2.undistortPoints(pts_cv, K, DIST, None, None, K, tight))))
+        pairs += rts_pairs if "rts" in groups else []
+        pairs += geo_pairs if "geometry" in groups else []
         for ka, fa, kb, fb in pairs:
             order = [(ka, fa), (kb, fb)] if rnd % 2 == 0 else [(kb, fb), (ka, fa)]
             for key, fn in order:
@@ -300,13 +329,15 @@ def main():
 
     load_after = os.getloadavg()
     # accuracy, once (not timed)
-    _, our_res = rust(exe, "undistort", 1)
-    res_default = np.max(np.hypot(*(distort_px(cv2.undistortPoints(pts_cv, K, DIST, P=K).reshape(-1, 2))
-                                    - pts).T))
-    res_tight = np.max(np.hypot(*(distort_px(cv2.undistortPoints(pts_cv, K, DIST, None, None, K, tight)
-                                             .reshape(-1, 2)) - pts).T))
-    _, our_first = rust(exe, "rts", 300, 1)
-    _, fp_first = filterpy_rts(z, 1)
+    if "geometry" in groups:
+        _, our_res = rust(exe, "undistort", 1)
+        res_default = np.max(np.hypot(*(distort_px(cv2.undistortPoints(pts_cv, K, DIST, P=K)
+                                                   .reshape(-1, 2)) - pts).T))
+        res_tight = np.max(np.hypot(*(distort_px(cv2.undistortPoints(pts_cv, K, DIST, None, None, K,
+                                                                     tight).reshape(-1, 2)) - pts).T))
+    if "rts" in groups:
+        _, our_first = rust(exe, "rts", 300, 1)
+        _, fp_first = filterpy_rts(z, 1)
 
     def ratio(num, den):
         return spread([a / b for a, b in zip(t[num], t[den])])
@@ -318,44 +349,49 @@ def main():
         return f"**{r[0]:.2f}x** ({r[1]:.2f}-{r[2]:.2f})"
 
     rows = []
-    # MCAP
-    rate = lambda key: n_msg / med(key)  # noqa: E731
-    r_py = ratio("mcap_py", "mcap_ours")
-    r_bare = ratio("mcap_bare", "mcap_ours")
-    rows.append((f"MCAP writing, {n_msg // 1000}k camera frames (~220 B JSON), zstd, trajx-log writer vs Python `mcap`",
-                 f"{rate('mcap_ours') / 1e3:.0f}k msgs/s", f"{rate('mcap_py') / 1e3:.0f}k msgs/s",
-                 fmt_ratio(r_py), ">= 10x", r_py[0] >= 10))
-    rows.append(("... the same vs the bare `mcap` crate (same messages, serde_json into one buffer)",
-                 f"{rate('mcap_ours') / 1e3:.0f}k msgs/s", f"{rate('mcap_bare') / 1e3:.0f}k msgs/s",
-                 fmt_ratio(r_bare), ">= 0.90x", r_bare[0] >= 0.9))
-    for n in sizes:
-        r = ratio(f"track_sort_{n}", f"track_ours_{n}")
-        goal, met = "", None
-        if n == 50:
-            goal, met = ">= 20x (~11 us)", r[0] >= 20
-        if n == 200:
-            goal, met = "<= 150 us", med(f"track_ours_{n}") <= 150e-6
-        rows.append((f"fusion tracker step, camera only, N = {n}, generated stream, vs ioutrack-rs SORT",
-                     f"{med(f'track_ours_{n}') * 1e6:.1f} us", f"{med(f'track_sort_{n}') * 1e6:.1f} us",
-                     fmt_ratio(r), goal, met))
-    r = ratio("rts_filterpy", "rts_ours")
-    rows.append(("RTS, 300 samples, forward filter + backward pass, vs filterpy",
-                 f"{med('rts_ours') * 1e6:.1f} us", f"{med('rts_filterpy') * 1e3:.2f} ms",
-                 fmt_ratio(r), "<= 30 us", med("rts_ours") <= 30e-6))
-    r = ratio("hom_cv", "hom_ours")
-    rows.append(("homography, 1M points (f64), vs OpenCV perspectiveTransform",
-                 f"{med('hom_ours') * 1e3:.2f} ms", f"{med('hom_cv') * 1e3:.2f} ms",
-                 fmt_ratio(r), ">= 1x", r[0] >= 1))
-    r = ratio("und_cv_default", "und_ours")
-    rows.append((f"undistortion, 1M points, vs OpenCV undistortPoints at its default criteria "
-                 f"(residual: ours {our_res:.1e} px, OpenCV {res_default:.2f} px)",
-                 f"{med('und_ours') * 1e3:.1f} ms", f"{med('und_cv_default') * 1e3:.1f} ms",
-                 fmt_ratio(r), "> 1x", r[0] > 1))
-    r = ratio("und_cv_tight", "und_ours2")
-    rows.append((f"... vs undistortPoints at equal accuracy (20 iterations, eps 1e-9; residual "
-                 f"{res_tight:.1e} px)",
-                 f"{med('und_ours2') * 1e3:.1f} ms", f"{med('und_cv_tight') * 1e3:.1f} ms",
-                 fmt_ratio(r), ">= 10x", r[0] >= 10))
+    if "mcap" in groups:
+        rate = lambda key: n_msg / med(key)  # noqa: E731
+        r_py = ratio("mcap_py", "mcap_ours")
+        r_bare = ratio("mcap_bare", "mcap_ours")
+        rows.append((f"MCAP writing, {n_msg // 1000}k camera frames (~220 B JSON), zstd (ours level 1: "
+                     f"{mcap_mb['ours']:.1f} MB; Python its level 3: {mcap_mb['py']:.1f} MB), trajx-log writer vs Python `mcap`",
+                     f"{rate('mcap_ours') / 1e3:.0f}k msgs/s", f"{rate('mcap_py') / 1e3:.0f}k msgs/s",
+                     fmt_ratio(r_py), ">= 10x", r_py[0] >= 10))
+        rows.append((f"... the same vs the bare `mcap` crate (same messages, serde_json into one buffer, same "
+                     f"zstd level and chunks: {mcap_mb['bare']:.1f} MB)",
+                     f"{rate('mcap_ours') / 1e3:.0f}k msgs/s", f"{rate('mcap_bare') / 1e3:.0f}k msgs/s",
+                     fmt_ratio(r_bare), ">= 0.90x", r_bare[0] >= 0.9))
+    if "tracker" in groups:
+        for n in sizes:
+            r = ratio(f"track_sort_{n}", f"track_ours_{n}")
+            goal, met = "", None
+            if n == 50:
+                goal, met = ">= 20x (~11 us)", r[0] >= 20
+            if n == 200:
+                goal, met = "<= 150 us", med(f"track_ours_{n}") <= 150e-6
+            rows.append((f"fusion tracker step, camera only, N = {n}, generated stream, vs ioutrack-rs SORT",
+                         f"{med(f'track_ours_{n}') * 1e6:.1f} us", f"{med(f'track_sort_{n}') * 1e6:.1f} us",
+                         fmt_ratio(r), goal, met))
+    if "rts" in groups:
+        r = ratio("rts_filterpy", "rts_ours")
+        rows.append(("RTS, 300 samples, forward filter + backward pass, vs filterpy",
+                     f"{med('rts_ours') * 1e6:.1f} us", f"{med('rts_filterpy') * 1e3:.2f} ms",
+                     fmt_ratio(r), "<= 30 us", med("rts_ours") <= 30e-6))
+    if "geometry" in groups:
+        r = ratio("hom_cv", "hom_ours")
+        rows.append(("homography, 1M points (f64), vs OpenCV perspectiveTransform",
+                     f"{med('hom_ours') * 1e3:.2f} ms", f"{med('hom_cv') * 1e3:.2f} ms",
+                     fmt_ratio(r), ">= 1x", r[0] >= 1))
+        r = ratio("und_cv_default", "und_ours")
+        rows.append((f"undistortion, 1M points, vs OpenCV undistortPoints at its default criteria "
+                     f"(residual: ours {our_res:.1e} px, OpenCV {res_default:.2f} px)",
+                     f"{med('und_ours') * 1e3:.1f} ms", f"{med('und_cv_default') * 1e3:.1f} ms",
+                     fmt_ratio(r), "> 1x", r[0] > 1))
+        r = ratio("und_cv_tight", "und_ours2")
+        rows.append((f"... vs undistortPoints at equal accuracy (20 iterations, eps 1e-9; residual "
+                     f"{res_tight:.1e} px)",
+                     f"{med('und_ours2') * 1e3:.1f} ms", f"{med('und_cv_tight') * 1e3:.1f} ms",
+                     fmt_ratio(r), ">= 10x", r[0] >= 10))
 
     model, cores, flags = machine()
     lines = [
@@ -386,9 +422,11 @@ def main():
         "## Inputs",
         "",
         "- MCAP: camera frames with one detection each (benches/src/report.rs `detection_frame`, "
-        "the same LCG in run.py; the first message's bytes are checked equal), zstd at its "
-        "default level, 1 MiB chunks, no compression threads; Python serialises with `json.dumps` "
-        "as a user would, and so do both Rust sides (serde_json).",
+        "the same LCG in run.py; the first message's bytes are checked equal), zstd (Rust: "
+        "trajx-log's default level 1, both sides; Python `mcap`: zstandard's level 3, which its "
+        "Writer does not let a user change), 1 MiB chunks, no compression threads; every side "
+        "fsyncs its finished file (trajx-log does, for durability); Python serialises with "
+        "`json.dumps` as a user would, and so do both Rust sides (serde_json).",
         f"- Tracker: `box_stream` (benches/src/report.rs, `StreamConfig::peers`): N vehicles "
         f"moving freely in 1920x1080 at up to 4 px per frame, 1.5 px corner noise, 5 % missed, "
         f"Poisson(2) false boxes per frame, a mean life of 10 s with births, {args.frames} frames "
@@ -396,8 +434,9 @@ def main():
         "tracker gets each box's bottom centre scaled 0.05 m/px with its covariance. Time per "
         "frame over the whole stream.",
         "- RTS: 300 measurements of a weaving vehicle at 30 Hz, constant velocity, q = 2 m^2/s^3, "
-        f"R = diag(0.25, 0.04) m^2, the first measurement as the prior; the smoothed x of the first filtered sample: ours {our_first:.9f}, "
-        f"filterpy {fp_first:.9f}.",
+        "R = diag(0.25, 0.04) m^2, the first measurement as the prior; the smoothed x of the "
+        + (f"first filtered sample: ours {our_first:.9f}, filterpy {fp_first:.9f}."
+           if "rts" in groups else "first filtered sample: not run."),
         "- Geometry: the inputs of crates/trajx-geometry/benches/geometry.rs (a 1000 x 1000 grid "
         "over a 1920 x 1080 image, k1-k3, p1, p2). The residual is the largest distance between "
         "the re-distorted output and the input.",
@@ -409,6 +448,35 @@ def main():
         "detector's inference comparison).",
         "",
     ]
+    try:
+        with open(args.out) as f:
+            old = f.read().split("\n")
+    except OSError:
+        old = []
+    # a "## Limits" section (hand-written analysis, measured) is kept
+    limits = []
+    if "## Limits" in old:
+        start = old.index("## Limits")
+        end = next((i for i in range(start + 1, len(old)) if old[i].startswith("## ")), len(old))
+        limits = old[start:end]
+    if groups != {"mcap", "tracker", "rts", "geometry"} and old:
+        # partial run: replace only this run's rows (matched by the name before " (")
+        key = lambda line: line.split(" | ")[0].split(" (")[0]  # noqa: E731
+        new_rows = {key(x): x for x in lines if x.startswith("| ") and not x.startswith("| path")}
+        lines = [new_rows.get(key(x), x) if x.startswith("| ") else x for x in old]
+        note = (f"- {', '.join(sorted(groups))}: run alone on {started:%Y-%m-%d %H:%M} UTC, "
+                f"{args.rounds} rounds, load average before {load_before[0]:.2f} "
+                f"{load_before[1]:.2f} {load_before[2]:.2f}, after {load_after[0]:.2f} "
+                f"{load_after[1]:.2f} {load_after[2]:.2f}.")
+        if "## Partial runs" not in lines:
+            lines += ["## Partial runs", "", "Rows rerun alone since the full run above:", ""]
+        at = lines.index("## Partial runs") + 4
+        lines.insert(at, note)
+        while lines and lines[-1] == "":
+            lines.pop()
+        lines.append("")
+    elif limits:
+        lines += limits
     with open(args.out, "w") as f:
         f.write("\n".join(lines))
     print("\n".join(lines))

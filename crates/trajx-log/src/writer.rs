@@ -54,6 +54,11 @@ pub struct LogConfig {
     pub prefix: String,
     /// Chunk compression (default zstd).
     pub compression: LogCompression,
+    /// Zstandard level of the chunks, 1 to 22 (higher: slower; default 1). Measured on the camera
+    /// frames of `make bench-report` (1 MiB chunks of ~220-byte JSON messages): level 1
+    /// compressed 2.4x faster than zstd's default level 3 and to smaller chunks (4.47:1 against
+    /// 3.92:1), and compression was most of the writer's time at level 3.
+    pub zstd_level: u32,
     /// Target uncompressed chunk size, bytes (default 1 MiB; a chunk also closes at every
     /// flush).
     pub chunk_size_bytes: u64,
@@ -97,6 +102,18 @@ pub struct LogConfig {
     /// (doubling on each failure), and [`LogWriter::finish`] lists the failures in
     /// [`WriteSummary::failures`] instead of failing.
     pub retry: Option<RetryPolicy>,
+    /// Receives a copy of every message written, as written (default none): a live viewer's
+    /// server ([`MessageTap`]).
+    pub tap: Option<Arc<dyn MessageTap>>,
+}
+
+/// A copy of every message the writer writes, on every channel (the Foxglove ones it derives
+/// included), with the channel's schema, its log time and the exact bytes the file gets: what
+/// a live viewer's server (the daemon's Foxglove WebSocket) serves. Called on the writer
+/// thread after each message is written, so it must not block: queue or drop, and return.
+pub trait MessageTap: Send + Sync + std::fmt::Debug {
+    /// One message: its channel, log time (ns) and JSON bytes.
+    fn message(&self, channel: &ChannelSpec, log_time_ns: u64, data: &[u8]);
 }
 
 impl LogConfig {
@@ -107,6 +124,7 @@ impl LogConfig {
             dir: dir.into(),
             prefix: "trajx".into(),
             compression: LogCompression::Zstd,
+            zstd_level: 1,
             chunk_size_bytes: 1 << 20,
             flush_interval_secs: 0.5,
             max_file_bytes: Some(1 << 30),
@@ -121,6 +139,7 @@ impl LogConfig {
             thread_name: "trajx-log".into(),
             storage: FileSystem::shared(),
             retry: None,
+            tap: None,
         }
     }
 
@@ -139,6 +158,13 @@ impl LogConfig {
                 field: "max_file_duration_secs",
                 value: d.to_string(),
                 reason: "must be a positive number of seconds",
+            });
+        }
+        if !(1..=22).contains(&self.zstd_level) {
+            return Err(LogError::Config {
+                field: "zstd_level",
+                value: self.zstd_level.to_string(),
+                reason: "zstd levels run from 1 to 22",
             });
         }
         if let Some(r) = self.retry {
@@ -937,6 +963,11 @@ impl WriterThread {
         file.first = Some(file.first.map_or(log_ns, |f| f.min(log_ns)));
         file.last = Some(file.last.map_or(log_ns, |l| l.max(log_ns)));
         self.topics[slot].messages += 1;
+        if let Some(tap) = &self.config.tap
+            && let Some(spec) = channel_spec(topic).or_else(|| self.custom.get(topic).copied())
+        {
+            tap.message(&spec, log_ns, &self.buf);
+        }
         Ok(())
     }
 
@@ -963,13 +994,15 @@ impl WriterThread {
                 e
             }
         };
-        let compression = match self.config.compression {
-            LogCompression::Zstd => Some(mcap::Compression::Zstd),
-            LogCompression::Lz4 => Some(mcap::Compression::Lz4),
-            LogCompression::None => None,
+        let (compression, level) = match self.config.compression {
+            LogCompression::Zstd => (Some(mcap::Compression::Zstd), self.config.zstd_level),
+            // 0: lz4's default
+            LogCompression::Lz4 => (Some(mcap::Compression::Lz4), 0),
+            LogCompression::None => (None, 0),
         };
         let mut writer = mcap::WriteOptions::new()
             .compression(compression)
+            .compression_level(level)
             .compression_threads(0)
             .chunk_size(Some(self.config.chunk_size_bytes))
             .profile("")
