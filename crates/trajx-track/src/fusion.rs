@@ -456,7 +456,54 @@ struct Track {
     camera_width: WeightedMean,
     radar_width: WeightedMean,
     radar_length: WeightedMean,
-    steps: Vec<FilterStep>,
+    /// The filter history, compact (see [`StepRecord`]); [`FilterStep`]s are built from it
+    /// when the track finishes.
+    steps: Vec<StepRecord>,
+    /// The radar measurements of the history, in step order ([`StepObservation::Radar`]).
+    radar_obs: Vec<RadarMeasurement>,
+}
+
+/// What a [`StepRecord`] was updated with: a camera measurement inline (small), a radar
+/// measurement by reference to the track's `radar_obs` (large, and rarer per step).
+#[derive(Debug, Clone, Copy)]
+enum StepObservation {
+    None,
+    Camera {
+        index: usize,
+        measurement: CameraMeasurement,
+    },
+    Radar {
+        index: usize,
+    },
+}
+
+impl StepObservation {
+    /// The record of `obs`; a radar measurement goes to the end of `radar_obs`.
+    fn from(obs: Observation, radar_obs: &mut Vec<RadarMeasurement>) -> Self {
+        match obs {
+            Observation::Camera { index, measurement } => Self::Camera { index, measurement },
+            Observation::Radar { index, measurement } => {
+                radar_obs.push(measurement);
+                Self::Radar { index }
+            }
+        }
+    }
+}
+
+/// One step of a live track's filter history: what a [`FilterStep`] holds, less what can be
+/// recomputed exactly when the track finishes. The prediction (and its transition) to a
+/// step is that of the previous step's filtered estimate over the time between them, the
+/// same call on the same values as in [`FusionTracker::process`], so the rebuilt steps are
+/// bitwise those the tracker used. About a third of a [`FilterStep`]'s size: growing and
+/// copying the history was the largest cost of a tracker step.
+#[derive(Debug, Clone, Copy)]
+struct StepRecord {
+    t: Timestamp,
+    sensor: SensorId,
+    kind: SampleKind,
+    sensors: Sensors,
+    filtered: Gaussian,
+    observation: StepObservation,
 }
 
 impl Track {
@@ -493,10 +540,39 @@ impl Track {
         {
             self.steps.pop();
         }
+        let mut steps = Vec::with_capacity(self.steps.len());
+        let mut radar = self.radar_obs.into_iter();
+        let mut prev: Option<&StepRecord> = None;
+        for rec in &self.steps {
+            let (predicted, transition) = match prev {
+                None => (rec.filtered, StateMat::identity()),
+                Some(p) => p.filtered.predict(&model, rec.t.secs_since(p.t)),
+            };
+            let observation = match rec.observation {
+                StepObservation::None => None,
+                StepObservation::Camera { index, measurement } => {
+                    Some(Observation::Camera { index, measurement })
+                }
+                StepObservation::Radar { index } => radar
+                    .next()
+                    .map(|measurement| Observation::Radar { index, measurement }),
+            };
+            steps.push(FilterStep {
+                t: rec.t,
+                sensor: rec.sensor,
+                transition,
+                predicted,
+                filtered: rec.filtered,
+                kind: rec.kind,
+                sensors: rec.sensors,
+                observation,
+            });
+            prev = Some(rec);
+        }
         FinishedTrack {
             track_id: self.id,
             model,
-            steps: self.steps,
+            steps,
             max_score: self.max_score,
             hits: self.hits,
         }
@@ -522,7 +598,34 @@ pub(crate) fn best_class(votes: &[f64; 5]) -> ObjectClass {
 struct Candidate {
     track: usize,
     pred: Gaussian,
-    f: StateMat,
+}
+
+/// What the gates' cheap per-axis test reads of a candidate, packed in the order of
+/// [`FusionTracker::by_x`] (the test runs over many pairs; reading it from the candidates and
+/// their tracks missed the cache).
+#[derive(Debug, Clone, Copy)]
+struct GateKey {
+    x_m: f64,
+    y_m: f64,
+    pxx_m2: f64,
+    pyy_m2: f64,
+    /// Index into `cands`.
+    cand: usize,
+    /// A radar has updated the track.
+    radar: bool,
+    /// The camera of the track's last box, if any.
+    box_sensor: Option<SensorId>,
+}
+
+impl GateKey {
+    /// The per-axis test of the gates: false when the pair is refused (a necessary condition
+    /// of `d^2 <= gate` for the position innovation, `d^2 >= dx^2 / S_xx`).
+    #[inline]
+    fn passes(&self, z: &Vector2<f64>, r: &Matrix2<f64>, gate: f64) -> bool {
+        let dx = z[0] - self.x_m;
+        let dy = z[1] - self.y_m;
+        !(dx * dx > gate * (self.pxx_m2 + r[(0, 0)]) || dy * dy > gate * (self.pyy_m2 + r[(1, 1)]))
+    }
 }
 
 /// The fused camera + radar tracker. See the module docs for the rules.
@@ -537,12 +640,16 @@ pub struct FusionTracker {
     cands: Vec<Candidate>,
     /// (predicted x, candidate): the first `n_narrow` sorted by x, the wide rest after them.
     by_x: Vec<(f64, usize)>,
+    /// The candidates' gate keys, in the order of `by_x`.
+    keys: Vec<GateKey>,
     n_narrow: usize,
     /// Largest predicted x variance of the narrow candidates.
     max_pxx: f64,
     /// Scratch for the median predicted x variance.
     pxx: Vec<f64>,
     edges: Vec<(usize, usize, f64)>,
+    /// (track index, sensor) of the tracks a frame updated or started.
+    touched: Vec<(usize, Sensors)>,
     parent: Vec<usize>,
     /// (component root, edge), and a component's rows, columns and dense costs.
     by_root: Vec<(usize, usize)>,
@@ -676,10 +783,12 @@ impl FusionTracker {
             stats: TrackerStats::default(),
             cands: Vec::new(),
             by_x: Vec::new(),
+            keys: Vec::new(),
             n_narrow: 0,
             max_pxx: 0.0,
             pxx: Vec::new(),
             edges: Vec::new(),
+            touched: Vec::new(),
             parent: Vec::new(),
             by_root: Vec::new(),
             rows: Vec::new(),
@@ -765,7 +874,12 @@ impl FusionTracker {
             ) => self.radar_frame(t, *sensor, measurements, late, &mut out),
             _ => self.stats.frames_filtered += 1,
         }
-        out.updated.sort_by_key(|s| s.track_id);
+        // tracks are kept in id order, and each is updated at most once per frame: the states
+        // in track order are the states in id order
+        self.touched.sort_unstable_by_key(|&(i, _)| i);
+        let tracks = &self.tracks;
+        out.updated
+            .extend(self.touched.drain(..).map(|(i, s)| tracks[i].state(s)));
         Ok(out)
     }
 
@@ -812,8 +926,8 @@ impl FusionTracker {
         self.cands.clear();
         for (i, tr) in self.tracks.iter().enumerate() {
             if tr.t <= t {
-                let (pred, f) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
-                self.cands.push(Candidate { track: i, pred, f });
+                let (pred, _) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
+                self.cands.push(Candidate { track: i, pred });
             }
         }
         // Tracks nothing updated for a while (a false detection's tentative track, a vehicle
@@ -850,6 +964,20 @@ impl FusionTracker {
             .iter()
             .map(|&(_, ci)| self.cands[ci].pred.p[(0, 0)])
             .fold(0.0, f64::max);
+        self.keys.clear();
+        self.keys.extend(self.by_x.iter().map(|&(_, ci)| {
+            let c = &self.cands[ci];
+            let tr = &self.tracks[c.track];
+            GateKey {
+                x_m: c.pred.x[0],
+                y_m: c.pred.x[1],
+                pxx_m2: c.pred.p[(0, 0)],
+                pyy_m2: c.pred.p[(1, 1)],
+                cand: ci,
+                radar: tr.radar_hits > 0,
+                box_sensor: tr.last_box.map(|(s, _, _)| s),
+            }
+        }));
     }
 
     /// Positions in `self.by_x` of the candidates that may lie within `half_m` of `x` in x (a
@@ -976,9 +1104,15 @@ impl FusionTracker {
             let r_cross = r + Matrix2::identity() * cross2;
             let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
             for k in self.near_x(z[0], half) {
-                let ci = self.by_x[k].1;
+                let key = &self.keys[k];
+                // the track's position is another sensor's (in part): see `camera_pair`
+                let other = key.radar || key.box_sensor != Some(sensor);
+                if !key.passes(&z, if other { &r_cross } else { &r }, gate) {
+                    continue;
+                }
+                let ci = key.cand;
                 if let CameraGate::Admissible { cost, .. } =
-                    self.camera_pair(&self.cands[ci], t, sensor, m, &r, &r_cross, true)
+                    self.camera_pair(&self.cands[ci], t, sensor, m, &r, &r_cross, false)
                 {
                     self.edges.push((vi, ci, cost));
                 }
@@ -1005,7 +1139,6 @@ impl FusionTracker {
                             tr.push_measured(
                                 t,
                                 sensor,
-                                c,
                                 post,
                                 Sensors::CAMERA,
                                 Observation::Camera {
@@ -1026,7 +1159,7 @@ impl FusionTracker {
                                 track_id: tr.id,
                                 started: false,
                             });
-                            out.updated.push(tr.state(Sensors::CAMERA));
+                            self.touched.push((c.track, Sensors::CAMERA));
                         }
                         Err(error) => {
                             self.stats.numerical_failures += 1;
@@ -1074,7 +1207,7 @@ impl FusionTracker {
                         track_id: tr.id,
                         started: true,
                     });
-                    out.updated.push(tr.state(Sensors::CAMERA));
+                    self.touched.push((id, Sensors::CAMERA));
                 }
             }
         }
@@ -1160,8 +1293,8 @@ impl FusionTracker {
             .enumerate()
             .filter(|(_, tr)| tr.t <= t)
             .map(|(i, tr)| {
-                let (pred, f) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
-                let c = Candidate { track: i, pred, f };
+                let (pred, _) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
+                let c = Candidate { track: i, pred };
                 GateReport {
                     track_id: tr.id,
                     confirmed: tr.confirmed,
@@ -1214,17 +1347,15 @@ impl FusionTracker {
         for (vi, &i) in valid.iter().enumerate() {
             let (z, r) = zr(&meas[i]);
             let half = (gate * (self.max_pxx + r[(0, 0)])).sqrt();
+            let zp = Vector2::new(z[0], z[1]);
+            let rp = r.fixed_view::<2, 2>(0, 0).into_owned();
             for k in self.near_x(z[0], half) {
-                let ci = self.by_x[k].1;
-                let c = &self.cands[ci];
-                let dx = z[0] - c.pred.x[0];
-                let dy = z[1] - c.pred.x[1];
-                if dx * dx > gate * (c.pred.p[(0, 0)] + r[(0, 0)])
-                    || dy * dy > gate * (c.pred.p[(1, 1)] + r[(1, 1)])
-                {
+                let key = &self.keys[k];
+                if !key.passes(&zp, &rp, gate) {
                     continue;
                 }
-                match c.pred.full_nis(&z, &r) {
+                let ci = key.cand;
+                match self.cands[ci].pred.full_nis(&z, &r) {
                     Some(d2) if d2 <= gate => self.edges.push((vi, ci, d2)),
                     _ => {}
                 }
@@ -1258,7 +1389,6 @@ impl FusionTracker {
                             self.tracks[c.track].push_measured(
                                 t,
                                 sensor,
-                                c,
                                 post,
                                 Sensors::RADAR,
                                 obs,
@@ -1304,7 +1434,7 @@ impl FusionTracker {
             if let Some(wd) = m.object.width_m {
                 tr.radar_width.add(wd, w);
             }
-            out.updated.push(tr.state(Sensors::RADAR));
+            self.touched.push((idx, Sensors::RADAR));
         }
         self.record_misses(t, sensor, &matched, late);
     }
@@ -1393,15 +1523,13 @@ impl FusionTracker {
             if hit || tr.last_sensor != sensor || tr.t >= t {
                 continue;
             }
-            tr.steps.push(FilterStep {
+            tr.steps.push(StepRecord {
                 t,
                 sensor,
-                transition: c.f,
-                predicted: c.pred,
-                filtered: c.pred,
                 kind: SampleKind::Predicted,
                 sensors: Sensors::NONE,
-                observation: None,
+                filtered: c.pred,
+                observation: StepObservation::None,
             });
             tr.est = c.pred;
             tr.t = t;
@@ -1422,15 +1550,14 @@ impl FusionTracker {
         self.stats.tracks_created += 1;
         self.stats.measurements_applied += 1;
         let mut steps = Vec::with_capacity(STEPS_RESERVED);
-        steps.push(FilterStep {
+        let mut radar_obs = Vec::new();
+        steps.push(StepRecord {
             t,
             sensor,
-            transition: StateMat::identity(),
-            predicted: est,
-            filtered: est,
             kind: SampleKind::Measured,
             sensors,
-            observation: Some(obs),
+            filtered: est,
+            observation: StepObservation::from(obs, &mut radar_obs),
         });
         self.tracks.push(Track {
             id,
@@ -1449,6 +1576,7 @@ impl FusionTracker {
             radar_width: WeightedMean::default(),
             radar_length: WeightedMean::default(),
             steps,
+            radar_obs,
         });
         self.tracks.len() - 1
     }
@@ -1460,22 +1588,19 @@ impl Track {
         &mut self,
         t: Timestamp,
         sensor: SensorId,
-        c: Candidate,
         post: Gaussian,
         sensors: Sensors,
         obs: Observation,
         score: f64,
         confirm_hits: usize,
     ) {
-        self.steps.push(FilterStep {
+        self.steps.push(StepRecord {
             t,
             sensor,
-            transition: c.f,
-            predicted: c.pred,
-            filtered: post,
             kind: SampleKind::Measured,
             sensors,
-            observation: Some(obs),
+            filtered: post,
+            observation: StepObservation::from(obs, &mut self.radar_obs),
         });
         self.est = post;
         self.t = t;

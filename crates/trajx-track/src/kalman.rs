@@ -98,22 +98,80 @@ pub fn symmetrise<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> 
 /// smoother's laws on random ill-scaled covariances.
 #[must_use]
 pub fn spd4_inverse(m: &StateMat) -> Option<StateMat> {
-    let a = m.fixed_view::<2, 2>(0, 0).into_owned();
-    let b = m.fixed_view::<2, 2>(0, 2).into_owned();
-    let d = m.fixed_view::<2, 2>(2, 2).into_owned();
-    let a_inv = spd2_inverse(&symmetrise(&a))?;
-    let x = a_inv * b;
-    let s = symmetrise(&(d - b.transpose() * x));
-    let s_inv = spd2_inverse(&s)?;
-    let xs = x * s_inv;
-    let top_left = symmetrise(&(a_inv + xs * x.transpose()));
-    let mut out = StateMat::zeros();
-    out.fixed_view_mut::<2, 2>(0, 0).copy_from(&top_left);
-    out.fixed_view_mut::<2, 2>(0, 2).copy_from(&(-xs));
-    out.fixed_view_mut::<2, 2>(2, 0)
-        .copy_from(&(-xs.transpose()));
-    out.fixed_view_mut::<2, 2>(2, 2).copy_from(&s_inv);
-    Some(out)
+    // written out over 2x2 blocks as arrays (the generic block views and products showed in
+    // the smoother's profile); each sum runs in the order of nalgebra's products, so the
+    // result is bitwise that of the block formulas above (tested)
+    let g = |r: usize, c: usize| m[(r, c)];
+    let a = sym2([[g(0, 0), g(0, 1)], [g(1, 0), g(1, 1)]]);
+    let b = [[g(0, 2), g(0, 3)], [g(1, 2), g(1, 3)]];
+    let d = [[g(2, 2), g(2, 3)], [g(3, 2), g(3, 3)]];
+    let a_inv = inv2(&a)?;
+    let x = mul2(&a_inv, &b);
+    let btx = mul2(&tr2(&b), &x);
+    let s = sym2([
+        [d[0][0] - btx[0][0], d[0][1] - btx[0][1]],
+        [d[1][0] - btx[1][0], d[1][1] - btx[1][1]],
+    ]);
+    let s_inv = inv2(&s)?;
+    let xs = mul2(&x, &s_inv);
+    let xsxt = mul2(&xs, &tr2(&x));
+    let tl = sym2([
+        [a_inv[0][0] + xsxt[0][0], a_inv[0][1] + xsxt[0][1]],
+        [a_inv[1][0] + xsxt[1][0], a_inv[1][1] + xsxt[1][1]],
+    ]);
+    Some(StateMat::new(
+        tl[0][0],
+        tl[0][1],
+        -xs[0][0],
+        -xs[0][1], //
+        tl[1][0],
+        tl[1][1],
+        -xs[1][0],
+        -xs[1][1], //
+        -xs[0][0],
+        -xs[1][0],
+        s_inv[0][0],
+        s_inv[0][1], //
+        -xs[0][1],
+        -xs[1][1],
+        s_inv[1][0],
+        s_inv[1][1],
+    ))
+}
+
+/// A 2x2 block, row-major.
+type Block2 = [[f64; 2]; 2];
+
+#[inline]
+fn sym2(m: Block2) -> Block2 {
+    let o = (m[0][1] + m[1][0]) * 0.5;
+    let p = (m[1][0] + m[0][1]) * 0.5;
+    [
+        [(m[0][0] + m[0][0]) * 0.5, o],
+        [p, (m[1][1] + m[1][1]) * 0.5],
+    ]
+}
+
+#[inline]
+fn tr2(m: &Block2) -> Block2 {
+    [[m[0][0], m[1][0]], [m[0][1], m[1][1]]]
+}
+
+#[inline]
+fn mul2(a: &Block2, b: &Block2) -> Block2 {
+    let e = |i: usize, j: usize| a[i][0] * b[0][j] + a[i][1] * b[1][j];
+    [[e(0, 0), e(0, 1)], [e(1, 0), e(1, 1)]]
+}
+
+/// [`spd2_inverse`] on a block.
+#[inline]
+fn inv2(s: &Block2) -> Option<Block2> {
+    let (a, b, d) = (s[0][0], s[0][1], s[1][1]);
+    let det = a * d - b * b;
+    if !(a > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    Some([[d / det, -b / det], [-b / det, a / det]])
 }
 
 /// `base + J D J^T` for symmetric `base` and `D`, computing only the upper triangle of the
@@ -121,7 +179,7 @@ pub fn spd4_inverse(m: &StateMat) -> Option<StateMat> {
 /// products).
 #[must_use]
 pub fn add_congruence(base: &StateMat, j: &StateMat, d: &StateMat) -> StateMat {
-    let m = j * d;
+    let m = mul4(j, d);
     let mut out = *base;
     for r in 0..4 {
         for c in r..4 {
@@ -135,6 +193,23 @@ pub fn add_congruence(base: &StateMat, j: &StateMat, d: &StateMat) -> StateMat {
         }
     }
     out
+}
+
+/// The product `m v` of a 4x4 matrix and a 4-vector, accumulated over columns in the order of
+/// nalgebra's product (bitwise the same as `m * v`).
+#[must_use]
+#[inline]
+pub fn mul4_vec(m: &StateMat, v: &StateVec) -> StateVec {
+    let mut acc = [0.0; 4];
+    for (r, a) in acc.iter_mut().enumerate() {
+        *a = m[(r, 0)] * v[0];
+    }
+    for k in 1..4 {
+        for (r, a) in acc.iter_mut().enumerate() {
+            *a += m[(r, k)] * v[k];
+        }
+    }
+    StateVec::from(acc)
 }
 
 /// The 4x4 product `a b`, written out over columns (the generic product was not inlined and
@@ -440,8 +515,71 @@ impl Gaussian {
         z: &Vector2<f64>,
         r: &Matrix2<f64>,
     ) -> Result<(Self, f64), TrackError> {
-        // the general update with H = [I 0], written without the selection products; the 2x2
-        // innovation covariance is inverted in closed form after a positive-definiteness check
+        // the general update with H = [I 0], written out on arrays (the generic small
+        // products dominated the RTS profile); every sum runs in the order of nalgebra's
+        // products, so the result is bitwise that of the matrix form (tested)
+        let p = &self.p;
+        let s = sym2([
+            [p[(0, 0)] + r[(0, 0)], p[(0, 1)] + r[(0, 1)]],
+            [p[(1, 0)] + r[(1, 0)], p[(1, 1)] + r[(1, 1)]],
+        ]);
+        let s_inv = inv2(&s).ok_or_else(|| TrackError::Numerical {
+            operation: "Kalman update",
+            detail: format!("innovation covariance not positive definite: {s:?}"),
+        })?;
+        let y = [z[0] - self.x[0], z[1] - self.x[1]];
+        // K = P[:, 0..2] S^-1, 4x2
+        let mut k = [[0.0; 2]; 4];
+        for (i, row) in k.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = p[(i, 0)] * s_inv[0][j] + p[(i, 1)] * s_inv[1][j];
+            }
+        }
+        let mut x = self.x;
+        for (i, row) in k.iter().enumerate() {
+            x[i] += row[0] * y[0] + row[1] * y[1];
+        }
+        let mut i_kh = StateMat::identity();
+        for (i, row) in k.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                i_kh[(i, j)] -= v;
+            }
+        }
+        // K R, then (K R) K^T added to the Joseph product and symmetrised
+        let mut kr = [[0.0; 2]; 4];
+        for (i, row) in kr.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = k[i][0] * r[(0, j)] + k[i][1] * r[(1, j)];
+            }
+        }
+        let mut sum = joseph_position(&i_kh, p);
+        for c in 0..4 {
+            for i in 0..4 {
+                sum[(i, c)] += kr[i][0] * k[c][0] + kr[i][1] * k[c][1];
+            }
+        }
+        let mut out = sum;
+        for c in 0..4 {
+            for i in 0..4 {
+                out[(i, c)] = (sum[(i, c)] + sum[(c, i)]) * 0.5;
+            }
+        }
+        let ys = [
+            y[0] * s_inv[0][0] + y[1] * s_inv[1][0],
+            y[0] * s_inv[0][1] + y[1] * s_inv[1][1],
+        ];
+        let nis = ys[0] * y[0] + ys[1] * y[1];
+        Ok((Self { x, p: out }, nis))
+    }
+
+    /// The position update in its generic matrix form (the reference for
+    /// [`Self::update_position`]'s written-out arithmetic).
+    #[cfg(test)]
+    fn update_position_matrix_form(
+        &self,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+    ) -> Result<(Self, f64), TrackError> {
         let s = symmetrise(&(self.p.fixed_view::<2, 2>(0, 0) + r));
         let s_inv = spd2_inverse(&s).ok_or_else(|| TrackError::Numerical {
             operation: "Kalman update",
@@ -529,6 +667,73 @@ mod tests {
         assert!((a.x - b.x).abs().max() < 1e-12);
         assert!((a.p - b.p).abs().max() < 1e-12);
         assert!((na - nb).abs() < 1e-12);
+    }
+
+    /// The block inverse in its matrix form, as it was written before the arrays.
+    fn spd4_inverse_matrix_form(m: &StateMat) -> Option<StateMat> {
+        let a = m.fixed_view::<2, 2>(0, 0).into_owned();
+        let b = m.fixed_view::<2, 2>(0, 2).into_owned();
+        let d = m.fixed_view::<2, 2>(2, 2).into_owned();
+        let a_inv = spd2_inverse(&symmetrise(&a))?;
+        let x = a_inv * b;
+        let s = symmetrise(&(d - b.transpose() * x));
+        let s_inv = spd2_inverse(&s)?;
+        let xs = x * s_inv;
+        let top_left = symmetrise(&(a_inv + xs * x.transpose()));
+        let mut out = StateMat::zeros();
+        out.fixed_view_mut::<2, 2>(0, 0).copy_from(&top_left);
+        out.fixed_view_mut::<2, 2>(0, 2).copy_from(&(-xs));
+        out.fixed_view_mut::<2, 2>(2, 0)
+            .copy_from(&(-xs.transpose()));
+        out.fixed_view_mut::<2, 2>(2, 2).copy_from(&s_inv);
+        Some(out)
+    }
+
+    /// Random symmetric positive-definite matrices (`A A^T + diag`, scales over decades).
+    fn random_spd(seed: &mut u64) -> StateMat {
+        let mut next = || {
+            *seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            #[expect(clippy::cast_precision_loss, reason = "53 bits of a u64")]
+            let u = (*seed >> 11) as f64 / (1_u64 << 53) as f64;
+            u * 2.0 - 1.0
+        };
+        let a = StateMat::from_fn(|_, _| next());
+        let scale = StateVec::from_fn(|_, _| 10f64.powf(2.0 * next()));
+        let s = StateMat::from_diagonal(&scale);
+        symmetrise(&(s * a * a.transpose() * s + StateMat::from_diagonal(&scale) * 0.01))
+    }
+
+    #[test]
+    fn written_out_arithmetic_is_bitwise_the_matrix_form() {
+        let mut seed = 7;
+        for _ in 0..2000 {
+            let p = random_spd(&mut seed);
+            let q = random_spd(&mut seed);
+            let g = Gaussian {
+                x: StateVec::new(p[(0, 1)], q[(2, 3)], p[(3, 3)], -q[(0, 0)]),
+                p,
+            };
+            let r = Matrix2::new(q[(0, 0)], q[(0, 1)], q[(1, 0)], q[(1, 1)]);
+            let z = Vector2::new(q[(2, 2)], -p[(1, 2)]);
+            let (a, na) = g.update_position(&z, &r).unwrap();
+            let (b, nb) = g.update_position_matrix_form(&z, &r).unwrap();
+            assert_eq!(a.x.map(f64::to_bits), b.x.map(f64::to_bits));
+            assert_eq!(a.p.map(f64::to_bits), b.p.map(f64::to_bits));
+            assert_eq!(na.to_bits(), nb.to_bits());
+            let (i, j) = (
+                spd4_inverse(&p).unwrap(),
+                spd4_inverse_matrix_form(&p).unwrap(),
+            );
+            assert_eq!(i.map(f64::to_bits), j.map(f64::to_bits));
+            assert_eq!(
+                mul4_vec(&p, &g.x).map(f64::to_bits),
+                (p * g.x).map(f64::to_bits)
+            );
+            assert_eq!(mul4(&p, &q).map(f64::to_bits), (p * q).map(f64::to_bits));
+        }
+        assert!(spd4_inverse(&(-random_spd(&mut seed))).is_none());
     }
 
     #[test]

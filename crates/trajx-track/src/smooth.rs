@@ -15,7 +15,8 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 use crate::TrackError;
 use crate::fusion::{FilterStep, FinishedTrack};
 use crate::kalman::{
-    CvModel, Gaussian, StateMat, add_congruence, mul4, spd4_inverse, symmetrise, transition_times,
+    CvModel, Gaussian, StateMat, add_congruence, mul4, mul4_vec, spd4_inverse, symmetrise,
+    transition_times,
 };
 
 /// One smoothed sample.
@@ -89,7 +90,7 @@ pub fn smooth_steps(
         let s = &steps[k];
         let nx = &steps[k + 1];
         let j = gain(&s.filtered.p, &nx.transition, &nx.predicted.p)?;
-        let x = s.filtered.x + j * (next.x - nx.predicted.x);
+        let x = s.filtered.x + mul4_vec(&j, &(next.x - nx.predicted.x));
         let p = add_congruence(&s.filtered.p, &j, &(next.p - nx.predicted.p));
         next = Gaussian { x, p };
         out[k] = SmoothedSample {
