@@ -38,8 +38,11 @@ pub async fn run_until_signal(
                 .map(|(id, a)| (id.0.to_string(), a.to_string()))
                 .collect()
         };
-        let json =
-            serde_json::json!({ "radars": addrs(&ready.radars), "cameras": addrs(&ready.cameras) });
+        let json = serde_json::json!({
+            "radars": addrs(&ready.radars),
+            "cameras": addrs(&ready.cameras),
+            "foxglove_ws": ready.foxglove_ws.map(|a| a.to_string()),
+        });
         std::fs::write(&path, json.to_string())
             .with_context(|| format!("cannot write the ready file {}", path.display()))?;
     }

@@ -63,6 +63,7 @@ pub async fn stream(
     let ready = Ready {
         radars: parse("radars")?,
         cameras: parse("cameras")?,
+        foxglove_ws: None,
     };
     let mut sim = Simulation::new(&load(scenario)?)?;
     let s = stream_scene(&mut sim, &ready, speed).await?;

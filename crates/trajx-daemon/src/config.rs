@@ -121,6 +121,26 @@ pub struct OutputSection {
     /// Start a new file after this many seconds (default: never).
     #[serde(default)]
     pub rotate_secs: Option<f64>,
+    /// Also serve the recorded channels live over a Foxglove WebSocket
+    /// (`foxglove.websocket.v1`) on this address, e.g. `"127.0.0.1:8765"` (default: off; port
+    /// 0: any free port, reported as the ready information's `foxglove_ws`).
+    #[serde(default)]
+    pub foxglove_ws: Option<SocketAddr>,
+    /// Messages queued per Foxglove viewer before new ones are dropped and counted (default
+    /// 1000): a slow viewer never stalls tracking.
+    #[serde(default = "default_ws_queue_messages")]
+    pub foxglove_ws_queue_messages: usize,
+    /// Seconds a Foxglove viewer gets at shutdown to take what is queued for it (default 2).
+    #[serde(default = "default_ws_close_grace_secs")]
+    pub foxglove_ws_close_grace_secs: f64,
+}
+
+fn default_ws_queue_messages() -> usize {
+    1000
+}
+
+fn default_ws_close_grace_secs() -> f64 {
+    2.0
 }
 
 fn default_prefix() -> String {

@@ -37,6 +37,8 @@ pub struct Ready {
     pub radars: Vec<(SensorId, SocketAddr)>,
     /// Camera id and its bound address.
     pub cameras: Vec<(SensorId, SocketAddr)>,
+    /// The Foxglove WebSocket's bound address (`[output] foxglove_ws`; `None`: off).
+    pub foxglove_ws: Option<SocketAddr>,
 }
 
 /// What a run did.
@@ -66,6 +68,8 @@ pub struct RunSummary {
     pub latency_p50_secs: f64,
     /// See `latency_p50_secs`.
     pub latency_p99_secs: f64,
+    /// Messages the Foxglove WebSocket dropped because a viewer's queue was full.
+    pub foxglove_ws_drops: u64,
 }
 
 /// Arrival instant and receipt time of the records the ordering buffer holds, by
@@ -164,12 +168,9 @@ pub async fn run(
 ) -> Result<RunSummary> {
     let (mut pipeline, map) = crate::site::build_pipeline(&cfg, cfg.tracker.mode)?;
 
-    let writer = LogWriter::spawn(crate::site::log_config(
-        &cfg,
-        &cfg.output.dir,
-        &cfg.output.prefix,
-    ))
-    .context("cannot start the MCAP writer")?;
+    let mut log_cfg = crate::site::log_config(&cfg, &cfg.output.dir, &cfg.output.prefix);
+    let live = crate::foxglove_ws::start(&cfg.output, &mut log_cfg).await?;
+    let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let log = writer.sender();
 
     let (tx, mut rx) = mpsc::channel::<Ingest>(cfg.pipeline.channel_capacity);
@@ -317,6 +318,9 @@ pub async fn run(
     }
     drop(tx);
     if let Some(ready) = ready {
+        bound.foxglove_ws = live
+            .as_ref()
+            .map(crate::foxglove_ws::LiveServer::local_addr);
         let _ = ready.send(bound);
     }
     tracing::info!(
@@ -331,6 +335,7 @@ pub async fn run(
     let mut reporter = Health {
         interval_secs: cfg.pipeline.health_interval_secs,
         previous: BTreeMap::new(),
+        live: live.as_ref().map(crate::foxglove_ws::LiveServer::stats),
     };
     let mut arrivals: Arrivals = BTreeMap::new();
     let mut latencies = Latencies::default();
@@ -364,6 +369,11 @@ pub async fn run(
     reporter.report(&pipeline, &counters, &log, &latencies);
     let log_drops = log.dropped();
     let WriteSummary { files, .. } = writer.finish().context("cannot finish the MCAP file")?;
+    // after the writer: a viewer gets every message written, then the close
+    let foxglove_ws_drops = match live {
+        Some(l) => l.shutdown().await.dropped(),
+        None => 0,
+    };
     let summary = RunSummary {
         files: files.into_iter().map(|f| f.path).collect(),
         stats: pipeline.stats().clone(),
@@ -394,6 +404,7 @@ pub async fn run(
             .collect(),
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
+        foxglove_ws_drops,
     };
     tracing::info!(
         trajectories = summary.stats.trajectories,
@@ -401,6 +412,7 @@ pub async fn run(
         rejected = summary.rejected.values().sum::<u64>(),
         kernel_dropped = summary.kernel_dropped.values().sum::<u64>(),
         channel_drops = summary.channel_drops,
+        foxglove_ws_drops = summary.foxglove_ws_drops,
         "daemon stopped"
     );
     Ok(summary)
@@ -459,6 +471,8 @@ fn route(
 struct Health {
     interval_secs: f64,
     previous: BTreeMap<u16, u64>,
+    /// The Foxglove WebSocket's counters, when it runs.
+    live: Option<Arc<crate::foxglove_ws::LiveStats>>,
 }
 
 impl Health {
@@ -495,6 +509,13 @@ impl Health {
         d.counters
             .insert("pipeline.finalise_errors".into(), s.finalise_errors);
         d.counters.insert("log.dropped".into(), log.dropped());
+        let ws_dropped = self.live.as_ref().map_or(0, |l| l.dropped());
+        if let Some(l) = &self.live {
+            d.counters.insert("foxglove_ws.dropped".into(), ws_dropped);
+            #[expect(clippy::cast_precision_loss, reason = "a count of viewers")]
+            d.gauges
+                .insert("foxglove_ws.viewers".into(), l.viewers() as f64);
+        }
         #[allow(clippy::cast_precision_loss)]
         d.gauges
             .insert("tracker.live_tracks".into(), pipeline.live_tracks() as f64);
@@ -559,6 +580,7 @@ impl Health {
             trajectories = s.trajectories,
             late = s.reorder.late,
             log_dropped = log.dropped(),
+            ws_dropped,
             latency_p99_ms = latencies.quantile(0.99) * 1e3,
             rates = %rates.join(" "),
             "health"

@@ -29,6 +29,7 @@
 pub mod camera;
 pub mod config;
 pub mod daemon;
+pub mod foxglove_ws;
 pub mod offline;
 pub mod record;
 pub mod shutdown;

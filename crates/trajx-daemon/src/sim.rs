@@ -63,6 +63,9 @@ pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             prefix: "demo".into(),
             rotate_bytes: None,
             rotate_secs: None,
+            foxglove_ws: None,
+            foxglove_ws_queue_messages: 1000,
+            foxglove_ws_close_grace_secs: 2.0,
         },
         radar: vec![RadarSection {
             id: site.radar.sensor_id,

@@ -94,6 +94,6 @@ pub use schemas::{
 };
 pub use writer::{
     CustomRecord, FileSummary, LogCompression, LogConfig, LogRecord, LogSender, LogWriter,
-    SendFailure, WriteSummary, is_log_file, log_file_name,
+    MessageTap, SendFailure, WriteSummary, is_log_file, log_file_name,
 };
 pub use writer::{DiskFullSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure};
