@@ -57,5 +57,21 @@ pub async fn run_until_signal(
         s.latency_p99_secs * 1e3,
         reorder_window_secs
     );
+    // A recording with write errors (a full disk) went on in new files; the run still
+    // fails (exit 1) after its summary, so a supervisor sees that data are missing.
+    if let Some(first) = s.recording_failures.first() {
+        println!(
+            "recording: {} write error(s), {} records not recorded while it was stopped",
+            s.recording_write_errors, s.log_stopped_drops
+        );
+        for f in &s.recording_failures {
+            println!("  {}: {}", f.path.display(), f.error);
+        }
+        anyhow::bail!(
+            "the recording had {} write error(s), first: {}",
+            s.recording_write_errors,
+            first.error
+        );
+    }
     Ok(())
 }

@@ -16,6 +16,8 @@ pub const MAX_DURATION_SECS: f64 = 86_400.0;
 
 /// Shortest health interval, seconds (`1e-300` panicked the health task at start).
 pub const MIN_HEALTH_INTERVAL_SECS: f64 = 0.001;
+/// Smallest `pipeline.clock_tolerance_secs` and `pipeline.clock_relearn_secs`, seconds.
+pub const MIN_CLOCK_TOLERANCE_SECS: f64 = 0.01;
 
 /// Largest queue capacity (2^20 records).
 pub const MAX_CAPACITY: usize = 1 << 20;
@@ -92,6 +94,16 @@ pub struct PipelineSection {
     pub restart_backoff_initial_secs: f64,
     /// Largest restart delay, seconds.
     pub restart_backoff_max_secs: f64,
+    /// How far a sensor's time stamp may run ahead of its clock, seconds (default 2 s; from
+    /// [`MIN_CLOCK_TOLERANCE_SECS`] to a day): a frame stamped further ahead of the sensor's
+    /// newest accepted frame than the time elapsed since (on the receipt clock, or at the
+    /// sensor's cycle per frame) plus this is refused, counted (`sensor.N.clock_refused`) and
+    /// marks the sensor degraded; it never reaches the ordering window.
+    pub clock_tolerance_secs: f64,
+    /// After this long of consistently refused frames, seconds, a sensor's new clock offset is
+    /// taken over (a re-synced clock is followed again; default 30 s, from
+    /// [`MIN_CLOCK_TOLERANCE_SECS`] to a day).
+    pub clock_relearn_secs: f64,
 }
 
 impl Default for PipelineSection {
@@ -102,6 +114,8 @@ impl Default for PipelineSection {
             health_interval_secs: 5.0,
             restart_backoff_initial_secs: 0.5,
             restart_backoff_max_secs: 10.0,
+            clock_tolerance_secs: 2.0,
+            clock_relearn_secs: 30.0,
         }
     }
 }
@@ -115,6 +129,15 @@ pub struct OutputSection {
     /// File name prefix.
     #[serde(default = "default_prefix")]
     pub prefix: String,
+    /// After a write error (a full disk), seconds until a new file is tried (default 1 s;
+    /// from 0, the next record, to a day). Meanwhile tracking goes on and records are dropped
+    /// and counted.
+    #[serde(default = "default_retry_initial")]
+    pub retry_initial_secs: f64,
+    /// Longest delay between two tries of a new file, seconds (the delay doubles on every
+    /// failure up to it; default 60 s, from 0 to a day).
+    #[serde(default = "default_retry_max")]
+    pub retry_max_secs: f64,
     /// Start a new file after this many bytes (default: never).
     #[serde(default)]
     pub rotate_bytes: Option<u64>,
@@ -141,6 +164,14 @@ fn default_ws_queue_messages() -> usize {
 
 fn default_ws_close_grace_secs() -> f64 {
     2.0
+}
+
+fn default_retry_initial() -> f64 {
+    1.0
+}
+
+fn default_retry_max() -> f64 {
+    60.0
 }
 
 fn default_prefix() -> String {
@@ -479,6 +510,8 @@ impl SiteConfig {
                 "pipeline.restart_backoff_max_secs",
                 p.restart_backoff_max_secs,
             ),
+            ("pipeline.clock_tolerance_secs", p.clock_tolerance_secs),
+            ("pipeline.clock_relearn_secs", p.clock_relearn_secs),
         ] {
             if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
                 bail!(
@@ -491,6 +524,24 @@ impl SiteConfig {
                 "at `pipeline.health_interval_secs`: must be at least {MIN_HEALTH_INTERVAL_SECS} s, got {}",
                 p.health_interval_secs
             );
+        }
+        for (key, v) in [
+            ("pipeline.clock_tolerance_secs", p.clock_tolerance_secs),
+            ("pipeline.clock_relearn_secs", p.clock_relearn_secs),
+        ] {
+            if v < MIN_CLOCK_TOLERANCE_SECS {
+                bail!("at `{key}`: must be at least {MIN_CLOCK_TOLERANCE_SECS} s, got {v}");
+            }
+        }
+        for (key, v) in [
+            ("output.retry_initial_secs", self.output.retry_initial_secs),
+            ("output.retry_max_secs", self.output.retry_max_secs),
+        ] {
+            if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
+                bail!(
+                    "at `{key}`: must be finite, from 0 to {MAX_DURATION_SECS} s (a day), got {v}"
+                );
+            }
         }
         if !(1..=MAX_CAPACITY).contains(&p.channel_capacity) {
             bail!(

@@ -27,8 +27,11 @@ use trajx_sensors::udp::{
     StatsSnapshot, count_delivery,
 };
 
-use crate::config::{CameraSource, RadarFormatName, SiteConfig};
+use crate::config::{CameraSource, PipelineSection, RadarFormatName, SiteConfig};
 use crate::record::{Mapped, log_record};
+
+mod clock;
+use clock::{ClockCheck, Verdict};
 
 /// The addresses the sensors listen on, once bound (useful with port 0).
 #[derive(Debug, Clone, Default)]
@@ -52,6 +55,14 @@ pub struct RunSummary {
     pub channel_drops: u64,
     /// Records the log writer dropped.
     pub log_drops: u64,
+    /// Records not recorded because recording was stopped after a write error (a full disk).
+    pub log_stopped_drops: u64,
+    /// The recording's write errors (the first 100): the file and the cause in plain words.
+    /// The run went on through them; `trajx-rs run` prints them after its summary and exits
+    /// with 1.
+    pub recording_failures: Vec<trajx_log::WriteFailure>,
+    /// Write errors of the recording (all of them).
+    pub recording_write_errors: u64,
     /// Malformed datagrams, per sensor id.
     pub malformed: BTreeMap<u16, u64>,
     /// Datagrams from a source outside the sensor's allow-list, per sensor id.
@@ -63,6 +74,9 @@ pub struct RunSummary {
     pub received: BTreeMap<u16, u64>,
     /// Restarts of a failed sensor task, per sensor id.
     pub restarts: BTreeMap<u16, u64>,
+    /// Frames refused because their time stamp ran ahead of the sensor's clock by more than
+    /// `pipeline.clock_tolerance_secs`, per sensor id.
+    pub clock_refused: BTreeMap<u16, u64>,
     /// Processing latency from datagram receipt to the tracker step that consumed it:
     /// median and 99th percentile, seconds (includes the time-ordering window).
     pub latency_p50_secs: f64,
@@ -97,9 +111,13 @@ struct SensorCounters {
     malformed: AtomicU64,
     dropped: AtomicU64,
     restarts: AtomicU64,
-    /// Data time of the last frame, ns (0: none yet).
+    /// Frames refused by the clock check (time stamp too far ahead).
+    clock_refused: AtomicU64,
+    /// The sensor's clock check (one receiver at a time uses it: never contended).
+    clock: std::sync::Mutex<ClockCheck>,
+    /// Data time of the last accepted frame, ns (0: none yet).
     last_frame_ns: AtomicI64,
-    /// Sensor time minus receipt time of the last frame, ns.
+    /// Sensor time minus receipt time of the last accepted frame, ns.
     clock_offset_ns: AtomicI64,
 }
 
@@ -127,6 +145,27 @@ impl SensorCounters {
             .store(base.kernel_dropped + s.kernel_dropped, Ordering::Relaxed);
     }
 
+    /// Checks a frame's time `t` against the sensor's clock ([`ClockCheck`]); a refused frame
+    /// is counted and logged at debug (the health tick reports the count).
+    fn clock_accepts(&self, sensor: SensorId, t: Timestamp, received: Timestamp) -> bool {
+        let verdict = self
+            .clock
+            .lock()
+            .map_or(Verdict::Accepted, |mut k| k.check(t, received));
+        match verdict {
+            Verdict::Accepted => true,
+            Verdict::Relearned { step_secs } => {
+                tracing::warn!(%sensor, step_secs, "sensor clock changed for good: following its new offset");
+                true
+            }
+            Verdict::Refused { ahead_secs } => {
+                self.clock_refused.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(%sensor, %t, ahead_secs, "frame refused: its time stamp runs ahead of the sensor's clock");
+                false
+            }
+        }
+    }
+
     /// Kernel drops so far: the finished sockets' plus the running receiver's, read now.
     fn kernel_dropped_now(&self) -> u64 {
         let finished = self.kernel_dropped.load(Ordering::Relaxed);
@@ -138,7 +177,7 @@ impl SensorCounters {
         finished + live.unwrap_or(0)
     }
 
-    fn new(kind: SensorKind) -> Self {
+    fn new(kind: SensorKind, p: &PipelineSection) -> Self {
         Self {
             kind,
             received: AtomicU64::new(0),
@@ -148,6 +187,11 @@ impl SensorCounters {
             malformed: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             restarts: AtomicU64::new(0),
+            clock_refused: AtomicU64::new(0),
+            clock: std::sync::Mutex::new(ClockCheck::new(
+                p.clock_tolerance_secs,
+                p.clock_relearn_secs,
+            )),
             last_frame_ns: AtomicI64::new(0),
             clock_offset_ns: AtomicI64::new(0),
         }
@@ -166,9 +210,31 @@ pub async fn run(
     shutdown: CancellationToken,
     ready: Option<oneshot::Sender<Ready>>,
 ) -> Result<RunSummary> {
+    run_with_storage(cfg, shutdown, ready, trajx_log::FileSystem::shared()).await
+}
+
+/// As [`run`], with the recording's files created by `storage` (a test's disk that fills up
+/// and is freed again, [`trajx_log::DiskFullSwitch`]). A write error (a full disk) never
+/// stops the run: the file is abandoned, tracking goes on, the health line says
+/// `recording=stopped`, and a new file is tried after `output.retry_initial_secs` (doubling
+/// up to `output.retry_max_secs`); the errors are in [`RunSummary::recording_failures`].
+///
+/// # Errors
+/// As [`run`].
+pub async fn run_with_storage(
+    cfg: SiteConfig,
+    shutdown: CancellationToken,
+    ready: Option<oneshot::Sender<Ready>>,
+    storage: Arc<dyn trajx_log::LogStorage>,
+) -> Result<RunSummary> {
     let (mut pipeline, map) = crate::site::build_pipeline(&cfg, cfg.tracker.mode)?;
 
     let mut log_cfg = crate::site::log_config(&cfg, &cfg.output.dir, &cfg.output.prefix);
+    log_cfg.storage = storage;
+    log_cfg.retry = Some(trajx_log::RetryPolicy {
+        initial_secs: cfg.output.retry_initial_secs,
+        max_secs: cfg.output.retry_max_secs,
+    });
     let live = crate::foxglove_ws::start(&cfg.output, &mut log_cfg).await?;
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let log = writer.sender();
@@ -187,7 +253,7 @@ pub async fn run(
         let Some(listen) = r.listen else {
             // SocketCAN (validated: the interface is given). Opening fails on a host without
             // the interface or without AF_CAN; the supervisor reports it and retries.
-            let c = Arc::new(SensorCounters::new(SensorKind::Radar));
+            let c = Arc::new(SensorCounters::new(SensorKind::Radar, &cfg.pipeline));
             counters.insert(r.id, Arc::clone(&c));
             let can = SocketCanConfig::new(
                 r.can_interface.as_deref().unwrap_or_default(),
@@ -228,7 +294,7 @@ pub async fn run(
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         rcfg.bind = addr;
         bound.radars.push((id, addr));
-        let c = Arc::new(SensorCounters::new(SensorKind::Radar));
+        let c = Arc::new(SensorCounters::new(SensorKind::Radar, &cfg.pipeline));
         counters.insert(r.id, Arc::clone(&c));
         let tx = tx.clone();
         tasks.push(tokio::spawn(supervise(
@@ -259,7 +325,7 @@ pub async fn run(
                 allowed_sources,
             } => (listen, allowed_sources.clone()),
             CameraSource::Frames { .. } => {
-                let c = Arc::new(SensorCounters::new(SensorKind::Camera));
+                let c = Arc::new(SensorCounters::new(SensorKind::Camera, &cfg.pipeline));
                 counters.insert(cam.id, Arc::clone(&c));
                 let (id, source, tx) = (SensorId(cam.id), cam.source.clone(), tx.clone());
                 tasks.push(tokio::spawn(supervise(
@@ -290,7 +356,7 @@ pub async fn run(
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         let addr = receiver.local_addr()?;
         bound.cameras.push((SensorId(cam.id), addr));
-        let c = Arc::new(SensorCounters::new(SensorKind::Camera));
+        let c = Arc::new(SensorCounters::new(SensorKind::Camera, &cfg.pipeline));
         counters.insert(cam.id, Arc::clone(&c));
         let tx = tx.clone();
         tasks.push(tokio::spawn(supervise(
@@ -335,6 +401,7 @@ pub async fn run(
     let mut reporter = Health {
         interval_secs: cfg.pipeline.health_interval_secs,
         previous: BTreeMap::new(),
+        previous_refused: BTreeMap::new(),
         live: live.as_ref().map(crate::foxglove_ws::LiveServer::stats),
     };
     let mut arrivals: Arrivals = BTreeMap::new();
@@ -368,7 +435,13 @@ pub async fn run(
     route(outputs, &log, map.as_ref(), &mut arrivals, &mut latencies);
     reporter.report(&pipeline, &counters, &log, &latencies);
     let log_drops = log.dropped();
-    let WriteSummary { files, .. } = writer.finish().context("cannot finish the MCAP file")?;
+    let WriteSummary {
+        files,
+        failures: recording_failures,
+        write_errors: recording_write_errors,
+        dropped_recording_stopped: log_stopped_drops,
+        ..
+    } = writer.finish().context("cannot finish the MCAP file")?;
     // after the writer: a viewer gets every message written, then the close
     let foxglove_ws_drops = match live {
         Some(l) => l.shutdown().await.dropped(),
@@ -382,6 +455,9 @@ pub async fn run(
             .map(|c| c.dropped.load(Ordering::Relaxed))
             .sum(),
         log_drops,
+        log_stopped_drops,
+        recording_failures,
+        recording_write_errors,
         malformed: counters
             .iter()
             .map(|(k, c)| (*k, c.malformed.load(Ordering::Relaxed)))
@@ -402,6 +478,10 @@ pub async fn run(
             .iter()
             .map(|(k, c)| (*k, c.restarts.load(Ordering::Relaxed)))
             .collect(),
+        clock_refused: counters
+            .iter()
+            .map(|(k, c)| (*k, c.clock_refused.load(Ordering::Relaxed)))
+            .collect(),
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
         foxglove_ws_drops,
@@ -411,7 +491,10 @@ pub async fn run(
         malformed = summary.malformed.values().sum::<u64>(),
         rejected = summary.rejected.values().sum::<u64>(),
         kernel_dropped = summary.kernel_dropped.values().sum::<u64>(),
+        clock_refused = summary.clock_refused.values().sum::<u64>(),
         channel_drops = summary.channel_drops,
+        recording_write_errors = summary.recording_write_errors,
+        log_stopped_drops = summary.log_stopped_drops,
         foxglove_ws_drops = summary.foxglove_ws_drops,
         "daemon stopped"
     );
@@ -471,6 +554,8 @@ fn route(
 struct Health {
     interval_secs: f64,
     previous: BTreeMap<u16, u64>,
+    /// Clock-refused frames per sensor at the previous report.
+    previous_refused: BTreeMap<u16, u64>,
     /// The Foxglove WebSocket's counters, when it runs.
     live: Option<Arc<crate::foxglove_ws::LiveStats>>,
 }
@@ -509,6 +594,14 @@ impl Health {
         d.counters
             .insert("pipeline.finalise_errors".into(), s.finalise_errors);
         d.counters.insert("log.dropped".into(), log.dropped());
+        d.counters.insert(
+            "log.dropped_recording_stopped".into(),
+            log.dropped_while_stopped(),
+        );
+        d.gauges.insert(
+            "log.recording".into(),
+            if log.recording_stopped() { 0.0 } else { 1.0 },
+        );
         let ws_dropped = self.live.as_ref().map_or(0, |l| l.dropped());
         if let Some(l) = &self.live {
             d.counters.insert("foxglove_ws.dropped".into(), ws_dropped);
@@ -524,12 +617,19 @@ impl Health {
         d.gauges
             .insert("pipeline.latency_p99_secs".into(), latencies.quantile(0.99));
         let mut rates = Vec::new();
+        let mut statuses = Vec::new();
         for (id, c) in counters {
             let received = c.received.load(Ordering::Relaxed);
             let malformed = c.malformed.load(Ordering::Relaxed);
             let rejected = c.rejected.load(Ordering::Relaxed);
             let kernel_dropped = c.kernel_dropped_now();
             let dropped = c.dropped.load(Ordering::Relaxed);
+            let clock_refused = c.clock_refused.load(Ordering::Relaxed);
+            let refused_now = clock_refused
+                - self
+                    .previous_refused
+                    .insert(*id, clock_refused)
+                    .unwrap_or(0);
             for (k, v) in [
                 ("received", received),
                 ("rejected", rejected),
@@ -537,6 +637,7 @@ impl Health {
                 ("malformed", malformed),
                 ("dropped", dropped),
                 ("restarts", c.restarts.load(Ordering::Relaxed)),
+                ("clock_refused", clock_refused),
                 (
                     "rejected_measurements",
                     s.rejected_measurements.get(id).copied().unwrap_or(0),
@@ -550,12 +651,21 @@ impl Health {
             let last = c.last_frame_ns.load(Ordering::Relaxed);
             let status = if rate_hz <= 0.0 {
                 HealthStatus::Lost
-            } else if malformed > 0 || dropped > 0 || kernel_dropped > 0 {
+            } else if malformed > 0 || dropped > 0 || kernel_dropped > 0 || refused_now > 0 {
                 HealthStatus::Degraded
             } else {
                 HealthStatus::Ok
             };
             rates.push(format!("{id}:{rate_hz:.1}Hz"));
+            statuses.push(format!(
+                "{id}:{}",
+                match status {
+                    HealthStatus::Ok => "ok",
+                    HealthStatus::Degraded if refused_now > 0 => "degraded (clock)",
+                    HealthStatus::Degraded => "degraded",
+                    HealthStatus::Lost => "lost",
+                }
+            ));
             d.sensors.push(SensorHealth {
                 sensor: SensorId(*id),
                 kind: c.kind,
@@ -564,7 +674,8 @@ impl Health {
                 rate_hz: Some(rate_hz),
                 detail: format!(
                     "received {received}, rejected {rejected}, malformed {malformed}, \
-                     dropped {dropped}, kernel dropped {kernel_dropped}"
+                     dropped {dropped}, kernel dropped {kernel_dropped}, clock refused \
+                     {clock_refused} ({refused_now} in the last interval)"
                 ),
             });
             if last != 0 {
@@ -583,6 +694,8 @@ impl Health {
             ws_dropped,
             latency_p99_ms = latencies.quantile(0.99) * 1e3,
             rates = %rates.join(" "),
+            sensors = %statuses.join(" "),
+            recording = if log.recording_stopped() { "stopped" } else { "ok" },
             "health"
         );
         // Before the first sensor frame there is no data time to stamp it with.
@@ -734,7 +847,9 @@ async fn supervise<R, F, Fut>(
     }
 }
 
-/// Stamps and queues one record for the pipeline; `false` when it was dropped (channel full).
+/// Checks one record's time stamp against its sensor's clock, then stamps and queues it for
+/// the pipeline; `false` when it was dropped (channel full). A record the clock check refuses
+/// is counted as `clock_refused` and not queued (returns `true`: it is not a channel drop).
 fn send(
     tx: &mpsc::Sender<Ingest>,
     c: &SensorCounters,
@@ -742,6 +857,10 @@ fn send(
     received: Timestamp,
 ) -> bool {
     let t = record.t();
+    if !c.clock_accepts(record.sensor(), t, received) {
+        // refused and counted: not queued, and not a channel drop
+        return true;
+    }
     c.last_frame_ns.store(t.as_nanos(), Ordering::Relaxed);
     c.clock_offset_ns
         .store(t.nanos_since(received), Ordering::Relaxed);

@@ -61,6 +61,8 @@ pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
         output: OutputSection {
             dir: mcap_dir.to_path_buf(),
             prefix: "demo".into(),
+            retry_initial_secs: 1.0,
+            retry_max_secs: 60.0,
             rotate_bytes: None,
             rotate_secs: None,
             foxglove_ws: None,
@@ -151,6 +153,17 @@ pub struct Streamed {
 
 /// Streams a scene to the daemon's sockets at `speed` times real time.
 pub async fn stream_scene(sim: &mut Simulation, ready: &Ready, speed: f64) -> Result<Streamed> {
+    stream_scene_with(sim, ready, speed, |_| {}).await
+}
+
+/// As [`stream_scene`], with `edit` applied to every event before it is sent (a test's way to
+/// damage what a sensor sends, such as its time stamps); the event keeps its place in time.
+pub async fn stream_scene_with(
+    sim: &mut Simulation,
+    ready: &Ready,
+    speed: f64,
+    mut edit: impl FnMut(&mut trajx_sim::SimEvent),
+) -> Result<Streamed> {
     let socket = UdpSocket::bind("127.0.0.1:0")
         .await
         .context("cannot bind the sender")?;
@@ -165,9 +178,12 @@ pub async fn stream_scene(sim: &mut Simulation, ready: &Ready, speed: f64) -> Re
         wall_secs: 0.0,
         sim_secs: 0.0,
     };
-    for ev in sim.by_ref() {
+    for mut ev in sim.by_ref() {
         let due = Duration::from_secs_f64((ev.t.secs_since(t0) / speed).max(0.0));
         tokio::time::sleep_until(start + due).await;
+        let t = ev.t;
+        edit(&mut ev);
+        ev.t = t;
         match ev.kind {
             SimEventKind::RadarDatagram { sensor, bytes } => {
                 if let Some(addr) = radar_addr.get(&sensor) {

@@ -98,6 +98,7 @@ pub struct WriteFailure {
 #[derive(Debug, Clone, Default)]
 pub struct DiskFullSwitch {
     full: Arc<std::sync::atomic::AtomicBool>,
+    refused: Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl DiskFullSwitch {
@@ -112,8 +113,16 @@ impl DiskFullSwitch {
         self.full.store(full, std::sync::atomic::Ordering::Relaxed);
     }
 
-    fn check(full: &std::sync::atomic::AtomicBool) -> std::io::Result<()> {
-        if full.load(std::sync::atomic::Ordering::Relaxed) {
+    /// Writes and creations refused so far because the disk was full.
+    #[must_use]
+    pub fn refused(&self) -> u64 {
+        self.refused.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn check(&self) -> std::io::Result<()> {
+        if self.full.load(std::sync::atomic::Ordering::Relaxed) {
+            self.refused
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             return Err(std::io::Error::from_raw_os_error(28));
         }
         Ok(())
@@ -123,12 +132,12 @@ impl DiskFullSwitch {
 /// A file of a [`DiskFullSwitch`].
 struct SwitchedFile {
     file: File,
-    full: Arc<std::sync::atomic::AtomicBool>,
+    disk: DiskFullSwitch,
 }
 
 impl Write for SwitchedFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        DiskFullSwitch::check(&self.full)?;
+        self.disk.check()?;
         self.file.write(buf)
     }
 
@@ -145,19 +154,19 @@ impl Seek for SwitchedFile {
 
 impl LogFile for SwitchedFile {
     fn sync_all(&mut self) -> std::io::Result<()> {
-        DiskFullSwitch::check(&self.full)?;
+        self.disk.check()?;
         self.file.sync_all()
     }
 }
 
 impl LogStorage for DiskFullSwitch {
     fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError> {
-        Self::check(&self.full).map_err(|e| LogError::Io {
+        self.check().map_err(|e| LogError::Io {
             path: dir.join(name),
             source: e,
         })?;
         let (path, file) = crate::create_new_log_file(dir, name)?;
-        let full = Arc::clone(&self.full);
-        Ok((path, Box::new(SwitchedFile { file, full })))
+        let disk = self.clone();
+        Ok((path, Box::new(SwitchedFile { file, disk })))
     }
 }

@@ -1,0 +1,95 @@
+//! A full disk under the live daemon (issue 22, finding 4), in process: the short merge scene
+//! streamed over loopback under a paused tokio clock into a daemon whose recording goes to a
+//! disk that fills up 15 s into the scene and is freed again after 25 s (once a write has
+//! failed). Before, the only error said "I/O error from writing, or reading a compression
+//! stream", the recording never grew again, and the daemon ended with an error instead of its
+//! summary.
+
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio_util::sync::CancellationToken;
+use trajx_daemon::sim::{site_config, stream_scene_with};
+use trajx_log::{DiskFullSwitch, LogReader};
+use trajx_sim::{RadarOutput, Scenario, Simulation};
+
+#[tokio::test(start_paused = true)]
+async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/merge_short.toml");
+    let mut scenario = Scenario::load(&path).unwrap();
+    scenario.radar.output = RadarOutput::Both;
+    let mut sim = Simulation::new(&scenario).unwrap();
+    let mut cfg = site_config(sim.site(), &dir.path().join("live"));
+    // retry on the next record: the test does not depend on how fast the host runs
+    cfg.output.retry_initial_secs = 0.0;
+    cfg.output.retry_max_secs = 0.0;
+    let disk = DiskFullSwitch::new();
+    let stop = CancellationToken::new();
+    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
+    let daemon = tokio::spawn(trajx_daemon::daemon::run_with_storage(
+        cfg,
+        stop.clone(),
+        Some(ready_tx),
+        Arc::new(disk.clone()),
+    ));
+    let ready = ready_rx.await.unwrap();
+    let (mut t0, mut freed_at) = (None, None);
+    let switch = disk.clone();
+    stream_scene_with(&mut sim, &ready, 1.0, |ev| {
+        let secs = ev.t.secs_since(*t0.get_or_insert(ev.t));
+        if secs >= 15.0 && freed_at.is_none() {
+            switch.set_full(true);
+        }
+        if secs >= 25.0 && freed_at.is_none() && switch.refused() > 0 {
+            switch.set_full(false);
+            freed_at = Some(ev.t);
+        }
+    })
+    .await
+    .unwrap();
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    stop.cancel();
+    // the summary comes out although the recording failed
+    let summary = daemon.await.unwrap().unwrap();
+    let freed_at = freed_at.expect("a write failed while the disk was full, and it was freed");
+
+    // the cause in plain words, naming the file
+    let first = summary.recording_failures.first().expect("a write failure");
+    assert!(
+        first
+            .error
+            .contains("No space left on device (os error 28)"),
+        "{}",
+        first.error
+    );
+    let name = first
+        .path
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .to_string();
+    assert!(first.error.contains(&name), "{}", first.error);
+    assert!(summary.log_stopped_drops > 0);
+    // tracking went on, and the trajectories that ended after the disk was freed are in the
+    // new, finished file (the PyPI reader's check of such a file is in trajx-log's
+    // tests/disk_full.rs)
+    let resumed = summary.files.last().unwrap();
+    assert_ne!(resumed, &first.path);
+    let log = LogReader::open(resumed).unwrap();
+    assert!(log.recovery().complete, "{:?}", log.recovery());
+    let later = log
+        .trajectories()
+        .map(|r| r.unwrap().trajectory)
+        .filter(|t| t.end().is_some_and(|e| e > freed_at))
+        .count();
+    assert!(later >= 3, "{later} trajectories in the resumed file");
+    assert!(summary.stats.trajectories >= 10);
+}
