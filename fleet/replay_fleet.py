@@ -147,22 +147,7 @@ def _run(cmd, what, child_setup):
     return p.stdout, secs
 
 
-def _fault_hang_once(fault_dir, rid):
-    """Test hook: the first attempt of any recording to get here tells the test its pid
-    through the FIFO `fault_dir/pid.fifo`, then waits to be killed."""
-    try:
-        fd = os.open(os.path.join(fault_dir, "hung"), os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        return
-    os.write(fd, rid.encode())
-    os.close(fd)
-    with open(os.path.join(fault_dir, "pid.fifo"), "w") as f:
-        f.write(f"{os.getpid()}\n")
-    while True:
-        signal.pause()
-
-
-def process_recording(path, parameters, dataset, binary, work_dir, fault_dir=None):
+def process_recording(path, parameters, dataset, binary, work_dir):
     """One recording: replay with the overrides, then the Parquet export; returns timings and
     counts. Raises on failure (Ray retries the task)."""
     t0 = time.perf_counter()
@@ -171,8 +156,6 @@ def process_recording(path, parameters, dataset, binary, work_dir, fault_dir=Non
         attempts = os.path.join(work_dir, "attempts", rid)
         os.makedirs(attempts, exist_ok=True)
         open(os.path.join(attempts, f"{os.getpid()}-{uuid.uuid4().hex}"), "w").close()
-    if fault_dir:
-        _fault_hang_once(fault_dir, rid)
     scratch = tempfile.mkdtemp(prefix=f"trajx-fleet-{rid}-")
     try:
         cmd = [binary, "--log", "warn", "replay", path, "--out", scratch]
@@ -242,7 +225,7 @@ def run(args):
         max_retries=args.max_retries, retry_exceptions=True
     )
     pending = {
-        task.remote(p, parameters, dataset, binary, work_dir, args.fault_hang_once): p for p in todo
+        task.remote(p, parameters, dataset, binary, work_dir): p for p in todo
     }
     done, failed = [], []
     while pending:
@@ -317,7 +300,6 @@ def parser():
     ap.add_argument("--force", action="store_true", help="re-make recordings that are up to date")
     ap.add_argument("--summary", help=f"write the summary here (JSON; default <out>/{SUMMARY_NAME})")
     ap.add_argument("--work-dir", help="shared folder for per-attempt markers (the summary then counts attempts)")
-    ap.add_argument("--fault-hang-once", help=argparse.SUPPRESS)  # test hook, see _fault_hang_once
     return ap
 
 

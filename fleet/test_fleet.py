@@ -5,7 +5,10 @@
    file for file, as `trajx-rs replay` + `export --format parquet` run one after another
    without Ray.
 2. A worker process killed by its pid mid-job costs a retry (two attempts of that
-   recording), not a lost or duplicated recording: the dataset equals the clean run's.
+   recording), not a lost or duplicated recording: the dataset equals the clean run's. The
+   fault is the test's alone: the job runs a shim in place of the binary (`write_shim`),
+   whose first `replay` hands its worker's pid to the test and hangs; the production driver
+   has no fault hook.
 3. A second run with the same parameters does no work (no file rewritten); a changed `--set`
    re-makes every file and the recordings table holds the new parameters.
 4. A recording the binary cannot read is reported as failed with its error, after its
@@ -45,6 +48,45 @@ def files_of(dataset):
     hidden = [f for f in glob.glob(os.path.join(dataset, "**", ".*"), recursive=True)]
     assert not hidden, f"temporary files left: {hidden}"
     return out
+
+
+SHIM = """#!{python} -S
+# test_fleet.py's shim in place of trajx-rs: the job's first `replay`, over all worker
+# processes, writes its recording id to {fault}/hung, hands the pid of the worker process
+# that started it (its parent) to the test through {fault}/pid.fifo and hangs, so the test's
+# kill lands mid-task (the worker's PR_SET_PDEATHSIG then ends the shim too); every other
+# call, the retry included, is the binary itself.
+import os, signal, sys
+
+args = sys.argv[1:]
+if "replay" in args:
+    try:
+        fd = os.open({hung!r}, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        fd = None
+    if fd is not None:
+        recording = args[args.index("replay") + 1]
+        os.write(fd, os.path.splitext(os.path.basename(recording))[0].encode())
+        os.close(fd)
+        with open({fifo!r}, "w") as f:
+            f.write(f"{{os.getppid()}}\\n")
+        while True:
+            signal.pause()
+os.execv({binary!r}, [{binary!r}, *args])
+"""
+
+
+def write_shim(fault, binary):
+    """The hang-once shim around `binary` (see SHIM) in the folder `fault`, with its FIFO;
+    returns the shim's path."""
+    os.makedirs(fault)
+    fifo = os.path.join(fault, "pid.fifo")
+    os.mkfifo(fifo)
+    shim = os.path.join(fault, "trajx-rs-hang-once")
+    with open(shim, "w") as f:
+        f.write(SHIM.format(python=sys.executable, fault=fault, hung=os.path.join(fault, "hung"), fifo=fifo, binary=binary))
+    os.chmod(shim, 0o755)
+    return shim
 
 
 def job(recordings, dataset, binary, parameters=SET, **kw):
@@ -113,9 +155,8 @@ def main():
         # 2. a worker killed by its pid mid-job
         killed = os.path.join(work, "killed")
         fault = os.path.join(work, "fault")
-        os.makedirs(fault)
+        shim = write_shim(fault, binary)
         fifo = os.path.join(fault, "pid.fifo")
-        os.mkfifo(fifo)
         victim = {}
 
         def kill_when_told():
@@ -126,10 +167,11 @@ def main():
 
         t = threading.Thread(target=kill_when_told, daemon=True)
         t.start()
-        s = job([rec_dir], killed, binary, work_dir=os.path.join(work, "attempts-killed"), fault_hang_once=fault)
+        s = job([rec_dir], killed, shim, work_dir=os.path.join(work, "attempts-killed"))
         t.join()
         hung = open(os.path.join(fault, "hung")).read()
-        check("pid" in victim, f"worker {victim.get('pid')} running {hung} was killed")
+        check("pid" in victim and victim["pid"] != os.getpid(), f"worker {victim.get('pid')} running {hung} was killed")
+        check(victim["pid"] not in {r["pid"] for r in s["per_recording"]}, "the killed worker finished nothing")
         check(s["done"] == 8 and not s["failed"], f"all 8 done after the kill: {s['done']}, failed {s['failed']}")
         attempts = s["attempts"]
         check(attempts[hung] == 2 and all(n == 1 for r, n in attempts.items() if r != hung),

@@ -1,7 +1,9 @@
 //! The Parquet trajectory dataset end to end: `sim record --site-id` on the OpenDRIVE scene,
 //! `export --format parquet` and the CSV `export` of the same recording, then pyarrow, polars
 //! and DuckDB read the dataset and it is compared, sample by sample, with the MCAP read by the
-//! PyPI `mcap` package and with the CSV files (crates/trajx-dataset/scripts/check_dataset.py).
+//! PyPI `mcap` package and with the CSV files, the class votes with the MCAP's, the highD
+//! neighbour columns with their definitions recomputed in Python and with tracks.csv
+//! (crates/trajx-dataset/scripts/check_dataset.py).
 //! A replay with a `--set` override, exported again, names the raw recording, its SHA-256 and
 //! the override in its `recordings` row.
 
@@ -107,8 +109,16 @@ fn the_parquet_dataset_equals_the_mcap_and_the_csv_export_in_pyarrow_polars_and_
     let n = s["samples_compared_with_mcap"].as_u64().unwrap();
     assert!(n > 1000, "{s}");
     assert_eq!(s["samples_compared_with_csv"].as_u64(), Some(n));
-    assert_eq!(s["highd_frames_compared"].as_u64(), Some(n));
-    assert!(s["samples_with_preceding"].as_u64().unwrap() > 0, "{s}");
+    // the neighbour columns of every sample equal highD's definitions recomputed in Python
+    // (and tracks.csv at the samples that lie on a frame's time: few here, the sensors' clocks
+    // are not the frames'; crates/trajx-dataset's tests compare at frame times)
+    assert_eq!(s["neighbours_compared_with_definition"].as_u64(), Some(n));
+    let with_preceding = s["samples_with_preceding"].as_u64().unwrap();
+    assert!(with_preceding > 30, "{s}");
+    assert_eq!(
+        s["neighbours_with_preceding_by_definition"].as_u64(),
+        Some(with_preceding)
+    );
     assert!(s["rows"]["trajectories"].as_u64().unwrap() > 5, "{s}");
 
     // a replay with an override: the recordings row names the raw recording and the override
