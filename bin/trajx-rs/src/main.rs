@@ -53,6 +53,9 @@ const DEFAULT_SCENARIO: &str = concat!(
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the daemon on a site: sensors, tracker, MCAP recording, until SIGINT / SIGTERM.
+    ///
+    /// Exit status: 0; 1 when the site cannot be set up, or, after the summary, when the
+    /// recording had write errors (a full disk: the run went on and recorded into new files).
     Run {
         /// The site configuration (TOML).
         #[arg(long)]
