@@ -62,7 +62,7 @@ enum Command {
         config: PathBuf,
         /// Stop by itself after this many seconds (default: run until a signal, or until every
         /// sensor's file has ended).
-        #[arg(long, value_parser = positive_secs)]
+        #[arg(long, value_parser = trajx_daemon::check::cli_duration_secs)]
         duration_secs: Option<f64>,
         /// Once the sensors are bound, write their addresses here as JSON (for tools and tests
         /// that start the daemon with port 0).
@@ -80,7 +80,7 @@ enum Command {
         #[arg(long, default_value = DEFAULT_SCENARIO)]
         scenario: PathBuf,
         /// Simulated seconds per wall-clock second.
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(long, default_value_t = 20.0, value_parser = trajx_daemon::check::cli_speed)]
         speed: f64,
         /// Output folder (recording, configuration, table, plots).
         #[arg(long, default_value = "out/demo")]
@@ -296,7 +296,7 @@ enum SimCommand {
         #[arg(long)]
         ready: PathBuf,
         /// Simulated seconds per wall-clock second.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = trajx_daemon::check::cli_speed)]
         speed: f64,
         /// Write the ground truth (JSON) here.
         #[arg(long)]
@@ -537,18 +537,6 @@ impl From<ModeArg> for trajx_track::SensorMode {
             ModeArg::Camera => Self::CameraOnly,
             ModeArg::Radar => Self::RadarOnly,
         }
-    }
-}
-
-/// A duration argument: a finite number of seconds above zero (`Duration::from_secs_f64`
-/// panics on negative, NaN and infinite values).
-fn positive_secs(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(secs) if secs.is_finite() && secs > 0.0 => Ok(secs),
-        Ok(secs) => Err(format!(
-            "{secs} is not a positive, finite number of seconds"
-        )),
-        Err(e) => Err(format!("`{text}`: {e}")),
     }
 }
 
@@ -842,8 +830,9 @@ fn run(command: Command) -> Result<()> {
         } => detectcmd::detect(&detector.options(&input, sensor, &out)?),
         Command::CheckConfig { config, overrides } => {
             let cfg = trajx_daemon::SiteConfig::load(&config)?.with_overrides(&overrides)?;
+            let r = cfg.check()?;
             println!(
-                "{}: ok ({} radar(s), {} camera(s), keep-alive {} s)",
+                "{}: ok ({} radar(s), {} camera(s), keep-alive {} s); {r}",
                 config.display(),
                 cfg.radar.len(),
                 cfg.camera.len(),

@@ -192,6 +192,30 @@ fn bad_config_fails_with_the_key_path() {
     assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
 }
 
+/// `check-config` runs what `run` does short of binding sockets (issue 22, finding 5): a site
+/// whose map file is missing passes the value checks but exits 1 naming `map.file`; the same
+/// site without the map exits 0. The table of bad sites is `trajx-daemon`'s `check_config.rs`.
+#[test]
+fn check_config_opens_the_referenced_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("site.toml");
+    let site = format!(
+        "[output]\ndir = {:?}\n[[radar]]\nid = 1\nformat = \"ars548\"\nlisten = \"127.0.0.1:0\"\n",
+        dir.path().join("out")
+    );
+    std::fs::write(&cfg, &site).unwrap();
+    let o = run(&["check-config", "--config", cfg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(&cfg, format!("{site}[map]\nfile = \"missing.xodr\"\n")).unwrap();
+    let o = run(&["check-config", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("map.file") && err.contains("missing.xodr"),
+        "{err}"
+    );
+}
+
 #[test]
 fn calibrate_camera_agrees_with_opencv_and_writes_a_usable_file() {
     let dir = tempfile::tempdir().unwrap();

@@ -482,7 +482,9 @@ impl SiteConfig {
     /// The first bad value, with its key path.
     /// Every duration is finite and at most [`MAX_DURATION_SECS`]; `health_interval_secs` at
     /// least [`MIN_HEALTH_INTERVAL_SECS`]; `channel_capacity` from 1 to [`MAX_CAPACITY`];
-    /// `output.rotate_bytes` at least [`MIN_ROTATE_BYTES`].
+    /// `output.rotate_bytes` at least [`MIN_ROTATE_BYTES`]; the other ranges in
+    /// [`crate::check`]. What needs the files (pairs, calibration, map, output folder) is
+    /// [`SiteConfig::check`].
     pub fn validate(&self) -> Result<()> {
         if let Some(id) = &self.site_id
             && (id.is_empty()
@@ -498,6 +500,7 @@ impl SiteConfig {
         self.tracker.validate().context("at `tracker`")?;
         self.finalise.validate().context("at `finalise`")?;
         self.footpoint.validate().context("at `footpoint`")?;
+        crate::check::ranges(self)?;
         let p = &self.pipeline;
         for (key, v) in [
             ("pipeline.reorder_window_secs", p.reorder_window_secs),
@@ -555,11 +558,6 @@ impl SiteConfig {
             bail!(
                 "at `output.rotate_secs`: must be finite, > 0 and at most {MAX_DURATION_SECS} s, got {s}"
             );
-        }
-        if let Some(b) = self.output.rotate_bytes
-            && b < MIN_ROTATE_BYTES
-        {
-            bail!("at `output.rotate_bytes`: must be at least {MIN_ROTATE_BYTES} (1 MiB), got {b}");
         }
         let mut ids = HashSet::new();
         for (i, r) in self.radar.iter().enumerate() {

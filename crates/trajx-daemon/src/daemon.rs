@@ -227,7 +227,9 @@ pub async fn run_with_storage(
     ready: Option<oneshot::Sender<Ready>>,
     storage: Arc<dyn trajx_log::LogStorage>,
 ) -> Result<RunSummary> {
-    let (mut pipeline, map) = crate::site::build_pipeline(&cfg, cfg.tracker.mode)?;
+    let crate::check::Prepared {
+        mut pipeline, map, ..
+    } = crate::check::prepare(&cfg, cfg.tracker.mode)?;
 
     let mut log_cfg = crate::site::log_config(&cfg, &cfg.output.dir, &cfg.output.prefix);
     log_cfg.storage = storage;

@@ -27,6 +27,7 @@
 //! ```
 
 pub mod camera;
+pub mod check;
 pub mod config;
 pub mod daemon;
 pub mod foxglove_ws;

@@ -27,6 +27,11 @@ pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
             let vals: Vec<&str> = line.split(',').map(str::trim).collect();
             let parsed: Result<Vec<f64>, _> = vals.iter().map(|v| v.parse::<f64>()).collect();
             match parsed {
+                Ok(v) if v.len() == 4 && !v.iter().all(|x| x.is_finite()) => bail!(
+                    "{}:{}: every coordinate must be finite, got `{line}`",
+                    path.display(),
+                    n + 1
+                ),
                 Ok(v) if v.len() == 4 => {
                     pairs.push(PointPair {
                         pixel_px: [v[0], v[1]],
@@ -72,7 +77,21 @@ pub fn camera_model(i: usize, c: &CameraSection) -> Result<Option<CameraModel>> 
 /// Fits `road_from_image` for a camera (on undistorted pixels when the camera has a model),
 /// with RANSAC at the configured threshold.
 pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
+    camera_site_checked(i, c).map(|(site, _)| site)
+}
+
+/// As [`camera_site`], with what the fit found.
+pub fn camera_site_checked(
+    i: usize,
+    c: &CameraSection,
+) -> Result<(CameraSite, crate::check::HomographyCheck)> {
     let pairs = point_pairs(&c.homography)?;
+    if pairs.len() < 4 {
+        bail!(
+            "at `camera[{i}].homography`: a homography needs at least 4 pairs, got {}",
+            pairs.len()
+        );
+    }
     let model = camera_model(i, c)?;
     let src: Vec<[f64; 2]> = pairs
         .iter()
@@ -93,6 +112,12 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
     )
     .with_context(|| format!("at `camera[{i}].homography`: the fit failed"))?;
     let outliers = fit.inliers.iter().filter(|k| !**k).count();
+    if !fit.rms_inlier_residual.is_finite() {
+        bail!(
+            "at `camera[{i}].homography`: the fit is degenerate (inlier residual {})",
+            fit.rms_inlier_residual
+        );
+    }
     tracing::info!(
         camera = c.id,
         pairs = pairs.len(),
@@ -101,7 +126,7 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
         "homography fitted"
     );
     let m = &c.homography.setup_from_road;
-    Ok(CameraSite {
+    let site = CameraSite {
         sensor: SensorId(c.id),
         road_from_image: fit.homography,
         setup_from_road: Pose2::new(m.x_m, m.y_m, m.yaw_rad),
@@ -114,7 +139,14 @@ pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
         footpoint_sigma_m: c.footpoint_sigma_m,
         camera_position_m: c.camera_position_m,
         border_margin_px: c.border_margin_px,
-    })
+    };
+    let check = crate::check::HomographyCheck {
+        camera: c.id,
+        pairs: pairs.len(),
+        outliers,
+        rms_m: fit.rms_inlier_residual,
+    };
+    Ok((site, check))
 }
 
 /// A radar's mount.
@@ -150,6 +182,16 @@ pub fn build_pipeline(
     mode: trajx_track::SensorMode,
 ) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
     let (cameras, radars) = sites(cfg)?;
+    pipeline_of_sites(cfg, mode, cameras, radars)
+}
+
+/// The pipeline of a configuration's sites (as [`sites`] makes them), with its map.
+pub fn pipeline_of_sites(
+    cfg: &SiteConfig,
+    mode: trajx_track::SensorMode,
+    cameras: Vec<CameraSite>,
+    radars: Vec<RadarSite>,
+) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
     let mut tracker = cfg.tracker;
     tracker.mode = mode;
     let mut p = trajx_pipeline::Pipeline::new(

@@ -1,0 +1,376 @@
+//! The one validation of a site, shared by `trajx-rs check-config` and the live run: everything
+//! [`crate::run`] does before it binds a socket.
+//!
+//! [`SiteConfig::validate`] (called by every parse and every `--set`) checks each value on its
+//! own: its type, and the documented range of every duration, count, rate and size
+//! ([`ranges`]). [`prepare`] then does what needs the files: it reads the point pairs and the
+//! calibration files, fits each camera's homography (non-finite or degenerate pairs are
+//! refused), loads the map, opens the files a detecting camera reads, and checks that the
+//! output folder exists or can be created, and is writable. The live run calls [`prepare`] and
+//! keeps its pipeline; [`SiteConfig::check`] calls it and keeps the report, so `check-config`
+//! passes exactly what `run` accepts up to its sockets.
+//!
+//! Ranges (every error names the key):
+//!
+//! | value | range |
+//! |---|---|
+//! | `pipeline.*_secs`, `output.rotate_secs`, `tracker.box_max_age_secs`, `tracker.time_tolerance_secs`, `footpoint.history_secs`, `camera[i].source.live_stall_timeout_secs` | finite, at most [`MAX_DURATION_SECS`] (a day) |
+//! | `tracker.keep_alive_secs` | finite, > 0, at most [`MAX_KEEP_ALIVE_SECS`] |
+//! | `pipeline.channel_capacity`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
+//! | `output.rotate_bytes` | [`MIN_ROTATE_BYTES`] to [`MAX_ROTATE_BYTES`] |
+//! | `finalise.resample_hz`, `camera[i].source.rate_hz` | finite, from once a day to [`MAX_RATE_HZ`] |
+//! | `camera[i].source.score_threshold` | `[0, 1]` |
+//! | `camera[i].border_margin_px` | finite, >= 0 |
+//! | `camera[i].camera_position_m`, `camera[i].roi`, `camera[i].homography.pairs` | finite |
+//!
+//! Numbers on the command line take the same ranges ([`cli_duration_secs`], [`cli_speed`]).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+use crate::config::{CameraSource, SiteConfig};
+pub use crate::config::{MAX_CAPACITY, MAX_DURATION_SECS, MIN_ROTATE_BYTES};
+
+/// Longest `tracker.keep_alive_secs`, seconds (`1e300` meant tracks never ended).
+pub const MAX_KEEP_ALIVE_SECS: f64 = 60.0;
+
+/// Largest `output.rotate_bytes` (1 TiB).
+pub const MAX_ROTATE_BYTES: u64 = 1 << 40;
+
+/// Highest rate, Hz (`finalise.resample_hz`, a camera's `rate_hz`).
+pub const MAX_RATE_HZ: f64 = 1000.0;
+
+/// Slowest and fastest `--speed` (simulated seconds per wall-clock second).
+pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e6);
+
+/// What a check found: the sensors, each camera's homography fit, the map, the output folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckReport {
+    /// Radars configured.
+    pub radars: usize,
+    /// Each camera's homography fit.
+    pub cameras: Vec<HomographyCheck>,
+    /// Roads of the map, when the site has one.
+    pub map_roads: Option<usize>,
+    /// The output folder.
+    pub output_dir: PathBuf,
+    /// Whether it exists already (otherwise the run creates it).
+    pub output_dir_exists: bool,
+}
+
+impl std::fmt::Display for CheckReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for c in &self.cameras {
+            write!(
+                f,
+                "camera {}: homography from {} pairs ({} outliers, RMS {:.3} m); ",
+                c.camera, c.pairs, c.outliers, c.rms_m
+            )?;
+        }
+        if let Some(n) = self.map_roads {
+            write!(f, "map: {n} roads; ")?;
+        }
+        write!(
+            f,
+            "output {} ({})",
+            self.output_dir.display(),
+            if self.output_dir_exists {
+                "writable"
+            } else {
+                "to be created"
+            }
+        )
+    }
+}
+
+/// One camera's homography fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HomographyCheck {
+    /// Sensor id.
+    pub camera: u16,
+    /// Point pairs used.
+    pub pairs: usize,
+    /// Pairs RANSAC took as outliers.
+    pub outliers: usize,
+    /// RMS residual of the inliers, road metres.
+    pub rms_m: f64,
+}
+
+/// A site made ready to run: its pipeline, its map, and what the check found.
+#[derive(Debug)]
+pub struct Prepared {
+    /// The pipeline (tracker in the configuration's mode, or the mode given to [`prepare`]).
+    pub pipeline: trajx_pipeline::Pipeline,
+    /// The map, for the Map / WGS84 coordinates of the logged trajectories.
+    pub map: Option<trajx_pipeline::MapSite>,
+    /// What the check found.
+    pub report: CheckReport,
+}
+
+impl SiteConfig {
+    /// Everything [`crate::run`] does before it binds a socket, without starting anything:
+    /// see [`prepare`].
+    ///
+    /// # Errors
+    /// As [`prepare`].
+    pub fn check(&self) -> Result<CheckReport> {
+        Ok(prepare(self, self.tracker.mode)?.report)
+    }
+}
+
+/// Checks a site and builds its pipeline: the values ([`SiteConfig::validate`]), the output
+/// folder (exists and is a writable folder, or can be created under a writable one; nothing is
+/// created here), each camera's point pairs and calibration (read, finite, fitted), the files
+/// of a detecting camera (opened), the map (loaded).
+///
+/// # Errors
+/// The first problem, naming its key or file.
+pub fn prepare(cfg: &SiteConfig, mode: trajx_track::SensorMode) -> Result<Prepared> {
+    cfg.validate()?;
+    let output_dir_exists = check_output_dir(&cfg.output.dir)?;
+    for (i, c) in cfg.camera.iter().enumerate() {
+        if let CameraSource::Frames {
+            path, model, names, ..
+        } = &c.source
+        {
+            if let Some(p) = path {
+                std::fs::metadata(p).with_context(|| {
+                    format!("at `camera[{i}].source.path`: cannot open {}", p.display())
+                })?;
+            }
+            std::fs::File::open(model).with_context(|| {
+                format!(
+                    "at `camera[{i}].source.model`: cannot open {}",
+                    model.display()
+                )
+            })?;
+            let text = std::fs::read_to_string(names).with_context(|| {
+                format!(
+                    "at `camera[{i}].source.names`: cannot read {}",
+                    names.display()
+                )
+            })?;
+            if text.trim().is_empty() {
+                bail!(
+                    "at `camera[{i}].source.names`: {} names no class",
+                    names.display()
+                );
+            }
+        }
+    }
+    let mut cameras = Vec::with_capacity(cfg.camera.len());
+    let mut sites = Vec::with_capacity(cfg.camera.len());
+    for (i, c) in cfg.camera.iter().enumerate() {
+        let (site, fit) = crate::site::camera_site_checked(i, c)?;
+        sites.push(site);
+        cameras.push(fit);
+    }
+    let radars = cfg.radar.iter().map(crate::site::radar_site).collect();
+    let (pipeline, map) = crate::site::pipeline_of_sites(cfg, mode, sites, radars)?;
+    Ok(Prepared {
+        pipeline,
+        report: CheckReport {
+            radars: cfg.radar.len(),
+            cameras,
+            map_roads: map.as_ref().map(|m| m.map.roads().len()),
+            output_dir: cfg.output.dir.clone(),
+            output_dir_exists,
+        },
+        map,
+    })
+}
+
+/// The output folder exists and takes a new file, or its nearest existing ancestor is a folder
+/// that does (then the run creates it). Returns whether it exists.
+fn check_output_dir(dir: &Path) -> Result<bool> {
+    let mut probe_in = dir;
+    let exists = dir.exists();
+    if !exists {
+        // the nearest existing ancestor must be a writable folder
+        probe_in = dir
+            .ancestors()
+            .skip(1)
+            .find(|a| a.as_os_str().is_empty() || a.exists())
+            .unwrap_or_else(|| Path::new("."));
+        if probe_in.as_os_str().is_empty() {
+            probe_in = Path::new(".");
+        }
+    }
+    if !probe_in.is_dir() {
+        bail!(
+            "at `output.dir`: {} cannot be a folder: {} is not a folder",
+            dir.display(),
+            probe_in.display()
+        );
+    }
+    let probe = probe_in.join(format!(".trajx-check-{}", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .with_context(|| {
+            format!(
+                "at `output.dir`: {} is not writable (cannot create a file in {})",
+                dir.display(),
+                probe_in.display()
+            )
+        })?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("cannot remove the probe file {}", probe.display()))?;
+    Ok(exists)
+}
+
+fn check_secs(key: &str, v: f64, lo_exclusive: bool, max: f64) -> Result<()> {
+    let low_ok = if lo_exclusive { v > 0.0 } else { v >= 0.0 };
+    if !(v.is_finite() && low_ok && v <= max) {
+        let lo = if lo_exclusive { "> 0" } else { ">= 0" };
+        bail!("at `{key}`: must be finite, {lo} and at most {max} s, got {v}");
+    }
+    Ok(())
+}
+
+fn check_rate(key: &str, hz: f64) -> Result<()> {
+    let min = 1.0 / MAX_DURATION_SECS;
+    if !(hz.is_finite() && (min..=MAX_RATE_HZ).contains(&hz)) {
+        bail!("at `{key}`: must be finite, from {min} (once a day) to {MAX_RATE_HZ} Hz, got {hz}");
+    }
+    Ok(())
+}
+
+fn check_count(key: &str, n: usize, min: usize) -> Result<()> {
+    if !(min..=MAX_CAPACITY).contains(&n) {
+        bail!("at `{key}`: must be from {min} to {MAX_CAPACITY}, got {n}");
+    }
+    Ok(())
+}
+
+fn check_points(key: &str, points: impl IntoIterator<Item = [f64; 2]>) -> Result<()> {
+    for (k, p) in points.into_iter().enumerate() {
+        if !p.iter().all(|v| v.is_finite()) {
+            bail!("at `{key}[{k}]`: every coordinate must be finite, got {p:?}");
+        }
+    }
+    Ok(())
+}
+
+/// The documented range of every duration, count, rate and size that the sections' own checks
+/// leave open (see the [module docs](self)); called by [`SiteConfig::validate`].
+///
+/// # Errors
+/// The first value out of range, naming its key.
+pub fn ranges(cfg: &SiteConfig) -> Result<()> {
+    let t = &cfg.tracker;
+    check_secs(
+        "tracker.keep_alive_secs",
+        t.keep_alive_secs,
+        true,
+        MAX_KEEP_ALIVE_SECS,
+    )?;
+    check_secs(
+        "tracker.box_max_age_secs",
+        t.box_max_age_secs,
+        false,
+        MAX_DURATION_SECS,
+    )?;
+    check_secs(
+        "tracker.time_tolerance_secs",
+        t.time_tolerance_secs,
+        false,
+        MAX_DURATION_SECS,
+    )?;
+    check_count("tracker.confirm_hits", t.confirm_hits, 1)?;
+    check_count("tracker.t_min", t.t_min, 0)?;
+    if let Some(hz) = cfg.finalise.resample_hz {
+        check_rate("finalise.resample_hz", hz)?;
+    }
+    check_secs(
+        "footpoint.history_secs",
+        cfg.footpoint.history_secs,
+        false,
+        MAX_DURATION_SECS,
+    )?;
+    if let Some(b) = cfg.output.rotate_bytes
+        && !(MIN_ROTATE_BYTES..=MAX_ROTATE_BYTES).contains(&b)
+    {
+        bail!(
+            "at `output.rotate_bytes`: must be from {MIN_ROTATE_BYTES} (1 MiB) to \
+             {MAX_ROTATE_BYTES} (1 TiB), got {b}"
+        );
+    }
+    for (i, c) in cfg.camera.iter().enumerate() {
+        if let CameraSource::Frames {
+            live_stall_timeout_secs,
+            rate_hz,
+            score_threshold,
+            ..
+        } = &c.source
+        {
+            check_secs(
+                &format!("camera[{i}].source.live_stall_timeout_secs"),
+                *live_stall_timeout_secs,
+                true,
+                MAX_DURATION_SECS,
+            )?;
+            check_rate(&format!("camera[{i}].source.rate_hz"), *rate_hz)?;
+            if !(0.0..=1.0).contains(score_threshold) {
+                bail!(
+                    "at `camera[{i}].source.score_threshold`: must lie in [0, 1], got {score_threshold}"
+                );
+            }
+        }
+        if !(c.border_margin_px.is_finite() && c.border_margin_px >= 0.0) {
+            bail!(
+                "at `camera[{i}].border_margin_px`: must be finite and >= 0, got {}",
+                c.border_margin_px
+            );
+        }
+        check_points(
+            &format!("camera[{i}].camera_position_m"),
+            [c.camera_position_m],
+        )?;
+        if let Some(roi) = &c.roi {
+            check_points(&format!("camera[{i}].roi"), roi.iter().copied())?;
+        }
+        for (k, p) in c.homography.pairs.iter().enumerate() {
+            if !p.pixel_px.iter().chain(&p.road_m).all(|v| v.is_finite()) {
+                bail!(
+                    "at `camera[{i}].homography.pairs[{k}]`: every coordinate must be finite, \
+                     got pixel {:?} road {:?}",
+                    p.pixel_px,
+                    p.road_m
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A command line's duration in seconds (`--duration-secs`): finite, > 0, at most
+/// [`MAX_DURATION_SECS`], as a configuration's durations.
+///
+/// # Errors
+/// Text that is not such a number, with the reason.
+pub fn cli_duration_secs(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(secs) if secs.is_finite() && secs > 0.0 && secs <= MAX_DURATION_SECS => Ok(secs),
+        Ok(secs) => Err(format!(
+            "{secs} is not a finite number of seconds > 0 and at most {MAX_DURATION_SECS} (a day)"
+        )),
+        Err(e) => Err(format!("`{text}`: {e}")),
+    }
+}
+
+/// A command line's `--speed` (simulated seconds per wall-clock second): finite, within
+/// [`SPEED_RANGE`].
+///
+/// # Errors
+/// Text that is not such a number, with the reason.
+pub fn cli_speed(text: &str) -> Result<f64, String> {
+    let (lo, hi) = SPEED_RANGE;
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && (lo..=hi).contains(&s) => Ok(s),
+        Ok(s) => Err(format!("{s} is not a speed-up from {lo} to {hi}")),
+        Err(e) => Err(format!("`{text}`: {e}")),
+    }
+}
