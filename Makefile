@@ -23,6 +23,7 @@ export TRAJX_OTANALYTICS_PYTHON := $(OTA_VENV)/bin/python
 
 .PHONY: setup setup-gstreamer demo test bench bench-compare clean-setup setup-otanalytics bench-report
 .PHONY: setup-fleet fleet-test fleet-demo fleet-bench
+.PHONY: soak
 
 # npm's @foxglove/schemas (pinned by tools/foxglove-schemas/package-lock.json) as JSON files, for
 # the tests that validate every Foxglove message we write against Foxglove's published schemas.
@@ -120,6 +121,14 @@ bench-compare: bench
 bench-report: setup
 	$(PY) -m pip install --quiet -r benches/report/requirements.txt
 	$(PY) benches/report/run.py
+
+# The soak (issue 22): 24 simulated hours at 20 vehicles per minute through the live daemon over
+# loopback (in process, paused tokio clock), release build; memory, open tracks and file
+# descriptors stay flat and every crossing vehicle comes out exactly once. Figures into
+# benches/results/soak.json. Not part of `make test`; `TRAJX_SOAK_HOURS=1 make soak` for a short one.
+soak:
+	TRAJX_SOAK_REPORT=$(CURDIR)/benches/results/soak.json cargo nextest run --release -p trajx-daemon \
+		--locked --test soak --run-ignored only --no-capture
 
 clean-setup:
 	rm -rf $(CURDIR)/.cache $(VENV) $(OTA_VENV) $(FLEET_VENV) tools/foxglove-schemas/node_modules tools/foxglove-schemas/jsonschema
