@@ -16,6 +16,8 @@
     reason = "test code: a failed step should stop the test"
 )]
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
@@ -25,15 +27,7 @@ use tokio_util::sync::CancellationToken;
 use trajx_daemon::RunSummary;
 use trajx_daemon::sim::{site_config, stream_scene};
 use trajx_log::LogReader;
-use trajx_sim::{RadarOutput, Scenario, Simulation};
-
-fn scenario() -> Scenario {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/merge_short.toml");
-    let mut s = Scenario::load(&path).unwrap();
-    s.radar.output = RadarOutput::Both;
-    s
-}
+use trajx_sim::Simulation;
 
 fn client(args: &[&str]) -> (Child, BufReader<ChildStdout>) {
     let py = trajx_core::support::test_python().expect("the test Python (make setup)");
@@ -73,7 +67,7 @@ async fn run_with_viewer(
     close_grace_secs: f64,
     start: impl FnOnce(&str) -> (Child, BufReader<ChildStdout>),
 ) -> (RunSummary, Vec<PathBuf>, Child, BufReader<ChildStdout>) {
-    let mut sim = Simulation::new(&scenario()).unwrap();
+    let mut sim = Simulation::new(&common::merge_short()).unwrap();
     let mut cfg = site_config(sim.site(), dir);
     cfg.output.foxglove_ws = Some("127.0.0.1:0".parse().unwrap());
     cfg.output.foxglove_ws_queue_messages = queue_messages;
@@ -102,7 +96,12 @@ async fn run_with_viewer(
 fn file_trajectories(files: &[PathBuf]) -> u64 {
     let log = LogReader::open_all(files).unwrap();
     assert!(log.recovery().complete, "{:?}", log.recovery());
-    log.trajectories().map(|r| r.unwrap()).count() as u64
+    let mut n = 0;
+    for r in log.trajectories() {
+        r.unwrap();
+        n += 1;
+    }
+    n
 }
 
 #[tokio::test]

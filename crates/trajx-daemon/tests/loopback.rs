@@ -10,6 +10,8 @@
     reason = "test code: a failed step should stop the test"
 )]
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -19,17 +21,8 @@ use trajx_core::Trajectory;
 use trajx_daemon::sim::{site_config, stream_scene};
 use trajx_daemon::{RunSummary, SiteConfig};
 use trajx_log::{LogReader, LogWriter};
-use trajx_sim::{RadarOutput, Scenario, Simulation, VehicleTruth};
+use trajx_sim::{Simulation, VehicleTruth};
 use trajx_track::SensorMode;
-
-fn scenario() -> Scenario {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/merge_short.toml");
-    let mut s = Scenario::load(&path).unwrap();
-    // the radar goes over the wire as real ARS548 datagrams
-    s.radar.output = RadarOutput::Both;
-    s
-}
 
 /// A live run of the short merge scene: its configuration, recording and summary, and the
 /// vehicles that crossed the view.
@@ -42,7 +35,7 @@ struct LiveRun {
 
 async fn live_run() -> LiveRun {
     let dir = tempfile::tempdir().unwrap();
-    let mut sim = Simulation::new(&scenario()).unwrap();
+    let mut sim = Simulation::new(&common::merge_short()).unwrap();
     let cfg = site_config(sim.site(), &dir.path().join("live"));
     let stop = CancellationToken::new();
     let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
@@ -299,7 +292,7 @@ async fn a_socketcan_radar_that_cannot_open_is_retried_with_back_off() {
 #[tokio::test(start_paused = true)]
 async fn a_camera_allow_list_rejects_other_sources_and_counts_them_apart() {
     let dir = tempfile::tempdir().unwrap();
-    let mut sim = Simulation::new(&scenario()).unwrap();
+    let mut sim = Simulation::new(&common::merge_short()).unwrap();
     let mut cfg = site_config(sim.site(), &dir.path().join("live"));
     let camera_id = cfg.camera[0].id;
     match &mut cfg.camera[0].source {
