@@ -2,11 +2,12 @@
 //! measurements through the same pipeline as the live daemon, as fast as the CPU allows,
 //! deterministic, logged through the same [`crate::record::log_record`].
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use trajx_core::{RawRecord, Trajectory};
-use trajx_log::{LogReader, LogRecord, LogSender};
+use trajx_core::{RawRecord, SensorId, Timestamp, Trajectory};
+use trajx_log::{LogReader, LogRecord, LogSender, RawStream};
 use trajx_pipeline::{MapSite, Output};
 use trajx_track::SensorMode;
 
@@ -50,6 +51,166 @@ pub fn read_recording(files: &[PathBuf]) -> Result<(Vec<RawRecord>, Option<SiteC
     Ok((raw, cfg))
 }
 
+/// The site configuration stored in a recording: that of the first of `files` whose metadata
+/// holds one. Reads each file only up to its first raw record (trajx-log writes the site
+/// metadata before any message), not the whole file.
+///
+/// # Errors
+/// When a file cannot be opened or the stored configuration is invalid.
+pub fn recording_config(files: &[PathBuf]) -> Result<Option<SiteConfig>> {
+    for f in files {
+        let mut stream =
+            RawStream::open(f).with_context(|| format!("cannot read {}", f.display()))?;
+        // a record that does not decode is reported by the replay itself
+        let _ = stream.next();
+        if let Some(site) = stream.site()
+            && let Some(text) = site.entries.get("config_toml")
+        {
+            return SiteConfig::parse(text)
+                .map(Some)
+                .with_context(|| format!("the configuration stored in {}", f.display()));
+        }
+    }
+    Ok(None)
+}
+
+/// The raw records of a recording's files (several after rotation, given in recording order),
+/// streamed in (log time, sensor) order, ties in file order: the order [`read_recording`]
+/// sorts into, without holding the recording in memory (one chunk of the file being read, plus
+/// the records inside the ordering window).
+///
+/// A recording holds its raw records in that order already (they are logged as the pipeline's
+/// ordering buffer releases them, and `sim record` sorts them); records up to
+/// `order_window_secs` out of order are put back in order, and one further out ends the stream
+/// with an error that names the file (as do a file that cannot be read and a record that does
+/// not decode). A truncated or damaged file is replayed as far as it is intact, with a warning
+/// ([`RawStream`]).
+pub struct RecordingStream {
+    files: std::collections::VecDeque<PathBuf>,
+    current: Option<(PathBuf, RawStream)>,
+    /// Records read but not yet released, by (time, sensor, arrival).
+    held: BTreeMap<(Timestamp, SensorId, u64), RawRecord>,
+    arrivals: u64,
+    window_ns: i64,
+    newest_ns: Option<i64>,
+    released: Option<(Timestamp, SensorId)>,
+    input_done: bool,
+    failed: bool,
+}
+
+impl std::fmt::Debug for RecordingStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RecordingStream")
+            .field("current", &self.current.as_ref().map(|c| &c.0))
+            .field("held", &self.held.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl RecordingStream {
+    /// Streams `files` in this order, putting records back in order within
+    /// `order_window_secs` (the pipeline's `reorder_window_secs` is the natural choice).
+    #[must_use]
+    pub fn new(files: &[PathBuf], order_window_secs: f64) -> Self {
+        #[expect(
+            clippy::cast_possible_truncation,
+            reason = "a window of seconds, far inside i64 nanoseconds (saturating)"
+        )]
+        let window_ns = (order_window_secs.max(0.0) * 1e9) as i64;
+        Self {
+            files: files.iter().cloned().collect(),
+            current: None,
+            held: BTreeMap::new(),
+            arrivals: 0,
+            window_ns,
+            newest_ns: None,
+            released: None,
+            input_done: false,
+            failed: false,
+        }
+    }
+
+    /// The next record in file order, opening the next file when one ends.
+    fn pull(&mut self) -> Option<Result<(PathBuf, RawRecord)>> {
+        loop {
+            if self.current.is_none() {
+                let f = self.files.pop_front()?;
+                match RawStream::open(&f) {
+                    Ok(s) => self.current = Some((f, s)),
+                    Err(e) => {
+                        return Some(Err(
+                            anyhow::Error::new(e).context(format!("cannot read {}", f.display()))
+                        ));
+                    }
+                }
+            }
+            let (path, stream) = self.current.as_mut()?;
+            match stream.next() {
+                Some(Ok(r)) => return Some(Ok((path.clone(), r))),
+                Some(Err(e)) => {
+                    let path = path.display().to_string();
+                    return Some(Err(
+                        anyhow::Error::new(e).context(format!("a raw record of {path}"))
+                    ));
+                }
+                None => self.current = None,
+            }
+        }
+    }
+}
+
+impl Iterator for RecordingStream {
+    type Item = Result<RawRecord>;
+
+    fn next(&mut self) -> Option<Result<RawRecord>> {
+        while !self.failed {
+            if let Some(entry) = self.held.first_entry() {
+                let (t, sensor, _) = *entry.key();
+                let due = self.input_done
+                    || self
+                        .newest_ns
+                        .is_some_and(|n| t.as_nanos() < n.saturating_sub(self.window_ns));
+                if due {
+                    self.released = Some((t, sensor));
+                    return Some(Ok(entry.remove()));
+                }
+            } else if self.input_done {
+                return None;
+            }
+            match self.pull() {
+                None => self.input_done = true,
+                Some(Err(e)) => {
+                    self.failed = true;
+                    return Some(Err(e));
+                }
+                Some(Ok((path, r))) => {
+                    let key = (r.t(), r.sensor());
+                    if let Some((t, sensor)) = self.released
+                        && key < (t, sensor)
+                    {
+                        self.failed = true;
+                        return Some(Err(anyhow::anyhow!(
+                            "{}: a raw record at {} (sensor {}) follows one at {t} (sensor {}) \
+                             by more than the ordering window ({} s); pass the files in \
+                             recording order",
+                            path.display(),
+                            key.0,
+                            key.1.0,
+                            sensor.0,
+                            self.window_ns as f64 * 1e-9,
+                        )));
+                    }
+                    let t_ns = key.0.as_nanos();
+                    self.newest_ns = Some(self.newest_ns.map_or(t_ns, |n| n.max(t_ns)));
+                    self.held.insert((key.0, key.1, self.arrivals), r);
+                    self.arrivals += 1;
+                }
+            }
+        }
+        None
+    }
+}
+
 /// Runs the pipeline over `raw` with `cfg` (tracker mode as given), optionally logging into an
 /// MCAP writer, and returns the trajectories.
 ///
@@ -61,26 +222,49 @@ pub fn run_offline(
     mode: SensorMode,
     raw: impl IntoIterator<Item = RawRecord>,
     log: Option<&LogSender>,
-    mut progress: impl FnMut(),
+    progress: impl FnMut(),
 ) -> Result<Vec<Trajectory>> {
-    let (mut pipeline, map) = crate::site::build_pipeline(cfg, mode)?;
     let mut out = Vec::new();
-    for r in raw {
-        let o = pipeline.push(r);
-        collect(o, log, map.as_ref(), &mut out)?;
-        progress();
-    }
-    let o = pipeline.finish();
-    collect(o, log, map.as_ref(), &mut out)?;
+    run_offline_streaming(cfg, mode, raw.into_iter().map(Ok), log, progress, |t| {
+        out.push(t.clone());
+    })?;
     Ok(out)
 }
 
+/// As [`run_offline`], over fallible input such as a [`RecordingStream`], handing each
+/// trajectory to `trajectory` as it is finished instead of collecting them, so memory does not
+/// grow with the recording: returns how many there were.
+///
+/// # Errors
+/// As [`run_offline`], and the first error of `raw`.
+pub fn run_offline_streaming(
+    cfg: &SiteConfig,
+    mode: SensorMode,
+    raw: impl IntoIterator<Item = Result<RawRecord>>,
+    log: Option<&LogSender>,
+    mut progress: impl FnMut(),
+    mut trajectory: impl FnMut(&Trajectory),
+) -> Result<usize> {
+    let (mut pipeline, map) = crate::site::build_pipeline(cfg, mode)?;
+    let mut count = 0;
+    for r in raw {
+        let o = pipeline.push(r?);
+        count += collect(o, log, map.as_ref(), &mut trajectory)?;
+        progress();
+    }
+    let o = pipeline.finish();
+    count += collect(o, log, map.as_ref(), &mut trajectory)?;
+    Ok(count)
+}
+
+/// Logs `outputs` and hands over their trajectories: how many.
 fn collect(
     outputs: Vec<Output>,
     log: Option<&LogSender>,
     map: Option<&MapSite>,
-    trajectories: &mut Vec<Trajectory>,
-) -> Result<()> {
+    trajectory: &mut impl FnMut(&Trajectory),
+) -> Result<usize> {
+    let mut count = 0;
     for o in outputs {
         let record = match log_record(o, map) {
             Mapped::Log(record) => record,
@@ -91,7 +275,8 @@ fn collect(
             ),
         };
         if let LogRecord::Trajectory(rec) = &record {
-            trajectories.push(rec.trajectory.clone());
+            trajectory(&rec.trajectory);
+            count += 1;
         }
         if let Some(log) = log {
             // Offline there is no real-time constraint: wait for room instead of dropping.
@@ -99,5 +284,5 @@ fn collect(
                 .map_err(|e| anyhow::anyhow!("log writer: {e}"))?;
         }
     }
-    Ok(())
+    Ok(count)
 }

@@ -453,10 +453,12 @@ impl LogReader {
 /// Damage is skipped as by [`LogReader::open`]: a chunk that fails its CRC or decompression is
 /// passed over and the stream goes on with the next intact chunk; a truncated file ends the
 /// stream at its last complete chunk. [`RawStream::stopped_by`] then says why, and
-/// [`RawStream::damage`] what was skipped. Messages of other channels are skipped.
+/// [`RawStream::damage`] what was skipped. Messages of other channels are skipped; metadata
+/// records are kept ([`RawStream::site`]: the writer puts the site's first in every file).
 pub struct RawStream {
     scan: Scanner<BufReader<File>>,
     ids: Ids,
+    metadata: Vec<(String, BTreeMap<String, String>)>,
     path: PathBuf,
     stopped_by: Option<String>,
     done: bool,
@@ -488,6 +490,7 @@ impl RawStream {
         Ok(Self {
             scan,
             ids,
+            metadata: Vec::new(),
             path: path.to_path_buf(),
             stopped_by: None,
             done: false,
@@ -505,6 +508,17 @@ impl RawStream {
     #[must_use]
     pub fn damage(&self) -> &Damage {
         &self.scan.damage
+    }
+
+    /// The site configuration among the metadata records read so far (the first named
+    /// [`SITE_METADATA`]; trajx-log writes it before any message, so it is known once the
+    /// first record has been read).
+    #[must_use]
+    pub fn site(&self) -> Option<SiteMetadata> {
+        self.metadata
+            .iter()
+            .find(|(n, _)| n == SITE_METADATA)
+            .map(|(_, m)| SiteMetadata::from_map(m))
     }
 
     fn end(&mut self) {
@@ -542,7 +556,10 @@ impl Iterator for RawStream {
                 ..
             } = record
             else {
-                self.ids.add(record);
+                match record {
+                    Rec::Metadata { name, metadata } => self.metadata.push((name, metadata)),
+                    other => self.ids.add(other),
+                }
                 continue;
             };
             self.ids.resolve(channel_id);
