@@ -1,7 +1,6 @@
 //! `trajx-rs`: the daemon and its subcommands. It composes the trajx libraries and holds no
 //! algorithm of its own.
 
-mod datasetcmd;
 mod demo;
 mod detectcmd;
 mod outputs;
@@ -470,14 +469,12 @@ impl DetectorArgs {
     fn options<'a>(
         &'a self,
         input: &'a Path,
-        sensor: u16,
-        out: &'a Path,
-    ) -> Result<detectcmd::DetectOptions<'a>> {
+    ) -> Result<trajx_daemon::detect_file::DetectOptions<'a>> {
         let model = self
             .model
             .as_deref()
             .context("detection needs a model: give --model")?;
-        Ok(detectcmd::DetectOptions {
+        Ok(trajx_daemon::detect_file::DetectOptions {
             model,
             names: self.names.as_deref(),
             format: match self.format {
@@ -491,8 +488,6 @@ impl DetectorArgs {
             fps: self.fps,
             start: self.start,
             score_threshold: self.score_threshold,
-            sensor,
-            out,
         })
     }
 }
@@ -609,7 +604,7 @@ fn run(command: Command) -> Result<()> {
             if !(speed.is_finite() && speed > 0.0) {
                 anyhow::bail!("--speed must be a positive number, got {speed}");
             }
-            runtime()?.block_on(demo::demo(&demo::DemoOptions {
+            runtime()?.block_on(demo::demo(&trajx_daemon::demo::DemoOptions {
                 scenario,
                 speed,
                 out,
@@ -623,17 +618,19 @@ fn run(command: Command) -> Result<()> {
             keep_alive_secs,
             overrides,
             out,
-        } => outputs::check_recordings(&recordings).and_then(|()| {
-            replay::replay(
-                &recordings,
-                config.as_deref(),
-                mode.into(),
-                keep_alive_secs,
-                &overrides,
-                &out,
-            )
-            .map(|_| ())
-        }),
+        } => trajx_daemon::export::check_recordings(&recordings)
+            .map_err(Into::into)
+            .and_then(|()| {
+                replay::replay(
+                    &recordings,
+                    config.as_deref(),
+                    mode.into(),
+                    keep_alive_secs,
+                    &overrides,
+                    &out,
+                )
+                .map(|_| ())
+            }),
         Command::Sim {
             command:
                 SimCommand::Config {
@@ -665,7 +662,7 @@ fn run(command: Command) -> Result<()> {
                     site_id,
                 },
         } => {
-            let r = simcmd::record(&scenario, &out, track, site_id)?;
+            let r = trajx_daemon::sim_record::record(&scenario, &out, track, site_id)?;
             println!(
                 "wrote {}: {} raw records, ground truth of {} vehicles",
                 r.mcap.display(),
@@ -705,15 +702,15 @@ fn run(command: Command) -> Result<()> {
             let [f, l] = antenna[..] else {
                 anyhow::bail!("--antenna takes two numbers")
             };
-            tools::eval_table(
-                &recording,
-                &dgps,
-                &pose,
-                [f, l],
-                debias.as_deref(),
+            tools::eval_table(&trajx_daemon::demo::EvalTableOptions {
+                recordings: &recording,
+                dgps: &dgps,
+                pose: &pose,
+                antenna_m: [f, l],
+                debias: debias.as_deref(),
                 clock_offset_secs,
-                &out,
-            )
+                out: &out,
+            })
         }
         Command::Recover { input, output } => recover(&input, &output),
         Command::Export {
@@ -749,9 +746,8 @@ fn run(command: Command) -> Result<()> {
             frame_rate_hz,
             format: ExportFormat::Parquet,
             ..
-        } => outputs::check_recordings(&recordings)
-            .and_then(|()| datasetcmd::export_parquet(&recordings, &out, frame_rate_hz)),
-        Command::Plot { recordings, out } => outputs::plot(&recordings, &out).map(|_| ()),
+        } => outputs::export_parquet(&recordings, &out, frame_rate_hz),
+        Command::Plot { recordings, out } => outputs::plot(&recordings, &out),
         Command::Transform {
             homography,
             pairs,
@@ -806,28 +802,22 @@ fn run(command: Command) -> Result<()> {
                 t_miss_max,
             };
             let input = match (&video, &input) {
-                (Some(v), _) => trackcmd::TrackInput::Video(detector.options(v, 1, &out)?),
+                (Some(v), _) => trackcmd::TrackInput::Video(detector.options(v)?),
                 (None, Some(f)) => trackcmd::TrackInput::File(f),
                 (None, None) => anyhow::bail!("give a detection file or --video"),
             };
-            trackcmd::track(&trackcmd::TrackOptions {
-                input,
-                fps: detector.fps,
-                cfg,
-                tracker: match tracker {
-                    TrackerArg::Iou => trackcmd::TrackerKind::Iou,
-                    TrackerArg::Fusion => trackcmd::TrackerKind::Fusion,
-                },
-                pairs: pairs.as_deref(),
-                out: &out,
-            })
+            let tracker = match tracker {
+                TrackerArg::Iou => trajx_daemon::track_file::TrackerKind::Iou,
+                TrackerArg::Fusion => trajx_daemon::track_file::TrackerKind::Fusion,
+            };
+            trackcmd::track(&input, detector.fps, cfg, tracker, pairs.as_deref(), &out)
         }
         Command::Detect {
             input,
             detector,
             sensor,
             out,
-        } => detectcmd::detect(&detector.options(&input, sensor, &out)?),
+        } => detectcmd::detect(&detector.options(&input)?, sensor, &out),
         Command::CheckConfig { config, overrides } => {
             let cfg = trajx_daemon::SiteConfig::load(&config)?.with_overrides(&overrides)?;
             let r = cfg.check()?;

@@ -2,15 +2,12 @@
 //! `trackcmd`).
 //! Each reads files, calls one library, writes files.
 
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use trajx_daemon::track_file::fit_pairs as fit;
 use trajx_eval::mot::{Matching, MotChallengeOptions, read_motchallenge};
-use trajx_geometry::{
-    Homography, HomographyConfig, HomographyFit, RansacConfig, fit_homography_with_holdout,
-};
+use trajx_geometry::{Homography, HomographyFit};
 
 /// `trajx-rs eval mot`: CLEAR MOT and identity metrics of MOTChallenge files.
 pub fn eval_mot(
@@ -75,89 +72,6 @@ pub fn eval_mot(
     Ok(())
 }
 
-/// Source and destination points of a pair file.
-pub(crate) type PointLists = (Vec<[f64; 2]>, Vec<[f64; 2]>);
-
-/// A point pair file: OTVision `.otrfpts` (JSON), or CSV rows `u_px,v_px,x,y`.
-pub(crate) fn read_pairs(path: &Path) -> Result<PointLists> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut src = Vec::new();
-    let mut dst = Vec::new();
-    if path.extension().is_some_and(|e| e == "otrfpts") {
-        // {"1": {"x_px":..,"y_px":..,"lon_utm"|"x_utm":..,"lat_utm"|"y_utm":..}, ...}
-        let v: serde_json::Value = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not JSON", path.display()))?;
-        let obj = v.as_object().with_context(|| {
-            format!(
-                "{}: an .otrfpts file is a JSON object of points",
-                path.display()
-            )
-        })?;
-        for (k, p) in obj {
-            let num = |names: &[&str]| -> Result<f64> {
-                names
-                    .iter()
-                    .find_map(|n| p.get(*n).and_then(serde_json::Value::as_f64))
-                    .with_context(|| {
-                        format!("{}: point {k}: missing {}", path.display(), names.join("/"))
-                    })
-            };
-            src.push([num(&["x_px"])?, num(&["y_px"])?]);
-            dst.push([num(&["x_utm", "lon_utm"])?, num(&["y_utm", "lat_utm"])?]);
-        }
-    } else {
-        for (n, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
-            match v {
-                Ok(v) if v.len() >= 4 && v[..4].iter().any(|x| !x.is_finite()) => bail!(
-                    "{}:{}: every coordinate must be finite, got `{line}`",
-                    path.display(),
-                    n + 1
-                ),
-                Ok(v) if v.len() >= 4 => {
-                    src.push([v[0], v[1]]);
-                    dst.push([v[2], v[3]]);
-                }
-                _ if n == 0 => {}
-                _ => bail!(
-                    "{}:{}: expected `u_px,v_px,x,y`, got `{line}`",
-                    path.display(),
-                    n + 1
-                ),
-            }
-        }
-    }
-    Ok((src, dst))
-}
-
-/// A homography fitted on a pair file (with hold-out pairs and RANSAC where given), as
-/// `calibrate homography` and `transform --pairs` fit it.
-pub(crate) fn fit(
-    pairs: &Path,
-    holdout: Option<&Path>,
-    ransac_threshold: Option<f64>,
-) -> Result<HomographyFit> {
-    let (src, dst) = read_pairs(pairs)?;
-    let (hs, hd) = match holdout {
-        Some(h) => read_pairs(h)?,
-        None => (Vec::new(), Vec::new()),
-    };
-    let cfg = HomographyConfig {
-        ransac: ransac_threshold.map(|threshold| RansacConfig {
-            threshold,
-            ..RansacConfig::default()
-        }),
-        ..HomographyConfig::default()
-    };
-    fit_homography_with_holdout(&src, &dst, &hs, &hd, &cfg)
-        .with_context(|| format!("homography from {}", pairs.display()))
-}
-
 /// `trajx-rs calibrate homography`: fits `road_from_image`, reports residuals and hold-out errors,
 /// writes the homography as JSON.
 pub fn calibrate_homography(
@@ -213,123 +127,17 @@ pub fn transform(
     let h = if reverse { h.inverse()? } else { h };
     let text = std::fs::read_to_string(input)
         .with_context(|| format!("cannot read {}", input.display()))?;
-    let mut csv = String::from("x_in,y_in,x_out,y_out\n");
-    let mut n = 0usize;
-    for (i, line) in text.lines().enumerate() {
-        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-        let (Some(a), Some(b)) = (cols.first(), cols.get(1)) else {
-            continue;
-        };
-        let (Ok(x), Ok(y)) = (a.parse::<f64>(), b.parse::<f64>()) else {
-            if i == 0 {
-                continue; // header
-            }
-            bail!(
-                "{}:{}: expected two numbers first, got `{line}`",
-                input.display(),
-                i + 1
-            );
-        };
-        match h.apply([x, y]) {
-            Some([u, v]) => writeln!(csv, "{x},{y},{u},{v}")?,
-            None => writeln!(csv, "{x},{y},,")?, // on the vanishing line
-        }
-        n += 1;
-    }
+    let (csv, n) = trajx_daemon::track_file::transform_csv(&h, &text, input)?;
     std::fs::write(out, csv).with_context(|| format!("cannot write {}", out.display()))?;
     println!("{n} points -> {}", out.display());
     Ok(())
 }
 
-/// `trajx-rs eval table`: the paper's Table I, plots and de-bias profiles from a recording and
-/// the test vehicle's dGPS logs (one per run). The camera-only and radar-only columns come from
-/// replaying the recording's raw measurements in those modes.
-pub fn eval_table(
-    recordings: &[PathBuf],
-    dgps: &[PathBuf],
-    pose: &Path,
-    antenna: [f64; 2],
-    debias: Option<&Path>,
-    clock_offset_secs: Option<f64>,
-    out: &Path,
-) -> Result<()> {
-    use trajx_eval::eval::{ClockSearch, EvalConfig, Mode, RunInput};
-    crate::outputs::check_recordings(recordings)?;
-    let pose: trajx_eval::frames::SetupPose = serde_json::from_str(
-        &std::fs::read_to_string(pose)
-            .with_context(|| format!("cannot read {}", pose.display()))?,
-    )
-    .with_context(|| format!("{} is not a Setup pose (JSON)", pose.display()))?;
-    let antenna = trajx_eval::frames::AntennaOffset {
-        forward_m: antenna[0],
-        left_m: antenna[1],
-    };
+/// `trajx-rs eval table`: `trajx_daemon::demo::eval_table`, with a spinner; prints the
+/// files and the table.
+pub fn eval_table(o: &trajx_daemon::demo::EvalTableOptions<'_>) -> Result<()> {
     let bar = crate::outputs::spinner("eval table: camera-only and radar-only replays, Table I");
-    let (raw, cfg) = crate::replay::read_recording(recordings)?;
-    let cfg = cfg.context("the recording holds no site configuration")?;
-    let (records, _) = crate::outputs::read_records(recordings)?;
-    let fused = crate::demo::read_trajectories(recordings)?;
-    let camera = crate::replay::run_offline(
-        &cfg,
-        trajx_track::SensorMode::CameraOnly,
-        raw.clone(),
-        None,
-        || {},
-    )?;
-    let radar =
-        crate::replay::run_offline(&cfg, trajx_track::SensorMode::RadarOnly, raw, None, || {})?;
-    let mut tracks = BTreeMap::from([
-        (Mode::Fused, fused),
-        (Mode::Camera, camera),
-        (Mode::Radar, radar),
-    ]);
-    if let Some(path) = debias {
-        // a profile made for one mode corrects that mode's trajectories
-        let profile = trajx_eval::debias::BiasProfile::load(path)
-            .with_context(|| format!("de-bias profile {}", path.display()))?;
-        if let Some(trs) = tracks.get_mut(&profile.mode) {
-            *trs = trs.iter().map(|t| profile.apply(t)).collect();
-        }
-    }
-    let runs = dgps
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            RunInput::from_gnss_file(format!("run{k}"), p, pose, antenna, tracks.clone())
-                .with_context(|| format!("dGPS log {}", p.display()))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let site = cfg;
-    let cfg = match clock_offset_secs {
-        Some(c) => EvalConfig {
-            clock_offset_secs: c,
-            ..EvalConfig::default()
-        },
-        None => EvalConfig {
-            clock_search: Some(ClockSearch::default()),
-            ..EvalConfig::default()
-        },
-    };
-    let names = recordings
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let report = trajx_eval::evaluate(&runs, &cfg)
-        .with_context(|| format!("evaluating {names} against the dGPS logs"))?;
-    let mut written = report
-        .write_outputs(out)
-        .with_context(|| format!("cannot write the evaluation into {}", out.display()))?;
-    let pic = crate::outputs::map_picture(&records, Some(&site), "fused trajectories on the map")
-        .with_context(|| format!("map picture of {names}"))?;
-    written.extend(
-        trajx_eval::plots::write_map_picture(
-            &pic,
-            &out.join("plots/map"),
-            &trajx_eval::plots::PlotConfig::default(),
-        )
-        .with_context(|| format!("cannot write the map picture into {}", out.display()))?,
-    );
+    let (report, written) = trajx_daemon::demo::eval_table(o)?;
     bar.finish_and_clear();
     for p in written {
         println!("wrote {}", p.display());
@@ -390,7 +198,7 @@ pub fn calibrate_camera(corners: &Path, out: &Path) -> Result<()> {
 /// `trajx-rs calibrate map`: `map_from_setup` from point pairs (CSV `x_setup,y_setup,x_map,y_map`),
 /// rigid (Umeyama) or with scale; writes the pose as JSON and prints the residuals.
 pub fn calibrate_map(pairs: &Path, similarity: bool, out: &Path) -> Result<()> {
-    let (src, dst) = read_pairs(pairs)?;
+    let (src, dst) = trajx_log::otc::read_point_pairs(pairs)?;
     let json = if similarity {
         let s = trajx_geometry::fit_similarity2(&src, &dst)?;
         let res: Vec<f64> = src

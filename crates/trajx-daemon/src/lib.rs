@@ -30,12 +30,17 @@ pub mod camera;
 pub mod check;
 pub mod config;
 pub mod daemon;
+pub mod demo;
+pub mod detect_file;
+pub mod export;
 pub mod foxglove_ws;
 pub mod offline;
 pub mod record;
 pub mod shutdown;
 pub mod sim;
+pub mod sim_record;
 pub mod site;
+pub mod track_file;
 
 pub use config::SiteConfig;
 pub use daemon::{Ready, RunSummary, run};

@@ -33,6 +33,9 @@ use std::path::{Path, PathBuf};
 use serde_json::{Map, Value, json};
 use trajx_core::{BBox, Timestamp};
 
+mod pairs;
+pub use pairs::{PointLists, read_point_pairs};
+
 /// The `.otdet` version this module writes (OTVision's `otdet_version()`).
 pub const OTDET_VERSION: &str = "1.4";
 /// The `.ottrk` version this module writes (OTVision's `ottrack_version()`).
@@ -71,6 +74,16 @@ pub enum OtcError {
         /// JSON path of the field, e.g. `data.12.detections[3].w`.
         field: String,
         /// What is wrong.
+        detail: String,
+    },
+    /// A line of a text file (a CSV of point pairs) is not what it should be.
+    #[error("{path}:{line}: {detail}")]
+    Line {
+        /// The file.
+        path: PathBuf,
+        /// Line number, from 1.
+        line: usize,
+        /// What is wrong, with the line's text.
         detail: String,
     },
 }

@@ -46,6 +46,7 @@
 //! # Ok::<(), trajx_map::MapError>(())
 //! ```
 
+pub mod crossing;
 pub mod curve;
 mod enrich;
 mod error;
