@@ -4,13 +4,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use trajx_core::Trajectory;
 use trajx_daemon::SiteConfig;
-pub use trajx_daemon::offline::{read_recording, run_offline};
+use trajx_daemon::offline::{RecordingStream, recording_config, run_offline_streaming};
 use trajx_log::LogWriter;
 use trajx_track::SensorMode;
 
-/// `trajx-rs replay`: re-runs tracking and smoothing from a recording, writing a new MCAP.
+/// `trajx-rs replay`: re-runs tracking and smoothing from a recording, writing a new MCAP,
+/// streaming (memory does not grow with the recording): returns the number of trajectories.
 pub fn replay(
     inputs: &[PathBuf],
     config: Option<&Path>,
@@ -18,11 +18,10 @@ pub fn replay(
     keep_alive_secs: Option<f64>,
     overrides: &[String],
     out_dir: &Path,
-) -> Result<Vec<Trajectory>> {
-    let (raw, stored) = read_recording(inputs)?;
+) -> Result<usize> {
     let mut cfg = match config {
         Some(p) => SiteConfig::load(p)?,
-        None => stored.context(
+        None => recording_config(inputs)?.context(
             "the recording holds no site configuration; pass --config with the site's TOML",
         )?,
     };
@@ -51,19 +50,19 @@ pub fn replay(
     log_cfg.max_file_duration_secs = None;
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
-    let bar = indicatif::ProgressBar::new(raw.len() as u64);
+    let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} replay [{bar:40}] {pos}/{len} records ({per_sec}, eta {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template("{spinner} replay {pos} records ({per_sec})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
-    let trajectories = run_offline(&cfg, mode, raw, Some(&sender), || bar.inc(1))?;
+    let raw = RecordingStream::new(inputs, cfg.pipeline.reorder_window_secs);
+    let trajectories =
+        run_offline_streaming(&cfg, mode, raw, Some(&sender), || bar.inc(1), |_| ())?;
     bar.finish_and_clear();
     let summary = writer.finish().context("cannot finish the MCAP file")?;
     for f in &summary.files {
         println!("wrote {}", f.path.display());
     }
-    println!("{} trajectories", trajectories.len());
+    println!("{trajectories} trajectories");
     Ok(trajectories)
 }
