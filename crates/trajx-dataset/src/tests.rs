@@ -110,6 +110,18 @@ fn read(path: &std::path::Path) -> (RecordBatch, Vec<(String, String)>) {
     (batches[0].clone(), kv)
 }
 
+/// A column of `batch` by name, as its Arrow type `T`.
+fn column<T: arrow_array::types::ArrowPrimitiveType>(
+    batch: &RecordBatch,
+    name: &str,
+) -> arrow_array::PrimitiveArray<T> {
+    batch
+        .column_by_name(name)
+        .unwrap()
+        .as_primitive::<T>()
+        .clone()
+}
+
 #[test]
 fn every_column_is_documented() {
     let docs = include_str!("lib.rs");
@@ -154,18 +166,8 @@ fn writes_three_partitioned_files_with_headways_and_metadata() {
     assert_eq!(stamp.date, "2026-06-15");
     let cols: serde_json::Value = serde_json::from_str(&get(COLUMNS_KEY).unwrap()).unwrap();
     assert_eq!(cols.as_array().unwrap().len(), schema::SAMPLE_COLUMNS.len());
-    let f64col = |name: &str| {
-        s.column_by_name(name)
-            .unwrap()
-            .as_primitive::<Float64Type>()
-            .clone()
-    };
-    let u64col = |name: &str| {
-        s.column_by_name(name)
-            .unwrap()
-            .as_primitive::<UInt64Type>()
-            .clone()
-    };
+    let f64col = |name: &str| column::<Float64Type>(&s, name);
+    let u64col = |name: &str| column::<UInt64Type>(&s, name);
     let track = u64col("track_id");
     let dhw = f64col("dhw_m");
     let thw = f64col("thw_secs");
@@ -249,23 +251,12 @@ fn neighbour_columns_are_at_each_samples_own_time() {
     let dir = tempfile::tempdir().unwrap();
     let w = write_recording(dir.path(), &info(), &recs, &DatasetConfig::default()).unwrap();
     let (s, _) = read(&w.files[1]);
-    let f64col = |name: &str| {
-        s.column_by_name(name)
-            .unwrap()
-            .as_primitive::<Float64Type>()
-            .clone()
-    };
-    let u64col = |name: &str| {
-        s.column_by_name(name)
-            .unwrap()
-            .as_primitive::<UInt64Type>()
-            .clone()
-    };
+    let f64col = |name: &str| column::<Float64Type>(&s, name);
+    let u64col = |name: &str| column::<UInt64Type>(&s, name);
     let (track, t) = (
         u64col("track_id"),
-        s.column_by_name("t_ns").unwrap().clone(),
+        column::<arrow_array::types::Int64Type>(&s, "t_ns"),
     );
-    let t = t.as_primitive::<arrow_array::types::Int64Type>();
     let (dhw, thw, ttc) = (f64col("dhw_m"), f64col("thw_secs"), f64col("ttc_secs"));
     let (prec, foll) = (u64col("preceding_track_id"), u64col("following_track_id"));
     let left_along = u64col("left_alongside_track_id");
@@ -318,12 +309,7 @@ fn neighbour_columns_are_at_each_samples_own_time() {
 
     // the trajectories table: minima over the samples, votes
     let (tt, _) = read(&w.files[0]);
-    let col = |name: &str| {
-        tt.column_by_name(name)
-            .unwrap()
-            .as_primitive::<Float64Type>()
-            .clone()
-    };
+    let col = |name: &str| column::<Float64Type>(&tt, name);
     // a's smallest gap: at its last sample with b observed, 1.0 s
     assert!((col("min_dhw_m").value(0) - 41.0).abs() < 1e-9);
     assert!(col("min_dhw_m").is_null(1));
