@@ -18,7 +18,7 @@ the simulator only then.
    message also against npm's `@foxglove/schemas` (SCHEMA_DIR, as check_foxglove.py uses it);
 3. each advertised schema is the one the MCAP files in MCAP_DIR carry for that topic;
 4. the messages received on each topic are the MCAP files' messages on it: same count, same
-   log times, the same bytes, in order.
+   log times, the same bytes, in the order written.
 
 It prints a JSON report (counts per topic, errors) and exits 1 when there is an error.
 
@@ -75,12 +75,16 @@ def subscribe(ws, channels, topics):
 
 
 def mcap_topics(mcap_dir, topics):
-    """Per topic: the schema text and the (log time, bytes) of every message, over the files."""
+    """Per topic: the schema text and the (log time, bytes) of every message, over the files,
+    in the order written (the order a viewer gets them: a trajectory finished at shutdown may
+    end before one written earlier)."""
     out = {t: {"schema": None, "messages": []} for t in topics}
     files = sorted(glob.glob(os.path.join(mcap_dir, "*.mcap")))
     for path in files:
         with open(path, "rb") as f:
-            for schema, channel, message in make_reader(f).iter_messages(topics=topics):
+            for schema, channel, message in make_reader(f).iter_messages(
+                topics=topics, log_time_order=False
+            ):
                 o = out[channel.topic]
                 o["schema"] = schema.data.decode()
                 o["messages"].append((message.log_time, bytes(message.data)))
