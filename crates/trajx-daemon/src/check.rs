@@ -14,9 +14,9 @@
 //!
 //! | value | range |
 //! |---|---|
-//! | `pipeline.*_secs`, `output.rotate_secs`, `tracker.box_max_age_secs`, `tracker.time_tolerance_secs`, `footpoint.history_secs`, `camera[i].source.live_stall_timeout_secs` | finite, at most [`MAX_DURATION_SECS`] (a day) |
+//! | `pipeline.*_secs`, `output.rotate_secs`, `tracker.box_max_age_secs`, `tracker.time_tolerance_secs`, `footpoint.history_secs`, `output.foxglove_ws_close_grace_secs`, `camera[i].source.live_stall_timeout_secs` | finite, at most [`MAX_DURATION_SECS`] (a day) |
 //! | `tracker.keep_alive_secs` | finite, > 0, at most [`MAX_KEEP_ALIVE_SECS`] |
-//! | `pipeline.channel_capacity`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
+//! | `pipeline.channel_capacity`, `output.foxglove_ws_queue_messages`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
 //! | `output.rotate_bytes` | [`MIN_ROTATE_BYTES`] to [`MAX_ROTATE_BYTES`] |
 //! | `finalise.resample_hz`, `camera[i].source.rate_hz` | finite, from once a day to [`MAX_RATE_HZ`] |
 //! | `camera[i].source.score_threshold` | `[0, 1]` |
@@ -298,6 +298,17 @@ pub fn ranges(cfg: &SiteConfig) -> Result<()> {
              {MAX_ROTATE_BYTES} (1 TiB), got {b}"
         );
     }
+    check_count(
+        "output.foxglove_ws_queue_messages",
+        cfg.output.foxglove_ws_queue_messages,
+        1,
+    )?;
+    check_secs(
+        "output.foxglove_ws_close_grace_secs",
+        cfg.output.foxglove_ws_close_grace_secs,
+        false,
+        MAX_DURATION_SECS,
+    )?;
     for (i, c) in cfg.camera.iter().enumerate() {
         if let CameraSource::Frames {
             live_stall_timeout_secs,

@@ -335,6 +335,16 @@ fn every_bad_configuration_is_refused_naming_its_key_or_file() {
             Set(&["radar[0].mount.x_m=nan"]),
             "radar[0].mount.x_m",
         ),
+        (
+            "viewer queue i64::MAX",
+            Set(&["output.foxglove_ws_queue_messages=9223372036854775807"]),
+            "output.foxglove_ws_queue_messages",
+        ),
+        (
+            "viewer close grace 1e300",
+            Set(&["output.foxglove_ws_close_grace_secs=1e300"]),
+            "output.foxglove_ws_close_grace_secs",
+        ),
     ];
     assert!(cases.len() >= 35, "{} cases", cases.len());
     let mut passed = Vec::new();
