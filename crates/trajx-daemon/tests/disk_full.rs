@@ -5,11 +5,6 @@
 //! stream", the recording never grew again, and the daemon ended with an error instead of its
 //! summary.
 
-#![expect(
-    clippy::unwrap_used,
-    reason = "test code: a failed step should stop the test"
-)]
-
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -63,12 +58,10 @@ async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
 
     // the cause in plain words, naming the file
     let first = summary.recording_failures.first().expect("a write failure");
+    let (cause, disk_full) = (&first.error, first.disk_full);
     assert!(
-        first
-            .error
-            .contains("No space left on device (os error 28)"),
-        "{}",
-        first.error
+        disk_full && cause.contains("No space left on device (os error 28)"),
+        "{cause}"
     );
     let name = first
         .path

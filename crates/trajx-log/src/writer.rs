@@ -770,9 +770,13 @@ impl WriterThread {
         );
         self.summary.write_errors += 1;
         if self.summary.failures.len() < MAX_FAILURES_LISTED {
+            let disk_full = e.io_cause().is_some_and(|io| {
+                io.kind() == std::io::ErrorKind::StorageFull || io.raw_os_error() == Some(28)
+            });
             self.summary.failures.push(WriteFailure {
                 path,
                 error: e.to_string(),
+                disk_full,
             });
         }
         self.stopped = Some((Instant::now() + delay, delay));

@@ -49,12 +49,11 @@ fn a_full_disk_stops_recording_and_a_new_file_follows_once_it_has_space() {
     // the cause in plain words, with the file's name
     assert!(summary.write_errors >= 1);
     let first = &summary.failures[0];
+    assert!(first.disk_full, "{first:?}");
     assert!(
         first
             .error
-            .contains("No space left on device (os error 28)"),
-        "{}",
-        first.error
+            .contains("No space left on device (os error 28)")
     );
     assert!(
         first.error.contains(

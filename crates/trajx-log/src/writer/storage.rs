@@ -89,6 +89,8 @@ pub struct WriteFailure {
     /// The error, with its root cause in plain words (e.g. "No space left on device (os
     /// error 28)").
     pub error: String,
+    /// Whether the cause was a full disk (`ErrorKind::StorageFull`, raw OS error 28).
+    pub disk_full: bool,
 }
 
 /// A disk that can be made full: files on disk ([`crate::create_new_log_file`]), unbuffered,
