@@ -697,7 +697,7 @@ impl Health {
             latency_p99_ms = latencies.quantile(0.99) * 1e3,
             rates = %rates.join(" "),
             sensors = %statuses.join(" "),
-            recording = if log.recording_stopped() { "stopped" } else { "ok" },
+            recording = %if log.recording_stopped() { "stopped" } else { "ok" },
             "health"
         );
         // Before the first sensor frame there is no data time to stamp it with.
