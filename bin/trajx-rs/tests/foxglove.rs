@@ -80,9 +80,11 @@ fn check(files: &[PathBuf]) -> Vec<Value> {
     files
 }
 
-/// `trajx-rs run` on the scenario's site (health reports every 0.2 s), `sim stream` into it,
-/// SIGTERM; returns the recording's files.
-fn live(dir: &Path) -> Vec<PathBuf> {
+/// `trajx-rs run` on the scenario's site (health reports every 0.2 s) with its Foxglove
+/// WebSocket on port 0 and a viewer (`crates/trajx-daemon/scripts/foxglove_ws_client.py`,
+/// PyPI `websockets`) subscribed to the scene, frame tree and map, `sim stream` into it,
+/// SIGTERM; returns the recording's files and the viewer's report.
+fn live(dir: &Path) -> (Vec<PathBuf>, Value) {
     let cfg = dir.join("site.toml");
     let rec = dir.join("live");
     let ready = dir.join("ready.json");
@@ -103,6 +105,8 @@ fn live(dir: &Path) -> Vec<PathBuf> {
             "run",
             "--set",
             "pipeline.health_interval_secs=0.2",
+            "--set",
+            "output.foxglove_ws=127.0.0.1:0",
         ])
         .arg("--config")
         .arg(&cfg)
@@ -118,6 +122,33 @@ fn live(dir: &Path) -> Vec<PathBuf> {
             "the daemon exited before it was ready"
         );
         std::thread::yield_now();
+    }
+    // (written in one piece: retried only while a write is under way)
+    let ws = loop {
+        let text = std::fs::read_to_string(&ready).unwrap();
+        if let Ok(v) = serde_json::from_str::<Value>(&text) {
+            break v["foxglove_ws"].as_str().unwrap().to_owned();
+        }
+    };
+    let py = trajx_core::support::test_python().expect("the test Python (make setup)");
+    let mut viewer = Command::new(py)
+        .arg(workspace().join("crates/trajx-daemon/scripts/foxglove_ws_client.py"))
+        .arg("read")
+        .arg(format!("ws://{ws}"))
+        .arg(&rec)
+        .arg(workspace().join("tools/foxglove-schemas/jsonschema"))
+        .args(["/foxglove/trajectories", "/tf", "/map"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(viewer.stdout.take().unwrap());
+    let mut line = String::new();
+    while line.trim() != "subscribed" {
+        line.clear();
+        assert!(
+            std::io::BufRead::read_line(&mut out, &mut line).unwrap() > 0,
+            "the viewer ended before it subscribed"
+        );
     }
     let ok = Command::new(exe())
         .args([
@@ -142,7 +173,13 @@ fn live(dir: &Path) -> Vec<PathBuf> {
         .unwrap();
     assert!(ok.success());
     assert!(daemon.wait().unwrap().success());
-    support::files_with_extension(&rec, "mcap")
+    let mut report = String::new();
+    std::io::Read::read_to_string(&mut out, &mut report).unwrap();
+    let status = viewer.wait().unwrap();
+    let report: Value = serde_json::from_str(&report)
+        .unwrap_or_else(|e| panic!("the viewer's report is not JSON ({e}): {report}"));
+    assert!(status.success(), "{report}");
+    (support::files_with_extension(&rec, "mcap"), report)
 }
 
 #[test]
@@ -150,8 +187,17 @@ fn live_replay_sim_record_and_demo_open_in_foxglove() {
     let dir = tempfile::tempdir().unwrap();
 
     // live: the diagnostics are on the data's clock, the wall clock in a field
-    let live_files = live(dir.path());
+    let (live_files, viewer) = live(dir.path());
     let reports = check(&live_files);
+    // the live viewer got the file's scene, frame tree and map, byte for byte, each message
+    // valid against npm's @foxglove/schemas
+    assert_eq!(viewer["errors"], serde_json::json!([]), "{viewer}");
+    for topic in ["/foxglove/trajectories", "/tf", "/map"] {
+        assert!(
+            viewer["received"][topic].as_u64().unwrap_or(0) > 0,
+            "the viewer got no {topic}: {viewer}"
+        );
+    }
     assert!(
         reports
             .iter()
