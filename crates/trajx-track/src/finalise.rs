@@ -32,7 +32,7 @@ use trajx_core::{
 
 use crate::TrackError;
 use crate::error::{check_positive, check_range};
-use crate::fusion::{FinishedTrack, Observation, best_class};
+use crate::history::{FinishedTrack, Observation, best_class};
 use crate::kalman::{Gaussian, cov4_from};
 use crate::smooth::{SmoothedSample, interpolate, smooth};
 

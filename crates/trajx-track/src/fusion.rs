@@ -59,6 +59,8 @@ use trajx_core::{
 
 use crate::assign;
 use crate::error::{check_positive, check_range};
+use crate::history::best_class;
+pub use crate::history::{FilterStep, FinishedTrack, Observation};
 use crate::kalman::{CvModel, Gaussian, StateMat, StateVec, cov4_from};
 use crate::{TrackError, finalise::RangeWeight};
 
@@ -245,64 +247,6 @@ impl FusionConfig {
     fn keeps(&self, t: &Track) -> bool {
         t.confirmed && t.max_score >= self.sigma_h && t.hits >= self.t_min
     }
-}
-
-/// What a measured step was updated with.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Observation {
-    /// A camera measurement.
-    Camera {
-        /// Its index in its frame.
-        index: usize,
-        /// The measurement.
-        measurement: CameraMeasurement,
-    },
-    /// A radar measurement.
-    Radar {
-        /// Its index in its frame.
-        index: usize,
-        /// The measurement.
-        measurement: RadarMeasurement,
-    },
-}
-
-/// One step of a track's forward filter: what the RTS smoother needs, and what finalisation
-/// aggregates.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FilterStep {
-    /// Time of the step.
-    pub t: Timestamp,
-    /// The sensor whose frame made this step.
-    pub sensor: SensorId,
-    /// Transition `F` from the previous step's time to this one (identity for the first step).
-    pub transition: StateMat,
-    /// The prediction to `t` (for the first step: the initial prior).
-    pub predicted: Gaussian,
-    /// The estimate after the update (equal to `predicted` for predicted steps and for the
-    /// first step, whose prior is built from its measurement).
-    pub filtered: Gaussian,
-    /// Measured or predicted.
-    pub kind: SampleKind,
-    /// Which sensors contributed.
-    pub sensors: Sensors,
-    /// The measurement applied, for measured steps.
-    pub observation: Option<Observation>,
-}
-
-/// A finished track: its whole filter history, ready for [`crate::smooth()`] and
-/// [`crate::finalise()`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct FinishedTrack {
-    /// The track.
-    pub track_id: TrackId,
-    /// The motion model its filter used.
-    pub model: CvModel,
-    /// Filter steps in time order, ending with a measured step.
-    pub steps: Vec<FilterStep>,
-    /// Best measurement score.
-    pub max_score: f64,
-    /// Number of measured steps.
-    pub hits: usize,
 }
 
 /// A measurement that was not applied, with the reason.
@@ -577,20 +521,6 @@ impl Track {
             hits: self.hits,
         }
     }
-}
-
-/// The class with the most votes (first in [`ObjectClass::ALL`] order on ties; `Unknown` when
-/// nothing voted). Votes for `Unknown` only count when no other class has any.
-pub(crate) fn best_class(votes: &[f64; 5]) -> ObjectClass {
-    let mut best = ObjectClass::Unknown;
-    let mut best_v = 0.0;
-    for c in ObjectClass::ALL {
-        if c != ObjectClass::Unknown && votes[c.index()] > best_v {
-            best_v = votes[c.index()];
-            best = c;
-        }
-    }
-    best
 }
 
 /// A live candidate: a track predicted to the frame time.

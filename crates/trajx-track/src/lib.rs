@@ -86,6 +86,7 @@ pub mod assign;
 mod error;
 pub mod finalise;
 pub mod fusion;
+pub mod history;
 pub mod iou;
 pub mod kalman;
 pub mod smooth;
@@ -93,9 +94,10 @@ pub mod smooth;
 pub use error::TrackError;
 pub use finalise::{FinaliseConfig, RangeWeight, finalise, trimmed_weighted_mean};
 pub use fusion::{
-    Association, CameraGate, FilterStep, FinishedTrack, FusionConfig, FusionTracker, GateReport,
-    Observation, SensorMode, SkippedMeasurement, StepOutput, TrackerStats,
+    Association, CameraGate, FusionConfig, FusionTracker, GateReport, SensorMode,
+    SkippedMeasurement, StepOutput, TrackerStats,
 };
+pub use history::{FilterStep, FinishedTrack, Observation};
 pub use iou::{IouConfig, IouHit, IouTrack, IouTracker, track_iou};
 pub use kalman::{CvModel, Gaussian, StateMat, StateVec};
 pub use smooth::{SmoothedSample, smooth};

@@ -13,7 +13,7 @@
 use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
-use crate::fusion::{FilterStep, FinishedTrack};
+use crate::history::{FilterStep, FinishedTrack};
 use crate::kalman::{
     CvModel, Gaussian, StateMat, add_congruence, mul4, mul4_vec, spd4_inverse, symmetrise,
     transition_times,
