@@ -463,7 +463,13 @@ def main():
         # partial run: replace only this run's rows (matched by the name before " (")
         key = lambda line: line.split(" | ")[0].split(" (")[0]  # noqa: E731
         new_rows = {key(x): x for x in lines if x.startswith("| ") and not x.startswith("| path")}
+        lines_new = lines
         lines = [new_rows.get(key(x), x) if x.startswith("| ") else x for x in old]
+        # and the Inputs entries of the groups run ("- MCAP: ...", "- Geometry: ...")
+        ran = {"mcap": "- MCAP", "tracker": "- Tracker", "rts": "- RTS", "geometry": "- Geometry"}
+        heads = {ran[g] for g in groups}
+        new_inputs = {x.split(":")[0]: x for x in lines_new if x.split(":")[0] in heads}
+        lines = [new_inputs.get(x.split(":")[0], x) if x.startswith("- ") else x for x in lines]
         note = (f"- {', '.join(sorted(groups))}: run alone on {started:%Y-%m-%d %H:%M} UTC, "
                 f"{args.rounds} rounds, load average before {load_before[0]:.2f} "
                 f"{load_before[1]:.2f} {load_before[2]:.2f}, after {load_after[0]:.2f} "

@@ -193,6 +193,14 @@ struct ChannelInfo {
     schema_id: u16,
 }
 
+/// The first metadata record named [`SITE_METADATA`], as a site configuration.
+fn site_of(metadata: &[(String, BTreeMap<String, String>)]) -> Option<SiteMetadata> {
+    metadata
+        .iter()
+        .find(|(n, _)| n == SITE_METADATA)
+        .map(|(_, m)| SiteMetadata::from_map(m))
+}
+
 fn ts(ns: u64) -> Timestamp {
     Timestamp::from_nanos(i64::try_from(ns).unwrap_or(i64::MAX))
 }
@@ -394,10 +402,7 @@ impl LogReader {
     /// The site configuration (the first metadata record named [`SITE_METADATA`]).
     #[must_use]
     pub fn site(&self) -> Option<SiteMetadata> {
-        self.metadata
-            .iter()
-            .find(|(n, _)| n == SITE_METADATA)
-            .map(|(_, m)| SiteMetadata::from_map(m))
+        site_of(&self.metadata)
     }
 
     /// The attachments, in file order.
@@ -515,10 +520,7 @@ impl RawStream {
     /// first record has been read).
     #[must_use]
     pub fn site(&self) -> Option<SiteMetadata> {
-        self.metadata
-            .iter()
-            .find(|(n, _)| n == SITE_METADATA)
-            .map(|(_, m)| SiteMetadata::from_map(m))
+        site_of(&self.metadata)
     }
 
     fn end(&mut self) {
