@@ -413,7 +413,7 @@ pub struct WriteSummary {
     /// Flushes (chunk closes) done on the flush timer or on request.
     pub flushes: u64,
     /// Write errors survived with a [`RetryPolicy`] (the first
-    /// [`MAX_FAILURES_LISTED`](self) of them; `write_errors` counts all).
+    /// 100 of them; `write_errors` counts all).
     pub failures: Vec<WriteFailure>,
     /// Write errors survived with a [`RetryPolicy`].
     pub write_errors: u64,
