@@ -447,22 +447,8 @@ struct DetectorArgs {
     /// Recorded start of the first frame, UTC (`2020-01-01 00:00:00[.fff]`,
     /// `2020-01-01_00-00-00` or epoch seconds); default: from the file name
     /// (`..._FR20_2020-01-01_00-00-00.mp4`), else the container's creation time.
-    #[arg(long, value_parser = parse_start)]
+    #[arg(long, value_parser = trajx_log::otc::parse_start)]
     start: Option<trajx_core::Timestamp>,
-}
-
-fn parse_start(s: &str) -> Result<trajx_core::Timestamp, String> {
-    trajx_log::otc::parse_date_time(s)
-        .or_else(|| {
-            s.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .map(trajx_core::Timestamp::from_secs_f64)
-        })
-        .ok_or_else(|| {
-            format!("`{s}` is neither `YYYY-MM-DD HH:MM:SS[.fff]` (UTC) nor epoch seconds")
-        })
 }
 
 impl DetectorArgs {
@@ -663,17 +649,8 @@ fn run(command: Command) -> Result<()> {
                 },
         } => {
             let r = trajx_daemon::sim_record::record(&scenario, &out, track, site_id)?;
-            println!(
-                "wrote {}: {} raw records, ground truth of {} vehicles",
-                r.mcap.display(),
-                r.raw_records,
-                r.vehicles
-            );
-            if let Some(n) = r.trajectories {
-                println!("{n} trajectories");
-            }
-            for p in &r.dgps_nmea {
-                println!("wrote {} (and .csv)", p.display());
+            for line in r.report() {
+                println!("{line}");
             }
             Ok(())
         }
@@ -842,32 +819,8 @@ fn recover(input: &Path, output: &Path) -> Result<()> {
             output.display()
         )
     })?;
-    let d = &s.damage;
-    println!(
-        "kept {} messages and {} metadata records/attachments from {} ({} bytes) in {}",
-        s.messages_kept,
-        s.metadata_kept,
-        input.display(),
-        s.input_bytes,
-        output.display()
-    );
-    println!(
-        "lost {} chunks, {} records, {} messages on lost channels, {} bytes skipped{}",
-        d.chunks_skipped,
-        d.records_skipped,
-        d.messages_unknown_channel,
-        d.bytes_skipped,
-        if s.input_complete {
-            " (the input was complete)"
-        } else {
-            ""
-        }
-    );
-    if let Some(t) = &s.truncated {
-        println!("input ends early: {t}");
-    }
-    for r in &d.reasons {
-        println!("  {r}");
+    for line in s.report() {
+        println!("{line}");
     }
     Ok(())
 }

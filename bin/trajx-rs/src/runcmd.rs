@@ -1,14 +1,11 @@
 //! `trajx-rs run`: the daemon of `trajx_daemon` until SIGINT / SIGTERM (or `--duration-secs`),
 //! with the ready file for tools and tests that start it on port 0.
 
-use std::collections::BTreeMap;
-use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
 use tokio_util::sync::CancellationToken;
-use trajx_core::SensorId;
 use trajx_daemon::{Ready, SiteConfig};
 
 /// Runs the daemon until a signal (or `duration_secs`), writing the bound addresses to
@@ -33,18 +30,7 @@ pub async fn run_until_signal(
     if let Ok(ready) = ready_rx.await
         && let Some(path) = ready_file
     {
-        let addrs = |v: &[(SensorId, SocketAddr)]| -> BTreeMap<String, String> {
-            v.iter()
-                .map(|(id, a)| (id.0.to_string(), a.to_string()))
-                .collect()
-        };
-        let json = serde_json::json!({
-            "radars": addrs(&ready.radars),
-            "cameras": addrs(&ready.cameras),
-            "foxglove_ws": ready.foxglove_ws.map(|a| a.to_string()),
-        });
-        std::fs::write(&path, json.to_string())
-            .with_context(|| format!("cannot write the ready file {}", path.display()))?;
+        ready.write(&path)?;
     }
     let s = daemon.await.context("daemon task")??;
     for f in &s.files {

@@ -2,12 +2,9 @@
 //! a scenario's sensors to a running daemon over UDP (ARS548 datagrams and detection frames);
 //! `sim record` is `trajx_daemon::sim_record`.
 
-use std::collections::BTreeMap;
-use std::net::SocketAddr;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use trajx_core::SensorId;
 use trajx_sim::Simulation;
 
 use trajx_daemon::Ready;
@@ -31,31 +28,7 @@ pub async fn stream(
     speed: f64,
     truth: Option<&Path>,
 ) -> Result<()> {
-    let text = std::fs::read_to_string(ready_file)
-        .with_context(|| format!("cannot read the ready file {}", ready_file.display()))?;
-    let name = ready_file.display();
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("the ready file {name} is not JSON"))?;
-    let parse = |key: &str| -> Result<Vec<(SensorId, SocketAddr)>> {
-        let map: BTreeMap<String, String> = serde_json::from_value(v[key].clone())
-            .with_context(|| format!("ready file {name}: `{key}`"))?;
-        map.into_iter()
-            .map(|(id, a)| {
-                let sensor = id.parse().with_context(|| {
-                    format!("ready file {name}: `{key}`: `{id}` is not a sensor id")
-                })?;
-                let addr = a.parse().with_context(|| {
-                    format!("ready file {name}: `{key}`.`{id}`: `{a}` is not a socket address")
-                })?;
-                Ok((SensorId(sensor), addr))
-            })
-            .collect()
-    };
-    let ready = Ready {
-        radars: parse("radars")?,
-        cameras: parse("cameras")?,
-        foxglove_ws: None,
-    };
+    let ready = Ready::read(ready_file)?;
     let mut sim = Simulation::new(&load_scenario(scenario)?)?;
     let s = stream_scene(&mut sim, &ready, speed).await?;
     println!(

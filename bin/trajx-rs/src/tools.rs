@@ -32,42 +32,10 @@ pub fn eval_mot(
     let s = trajx_eval::mot::evaluate(&gt_seq, &test_seq, matching)?;
     let h = trajx_eval::mot::hota(&gt_seq, &test_seq, matching)?;
     if json {
-        // CLEAR MOT and identity metrics as before, HOTA beside them
-        let mut v = serde_json::to_value(&s)?;
-        if let Some(m) = v.as_object_mut() {
-            m.insert("hota".into(), h.hota_mean.into());
-            m.insert("det_a".into(), h.det_a_mean.into());
-            m.insert("ass_a".into(), h.ass_a_mean.into());
-            m.insert("loc_a".into(), h.loc_a_mean.into());
-        }
+        let v = trajx_eval::mot::summary_json(&s, &h);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
-            "| HOTA | DetA | AssA | IDF1 | IDP | IDR | Rcll | Prcn | GT | MT | PT | ML | FP | FN | IDs | FM | MOTA | MOTP |"
-        );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-        print!(
-            "| {:.6} | {:.6} | {:.6} ",
-            h.hota_mean, h.det_a_mean, h.ass_a_mean
-        );
-        println!(
-            "| {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} | {} | {} | {} | {} | {} | {} | {} | {:.6} | {:.6} |",
-            s.idf1,
-            s.idp,
-            s.idr,
-            s.recall,
-            s.precision,
-            s.num_unique_objects,
-            s.mostly_tracked,
-            s.partially_tracked,
-            s.mostly_lost,
-            s.num_false_positives,
-            s.num_misses,
-            s.num_switches,
-            s.num_fragmentations,
-            s.mota,
-            s.motp
-        );
+        println!("{}", trajx_eval::mot::summary_markdown(&s, &h));
     }
     Ok(())
 }
@@ -146,22 +114,12 @@ pub fn eval_table(o: &trajx_daemon::demo::EvalTableOptions<'_>) -> Result<()> {
     Ok(())
 }
 
-/// Checkerboard corners of several views: image size and, per view, the board-plane corner
-/// positions and the detected pixels (the layout of `fixtures/geometry/checkerboard_opencv.json`;
-/// other fields are ignored).
-#[derive(Debug, serde::Deserialize)]
-struct CornerFile {
-    image_width_px: u32,
-    image_height_px: u32,
-    views: Vec<trajx_geometry::CalibrationView>,
-}
-
 /// `trajx-rs calibrate camera`: Zhang's method on checkerboard corners; writes a calibration
 /// file (TOML) the site configuration can point to.
 pub fn calibrate_camera(corners: &Path, out: &Path) -> Result<()> {
     let text = std::fs::read_to_string(corners)
         .with_context(|| format!("cannot read {}", corners.display()))?;
-    let c: CornerFile = serde_json::from_str(&text).with_context(|| {
+    let c: trajx_geometry::CornerFile = serde_json::from_str(&text).with_context(|| {
         format!(
             "{}: expected image_width_px, image_height_px, views",
             corners.display()

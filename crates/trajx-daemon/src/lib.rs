@@ -35,6 +35,7 @@ pub mod detect_file;
 pub mod export;
 pub mod foxglove_ws;
 pub mod offline;
+pub mod ready_file;
 pub mod record;
 pub mod shutdown;
 pub mod sim;

@@ -23,6 +23,23 @@ pub struct Recorded {
     pub trajectories: Option<usize>,
 }
 
+impl Recorded {
+    /// What was written, as lines for a person.
+    #[must_use]
+    pub fn report(&self) -> Vec<String> {
+        let mut lines = vec![format!(
+            "wrote {}: {} raw records, ground truth of {} vehicles",
+            self.mcap.display(),
+            self.raw_records,
+            self.vehicles
+        )];
+        lines.extend(self.trajectories.map(|n| format!("{n} trajectories")));
+        let dgps = self.dgps_nmea.iter();
+        lines.extend(dgps.map(|p| format!("wrote {} (and .csv)", p.display())));
+        lines
+    }
+}
+
 fn step<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
     what: &'static str,
 ) -> impl FnOnce(E) -> DemoError {

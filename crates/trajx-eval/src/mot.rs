@@ -1007,6 +1007,49 @@ pub fn hota(
     Ok(out)
 }
 
+/// The MOTChallenge devkit's row of a result: HOTA, DetA, AssA beside CLEAR MOT and the
+/// identity metrics, as a Markdown table (header, rule, one row; rates to six decimals).
+#[must_use]
+pub fn summary_markdown(s: &MotSummary, h: &HotaSummary) -> String {
+    format!(
+        "| HOTA | DetA | AssA | IDF1 | IDP | IDR | Rcll | Prcn | GT | MT | PT | ML | FP | FN | IDs | FM | MOTA | MOTP |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n\
+         | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} | {} | {} | {} | {} | {} | {} | {} | {:.6} | {:.6} |",
+        h.hota_mean,
+        h.det_a_mean,
+        h.ass_a_mean,
+        s.idf1,
+        s.idp,
+        s.idr,
+        s.recall,
+        s.precision,
+        s.num_unique_objects,
+        s.mostly_tracked,
+        s.partially_tracked,
+        s.mostly_lost,
+        s.num_false_positives,
+        s.num_misses,
+        s.num_switches,
+        s.num_fragmentations,
+        s.mota,
+        s.motp
+    )
+}
+
+/// CLEAR MOT and identity metrics as JSON (the fields of [`MotSummary`]) with HOTA's means
+/// beside them (`hota`, `det_a`, `ass_a`, `loc_a`).
+#[must_use]
+pub fn summary_json(s: &MotSummary, h: &HotaSummary) -> serde_json::Value {
+    let mut v = serde_json::to_value(s).unwrap_or_default();
+    if let Some(m) = v.as_object_mut() {
+        m.insert("hota".into(), h.hota_mean.into());
+        m.insert("det_a".into(), h.det_a_mean.into());
+        m.insert("ass_a".into(), h.ass_a_mean.into());
+        m.insert("loc_a".into(), h.loc_a_mean.into());
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -95,6 +95,19 @@ pub enum CalibrationError {
     },
 }
 
+/// Checkerboard corners of several views (`trajx-rs calibrate camera`): image size and, per
+/// view, the board-plane corner positions and the detected pixels (the layout of
+/// `fixtures/geometry/checkerboard_opencv.json`; other fields are ignored).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CornerFile {
+    /// Image width, pixels.
+    pub image_width_px: u32,
+    /// Image height, pixels.
+    pub image_height_px: u32,
+    /// The views.
+    pub views: Vec<CalibrationView>,
+}
+
 /// One view of a planar calibration target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationView {

@@ -74,7 +74,7 @@ pub mod homography;
 pub mod polygon;
 
 pub use calibration::{
-    Calibration, CalibrationConfig, CalibrationError, CalibrationView, calibrate,
+    Calibration, CalibrationConfig, CalibrationError, CalibrationView, CornerFile, calibrate,
 };
 pub use camera::{
     CameraCalibration, CameraError, CameraModel, Distortion, Intrinsics, PinholeCamera, RemapTable,

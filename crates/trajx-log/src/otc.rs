@@ -615,6 +615,22 @@ fn metadata_of(path: &Path, doc: &Value) -> Result<OtcMetadata, OtcError> {
     Ok(OtcMetadata { raw })
 }
 
+/// A recording's start as given on a command line: [`parse_date_time`]'s forms, or epoch
+/// seconds (finite).
+///
+/// # Errors
+/// A message naming the text when it is neither.
+pub fn parse_start(text: &str) -> Result<Timestamp, String> {
+    parse_date_time(text)
+        .or_else(|| {
+            let secs = text.trim().parse::<f64>().ok()?;
+            secs.is_finite().then(|| Timestamp::from_secs_f64(secs))
+        })
+        .ok_or_else(|| {
+            format!("`{text}` is neither `YYYY-MM-DD HH:MM:SS[.fff]` (UTC) nor epoch seconds")
+        })
+}
+
 /// A time written as OTVision's `DATE_FORMAT` (`%Y-%m-%d %H:%M:%S.%f`, UTC) or as its file-name
 /// form (`%Y-%m-%d_%H-%M-%S`).
 #[must_use]

@@ -69,6 +69,42 @@ pub struct RecoverSummary {
     pub damage: Damage,
 }
 
+impl RecoverSummary {
+    /// What was kept and lost, as lines for a person: messages and metadata kept, chunks,
+    /// records, messages and bytes lost, where the input ends early, and each damage reason.
+    #[must_use]
+    pub fn report(&self) -> Vec<String> {
+        let d = &self.damage;
+        let mut lines = vec![
+            format!(
+                "kept {} messages and {} metadata records/attachments from {} ({} bytes) in {}",
+                self.messages_kept,
+                self.metadata_kept,
+                self.input.display(),
+                self.input_bytes,
+                self.output.display()
+            ),
+            format!(
+                "lost {} chunks, {} records, {} messages on lost channels, {} bytes skipped{}",
+                d.chunks_skipped,
+                d.records_skipped,
+                d.messages_unknown_channel,
+                d.bytes_skipped,
+                if self.input_complete {
+                    " (the input was complete)"
+                } else {
+                    ""
+                }
+            ),
+        ];
+        if let Some(t) = &self.truncated {
+            lines.push(format!("input ends early: {t}"));
+        }
+        lines.extend(d.reasons.iter().map(|r| format!("  {r}")));
+        lines
+    }
+}
+
 /// Reads `input` as [`crate::LogReader`] does (every length checked, damaged chunks skipped,
 /// reading resumed at the next intact chunk) and writes what it holds to `output` as a finished
 /// MCAP file: zstd chunks, message indexes, summary and footer, so that any MCAP reader opens
