@@ -184,16 +184,6 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
     stop.cancel();
     let summary = daemon.await.unwrap().unwrap();
     let run_wall_secs = wall.elapsed().as_secs_f64();
-    assert_eq!(
-        (summary.channel_drops, summary.log_drops),
-        (0, 0),
-        "nothing dropped"
-    );
-    assert_eq!(
-        summary.received.values().sum::<u64>(),
-        sent,
-        "every datagram received"
-    );
 
     // every crossing vehicle, by its time in the zone
     let mut vehicles: Vec<Crossing> = (0..chunks)
@@ -290,6 +280,12 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
         run_wall_secs
     );
     println!("soak: most open tracks per hour {max_live:?}");
+    println!(
+        "soak: dropped: pipeline channel {}, MCAP writer queue {}; first failures: {:?}",
+        summary.channel_drops,
+        summary.log_drops,
+        failures.iter().take(5).collect::<Vec<_>>()
+    );
     if let Ok(path) = std::env::var("TRAJX_SOAK_REPORT") {
         let report = serde_json::json!({
             "simulated_hours": chunks as f64 * chunk_secs / 3600.0,
@@ -298,7 +294,9 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
             "vehicles_crossed": vehicles.len(),
             "trajectories": trajectories,
             "not_tracked_exactly_once": failures.len(),
-            "datagrams": sent,
+            "datagrams_sent": sent,
+            "datagrams_received": summary.received.values().sum::<u64>(),
+            "records_released": summary.stats.reorder.released,
             "channel_drops": summary.channel_drops,
             "log_drops": summary.log_drops,
             "files": summary.files.len(),
@@ -310,6 +308,17 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
         std::fs::write(&path, serde_json::to_string_pretty(&report).unwrap()).unwrap();
     }
 
+    // the figures first (above), then what must hold
+    assert_eq!(
+        (summary.channel_drops, summary.log_drops),
+        (0, 0),
+        "nothing dropped (pipeline channel, MCAP writer queue)"
+    );
+    assert_eq!(
+        summary.received.values().sum::<u64>(),
+        sent,
+        "every datagram received"
+    );
     assert!(
         failures.is_empty(),
         "{} of {} vehicles not tracked exactly once:\n{}",
