@@ -7,7 +7,8 @@
 //! ([`heading::TrackHistory`], the chord over two vehicle lengths) with its uncertainty in the
 //! covariance, and the footpoint model's error depends on the class ([`FootpointPolicy`]).
 //! The examples `camera_coverage` (which tracks cover each simulated vehicle and why each
-//! stopped) and `mot_modes` (CLEAR-MOT per sensor mode) run the simulator's scenes through it.
+//! stopped) and `mot_modes` (CLEAR-MOT per sensor mode) of the benches package (`trajx-benches`)
+//! run the simulator's scenes through it.
 //!
 //! ```
 //! use trajx_core::{RadarFrame, SensorId, Timestamp};

@@ -22,10 +22,15 @@ use trajx_eval::mot::{Matching, MotSequence, evaluate};
 use trajx_pipeline::FootpointPolicy;
 use trajx_track::{FusionConfig, SensorMode};
 
+/// The evaluation zone, metres down the road (`EvalConfig::d_min_m..=d_max_m`, 35-135 m).
+fn zone() -> std::ops::RangeInclusive<f64> {
+    let e = trajx_eval::eval::EvalConfig::default();
+    e.d_min_m..=e.d_max_m
+}
+
 fn clip(t: &Trajectory) -> Trajectory {
     let mut c = t.clone();
-    c.points
-        .retain(|p| (35.0..=135.0).contains(&p.position_m[0]));
+    c.points.retain(|p| zone().contains(&p.position_m[0]));
     c
 }
 

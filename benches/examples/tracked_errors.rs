@@ -27,6 +27,8 @@ use trajx_sim::{Scenario, SimEventKind, Simulation};
 use trajx_track::SensorMode;
 
 fn main() {
+    // the evaluation zone (35-135 m by default)
+    let zone = trajx_eval::eval::EvalConfig::default();
     let path = std::env::args().nth(1).map_or_else(
         || trajx_core::support::fixture("scenarios/paper_experiment.toml"),
         PathBuf::from,
@@ -109,7 +111,7 @@ fn main() {
                 let mut sum = 0.0;
                 let mut n = 0;
                 for q in truth.points.iter().step_by(10) {
-                    if !(35.0..=135.0).contains(&q.position_m[0]) {
+                    if !(zone.d_min_m..=zone.d_max_m).contains(&q.position_m[0]) {
                         continue;
                     }
                     if let Some(m) = tr.interpolate(q.t) {

@@ -24,10 +24,15 @@ use trajx_core::{Timestamp, Trajectory};
 use trajx_eval::mot::{Matching, MotSequence, MotSummary, evaluate};
 use trajx_track::{FusionConfig, SensorMode};
 
+/// The evaluation zone, metres down the road (`EvalConfig::d_min_m..=d_max_m`, 35-135 m).
+fn zone() -> std::ops::RangeInclusive<f64> {
+    let e = trajx_eval::eval::EvalConfig::default();
+    e.d_min_m..=e.d_max_m
+}
+
 fn clip(t: &Trajectory) -> Trajectory {
     let mut c = t.clone();
-    c.points
-        .retain(|p| (35.0..=135.0).contains(&p.position_m[0]));
+    c.points.retain(|p| zone().contains(&p.position_m[0]));
     c
 }
 
@@ -69,7 +74,7 @@ fn test_vehicle_cover(scene: &sim_site::Scene, tracks: &[Trajectory]) -> (usize,
         let Some(p) = truth.interpolate(t) else {
             continue;
         };
-        if !(35.0..=135.0).contains(&p.position_m[0]) {
+        if !zone().contains(&p.position_m[0]) {
             continue;
         }
         in_zone += 1;

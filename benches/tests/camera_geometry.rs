@@ -102,7 +102,9 @@ fn clean_boxes_map_to_the_front_tyre_contact_at_every_range() {
         let e = errors(undistort);
         assert!(e.len() > 500, "{} detections", e.len());
         let mut means = Vec::new();
-        for (lo, hi) in [(35.0, 60.0), (60.0, 90.0), (90.0, 135.0)] {
+        let zone = trajx_eval::eval::EvalConfig::default();
+        let (near, far) = (zone.d_min_m, zone.d_max_m);
+        for (lo, hi) in [(near, 60.0), (60.0, 90.0), (90.0, far)] {
             let sel: Vec<&[f64; 2]> = e
                 .iter()
                 .filter(|(x, _)| (lo..hi).contains(x))
