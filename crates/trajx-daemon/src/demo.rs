@@ -97,7 +97,7 @@ impl From<ExportError> for DemoError {
     }
 }
 
-fn step<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
+pub(crate) fn step<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
     what: &'static str,
 ) -> impl FnOnce(E) -> DemoError {
     move |e| DemoError::Step {
@@ -116,7 +116,10 @@ fn eval_err<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
     }
 }
 
-fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> DemoError + 'a {
+pub(crate) fn io<'a>(
+    action: &'static str,
+    path: &'a Path,
+) -> impl FnOnce(std::io::Error) -> DemoError + 'a {
     move |source| DemoError::Io {
         action,
         path: path.to_path_buf(),

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use trajx_sim::Simulation;
 
-use crate::demo::{DemoError, load_scenario, setup_pose, write_dgps_runs};
+use crate::demo::{DemoError, io, load_scenario, setup_pose, step, write_dgps_runs};
 use crate::sim::{simulate_raw, site_config};
 
 /// What [`record`] wrote.
@@ -40,25 +40,8 @@ impl Recorded {
     }
 }
 
-fn step<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
-    what: &'static str,
-) -> impl FnOnce(E) -> DemoError {
-    move |e| DemoError::Step {
-        what,
-        source: e.into(),
-    }
-}
-
 fn sim_err(what: String) -> impl FnOnce(trajx_sim::SimError) -> DemoError {
     move |source| DemoError::Sim { what, source }
-}
-
-fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> DemoError + 'a {
-    move |source| DemoError::Io {
-        action,
-        path: path.to_path_buf(),
-        source,
-    }
 }
 
 /// Runs a scenario to its end and writes into `out` (with `site_id` in the configuration and

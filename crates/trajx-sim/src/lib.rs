@@ -32,7 +32,7 @@
 //!   `x` bias of the same sign as the paper's (-0.56 m).
 //! - Box-edge noise is 2.5 % of the box size in total, split into a fast AR(1) part (2 %,
 //!   0.7 per frame) and a slow part (1.5 %, 2 s); radar errors wander with a 2 s correlation
-//!   time. Measured with the `tracked_errors` example through trajx-pipeline's defaults on the
+//!   time. Measured with the `tracked_errors` example (benches package) through trajx-pipeline's defaults on the
 //!   paper experiment against the simulator's truth (so without the paper's dGPS and clock
 //!   errors), Table I style: camera x bias -1.10 m sd 0.46 m, y -0.14 / 0.18; radar x -0.04 /
 //!   0.21, y 0.02 / 0.22; fused x -0.09 / 0.20, y -0.05 / 0.09 (paper: camera -0.56 (0.50),

@@ -17,7 +17,7 @@
 //! [`finalise()`]. For diagnostics, [`StepOutput::associations`] names the track each
 //! measurement went to and [`FusionTracker::explain_camera`] gives the camera gate's verdict
 //! ([`CameraGate`]) on a measurement against every live track (the example
-//! `camera_coverage` of trajx-pipeline uses both).
+//! `camera_coverage` of the benches package uses both).
 //!
 //! Choices where the paper and the issue leave room (each documented at its item):
 //! the camera IoU gate only applies against a *fresh* box of the same camera
