@@ -20,7 +20,10 @@
 //! - `rts N REPS`: forward Kalman filter + RTS smoother over N samples; value: the first
 //!   filtered sample's smoothed x. `homography REPS`, `undistort REPS`: 1M points (value of `undistort`: the
 //!   largest round-trip residual, pixels).
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -157,7 +160,6 @@ fn track_fusion(n: usize, frames: usize, seed: u64) -> (f64, usize) {
 /// Measurement `k` of the RTS row (30 Hz, a vehicle at 25 m/s with a weave; the Python side
 /// uses the same formula).
 fn rts_measurement(k: usize) -> [f64; 2] {
-    #[expect(clippy::cast_precision_loss, reason = "k < 2^52")]
     let kf = k as f64;
     [
         10.0 + 25.0 * kf / 30.0 + 0.5 * (1.7 * kf).sin(),
@@ -250,7 +252,6 @@ fn geometry_inputs() -> (Homography, CameraModel, Vec<[f64; 2]>) {
         },
     )
     .unwrap();
-    #[expect(clippy::cast_precision_loss, reason = "grid indices < 1000")]
     let pts = (0..1_000_000usize)
         .map(|i| [(i % 1000) as f64 * 1.92, (i / 1000) as f64 * 1.08])
         .collect();

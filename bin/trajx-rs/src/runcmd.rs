@@ -2,7 +2,6 @@
 //! with the ready file for tools and tests that start it on port 0.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::{Context, Result};
 use tokio_util::sync::CancellationToken;
@@ -21,7 +20,7 @@ pub async fn run_until_signal(
     if let Some(secs) = duration_secs {
         let t = shutdown.clone();
         tokio::spawn(async move {
-            tokio::time::sleep(Duration::from_secs_f64(secs)).await;
+            tokio::time::sleep(trajx_core::secs_duration(secs)).await;
             t.cancel();
         });
     }

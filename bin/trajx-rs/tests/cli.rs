@@ -1,6 +1,9 @@
 //! The offline commands on real third-party data, run as a user runs them.
 
-#![allow(clippy::unwrap_used)] // test code: a failed step should stop the test
+#![expect(
+    clippy::unwrap_used,
+    reason = "test code: a failed step should stop the test"
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
-use trajx_core::{SensorId, SensorKind, Timestamp};
+use trajx_core::{SensorId, SensorKind, Timestamp, secs_duration};
 use trajx_log::{
     ClockOffset, Diagnostics, HealthStatus, LogRecord, LogSender, LogWriter, SensorHealth,
     WriteSummary,
@@ -246,8 +246,8 @@ pub async fn run_with_storage(
     let mut bound = Ready::default();
     let mut tasks = Vec::new();
     let backoff = (
-        Duration::from_secs_f64(cfg.pipeline.restart_backoff_initial_secs),
-        Duration::from_secs_f64(cfg.pipeline.restart_backoff_max_secs),
+        secs_duration(cfg.pipeline.restart_backoff_initial_secs),
+        secs_duration(cfg.pipeline.restart_backoff_max_secs),
     );
 
     for r in &cfg.radar {
@@ -397,8 +397,7 @@ pub async fn run_with_storage(
         "daemon running"
     );
 
-    let mut health =
-        tokio::time::interval(Duration::from_secs_f64(cfg.pipeline.health_interval_secs));
+    let mut health = tokio::time::interval(secs_duration(cfg.pipeline.health_interval_secs));
     health.tick().await;
     let mut reporter = Health {
         interval_secs: cfg.pipeline.health_interval_secs,
@@ -607,11 +606,9 @@ impl Health {
         let ws_dropped = self.live.as_ref().map_or(0, |l| l.dropped());
         if let Some(l) = &self.live {
             d.counters.insert("foxglove_ws.dropped".into(), ws_dropped);
-            #[expect(clippy::cast_precision_loss, reason = "a count of viewers")]
             d.gauges
                 .insert("foxglove_ws.viewers".into(), l.viewers() as f64);
         }
-        #[allow(clippy::cast_precision_loss)]
         d.gauges
             .insert("tracker.live_tracks".into(), pipeline.live_tracks() as f64);
         d.gauges
@@ -648,7 +645,6 @@ impl Health {
                 d.counters.insert(format!("sensor.{id}.{k}"), v);
             }
             let before = self.previous.insert(*id, received).unwrap_or(0);
-            #[allow(clippy::cast_precision_loss)]
             let rate_hz = (received - before) as f64 / self.interval_secs;
             let last = c.last_frame_ns.load(Ordering::Relaxed);
             let status = if rate_hz <= 0.0 {
@@ -681,7 +677,6 @@ impl Health {
                 ),
             });
             if last != 0 {
-                #[allow(clippy::cast_precision_loss)]
                 d.clock_offsets.push(ClockOffset {
                     sensor: SensorId(*id),
                     offset_secs: c.clock_offset_ns.load(Ordering::Relaxed) as f64 * 1e-9,
@@ -727,11 +722,6 @@ impl Latencies {
         }
         let mut v: Vec<f64> = self.samples.iter().copied().collect();
         v.sort_by(f64::total_cmp);
-        #[allow(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            clippy::cast_precision_loss
-        )]
         let i = ((v.len() - 1) as f64 * q).round() as usize;
         v[i.min(v.len() - 1)]
     }
@@ -939,7 +929,7 @@ fn frames_task(
             return Ok(Exit::Done);
         };
         if paced {
-            let due = Duration::from_secs_f64(frame.t.secs_since(start).max(0.0));
+            let due = secs_duration(frame.t.secs_since(start));
             if let Some(wait) = due.checked_sub(wall.elapsed()) {
                 std::thread::sleep(wait);
             }

@@ -351,7 +351,7 @@ impl LiveServer {
             }
         }
         let stop = CancellationToken::new();
-        let grace = Duration::from_secs_f64(cfg.close_grace_secs);
+        let grace = trajx_core::secs_duration(cfg.close_grace_secs);
         let accept = tokio::spawn(accept_loop(listener, Arc::clone(&hub), stop.clone(), grace));
         tracing::info!(%addr, "Foxglove WebSocket listening");
         Ok(Self {

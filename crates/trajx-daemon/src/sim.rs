@@ -6,7 +6,6 @@
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::Path;
-use std::time::Duration;
 
 use anyhow::{Context, Result};
 use tokio::net::UdpSocket;
@@ -179,7 +178,7 @@ pub async fn stream_scene_with(
         sim_secs: 0.0,
     };
     for mut ev in sim.by_ref() {
-        let due = Duration::from_secs_f64((ev.t.secs_since(t0) / speed).max(0.0));
+        let due = trajx_core::secs_duration(ev.t.secs_since(t0) / speed);
         tokio::time::sleep_until(start + due).await;
         let t = ev.t;
         edit(&mut ev);

@@ -600,7 +600,6 @@ fn track_fused_camera(
     pairs_path: &Path,
 ) -> Result<(Vec<OutTrack>, usize), TrackFileError> {
     let (src, dst) = read_pairs(pairs_path)?;
-    #[expect(clippy::cast_precision_loss, reason = "a handful of points")]
     let n = dst.len().max(1) as f64;
     let c = dst
         .iter()

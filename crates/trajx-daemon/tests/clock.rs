@@ -102,9 +102,7 @@ fn cover(tr: &Trajectory, v: &VehicleTruth) -> f64 {
             })
         })
         .count();
-    #[expect(clippy::cast_precision_loss, reason = "sample counts are small")]
-    let share = near as f64 / zone.len().max(1) as f64;
-    share
+    near as f64 / zone.len().max(1) as f64
 }
 
 #[tokio::test(start_paused = true)]

@@ -84,7 +84,6 @@ fn scenario(chunk: usize, chunk_secs: f64) -> Scenario {
     s.test_vehicle.runs.clear();
     s.duration_secs = chunk_secs;
     s.seed += chunk as u64;
-    #[expect(clippy::cast_possible_truncation, reason = "whole seconds")]
     {
         s.start_unix_secs += (chunk as f64 * chunk_secs) as i64;
     }
@@ -106,7 +105,6 @@ fn fit(tr: &Trajectory, v: &Crossing) -> (f64, f64) {
     if n == 0 {
         return (f64::INFINITY, 0.0);
     }
-    #[expect(clippy::cast_precision_loss, reason = "sample counts are small")]
     (sum / n as f64, n as f64 / v.zone.len().max(1) as f64)
 }
 
@@ -164,7 +162,6 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
         drop((sim, crossed));
         // let the daemon take every datagram and finish the chunk's last tracks
         tokio::time::sleep(Duration::from_secs(2)).await;
-        #[expect(clippy::cast_precision_loss, reason = "small counts")]
         let s = Sample {
             simulated_hours: (k + 1) as f64 * chunk_secs / 3600.0,
             rss_mib: rss_mib(),

@@ -269,7 +269,6 @@ fn neighbour_columns_are_at_each_samples_own_time() {
     // interpolated there): gap = 50 + 25 t - 4 - 30 t
     for dt_ms in [50_i64, 100, 150, 1000] {
         let i = row(1, dt_ms * 1_000_000);
-        #[expect(clippy::cast_precision_loss, reason = "small test times")]
         let ts = dt_ms as f64 * 1e-3;
         let gap = 46.0 - 5.0 * ts;
         assert_eq!(prec.value(i), 2, "{dt_ms} ms");

@@ -756,9 +756,7 @@ impl RemapTable {
         let n = out_width * out_height;
         let mut index = Vec::with_capacity(n);
         let mut cell = Vec::with_capacity(n);
-        #[allow(clippy::cast_precision_loss)]
         let tab = REMAP_TAB as f64;
-        #[allow(clippy::cast_precision_loss)]
         let (wmax, hmax) = (
             src_width.saturating_sub(1) as f64,
             src_height.saturating_sub(1) as f64,
@@ -767,7 +765,6 @@ impl RemapTable {
             src_width >= 2 && src_height >= 2 && src_width * src_height < u32::MAX as usize;
         for v in 0..out_height {
             for u in 0..out_width {
-                #[allow(clippy::cast_precision_loss)]
                 let src = map([u as f64, v as f64]);
                 let inside = src.filter(|s| {
                     usable && s[0] >= 0.0 && s[1] >= 0.0 && s[0] <= wmax && s[1] <= hmax
@@ -783,12 +780,9 @@ impl RemapTable {
                 let (qx, qy) = ((sx * tab).round(), (sy * tab).round());
                 let x0 = (qx / tab).floor().min(wmax - 1.0);
                 let y0 = (qy / tab).floor().min(hmax - 1.0);
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let f = |q: f64, c: f64| ((q - c * tab) as usize).min(REMAP_TAB - 1);
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let idx = (y0 as usize) * src_width + x0 as usize;
                 index.push(u32::try_from(idx).unwrap_or(u32::MAX));
-                #[allow(clippy::cast_possible_truncation)]
                 cell.push((f(qy, y0) * REMAP_TAB + f(qx, x0)) as u16);
             }
         }
@@ -1016,7 +1010,13 @@ impl RemapBand<'_> {
     /// interpolated at once in the lanes of a `u64` (the portable path, and the pixels the SSE2
     /// path cannot load eight bytes for). On x86-64 the whole-band loop runs only in the test that
     /// compares it with the SSE2 path.
-    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    #[cfg_attr(
+        all(target_arch = "x86_64", not(test)),
+        expect(
+            dead_code,
+            reason = "on x86-64 only the test that compares it with the SSE2 path calls it"
+        )
+    )]
     fn remap_rgb(&self, src: &[u8], dst: &mut [u8]) {
         let stride = self.table.src_width * 3;
         for ((out, &idx), &k) in dst.chunks_exact_mut(3).zip(self.index).zip(self.cell) {
@@ -1045,7 +1045,6 @@ impl RemapBand<'_> {
             + lanes(lo, 0) * u64::from(w[2])
             + lanes(lo, 3) * u64::from(w[3])
             + REMAP_LANE_ROUND;
-        #[allow(clippy::cast_possible_truncation)]
         {
             out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
             out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
@@ -1084,7 +1083,6 @@ impl RemapBand<'_> {
                     + pack3(lower) * w64[2]
                     + pack3(&lower[C..]) * w64[3]
                     + REMAP_LANE_ROUND;
-                #[allow(clippy::cast_possible_truncation)]
                 {
                     out[0] = (v >> REMAP_WEIGHT_BITS) as u8;
                     out[1] = (v >> (REMAP_WEIGHT_BITS + 21)) as u8;
@@ -1096,7 +1094,6 @@ impl RemapBand<'_> {
                     + u32::from(upper[c + C]) * w[1]
                     + u32::from(lower[c]) * w[2]
                     + u32::from(lower[c + C]) * w[3];
-                #[allow(clippy::cast_possible_truncation)]
                 {
                     out[c] = ((v + round) >> REMAP_WEIGHT_BITS) as u8;
                 }
@@ -1130,7 +1127,6 @@ impl RemapBand<'_> {
                     + u32::from(r0[c + channels]) * w[1]
                     + u32::from(r1[c]) * w[2]
                     + u32::from(r1[c + channels]) * w[3];
-                #[allow(clippy::cast_possible_truncation)]
                 {
                     out[c] = ((v + round) >> REMAP_WEIGHT_BITS) as u8;
                 }
@@ -1580,7 +1576,6 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 let i = (y * w + x) * 3;
-                #[allow(clippy::cast_possible_truncation)]
                 {
                     src[i] = (x * 255 / (w - 1)) as u8;
                     src[i + 1] = (y * 255 / (h - 1)) as u8;
@@ -1594,7 +1589,6 @@ mod tests {
         let mut checked = 0;
         for v in (0..h).step_by(7) {
             for u in (0..w).step_by(7) {
-                #[allow(clippy::cast_precision_loss)]
                 let s = m.distort_pixel([u as f64, v as f64]);
                 let i = (v * w + u) * 3;
                 if s[0] < 0.0 || s[1] < 0.0 || s[0] > 319.0 || s[1] > 239.0 {
@@ -1605,12 +1599,10 @@ mod tests {
                 // 1/32 px as the table stores it.
                 let s = [(s[0] * 32.0).round() / 32.0, (s[1] * 32.0).round() / 32.0];
                 let sample = |c: usize| {
-                    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                     let (x0, y0) = (
                         (s[0].floor() as usize).min(w - 2),
                         (s[1].floor() as usize).min(h - 2),
                     );
-                    #[allow(clippy::cast_precision_loss)]
                     let (fx, fy) = (s[0] - x0 as f64, s[1] - y0 as f64);
                     let at = |x: usize, y: usize| f64::from(src[(y * w + x) * 3 + c]);
                     (1.0 - fy) * ((1.0 - fx) * at(x0, y0) + fx * at(x0 + 1, y0))

@@ -147,7 +147,6 @@ impl Conditioner {
         if pts.is_empty() {
             return None;
         }
-        #[allow(clippy::cast_precision_loss)]
         let n = pts.len() as f64;
         let (sx, sy) = pts
             .iter()
@@ -566,7 +565,6 @@ fn check_pairs(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Result<(), HomographyError
 
 /// Principal spreads of a point set: `(minor / major, major)`.
 fn spread_ratio(pts: &[[f64; 2]]) -> (f64, f64) {
-    #[allow(clippy::cast_precision_loss)]
     let n = pts.len() as f64;
     let (sx, sy) = pts
         .iter()
@@ -815,7 +813,6 @@ pub fn fit_homography_with_holdout(
 
 fn rms(it: impl Iterator<Item = f64>) -> f64 {
     let (s, n) = it.fold((0.0, 0usize), |(s, n), r| (s + r * r, n + 1));
-    #[allow(clippy::cast_precision_loss)]
     if n == 0 { 0.0 } else { (s / n as f64).sqrt() }
 }
 
@@ -944,14 +941,12 @@ fn ransac(
             best_count = count;
             best_cost = cost;
             best_mask.copy_from_slice(&mask);
-            #[allow(clippy::cast_precision_loss)]
             let w = count as f64 / n as f64;
             let p_good = w.powi(4);
             if p_good >= 1.0 {
                 needed = it;
             } else if p_good > 0.0 {
                 let k = (1.0 - cfg.confidence).ln() / (1.0 - p_good).ln();
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let k = if k.is_finite() {
                     k.ceil() as usize
                 } else {

@@ -300,17 +300,11 @@ fn class_name(c: ObjectClass) -> &'static str {
 }
 
 fn frame_time(t0: Timestamp, k: u64, fps: f64) -> Timestamp {
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
     let dt_ns = (k as f64 * 1e9 / fps).round() as i64;
     t0.add_nanos(dt_ns)
 }
 
 /// First and last frame index (from 0) inside `[start, end]`.
-#[allow(
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss
-)]
 fn frame_span(t0: Timestamp, start: Timestamp, end: Timestamp, fps: f64) -> Option<(u64, u64)> {
     let a = (start.secs_since(t0) * fps - 1e-6).ceil().max(0.0) as u64;
     let b = (end.secs_since(t0) * fps + 1e-6).floor();
@@ -616,7 +610,6 @@ impl<'a> Neighbourhood<'a> {
 ///
 /// # Errors
 /// [`LogError::Config`] for a non-positive or non-finite frame rate.
-#[allow(clippy::too_many_lines)]
 pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD, LogError> {
     let fps = config.frame_rate_hz;
     if !(fps.is_finite() && fps > 0.0) {
@@ -754,7 +747,6 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
                 break;
             }
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            #[allow(clippy::cast_precision_loss)]
             let dt = (rows[b].frame - rows[a].frame) as f64 / fps;
             if dt > 0.0 {
                 rows[i].x_acceleration = (rows[b].x_velocity - rows[a].x_velocity) / dt;
@@ -794,10 +786,8 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             .filter(|w| w[0].lane_id != w[1].lane_id)
             .count();
         let (a, b) = spans[vi];
-        #[allow(clippy::cast_precision_loss)]
         let n = vx.len().max(1) as f64;
         total_dist += traveled;
-        #[allow(clippy::cast_precision_loss)]
         {
             total_time += rows.len() as f64 / fps;
         }
@@ -854,7 +844,6 @@ pub fn highd(trajectories: &[Trajectory], config: &HighDConfig) -> Result<HighD,
             [usize::try_from(start.weekday.clamp(1, 7) - 1).unwrap_or(0)]
         .to_owned()
     });
-    #[allow(clippy::cast_precision_loss)]
     let duration = if kept.is_empty() {
         0.0
     } else {

@@ -655,7 +655,7 @@ impl WriterThread {
     }
 
     fn run(mut self, rx: &queue::Receiver<Command>) -> Result<WriteSummary, LogError> {
-        let flush_every = Duration::from_secs_f64(self.config.flush_interval_secs);
+        let flush_every = trajx_core::secs_duration(self.config.flush_interval_secs);
         let mut next_flush = Instant::now() + flush_every;
         let mut batch = VecDeque::new();
         'run: loop {
@@ -755,12 +755,12 @@ impl WriterThread {
             },
         };
         let delay = match self.stopped {
-            None => Duration::from_secs_f64(policy.initial_secs),
+            None => trajx_core::secs_duration(policy.initial_secs),
             Some((_, d)) => (d * 2)
                 .max(Duration::from_millis(1))
-                .min(Duration::from_secs_f64(policy.max_secs)),
+                .min(trajx_core::secs_duration(policy.max_secs)),
         };
-        let delay = delay.min(Duration::from_secs_f64(policy.max_secs));
+        let delay = delay.min(trajx_core::secs_duration(policy.max_secs));
         tracing::error!(
             path = %path.display(),
             error = %e,

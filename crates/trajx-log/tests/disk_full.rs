@@ -4,8 +4,6 @@
 //! said "I/O error from writing, or reading a compression stream", the recording never grew
 //! again after space was freed, and the daemon exited without its summary.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
-
 mod common;
 
 use trajx_core::support::test_python;

@@ -1147,7 +1147,10 @@ impl FusionTracker {
     /// The camera gate and cost of one (candidate, measurement) pair (module docs). With
     /// `prefilter`, pairs whose per-axis innovation already exceeds the gate are refused
     /// before the Mahalanobis distance is computed (their `d2` is then reported as infinite).
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the arguments are the named quantities of one formula"
+    )]
     fn camera_pair(
         &self,
         c: &Candidate,
@@ -1513,7 +1516,10 @@ impl FusionTracker {
 }
 
 impl Track {
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the arguments are the named quantities of one formula"
+    )]
     fn push_measured(
         &mut self,
         t: Timestamp,

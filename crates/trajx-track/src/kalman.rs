@@ -301,7 +301,10 @@ pub struct Chol4 {
     inv_diag: [f64; 4],
 }
 
-#[allow(clippy::needless_range_loop)] // index-based triangular loops read best here
+#[expect(
+    clippy::needless_range_loop,
+    reason = "index-based triangular loops read best here"
+)]
 impl Chol4 {
     /// Factors `a` (its lower triangle is read); `None` when it is not positive definite or
     /// not finite.
@@ -695,7 +698,6 @@ mod tests {
             *seed = seed
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
-            #[expect(clippy::cast_precision_loss, reason = "53 bits of a u64")]
             let u = (*seed >> 11) as f64 / (1_u64 << 53) as f64;
             u * 2.0 - 1.0
         };
