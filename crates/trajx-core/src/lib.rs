@@ -27,6 +27,7 @@
 //! ```
 
 mod bbox;
+pub mod civil;
 mod class;
 mod frame;
 mod ids;

@@ -213,28 +213,14 @@ impl GnssLog {
 /// Days since 1970-01-01 of a civil date (proleptic Gregorian).
 #[must_use]
 pub fn days_from_civil(year: i32, month: u32, day: u32) -> i64 {
-    let y = i64::from(year) - i64::from(month <= 2);
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let m = i64::from(month);
-    let doy = (153 * (if m > 2 { m - 3 } else { m + 9 }) + 2) / 5 + i64::from(day) - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
+    trajx_core::civil::days_from_civil(i64::from(year), i64::from(month), i64::from(day))
 }
 
 /// The civil date `(year, month, day)` of a timestamp (UTC).
 #[must_use]
 pub fn civil_from_timestamp(t: Timestamp) -> (i32, u32, u32) {
-    let z = t.as_nanos().div_euclid(NS_PER_DAY) + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (y as i32, m as u32, d as u32)
+    let (y, m, d) = trajx_core::civil::civil_from_days(t.as_nanos().div_euclid(NS_PER_DAY));
+    (y as i32, m, d)
 }
 
 /// Nanoseconds into the UTC day of a timestamp.

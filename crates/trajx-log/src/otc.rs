@@ -669,21 +669,11 @@ pub fn parse_date_time(text: &str) -> Option<Timestamp> {
         let exp = u32::try_from(9 - frac.len()).ok()?;
         nanos = frac.parse::<i64>().ok()? * 10i64.pow(exp);
     }
-    let days = days_from_civil(y, mo, d);
+    let days = trajx_core::civil::days_from_civil(y, mo, d);
     let secs = days * 86_400 + h * 3600 + mi * 60 + s;
     Some(Timestamp::from_nanos(secs * 1_000_000_000 + nanos))
 }
 
-/// Days since 1970-01-01 of a civil date (H. Hinnant's `days_from_civil`).
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y.rem_euclid(400);
-    let mp = (m + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
-}
 
 /// The recorded start and frame rate in OTVision's file-name convention
 /// (`<hostname>_FR<fps>_<YYYY-MM-DD_HH-MM-SS>`, e.g. `Testvideo_FR20_2020-01-01_00-00-00.mp4`):

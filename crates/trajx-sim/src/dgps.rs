@@ -263,17 +263,8 @@ pub fn civil_from_unix(t: Timestamp) -> (i64, u32, u32, f64) {
     let ns = t.as_nanos();
     let days = ns.div_euclid(86_400_000_000_000);
     let sod = ns.rem_euclid(86_400_000_000_000) as f64 * 1e-9;
-    // Howard Hinnant's days_from_civil inverse.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let y = yoe + era * 400;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    (if m <= 2 { y + 1 } else { y }, m as u32, d as u32, sod)
+    let (y, m, d) = trajx_core::civil::civil_from_days(days);
+    (y, m, d, sod)
 }
 
 fn hhmmss(sod: f64) -> String {
