@@ -29,6 +29,29 @@ impl ObjectClass {
         Self::Unknown,
     ];
 
+    /// Typical dimensions `[length_m, width_m, height_m]` of the class, used wherever a sensor
+    /// gives none: the radar's missing sizes, the camera footpoint's length-to-width ratio,
+    /// the nominal vehicle length of the heading check and the boxes drawn in Foxglove. The
+    /// values are the published class dimensions gathered in the design notes
+    /// (`shared/design/SENSOR-MODELS.md`, "Class dims"): car 4.5 x 1.8 x 1.5 m, motorcycle
+    /// 2.1 x 0.8 x 1.3 m, bus and truck 12.0 x 2.55 m (a rigid truck or a city bus; a
+    /// semi-trailer is 16.5 m) and 3.2 m high; unknown as a car.
+    #[must_use]
+    pub const fn nominal_dimensions_m(self) -> [f64; 3] {
+        match self {
+            Self::Car | Self::Unknown => [4.5, 1.8, 1.5],
+            Self::Bus | Self::Truck => [12.0, 2.55, 3.2],
+            Self::Motorcycle => [2.1, 0.8, 1.3],
+        }
+    }
+
+    /// `[length_m, width_m]` of [`ObjectClass::nominal_dimensions_m`].
+    #[must_use]
+    pub const fn nominal_footprint_m(self) -> [f64; 2] {
+        let [l, w, _] = self.nominal_dimensions_m();
+        [l, w]
+    }
+
     /// Maps a COCO class index (0-based, 80-class list) to our class: 2 car, 3 motorcycle,
     /// 5 bus, 7 truck; everything else is [`ObjectClass::Unknown`].
     #[must_use]

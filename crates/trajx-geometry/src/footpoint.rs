@@ -137,21 +137,28 @@ pub struct FootpointModel {
     /// Position of the camera on the road plane in the Setup frame, metres (default the Setup
     /// origin).
     pub camera_position_setup_m: [f64; 2],
-    /// Length over width of cars and vans (default 4.6 / 1.85).
+    /// Length over width of cars and vans (default 4.5 / 1.8,
+    /// [`trajx_core::ObjectClass::nominal_dimensions_m`]).
     pub car_length_to_width: f64,
-    /// Length over width of trucks and buses (default 12.0 / 2.55).
+    /// Length over width of trucks and buses (default 12.0 / 2.55, as above).
     pub truck_length_to_width: f64,
-    /// Length over width of motorcycles (default 2.1 / 0.8).
+    /// Length over width of motorcycles (default 2.1 / 0.8, as above).
     pub two_wheeler_length_to_width: f64,
+}
+
+/// Length over width of a class's nominal footprint.
+fn aspect(class: ObjectClass) -> f64 {
+    let [l, w] = class.nominal_footprint_m();
+    l / w
 }
 
 impl Default for FootpointModel {
     fn default() -> Self {
         Self {
             camera_position_setup_m: [0.0, 0.0],
-            car_length_to_width: 4.6 / 1.85,
-            truck_length_to_width: 12.0 / 2.55,
-            two_wheeler_length_to_width: 2.1 / 0.8,
+            car_length_to_width: aspect(ObjectClass::Car),
+            truck_length_to_width: aspect(ObjectClass::Truck),
+            two_wheeler_length_to_width: aspect(ObjectClass::Motorcycle),
         }
     }
 }

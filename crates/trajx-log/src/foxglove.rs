@@ -476,8 +476,8 @@ pub const fn frame_id(frame: TrajectoryFrame) -> &'static str {
 }
 
 /// Dimensions drawn when a track has no estimate yet, metres: a typical passenger car
-/// (length 4.5, width 1.8, height 1.5).
-pub const DEFAULT_BOX_M: [f64; 3] = [4.5, 1.8, 1.5];
+/// (length 4.5, width 1.8, height 1.5; [`ObjectClass::nominal_dimensions_m`]).
+pub const DEFAULT_BOX_M: [f64; 3] = ObjectClass::Car.nominal_dimensions_m();
 
 /// Heading of a track: the direction of its velocity, or 0 when (nearly) standing.
 fn heading_of(v: [f64; 2]) -> f64 {

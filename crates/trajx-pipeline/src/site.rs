@@ -142,15 +142,11 @@ fn undistort_box(model: &CameraModel, b: &BBox) -> Option<BBox> {
     BBox::new(min(&xs), min(&ys), max(&xs), max(&ys)).ok()
 }
 
-/// Nominal length of a class, metres (the footpoint model's nominal dimensions: car 4.6 m,
+/// Nominal length of a class, metres ([`ObjectClass::nominal_dimensions_m`]: car 4.5 m,
 /// truck and bus 12 m, motorcycle 2.1 m).
 #[must_use]
 pub fn nominal_length_m(class: ObjectClass) -> f64 {
-    match class {
-        ObjectClass::Truck | ObjectClass::Bus => 12.0,
-        ObjectClass::Motorcycle => 2.1,
-        ObjectClass::Car | ObjectClass::Unknown => 4.6,
-    }
+    class.nominal_dimensions_m()[0]
 }
 
 /// How the camera footpoint is corrected and how uncertain it is: when a live track's velocity

@@ -47,13 +47,13 @@ pub enum MountError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ClassSizes {
-    /// Car, default 4.5 x 1.8 m.
+    /// Car, default 4.5 x 1.8 m. Every default is [`ObjectClass::nominal_footprint_m`].
     pub car_m: [f64; 2],
     /// Bus, default 12.0 x 2.55 m.
     pub bus_m: [f64; 2],
     /// Truck, default 12.0 x 2.55 m (between a rigid truck and a semi-trailer).
     pub truck_m: [f64; 2],
-    /// Motorcycle, default 2.2 x 0.8 m.
+    /// Motorcycle, default 2.1 x 0.8 m.
     pub motorcycle_m: [f64; 2],
     /// Unknown, default as a car.
     pub unknown_m: [f64; 2],
@@ -62,11 +62,11 @@ pub struct ClassSizes {
 impl Default for ClassSizes {
     fn default() -> Self {
         Self {
-            car_m: [4.5, 1.8],
-            bus_m: [12.0, 2.55],
-            truck_m: [12.0, 2.55],
-            motorcycle_m: [2.2, 0.8],
-            unknown_m: [4.5, 1.8],
+            car_m: ObjectClass::Car.nominal_footprint_m(),
+            bus_m: ObjectClass::Bus.nominal_footprint_m(),
+            truck_m: ObjectClass::Truck.nominal_footprint_m(),
+            motorcycle_m: ObjectClass::Motorcycle.nominal_footprint_m(),
+            unknown_m: ObjectClass::Unknown.nominal_footprint_m(),
         }
     }
 }
