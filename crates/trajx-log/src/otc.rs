@@ -674,7 +674,6 @@ pub fn parse_date_time(text: &str) -> Option<Timestamp> {
     Some(Timestamp::from_nanos(secs * 1_000_000_000 + nanos))
 }
 
-
 /// The recorded start and frame rate in OTVision's file-name convention
 /// (`<hostname>_FR<fps>_<YYYY-MM-DD_HH-MM-SS>`, e.g. `Testvideo_FR20_2020-01-01_00-00-00.mp4`):
 /// `(start, fps)`; `fps` is `None` when the `_FR` part is missing or empty.
