@@ -3,9 +3,10 @@
 //! tracker, RTS smoothing) in camera-only, radar-only and fused mode, and compares the test
 //! vehicle's trajectory with its true front centre.
 //!
-//! `cargo run -p trajx-sim --release --example tracked_errors -- [scenario.toml]`
+//! `cargo run -p trajx-benches --release --example tracked_errors -- [scenario.toml]`
 //!
-//! As the paper: for each reference distance `d` in 35..=135 m (1 m steps) and run `i`, the error
+//! As the paper: for each reference distance `d` of the evaluation grid (`EvalConfig`: 35..=135 m
+//! in 1 m steps by default) and run `i`, the error
 //! is reference minus measurement at the time the reference is at `d` (eq. 1); bias and standard
 //! deviation over the runs per `d` (eqs. 2, 3); their means over `d` (Table I). The reference
 //! here is the simulator's truth (no dGPS noise, no clock offset), so these are the sensor and
@@ -29,6 +30,7 @@ use trajx_track::SensorMode;
 fn main() {
     // the evaluation zone (35-135 m by default)
     let zone = trajx_eval::eval::EvalConfig::default();
+    let grid = zone.grid().unwrap();
     let path = std::env::args().nth(1).map_or_else(
         || trajx_core::support::fixture("scenarios/paper_experiment.toml"),
         PathBuf::from,
@@ -75,10 +77,12 @@ fn main() {
         .map(trajx_sim::VehicleTruth::to_trajectory)
         .collect();
     println!(
-        "scenario {} seed {}: {} runs; errors = truth - track (m), Table I style over 35-135 m",
+        "scenario {} seed {}: {} runs; errors = truth - track (m), Table I style over {}-{} m",
         scenario.name,
         scenario.seed,
-        truths.len()
+        truths.len(),
+        zone.d_min_m,
+        zone.d_max_m
     );
     println!("mode        runs  bias_x  sd_x   bias_y  sd_y");
     for (name, mode) in [
@@ -101,8 +105,8 @@ fn main() {
             take(p.push(r.clone()));
         }
         take(p.finish());
-        // per run: errors at d = 35..=135 m
-        let mut per_d: Vec<Vec<[f64; 2]>> = vec![Vec::new(); 101];
+        // per run: errors at each reference distance of the zone's grid
+        let mut per_d: Vec<Vec<[f64; 2]>> = vec![Vec::new(); grid.len()];
         let mut associated = 0;
         for truth in &truths {
             // the trajectory closest to the truth over the evaluation interval
@@ -129,8 +133,7 @@ fn main() {
             }
             let Some((_, tr)) = best else { continue };
             associated += 1;
-            for (k, d) in (35..=135).enumerate() {
-                let d = f64::from(d);
+            for (k, &d) in grid.iter().enumerate() {
                 // the time the truth passes x = d (it drives in -x)
                 let i = truth.points.partition_point(|q| q.position_m[0] > d);
                 if i == 0 || i >= truth.points.len() {
