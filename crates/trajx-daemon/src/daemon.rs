@@ -459,30 +459,12 @@ pub async fn run_with_storage(
         log_stopped_drops,
         recording_failures,
         recording_write_errors,
-        malformed: counters
-            .iter()
-            .map(|(k, c)| (*k, c.malformed.load(Ordering::Relaxed)))
-            .collect(),
-        rejected: counters
-            .iter()
-            .map(|(k, c)| (*k, c.rejected.load(Ordering::Relaxed)))
-            .collect(),
-        kernel_dropped: counters
-            .iter()
-            .map(|(k, c)| (*k, c.kernel_dropped.load(Ordering::Relaxed)))
-            .collect(),
-        received: counters
-            .iter()
-            .map(|(k, c)| (*k, c.received.load(Ordering::Relaxed)))
-            .collect(),
-        restarts: counters
-            .iter()
-            .map(|(k, c)| (*k, c.restarts.load(Ordering::Relaxed)))
-            .collect(),
-        clock_refused: counters
-            .iter()
-            .map(|(k, c)| (*k, c.clock_refused.load(Ordering::Relaxed)))
-            .collect(),
+        malformed: per_sensor(&counters, |c| &c.malformed),
+        rejected: per_sensor(&counters, |c| &c.rejected),
+        kernel_dropped: per_sensor(&counters, |c| &c.kernel_dropped),
+        received: per_sensor(&counters, |c| &c.received),
+        restarts: per_sensor(&counters, |c| &c.restarts),
+        clock_refused: per_sensor(&counters, |c| &c.clock_refused),
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
         foxglove_ws_drops,
@@ -500,6 +482,17 @@ pub async fn run_with_storage(
         "daemon stopped"
     );
     Ok(summary)
+}
+
+/// One counter of every sensor, by sensor id.
+fn per_sensor(
+    counters: &BTreeMap<u16, Arc<SensorCounters>>,
+    counter: impl Fn(&SensorCounters) -> &AtomicU64,
+) -> BTreeMap<u16, u64> {
+    counters
+        .iter()
+        .map(|(k, c)| (*k, counter(c).load(Ordering::Relaxed)))
+        .collect()
 }
 
 fn handle(
