@@ -22,18 +22,6 @@ use trajx_eval::mot::{Matching, MotSequence, evaluate};
 use trajx_pipeline::FootpointPolicy;
 use trajx_track::{FusionConfig, SensorMode};
 
-/// The evaluation zone, metres down the road (`EvalConfig::d_min_m..=d_max_m`, 35-135 m).
-fn zone() -> std::ops::RangeInclusive<f64> {
-    let e = trajx_eval::eval::EvalConfig::default();
-    e.d_min_m..=e.d_max_m
-}
-
-fn clip(t: &Trajectory) -> Trajectory {
-    let mut c = t.clone();
-    c.points.retain(|p| zone().contains(&p.position_m[0]));
-    c
-}
-
 fn main() {
     let mut args = std::env::args().skip(1);
     let name = args
@@ -55,7 +43,7 @@ fn main() {
     let truth: Vec<Trajectory> = scene
         .truth
         .iter()
-        .map(|v| clip(&v.to_trajectory()))
+        .map(|v| sim_site::clip(&v.to_trajectory()))
         .collect();
     let gt = MotSequence::from_trajectories(&truth, &times);
     println!(
@@ -71,7 +59,7 @@ fn main() {
             p.with_footpoint_policy(policy)
                 .expect("a valid footpoint policy")
         });
-        let hyp: Vec<Trajectory> = trs.iter().map(clip).collect();
+        let hyp: Vec<Trajectory> = trs.iter().map(sim_site::clip).collect();
         if ghosts {
             print_ghosts(mode, &hyp, &truth, &times);
             print_duplicates(mode, &hyp, &truth, &times);

@@ -24,18 +24,6 @@ use trajx_core::{Timestamp, Trajectory};
 use trajx_eval::mot::{Matching, MotSequence, MotSummary, evaluate};
 use trajx_track::{FusionConfig, SensorMode};
 
-/// The evaluation zone, metres down the road (`EvalConfig::d_min_m..=d_max_m`, 35-135 m).
-fn zone() -> std::ops::RangeInclusive<f64> {
-    let e = trajx_eval::eval::EvalConfig::default();
-    e.d_min_m..=e.d_max_m
-}
-
-fn clip(t: &Trajectory) -> Trajectory {
-    let mut c = t.clone();
-    c.points.retain(|p| zone().contains(&p.position_m[0]));
-    c
-}
-
 fn grid(scene: &sim_site::Scene) -> Vec<Timestamp> {
     let n = (scene.duration_secs * 10.0).floor() as u64;
     (0..=n)
@@ -48,9 +36,9 @@ fn mot(scene: &sim_site::Scene, tracks: &[Trajectory]) -> MotSummary {
     let truth: Vec<Trajectory> = scene
         .truth
         .iter()
-        .map(|v| clip(&v.to_trajectory()))
+        .map(|v| sim_site::clip(&v.to_trajectory()))
         .collect();
-    let hyp: Vec<Trajectory> = tracks.iter().map(clip).collect();
+    let hyp: Vec<Trajectory> = tracks.iter().map(sim_site::clip).collect();
     evaluate(
         &MotSequence::from_trajectories(&truth, &times),
         &MotSequence::from_trajectories(&hyp, &times),
@@ -68,13 +56,13 @@ fn test_vehicle_cover(scene: &sim_site::Scene, tracks: &[Trajectory]) -> (usize,
         .iter()
         .find(|v| v.test_run.is_some())
         .expect("merge_short has a test-vehicle run");
-    let truth = clip(&tv.to_trajectory());
+    let truth = sim_site::clip(&tv.to_trajectory());
     let (mut in_zone, mut ids) = (0, Vec::new());
     for t in grid(scene) {
         let Some(p) = truth.interpolate(t) else {
             continue;
         };
-        if !zone().contains(&p.position_m[0]) {
+        if !sim_site::zone().contains(&p.position_m[0]) {
             continue;
         }
         in_zone += 1;

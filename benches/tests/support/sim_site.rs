@@ -125,3 +125,16 @@ pub fn run_with(
         })
         .collect()
 }
+
+/// The evaluation zone, metres down the road (`EvalConfig::d_min_m..=d_max_m`, 35-135 m).
+pub fn zone() -> std::ops::RangeInclusive<f64> {
+    let e = trajx_eval::eval::EvalConfig::default();
+    e.d_min_m..=e.d_max_m
+}
+
+/// `t` with only its samples inside the evaluation zone.
+pub fn clip(t: &Trajectory) -> Trajectory {
+    let mut c = t.clone();
+    c.points.retain(|p| zone().contains(&p.position_m[0]));
+    c
+}
