@@ -27,7 +27,10 @@
 //! * Measurements nobody took start tentative tracks, except camera detections that overlap a
 //!   matched detection of the same frame by [`FusionConfig::duplicate_iou`] (double detections); a track is confirmed after
 //!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
-//!   than [`FusionConfig::keep_alive_secs`] (checked at each frame's time), and it is reported
+//!   than [`FusionConfig::keep_alive_secs`] (checked at each frame's time; a tentative track
+//!   of a single camera detection, which has no velocity estimate, already when its box is
+//!   older than [`FusionConfig::box_max_age_secs`]: only the IoU with a fresh box continues
+//!   it, as in the IoU tracker), and it is reported
 //!   as finished only if it was confirmed, its best score reached `sigma_h` (a radar
 //!   measurement scores its existence probability, 1 when not reported) and it has at least
 //!   `t_min` updates; otherwise it is counted in [`TrackerStats::tracks_discarded`].
@@ -272,6 +275,25 @@ struct StepRecord {
 }
 
 impl Track {
+    /// A tentative track of one camera detection and nothing else: it has no velocity
+    /// estimate (its prediction spreads with `initial_speed_std_mps`, metres within a few
+    /// frames), so, as in the IoU tracker the paper builds on, only a detection overlapping
+    /// its box while that box is fresh ([`FusionConfig::box_max_age_secs`]) continues it.
+    fn single_camera_detection(&self) -> bool {
+        self.hits == 1 && self.radar_hits == 0 && !self.confirmed && self.last_box.is_some()
+    }
+
+    /// Whether the track finishes at `t`: no measurement updated it for more than
+    /// `keep_alive_secs`, or it is a [`Self::single_camera_detection`] whose box is no longer
+    /// fresh (nothing can continue it; without this, the tracks of false detections, with
+    /// gates tens of metres wide by the end of the keep-alive, met every measurement of the
+    /// scene).
+    fn expired(&self, t: Timestamp, cfg: &FusionConfig) -> bool {
+        let since = t.secs_since(self.last_update_t);
+        since > cfg.keep_alive_secs
+            || (since > cfg.box_max_age_secs && self.single_camera_detection())
+    }
+
     fn class(&self) -> ObjectClass {
         let votes = if self.camera_votes.iter().any(|&v| v > 0.0) {
             &self.camera_votes
@@ -585,17 +607,13 @@ impl FusionTracker {
     }
 
     fn expire(&mut self, t: Timestamp, out: &mut Vec<FinishedTrack>) {
-        let keep_alive = self.cfg.keep_alive_secs;
-        if !self
-            .tracks
-            .iter()
-            .any(|tr| t.secs_since(tr.last_update_t) > keep_alive)
-        {
+        let cfg = self.cfg;
+        if !self.tracks.iter().any(|tr| tr.expired(t, &cfg)) {
             return;
         }
         let gone: Vec<Track> = self
             .tracks
-            .extract_if(.., |tr| t.secs_since(tr.last_update_t) > keep_alive)
+            .extract_if(.., |tr| tr.expired(t, &cfg))
             .collect();
         for track in gone {
             self.retire(track, out);
