@@ -94,6 +94,8 @@ pub use schemas::{
 };
 pub use writer::{
     CustomRecord, FileSummary, LogCompression, LogConfig, LogRecord, LogSender, LogWriter,
-    MessageTap, SendFailure, WriteSummary, is_log_file, log_file_name,
+    MessageTap, Refused, SendFailure, Unqueued, WriteSummary, is_log_file, log_file_name,
 };
-pub use writer::{DiskFullSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure};
+pub use writer::{
+    DiskFullSwitch, DiskStallSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure,
+};

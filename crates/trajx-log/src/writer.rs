@@ -25,7 +25,9 @@ use crate::{LogError, utc};
 mod queue;
 mod storage;
 
-pub use storage::{DiskFullSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure};
+pub use storage::{
+    DiskFullSwitch, DiskStallSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure,
+};
 
 /// Most write failures a [`WriteSummary`] lists (the count goes on).
 const MAX_FAILURES_LISTED: usize = 100;
@@ -277,6 +279,29 @@ enum Command {
     Finish,
 }
 
+/// A record the full queue handed back ([`LogSender::try_send_or_return`]): not dropped, not
+/// counted; give it to [`LogSender::send_waiting`] or drop it.
+pub struct Unqueued(Command);
+
+impl std::fmt::Debug for Unqueued {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let topic = match &self.0 {
+            Command::Record { record, .. } => record.topic(),
+            _ => "",
+        };
+        f.debug_struct("Unqueued").field("topic", &topic).finish()
+    }
+}
+
+/// Why [`LogSender::try_send_or_return`] did not queue a record.
+#[derive(Debug)]
+pub enum Refused {
+    /// The queue was full: the record, handed back.
+    Full(Unqueued),
+    /// The writer thread has stopped. The record was dropped and counted.
+    WriterGone,
+}
+
 /// Why a record was not queued.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum SendFailure {
@@ -291,6 +316,13 @@ pub enum SendFailure {
 #[derive(Debug, Default)]
 struct Counters {
     dropped_full: AtomicU64,
+    /// Times a producer waited for room ([`LogSender::send_waiting`]).
+    waits: AtomicU64,
+    /// Waits that ended without room (each dropped its record, counted in `dropped_full`).
+    wait_timeouts: AtomicU64,
+    /// A wait ended without room and the queue has had none since: producers do not wait
+    /// again until a record is queued ([`LogSender::writer_stalled`]).
+    stalled: AtomicBool,
     dropped_gone: AtomicU64,
     /// Records dropped while recording was stopped after a write error.
     dropped_stopped: AtomicU64,
@@ -330,7 +362,10 @@ impl LogSender {
             received,
         };
         match self.tx.try_send(cmd) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.counters.stalled.store(false, Ordering::Relaxed);
+                Ok(())
+            }
             Err(queue::SendError::Full(_)) => {
                 self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
                 Err(SendFailure::QueueFull)
@@ -340,6 +375,104 @@ impl LogSender {
                 Err(SendFailure::WriterGone)
             }
         }
+    }
+
+    /// Queues a record without blocking; when the queue is full the record is handed back,
+    /// neither dropped nor counted, for [`LogSender::send_waiting`] (which may block, so a
+    /// task of an async runtime calls it on a blocking thread). When the writer has stopped,
+    /// the record is dropped and counted.
+    ///
+    /// # Errors
+    /// [`Refused::Full`] with the record, or [`Refused::WriterGone`].
+    pub fn try_send_or_return(
+        &self,
+        record: LogRecord,
+        received: Option<Timestamp>,
+    ) -> Result<(), Refused> {
+        let cmd = Command::Record {
+            record: Box::new(record),
+            received,
+        };
+        match self.tx.try_send(cmd) {
+            Ok(()) => {
+                self.counters.stalled.store(false, Ordering::Relaxed);
+                Ok(())
+            }
+            Err(queue::SendError::Full(cmd)) => Err(Refused::Full(Unqueued(cmd))),
+            Err(queue::SendError::Disconnected(_)) => {
+                self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+                Err(Refused::WriterGone)
+            }
+        }
+    }
+
+    /// Queues a record the full queue handed back, waiting up to `max_wait` (wall-clock
+    /// time) for room: the writer back-pressures its producer for a bounded time instead of
+    /// dropping at once. When the wait ends without room the record is dropped and counted
+    /// ([`LogSender::dropped`], [`LogSender::wait_timeouts`]), and until a record is queued
+    /// again ([`LogSender::writer_stalled`]) later records are dropped at once: a stalled disk
+    /// costs its producer one wait, not one per record. Blocks the calling thread.
+    ///
+    /// # Errors
+    /// [`SendFailure::QueueFull`] when no room came in time (or the writer was already
+    /// stalled), [`SendFailure::WriterGone`] when the writer has stopped; either is counted.
+    pub fn send_waiting(&self, record: Unqueued, max_wait: Duration) -> Result<(), SendFailure> {
+        if self.writer_stalled() {
+            self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
+            return Err(SendFailure::QueueFull);
+        }
+        self.counters.waits.fetch_add(1, Ordering::Relaxed);
+        match self.tx.send_timeout(record.0, max_wait) {
+            Ok(()) => Ok(()),
+            Err(queue::SendError::Full(_)) => {
+                self.counters.stalled.store(true, Ordering::Relaxed);
+                self.counters.wait_timeouts.fetch_add(1, Ordering::Relaxed);
+                self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(
+                    max_wait_secs = max_wait.as_secs_f64(),
+                    backlog = self.backlog(),
+                    "the MCAP writer took no record for the longest wait: records are dropped \
+                     and counted until it takes one again"
+                );
+                Err(SendFailure::QueueFull)
+            }
+            Err(queue::SendError::Disconnected(_)) => {
+                self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
+                Err(SendFailure::WriterGone)
+            }
+        }
+    }
+
+    /// Whether the last wait for room ended without it and no record has been queued since
+    /// ([`LogSender::send_waiting`] then drops at once).
+    #[must_use]
+    pub fn writer_stalled(&self) -> bool {
+        self.counters.stalled.load(Ordering::Relaxed)
+    }
+
+    /// Records queued for the writer now (those of the batch it is writing included): its
+    /// backlog, at most [`LogConfig::queue_capacity`].
+    #[must_use]
+    pub fn backlog(&self) -> usize {
+        self.tx.backlog().0
+    }
+
+    /// The largest backlog so far ([`LogSender::backlog`]).
+    #[must_use]
+    pub fn backlog_peak(&self) -> usize {
+        self.tx.backlog().1
+    }
+
+    /// Times a producer waited for room in the queue ([`LogSender::send_waiting`]).
+    #[must_use]
+    pub fn waits(&self) -> u64 {
+        self.counters.waits.load(Ordering::Relaxed)
+    }
+
+    /// Waits for room that ended without it, each dropping its record.
+    #[must_use]
+    pub fn wait_timeouts(&self) -> u64 {
+        self.counters.wait_timeouts.load(Ordering::Relaxed)
     }
 
     /// Queues a record, waiting while the queue is full (for offline use such as replay, where

@@ -12,7 +12,7 @@
 
 use std::collections::VecDeque;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 struct State<T> {
     items: VecDeque<T>,
@@ -22,6 +22,8 @@ struct State<T> {
     receiver_alive: bool,
     receiver_waiting: bool,
     senders_waiting: usize,
+    /// Most items held at once (queued plus in hand).
+    peak: usize,
 }
 
 struct Shared<T> {
@@ -41,7 +43,8 @@ impl<T> Shared<T> {
 
 /// Why a send failed; the item is handed back.
 pub(super) enum SendError<T> {
-    /// The queue is full (only from [`Sender::try_send`]).
+    /// The queue is full (from [`Sender::try_send`], or [`Sender::send_timeout`] after its
+    /// wait).
     Full(T),
     /// The receiver is gone.
     Disconnected(T),
@@ -77,6 +80,7 @@ pub(super) fn bounded<T>(capacity: usize) -> (Sender<T>, Receiver<T>) {
             receiver_alive: true,
             receiver_waiting: false,
             senders_waiting: 0,
+            peak: 0,
         }),
         not_empty: Condvar::new(),
         not_full: Condvar::new(),
@@ -93,6 +97,7 @@ pub(super) fn bounded<T>(capacity: usize) -> (Sender<T>, Receiver<T>) {
 impl<T> Sender<T> {
     fn push(&self, mut st: MutexGuard<'_, State<T>>, item: T) {
         st.items.push_back(item);
+        st.peak = st.peak.max(st.items.len() + st.in_hand);
         let wake = st.receiver_waiting;
         drop(st);
         if wake {
@@ -115,6 +120,19 @@ impl<T> Sender<T> {
 
     /// Queues `item`, waiting while the queue is full.
     pub(super) fn send(&self, item: T) -> Result<(), SendError<T>> {
+        self.send_until(item, None)
+    }
+
+    /// Queues `item`, waiting at most `timeout` while the queue is full; then it is handed
+    /// back as [`SendError::Full`].
+    pub(super) fn send_timeout(&self, item: T, timeout: Duration) -> Result<(), SendError<T>> {
+        // a timeout too large for the clock waits without limit
+        self.send_until(item, Some(Instant::now().checked_add(timeout)))
+    }
+
+    /// `deadline`: `None` waits without limit, `Some(None)` too (a deadline past the clock's
+    /// range).
+    fn send_until(&self, item: T, deadline: Option<Option<Instant>>) -> Result<(), SendError<T>> {
         let mut st = self.shared.lock();
         loop {
             if !st.receiver_alive {
@@ -125,13 +143,34 @@ impl<T> Sender<T> {
                 return Ok(());
             }
             st.senders_waiting += 1;
-            st = self
-                .shared
-                .not_full
-                .wait(st)
-                .unwrap_or_else(PoisonError::into_inner);
+            st = match deadline.flatten() {
+                None => self
+                    .shared
+                    .not_full
+                    .wait(st)
+                    .unwrap_or_else(PoisonError::into_inner),
+                Some(at) => {
+                    let left = at.saturating_duration_since(Instant::now());
+                    if left.is_zero() {
+                        st.senders_waiting -= 1;
+                        return Err(SendError::Full(item));
+                    }
+                    self.shared
+                        .not_full
+                        .wait_timeout(st, left)
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .0
+                }
+            };
             st.senders_waiting -= 1;
         }
+    }
+
+    /// Items held now (queued, and in the receiver's current batch), and the most held at
+    /// once so far.
+    pub(super) fn backlog(&self) -> (usize, usize) {
+        let st = self.shared.lock();
+        (st.items.len() + st.in_hand, st.peak)
     }
 }
 

@@ -172,3 +172,91 @@ impl LogStorage for DiskFullSwitch {
         Ok((path, Box::new(SwitchedFile { file, disk })))
     }
 }
+
+/// A disk that can stall: files on disk ([`crate::create_new_log_file`]), unbuffered, whose
+/// creation and writes block while the switch is on and go on where they were once it is
+/// released (a hung network mount, a device retrying for minutes). For tests and drills of
+/// what a writer's producers do while the writer thread cannot write.
+#[derive(Debug, Clone, Default)]
+pub struct DiskStallSwitch {
+    stalled: Arc<(std::sync::Mutex<bool>, std::sync::Condvar)>,
+    blocked: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl DiskStallSwitch {
+    /// A disk that writes.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stalls the disk (`true`) or releases it (`false`): blocked writes go on at once.
+    pub fn set_stalled(&self, stalled: bool) {
+        let (lock, cv) = &*self.stalled;
+        *lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = stalled;
+        cv.notify_all();
+    }
+
+    /// Writes and creations that found the disk stalled and waited, so far.
+    #[must_use]
+    pub fn blocked(&self) -> u64 {
+        self.blocked.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn wait(&self) {
+        let (lock, cv) = &*self.stalled;
+        let mut stalled = lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if *stalled {
+            self.blocked
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        while *stalled {
+            stalled = cv
+                .wait(stalled)
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+    }
+}
+
+/// A file of a [`DiskStallSwitch`].
+struct StallingFile {
+    file: File,
+    disk: DiskStallSwitch,
+}
+
+impl Write for StallingFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.disk.wait();
+        self.file.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for StallingFile {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(to)
+    }
+}
+
+impl LogFile for StallingFile {
+    fn sync_all(&mut self) -> std::io::Result<()> {
+        self.disk.wait();
+        self.file.sync_all()
+    }
+}
+
+impl LogStorage for DiskStallSwitch {
+    fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError> {
+        self.wait();
+        let (path, file) = crate::create_new_log_file(dir, name)?;
+        let disk = self.clone();
+        Ok((path, Box::new(StallingFile { file, disk })))
+    }
+}
