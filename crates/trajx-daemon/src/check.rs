@@ -24,13 +24,16 @@
 //! | `camera[i].camera_position_m`, `camera[i].roi`, `camera[i].homography.pairs` | finite |
 //!
 //! Numbers on the command line take the same ranges ([`cli_duration_secs`], [`cli_speed`]).
+//!
+//! A value out of range is a [`ConfigError`]; what the files refuse is a [`CheckError`] (the
+//! value's [`ConfigError`] and the site's [`SiteError`] inside it), each naming the key, the
+//! file and the value.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
-
-use crate::config::{CameraSource, SiteConfig};
+use crate::config::{CameraSource, ConfigError, SiteConfig};
 pub use crate::config::{MAX_CAPACITY, MAX_DURATION_SECS, MIN_ROTATE_BYTES};
+use crate::site::SiteError;
 
 /// Longest `tracker.keep_alive_secs`, seconds (`1e300` meant tracks never ended).
 pub const MAX_KEEP_ALIVE_SECS: f64 = 60.0;
@@ -43,6 +46,76 @@ pub const MAX_RATE_HZ: f64 = 1000.0;
 
 /// Slowest and fastest `--speed` (simulated seconds per wall-clock second).
 pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e6);
+
+/// Why a site does not pass its check; each names its key and file.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// A value the configuration refuses ([`SiteConfig::validate`]).
+    #[error(transparent)]
+    Config {
+        /// Why.
+        #[from]
+        source: ConfigError,
+    },
+    /// A camera's point pairs, calibration or homography fit, the map, or the pipeline.
+    #[error(transparent)]
+    Site {
+        /// Why.
+        #[from]
+        source: SiteError,
+    },
+    /// The output folder's nearest existing ancestor is not a folder.
+    #[error("at `output.dir`: {dir} cannot be a folder: {ancestor} is not a folder")]
+    OutputNotFolder {
+        /// The output folder.
+        dir: PathBuf,
+        /// Its nearest existing ancestor.
+        ancestor: PathBuf,
+    },
+    /// No file can be created in the output folder (or the ancestor it would be created in).
+    #[error(
+        "at `output.dir`: {dir} is not writable (cannot create a file in {probe_dir}): {source}"
+    )]
+    OutputNotWritable {
+        /// The output folder.
+        dir: PathBuf,
+        /// Where the probe file was tried.
+        probe_dir: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The probe file of the writability check cannot be removed.
+    #[error("cannot remove the probe file {path}: {source}")]
+    RemoveProbe {
+        /// The probe file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file a detecting camera reads cannot be opened.
+    #[error("at `{key}`: cannot {action} {path}: {source}")]
+    CameraFile {
+        /// The key naming it (`camera[0].source.model`).
+        key: String,
+        /// `open` or `read`.
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A class names file without a name.
+    #[error("at `{key}`: {path} names no class")]
+    NoClassNames {
+        /// The key (`camera[0].source.names`).
+        key: String,
+        /// The file.
+        path: PathBuf,
+    },
+}
 
 /// What a check found: the sensors, each camera's homography fit, the map, the output folder.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,7 +187,7 @@ impl SiteConfig {
     ///
     /// # Errors
     /// As [`prepare`].
-    pub fn check(&self) -> Result<CheckReport> {
+    pub fn check(&self) -> Result<CheckReport, CheckError> {
         Ok(prepare(self, self.tracker.mode)?.report)
     }
 }
@@ -125,8 +198,10 @@ impl SiteConfig {
 /// of a detecting camera (opened), the map (loaded).
 ///
 /// # Errors
-/// The first problem, naming its key or file.
-pub fn prepare(cfg: &SiteConfig, mode: trajx_track::SensorMode) -> Result<Prepared> {
+/// The first problem, naming its key or file: [`CheckError::Config`] for a value,
+/// [`CheckError::Site`] for the pairs, calibration, fit, map or pipeline, the other variants
+/// for the output folder and a detecting camera's files.
+pub fn prepare(cfg: &SiteConfig, mode: trajx_track::SensorMode) -> Result<Prepared, CheckError> {
     cfg.validate()?;
     let output_dir_exists = check_output_dir(&cfg.output.dir)?;
     for (i, c) in cfg.camera.iter().enumerate() {
@@ -134,28 +209,26 @@ pub fn prepare(cfg: &SiteConfig, mode: trajx_track::SensorMode) -> Result<Prepar
             path, model, names, ..
         } = &c.source
         {
+            let file_err = |field: &str, action, path: &Path| {
+                let key = format!("camera[{i}].source.{field}");
+                let path = path.to_path_buf();
+                move |source| CheckError::CameraFile {
+                    key,
+                    action,
+                    path,
+                    source,
+                }
+            };
             if let Some(p) = path {
-                std::fs::metadata(p).with_context(|| {
-                    format!("at `camera[{i}].source.path`: cannot open {}", p.display())
-                })?;
+                std::fs::metadata(p).map_err(file_err("path", "open", p))?;
             }
-            std::fs::File::open(model).with_context(|| {
-                format!(
-                    "at `camera[{i}].source.model`: cannot open {}",
-                    model.display()
-                )
-            })?;
-            let text = std::fs::read_to_string(names).with_context(|| {
-                format!(
-                    "at `camera[{i}].source.names`: cannot read {}",
-                    names.display()
-                )
-            })?;
+            std::fs::File::open(model).map_err(file_err("model", "open", model))?;
+            let text = std::fs::read_to_string(names).map_err(file_err("names", "read", names))?;
             if text.trim().is_empty() {
-                bail!(
-                    "at `camera[{i}].source.names`: {} names no class",
-                    names.display()
-                );
+                return Err(CheckError::NoClassNames {
+                    key: format!("camera[{i}].source.names"),
+                    path: names.clone(),
+                });
             }
         }
     }
@@ -183,7 +256,7 @@ pub fn prepare(cfg: &SiteConfig, mode: trajx_track::SensorMode) -> Result<Prepar
 
 /// The output folder exists and takes a new file, or its nearest existing ancestor is a folder
 /// that does (then the run creates it). Returns whether it exists.
-fn check_output_dir(dir: &Path) -> Result<bool> {
+fn check_output_dir(dir: &Path) -> Result<bool, CheckError> {
     let mut probe_in = dir;
     let exists = dir.exists();
     if !exists {
@@ -198,57 +271,71 @@ fn check_output_dir(dir: &Path) -> Result<bool> {
         }
     }
     if !probe_in.is_dir() {
-        bail!(
-            "at `output.dir`: {} cannot be a folder: {} is not a folder",
-            dir.display(),
-            probe_in.display()
-        );
+        return Err(CheckError::OutputNotFolder {
+            dir: dir.to_path_buf(),
+            ancestor: probe_in.to_path_buf(),
+        });
     }
     let probe = probe_in.join(format!(".trajx-check-{}", std::process::id()));
     std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&probe)
-        .with_context(|| {
-            format!(
-                "at `output.dir`: {} is not writable (cannot create a file in {})",
-                dir.display(),
-                probe_in.display()
-            )
+        .map_err(|source| CheckError::OutputNotWritable {
+            dir: dir.to_path_buf(),
+            probe_dir: probe_in.to_path_buf(),
+            source,
         })?;
-    std::fs::remove_file(&probe)
-        .with_context(|| format!("cannot remove the probe file {}", probe.display()))?;
+    std::fs::remove_file(&probe).map_err(|source| CheckError::RemoveProbe {
+        path: probe.clone(),
+        source,
+    })?;
     Ok(exists)
 }
 
-fn check_secs(key: &str, v: f64, lo_exclusive: bool, max: f64) -> Result<()> {
+fn check_secs(key: &str, v: f64, lo_exclusive: bool, max: f64) -> Result<(), ConfigError> {
     let low_ok = if lo_exclusive { v > 0.0 } else { v >= 0.0 };
     if !(v.is_finite() && low_ok && v <= max) {
         let lo = if lo_exclusive { "> 0" } else { ">= 0" };
-        bail!("at `{key}`: must be finite, {lo} and at most {max} s, got {v}");
+        return Err(ConfigError::range(
+            key,
+            v,
+            format!("finite, {lo} and at most {max} s"),
+        ));
     }
     Ok(())
 }
 
-fn check_rate(key: &str, hz: f64) -> Result<()> {
+fn check_rate(key: &str, hz: f64) -> Result<(), ConfigError> {
     let min = 1.0 / MAX_DURATION_SECS;
     if !(hz.is_finite() && (min..=MAX_RATE_HZ).contains(&hz)) {
-        bail!("at `{key}`: must be finite, from {min} (once a day) to {MAX_RATE_HZ} Hz, got {hz}");
+        return Err(ConfigError::range(
+            key,
+            hz,
+            format!("finite, from {min} (once a day) to {MAX_RATE_HZ} Hz"),
+        ));
     }
     Ok(())
 }
 
-fn check_count(key: &str, n: usize, min: usize) -> Result<()> {
+fn check_count(key: &str, n: usize, min: usize) -> Result<(), ConfigError> {
     if !(min..=MAX_CAPACITY).contains(&n) {
-        bail!("at `{key}`: must be from {min} to {MAX_CAPACITY}, got {n}");
+        return Err(ConfigError::range(
+            key,
+            n,
+            format!("from {min} to {MAX_CAPACITY}"),
+        ));
     }
     Ok(())
 }
 
-fn check_points(key: &str, points: impl IntoIterator<Item = [f64; 2]>) -> Result<()> {
+fn check_points(key: &str, points: impl IntoIterator<Item = [f64; 2]>) -> Result<(), ConfigError> {
     for (k, p) in points.into_iter().enumerate() {
         if !p.iter().all(|v| v.is_finite()) {
-            bail!("at `{key}[{k}]`: every coordinate must be finite, got {p:?}");
+            return Err(ConfigError::invalid(
+                format!("{key}[{k}]"),
+                format!("every coordinate must be finite, got {p:?}"),
+            ));
         }
     }
     Ok(())
@@ -258,8 +345,9 @@ fn check_points(key: &str, points: impl IntoIterator<Item = [f64; 2]>) -> Result
 /// leave open (see the [module docs](self)); called by [`SiteConfig::validate`].
 ///
 /// # Errors
-/// The first value out of range, naming its key.
-pub fn ranges(cfg: &SiteConfig) -> Result<()> {
+/// The first value out of range, naming its key ([`ConfigError::OutOfRange`],
+/// [`ConfigError::Invalid`]).
+pub fn ranges(cfg: &SiteConfig) -> Result<(), ConfigError> {
     let t = &cfg.tracker;
     check_secs(
         "tracker.keep_alive_secs",
@@ -293,10 +381,11 @@ pub fn ranges(cfg: &SiteConfig) -> Result<()> {
     if let Some(b) = cfg.output.rotate_bytes
         && !(MIN_ROTATE_BYTES..=MAX_ROTATE_BYTES).contains(&b)
     {
-        bail!(
-            "at `output.rotate_bytes`: must be from {MIN_ROTATE_BYTES} (1 MiB) to \
-             {MAX_ROTATE_BYTES} (1 TiB), got {b}"
-        );
+        return Err(ConfigError::range(
+            "output.rotate_bytes",
+            b,
+            format!("from {MIN_ROTATE_BYTES} (1 MiB) to {MAX_ROTATE_BYTES} (1 TiB)"),
+        ));
     }
     check_count(
         "output.foxglove_ws_queue_messages",
@@ -325,16 +414,18 @@ pub fn ranges(cfg: &SiteConfig) -> Result<()> {
             )?;
             check_rate(&format!("camera[{i}].source.rate_hz"), *rate_hz)?;
             if !(0.0..=1.0).contains(score_threshold) {
-                bail!(
-                    "at `camera[{i}].source.score_threshold`: must lie in [0, 1], got {score_threshold}"
-                );
+                return Err(ConfigError::invalid(
+                    format!("camera[{i}].source.score_threshold"),
+                    format!("must lie in [0, 1], got {score_threshold}"),
+                ));
             }
         }
         if !(c.border_margin_px.is_finite() && c.border_margin_px >= 0.0) {
-            bail!(
-                "at `camera[{i}].border_margin_px`: must be finite and >= 0, got {}",
-                c.border_margin_px
-            );
+            return Err(ConfigError::range(
+                format!("camera[{i}].border_margin_px"),
+                c.border_margin_px,
+                "finite and >= 0".to_owned(),
+            ));
         }
         check_points(
             &format!("camera[{i}].camera_position_m"),
@@ -345,12 +436,13 @@ pub fn ranges(cfg: &SiteConfig) -> Result<()> {
         }
         for (k, p) in c.homography.pairs.iter().enumerate() {
             if !p.pixel_px.iter().chain(&p.road_m).all(|v| v.is_finite()) {
-                bail!(
-                    "at `camera[{i}].homography.pairs[{k}]`: every coordinate must be finite, \
-                     got pixel {:?} road {:?}",
-                    p.pixel_px,
-                    p.road_m
-                );
+                return Err(ConfigError::invalid(
+                    format!("camera[{i}].homography.pairs[{k}]"),
+                    format!(
+                        "every coordinate must be finite, got pixel {:?} road {:?}",
+                        p.pixel_px, p.road_m
+                    ),
+                ));
             }
         }
     }

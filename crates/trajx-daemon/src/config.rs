@@ -1,15 +1,15 @@
 //! The site configuration (`site.toml`): sensors, calibration, tracker parameters, outputs.
 //!
-//! Every table rejects unknown keys; every value is checked after parsing. Errors name the key's
-//! path (`tracker.keep_alive_secs`, `radar[0].listen`) and the reason.
+//! Every table rejects unknown keys; every value is checked after parsing. Errors
+//! ([`ConfigError`], [`OverrideError`] for a `--set` that does not apply) name the key's path
+//! (`tracker.keep_alive_secs`, `radar[0].listen`), the value and the reason.
 
 use std::collections::HashSet;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
-use trajx_track::{FinaliseConfig, FusionConfig};
+use trajx_track::{FinaliseConfig, FusionConfig, TrackError};
 
 /// Longest duration a configuration may give, seconds (one day).
 pub const MAX_DURATION_SECS: f64 = 86_400.0;
@@ -24,6 +24,171 @@ pub const MAX_CAPACITY: usize = 1 << 20;
 
 /// Smallest file size for rotation, bytes (1 MiB: `rotate_bytes = 0` wrote 1,850 files in 6 s).
 pub const MIN_ROTATE_BYTES: u64 = 1 << 20;
+
+/// Why a site configuration is refused; each names its file, key path and value.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The configuration file cannot be read.
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file's text is refused.
+    #[error("in config {path}: {source}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: Box<ConfigError>,
+    },
+    /// The text does not parse into the layout: not TOML, an unknown key, a wrong type.
+    #[error("at `{key}`: {message}")]
+    Syntax {
+        /// The key's path (`radar[0].listen`).
+        key: String,
+        /// The parser's message (with the line).
+        message: String,
+    },
+    /// A number out of its documented range.
+    #[error("at `{key}`: must be {expected}, got {value}")]
+    OutOfRange {
+        /// The key's path.
+        key: String,
+        /// Its value.
+        value: String,
+        /// The range (`finite, > 0 and at most 86400 s`).
+        expected: String,
+    },
+    /// A value (or a combination of values) the site cannot run with.
+    #[error("at `{key}`: {reason}")]
+    Invalid {
+        /// The key's path.
+        key: String,
+        /// What is wrong, with the value.
+        reason: String,
+    },
+    /// `tracker` or `finalise` refused by the tracker's own check.
+    #[error("at `{section}`: {source}")]
+    Track {
+        /// `tracker` or `finalise`.
+        section: &'static str,
+        /// The tracker's error (names the field).
+        #[source]
+        source: TrackError,
+    },
+    /// `footpoint` refused by the pipeline's own check.
+    #[error("at `footpoint`: {source}")]
+    Footpoint {
+        /// The pipeline's error (names the field and its value).
+        #[source]
+        source: trajx_pipeline::PipelineError,
+    },
+    /// A camera's inline model refused by its own check.
+    #[error("at `camera[{index}].model`: {source}")]
+    CameraModel {
+        /// Index into the `camera` array.
+        index: usize,
+        /// The model's error.
+        #[source]
+        source: trajx_geometry::CameraError,
+    },
+    /// Neither a radar nor a camera.
+    #[error("no sensor configured: add a [[radar]] or [[camera]] table")]
+    NoSensor,
+    /// The configuration cannot be written as TOML (for the overrides).
+    #[error("cannot serialise the {what}: {source}")]
+    Serialise {
+        /// `configuration` or `overridden configuration`.
+        what: &'static str,
+        /// The TOML writer's error.
+        #[source]
+        source: toml::ser::Error,
+    },
+    /// A `--set` override that does not apply.
+    #[error("in override `{spec}`: {source}")]
+    Override {
+        /// The override as given (`tracker.keep_alive_secs=0.8`).
+        spec: String,
+        /// Why.
+        #[source]
+        source: OverrideError,
+    },
+    /// The configuration with the overrides applied is refused.
+    #[error("after the overrides {overrides:?}: {source}")]
+    AfterOverrides {
+        /// The overrides as given.
+        overrides: Vec<String>,
+        /// Why.
+        #[source]
+        source: Box<ConfigError>,
+    },
+}
+
+/// Why a `key.path[i].leaf=value` override does not apply to the TOML tree.
+#[derive(Debug, thiserror::Error)]
+pub enum OverrideError {
+    /// No `=`.
+    #[error("expected `key=value`")]
+    NoValue,
+    /// An index that is not `[n]`.
+    #[error("bad array index in `{segment}`")]
+    BadIndex {
+        /// The path segment (`radar[x]`).
+        segment: String,
+    },
+    /// `a..b`, a leading or trailing dot.
+    #[error("empty key in `{path}`")]
+    EmptyKey {
+        /// The key path.
+        path: String,
+    },
+    /// A path through a value that is not a table.
+    #[error("`{path}` is not a table")]
+    NotTable {
+        /// The path walked so far.
+        path: String,
+    },
+    /// An index into a value that is not an array.
+    #[error("`{path}` is not an array")]
+    NotArray {
+        /// The path walked so far.
+        path: String,
+    },
+    /// An index past the array's end.
+    #[error("`{path}` has {len} entries, no [{index}]")]
+    NoEntry {
+        /// The array's path.
+        path: String,
+        /// Its length.
+        len: usize,
+        /// The index asked for.
+        index: usize,
+    },
+}
+
+impl ConfigError {
+    /// A value out of range at `key`.
+    pub(crate) fn range(key: impl Into<String>, value: impl ToString, expected: String) -> Self {
+        Self::OutOfRange {
+            key: key.into(),
+            value: value.to_string(),
+            expected,
+        }
+    }
+
+    /// A bad value at `key`.
+    pub(crate) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Invalid {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
 
 /// The whole configuration.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -410,13 +575,18 @@ impl SiteConfig {
     /// Reads and checks a configuration file.
     ///
     /// # Errors
-    /// When the file cannot be read, does not parse (the message names the key path and the
-    /// line), or a value is out of range.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config {}", path.display()))?;
-        let mut cfg =
-            Self::parse(&text).with_context(|| format!("in config {}", path.display()))?;
+    /// [`ConfigError::Read`] when the file cannot be read; [`ConfigError::File`] around the
+    /// reason when it does not parse (the message names the key path and the line) or a value
+    /// is out of range.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut cfg = Self::parse(&text).map_err(|e| ConfigError::File {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         if let Some(m) = &mut cfg.map
             && m.file.is_relative()
@@ -441,12 +611,15 @@ impl SiteConfig {
     /// Parses and checks configuration text.
     ///
     /// # Errors
-    /// As [`SiteConfig::load`].
-    pub fn parse(text: &str) -> Result<Self> {
+    /// [`ConfigError::Syntax`] naming the key path, or what [`SiteConfig::validate`] refuses.
+    pub fn parse(text: &str) -> Result<Self, ConfigError> {
         let de = toml::Deserializer::new(text);
         let cfg: Self = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            anyhow::anyhow!("at `{path}`: {}", e.into_inner().message().trim())
+            let key = e.path().to_string();
+            ConfigError::Syntax {
+                key,
+                message: e.into_inner().message().trim().to_owned(),
+            }
         })?;
         cfg.validate()?;
         Ok(cfg)
@@ -460,20 +633,32 @@ impl SiteConfig {
     /// not valid TOML is taken as a bare string (`output.dir=out/x`). Overrides apply in order.
     ///
     /// # Errors
-    /// An override without `=`, a path through a value that is not a table or array, an array
-    /// index out of range, or a result the configuration rejects (unknown key, wrong type, value
-    /// out of range): each names the override.
-    pub fn with_overrides(&self, overrides: &[String]) -> Result<Self> {
+    /// [`ConfigError::Override`] for an override without `=`, a path through a value that is
+    /// not a table or array, an array index out of range ([`OverrideError`]);
+    /// [`ConfigError::AfterOverrides`] for a result the configuration rejects (unknown key,
+    /// wrong type, value out of range): each names the override.
+    pub fn with_overrides(&self, overrides: &[String]) -> Result<Self, ConfigError> {
         if overrides.is_empty() {
             return Ok(self.clone());
         }
-        let mut root = toml::Value::try_from(self).context("cannot serialise the configuration")?;
+        let mut root = toml::Value::try_from(self).map_err(|source| ConfigError::Serialise {
+            what: "configuration",
+            source,
+        })?;
         for o in overrides {
-            apply_override(&mut root, o).with_context(|| format!("in override `{o}`"))?;
+            apply_override(&mut root, o).map_err(|source| ConfigError::Override {
+                spec: o.clone(),
+                source,
+            })?;
         }
-        let text =
-            toml::to_string(&root).context("cannot serialise the overridden configuration")?;
-        Self::parse(&text).with_context(|| format!("after the overrides {overrides:?}"))
+        let text = toml::to_string(&root).map_err(|source| ConfigError::Serialise {
+            what: "overridden configuration",
+            source,
+        })?;
+        Self::parse(&text).map_err(|e| ConfigError::AfterOverrides {
+            overrides: overrides.to_vec(),
+            source: Box::new(e),
+        })
     }
 
     /// Checks values the types cannot.
@@ -485,7 +670,7 @@ impl SiteConfig {
     /// `output.rotate_bytes` at least [`MIN_ROTATE_BYTES`]; the other ranges in
     /// [`crate::check`]. What needs the files (pairs, calibration, map, output folder) is
     /// [`SiteConfig::check`].
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if let Some(id) = &self.site_id
             && (id.is_empty()
                 || id.starts_with(['.', '_'])
@@ -493,15 +678,22 @@ impl SiteConfig {
                     .chars()
                     .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-')))
         {
-            bail!(
-                "at `site_id`: `{id}` must be letters, digits, `.`, `_` or `-`, not starting with `.` or `_`"
-            );
+            return Err(ConfigError::invalid(
+                "site_id",
+                format!(
+                    "`{id}` must be letters, digits, `.`, `_` or `-`, not starting with `.` or `_`"
+                ),
+            ));
         }
-        self.tracker.validate().context("at `tracker`")?;
-        self.finalise.validate().context("at `finalise`")?;
-        self.footpoint.validate().context("at `footpoint`")?;
+        let track = |section, source| ConfigError::Track { section, source };
+        self.tracker.validate().map_err(|e| track("tracker", e))?;
+        self.finalise.validate().map_err(|e| track("finalise", e))?;
+        self.footpoint
+            .validate()
+            .map_err(|source| ConfigError::Footpoint { source })?;
         crate::check::ranges(self)?;
         let p = &self.pipeline;
+        let a_day = || format!("finite, from 0 to {MAX_DURATION_SECS} s (a day)");
         for (key, v) in [
             ("pipeline.reorder_window_secs", p.reorder_window_secs),
             ("pipeline.health_interval_secs", p.health_interval_secs),
@@ -517,23 +709,26 @@ impl SiteConfig {
             ("pipeline.clock_relearn_secs", p.clock_relearn_secs),
         ] {
             if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
-                bail!(
-                    "at `{key}`: must be finite, from 0 to {MAX_DURATION_SECS} s (a day), got {v}"
-                );
+                return Err(ConfigError::range(key, v, a_day()));
             }
         }
         if p.health_interval_secs < MIN_HEALTH_INTERVAL_SECS {
-            bail!(
-                "at `pipeline.health_interval_secs`: must be at least {MIN_HEALTH_INTERVAL_SECS} s, got {}",
-                p.health_interval_secs
-            );
+            return Err(ConfigError::range(
+                "pipeline.health_interval_secs",
+                p.health_interval_secs,
+                format!("at least {MIN_HEALTH_INTERVAL_SECS} s"),
+            ));
         }
         for (key, v) in [
             ("pipeline.clock_tolerance_secs", p.clock_tolerance_secs),
             ("pipeline.clock_relearn_secs", p.clock_relearn_secs),
         ] {
             if v < MIN_CLOCK_TOLERANCE_SECS {
-                bail!("at `{key}`: must be at least {MIN_CLOCK_TOLERANCE_SECS} s, got {v}");
+                return Err(ConfigError::range(
+                    key,
+                    v,
+                    format!("at least {MIN_CLOCK_TOLERANCE_SECS} s"),
+                ));
             }
         }
         for (key, v) in [
@@ -541,128 +736,157 @@ impl SiteConfig {
             ("output.retry_max_secs", self.output.retry_max_secs),
         ] {
             if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
-                bail!(
-                    "at `{key}`: must be finite, from 0 to {MAX_DURATION_SECS} s (a day), got {v}"
-                );
+                return Err(ConfigError::range(key, v, a_day()));
             }
         }
         if !(1..=MAX_CAPACITY).contains(&p.channel_capacity) {
-            bail!(
-                "at `pipeline.channel_capacity`: must be from 1 to {MAX_CAPACITY}, got {}",
-                p.channel_capacity
-            );
+            return Err(ConfigError::range(
+                "pipeline.channel_capacity",
+                p.channel_capacity,
+                format!("from 1 to {MAX_CAPACITY}"),
+            ));
         }
         if let Some(s) = self.output.rotate_secs
             && (!s.is_finite() || s <= 0.0 || s > MAX_DURATION_SECS)
         {
-            bail!(
-                "at `output.rotate_secs`: must be finite, > 0 and at most {MAX_DURATION_SECS} s, got {s}"
-            );
+            return Err(ConfigError::range(
+                "output.rotate_secs",
+                s,
+                format!("finite, > 0 and at most {MAX_DURATION_SECS} s"),
+            ));
         }
         let mut ids = HashSet::new();
         for (i, r) in self.radar.iter().enumerate() {
             if !ids.insert(r.id) {
-                bail!("at `radar[{i}].id`: sensor id {} is used twice", r.id);
+                return Err(ConfigError::invalid(
+                    format!("radar[{i}].id"),
+                    format!("sensor id {} is used twice", r.id),
+                ));
             }
             check_mount(&format!("radar[{i}].mount"), &r.mount)?;
+            let bad = |field: &str, reason: &str| {
+                Err(ConfigError::invalid(format!("radar[{i}].{field}"), reason))
+            };
             match (r.format, &r.listen, &r.can_interface) {
                 (RadarFormatName::Ars408Socketcan, _, Some(name)) if !name.is_empty() => {}
                 (RadarFormatName::Ars408Socketcan, _, _) => {
-                    bail!(
-                        "at `radar[{i}].can_interface`: an ars408_socketcan radar needs its CAN interface"
-                    )
+                    return bad(
+                        "can_interface",
+                        "an ars408_socketcan radar needs its CAN interface",
+                    );
                 }
                 (_, Some(_), None) => {}
-                (_, None, _) => bail!("at `radar[{i}].listen`: a UDP radar needs a listen address"),
+                (_, None, _) => return bad("listen", "a UDP radar needs a listen address"),
                 (_, Some(_), Some(_)) => {
-                    bail!("at `radar[{i}].can_interface`: only for the ars408_socketcan format")
+                    return bad("can_interface", "only for the ars408_socketcan format");
                 }
             }
             if r.can_sensor_id > 7 {
-                bail!(
-                    "at `radar[{i}].can_sensor_id`: must be 0..=7, got {}",
-                    r.can_sensor_id
-                );
+                return Err(ConfigError::range(
+                    format!("radar[{i}].can_sensor_id"),
+                    r.can_sensor_id,
+                    "0..=7".to_owned(),
+                ));
             }
         }
         for (i, c) in self.camera.iter().enumerate() {
-            if !ids.insert(c.id) {
-                bail!("at `camera[{i}].id`: sensor id {} is used twice", c.id);
-            }
-            if let CameraSource::Frames {
-                path,
-                live,
-                live_stall_timeout_secs,
-                ..
-            } = &c.source
-            {
-                match (path, live) {
-                    (Some(_), None) => {}
-                    (None, Some(_)) if cfg!(feature = "live") => {}
-                    (None, Some(_)) => bail!(
-                        "at `camera[{i}].source.live`: this trajx-rs was built without live \
-                         camera support; rebuild with `cargo build --release -p trajx-rs \
-                         --features live` (needs GStreamer, see the README)"
-                    ),
-                    _ => bail!("at `camera[{i}].source`: give exactly one of `path` and `live`"),
-                }
-                if !(live_stall_timeout_secs.is_finite() && *live_stall_timeout_secs > 0.0) {
-                    bail!(
-                        "at `camera[{i}].source.live_stall_timeout_secs`: must be > 0, got {live_stall_timeout_secs}"
-                    );
-                }
-            }
-            let h = &c.homography;
-            if h.pairs.is_empty() && h.pairs_csv.is_none() {
-                bail!("at `camera[{i}].homography`: give `pairs` or `pairs_csv`");
-            }
-            if !h.pairs.is_empty() && h.pairs.len() < 4 {
-                bail!(
-                    "at `camera[{i}].homography.pairs`: a homography needs at least 4 pairs, got {}",
-                    h.pairs.len()
-                );
-            }
-            if !(h.ransac_threshold_m.is_finite() && h.ransac_threshold_m > 0.0) {
-                bail!("at `camera[{i}].homography.ransac_threshold_m`: must be > 0");
-            }
-            check_mount(
-                &format!("camera[{i}].homography.setup_from_road"),
-                &h.setup_from_road,
-            )?;
-            let n = &c.pixel_noise;
-            if !(n.edge_sigma_fraction.is_finite() && n.edge_sigma_fraction >= 0.0) {
-                bail!("at `camera[{i}].pixel_noise.edge_sigma_fraction`: must be >= 0");
-            }
-            if !(n.floor_px.is_finite() && n.floor_px > 0.0) {
-                bail!("at `camera[{i}].pixel_noise.floor_px`: must be > 0");
-            }
-            if !(c.footpoint_sigma_m.is_finite() && c.footpoint_sigma_m >= 0.0) {
-                bail!("at `camera[{i}].footpoint_sigma_m`: must be finite and >= 0");
-            }
-            if c.model.is_some() && c.calibration.is_some() {
-                bail!("at `camera[{i}]`: give `model` or `calibration`, not both");
-            }
-            if let Some(m) = &c.model {
-                m.validate()
-                    .map_err(|e| anyhow::anyhow!("at `camera[{i}].model`: {e}"))?;
-            }
-            if let Some(roi) = &c.roi
-                && roi.len() < 3
-            {
-                bail!("at `camera[{i}].roi`: a polygon needs at least 3 points");
-            }
+            check_camera(i, c, &mut ids)?;
         }
         if let Some(m) = &self.map {
             check_mount("map.map_from_setup", &m.map_from_setup)?;
         }
         if self.radar.is_empty() && self.camera.is_empty() {
-            bail!("no sensor configured: add a [[radar]] or [[camera]] table");
+            return Err(ConfigError::NoSensor);
         }
         Ok(())
     }
 }
 
-fn check_mount(key: &str, m: &MountSection) -> Result<()> {
+/// The checks of one camera section (`ids`: the sensor ids taken so far).
+fn check_camera(i: usize, c: &CameraSection, ids: &mut HashSet<u16>) -> Result<(), ConfigError> {
+    let invalid = |field: &str, reason: String| {
+        let key = if field.is_empty() {
+            format!("camera[{i}]")
+        } else {
+            format!("camera[{i}].{field}")
+        };
+        Err(ConfigError::invalid(key, reason))
+    };
+    if !ids.insert(c.id) {
+        return invalid("id", format!("sensor id {} is used twice", c.id));
+    }
+    if let CameraSource::Frames {
+        path,
+        live,
+        live_stall_timeout_secs,
+        ..
+    } = &c.source
+    {
+        match (path, live) {
+            (Some(_), None) => {}
+            (None, Some(_)) if cfg!(feature = "live") => {}
+            (None, Some(_)) => {
+                return invalid(
+                    "source.live",
+                    "this trajx-rs was built without live camera support; rebuild with \
+                     `cargo build --release -p trajx-rs --features live` (needs GStreamer, see \
+                     the README)"
+                        .to_owned(),
+                );
+            }
+            _ => return invalid("source", "give exactly one of `path` and `live`".to_owned()),
+        }
+        if !(live_stall_timeout_secs.is_finite() && *live_stall_timeout_secs > 0.0) {
+            return Err(ConfigError::range(
+                format!("camera[{i}].source.live_stall_timeout_secs"),
+                live_stall_timeout_secs,
+                "> 0".to_owned(),
+            ));
+        }
+    }
+    let h = &c.homography;
+    if h.pairs.is_empty() && h.pairs_csv.is_none() {
+        return invalid("homography", "give `pairs` or `pairs_csv`".to_owned());
+    }
+    if !h.pairs.is_empty() && h.pairs.len() < 4 {
+        return invalid(
+            "homography.pairs",
+            format!("a homography needs at least 4 pairs, got {}", h.pairs.len()),
+        );
+    }
+    if !(h.ransac_threshold_m.is_finite() && h.ransac_threshold_m > 0.0) {
+        return invalid("homography.ransac_threshold_m", "must be > 0".to_owned());
+    }
+    check_mount(
+        &format!("camera[{i}].homography.setup_from_road"),
+        &h.setup_from_road,
+    )?;
+    let n = &c.pixel_noise;
+    if !(n.edge_sigma_fraction.is_finite() && n.edge_sigma_fraction >= 0.0) {
+        return invalid("pixel_noise.edge_sigma_fraction", "must be >= 0".to_owned());
+    }
+    if !(n.floor_px.is_finite() && n.floor_px > 0.0) {
+        return invalid("pixel_noise.floor_px", "must be > 0".to_owned());
+    }
+    if !(c.footpoint_sigma_m.is_finite() && c.footpoint_sigma_m >= 0.0) {
+        return invalid("footpoint_sigma_m", "must be finite and >= 0".to_owned());
+    }
+    if c.model.is_some() && c.calibration.is_some() {
+        return invalid("", "give `model` or `calibration`, not both".to_owned());
+    }
+    if let Some(m) = &c.model {
+        m.validate()
+            .map_err(|source| ConfigError::CameraModel { index: i, source })?;
+    }
+    if let Some(roi) = &c.roi
+        && roi.len() < 3
+    {
+        return invalid("roi", "a polygon needs at least 3 points".to_owned());
+    }
+    Ok(())
+}
+
+fn check_mount(key: &str, m: &MountSection) -> Result<(), ConfigError> {
     for (field, v) in [
         ("x_m", m.x_m),
         ("y_m", m.y_m),
@@ -670,16 +894,20 @@ fn check_mount(key: &str, m: &MountSection) -> Result<()> {
         ("yaw_rad", m.yaw_rad),
     ] {
         if !v.is_finite() {
-            bail!("at `{key}.{field}`: must be finite, got {v}");
+            return Err(ConfigError::range(
+                format!("{key}.{field}"),
+                v,
+                "finite".to_owned(),
+            ));
         }
     }
     Ok(())
 }
 
 /// One `key.path[i].leaf=value` override into a TOML tree.
-fn apply_override(root: &mut toml::Value, spec: &str) -> Result<()> {
+fn apply_override(root: &mut toml::Value, spec: &str) -> Result<(), OverrideError> {
     let Some((path, value)) = spec.split_once('=') else {
-        bail!("expected `key=value`");
+        return Err(OverrideError::NoValue);
     };
     let path = path.trim();
     let value = value.trim();
@@ -695,13 +923,17 @@ fn apply_override(root: &mut toml::Value, spec: &str) -> Result<()> {
                 let idx = rest
                     .strip_suffix(']')
                     .and_then(|i| i.parse::<usize>().ok())
-                    .with_context(|| format!("bad array index in `{seg}`"))?;
+                    .ok_or_else(|| OverrideError::BadIndex {
+                        segment: seg.to_owned(),
+                    })?;
                 (name, Some(idx))
             }
             None => (seg, None),
         };
         if name.is_empty() {
-            bail!("empty key in `{path}`");
+            return Err(OverrideError::EmptyKey {
+                path: path.to_owned(),
+            });
         }
         steps.push((name.to_owned(), index));
     }
@@ -710,9 +942,9 @@ fn apply_override(root: &mut toml::Value, spec: &str) -> Result<()> {
     let mut walked = String::new();
     for (k, (name, index)) in steps.iter().enumerate() {
         let is_last = k == last_step;
-        let table = at
-            .as_table_mut()
-            .with_context(|| format!("`{walked}` is not a table"))?;
+        let table = at.as_table_mut().ok_or_else(|| OverrideError::NotTable {
+            path: walked.clone(),
+        })?;
         if !walked.is_empty() {
             walked.push('.');
         }
@@ -728,11 +960,15 @@ fn apply_override(root: &mut toml::Value, spec: &str) -> Result<()> {
             Some(i) => {
                 let array = entry
                     .as_array_mut()
-                    .with_context(|| format!("`{walked}` is not an array"))?;
+                    .ok_or_else(|| OverrideError::NotArray {
+                        path: walked.clone(),
+                    })?;
                 let len = array.len();
-                let slot = array
-                    .get_mut(*i)
-                    .with_context(|| format!("`{walked}` has {len} entries, no [{i}]"))?;
+                let slot = array.get_mut(*i).ok_or_else(|| OverrideError::NoEntry {
+                    path: walked.clone(),
+                    len,
+                    index: *i,
+                })?;
                 walked.push_str(&format!("[{i}]"));
                 if is_last {
                     *slot = value;

@@ -115,7 +115,9 @@ impl From<DatasetError> for ExportError {
     }
 }
 
-fn site_err(what: impl Into<String>) -> impl FnOnce(anyhow::Error) -> ExportError {
+fn site_err<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
+    what: impl Into<String>,
+) -> impl FnOnce(E) -> ExportError {
     let what = what.into();
     move |e| ExportError::Site {
         what,

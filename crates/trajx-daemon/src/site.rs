@@ -1,24 +1,148 @@
 //! From a site configuration to a running pipeline: fits each camera's homography and reports
 //! its residuals, turns mount sections into radar mounts, loads the map
 //! ([`build_pipeline`]), and the MCAP writer settings of a site ([`log_config`]).
+//!
+//! What the files or the fit refuse is a [`SiteError`] naming the camera's key or the file.
 
-use anyhow::{Context, Result, bail};
+use std::path::PathBuf;
+
 use trajx_core::SensorId;
 use trajx_geometry::{
-    CameraCalibration, CameraModel, HomographyConfig, Pose2, RansacConfig, fit_homography,
+    CameraCalibration, CameraError, CameraModel, HomographyConfig, HomographyError, Pose2,
+    RansacConfig, fit_homography,
 };
-use trajx_pipeline::{CameraSite, PixelNoise, RadarSite, undistort_point};
+use trajx_pipeline::{CameraSite, PipelineError, PixelNoise, RadarSite, undistort_point};
 use trajx_sensors::RadarMount;
 
 use crate::config::{CameraSection, HomographySection, PointPair, RadarSection, SiteConfig};
 
+/// Why a site's cameras, map or pipeline cannot be set up; each names the key or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SiteError {
+    /// The point pairs file cannot be read.
+    #[error("cannot read point pairs {path}: {source}")]
+    ReadPairs {
+        /// The CSV file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A point pair row with a coordinate that is not finite.
+    #[error("{path}:{line}: every coordinate must be finite, got `{text}`")]
+    PairNotFinite {
+        /// The CSV file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The row.
+        text: String,
+    },
+    /// A point pair row that is not four numbers.
+    #[error("{path}:{line}: expected 4 numbers `u_px,v_px,x_m,y_m`, got `{text}`")]
+    PairMalformed {
+        /// The CSV file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The row.
+        text: String,
+    },
+    /// A camera's calibration file cannot be read.
+    #[error("at `camera[{index}].calibration`: cannot read {path}: {source}")]
+    ReadCalibration {
+        /// Index into the `camera` array.
+        index: usize,
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A camera's calibration file does not parse or holds a bad model.
+    #[error("at `camera[{index}].calibration`: {path}: {source}")]
+    Calibration {
+        /// Index into the `camera` array.
+        index: usize,
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: CameraError,
+    },
+    /// Fewer than four point pairs.
+    #[error("at `camera[{index}].homography`: a homography needs at least 4 pairs, got {pairs}")]
+    TooFewPairs {
+        /// Index into the `camera` array.
+        index: usize,
+        /// Pairs given.
+        pairs: usize,
+    },
+    /// A pair's pixel does not undistort with the camera's model.
+    #[error("at `camera[{index}].homography`: cannot undistort a pixel: {source}")]
+    Undistort {
+        /// Index into the `camera` array.
+        index: usize,
+        /// The pixel `[u, v]`.
+        pixel_px: [f64; 2],
+        /// Why.
+        #[source]
+        source: CameraError,
+    },
+    /// The homography fit failed.
+    #[error("at `camera[{index}].homography`: the fit failed: {source}")]
+    Fit {
+        /// Index into the `camera` array.
+        index: usize,
+        /// Why.
+        #[source]
+        source: HomographyError,
+    },
+    /// The fit's inlier residual is not finite.
+    #[error("at `camera[{index}].homography`: the fit is degenerate (inlier residual {rms_m})")]
+    Degenerate {
+        /// Index into the `camera` array.
+        index: usize,
+        /// The RMS inlier residual, road metres.
+        rms_m: f64,
+    },
+    /// The map does not load.
+    #[error("at `map.file`: cannot load {path}: {source}")]
+    Map {
+        /// The OpenDRIVE file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: trajx_map::MapError,
+    },
+    /// The pipeline refuses the sites (a sensor id used twice, invalid parameters).
+    #[error("cannot set up the pipeline: {source}")]
+    Pipeline {
+        /// Why.
+        #[source]
+        source: PipelineError,
+    },
+    /// The pipeline refuses the footpoint policy.
+    #[error("at `footpoint`: {source}")]
+    Footpoint {
+        /// Why.
+        #[source]
+        source: PipelineError,
+    },
+}
+
 /// Reads a homography's point pairs: inline, or from a `u_px,v_px,x_m,y_m` CSV (a header line
 /// and `#` comments are skipped).
-pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
+///
+/// # Errors
+/// [`SiteError::ReadPairs`], [`SiteError::PairNotFinite`], [`SiteError::PairMalformed`].
+pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>, SiteError> {
     let mut pairs = h.pairs.clone();
     if let Some(path) = &h.pairs_csv {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read point pairs {}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|source| SiteError::ReadPairs {
+            path: path.clone(),
+            source,
+        })?;
         for (n, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() || line.starts_with('#') {
@@ -27,11 +151,13 @@ pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
             let vals: Vec<&str> = line.split(',').map(str::trim).collect();
             let parsed: Result<Vec<f64>, _> = vals.iter().map(|v| v.parse::<f64>()).collect();
             match parsed {
-                Ok(v) if v.len() == 4 && !v.iter().all(|x| x.is_finite()) => bail!(
-                    "{}:{}: every coordinate must be finite, got `{line}`",
-                    path.display(),
-                    n + 1
-                ),
+                Ok(v) if v.len() == 4 && !v.iter().all(|x| x.is_finite()) => {
+                    return Err(SiteError::PairNotFinite {
+                        path: path.clone(),
+                        line: n + 1,
+                        text: line.to_owned(),
+                    });
+                }
                 Ok(v) if v.len() == 4 => {
                     pairs.push(PointPair {
                         pixel_px: [v[0], v[1]],
@@ -39,30 +165,35 @@ pub fn point_pairs(h: &HomographySection) -> Result<Vec<PointPair>> {
                     });
                 }
                 _ if n == 0 => {} // header
-                _ => bail!(
-                    "{}:{}: expected 4 numbers `u_px,v_px,x_m,y_m`, got `{line}`",
-                    path.display(),
-                    n + 1
-                ),
+                _ => {
+                    return Err(SiteError::PairMalformed {
+                        path: path.clone(),
+                        line: n + 1,
+                        text: line.to_owned(),
+                    });
+                }
             }
         }
     }
     Ok(pairs)
 }
 
-/// The camera model of a camera section: inline, or from its calibration file.
-pub fn camera_model(i: usize, c: &CameraSection) -> Result<Option<CameraModel>> {
+/// The camera model of a camera section (`i`: its index): inline, or from its calibration
+/// file.
+///
+/// # Errors
+/// [`SiteError::ReadCalibration`], [`SiteError::Calibration`].
+pub fn camera_model(i: usize, c: &CameraSection) -> Result<Option<CameraModel>, SiteError> {
     if let Some(m) = c.model {
         return Ok(Some(m));
     }
     let Some(path) = &c.calibration else {
         return Ok(None);
     };
-    let text = std::fs::read_to_string(path).with_context(|| {
-        format!(
-            "at `camera[{i}].calibration`: cannot read {}",
-            path.display()
-        )
+    let text = std::fs::read_to_string(path).map_err(|source| SiteError::ReadCalibration {
+        index: i,
+        path: path.clone(),
+        source,
     })?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     let cal = match ext {
@@ -70,34 +201,50 @@ pub fn camera_model(i: usize, c: &CameraSection) -> Result<Option<CameraModel>> 
         "yaml" | "yml" => CameraCalibration::from_camera_info_yaml(&text),
         _ => CameraCalibration::from_toml(&text),
     }
-    .with_context(|| format!("at `camera[{i}].calibration`: {}", path.display()))?;
+    .map_err(|source| SiteError::Calibration {
+        index: i,
+        path: path.clone(),
+        source,
+    })?;
     Ok(Some(cal.model))
 }
 
 /// Fits `road_from_image` for a camera (on undistorted pixels when the camera has a model),
 /// with RANSAC at the configured threshold.
-pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite> {
+///
+/// # Errors
+/// The pairs and the model as [`point_pairs`] and [`camera_model`] read them, fewer than four
+/// pairs, a pixel that does not undistort, a fit that fails or is degenerate.
+pub fn camera_site(i: usize, c: &CameraSection) -> Result<CameraSite, SiteError> {
     camera_site_checked(i, c).map(|(site, _)| site)
 }
 
 /// As [`camera_site`], with what the fit found.
+///
+/// # Errors
+/// As [`camera_site`].
 pub fn camera_site_checked(
     i: usize,
     c: &CameraSection,
-) -> Result<(CameraSite, crate::check::HomographyCheck)> {
+) -> Result<(CameraSite, crate::check::HomographyCheck), SiteError> {
     let pairs = point_pairs(&c.homography)?;
     if pairs.len() < 4 {
-        bail!(
-            "at `camera[{i}].homography`: a homography needs at least 4 pairs, got {}",
-            pairs.len()
-        );
+        return Err(SiteError::TooFewPairs {
+            index: i,
+            pairs: pairs.len(),
+        });
     }
     let model = camera_model(i, c)?;
     let src: Vec<[f64; 2]> = pairs
         .iter()
-        .map(|p| undistort_point(model.as_ref(), p.pixel_px))
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("at `camera[{i}].homography`: cannot undistort a pixel"))?;
+        .map(|p| {
+            undistort_point(model.as_ref(), p.pixel_px).map_err(|source| SiteError::Undistort {
+                index: i,
+                pixel_px: p.pixel_px,
+                source,
+            })
+        })
+        .collect::<Result<_, _>>()?;
     let dst: Vec<[f64; 2]> = pairs.iter().map(|p| p.road_m).collect();
     let fit = fit_homography(
         &src,
@@ -110,13 +257,13 @@ pub fn camera_site_checked(
             ..HomographyConfig::default()
         },
     )
-    .with_context(|| format!("at `camera[{i}].homography`: the fit failed"))?;
+    .map_err(|source| SiteError::Fit { index: i, source })?;
     let outliers = fit.inliers.iter().filter(|k| !**k).count();
     if !fit.rms_inlier_residual.is_finite() {
-        bail!(
-            "at `camera[{i}].homography`: the fit is degenerate (inlier residual {})",
-            fit.rms_inlier_residual
-        );
+        return Err(SiteError::Degenerate {
+            index: i,
+            rms_m: fit.rms_inlier_residual,
+        });
     }
     tracing::info!(
         camera = c.id,
@@ -164,10 +311,15 @@ pub fn radar_site(r: &RadarSection) -> RadarSite {
 }
 
 /// The map of a configuration, loaded and indexed.
-pub fn map_site(cfg: &SiteConfig) -> Result<Option<trajx_pipeline::MapSite>> {
+///
+/// # Errors
+/// [`SiteError::Map`].
+pub fn map_site(cfg: &SiteConfig) -> Result<Option<trajx_pipeline::MapSite>, SiteError> {
     let Some(m) = &cfg.map else { return Ok(None) };
-    let map = trajx_map::Map::from_file(&m.file)
-        .with_context(|| format!("at `map.file`: cannot load {}", m.file.display()))?;
+    let map = trajx_map::Map::from_file(&m.file).map_err(|source| SiteError::Map {
+        path: m.file.clone(),
+        source,
+    })?;
     let p = &m.map_from_setup;
     Ok(Some(trajx_pipeline::MapSite {
         map: std::sync::Arc::new(map),
@@ -177,21 +329,27 @@ pub fn map_site(cfg: &SiteConfig) -> Result<Option<trajx_pipeline::MapSite>> {
 
 /// The pipeline of a configuration, in the given tracker mode, with its map (also returned, for
 /// the Map / WGS84 coordinates of the logged trajectories).
+///
+/// # Errors
+/// As [`sites`] and [`pipeline_of_sites`].
 pub fn build_pipeline(
     cfg: &SiteConfig,
     mode: trajx_track::SensorMode,
-) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
+) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>), SiteError> {
     let (cameras, radars) = sites(cfg)?;
     pipeline_of_sites(cfg, mode, cameras, radars)
 }
 
 /// The pipeline of a configuration's sites (as [`sites`] makes them), with its map.
+///
+/// # Errors
+/// [`SiteError::Pipeline`], [`SiteError::Footpoint`], [`SiteError::Map`].
 pub fn pipeline_of_sites(
     cfg: &SiteConfig,
     mode: trajx_track::SensorMode,
     cameras: Vec<CameraSite>,
     radars: Vec<RadarSite>,
-) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>)> {
+) -> Result<(trajx_pipeline::Pipeline, Option<trajx_pipeline::MapSite>), SiteError> {
     let mut tracker = cfg.tracker;
     tracker.mode = mode;
     let mut p = trajx_pipeline::Pipeline::new(
@@ -203,9 +361,9 @@ pub fn pipeline_of_sites(
         cameras,
         radars,
     )
-    .context("cannot set up the pipeline")?
+    .map_err(|source| SiteError::Pipeline { source })?
     .with_footpoint_policy(cfg.footpoint)
-    .context("at `footpoint`")?;
+    .map_err(|source| SiteError::Footpoint { source })?;
     let map = map_site(cfg)?;
     if let Some(m) = &map {
         p = p.with_map(m.clone());
@@ -314,13 +472,16 @@ fn map_scene(cfg: &SiteConfig) -> Option<trajx_log::foxglove::SceneUpdate> {
 }
 
 /// All sites of a configuration.
-pub fn sites(cfg: &SiteConfig) -> Result<(Vec<CameraSite>, Vec<RadarSite>)> {
+///
+/// # Errors
+/// The first camera's error, as [`camera_site`].
+pub fn sites(cfg: &SiteConfig) -> Result<(Vec<CameraSite>, Vec<RadarSite>), SiteError> {
     let cams = cfg
         .camera
         .iter()
         .enumerate()
         .map(|(i, c)| camera_site(i, c))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, _>>()?;
     let radars = cfg.radar.iter().map(radar_site).collect();
     Ok((cams, radars))
 }

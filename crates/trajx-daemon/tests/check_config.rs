@@ -77,7 +77,10 @@ fn good_site(dir: &Path) -> PathBuf {
 }
 
 /// `{dir}` in an override stands for the site's folder.
-fn check(site: &Path, overrides: &[&str]) -> anyhow::Result<trajx_daemon::check::CheckReport> {
+fn check(
+    site: &Path,
+    overrides: &[&str],
+) -> Result<trajx_daemon::check::CheckReport, trajx_daemon::check::CheckError> {
     let dir = site.parent().unwrap().to_str().unwrap();
     let overrides: Vec<String> = overrides.iter().map(|s| s.replace("{dir}", dir)).collect();
     SiteConfig::load(site)?.with_overrides(&overrides)?.check()
