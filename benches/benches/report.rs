@@ -186,23 +186,21 @@ fn rts(n: usize, reps: usize) -> (f64, f64) {
         let mut steps = Vec::with_capacity(n);
         steps.push(FilterStep {
             t: Timestamp::EPOCH,
+            dt_secs: 0.0,
             sensor: SensorId(1),
-            transition: StateMat::identity(),
-            predicted: est,
             filtered: est,
             kind: SampleKind::Measured,
             sensors: Sensors::CAMERA,
             observation: None,
         });
         for (k, zk) in z.iter().enumerate().skip(1) {
-            let (pred, f) = est.predict(&model, dt);
+            let (pred, _) = est.predict(&model, dt);
             let (post, _) = pred.update_position(&(*zk).into(), &r.into()).unwrap();
             est = post;
             steps.push(FilterStep {
                 t: Timestamp::from_nanos(i64::try_from(k).unwrap() * 33_333_333),
+                dt_secs: dt,
                 sensor: SensorId(1),
-                transition: f,
-                predicted: pred,
                 filtered: post,
                 kind: SampleKind::Measured,
                 sensors: Sensors::CAMERA,

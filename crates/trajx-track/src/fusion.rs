@@ -255,12 +255,11 @@ impl StepObservation {
     }
 }
 
-/// One step of a live track's filter history: what a [`FilterStep`] holds, less what can be
-/// recomputed exactly when the track finishes. The prediction (and its transition) to a
-/// step is that of the previous step's filtered estimate over the time between them, the
-/// same call on the same values as in [`FusionTracker::process`], so the rebuilt steps are
-/// bitwise those the tracker used. About a third of a [`FilterStep`]'s size: growing and
-/// copying the history was the largest cost of a tracker step.
+/// One step of a live track's filter history: what a [`FilterStep`] holds, with the radar
+/// measurement kept apart. The prediction to a step (which the smoother recomputes) is that of
+/// the previous step's filtered estimate over the time between them, the same call on the same
+/// values as in [`FusionTracker::process`], so it is bitwise the one the tracker used. Growing
+/// and copying the history was the largest cost of a tracker step.
 #[derive(Debug, Clone, Copy)]
 struct StepRecord {
     t: Timestamp,
@@ -309,10 +308,7 @@ impl Track {
         let mut radar = self.radar_obs.into_iter();
         let mut prev: Option<&StepRecord> = None;
         for rec in &self.steps {
-            let (predicted, transition) = match prev {
-                None => (rec.filtered, StateMat::identity()),
-                Some(p) => p.filtered.predict(&model, rec.t.secs_since(p.t)),
-            };
+            let dt_secs = prev.map_or(0.0, |p| rec.t.secs_since(p.t));
             let observation = match rec.observation {
                 StepObservation::None => None,
                 StepObservation::Camera { index, measurement } => {
@@ -324,9 +320,8 @@ impl Track {
             };
             steps.push(FilterStep {
                 t: rec.t,
+                dt_secs,
                 sensor: rec.sensor,
-                transition,
-                predicted,
                 filtered: rec.filtered,
                 kind: rec.kind,
                 sensors: rec.sensors,

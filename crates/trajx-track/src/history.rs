@@ -9,7 +9,7 @@ use trajx_core::{
     TrackId,
 };
 
-use crate::kalman::{CvModel, Gaussian, StateMat};
+use crate::kalman::{CvModel, Gaussian};
 
 /// What a measured step was updated with.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,18 +32,23 @@ pub enum Observation {
 
 /// One step of a track's forward filter: what the RTS smoother needs, and what finalisation
 /// aggregates.
+///
+/// The prediction to a step is not stored: it is the previous step's `filtered` estimate
+/// predicted with the track's [`CvModel`] over `dt_secs` ([`Gaussian::predict`]), and the
+/// smoother recomputes it that way (bitwise the forward filter's, when the filter predicted
+/// with the same call).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FilterStep {
     /// Time of the step.
     pub t: Timestamp,
+    /// The interval the forward filter predicted over from the previous step to this one, in
+    /// seconds (0 for the first step). [`crate::fusion::FusionTracker`] uses the timestamps'
+    /// difference, `t.secs_since(previous.t)`.
+    pub dt_secs: f64,
     /// The sensor whose frame made this step.
     pub sensor: SensorId,
-    /// Transition `F` from the previous step's time to this one (identity for the first step).
-    pub transition: StateMat,
-    /// The prediction to `t` (for the first step: the initial prior).
-    pub predicted: Gaussian,
-    /// The estimate after the update (equal to `predicted` for predicted steps and for the
-    /// first step, whose prior is built from its measurement).
+    /// The estimate after the update (the prediction itself for predicted steps; for the
+    /// first step, the prior built from its measurement).
     pub filtered: Gaussian,
     /// Measured or predicted.
     pub kind: SampleKind,

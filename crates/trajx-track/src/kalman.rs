@@ -242,8 +242,8 @@ pub fn mul4(a: &StateMat, b: &StateMat) -> StateMat {
 /// identity in its last two columns, and only its first two are multiplied. The sums run in
 /// the order of the full products ([`mul4`]) with the exact zero and one terms left out, so
 /// for finite inputs the result is bitwise that of the full products.
+#[cfg(test)]
 #[must_use]
-#[inline]
 fn joseph_position(i_kh: &StateMat, p: &StateMat) -> StateMat {
     // A = i_kh P
     let mut a = StateMat::zeros();
@@ -439,26 +439,205 @@ pub fn transition_times(f: &StateMat, p: &StateMat) -> StateMat {
     fp
 }
 
+/// A symmetric 4x4 matrix by its 2x2 blocks `[[A, B], [B^T, D]]` (position and velocity),
+/// the symmetric blocks stored once: ten numbers instead of sixteen, and every result made
+/// from them exactly symmetric.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Sym4 {
+    /// `A`: `[a00, a01, a11]`.
+    pub a: [f64; 3],
+    /// `B`, row-major.
+    pub b: [[f64; 2]; 2],
+    /// `D`: `[d00, d01, d11]`.
+    pub d: [f64; 3],
+}
+
+impl Sym4 {
+    /// The upper triangle of `m` (the covariances here are exactly symmetric).
+    #[inline]
+    pub fn upper(m: &StateMat) -> Self {
+        Self {
+            a: [m[(0, 0)], m[(0, 1)], m[(1, 1)]],
+            b: [[m[(0, 2)], m[(0, 3)]], [m[(1, 2)], m[(1, 3)]]],
+            d: [m[(2, 2)], m[(2, 3)], m[(3, 3)]],
+        }
+    }
+
+    /// The full matrix.
+    #[inline]
+    pub fn matrix(&self) -> StateMat {
+        let (a, b, d) = (&self.a, &self.b, &self.d);
+        StateMat::new(
+            a[0], a[1], b[0][0], b[0][1], //
+            a[1], a[2], b[1][0], b[1][1], //
+            b[0][0], b[1][0], d[0], d[1], //
+            b[0][1], b[1][1], d[1], d[2],
+        )
+    }
+
+    /// Entry `(r, c)`.
+    #[inline]
+    pub fn at(&self, r: usize, c: usize) -> f64 {
+        let (r, c) = if r <= c { (r, c) } else { (c, r) };
+        match (r, c) {
+            (0, 0) => self.a[0],
+            (0, 1) => self.a[1],
+            (1, 1) => self.a[2],
+            (0 | 1, 2 | 3) => self.b[r][c - 2],
+            (2, 2) => self.d[0],
+            (2, 3) => self.d[1],
+            _ => self.d[2],
+        }
+    }
+
+    /// `self - o`.
+    #[inline]
+    pub fn sub(&self, o: &Self) -> Self {
+        Self {
+            a: [self.a[0] - o.a[0], self.a[1] - o.a[1], self.a[2] - o.a[2]],
+            b: [
+                [self.b[0][0] - o.b[0][0], self.b[0][1] - o.b[0][1]],
+                [self.b[1][0] - o.b[1][0], self.b[1][1] - o.b[1][1]],
+            ],
+            d: [self.d[0] - o.d[0], self.d[1] - o.d[1], self.d[2] - o.d[2]],
+        }
+    }
+}
+
+/// The constant-velocity prediction of a covariance over `dt_secs`:
+/// `F P F^T + Q` in closed form on the 2x2 blocks (`F = [[I, dt I], [0, I]]`):
+/// `A' = A + dt (B + B^T) + dt^2 D + qa I`, `B' = B + dt D + qb I`, `D' = D + qc I`.
+#[inline]
+pub(crate) fn predict_cov(p: &Sym4, model: &CvModel, dt_secs: f64) -> Sym4 {
+    let dt = dt_secs;
+    let q = model.accel_psd_m2ps3;
+    // Q(dt): three products per prediction, off the covariance's dependency chain
+    let qc = q * dt;
+    let qb = qc * dt * 0.5;
+    let qa = qc * dt * dt * (1.0 / 3.0);
+    let (a, b, d) = (&p.a, &p.b, &p.d);
+    // B + dt D (before Q), row-major
+    let fb = [
+        [b[0][0] + dt * d[0], b[0][1] + dt * d[1]],
+        [b[1][0] + dt * d[1], b[1][1] + dt * d[2]],
+    ];
+    Sym4 {
+        a: [
+            a[0] + dt * (b[0][0] + fb[0][0]) + qa,
+            a[1] + dt * (b[0][1] + fb[1][0]),
+            a[2] + dt * (b[1][1] + fb[1][1]) + qa,
+        ],
+        b: [[fb[0][0] + qb, fb[0][1]], [fb[1][0], fb[1][1] + qb]],
+        d: [d[0] + qc, d[1], d[2] + qc],
+    }
+}
+
+/// The innovation covariance that is not positive definite, as an error (out of line: the
+/// filter's loops never take it).
+#[cold]
+#[inline(never)]
+fn innovation_error(s: [f64; 3]) -> TrackError {
+    TrackError::Numerical {
+        operation: "Kalman update",
+        detail: format!(
+            "innovation covariance not positive definite: [[{}, {}], [{}, {}]]",
+            s[0], s[1], s[1], s[2]
+        ),
+    }
+}
+
+/// The position update on a symmetric covariance: the gain by one reciprocal of the 2x2
+/// innovation covariance's determinant, the Joseph form `(I - K H) P (I - K H)^T + K R K^T`
+/// evaluated on the 2x2 blocks (`H = [I 0]`, `I - K H = [[E, 0], [-K2, I]]`, `E = I - K1`),
+/// its upper triangle only. Returns the mean, the covariance and the squared Mahalanobis
+/// distance of the innovation.
+#[inline]
+pub(crate) fn update_position_sym(
+    x: &[f64; 4],
+    p: &Sym4,
+    z: [f64; 2],
+    r: [f64; 3],
+) -> Result<([f64; 4], Sym4, f64), TrackError> {
+    let (a, b, d) = (&p.a, &p.b, &p.d);
+    let s = [a[0] + r[0], a[1] + r[1], a[2] + r[2]];
+    let det = s[0] * s[2] - s[1] * s[1];
+    if !(s[0] > 0.0 && det > 0.0 && det.is_finite()) {
+        return Err(innovation_error(s));
+    }
+    let inv = 1.0 / det;
+    // K = P H^T S^-1 = L adj(S) / det, L = P[:, 0..2]
+    let l = [
+        [a[0], a[1]],
+        [a[1], a[2]],
+        [b[0][0], b[1][0]],
+        [b[0][1], b[1][1]],
+    ];
+    let k = l.map(|[l0, l1]| [(l0 * s[2] - l1 * s[1]) * inv, (l1 * s[0] - l0 * s[1]) * inv]);
+    let y = [z[0] - x[0], z[1] - x[1]];
+    let xo = [
+        x[0] + (k[0][0] * y[0] + k[0][1] * y[1]),
+        x[1] + (k[1][0] * y[0] + k[1][1] * y[1]),
+        x[2] + (k[2][0] * y[0] + k[2][1] * y[1]),
+        x[3] + (k[3][0] * y[0] + k[3][1] * y[1]),
+    ];
+    let nis = (y[0] * (s[2] * y[0] - s[1] * y[1]) + y[1] * (s[0] * y[1] - s[1] * y[0])) * inv;
+    // E = I - K1, N = E A, M = K R
+    let e = [[1.0 - k[0][0], -k[0][1]], [-k[1][0], 1.0 - k[1][1]]];
+    let n = [
+        [
+            e[0][0] * a[0] + e[0][1] * a[1],
+            e[0][0] * a[1] + e[0][1] * a[2],
+        ],
+        [
+            e[1][0] * a[0] + e[1][1] * a[1],
+            e[1][0] * a[1] + e[1][1] * a[2],
+        ],
+    ];
+    let m = k.map(|[k0, k1]| [k0 * r[0] + k1 * r[1], k0 * r[1] + k1 * r[2]]);
+    // top left: E A E^T + K1 R K1^T
+    let tl = |i: usize, j: usize| {
+        (n[i][0] * e[j][0] + n[i][1] * e[j][1]) + (m[i][0] * k[j][0] + m[i][1] * k[j][1])
+    };
+    // top right: E B - (E A - K1 R) K2^T
+    let tr = |i: usize, j: usize| {
+        (e[i][0] * b[0][j] + e[i][1] * b[1][j])
+            - ((n[i][0] - m[i][0]) * k[2 + j][0] + (n[i][1] - m[i][1]) * k[2 + j][1])
+    };
+    // bottom right: D - K2 B - (B^T - K2 A) K2^T + K2 R K2^T; W = B^T - K2 A - K2 R
+    let w = |i: usize, c: usize| {
+        let kb = &k[2 + i];
+        b[c][i] - (kb[0] * a[c] + kb[1] * a[c + 1]) - m[2 + i][c]
+    };
+    let w = [[w(0, 0), w(0, 1)], [w(1, 0), w(1, 1)]];
+    let br = |i: usize, j: usize| {
+        let k2b = k[2 + i][0] * b[0][j] + k[2 + i][1] * b[1][j];
+        d_at(d, i, j) - k2b - (w[i][0] * k[2 + j][0] + w[i][1] * k[2 + j][1])
+    };
+    let po = Sym4 {
+        a: [tl(0, 0), tl(0, 1), tl(1, 1)],
+        b: [[tr(0, 0), tr(0, 1)], [tr(1, 0), tr(1, 1)]],
+        d: [br(0, 0), br(0, 1), br(1, 1)],
+    };
+    Ok((xo, po, nis))
+}
+
+/// Entry `(i, j)` of a symmetric 2x2 block stored as `[m00, m01, m11]`.
+#[inline]
+fn d_at(d: &[f64; 3], i: usize, j: usize) -> f64 {
+    d[i + j]
+}
+
 impl Gaussian {
     /// Predicts over `dt_secs` (must be `>= 0`); also returns the transition matrix used.
+    /// The covariance is `F P F^T + Q` in closed form on its 2x2 blocks, exactly symmetric
+    /// (the upper triangle of `P` is read).
     #[must_use]
+    #[inline]
     pub fn predict(&self, model: &CvModel, dt_secs: f64) -> (Self, StateMat) {
         let mut x = self.x;
         x[0] += dt_secs * self.x[2];
         x[1] += dt_secs * self.x[3];
-        // F P F^T written out for the CV transition (exact, and cheaper than two products)
-        let p = &self.p;
-        let mut fp = *p;
-        for c in 0..4 {
-            fp[(0, c)] += dt_secs * p[(2, c)];
-            fp[(1, c)] += dt_secs * p[(3, c)];
-        }
-        let mut fpf = fp;
-        for r in 0..4 {
-            fpf[(r, 0)] += dt_secs * fp[(r, 2)];
-            fpf[(r, 1)] += dt_secs * fp[(r, 3)];
-        }
-        let p = symmetrise(&(fpf + model.process_noise(dt_secs)));
+        let p = predict_cov(&Sym4::upper(&self.p), model, dt_secs).matrix();
         (Self { x, p }, model.transition(dt_secs))
     }
 
@@ -509,70 +688,32 @@ impl Gaussian {
         Ok((Self { x, p }, nis))
     }
 
-    /// Position update (camera, or a radar that reports no velocity).
+    /// Position update (camera, or a radar that reports no velocity): the Joseph form on the
+    /// covariance's 2x2 blocks (see `update_position_sym`), exactly symmetric; the upper
+    /// triangles of `P` and `R` are read.
     ///
     /// # Errors
     /// As [`Gaussian::update`].
+    #[inline]
     pub fn update_position(
         &self,
         z: &Vector2<f64>,
         r: &Matrix2<f64>,
     ) -> Result<(Self, f64), TrackError> {
-        // the general update with H = [I 0], written out on arrays (the generic small
-        // products dominated the RTS profile); every sum runs in the order of nalgebra's
-        // products, so the result is bitwise that of the matrix form (tested)
-        let p = &self.p;
-        let s = sym2([
-            [p[(0, 0)] + r[(0, 0)], p[(0, 1)] + r[(0, 1)]],
-            [p[(1, 0)] + r[(1, 0)], p[(1, 1)] + r[(1, 1)]],
-        ]);
-        let s_inv = inv2(&s).ok_or_else(|| TrackError::Numerical {
-            operation: "Kalman update",
-            detail: format!("innovation covariance not positive definite: {s:?}"),
-        })?;
-        let y = [z[0] - self.x[0], z[1] - self.x[1]];
-        // K = P[:, 0..2] S^-1, 4x2
-        let mut k = [[0.0; 2]; 4];
-        for (i, row) in k.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = p[(i, 0)] * s_inv[0][j] + p[(i, 1)] * s_inv[1][j];
-            }
-        }
-        let mut x = self.x;
-        for (i, row) in k.iter().enumerate() {
-            x[i] += row[0] * y[0] + row[1] * y[1];
-        }
-        let mut i_kh = StateMat::identity();
-        for (i, row) in k.iter().enumerate() {
-            for (j, v) in row.iter().enumerate() {
-                i_kh[(i, j)] -= v;
-            }
-        }
-        // K R, then (K R) K^T added to the Joseph product and symmetrised
-        let mut kr = [[0.0; 2]; 4];
-        for (i, row) in kr.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = k[i][0] * r[(0, j)] + k[i][1] * r[(1, j)];
-            }
-        }
-        let mut sum = joseph_position(&i_kh, p);
-        for c in 0..4 {
-            for i in 0..4 {
-                sum[(i, c)] += kr[i][0] * k[c][0] + kr[i][1] * k[c][1];
-            }
-        }
-        let mut out = sum;
-        for c in 0..4 {
-            for i in 0..4 {
-                out[(i, c)] = (sum[(i, c)] + sum[(c, i)]) * 0.5;
-            }
-        }
-        let ys = [
-            y[0] * s_inv[0][0] + y[1] * s_inv[1][0],
-            y[0] * s_inv[0][1] + y[1] * s_inv[1][1],
-        ];
-        let nis = ys[0] * y[0] + ys[1] * y[1];
-        Ok((Self { x, p: out }, nis))
+        let x = [self.x[0], self.x[1], self.x[2], self.x[3]];
+        let (x, p, nis) = update_position_sym(
+            &x,
+            &Sym4::upper(&self.p),
+            [z[0], z[1]],
+            [r[(0, 0)], r[(0, 1)], r[(1, 1)]],
+        )?;
+        Ok((
+            Self {
+                x: StateVec::from(x),
+                p: p.matrix(),
+            },
+            nis,
+        ))
     }
 
     /// The position update in its generic matrix form (the reference for
@@ -708,7 +849,7 @@ mod tests {
     }
 
     #[test]
-    fn written_out_arithmetic_is_bitwise_the_matrix_form() {
+    fn written_out_arithmetic_matches_the_matrix_form() {
         let mut seed = 7;
         for _ in 0..2000 {
             let p = random_spd(&mut seed);
@@ -719,11 +860,25 @@ mod tests {
             };
             let r = Matrix2::new(q[(0, 0)], q[(0, 1)], q[(1, 0)], q[(1, 1)]);
             let z = Vector2::new(q[(2, 2)], -p[(1, 2)]);
+            // the block forms against the matrix forms: equal to rounding (relative to the
+            // matrices' scale), and exactly symmetric
             let (a, na) = g.update_position(&z, &r).unwrap();
             let (b, nb) = g.update_position_matrix_form(&z, &r).unwrap();
-            assert_eq!(a.x.map(f64::to_bits), b.x.map(f64::to_bits));
-            assert_eq!(a.p.map(f64::to_bits), b.p.map(f64::to_bits));
-            assert_eq!(na.to_bits(), nb.to_bits());
+            let scale = p.abs().max().max(q.abs().max());
+            assert!((a.x - b.x).abs().max() <= 1e-9 * (b.x.abs().max() + scale));
+            assert!(
+                (a.p - b.p).abs().max() <= 1e-9 * scale,
+                "{} vs {}",
+                a.p,
+                b.p
+            );
+            assert!((na - nb).abs() <= 1e-9 * nb.abs().max(1.0));
+            assert_eq!(a.p, a.p.transpose());
+            let (pa, _) = g.predict(&CvModel::default(), 0.07);
+            let f = CvModel::default().transition(0.07);
+            let pb = f * p * f.transpose() + CvModel::default().process_noise(0.07);
+            assert!((pa.p - pb).abs().max() <= 1e-12 * scale);
+            assert_eq!(pa.p, pa.p.transpose());
             let (i, j) = (
                 spd4_inverse(&p).unwrap(),
                 spd4_inverse_matrix_form(&p).unwrap(),

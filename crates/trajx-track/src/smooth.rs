@@ -1,23 +1,26 @@
 //! The Rauch-Tung-Striebel smoother over a finished track's whole mixed camera / radar filter
 //! history, with the same model as the forward pass.
 //!
-//! For step `k` (filtered `x_k, P_k`) and the next step's stored prediction
-//! `x_{k+1|k}, P_{k+1|k}` and transition `F_{k+1}`:
+//! For step `k` (filtered `x_k, P_k`), the prediction from it to the next step,
+//! `x_{k+1|k}, P_{k+1|k}` (recomputed here with the track's model over the step's
+//! [`FilterStep::dt_secs`]: the same function on the same numbers as the forward filter, so
+//! the same prediction), and its transition `F`:
 //! `J = P_k F^T P_{k+1|k}^-1`, `x^s_k = x_k + J (x^s_{k+1} - x_{k+1|k})`,
-//! `P^s_k = P_k + J (P^s_{k+1} - P_{k+1|k}) J^T`. The gain uses the inverse of the predicted
-//! covariance by 2x2 blocks ([`crate::kalman::spd4_inverse`], with positive-definiteness
-//! checks; chosen over a Cholesky solve for speed, see there), and every covariance is exactly
-//! symmetric. Mathematically
-//! `P^s_k <= P_k`; the property tests check it numerically.
+//! `P^s_k = P_k + J (P^s_{k+1} - P_{k+1|k}) J^T`.
+//!
+//! Every step is written out on the 2x2 blocks of the constant-velocity model
+//! (`F = [[I, dt I], [0, I]]`): `P F^T` and `F P F^T + Q` in closed form, the gain from the
+//! block inverse of `P_{k+1|k}` (one reciprocal of each 2x2 pivot's determinant, with
+//! positive-definiteness checks), and the covariances stored as their ten distinct numbers, so
+//! every one is exactly symmetric. The gain does not depend on the recursion, so only the
+//! last two products of a step wait on the step after it. Mathematically `P^s_k <= P_k`; the
+//! property tests check it numerically.
 
 use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
 use crate::history::{FilterStep, FinishedTrack};
-use crate::kalman::{
-    CvModel, Gaussian, StateMat, add_congruence, mul4, mul4_vec, spd4_inverse, symmetrise,
-    transition_times,
-};
+use crate::kalman::{CvModel, Gaussian, StateVec, Sym4, predict_cov};
 
 /// One smoothed sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,25 +37,137 @@ pub struct SmoothedSample {
     pub sensors: Sensors,
 }
 
-fn gain(p_k: &StateMat, f: &StateMat, p_pred: &StateMat) -> Result<StateMat, TrackError> {
-    let inv = spd4_inverse(p_pred).ok_or_else(|| TrackError::Numerical {
+/// A predicted covariance that is not positive definite, as an error (out of line).
+#[cold]
+#[inline(never)]
+fn gain_error(p_pred: &Sym4) -> TrackError {
+    TrackError::Numerical {
         operation: "RTS gain",
-        detail: format!("predicted covariance not positive definite: {p_pred:?}"),
-    })?;
-    // J = P F^T Pp^-1 = (Pp^-1 F P)^T   (P, Pp symmetric)
-    Ok(mul4(&inv, &transition_times(f, p_k)).transpose())
+        detail: format!(
+            "predicted covariance not positive definite: {:?}",
+            p_pred.matrix()
+        ),
+    }
+}
+
+/// The inverse of a symmetric 2x2 block `[m00, m01, m11]` as `[i00, i01, i11]`: one
+/// reciprocal of the determinant; `None` unless positive definite.
+#[inline]
+fn inv_sym2(m: [f64; 3]) -> Option<[f64; 3]> {
+    let det = m[0] * m[2] - m[1] * m[1];
+    if !(m[0] > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some([m[2] * inv, -m[1] * inv, m[0] * inv])
+}
+
+/// The RTS gain `J = P F^T P_pred^-1` (4x4, row-major) for the constant-velocity transition
+/// over `dt`: `P F^T = [[A + dt B, B], [B^T + dt D, D]] = [M1 M2]`, and with the block inverse
+/// of `P_pred = [[Ap, Bp], [Bp^T, Dp]]` (`X = Ap^-1 Bp`, Schur complement
+/// `S = Dp - Bp^T X`): `U = M1 X - M2`, `V = U S^-1`, `J = [M1 Ap^-1 + V X^T, -V]`.
+#[inline]
+fn rts_gain(p: &Sym4, p_pred: &Sym4, dt: f64) -> Result<[[f64; 4]; 4], TrackError> {
+    let (a, b, d) = (&p.a, &p.b, &p.d);
+    let sym = |m: &[f64; 3], i: usize, j: usize| m[i + j];
+    // M = P F^T, rows
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..2 {
+        for j in 0..2 {
+            m[i][j] = sym(a, i, j) + dt * b[i][j];
+            m[i][2 + j] = b[i][j];
+            m[2 + i][j] = b[j][i] + dt * sym(d, i, j);
+            m[2 + i][2 + j] = sym(d, i, j);
+        }
+    }
+    let ai = inv_sym2(p_pred.a).ok_or_else(|| gain_error(p_pred))?;
+    let bp = &p_pred.b;
+    let x = [
+        [
+            ai[0] * bp[0][0] + ai[1] * bp[1][0],
+            ai[0] * bp[0][1] + ai[1] * bp[1][1],
+        ],
+        [
+            ai[1] * bp[0][0] + ai[2] * bp[1][0],
+            ai[1] * bp[0][1] + ai[2] * bp[1][1],
+        ],
+    ];
+    let btx = |i: usize, j: usize| bp[0][i] * x[0][j] + bp[1][i] * x[1][j];
+    let dp = &p_pred.d;
+    let si = inv_sym2([dp[0] - btx(0, 0), dp[1] - btx(0, 1), dp[2] - btx(1, 1)])
+        .ok_or_else(|| gain_error(p_pred))?;
+    let mut j = [[0.0; 4]; 4];
+    for (row, mr) in j.iter_mut().zip(&m) {
+        let u = [
+            mr[0] * x[0][0] + mr[1] * x[1][0] - mr[2],
+            mr[0] * x[0][1] + mr[1] * x[1][1] - mr[3],
+        ];
+        let v = [u[0] * si[0] + u[1] * si[1], u[0] * si[1] + u[1] * si[2]];
+        row[0] = (mr[0] * ai[0] + mr[1] * ai[1]) + (v[0] * x[0][0] + v[1] * x[0][1]);
+        row[1] = (mr[0] * ai[1] + mr[1] * ai[2]) + (v[0] * x[1][0] + v[1] * x[1][1]);
+        row[2] = -v[0];
+        row[3] = -v[1];
+    }
+    Ok(j)
+}
+
+/// One RTS step: the smoothed estimate at a step with filtered `(x, p)` from the smoothed
+/// estimate `(xs, ps)` of the step `dt` seconds after it.
+#[inline]
+fn rts_step(
+    model: &CvModel,
+    x: &[f64; 4],
+    p: &Sym4,
+    dt: f64,
+    xs: &[f64; 4],
+    ps: &Sym4,
+) -> Result<([f64; 4], Sym4), TrackError> {
+    let p_pred = predict_cov(p, model, dt);
+    let j = rts_gain(p, &p_pred, dt)?;
+    let x_pred = [x[0] + dt * x[2], x[1] + dt * x[3], x[2], x[3]];
+    let dx = [
+        xs[0] - x_pred[0],
+        xs[1] - x_pred[1],
+        xs[2] - x_pred[2],
+        xs[3] - x_pred[3],
+    ];
+    let mut xo = *x;
+    for (o, jr) in xo.iter_mut().zip(&j) {
+        *o += (jr[0] * dx[0] + jr[1] * dx[1]) + (jr[2] * dx[2] + jr[3] * dx[3]);
+    }
+    // P^s = P + J (P^s_next - P_pred) J^T, upper triangle
+    let dp = ps.sub(&p_pred);
+    let dm = dp.matrix();
+    let mut t = [[0.0; 4]; 4];
+    for (tr, jr) in t.iter_mut().zip(&j) {
+        for (c, v) in tr.iter_mut().enumerate() {
+            *v = (jr[0] * dm[(0, c)] + jr[1] * dm[(1, c)])
+                + (jr[2] * dm[(2, c)] + jr[3] * dm[(3, c)]);
+        }
+    }
+    let e = |r: usize, c: usize| {
+        let (tr, jc) = (&t[r], &j[c]);
+        p.at(r, c) + ((tr[0] * jc[0] + tr[1] * jc[1]) + (tr[2] * jc[2] + tr[3] * jc[3]))
+    };
+    let po = Sym4 {
+        a: [e(0, 0), e(0, 1), e(1, 1)],
+        b: [[e(0, 2), e(0, 3)], [e(1, 2), e(1, 3)]],
+        d: [e(2, 2), e(2, 3), e(3, 3)],
+    };
+    Ok((xo, po))
 }
 
 /// Smooths a finished track.
 ///
 /// # Errors
 /// [`TrackError::EmptyTrack`], [`TrackError::UnorderedSteps`], or [`TrackError::Numerical`]
-/// when a stored predicted covariance is not positive definite.
+/// when a predicted covariance is not positive definite.
 pub fn smooth(track: &FinishedTrack) -> Result<Vec<SmoothedSample>, TrackError> {
     smooth_steps(track, &track.steps)
 }
 
-/// Smooths a sequence of filter steps (used by [`smooth`]; exposed for tests and benches).
+/// Smooths a sequence of filter steps (used by [`smooth`]; exposed for tests and benches),
+/// with `track`'s model.
 ///
 /// # Errors
 /// As [`smooth`].
@@ -85,23 +200,37 @@ pub fn smooth_steps(
     };
     // filled back to front
     let mut out = vec![end; n];
-    let mut next = last.filtered;
-    for k in (0..n - 1).rev() {
-        let s = &steps[k];
-        let nx = &steps[k + 1];
-        let j = gain(&s.filtered.p, &nx.transition, &nx.predicted.p)?;
-        let x = s.filtered.x + mul4_vec(&j, &(next.x - nx.predicted.x));
-        let p = add_congruence(&s.filtered.p, &j, &(next.p - nx.predicted.p));
-        next = Gaussian { x, p };
-        out[k] = SmoothedSample {
+    let model = &track.model;
+    let mut xs = vec4(&last.filtered.x);
+    let mut ps = Sym4::upper(&last.filtered.p);
+    let mut dt = last.dt_secs;
+    for (s, o) in steps[..n - 1].iter().zip(&mut out[..n - 1]).rev() {
+        (xs, ps) = rts_step(
+            model,
+            &vec4(&s.filtered.x),
+            &Sym4::upper(&s.filtered.p),
+            dt,
+            &xs,
+            &ps,
+        )?;
+        dt = s.dt_secs;
+        *o = SmoothedSample {
             t: s.t,
-            smoothed: next,
+            smoothed: Gaussian {
+                x: StateVec::from(xs),
+                p: ps.matrix(),
+            },
             filtered: s.filtered,
             kind: s.kind,
             sensors: s.sensors,
         };
     }
     Ok(out)
+}
+
+#[inline]
+fn vec4(v: &StateVec) -> [f64; 4] {
+    [v[0], v[1], v[2], v[3]]
 }
 
 /// The smoothed estimate at a time `t` between two smoothed samples `a` and `b`
@@ -117,17 +246,24 @@ pub fn interpolate(
     t: Timestamp,
 ) -> Result<Gaussian, TrackError> {
     let (at, _) = a.filtered.predict(model, t.secs_since(a.t));
-    let (bt, f) = at.predict(model, b.t.secs_since(t));
-    let j = gain(&at.p, &f, &bt.p)?;
-    let x = at.x + j * (b.smoothed.x - bt.x);
-    let p = symmetrise(&(at.p + j * (b.smoothed.p - bt.p) * j.transpose()));
-    Ok(Gaussian { x, p })
+    let (x, p) = rts_step(
+        model,
+        &vec4(&at.x),
+        &Sym4::upper(&at.p),
+        b.t.secs_since(t),
+        &vec4(&b.smoothed.x),
+        &Sym4::upper(&b.smoothed.p),
+    )?;
+    Ok(Gaussian {
+        x: StateVec::from(x),
+        p: p.matrix(),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kalman::StateVec;
+    use crate::kalman::StateMat;
     use nalgebra::{Matrix2, Vector2};
     use trajx_core::{SensorId, TrackId};
 
@@ -138,7 +274,7 @@ mod tests {
         dt: f64,
         z: Option<[f64; 2]>,
     ) -> FilterStep {
-        let (pred, f) = est.predict(model, dt);
+        let (pred, _) = est.predict(model, dt);
         let post = match z {
             Some(z) => {
                 pred.update_position(&Vector2::from(z), &Matrix2::new(0.5, 0.1, 0.1, 0.2))
@@ -150,9 +286,8 @@ mod tests {
         *est = post;
         FilterStep {
             t: Timestamp::from_secs_f64(t_secs),
+            dt_secs: dt,
             sensor: SensorId(0),
-            transition: f,
-            predicted: pred,
             filtered: post,
             kind: if z.is_some() {
                 SampleKind::Measured
@@ -177,9 +312,8 @@ mod tests {
             let mut est = start;
             let mut steps = vec![FilterStep {
                 t: Timestamp::from_secs_f64(0.0),
+                dt_secs: 0.0,
                 sensor: SensorId(0),
-                transition: StateMat::identity(),
-                predicted: start,
                 filtered: start,
                 kind: SampleKind::Measured,
                 sensors: Sensors::NONE,

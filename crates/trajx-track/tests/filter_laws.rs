@@ -90,16 +90,15 @@ fn run(
     let mut est = start;
     let mut steps = vec![FilterStep {
         t,
+        dt_secs: 0.0,
         sensor: SensorId(0),
-        transition: StateMat::identity(),
-        predicted: est,
         filtered: est,
         kind: SampleKind::Measured,
         sensors: Sensors::RADAR,
         observation: None,
     }];
     for (op, dt) in ops {
-        let (pred, f) = est.predict(model, *dt);
+        let (pred, _) = est.predict(model, *dt);
         prop_assert_eq!(pred.p, pred.p.transpose(), "predicted covariance symmetric");
         prop_assert!(
             min_eig(&pred.p) > 0.0,
@@ -134,9 +133,8 @@ fn run(
         t = t.add_secs(*dt);
         steps.push(FilterStep {
             t,
+            dt_secs: *dt,
             sensor: SensorId(0),
-            transition: f,
-            predicted: pred,
             filtered: post,
             kind,
             sensors: Sensors::NONE,
@@ -202,9 +200,8 @@ fn smoother_beats_the_filter_on_a_noisy_straight_line() {
     };
     let mut steps = vec![FilterStep {
         t: Timestamp::from_nanos(0),
+        dt_secs: 0.0,
         sensor: SensorId(0),
-        transition: StateMat::identity(),
-        predicted: est,
         filtered: est,
         kind: SampleKind::Measured,
         sensors: Sensors::CAMERA,
@@ -217,7 +214,7 @@ fn smoother_beats_the_filter_on_a_noisy_straight_line() {
         let t = k as f64 * 0.04;
         let x = 20.0 * t;
         truth.push([x, 3.0]);
-        let (pred, f) = est.predict(&model, 0.04);
+        let (pred, _) = est.predict(&model, 0.04);
         let (post, _) = pred
             .update_position(
                 &Vector2::new(x + noise(k), 3.0 + noise(k + 13)),
@@ -226,9 +223,8 @@ fn smoother_beats_the_filter_on_a_noisy_straight_line() {
             .unwrap();
         steps.push(FilterStep {
             t: Timestamp::from_secs_f64(t),
+            dt_secs: 0.04,
             sensor: SensorId(0),
-            transition: f,
-            predicted: pred,
             filtered: post,
             kind: SampleKind::Measured,
             sensors: Sensors::CAMERA,
