@@ -42,6 +42,12 @@ pub async fn run_until_signal(
         s.latency_p99_secs * 1e3,
         reorder_window_secs
     );
+    let by_kind: Vec<String> = s
+        .latency_p99_by_kind_secs
+        .iter()
+        .map(|(kind, secs)| format!("{kind:?} {:.3} ms", secs * 1e3))
+        .collect();
+    println!("latency p99 by sensor kind: {}", by_kind.join(", "));
     // A recording with write errors (a full disk) went on in new files; the run still
     // fails (exit 1) after its summary, so a supervisor sees that data are missing.
     if let Some(first) = s.recording_failures.first() {

@@ -77,11 +77,15 @@ pub struct RunSummary {
     /// Frames refused because their time stamp ran ahead of the sensor's clock by more than
     /// `pipeline.clock_tolerance_secs`, per sensor id.
     pub clock_refused: BTreeMap<u16, u64>,
-    /// Processing latency from datagram receipt to the tracker step that consumed it:
-    /// median and 99th percentile, seconds (includes the time-ordering window).
+    /// Processing latency from datagram receipt (before decoding; system clock) to the tracker
+    /// step that consumed it: median and 99th percentile, seconds (includes the time-ordering
+    /// window).
     pub latency_p50_secs: f64,
     /// See `latency_p50_secs`.
     pub latency_p99_secs: f64,
+    /// The 99th percentile of `latency_p50_secs`'s samples per sensor kind (radar object
+    /// lists, camera detection frames), seconds; 0 for a kind with no frames.
+    pub latency_p99_by_kind_secs: BTreeMap<SensorKind, f64>,
     /// Messages the Foxglove WebSocket dropped because a viewer's queue was full.
     pub foxglove_ws_drops: u64,
 }
@@ -467,6 +471,10 @@ pub async fn run_with_storage(
         clock_refused: per_sensor(&counters, |c| &c.clock_refused),
         latency_p50_secs: latencies.quantile(0.5),
         latency_p99_secs: latencies.quantile(0.99),
+        latency_p99_by_kind_secs: [SensorKind::Radar, SensorKind::Camera]
+            .into_iter()
+            .map(|k| (k, latencies.quantile_of(k, 0.99)))
+            .collect(),
         foxglove_ws_drops,
     };
     tracing::info!(
@@ -522,12 +530,15 @@ fn route(
         // the receipt time of a released raw record becomes its message's publish time
         let received = match &o {
             Output::Consumed(r) => {
-                arrivals
-                    .remove(&(r.t(), r.sensor()))
-                    .map(|(arrived, received)| {
-                        latencies.push(arrived.elapsed().as_secs_f64());
-                        received
-                    })
+                arrivals.remove(&(r.t(), r.sensor())).map(|(_, received)| {
+                    // from the datagram's receipt, its decoding included
+                    let kind = match r {
+                        RawRecord::Radar(_) => SensorKind::Radar,
+                        RawRecord::Camera(_) => SensorKind::Camera,
+                    };
+                    latencies.push(kind, Timestamp::now().secs_since(received).max(0.0));
+                    received
+                })
             }
             Output::Late(r) => {
                 arrivals.remove(&(r.t(), r.sensor()));
@@ -695,25 +706,32 @@ impl Health {
     }
 }
 
-/// Keeps the latest latency samples for quantiles.
+/// Keeps the latest latency samples (with their sensor kind) for quantiles.
 #[derive(Debug, Default)]
 struct Latencies {
-    samples: std::collections::VecDeque<f64>,
+    samples: std::collections::VecDeque<(SensorKind, f64)>,
 }
 
 impl Latencies {
     const KEEP: usize = 100_000;
-    fn push(&mut self, secs: f64) {
+    fn push(&mut self, kind: SensorKind, secs: f64) {
         if self.samples.len() == Self::KEEP {
             self.samples.pop_front();
         }
-        self.samples.push_back(secs);
+        self.samples.push_back((kind, secs));
     }
     fn quantile(&self, q: f64) -> f64 {
-        if self.samples.is_empty() {
+        Self::quantile_in(self.samples.iter().map(|&(_, s)| s).collect(), q)
+    }
+    /// The quantile of one sensor kind's samples (0 when it has none).
+    fn quantile_of(&self, kind: SensorKind, q: f64) -> f64 {
+        let v = self.samples.iter().filter(|s| s.0 == kind).map(|s| s.1);
+        Self::quantile_in(v.collect(), q)
+    }
+    fn quantile_in(mut v: Vec<f64>, q: f64) -> f64 {
+        if v.is_empty() {
             return 0.0;
         }
-        let mut v: Vec<f64> = self.samples.iter().copied().collect();
         v.sort_by(f64::total_cmp);
         let i = ((v.len() - 1) as f64 * q).round() as usize;
         v[i.min(v.len() - 1)]
