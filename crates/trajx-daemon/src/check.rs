@@ -18,6 +18,7 @@
 //! | `tracker.keep_alive_secs` | finite, > 0, at most [`MAX_KEEP_ALIVE_SECS`] |
 //! | `pipeline.channel_capacity`, `output.foxglove_ws_queue_messages`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
 //! | `output.rotate_bytes` | [`MIN_ROTATE_BYTES`] to [`MAX_ROTATE_BYTES`] |
+//! | `output.writer_wait_max_secs` | finite, from 0 to [`MAX_WRITER_WAIT_SECS`] |
 //! | `finalise.resample_hz`, `camera[i].source.rate_hz` | finite, from once a day to [`MAX_RATE_HZ`] |
 //! | `camera[i].source.score_threshold` | `[0, 1]` |
 //! | `camera[i].border_margin_px` | finite, >= 0 |
@@ -37,6 +38,10 @@ use crate::site::SiteError;
 
 /// Longest `tracker.keep_alive_secs`, seconds (`1e300` meant tracks never ended).
 pub const MAX_KEEP_ALIVE_SECS: f64 = 60.0;
+
+/// Longest `output.writer_wait_max_secs`, seconds: a pipeline held longer by its writer
+/// would lose sensor input instead of log records.
+pub const MAX_WRITER_WAIT_SECS: f64 = 60.0;
 
 /// Largest `output.rotate_bytes` (1 TiB).
 pub const MAX_ROTATE_BYTES: u64 = 1 << 40;
@@ -397,6 +402,12 @@ pub fn ranges(cfg: &SiteConfig) -> Result<(), ConfigError> {
         cfg.output.foxglove_ws_close_grace_secs,
         false,
         MAX_DURATION_SECS,
+    )?;
+    check_secs(
+        "output.writer_wait_max_secs",
+        cfg.output.writer_wait_max_secs,
+        false,
+        MAX_WRITER_WAIT_SECS,
     )?;
     for (i, c) in cfg.camera.iter().enumerate() {
         if let CameraSource::Frames {

@@ -303,6 +303,16 @@ pub struct OutputSection {
     /// failure up to it; default 60 s, from 0 to a day).
     #[serde(default = "default_retry_max")]
     pub retry_max_secs: f64,
+    /// Longest wall-clock wait of the pipeline for room in the MCAP writer's queue (4096
+    /// records) when it is full, seconds (default 1 s; from 0, never wait, to
+    /// [`crate::check::MAX_WRITER_WAIT_SECS`]). A healthy writer never fills the queue; a slow
+    /// one back-pressures the pipeline instead of losing records. After a wait that found no
+    /// room, records are dropped and counted (`log.dropped`) without waiting until the writer
+    /// takes one again, so a stalled disk holds the pipeline once, never the sensor
+    /// receivers. The default is shorter than the pipeline channel (256 records) takes to fill
+    /// at a site's sensor rates, so a wait loses no input.
+    #[serde(default = "default_writer_wait_max")]
+    pub writer_wait_max_secs: f64,
     /// Start a new file after this many bytes (default: never).
     #[serde(default)]
     pub rotate_bytes: Option<u64>,
@@ -337,6 +347,10 @@ fn default_retry_initial() -> f64 {
 
 fn default_retry_max() -> f64 {
     60.0
+}
+
+fn default_writer_wait_max() -> f64 {
+    1.0
 }
 
 fn default_prefix() -> String {

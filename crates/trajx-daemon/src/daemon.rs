@@ -28,7 +28,7 @@ use trajx_sensors::udp::{
 };
 
 use crate::config::{CameraSource, PipelineSection, RadarFormatName, SiteConfig};
-use crate::record::{Mapped, log_record};
+use crate::record::{Mapped, log_record, send_to_log};
 
 mod clock;
 use clock::{ClockCheck, Verdict};
@@ -53,8 +53,15 @@ pub struct RunSummary {
     pub stats: PipelineStats,
     /// Records dropped because the pipeline channel was full.
     pub channel_drops: u64,
-    /// Records the log writer dropped.
+    /// Records the log writer dropped (its queue full after the longest wait,
+    /// `output.writer_wait_max_secs`, or the writer gone).
     pub log_drops: u64,
+    /// Times the pipeline waited for room in the writer's queue.
+    pub log_waits: u64,
+    /// Of those, waits that ended without room (each dropped its record).
+    pub log_wait_timeouts: u64,
+    /// The writer's largest backlog, records queued at once (its queue holds 4096).
+    pub log_backlog_peak: usize,
     /// Records not recorded because recording was stopped after a write error (a full disk).
     pub log_stopped_drops: u64,
     /// The recording's write errors (the first 100): the file and the cause in plain words.
@@ -401,6 +408,7 @@ pub async fn run_with_storage(
         "daemon running"
     );
 
+    let writer_wait = secs_duration(cfg.output.writer_wait_max_secs);
     let mut health = tokio::time::interval(secs_duration(cfg.pipeline.health_interval_secs));
     health.tick().await;
     let mut reporter = Health {
@@ -417,9 +425,15 @@ pub async fn run_with_storage(
             () = shutdown.cancelled() => break,
             msg = rx.recv() => {
                 let Some(ingest) = msg else { break };
-                handle(&mut pipeline, ingest, &log, map.as_ref(), &mut arrivals, &mut latencies);
+                let (arr, lat) = (&mut arrivals, &mut latencies);
+                handle(&mut pipeline, ingest, (&log, writer_wait), map.as_ref(), arr, lat).await;
             }
-            _ = health.tick() => reporter.report(&pipeline, &counters, &log, &latencies),
+            _ = health.tick() => {
+                let d = reporter.report(&pipeline, &counters, &log, &latencies);
+                if let Some(d) = d {
+                    let _ = send_to_log(&log, d, None, writer_wait).await;
+                }
+            }
         }
     }
     tracing::info!("shutting down: finishing open tracks");
@@ -430,16 +444,22 @@ pub async fn run_with_storage(
         handle(
             &mut pipeline,
             ingest,
-            &log,
+            (&log, writer_wait),
             map.as_ref(),
             &mut arrivals,
             &mut latencies,
-        );
+        )
+        .await;
     }
     let outputs = pipeline.finish();
-    route(outputs, &log, map.as_ref(), &mut arrivals, &mut latencies);
-    reporter.report(&pipeline, &counters, &log, &latencies);
+    let lat = &mut latencies;
+    route(outputs, (&log, writer_wait), map.as_ref(), &mut arrivals, lat).await;
+    if let Some(d) = reporter.report(&pipeline, &counters, &log, &latencies) {
+        let _ = send_to_log(&log, d, None, writer_wait).await;
+    }
     let log_drops = log.dropped();
+    let (log_waits, log_wait_timeouts) = (log.waits(), log.wait_timeouts());
+    let log_backlog_peak = log.backlog_peak();
     let WriteSummary {
         files,
         failures: recording_failures,
@@ -460,6 +480,9 @@ pub async fn run_with_storage(
             .map(|c| c.dropped.load(Ordering::Relaxed))
             .sum(),
         log_drops,
+        log_waits,
+        log_wait_timeouts,
+        log_backlog_peak,
         log_stopped_drops,
         recording_failures,
         recording_write_errors,
@@ -503,10 +526,12 @@ fn per_sensor(
         .collect()
 }
 
-fn handle(
+/// `log`: the writer's queue and the longest wait for room in it
+/// (`output.writer_wait_max_secs`, [`send_to_log`]).
+async fn handle(
     pipeline: &mut Pipeline,
     ingest: Ingest,
-    log: &LogSender,
+    log: (&LogSender, Duration),
     map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut Arrivals,
     latencies: &mut Latencies,
@@ -516,12 +541,12 @@ fn handle(
         (ingest.arrived, ingest.received),
     );
     let outputs = pipeline.push(ingest.record);
-    route(outputs, log, map, arrivals, latencies);
+    route(outputs, log, map, arrivals, latencies).await;
 }
 
-fn route(
+async fn route(
     outputs: Vec<Output>,
-    log: &LogSender,
+    (log, writer_wait): (&LogSender, Duration),
     map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut Arrivals,
     latencies: &mut Latencies,
@@ -547,7 +572,7 @@ fn route(
             Output::States { .. } | Output::Trajectory(_) => None,
         };
         let sent = match log_record(o, map) {
-            Mapped::Log(record) => log.try_send_received(record, received),
+            Mapped::Log(record) => send_to_log(log, record, received, writer_wait).await,
             Mapped::Late(_) => Ok(()),
         };
         if let Err(e) = sent {
@@ -566,13 +591,15 @@ struct Health {
 }
 
 impl Health {
+    /// Logs the health line and returns the diagnostics record to log (none before the first
+    /// sensor frame).
     fn report(
         &mut self,
         pipeline: &Pipeline,
         counters: &BTreeMap<u16, Arc<SensorCounters>>,
         log: &LogSender,
         latencies: &Latencies,
-    ) {
+    ) -> Option<LogRecord> {
         let s = pipeline.stats();
         // Stamped in the data's time (the newest sensor time), like every channel, so the
         // file spans its data; the host's clock goes into a field.
@@ -607,6 +634,11 @@ impl Health {
             "log.recording".into(),
             if log.recording_stopped() { 0.0 } else { 1.0 },
         );
+        // the writer's backlog (records queued), and how often the pipeline waited for room
+        d.gauges.insert("log.backlog".into(), log.backlog() as f64);
+        d.counters.insert("log.waits".into(), log.waits());
+        d.counters
+            .insert("log.wait_timeouts".into(), log.wait_timeouts());
         let ws_dropped = self.live.as_ref().map_or(0, |l| l.dropped());
         if let Some(l) = &self.live {
             d.counters.insert("foxglove_ws.dropped".into(), ws_dropped);
@@ -692,6 +724,7 @@ impl Health {
             trajectories = s.trajectories,
             late = s.reorder.late,
             log_dropped = log.dropped(),
+            log_backlog = log.backlog(),
             ws_dropped,
             latency_p99_ms = latencies.quantile(0.99) * 1e3,
             rates = %rates.join(" "),
@@ -700,9 +733,7 @@ impl Health {
             "health"
         );
         // Before the first sensor frame there is no data time to stamp it with.
-        if data_time.is_some() {
-            let _ = log.try_send(LogRecord::Diagnostics(d));
-        }
+        data_time.map(|_| LogRecord::Diagnostics(d))
     }
 }
 

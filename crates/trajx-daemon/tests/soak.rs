@@ -13,6 +13,17 @@
 //! `every_crossing_vehicle_has_exactly_one_trajectory`, and memory, open tracks and file
 //! descriptors must stay flat. The figures go to standard output and, with
 //! `TRAJX_SOAK_REPORT=<path>`, into a JSON file.
+//!
+//! At this speed-up (about 170x real time in release) the MCAP writer thread is slower than
+//! the simulated traffic, and in virtual time nothing would hold the pipeline back: its queue
+//! used to drop records (97,405 over the day). The daemon's back-pressure holds it instead
+//! ([`trajx_daemon::record::send_to_log`]): when the writer's queue is full the pipeline task
+//! waits for room on a blocking thread, and a running blocking task stops the paused clock's
+//! auto-advance, so virtual time stands still, and no datagram is sent, until the writer has
+//! caught up. The wait is bounded in wall-clock time (`output.writer_wait_max_secs`); the soak
+//! gives it 30 s instead of the live default of 1 s so that a loaded machine's slow writer
+//! never turns into drops: the soak measures the pipeline, not this machine's disk. The
+//! writer's waits and backlog peak are reported; drops must be 0.
 
 #![expect(
     clippy::unwrap_used,
@@ -126,6 +137,8 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
     let mut cfg = site_config(first.site(), &dir.path().join("rec"));
     // rotation by size: the files are read back one at a time at the end
     cfg.output.rotate_bytes = Some(ROTATE_BYTES);
+    // see the module's docs: the writer is slower than 170x real time
+    cfg.output.writer_wait_max_secs = 30.0;
     drop(first);
     let stop = CancellationToken::new();
     let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
@@ -237,6 +250,19 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
             }
         }
     }
+    // the failures by kind: no trajectory follows the vehicle (missing), more than one does
+    // (duplicated: a second track beside the first, or one track split in two), or one that
+    // covers no more than 90 % of its zone (partial)
+    let (mut missing, mut duplicated, mut partial) = (0usize, 0usize, 0usize);
+    for i in 0..vehicles.len() {
+        let m = followed.get(&i).map_or(&[][..], Vec::as_slice);
+        match m.len() {
+            0 => missing += 1,
+            1 if m[0].2 <= 0.9 => partial += 1,
+            1 => {}
+            _ => duplicated += 1,
+        }
+    }
     let failures: Vec<String> = vehicles
         .iter()
         .enumerate()
@@ -277,10 +303,15 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
         run_wall_secs
     );
     println!("soak: most open tracks per hour {max_live:?}");
+    println!("soak: not once: {missing} missing, {duplicated} duplicated, {partial} partial");
     println!(
-        "soak: dropped: pipeline channel {}, MCAP writer queue {}; first failures: {:?}",
+        "soak: dropped: pipeline channel {}, MCAP writer queue {}; the pipeline waited for the \
+         writer {} times ({} timed out), writer backlog peak {} records; first failures: {:?}",
         summary.channel_drops,
         summary.log_drops,
+        summary.log_waits,
+        summary.log_wait_timeouts,
+        summary.log_backlog_peak,
         failures.iter().take(5).collect::<Vec<_>>()
     );
     if let Ok(path) = std::env::var("TRAJX_SOAK_REPORT") {
@@ -291,11 +322,18 @@ async fn a_day_of_traffic_keeps_memory_tracks_and_files_flat_and_every_vehicle_o
             "vehicles_crossed": vehicles.len(),
             "trajectories": trajectories,
             "not_tracked_exactly_once": failures.len(),
+            "vehicles_missing": missing,
+            "vehicles_duplicated": duplicated,
+            "vehicles_partial": partial,
             "datagrams_sent": sent,
             "datagrams_received": summary.received.values().sum::<u64>(),
             "records_released": summary.stats.reorder.released,
             "channel_drops": summary.channel_drops,
             "log_drops": summary.log_drops,
+            "log_waits": summary.log_waits,
+            "log_wait_timeouts": summary.log_wait_timeouts,
+            "log_backlog_peak": summary.log_backlog_peak,
+            "writer_wait_max_secs": 30.0,
             "files": summary.files.len(),
             "files_mib": files_bytes as f64 / f64::from(1 << 20),
             "wall_secs": run_wall_secs,
