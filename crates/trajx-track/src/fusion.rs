@@ -67,9 +67,11 @@ use crate::kalman::{CvModel, Gaussian, StateMat, StateVec, cov4_from};
 use crate::{TrackError, finalise::RangeWeight};
 
 mod config;
+mod grid;
 mod validate;
 
 pub use config::{FusionConfig, SensorMode};
+use grid::{GateBox, GateGrid};
 pub use validate::{MAX_ABS_VALUE, MAX_VARIANCE};
 use validate::{validate_camera, validate_radar};
 
@@ -368,17 +370,15 @@ struct Candidate {
     pred: Gaussian,
 }
 
-/// What the gates' cheap per-axis test reads of a candidate, packed in the order of
-/// [`FusionTracker::by_x`] (the test runs over many pairs; reading it from the candidates and
-/// their tracks missed the cache).
+/// What the gates' cheap per-axis test reads of a candidate, packed in candidate order (the
+/// test runs over many pairs; reading it from the candidates and their tracks missed the
+/// cache).
 #[derive(Debug, Clone, Copy)]
 struct GateKey {
     x_m: f64,
     y_m: f64,
     pxx_m2: f64,
     pyy_m2: f64,
-    /// Index into `cands`.
-    cand: usize,
     /// A radar has updated the track.
     radar: bool,
     /// The camera of the track's last box, if any.
@@ -406,18 +406,24 @@ pub struct FusionTracker {
     stats: TrackerStats,
     // scratch buffers, reused across frames
     cands: Vec<Candidate>,
-    /// (predicted x, candidate): the first `n_narrow` sorted by x, the wide rest after them.
-    by_x: Vec<(f64, usize)>,
-    /// The candidates' gate keys, in the order of `by_x`.
+    /// The candidates' gate keys, in candidate order.
     keys: Vec<GateKey>,
-    n_narrow: usize,
-    /// Largest predicted x variance of the narrow candidates.
-    max_pxx: f64,
-    /// Scratch for the median predicted x variance.
-    pxx: Vec<f64>,
+    /// The candidates' gate boxes for the current stage, and their index.
+    boxes: Vec<GateBox>,
+    grid: GateGrid,
     edges: Vec<(usize, usize, f64)>,
-    /// (track index, sensor) of the tracks a frame updated or started.
+    /// (track index, sensor) of the tracks a frame updated or started, and the same per
+    /// track index.
     touched: Vec<(usize, Sensors)>,
+    touched_mark: Vec<Option<Sensors>>,
+    /// Edges per measurement and per candidate (measurements first).
+    degree: Vec<u32>,
+    /// The assignment's result, and per frame: valid measurements, matched candidates,
+    /// measurements that updated or started a track.
+    assigned: Vec<Option<usize>>,
+    valid: Vec<usize>,
+    matched: Vec<bool>,
+    taken: Vec<bool>,
     parent: Vec<usize>,
     /// (component root, edge), and a component's rows, columns and dense costs.
     by_root: Vec<(usize, usize)>,
@@ -480,13 +486,17 @@ impl FusionTracker {
             latest: None,
             stats: TrackerStats::default(),
             cands: Vec::new(),
-            by_x: Vec::new(),
             keys: Vec::new(),
-            n_narrow: 0,
-            max_pxx: 0.0,
-            pxx: Vec::new(),
+            boxes: Vec::new(),
+            grid: GateGrid::default(),
             edges: Vec::new(),
             touched: Vec::new(),
+            touched_mark: Vec::new(),
+            degree: Vec::new(),
+            assigned: Vec::new(),
+            valid: Vec::new(),
+            matched: Vec::new(),
+            taken: Vec::new(),
             parent: Vec::new(),
             by_root: Vec::new(),
             rows: Vec::new(),
@@ -573,11 +583,21 @@ impl FusionTracker {
             _ => self.stats.frames_filtered += 1,
         }
         // tracks are kept in id order, and each is updated at most once per frame: the states
-        // in track order are the states in id order
-        self.touched.sort_unstable_by_key(|&(i, _)| i);
-        let tracks = &self.tracks;
-        out.updated
-            .extend(self.touched.drain(..).map(|(i, s)| tracks[i].state(s)));
+        // in track order are the states in id order (marked per track rather than sorted)
+        if !self.touched.is_empty() {
+            self.touched_mark.clear();
+            self.touched_mark.resize(self.tracks.len(), None);
+            for &(i, s) in &self.touched {
+                self.touched_mark[i] = Some(s);
+            }
+            out.updated.reserve(self.touched.len());
+            self.touched.clear();
+            for (tr, mark) in self.tracks.iter().zip(&self.touched_mark) {
+                if let Some(s) = *mark {
+                    out.updated.push(tr.state(s));
+                }
+            }
+        }
         Ok(out)
     }
 
@@ -624,82 +644,75 @@ impl FusionTracker {
                 self.cands.push(Candidate { track: i, pred });
             }
         }
-        // Tracks nothing updated for a while (a false detection's tentative track, a vehicle
-        // behind another) have wide predictions; one such would widen every measurement's
-        // window to most of the scene. Candidates whose x variance exceeds four times the
-        // median are "wide": every measurement checks them (by the gates' cheap per-axis
-        // test), and the sorted window only spans the narrow rest.
-        self.pxx.clear();
-        self.pxx.extend(self.cands.iter().map(|c| c.pred.p[(0, 0)]));
-        let wide_above = if self.pxx.is_empty() {
-            f64::INFINITY
-        } else {
-            let mid = self.pxx.len() / 2;
-            let (_, median, _) = self.pxx.select_nth_unstable_by(mid, f64::total_cmp);
-            4.0 * *median
-        };
-        self.by_x.clear();
-        self.by_x.extend(
-            self.cands
-                .iter()
-                .enumerate()
-                .map(|(ci, c)| (c.pred.x[0], ci)),
-        );
-        let cands = &self.cands;
-        let wide = |ci: usize| cands[ci].pred.p[(0, 0)] > wide_above;
-        self.by_x.sort_unstable_by(|a, b| {
-            wide(a.1)
-                .cmp(&wide(b.1))
-                .then(a.0.total_cmp(&b.0))
-                .then(a.1.cmp(&b.1))
-        });
-        self.n_narrow = self.by_x.partition_point(|&(_, ci)| !wide(ci));
-        self.max_pxx = self.by_x[..self.n_narrow]
-            .iter()
-            .map(|&(_, ci)| self.cands[ci].pred.p[(0, 0)])
-            .fold(0.0, f64::max);
         self.keys.clear();
-        self.keys.extend(self.by_x.iter().map(|&(_, ci)| {
-            let c = &self.cands[ci];
+        self.keys.extend(self.cands.iter().map(|c| {
             let tr = &self.tracks[c.track];
             GateKey {
                 x_m: c.pred.x[0],
                 y_m: c.pred.x[1],
                 pxx_m2: c.pred.p[(0, 0)],
                 pyy_m2: c.pred.p[(1, 1)],
-                cand: ci,
                 radar: tr.radar_hits > 0,
                 box_sensor: tr.last_box.map(|(s, _, _)| s),
             }
         }));
     }
 
-    /// Positions in `self.by_x` of the candidates that may lie within `half_m` of `x` in x (a
-    /// necessary condition of every gate: `d^2 >= dx^2 / S_xx`, with `half_m` computed from
-    /// [`Self::max_pxx`]): the narrow ones in the window, then every wide one.
-    fn near_x(
-        &self,
-        x: f64,
-        half_m: f64,
-    ) -> std::iter::Chain<std::ops::Range<usize>, std::ops::Range<usize>> {
-        let narrow = &self.by_x[..self.n_narrow];
-        let lo = narrow.partition_point(|&(cx, _)| cx < x - half_m);
-        let hi = narrow.partition_point(|&(cx, _)| cx <= x + half_m);
-        (lo..hi.max(lo)).chain(self.n_narrow..self.by_x.len())
+    /// Indexes the candidates for a gate `gate` on the position innovation with measurement
+    /// variances up to `r_xx_m2`, `r_yy_m2` ([`grid`]): afterwards `self.grid.near(x, y)`
+    /// lists every candidate a measurement at `(x, y)` may pass the gate with.
+    fn index_gates(&mut self, gate: f64, r_xx_m2: f64, r_yy_m2: f64) {
+        // a margin over the exact bound, for the rounding of the boxes' corners
+        let widen = |h: f64, x: f64| h * (1.0 + 1e-9) + x.abs() * 1e-12;
+        self.boxes.clear();
+        self.boxes.extend(self.keys.iter().map(|k| GateBox {
+            x_m: k.x_m,
+            y_m: k.y_m,
+            half_x_m: widen((gate * (k.pxx_m2 + r_xx_m2)).sqrt(), k.x_m),
+            half_y_m: widen((gate * (k.pyy_m2 + r_yy_m2)).sqrt(), k.y_m),
+        }));
+        self.grid.build(&self.boxes);
     }
 
     /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
     /// measurement, the candidate index.
+    /// The result's buffer is [`Self::assigned`]'s (give it back when done).
     fn assign(&mut self, n_meas: usize) -> Vec<Option<usize>> {
         let n_cand = self.cands.len();
-        let mut result = vec![None; n_meas];
+        let mut result = std::mem::take(&mut self.assigned);
+        result.clear();
+        result.resize(n_meas, None);
         if self.edges.is_empty() {
             return result;
         }
         let n = n_meas + n_cand;
+        // a pair whose measurement and candidate have no other edge is its own component
+        // (most pairs): assigned at once, left out of the grouping below
+        self.degree.clear();
+        self.degree.resize(n, 0);
+        for &(m, c, _) in &self.edges {
+            self.degree[m] += 1;
+            self.degree[n_meas + c] += 1;
+        }
+        let degree = &self.degree;
+        let alone = |m: usize, c: usize| degree[m] == 1 && degree[n_meas + c] == 1;
+        let mut shared = false;
+        for &(m, c, _) in &self.edges {
+            if alone(m, c) {
+                result[m] = Some(c);
+            } else {
+                shared = true;
+            }
+        }
+        if !shared {
+            return result;
+        }
         self.parent.clear();
         self.parent.extend(0..n);
         for &(m, c, _) in &self.edges {
+            if alone(m, c) {
+                continue;
+            }
             let a = find(&mut self.parent, m);
             let b = find(&mut self.parent, n_meas + c);
             if a != b {
@@ -709,8 +722,10 @@ impl FusionTracker {
         // group edges by component root (stable: edges are generated in measurement order)
         let mut by_root = std::mem::take(&mut self.by_root);
         by_root.clear();
-        for (e, &(m, _, _)) in self.edges.iter().enumerate() {
-            by_root.push((find(&mut self.parent, m), e));
+        for (e, &(m, c, _)) in self.edges.iter().enumerate() {
+            if !alone(m, c) {
+                by_root.push((find(&mut self.parent, m), e));
+            }
         }
         by_root.sort_unstable();
         let (mut rows, mut cols, mut cost) = (
@@ -771,7 +786,8 @@ impl FusionTracker {
         out: &mut StepOutput,
     ) {
         // validate and filter
-        let mut valid = Vec::with_capacity(meas.len());
+        let mut valid = std::mem::take(&mut self.valid);
+        valid.clear();
         for (i, m) in meas.iter().enumerate() {
             match validate_camera(t, i, m) {
                 Err(error) => {
@@ -789,6 +805,15 @@ impl FusionTracker {
         let floor = cfg.min_measurement_std_m;
         let cross2 = cfg.cross_sensor_std_m * cfg.cross_sensor_std_m;
         self.edges.clear();
+        // the gate boxes hold the widest measurement of the frame (with the registration
+        // error, which only widens them)
+        let (mut r_xx, mut r_yy) = (0.0_f64, 0.0_f64);
+        for &i in &valid {
+            let r = floored_cov2(&meas[i].position_cov, floor);
+            r_xx = r_xx.max(r[(0, 0)] + cross2);
+            r_yy = r_yy.max(r[(1, 1)] + cross2);
+        }
+        self.index_gates(gate, r_xx, r_yy);
         for (vi, &i) in valid.iter().enumerate() {
             let m = &meas[i];
             let z = Vector2::new(m.position_m[0], m.position_m[1]);
@@ -796,15 +821,13 @@ impl FusionTracker {
             // the same with the registration error between sensors (for tracks whose
             // position comes from another sensor)
             let r_cross = r + Matrix2::identity() * cross2;
-            let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
-            for k in self.near_x(z[0], half) {
-                let key = &self.keys[k];
+            for ci in self.grid.near(z[0], z[1]) {
+                let key = &self.keys[ci];
                 // the track's position is another sensor's (in part): see `camera_pair`
                 let other = key.radar || key.box_sensor != Some(sensor);
                 if !key.passes(&z, if other { &r_cross } else { &r }, gate) {
                     continue;
                 }
-                let ci = key.cand;
                 if let CameraGate::Admissible { cost, .. } =
                     self.camera_pair(&self.cands[ci], t, sensor, m, &r, &r_cross, false)
                 {
@@ -813,9 +836,13 @@ impl FusionTracker {
             }
         }
         let assignment = self.assign(valid.len());
-        let mut matched = vec![false; self.cands.len()];
+        let mut matched = std::mem::take(&mut self.matched);
+        matched.clear();
+        matched.resize(self.cands.len(), false);
         // measurements that updated or started a track (for double-detection suppression)
-        let mut taken: Vec<bool> = assignment.iter().map(Option::is_some).collect();
+        let mut taken = std::mem::take(&mut self.taken);
+        taken.clear();
+        taken.extend(assignment.iter().map(Option::is_some));
         for (vi, a) in assignment.iter().enumerate() {
             let i = valid[vi];
             let m = &meas[i];
@@ -906,6 +933,7 @@ impl FusionTracker {
             }
         }
         self.record_misses(t, sensor, &matched, late);
+        (self.valid, self.matched, self.taken, self.assigned) = (valid, matched, taken, assignment);
     }
 
     /// The camera gate and cost of one (candidate, measurement) pair (module docs). With
@@ -1012,7 +1040,8 @@ impl FusionTracker {
         late: bool,
         out: &mut StepOutput,
     ) {
-        let mut valid = Vec::with_capacity(meas.len());
+        let mut valid = std::mem::take(&mut self.valid);
+        valid.clear();
         for (i, m) in meas.iter().enumerate() {
             match validate_radar(t, i, m) {
                 Err(error) => {
@@ -1041,17 +1070,22 @@ impl FusionTracker {
             (z, r)
         };
         self.edges.clear();
+        let (mut r_xx, mut r_yy) = (0.0_f64, 0.0_f64);
+        for &i in &valid {
+            let r = floored_cov2(&meas[i].position_cov, cfg.min_measurement_std_m);
+            r_xx = r_xx.max(r[(0, 0)]);
+            r_yy = r_yy.max(r[(1, 1)]);
+        }
+        self.index_gates(gate, r_xx, r_yy);
         for (vi, &i) in valid.iter().enumerate() {
             let (z, r) = zr(&meas[i]);
-            let half = (gate * (self.max_pxx + r[(0, 0)])).sqrt();
             let zp = Vector2::new(z[0], z[1]);
             let rp = r.fixed_view::<2, 2>(0, 0).into_owned();
-            for k in self.near_x(z[0], half) {
-                let key = &self.keys[k];
+            for ci in self.grid.near(z[0], z[1]) {
+                let key = &self.keys[ci];
                 if !key.passes(&zp, &rp, gate) {
                     continue;
                 }
-                let ci = key.cand;
                 match self.cands[ci].pred.full_nis(&z, &r) {
                     Some(d2) if d2 <= gate => self.edges.push((vi, ci, d2)),
                     _ => {}
@@ -1062,7 +1096,9 @@ impl FusionTracker {
         if !late && cfg.radar_position_gate_chi2 > 0.0 {
             self.radar_second_stage(&valid, meas, &mut assignment);
         }
-        let mut matched = vec![false; self.cands.len()];
+        let mut matched = std::mem::take(&mut self.matched);
+        matched.clear();
+        matched.resize(self.cands.len(), false);
         for (vi, a) in assignment.iter().enumerate() {
             let i = valid[vi];
             let m = &meas[i];
@@ -1134,6 +1170,7 @@ impl FusionTracker {
             self.touched.push((idx, Sensors::RADAR));
         }
         self.record_misses(t, sensor, &matched, late);
+        (self.valid, self.matched, self.assigned) = (valid, matched, assignment);
     }
 
     /// The radar's second association stage (see [`FusionConfig::radar_position_gate_chi2`]):
@@ -1153,6 +1190,15 @@ impl FusionTracker {
             taken[*ci] = true;
         }
         self.edges.clear();
+        let (mut r_xx, mut r_yy) = (0.0_f64, 0.0_f64);
+        for (vi, &i) in valid.iter().enumerate() {
+            if assignment[vi].is_none() {
+                let r = floored_cov2(&meas[i].position_cov, cfg.min_measurement_std_m);
+                r_xx = r_xx.max(r[(0, 0)] + cross2);
+                r_yy = r_yy.max(r[(1, 1)] + cross2);
+            }
+        }
+        self.index_gates(gate, r_xx, r_yy);
         for (vi, &i) in valid.iter().enumerate() {
             if assignment[vi].is_some() {
                 continue;
@@ -1161,9 +1207,7 @@ impl FusionTracker {
             let z = Vector2::new(m.position_m[0], m.position_m[1]);
             let r = floored_cov2(&m.position_cov, cfg.min_measurement_std_m);
             let r_cross = r + Matrix2::identity() * cross2;
-            let half = (gate * (self.max_pxx + r_cross[(0, 0)])).sqrt();
-            for k in self.near_x(z[0], half) {
-                let ci = self.by_x[k].1;
+            for ci in self.grid.near(z[0], z[1]) {
                 let c = &self.cands[ci];
                 let tr = &self.tracks[c.track];
                 if taken[ci] || !tr.confirmed {
