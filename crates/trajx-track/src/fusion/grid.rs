@@ -9,14 +9,15 @@
 //! looks at the one cell it falls in, and each candidate gets at most one look per
 //! measurement. Candidates whose box spans more than [`MAX_CELLS_PER_AXIS`] cells on an axis
 //! (a vehicle not seen for a while) are looked at by every measurement instead. The cell size
-//! is the median box size, so a typical box covers one to four cells whatever the widths.
+//! is twice the median box size, so a typical box covers one to four cells whatever the
+//! widths.
 //!
 //! The index only narrows the candidates; the caller applies the exact tests (the same pairs
 //! are found as with all pairs tested).
 
 /// A candidate whose box spans more cells than this on an axis is checked by every
 /// measurement instead of being entered into the grid.
-const MAX_CELLS_PER_AXIS: i64 = 8;
+const MAX_CELLS_PER_AXIS: i64 = 4;
 
 /// A candidate's gate box: its predicted position and the half-widths of the box, metres.
 #[derive(Debug, Clone, Copy)]
@@ -33,7 +34,8 @@ pub(super) struct GateGrid {
     inv_cell: f64,
     /// Table size minus one (a power of two).
     mask: usize,
-    /// `items[start[b]..start[b + 1]]` are the candidates of bucket `b`.
+    /// `items[start[b]..start[b + 1]]` are the candidates of bucket `b` (in no particular
+    /// order).
     start: Vec<u32>,
     items: Vec<u32>,
     /// The candidates every measurement checks.
@@ -57,7 +59,10 @@ impl GateGrid {
     /// The cell of a coordinate (saturating: far-off values share the outermost cells, which
     /// only adds candidates for the exact tests to refuse).
     fn cell(&self, v: f64) -> i64 {
-        (v * self.inv_cell).floor() as i64
+        // floor without the library call (`f64::floor` is one without SSE4.1)
+        let q = v * self.inv_cell;
+        let i = q as i64;
+        if (i as f64) > q { i - 1 } else { i }
     }
 
     /// Builds the index over `boxes` (candidate `k` is `boxes[k]`).
@@ -65,10 +70,11 @@ impl GateGrid {
         let n = boxes.len();
         self.everywhere.clear();
         self.items.clear();
-        // the cell size: the median of the boxes' larger side
+        // the cell size: twice the median of the boxes' larger side (a typical box covers
+        // one to four cells; smaller cells cost more entries than they save tests)
         self.sizes.clear();
         self.sizes
-            .extend(boxes.iter().map(|b| 2.0 * b.half_x_m.max(b.half_y_m)));
+            .extend(boxes.iter().map(|b| 4.0 * b.half_x_m.max(b.half_y_m)));
         let cell_m = if self.sizes.is_empty() {
             1.0
         } else {
@@ -111,17 +117,21 @@ impl GateGrid {
                     let bk = bucket(i, j, self.mask);
                     if self.last[bk] != k as u32 {
                         self.last[bk] = k as u32;
-                        self.start[bk + 1] += 1;
+                        self.start[bk] += 1;
                     }
                 }
             }
         }
-        for b in 0..table {
-            self.start[b + 1] += self.start[b];
+        // each bucket's end (the running sum in a register: through memory it was a chain of
+        // store-to-load forwards)
+        let mut end = 0;
+        for s in &mut self.start {
+            end += *s;
+            *s = end;
         }
-        self.items.resize(self.start[table] as usize, 0);
-        // fill: `last` again marks the candidate a bucket saw last; `fill` is each bucket's
-        // next free slot (the offsets themselves, restored below)
+        self.items.resize(end as usize, 0);
+        // fill from each bucket's end down, so that `start[b]` ends at the bucket's start;
+        // `last` again marks the candidate a bucket saw last
         self.last.fill(u32::MAX);
         for (k, range) in self.ranges.iter().enumerate() {
             let Some([i0, i1, j0, j1]) = *range else {
@@ -132,18 +142,12 @@ impl GateGrid {
                     let bk = bucket(i, j, self.mask);
                     if self.last[bk] != k as u32 {
                         self.last[bk] = k as u32;
-                        let slot = self.start[bk] as usize;
-                        self.items[slot] = k as u32;
-                        self.start[bk] += 1;
+                        self.start[bk] -= 1;
+                        self.items[self.start[bk] as usize] = k as u32;
                     }
                 }
             }
         }
-        // each start[b] now holds the end of bucket b, the start of b + 1
-        for b in (1..=table).rev() {
-            self.start[b] = self.start[b - 1];
-        }
-        self.start[0] = 0;
     }
 
     /// The candidates a measurement at `(x, y)` may gate with: those of its cell's bucket
