@@ -320,8 +320,7 @@ impl Track {
         }
     }
 
-    /// The finished track; its history's buffer goes to `spare` ([`recycle`]).
-    fn into_finished(mut self, model: CvModel, spare: &mut Vec<Vec<StepRecord>>) -> FinishedTrack {
+    fn into_finished(mut self, model: CvModel) -> FinishedTrack {
         while self
             .steps
             .last()
@@ -354,7 +353,6 @@ impl Track {
             });
             prev = Some(rec);
         }
-        recycle(self.steps, spare);
         FinishedTrack {
             track_id: self.id,
             model,
@@ -418,8 +416,6 @@ pub struct FusionTracker {
     /// track index.
     touched: Vec<(usize, Sensors)>,
     touched_mark: Vec<Option<Sensors>>,
-    /// History buffers of finished tracks, for new ones ([`recycle`]).
-    spare_steps: Vec<Vec<StepRecord>>,
     /// Edges per measurement and per candidate (measurements first).
     degree: Vec<u32>,
     /// The assignment's result, and per frame: valid measurements, matched candidates,
@@ -452,21 +448,6 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 /// Filter steps a new track reserves room for (about half a second of a camera and a radar):
 /// most tracks of false detections end before they outgrow it, real ones double it a few times.
 const STEPS_RESERVED: usize = 32;
-
-/// Finished tracks' history buffers kept for new tracks (each new track took a fresh one,
-/// mostly for a false detection's tentative track, ended a few frames later): at most this
-/// many, ...
-const SPARE_HISTORIES: usize = 32;
-/// ... of at most this many steps each (a long track's buffer is freed).
-const SPARE_MAX_STEPS: usize = 1024;
-
-/// Keeps `steps`' buffer for a new track (see [`SPARE_HISTORIES`]).
-fn recycle(mut steps: Vec<StepRecord>, spare: &mut Vec<Vec<StepRecord>>) {
-    if spare.len() < SPARE_HISTORIES && steps.capacity() <= SPARE_MAX_STEPS {
-        steps.clear();
-        spare.push(steps);
-    }
-}
 
 /// True when unmatched camera measurement `valid[vi]` overlaps, with IoU `>= duplicate_iou`, a
 /// measurement of the same frame that updated a track or already started one (a double
@@ -511,7 +492,6 @@ impl FusionTracker {
             edges: Vec::new(),
             touched: Vec::new(),
             touched_mark: Vec::new(),
-            spare_steps: Vec::new(),
             degree: Vec::new(),
             assigned: Vec::new(),
             valid: Vec::new(),
@@ -634,11 +614,10 @@ impl FusionTracker {
     fn retire(&mut self, track: Track, out: &mut Vec<FinishedTrack>) {
         if self.cfg.keeps(&track) {
             self.stats.tracks_finished += 1;
-            out.push(track.into_finished(self.cfg.model, &mut self.spare_steps));
+            out.push(track.into_finished(self.cfg.model));
         } else {
             self.stats.tracks_discarded += 1;
             tracing::debug!(track = %track.id, hits = track.hits, "track discarded");
-            recycle(track.steps, &mut self.spare_steps);
         }
     }
 
@@ -1310,10 +1289,7 @@ impl FusionTracker {
         self.next_id += 1;
         self.stats.tracks_created += 1;
         self.stats.measurements_applied += 1;
-        let mut steps = self
-            .spare_steps
-            .pop()
-            .unwrap_or_else(|| Vec::with_capacity(STEPS_RESERVED));
+        let mut steps = Vec::with_capacity(STEPS_RESERVED);
         let mut radar_obs = Vec::new();
         steps.push(StepRecord {
             t,
