@@ -12,7 +12,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 use trajx_core::{SensorId, SensorKind, Timestamp, secs_duration};
@@ -27,11 +26,115 @@ use trajx_sensors::udp::{
     StatsSnapshot, count_delivery,
 };
 
+use crate::camera::FramesError;
+use crate::check::CheckError;
 use crate::config::{CameraSource, PipelineSection, RadarFormatName, SiteConfig};
 use crate::record::{Mapped, log_record, send_to_log};
 
 mod clock;
 use clock::{ClockCheck, Verdict};
+
+/// Why the daemon cannot start or finish its recording. Errors of a running sensor are logged
+/// and the sensor restarted instead.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The site does not pass its check ([`crate::check::prepare`]).
+    #[error(transparent)]
+    Check {
+        /// Why (names the key or the file).
+        #[from]
+        source: CheckError,
+    },
+    /// The Foxglove WebSocket does not start.
+    #[error(transparent)]
+    Foxglove {
+        /// Why.
+        #[from]
+        source: crate::foxglove_ws::LiveError,
+    },
+    /// The MCAP writer does not start.
+    #[error("cannot start the MCAP writer: {source}")]
+    StartWriter {
+        /// Why (names the folder or file).
+        #[source]
+        source: trajx_log::LogError,
+    },
+    /// A sensor's address cannot be bound.
+    #[error("{kind} {sensor}: cannot listen on {listen}: {source}")]
+    Listen {
+        /// `radar` or `camera`.
+        kind: &'static str,
+        /// The sensor id.
+        sensor: u16,
+        /// The configured address.
+        listen: SocketAddr,
+        /// The receiver's error.
+        #[source]
+        source: trajx_sensors::udp::ReceiverError,
+    },
+    /// A bound socket's address cannot be read.
+    #[error("{kind} {sensor}: cannot read the bound address: {source}")]
+    LocalAddr {
+        /// `radar` or `camera`.
+        kind: &'static str,
+        /// The sensor id.
+        sensor: u16,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP file cannot be finished.
+    #[error("cannot finish the MCAP file: {source}")]
+    FinishWriter {
+        /// Why.
+        #[source]
+        source: trajx_log::LogError,
+    },
+}
+
+/// Why a sensor task stopped (logged by its supervisor, which restarts it).
+#[derive(Debug, thiserror::Error)]
+enum SensorTaskError {
+    /// A UDP receiver (radar, camera detection frames) cannot bind or read.
+    #[error("{source}")]
+    Udp {
+        #[from]
+        source: trajx_sensors::udp::ReceiverError,
+    },
+    /// A SocketCAN radar cannot open or read its interface.
+    #[error("{source}")]
+    SocketCan {
+        #[from]
+        source: trajx_sensors::can::SocketCanError,
+    },
+    /// A detecting camera's blocking thread panicked or was cancelled.
+    #[error("camera task: {source}")]
+    Join { source: tokio::task::JoinError },
+    /// A detecting camera's detector or source does not open.
+    #[error("{source}")]
+    Frames {
+        #[from]
+        source: FramesError,
+    },
+    /// A detecting camera's source fails on a frame.
+    #[error("{source}")]
+    Frame {
+        #[from]
+        source: trajx_detect::SourceError,
+    },
+    /// A camera whose source is not frames reached the frame loop.
+    #[error("not a frame source")]
+    NotFrames,
+    /// A frames camera with both or neither of `path` and `live`.
+    #[error("give exactly one of `path` and `live`")]
+    SourceChoice,
+    /// A live stream ended (it is reopened).
+    #[error("live stream ended after {frames} frames")]
+    LiveEnded {
+        /// Frames received from the camera so far.
+        frames: u64,
+    },
+}
 
 /// The addresses the sensors listen on, once bound (useful with port 0).
 #[derive(Debug, Clone, Default)]
@@ -214,13 +317,14 @@ impl SensorCounters {
 /// also ends when the last file has ended.
 ///
 /// # Errors
-/// When the site cannot be set up (homography fit, sockets, output folder); errors of a running
-/// sensor are logged and the sensor restarted instead.
+/// [`RunError`] when the site cannot be set up (homography fit, sockets, output folder) or the
+/// MCAP file not finished; errors of a running sensor are logged and the sensor restarted
+/// instead.
 pub async fn run(
     cfg: SiteConfig,
     shutdown: CancellationToken,
     ready: Option<oneshot::Sender<Ready>>,
-) -> Result<RunSummary> {
+) -> Result<RunSummary, RunError> {
     run_with_storage(cfg, shutdown, ready, trajx_log::FileSystem::shared()).await
 }
 
@@ -237,7 +341,7 @@ pub async fn run_with_storage(
     shutdown: CancellationToken,
     ready: Option<oneshot::Sender<Ready>>,
     storage: Arc<dyn trajx_log::LogStorage>,
-) -> Result<RunSummary> {
+) -> Result<RunSummary, RunError> {
     let crate::check::Prepared {
         mut pipeline, map, ..
     } = crate::check::prepare(&cfg, cfg.tracker.mode)?;
@@ -249,7 +353,7 @@ pub async fn run_with_storage(
         max_secs: cfg.output.retry_max_secs,
     });
     let live = crate::foxglove_ws::start(&cfg.output, &mut log_cfg).await?;
-    let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
+    let writer = LogWriter::spawn(log_cfg).map_err(|source| RunError::StartWriter { source })?;
     let log = writer.sender();
 
     let (tx, mut rx) = mpsc::channel::<Ingest>(cfg.pipeline.channel_capacity);
@@ -301,9 +405,19 @@ pub async fn run_with_storage(
         });
         rcfg.allowed_sources.clone_from(&r.allowed_sources);
         rcfg.format = radar_format(r.format, r.can_sensor_id);
-        let receiver = Receiver::bind(rcfg.clone())
-            .with_context(|| format!("radar {}: cannot listen on {listen}", r.id))?;
-        let addr = receiver.local_addr()?;
+        let receiver = Receiver::bind(rcfg.clone()).map_err(|source| RunError::Listen {
+            kind: "radar",
+            sensor: r.id,
+            listen,
+            source,
+        })?;
+        let addr = receiver
+            .local_addr()
+            .map_err(|source| RunError::LocalAddr {
+                kind: "radar",
+                sensor: r.id,
+                source,
+            })?;
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         rcfg.bind = addr;
         bound.radars.push((id, addr));
@@ -354,7 +468,7 @@ pub async fn run_with_storage(
                                 frames_task(&source, id, &tx, &c, &shutdown)
                             })
                             .await
-                            .map_err(|e| anyhow::anyhow!("camera task: {e}"))?
+                            .map_err(|source| SensorTaskError::Join { source })?
                         }
                     },
                 )));
@@ -364,10 +478,21 @@ pub async fn run_with_storage(
         let id = SensorId(cam.id);
         let receiver = DetectionReceiver::bind(*listen, id)
             .await
-            .with_context(|| format!("camera {}: cannot listen on {listen}", cam.id))?
+            .map_err(|source| RunError::Listen {
+                kind: "camera",
+                sensor: cam.id,
+                listen: *listen,
+                source,
+            })?
             .with_allowed_sources(allowed_sources.clone());
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
-        let addr = receiver.local_addr()?;
+        let addr = receiver
+            .local_addr()
+            .map_err(|source| RunError::LocalAddr {
+                kind: "camera",
+                sensor: cam.id,
+                source,
+            })?;
         bound.cameras.push((SensorId(cam.id), addr));
         let c = Arc::new(SensorCounters::new(SensorKind::Camera, &cfg.pipeline));
         counters.insert(cam.id, Arc::clone(&c));
@@ -453,7 +578,14 @@ pub async fn run_with_storage(
     }
     let outputs = pipeline.finish();
     let lat = &mut latencies;
-    route(outputs, (&log, writer_wait), map.as_ref(), &mut arrivals, lat).await;
+    route(
+        outputs,
+        (&log, writer_wait),
+        map.as_ref(),
+        &mut arrivals,
+        lat,
+    )
+    .await;
     if let Some(d) = reporter.report(&pipeline, &counters, &log, &latencies) {
         let _ = send_to_log(&log, d, None, writer_wait).await;
     }
@@ -466,7 +598,9 @@ pub async fn run_with_storage(
         write_errors: recording_write_errors,
         dropped_recording_stopped: log_stopped_drops,
         ..
-    } = writer.finish().context("cannot finish the MCAP file")?;
+    } = writer
+        .finish()
+        .map_err(|source| RunError::FinishWriter { source })?;
     // after the writer: a viewer gets every message written, then the close
     let foxglove_ws_drops = match live {
         Some(l) => l.shutdown().await.dropped(),
@@ -816,10 +950,10 @@ async fn receive<E, Fut>(
     c: &Arc<SensorCounters>,
     stats: Arc<ReceiverStats>,
     run: impl FnOnce(SensorSink) -> Fut,
-) -> Result<Exit>
+) -> Result<Exit, SensorTaskError>
 where
     Fut: Future<Output = Result<(), E>>,
-    E: std::error::Error + Send + Sync + 'static,
+    E: Into<SensorTaskError>,
 {
     let sink = SensorSink::new(tx, c);
     let base = sink.base;
@@ -831,7 +965,7 @@ where
         *live = None;
     }
     c.mirror(base, &stats.snapshot());
-    result?;
+    result.map_err(Into::into)?;
     Ok(Exit::Again)
 }
 
@@ -856,7 +990,7 @@ async fn supervise<R, F, Fut>(
     task: F,
 ) where
     F: Fn(Option<R>, CancellationToken) -> Fut,
-    Fut: Future<Output = Result<Exit>>,
+    Fut: Future<Output = Result<Exit, SensorTaskError>>,
 {
     let mut first = first;
     let mut delay = initial;
@@ -933,7 +1067,7 @@ fn frames_task(
     tx: &mpsc::Sender<Ingest>,
     c: &SensorCounters,
     shutdown: &CancellationToken,
-) -> Result<Exit> {
+) -> Result<Exit, SensorTaskError> {
     let CameraSource::Frames {
         path,
         live,
@@ -946,14 +1080,14 @@ fn frames_task(
         as_fast_as_possible,
     } = source
     else {
-        anyhow::bail!("not a frame source");
+        return Err(SensorTaskError::NotFrames);
     };
     let mut detector = crate::camera::detector(model, names, *format, *score_threshold)?;
     let start = Timestamp::now();
     let mut frames = match (path, live) {
         (Some(path), None) => crate::camera::open_source(path, *rate_hz, start)?,
         (None, Some(pipeline)) => crate::camera::open_live(pipeline, *live_stall_timeout_secs)?,
-        _ => anyhow::bail!("give exactly one of `path` and `live`"),
+        _ => return Err(SensorTaskError::SourceChoice),
     };
     // A live stream paces itself and is stamped at capture; files are paced here.
     let paced = !as_fast_as_possible && live.is_none();
@@ -961,10 +1095,9 @@ fn frames_task(
     while !shutdown.is_cancelled() {
         let Some(frame) = frames.next_frame()? else {
             if live.is_some() {
-                anyhow::bail!(
-                    "live stream ended after {} frames",
-                    c.received.load(Ordering::Relaxed)
-                );
+                return Err(SensorTaskError::LiveEnded {
+                    frames: c.received.load(Ordering::Relaxed),
+                });
             }
             // a file has ended: the camera is done, not dead
             tracing::info!(%sensor, frames = c.received.load(Ordering::Relaxed), "camera source ended");

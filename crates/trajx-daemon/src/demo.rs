@@ -274,12 +274,11 @@ async fn run_live(
         Some(ready_tx),
     ));
     let Ok(ready) = ready_rx.await else {
-        let e = match daemon.await {
-            Ok(Err(e)) => e,
-            Ok(Ok(_)) => anyhow::anyhow!("daemon did not start"),
-            Err(e) => e.into(),
-        };
-        return Err(step("the daemon")(e));
+        return Err(match daemon.await {
+            Ok(Err(e)) => step("the daemon")(e),
+            Ok(Ok(_)) => step("the daemon")("daemon did not start"),
+            Err(e) => step("the daemon")(e),
+        });
     };
     let mut streamed = stream_scene(sim, &ready, speed)
         .await

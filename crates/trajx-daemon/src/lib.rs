@@ -5,6 +5,13 @@
 //! [`RunSummary`] out), the offline run behind `replay` ([`offline::run_offline`]), and the one
 //! mapping from pipeline output to log records that both call ([`log_record`]).
 //!
+//! Every fallible function returns its module's error type, an enum whose variants carry the
+//! evidence (file, key path, value, the underlying error): [`config::ConfigError`],
+//! [`check::CheckError`], [`site::SiteError`], [`RunError`], [`offline::OfflineError`],
+//! [`camera::FramesError`], [`sim::SimInputError`], and those of the file tools
+//! ([`export::ExportError`], [`demo::DemoError`], ...). A message holds its cause's text, so
+//! printing the error prints the whole story.
+//!
 //! Embedding the daemon: load a site, run it until the token is cancelled (a signal, a
 //! deadline, the end of every file source), read what it did.
 //!
@@ -12,7 +19,7 @@
 //! use std::path::Path;
 //! use tokio_util::sync::CancellationToken;
 //!
-//! # async fn example() -> anyhow::Result<()> {
+//! # async fn example() -> Result<(), Box<dyn std::error::Error>> {
 //! let cfg = trajx_daemon::SiteConfig::load(Path::new("site.toml"))?;
 //! let stop = CancellationToken::new();
 //! let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
@@ -44,6 +51,6 @@ pub mod site;
 pub mod track_file;
 
 pub use config::SiteConfig;
-pub use daemon::{Ready, RunSummary, run};
+pub use daemon::{Ready, RunError, RunSummary, run};
 pub use record::{Mapped, log_record};
 pub use site::build_pipeline;

@@ -1,16 +1,16 @@
 //! The simulator as the daemon's input: the site configuration of a simulated site
 //! ([`site_config`]), a scene's raw records without sockets ([`simulate_raw`], what the daemon's
 //! receivers would decode), and a scene streamed to a running daemon's sockets over loopback
-//! ([`stream_scene`]). Shared by `trajx-rs demo`, `trajx-rs sim` and the daemon's tests.
+//! ([`stream_scene`]). Shared by `trajx-rs demo`, `trajx-rs sim` and the daemon's tests. What
+//! fails is a [`SimInputError`].
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use tokio::net::UdpSocket;
 use tokio::time::Instant;
-use trajx_core::SensorId;
+use trajx_core::{SensorId, Timestamp};
 use trajx_sim::dgps::DgpsFix;
 use trajx_sim::{SimEventKind, Simulation, SiteDescription};
 
@@ -20,11 +20,59 @@ use crate::config::{
 };
 use crate::daemon::Ready;
 
+/// Why a simulated scene cannot be decoded or streamed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimInputError {
+    /// A simulated radar datagram does not decode.
+    #[error("a datagram of radar {sensor} at {t}: {source}")]
+    Decode {
+        /// The radar.
+        sensor: SensorId,
+        /// The datagram's time.
+        t: Timestamp,
+        /// The decoder's error.
+        #[source]
+        source: trajx_sensors::DecodeError,
+    },
+    /// The sending socket cannot be bound.
+    #[error("cannot bind the sender: {source}")]
+    Bind {
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A datagram cannot be sent.
+    #[error("{what} to {to}: {source}")]
+    Send {
+        /// `radar datagram` or `camera datagram`.
+        what: &'static str,
+        /// The daemon's address.
+        to: SocketAddr,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A camera frame cannot be written as JSON.
+    #[error("camera frame of {sensor} as JSON: {source}")]
+    Encode {
+        /// The camera.
+        sensor: SensorId,
+        /// The encoder's error.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
 /// Runs a simulation to its end without sockets: every ARS548 datagram is decoded as the
 /// daemon's receiver would, and with the camera frames gives the raw records in the order the
 /// simulator emitted them (time order); also returns the test vehicle's dGPS fixes. Shared by
 /// `demo --offline` and `sim record`.
-pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>, Vec<DgpsFix>)> {
+///
+/// # Errors
+/// [`SimInputError::Decode`] when a datagram does not decode.
+pub fn simulate_raw(
+    sim: &mut Simulation,
+) -> Result<(Vec<trajx_core::RawRecord>, Vec<DgpsFix>), SimInputError> {
     let mut decoders: BTreeMap<SensorId, trajx_sensors::RadarDecoder> = BTreeMap::new();
     let (mut raw, mut dgps) = (Vec::new(), Vec::new());
     for ev in sim.by_ref() {
@@ -33,11 +81,14 @@ pub fn simulate_raw(sim: &mut Simulation) -> Result<(Vec<trajx_core::RawRecord>,
                 let d = decoders.entry(sensor).or_insert_with(|| {
                     trajx_sensors::RadarDecoder::new(trajx_sensors::RadarFormat::Ars548, sensor)
                 });
-                raw.extend(
-                    d.push(&bytes, ev.t)?
-                        .into_iter()
-                        .map(trajx_core::RawRecord::Radar),
-                );
+                let frames = d
+                    .push(&bytes, ev.t)
+                    .map_err(|source| SimInputError::Decode {
+                        sensor,
+                        t: ev.t,
+                        source,
+                    })?;
+                raw.extend(frames.into_iter().map(trajx_core::RawRecord::Radar));
             }
             SimEventKind::CameraFrame(f) => raw.push(trajx_core::RawRecord::Camera(f)),
             SimEventKind::Dgps(f) => dgps.push(f),
@@ -152,21 +203,35 @@ pub struct Streamed {
 }
 
 /// Streams a scene to the daemon's sockets at `speed` times real time.
-pub async fn stream_scene(sim: &mut Simulation, ready: &Ready, speed: f64) -> Result<Streamed> {
+///
+/// # Errors
+/// [`SimInputError::Bind`], [`SimInputError::Send`], [`SimInputError::Encode`].
+pub async fn stream_scene(
+    sim: &mut Simulation,
+    ready: &Ready,
+    speed: f64,
+) -> Result<Streamed, SimInputError> {
     stream_scene_with(sim, ready, speed, |_| {}).await
 }
 
 /// As [`stream_scene`], with `edit` applied to every event before it is sent (a test's way to
 /// damage what a sensor sends, such as its time stamps); the event keeps its place in time.
+///
+/// # Errors
+/// As [`stream_scene`].
 pub async fn stream_scene_with(
     sim: &mut Simulation,
     ready: &Ready,
     speed: f64,
     mut edit: impl FnMut(&mut trajx_sim::SimEvent),
-) -> Result<Streamed> {
+) -> Result<Streamed, SimInputError> {
     let socket = UdpSocket::bind("127.0.0.1:0")
         .await
-        .context("cannot bind the sender")?;
+        .map_err(|source| SimInputError::Bind { source })?;
+    let sent = |what, to: &SocketAddr| {
+        let to = *to;
+        move |source| SimInputError::Send { what, to, source }
+    };
     let radar_addr: BTreeMap<SensorId, SocketAddr> = ready.radars.iter().copied().collect();
     let camera_addr: BTreeMap<SensorId, SocketAddr> = ready.cameras.iter().copied().collect();
     let t0 = sim.start_time();
@@ -190,17 +255,21 @@ pub async fn stream_scene_with(
                     socket
                         .send_to(&bytes, addr)
                         .await
-                        .context("radar datagram")?;
+                        .map_err(sent("radar datagram", addr))?;
                     s.radar_datagrams += 1;
                 }
             }
             SimEventKind::CameraFrame(frame) => {
                 if let Some(addr) = camera_addr.get(&frame.sensor) {
-                    let bytes = serde_json::to_vec(&frame)?;
+                    let bytes =
+                        serde_json::to_vec(&frame).map_err(|source| SimInputError::Encode {
+                            sensor: frame.sensor,
+                            source,
+                        })?;
                     socket
                         .send_to(&bytes, addr)
                         .await
-                        .context("camera datagram")?;
+                        .map_err(sent("camera datagram", addr))?;
                     s.camera_frames += 1;
                 }
             }
