@@ -19,11 +19,8 @@
 
 use std::path::PathBuf;
 
-use trajx_core::{RawRecord, SensorId, Trajectory};
-use trajx_geometry::camera::UndistortConfig;
-use trajx_geometry::frames::Pose2;
-use trajx_geometry::{PixelNoise, homography::fit_dlt};
-use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig};
+use trajx_core::{RawRecord, Trajectory};
+use trajx_pipeline::{Output, Pipeline, PipelineConfig};
 use trajx_sim::{Scenario, SimEventKind, Simulation};
 use trajx_track::SensorMode;
 
@@ -45,31 +42,8 @@ fn main() {
             _ => {}
         }
     }
-    let site = sim.site().clone();
-    let model = site.camera.geometry.model;
-    let cfg = UndistortConfig::default();
-    let src: Vec<[f64; 2]> = site
-        .homography_points
-        .iter()
-        .map(|p| model.undistort_pixel(p.pixel_px, &cfg).unwrap())
-        .collect();
-    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
-    let camera = CameraSite {
-        sensor: SensorId(site.camera_sensor_id),
-        road_from_image: fit_dlt(&src, &dst).unwrap(),
-        setup_from_road: Pose2::default(),
-        noise: PixelNoise::default(),
-        roi: None,
-        model: Some(model),
-        // the pipeline's documented default: 1 m along the line of sight
-        footpoint_sigma_m: 1.0,
-        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
-        border_margin_px: 2.0,
-    };
-    let radar = trajx_pipeline::RadarSite {
-        sensor: SensorId(site.radar.sensor_id),
-        mount: site.radar.to_sensor_mount(),
-    };
+    // the site as `trajx-rs demo` configures it
+    let (camera, radar) = trajx_benches::sites(sim.site()).unwrap();
     let truths: Vec<Trajectory> = sim
         .ground_truth()
         .iter()

@@ -11,12 +11,40 @@
 pub mod report;
 
 use trajx_core::{RawRecord, SensorId};
-use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, fit_homography};
-use trajx_pipeline::{CameraSite, Pipeline, PipelineConfig, RadarSite, undistort_point};
-use trajx_sim::{Scenario, SimEventKind, Simulation};
+use trajx_geometry::{PixelNoise, Polygon, Pose2};
+use trajx_pipeline::{CameraSite, Pipeline, PipelineConfig, RadarSite};
+use trajx_sim::{Scenario, SimEventKind, Simulation, SiteDescription};
 
 /// Errors building a benchmark scene.
 pub type Error = Box<dyn std::error::Error + Send + Sync>;
+
+/// The camera and radar of a simulated site as `trajx-rs demo` configures them: the
+/// homography fitted on the undistorted survey ([`SiteDescription::survey_homography`], RANSAC
+/// at 0.5 m), the region of interest 30-160 m ([`SiteDescription::camera_roi_px`]), the lens
+/// model, 1 m footpoint sigma along the line of sight and a 2 px border margin.
+///
+/// # Errors
+/// When the survey does not give a homography.
+pub fn sites(site: &SiteDescription) -> Result<(CameraSite, RadarSite), Error> {
+    let model = site.camera.geometry.model;
+    let fit = site.survey_homography(Some(&model))?;
+    let camera = CameraSite {
+        sensor: SensorId(site.camera_sensor_id),
+        road_from_image: fit.homography,
+        setup_from_road: Pose2::IDENTITY,
+        noise: PixelNoise::default(),
+        roi: site.camera_roi_px().map(Polygon::new),
+        model: Some(model),
+        footpoint_sigma_m: 1.0,
+        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
+        border_margin_px: 2.0,
+    };
+    let radar = RadarSite {
+        sensor: SensorId(site.radar.sensor_id),
+        mount: site.radar.to_sensor_mount(),
+    };
+    Ok((camera, radar))
+}
 
 /// A pipeline for the simulated site of `scenario` (a path under `fixtures/`) with the given
 /// ordering window, and the scene's raw records (camera frames and radar object lists, decoded
@@ -44,30 +72,7 @@ pub fn scene_with(
     edit(&mut s);
     s.radar.output = trajx_sim::RadarOutput::Both;
     let sim = Simulation::new(&s)?;
-    let site = sim.site().clone();
-    let model = site.camera.geometry.model;
-    let src: Vec<[f64; 2]> = site
-        .homography_points
-        .iter()
-        .map(|p| undistort_point(Some(&model), p.pixel_px))
-        .collect::<Result<_, _>>()?;
-    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
-    let fit = fit_homography(&src, &dst, &HomographyConfig::default())?;
-    let camera = CameraSite {
-        sensor: SensorId(site.camera_sensor_id),
-        road_from_image: fit.homography,
-        setup_from_road: Pose2::IDENTITY,
-        noise: PixelNoise::default(),
-        roi: None,
-        model: Some(model),
-        footpoint_sigma_m: 1.0,
-        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
-        border_margin_px: 2.0,
-    };
-    let radar = RadarSite {
-        sensor: SensorId(site.radar.sensor_id),
-        mount: site.radar.to_sensor_mount(),
-    };
+    let (camera, radar) = sites(sim.site())?;
     let pipeline = Pipeline::new(
         &PipelineConfig {
             reorder_window_secs,

@@ -10,8 +10,8 @@
 use std::collections::BTreeMap;
 
 use trajx_core::{CameraDetection, DetectionFrame, SensorId};
-use trajx_geometry::{HomographyConfig, PixelNoise, Pose2, fit_homography};
-use trajx_pipeline::{CameraSite, undistort_point};
+use trajx_geometry::{PixelNoise, Pose2};
+use trajx_pipeline::CameraSite;
 use trajx_sim::{Scenario, Simulation};
 
 fn errors(undistort: bool) -> Vec<(f64, [f64; 2])> {
@@ -21,13 +21,7 @@ fn errors(undistort: bool) -> Vec<(f64, [f64; 2])> {
     sim.run_to_end();
     let site = sim.site().clone();
     let model = undistort.then_some(site.camera.geometry.model);
-    let src: Vec<[f64; 2]> = site
-        .homography_points
-        .iter()
-        .map(|p| undistort_point(model.as_ref(), p.pixel_px).unwrap())
-        .collect();
-    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
-    let fit = fit_homography(&src, &dst, &HomographyConfig::default()).unwrap();
+    let fit = site.survey_homography(model.as_ref()).unwrap();
     let cam = CameraSite {
         sensor: SensorId(site.camera_sensor_id),
         road_from_image: fit.homography,

@@ -9,9 +9,8 @@
     reason = "a module shared by several test binaries: each uses part of it"
 )]
 
-use trajx_core::{RawRecord, SensorId, Trajectory};
-use trajx_geometry::{HomographyConfig, PixelNoise, Polygon, Pose2, RansacConfig, fit_homography};
-use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig, RadarSite, undistort_point};
+use trajx_core::{RawRecord, Trajectory};
+use trajx_pipeline::{CameraSite, Output, Pipeline, PipelineConfig, RadarSite};
 use trajx_sim::camera::CameraObservation;
 use trajx_sim::{Scenario, Simulation, SiteDescription, VehicleTruth};
 use trajx_track::{FusionConfig, SensorMode};
@@ -55,43 +54,10 @@ pub fn scene(name: &str) -> Scene {
     }
 }
 
-/// The camera and radar of the site as `trajx-rs demo` configures them.
+/// The camera and radar of the site as `trajx-rs demo` configures them
+/// ([`trajx_benches::sites`]).
 pub fn sites(site: &SiteDescription) -> (CameraSite, RadarSite) {
-    let model = site.camera.geometry.model;
-    let src: Vec<[f64; 2]> = site
-        .homography_points
-        .iter()
-        .map(|p| undistort_point(Some(&model), p.pixel_px).unwrap())
-        .collect();
-    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
-    let fit = fit_homography(
-        &src,
-        &dst,
-        &HomographyConfig {
-            ransac: Some(RansacConfig {
-                threshold: 0.5,
-                ..RansacConfig::default()
-            }),
-            ..HomographyConfig::default()
-        },
-    )
-    .unwrap();
-    let camera = CameraSite {
-        sensor: SensorId(site.camera_sensor_id),
-        road_from_image: fit.homography,
-        setup_from_road: Pose2::IDENTITY,
-        noise: PixelNoise::default(),
-        roi: site.camera_roi_px().map(Polygon::new),
-        model: Some(model),
-        footpoint_sigma_m: 1.0,
-        camera_position_m: [site.camera.position_m[0], site.camera.position_m[1]],
-        border_margin_px: 2.0,
-    };
-    let radar = RadarSite {
-        sensor: SensorId(site.radar.sensor_id),
-        mount: site.radar.to_sensor_mount(),
-    };
-    (camera, radar)
+    trajx_benches::sites(site).unwrap()
 }
 
 /// The trajectories of the scene through the pipeline in `mode`, with the tracker `tracker`

@@ -26,6 +26,7 @@
 //! assert_eq!(ObjectClass::from_coco_id(2), ObjectClass::Car);
 //! ```
 
+mod angle;
 mod bbox;
 pub mod civil;
 mod class;
@@ -37,6 +38,7 @@ pub mod support;
 mod time;
 mod trajectory;
 
+pub use angle::{lerp_heading_rad, lerp2, wrap_angle};
 pub use bbox::BBox;
 pub use class::{ClassVotes, ObjectClass};
 pub use frame::{DetectionFrame, RadarFrame, RawRecord, SensorFrame, TrackState};

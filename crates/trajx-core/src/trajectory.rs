@@ -161,8 +161,6 @@ impl Trajectory {
             0.0
         };
         let lerp = |x: f64, y: f64| x + w * (y - x);
-        let mut dh = b.heading_rad - a.heading_rad;
-        dh = (dh + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         let mut cov = a.covariance;
         for (r, row) in cov.iter_mut().enumerate() {
             for (c, v) in row.iter_mut().enumerate() {
@@ -171,15 +169,9 @@ impl Trajectory {
         }
         Some(TrajectoryPoint {
             t,
-            position_m: [
-                lerp(a.position_m[0], b.position_m[0]),
-                lerp(a.position_m[1], b.position_m[1]),
-            ],
-            velocity_mps: [
-                lerp(a.velocity_mps[0], b.velocity_mps[0]),
-                lerp(a.velocity_mps[1], b.velocity_mps[1]),
-            ],
-            heading_rad: a.heading_rad + w * dh,
+            position_m: crate::lerp2(a.position_m, b.position_m, w),
+            velocity_mps: crate::lerp2(a.velocity_mps, b.velocity_mps, w),
+            heading_rad: crate::lerp_heading_rad(a.heading_rad, b.heading_rad, w),
             covariance: cov,
             kind: SampleKind::Interpolated,
             sensors: Sensors::NONE,

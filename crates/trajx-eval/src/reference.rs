@@ -36,30 +36,19 @@ pub struct ReferenceTrack {
     pub samples: Vec<ReferenceSample>,
 }
 
-/// Wraps an angle to `(-pi, pi]`.
-#[must_use]
-pub fn wrap_pi(a_rad: f64) -> f64 {
-    let w = (a_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if w <= -std::f64::consts::PI {
-        w + std::f64::consts::TAU
-    } else {
-        w
-    }
-}
+/// Wraps an angle to `(-pi, pi]` (trajx-core's [`trajx_core::wrap_angle`]).
+pub use trajx_core::wrap_angle as wrap_pi;
 
 fn lerp_sample(a: &ReferenceSample, b: &ReferenceSample, w: f64, t: Timestamp) -> ReferenceSample {
-    let l = |x: f64, y: f64| x + w * (y - x);
     ReferenceSample {
         t,
-        position_m: [
-            l(a.position_m[0], b.position_m[0]),
-            l(a.position_m[1], b.position_m[1]),
-        ],
-        velocity_mps: [
-            l(a.velocity_mps[0], b.velocity_mps[0]),
-            l(a.velocity_mps[1], b.velocity_mps[1]),
-        ],
-        heading_rad: wrap_pi(a.heading_rad + w * wrap_pi(b.heading_rad - a.heading_rad)),
+        position_m: trajx_core::lerp2(a.position_m, b.position_m, w),
+        velocity_mps: trajx_core::lerp2(a.velocity_mps, b.velocity_mps, w),
+        heading_rad: wrap_pi(trajx_core::lerp_heading_rad(
+            a.heading_rad,
+            b.heading_rad,
+            w,
+        )),
     }
 }
 

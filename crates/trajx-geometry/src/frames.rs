@@ -77,16 +77,8 @@ pub enum FrameError {
     },
 }
 
-/// Wraps an angle to `(-pi, pi]`.
-#[must_use]
-pub fn wrap_angle(a_rad: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let mut a = a_rad.rem_euclid(TAU);
-    if a > PI {
-        a -= TAU;
-    }
-    a
-}
+/// Wraps an angle to `(-pi, pi]` (trajx-core's, the one definition of every crate).
+pub use trajx_core::wrap_angle;
 
 /// A point of the plane in some frame, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

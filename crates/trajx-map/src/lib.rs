@@ -67,11 +67,5 @@ pub use parse::{MAX_XML_DEPTH, MAX_XML_ELEMENTS, parse_str};
 pub use render::{Overlay, RenderOptions, render_png, render_svg};
 pub use road::{LaneHit, Side};
 
-/// `a` wrapped to `(-pi, pi]`.
-#[must_use]
-#[inline]
-pub(crate) fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let r = (a + PI).rem_euclid(TAU) - PI;
-    if r <= -PI { r + TAU } else { r }
-}
+/// An angle wrapped to `(-pi, pi]`.
+pub(crate) use trajx_core::wrap_angle;

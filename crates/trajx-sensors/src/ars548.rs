@@ -796,11 +796,11 @@ impl Ars548Object {
 }
 
 fn wrap_pi(a: f64) -> f64 {
-    if !a.is_finite() {
-        return 0.0;
+    if a.is_finite() {
+        trajx_core::wrap_angle(a)
+    } else {
+        0.0
     }
-    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    w.clamp(-std::f64::consts::PI, std::f64::consts::PI)
 }
 
 /// The number of object slots of an object-list datagram.

@@ -89,7 +89,7 @@ pub use scenario::{
     TestVehicleConfig, TrafficConfig,
 };
 pub use sim::{SimEvent, SimEventKind, Simulation, TruthSample, VehicleTruth};
-pub use site::SiteDescription;
+pub use site::{SURVEY_RANSAC_THRESHOLD_M, SiteDescription, SurveyPairs};
 pub use traffic::VehicleState;
 
 use std::path::PathBuf;
@@ -137,6 +137,15 @@ pub enum SimError {
     #[error("live stream network error: {detail}")]
     Network {
         /// The OS message.
+        detail: String,
+    },
+    /// The site's survey does not give a homography (a pixel that does not undistort, or a
+    /// failed fit).
+    #[error("survey{}: {detail}", point.map(|i| format!(" point {i}")).unwrap_or_default())]
+    Survey {
+        /// Index into `SiteDescription::homography_points`, when one point is at fault.
+        point: Option<usize>,
+        /// What failed, with trajx-geometry's message.
         detail: String,
     },
     /// Serialising an output failed.

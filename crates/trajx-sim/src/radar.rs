@@ -273,8 +273,7 @@ impl RadarModel {
             ObjectClass::Truck
         };
         let heading = heading_radar + c.heading_sigma_deg.to_radians() * e[7];
-        let heading = (heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        let heading = trajx_core::wrap_angle(heading);
         RadarObject {
             t,
             sensor: SensorId(c.sensor_id),

@@ -13,6 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
+use trajx_geometry::{CameraModel, HomographyConfig, HomographyFit, RansacConfig, fit_homography};
+
 use crate::camera::SiteCamera;
 use crate::dgps::{DgpsModel, SetupDgpsPose, SiteGeo};
 use crate::road::Road;
@@ -105,7 +107,73 @@ pub struct SiteDescription {
     pub map_from_setup: Option<[f64; 3]>,
 }
 
+/// RANSAC inlier threshold of the fit on a simulated site's survey, metres on the road: the
+/// value `trajx-rs demo` writes as the simulated camera's `homography.ransac_threshold_m`. The
+/// survey's errors (2 cm on the road, 0.5 px per click, up to 0.2 m a pixel along the road at
+/// 130 m) stay under it; a click that lands far off is refused.
+pub const SURVEY_RANSAC_THRESHOLD_M: f64 = 0.5;
+
+/// The survey as homography fit input ([`SiteDescription::survey_pairs`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurveyPairs {
+    /// The clicked pixels, undistorted or as clicked, image pixels.
+    pub image_px: Vec<[f64; 2]>,
+    /// The surveyed road points, Setup frame, metres (same order).
+    pub road_m: Vec<[f64; 2]>,
+}
+
 impl SiteDescription {
+    /// The survey as fit input: the clicked pixels undistorted with `model` (as clicked, still
+    /// distorted, with `None`), beside the surveyed road points. A model without distortion
+    /// leaves the pixels as they are, as the pipeline's `undistort_point` does for detections.
+    ///
+    /// # Errors
+    /// [`SimError::Survey`] naming the point whose pixel does not undistort.
+    pub fn survey_pairs(&self, model: Option<&CameraModel>) -> Result<SurveyPairs, SimError> {
+        let undistort = |i: usize, p_px: [f64; 2]| match model {
+            Some(m) if !m.distortion.is_zero() => m
+                .undistort_pixel(p_px, &trajx_geometry::camera::UndistortConfig::default())
+                .map_err(|e| SimError::Survey {
+                    point: Some(i),
+                    detail: format!("pixel {p_px:?} does not undistort: {e}"),
+                }),
+            _ => Ok(p_px),
+        };
+        let image_px = self
+            .homography_points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| undistort(i, p.pixel_px))
+            .collect::<Result<_, _>>()?;
+        let road_m = self.homography_points.iter().map(|p| p.road_m).collect();
+        Ok(SurveyPairs { image_px, road_m })
+    }
+
+    /// `road_from_image` fitted to the survey as `trajx-rs demo` fits a simulated site: the
+    /// pixels undistorted with `model` (see [`SiteDescription::survey_pairs`]; the site's own
+    /// lens is `self.camera.geometry.model`), RANSAC at [`SURVEY_RANSAC_THRESHOLD_M`], then
+    /// Levenberg-Marquardt refinement on the inliers.
+    ///
+    /// # Errors
+    /// As [`SiteDescription::survey_pairs`]; [`SimError::Survey`] when the fit fails.
+    pub fn survey_homography(
+        &self,
+        model: Option<&CameraModel>,
+    ) -> Result<HomographyFit, SimError> {
+        let SurveyPairs { image_px, road_m } = self.survey_pairs(model)?;
+        let config = HomographyConfig {
+            ransac: Some(RansacConfig {
+                threshold: SURVEY_RANSAC_THRESHOLD_M,
+                ..RansacConfig::default()
+            }),
+            ..HomographyConfig::default()
+        };
+        fit_homography(&image_px, &road_m, &config).map_err(|e| SimError::Survey {
+            point: None,
+            detail: format!("the fit on {} pairs failed: {e}", image_px.len()),
+        })
+    }
+
     /// The region of interest of the simulated camera in image pixels: the road from 30 m to
     /// 160 m in front of the mount, over every lane and the ramp (paper III-B: detections
     /// outside a predefined area are dropped; beyond about 160 m a 7 m high camera sees the road

@@ -128,19 +128,10 @@ impl VehicleState {
     /// Linear interpolation between two states of the same vehicle (`w` in `[0, 1]`).
     #[must_use]
     pub fn lerp(&self, other: &Self, w: f64) -> Self {
-        let l = |a: f64, b: f64| a + w * (b - a);
-        let mut dh = other.heading_rad - self.heading_rad;
-        dh = (dh + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         Self {
-            position_m: [
-                l(self.position_m[0], other.position_m[0]),
-                l(self.position_m[1], other.position_m[1]),
-            ],
-            velocity_mps: [
-                l(self.velocity_mps[0], other.velocity_mps[0]),
-                l(self.velocity_mps[1], other.velocity_mps[1]),
-            ],
-            heading_rad: self.heading_rad + w * dh,
+            position_m: trajx_core::lerp2(self.position_m, other.position_m, w),
+            velocity_mps: trajx_core::lerp2(self.velocity_mps, other.velocity_mps, w),
+            heading_rad: trajx_core::lerp_heading_rad(self.heading_rad, other.heading_rad, w),
             lane: if w < 0.5 { self.lane } else { other.lane },
             ..*self
         }

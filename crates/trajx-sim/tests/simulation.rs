@@ -362,8 +362,8 @@ fn file_outputs_pass_an_independent_python_check() {
 #[test]
 fn surveyed_points_give_a_homography_that_maps_footpoints_to_the_road() {
     // What the pipeline does with the site description: undistort the clicked pixels with the
-    // camera model, fit a homography (trajx-geometry's DLT) to the surveyed road points, then map
-    // pixels of road points it has not seen.
+    // camera model, fit a homography to the surveyed road points (`survey_homography`, as
+    // `trajx-rs demo` fits it), then map pixels of road points it has not seen.
     let s = scene("merge_short");
     let sim = Simulation::new(&s).unwrap();
     let site = sim.site();
@@ -374,13 +374,7 @@ fn surveyed_points_give_a_homography_that_maps_footpoints_to_the_road() {
     );
     let cfg = trajx_geometry::camera::UndistortConfig::default();
     let model = &site.camera.geometry.model;
-    let src: Vec<[f64; 2]> = site
-        .homography_points
-        .iter()
-        .map(|p| model.undistort_pixel(p.pixel_px, &cfg).unwrap())
-        .collect();
-    let dst: Vec<[f64; 2]> = site.homography_points.iter().map(|p| p.road_m).collect();
-    let h = trajx_geometry::homography::fit_dlt(&src, &dst).unwrap();
+    let h = site.survey_homography(Some(model)).unwrap().homography;
     let mut worst: f64 = 0.0;
     for x in [40.0, 70.0, 100.0, 130.0] {
         for y in [-1.83, 1.83, 5.49] {
