@@ -13,10 +13,11 @@ use trajx_daemon::sim::{site_config, stream_scene};
 
 /// Writes the site configuration of a scenario (sensors on loopback, port 0).
 pub fn write_config(scenario: &Path, out: &Path, mcap_dir: &Path) -> Result<()> {
-    let sim = Simulation::new(&load_scenario(scenario)?)?;
+    let sim = Simulation::new(&load_scenario(scenario)?)
+        .with_context(|| format!("cannot simulate {}", scenario.display()))?;
     let cfg = site_config(sim.site(), mcap_dir);
-    std::fs::write(out, toml::to_string(&cfg)?)
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    let text = toml::to_string(&cfg).context("the site configuration as TOML")?;
+    std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
     println!("wrote {}", out.display());
     Ok(())
 }
@@ -29,8 +30,11 @@ pub async fn stream(
     truth: Option<&Path>,
 ) -> Result<()> {
     let ready = Ready::read(ready_file)?;
-    let mut sim = Simulation::new(&load_scenario(scenario)?)?;
-    let s = stream_scene(&mut sim, &ready, speed).await?;
+    let mut sim = Simulation::new(&load_scenario(scenario)?)
+        .with_context(|| format!("cannot simulate {}", scenario.display()))?;
+    let s = stream_scene(&mut sim, &ready, speed)
+        .await
+        .with_context(|| format!("streaming {} to the daemon", scenario.display()))?;
     println!(
         "streamed {:.1} simulated seconds in {:.1} s: {} radar datagrams, {} camera frames",
         s.sim_secs, s.wall_secs, s.radar_datagrams, s.camera_frames

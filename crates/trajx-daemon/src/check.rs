@@ -460,18 +460,55 @@ pub fn ranges(cfg: &SiteConfig) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Why a command line's number is refused (clap prints it after the argument's name).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CliNumberError {
+    /// Not a number.
+    #[error("`{text}`: {source}")]
+    NotANumber {
+        /// The text given.
+        text: String,
+        /// The parser's error.
+        #[source]
+        source: std::num::ParseFloatError,
+    },
+    /// A duration out of range.
+    #[error("{secs} is not a finite number of seconds > 0 and at most {max_secs} (a day)")]
+    Duration {
+        /// The number given.
+        secs: f64,
+        /// The longest duration, seconds ([`MAX_DURATION_SECS`]).
+        max_secs: f64,
+    },
+    /// A speed-up out of range.
+    #[error("{speed} is not a speed-up from {min} to {max}")]
+    Speed {
+        /// The number given.
+        speed: f64,
+        /// The slowest ([`SPEED_RANGE`]).
+        min: f64,
+        /// The fastest.
+        max: f64,
+    },
+}
+
 /// A command line's duration in seconds (`--duration-secs`): finite, > 0, at most
 /// [`MAX_DURATION_SECS`], as a configuration's durations.
 ///
 /// # Errors
-/// Text that is not such a number, with the reason.
-pub fn cli_duration_secs(text: &str) -> Result<f64, String> {
+/// Text that is not such a number ([`CliNumberError::NotANumber`],
+/// [`CliNumberError::Duration`]).
+pub fn cli_duration_secs(text: &str) -> Result<f64, CliNumberError> {
     match text.parse::<f64>() {
         Ok(secs) if secs.is_finite() && secs > 0.0 && secs <= MAX_DURATION_SECS => Ok(secs),
-        Ok(secs) => Err(format!(
-            "{secs} is not a finite number of seconds > 0 and at most {MAX_DURATION_SECS} (a day)"
-        )),
-        Err(e) => Err(format!("`{text}`: {e}")),
+        Ok(secs) => Err(CliNumberError::Duration {
+            secs,
+            max_secs: MAX_DURATION_SECS,
+        }),
+        Err(source) => Err(CliNumberError::NotANumber {
+            text: text.to_owned(),
+            source,
+        }),
     }
 }
 
@@ -479,12 +516,20 @@ pub fn cli_duration_secs(text: &str) -> Result<f64, String> {
 /// [`SPEED_RANGE`].
 ///
 /// # Errors
-/// Text that is not such a number, with the reason.
-pub fn cli_speed(text: &str) -> Result<f64, String> {
+/// Text that is not such a number ([`CliNumberError::NotANumber`],
+/// [`CliNumberError::Speed`]).
+pub fn cli_speed(text: &str) -> Result<f64, CliNumberError> {
     let (lo, hi) = SPEED_RANGE;
     match text.parse::<f64>() {
         Ok(s) if s.is_finite() && (lo..=hi).contains(&s) => Ok(s),
-        Ok(s) => Err(format!("{s} is not a speed-up from {lo} to {hi}")),
-        Err(e) => Err(format!("`{text}`: {e}")),
+        Ok(s) => Err(CliNumberError::Speed {
+            speed: s,
+            min: lo,
+            max: hi,
+        }),
+        Err(source) => Err(CliNumberError::NotANumber {
+            text: text.to_owned(),
+            source,
+        }),
     }
 }

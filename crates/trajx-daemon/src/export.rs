@@ -65,14 +65,23 @@ pub enum ExportError {
         #[source]
         source: Box<LogError>,
     },
-    /// The site configuration stored in a recording, or the map or cameras it names.
+    /// The site configuration stored in a recording is refused.
+    #[error("the configuration stored in {path}: {source}")]
+    StoredConfig {
+        /// The recording file.
+        path: PathBuf,
+        /// Why (names the key).
+        #[source]
+        source: Box<crate::config::ConfigError>,
+    },
+    /// The map or a camera the site configuration names.
     #[error("{what}: {source}")]
     Site {
-        /// Where (`the configuration stored in <file>`, ...).
+        /// What (`the recording's map`, `camera[0]`).
         what: String,
-        /// Why.
+        /// Why (names the key or the file).
         #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
+        source: Box<crate::site::SiteError>,
     },
     /// Nothing to export.
     #[error("no trajectories in {names}: nothing to export")]
@@ -115,13 +124,11 @@ impl From<DatasetError> for ExportError {
     }
 }
 
-fn site_err<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
-    what: impl Into<String>,
-) -> impl FnOnce(E) -> ExportError {
+fn site_err(what: impl Into<String>) -> impl FnOnce(crate::site::SiteError) -> ExportError {
     let what = what.into();
     move |e| ExportError::Site {
         what,
-        source: e.into(),
+        source: Box::new(e),
     }
 }
 
@@ -185,10 +192,12 @@ pub fn read_records(
                 .site()
                 .and_then(|s| s.entries.get("config_toml").cloned())
         {
-            cfg = Some(SiteConfig::parse(&text).map_err(site_err(format!(
-                "the configuration stored in {}",
-                f.display()
-            )))?);
+            cfg = Some(
+                SiteConfig::parse(&text).map_err(|e| ExportError::StoredConfig {
+                    path: f.clone(),
+                    source: Box::new(e),
+                })?,
+            );
         }
         for r in log.trajectories() {
             out.push(r.map_err(log_err("a trajectory of"))?);
