@@ -17,6 +17,17 @@
 //! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED`: the tracker rows' stream
 //!   ([`trajx_benches::report::box_stream`]) as CSV for the Python side, and the fusion
 //!   tracker (camera only) over it: seconds per frame; value: live tracks at the end.
+//! - `encode FORMAT CHANNEL N DIR`: N messages of `tracks` (20 live tracks each) or
+//!   `trajectories` (250 samples each) ([`trajx_benches::encoding`]) serialised as `json`
+//!   (serde_json, as trajx-log writes them) or `protobuf` (prost) and written to a zstd MCAP
+//!   file in DIR through the `mcap` crate with trajx-log's level and chunks (the file synced);
+//!   value: the file's bytes; with a fifth argument `keep` the file stays, as
+//!   `DIR/FORMAT-CHANNEL.mcap`. `encode-dump CHANNEL I`: message I as JSON, for run.py's check
+//!   of the protobuf file.
+//! - `detect KIND REPS`: FastestDet (the project's ONNX model, `/work/shared/data`, one
+//!   intra-op thread) on a 1920x1080 street frame in `rgb` or `yuv420`: REPS rounds of
+//!   pre-processing to 352x352, inference and post-processing, each stage timed; secs: the
+//!   median inference, value: the median pre- plus post-processing.
 //! - `rts N REPS`: forward Kalman filter + RTS smoother over N samples; value: the first
 //!   filtered sample's smoothed x. `homography REPS`, `undistort REPS`: 1M points (value of `undistort`: the
 //!   largest round-trip residual, pixels).
@@ -115,6 +126,168 @@ fn mcap_bare(n: usize, dir: &str) -> (f64, u64) {
     file.sync_all().unwrap();
     let secs = start.elapsed().as_secs_f64();
     (secs, file.metadata().unwrap().len())
+}
+
+/// The encoding rows: `n` messages of `channel` in `format` through the bare `mcap` crate
+/// (trajx-log's zstd level and chunk size, the file synced): seconds and file bytes.
+fn encode(format: &str, channel: &str, n: usize, dir: &str, keep: bool) -> (f64, u64) {
+    use trajx_benches::encoding;
+    enum Msgs {
+        Tracks(Vec<trajx_log::TrackStates>),
+        Trajectories(Vec<trajx_log::TrajectoryRecord>),
+    }
+    let (msgs, topic, pb_name) = match channel {
+        "tracks" => (
+            Msgs::Tracks((0..n).map(|i| encoding::track_states(i, 20)).collect()),
+            trajx_log::topics::TRACKS,
+            encoding::TRACK_STATES,
+        ),
+        "trajectories" => (
+            Msgs::Trajectories((0..n).map(|i| encoding::trajectory(i, 250)).collect()),
+            trajx_log::topics::TRAJECTORIES,
+            encoding::TRAJECTORY,
+        ),
+        other => panic!("unknown channel {other}"),
+    };
+    let proto = match format {
+        "json" => false,
+        "protobuf" => true,
+        other => panic!("unknown format {other}"),
+    };
+    let sub = tempfile::tempdir_in(dir).unwrap();
+    let path = if keep {
+        std::path::Path::new(dir).join(format!("{format}-{channel}.mcap"))
+    } else {
+        sub.path().join("enc.mcap")
+    };
+    let defaults = LogConfig::new(sub.path());
+    let start = Instant::now();
+    let file = std::fs::File::create(path).unwrap();
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(defaults.zstd_level)
+        .compression_threads(0)
+        .chunk_size(Some(defaults.chunk_size_bytes))
+        .create(BufWriter::with_capacity(256 * 1024, file))
+        .unwrap();
+    let descriptor;
+    let (schema_name, schema_enc, schema) = if proto {
+        descriptor = encoding::descriptor_set();
+        (pb_name.to_owned(), "protobuf", descriptor.as_slice())
+    } else {
+        let spec = trajx_log::channel_spec(topic).unwrap();
+        (
+            spec.schema_name.to_owned(),
+            "jsonschema",
+            spec.schema.as_bytes(),
+        )
+    };
+    let sid = w.add_schema(&schema_name, schema_enc, schema).unwrap();
+    let channel_id = w
+        .add_channel(
+            sid,
+            topic,
+            if proto { "protobuf" } else { "json" },
+            &BTreeMap::new(),
+        )
+        .unwrap();
+    let mut buf = Vec::with_capacity(64 * 1024);
+    let mut put = |i: usize, t: Timestamp, buf: &[u8]| {
+        let t = u64::try_from(t.as_nanos()).unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                sequence: u32::try_from(i).unwrap(),
+                log_time: t,
+                publish_time: t,
+            },
+            buf,
+        )
+        .unwrap();
+    };
+    match msgs {
+        Msgs::Tracks(v) => {
+            for (i, m) in v.into_iter().enumerate() {
+                if proto {
+                    encoding::encode_into(&encoding::track_states_pb(&m), &mut buf);
+                } else {
+                    buf.clear();
+                    serde_json::to_writer(&mut buf, &m).unwrap();
+                }
+                put(i, m.t, &buf);
+            }
+        }
+        Msgs::Trajectories(v) => {
+            for (i, m) in v.into_iter().enumerate() {
+                if proto {
+                    encoding::encode_into(&encoding::trajectory_pb(&m), &mut buf);
+                } else {
+                    buf.clear();
+                    serde_json::to_writer(&mut buf, &m).unwrap();
+                }
+                put(i, m.trajectory.end().unwrap(), &buf);
+            }
+        }
+    }
+    w.finish().unwrap();
+    let file = w.into_inner().into_inner().unwrap();
+    file.sync_all().unwrap();
+    let secs = start.elapsed().as_secs_f64();
+    (secs, file.metadata().unwrap().len())
+}
+
+/// The detector row: `reps` rounds of FastestDet's three stages on a 1920x1080 frame (`rgb`,
+/// or `yuv420` as a video decoder gives it), each stage timed in wall time: the median
+/// inference and the median pre- plus post-processing, seconds.
+fn detect(kind: &str, reps: usize) -> (f64, f64) {
+    use image::imageops::{FilterType, resize};
+    use trajx_core::support::shared_data;
+    use trajx_detect::source::{FrameImage, decode_image_file};
+    use trajx_detect::{Detector, DetectorConfig, NmsMode};
+    let dir = shared_data("detector/FastestDet").unwrap();
+    let mut config =
+        DetectorConfig::fastestdet(&dir.join("FastestDet.onnx"), &dir.join("coco.names"));
+    config.intra_op_threads = 1;
+    config.keep_classes = None;
+    config.nms_mode = NmsMode::ClassAgnostic;
+    config.warmup_runs = 3;
+    let mut det = Detector::new(config).unwrap();
+    let street = decode_image_file(&shared_data("imagery/laurier-frame-27.png").unwrap()).unwrap();
+    let hd = resize(&street, 1920, 1080, FilterType::Triangle);
+    let frame: FrameImage = match kind {
+        "rgb" => hd.into(),
+        "yuv420" => trajx_detect::yuv::Yuv420Image::from_rgb(&hd).into(),
+        other => panic!("unknown frame kind {other}"),
+    };
+    let (mut inf, mut pre_post) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
+    let mut pre_only = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let start = Instant::now();
+        let transform = match &frame {
+            FrameImage::Rgb(image) => det.preprocess(std::hint::black_box(image)).unwrap(),
+            FrameImage::Yuv420(image) => {
+                det.preprocess_yuv420(std::hint::black_box(image)).unwrap()
+            }
+        };
+        let pre = start.elapsed().as_secs_f64();
+        pre_only.push(pre);
+        let start = Instant::now();
+        det.infer().unwrap();
+        inf.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        std::hint::black_box(det.postprocess(&transform).unwrap());
+        pre_post.push(pre + start.elapsed().as_secs_f64());
+    }
+    inf.sort_by(f64::total_cmp);
+    pre_post.sort_by(f64::total_cmp);
+    pre_only.sort_by(f64::total_cmp);
+    // the split, for the report's Limits (run.py reads the JSON line only)
+    eprintln!(
+        "detect {kind}: pre-processing median {:.3} ms of pre+post {:.3} ms",
+        pre_only[reps / 2] * 1e3,
+        pre_post[reps / 2] * 1e3
+    );
+    (inf[reps / 2], pre_post[reps / 2])
 }
 
 /// Writes the tracker stream as CSV (`frame,t_ns,x1,y1,x2,y2,score`) for the Python side.
@@ -296,6 +469,28 @@ fn main() {
                 println!("{}", serde_json::to_string(&f).unwrap());
                 return;
             }
+            "encode" => {
+                let (secs, bytes) = encode(
+                    arg(1),
+                    arg(2),
+                    arg(3).parse().unwrap(),
+                    arg(4),
+                    arg(5) == "keep",
+                );
+                (secs, bytes as f64)
+            }
+            "encode-dump" => {
+                let i: usize = arg(2).parse().unwrap();
+                let json = match arg(1) {
+                    "tracks" => {
+                        serde_json::to_string(&trajx_benches::encoding::track_states(i, 20))
+                    }
+                    _ => serde_json::to_string(&trajx_benches::encoding::trajectory(i, 250)),
+                };
+                println!("{}", json.unwrap());
+                return;
+            }
+            "detect" => detect(arg(1), arg(2).parse().unwrap()),
             "gen-stream" => {
                 gen_stream(
                     arg(1).parse().unwrap(),

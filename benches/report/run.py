@@ -17,7 +17,17 @@ compared), the tracker stream is written by the Rust generator (benches/src/repo
 the same formulas.
 
     .venv/bin/python benches/report/run.py [--rounds 7] [--core 1] [--out benches/REPORT.md]
-        [--only mcap,tracker,rts,geometry]
+        [--only mcap,tracker,rts,geometry,encoding,detector,replay,latency]
+
+The rows without a peer run the same way (rounds, medians, spreads): `replay` times the
+release `trajx-rs replay` of `trajx-rs sim record` recordings of
+fixtures/scenarios/traffic_long.toml (300 s, and the same at 600 s for its peak memory, from
+the child's rusage), `latency` runs the live daemon (`trajx-rs run`, ordering window 0) on
+loopback against `trajx-rs sim stream` of the same scene at 4x its inflow, streamed at real
+time, and reads its p99 per sensor kind (from the datagram's receipt, decode included),
+`detector` times FastestDet's stages on a 1080p frame (and Python onnxruntime's inference
+beside ours), `encoding` writes the same `/tracks` and `/trajectories` content as JSON and as
+protobuf through the `mcap` crate and checks the protobuf file with Python's `protobuf`.
 
 With `--only`, only those groups run, and only their rows of the existing report are replaced
 (a line under "Partial runs" says when, with the load); a "## Limits" section of the existing
@@ -38,6 +48,8 @@ import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
+import re  # noqa: E402
+import signal  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -69,6 +81,162 @@ def build_timer():
     if exe is None:
         sys.exit("bench-report: cargo did not report the report bench's executable")
     return exe
+
+
+def build_cli():
+    """Builds trajx-rs in release and returns the path of its binary."""
+    out = subprocess.run(
+        ["cargo", "build", "--release", "-p", "trajx-rs", "--locked", "--message-format", "json"],
+        cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        try:
+            msg = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if msg.get("reason") == "compiler-artifact" and msg.get("target", {}).get("name") == "trajx-rs" \
+                and msg.get("executable"):
+            return msg["executable"]
+    sys.exit("bench-report: cargo did not report trajx-rs's executable")
+
+
+def scenario(path, out, duration_secs, inflow_factor=1.0):
+    """A copy of scenario `path` with its duration and both inflows (vehicles per minute) set."""
+    with open(path) as f:
+        text = f.read()
+    text = re.sub(r"(?m)^duration_secs = .*$", f"duration_secs = {duration_secs:.1f}", text)
+    for key in ("main_inflow_veh_per_min", "ramp_inflow_veh_per_min"):
+        m = re.search(rf"(?m)^{key} = ([0-9.]+)$", text)
+        if m is None:
+            sys.exit(f"bench-report: {path} has no {key}")
+        text = text.replace(m.group(0), f"{key} = {float(m.group(1)) * inflow_factor:.1f}")
+    with open(out, "w") as f:
+        f.write(text)
+    return out
+
+
+def timed_child(cmd, tmp):
+    """Runs `cmd`: (wall seconds, peak RSS in MB). The peak is GNU time's (`%M`, the child's
+    rusage): a child forked straight from this process would inherit this process's
+    high-water mark (Linux keeps the largest RSS across exec), numpy and the MCAP frames
+    included."""
+    rss_file = os.path.join(tmp, "rss.txt")
+    start = time.perf_counter()
+    p = subprocess.run(["/usr/bin/time", "-f", "%M", "-o", rss_file, *cmd],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    secs = time.perf_counter() - start
+    if p.returncode != 0:
+        sys.exit(f"bench-report: {' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}")
+    with open(rss_file) as f:
+        return secs, int(f.read().split()[-1]) * 1024 / 1e6
+
+
+def daemon_latency(cli, site, scen, ready, stream_secs):
+    """One live run: the daemon on loopback (ordering window 0), the scene streamed into it at
+    real time; its p99 per sensor kind and overall, seconds, and its trajectories."""
+    if os.path.exists(ready):
+        os.remove(ready)
+    d = subprocess.Popen([cli, "run", "--config", site, "--ready-file", ready,
+                          "--set", "pipeline.reorder_window_secs=0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(600):
+        if os.path.exists(ready) and os.path.getsize(ready) > 0:
+            break
+        if d.poll() is not None:
+            sys.exit(f"bench-report: the daemon ended before it was ready:\n{d.stderr.read()[-2000:]}")
+        time.sleep(0.05)
+    else:
+        d.kill()
+        sys.exit("bench-report: the daemon wrote no ready file in 30 s")
+    subprocess.run([cli, "sim", "stream", "--scenario", scen, "--ready", ready, "--speed", "1"],
+                   check=True, capture_output=True, timeout=stream_secs * 3 + 60)
+    d.send_signal(signal.SIGINT)
+    out, err = d.communicate(timeout=120)
+    if d.returncode != 0:
+        sys.exit(f"bench-report: the daemon failed ({d.returncode}):\n{err[-2000:]}")
+    by_kind = dict((k.lower(), float(v) / 1e3) for k, v in
+                   re.findall(r"(Radar|Camera) ([0-9.]+) ms", out.split("by sensor kind:")[-1]))
+    m = re.search(r"(\d+) trajectories; datagram -> track latency p50 ([0-9.]+) ms, p99 ([0-9.]+) ms", out)
+    if m is None or set(by_kind) != {"radar", "camera"}:
+        sys.exit(f"bench-report: no latency in the daemon's summary:\n{out}")
+    return by_kind["radar"], by_kind["camera"], float(m.group(3)) / 1e3, int(m.group(1))
+
+
+def ort_session():
+    """FastestDet in Python onnxruntime, one thread, and its 352x352 input from the same
+    street frame (cv2 INTER_AREA + /255, as the upstream demo)."""
+    import onnxruntime
+    data = os.environ.get("TRAJX_DATA", "/work/shared/data")
+    opts = onnxruntime.SessionOptions()
+    opts.intra_op_num_threads = 1
+    opts.inter_op_num_threads = 1
+    opts.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
+    sess = onnxruntime.InferenceSession(os.path.join(data, "detector/FastestDet/FastestDet.onnx"),
+                                        opts, providers=["CPUExecutionProvider"])
+    img = cv2.imread(os.path.join(data, "imagery/laurier-frame-27.png"))
+    x = cv2.resize(cv2.resize(img, (1920, 1080), interpolation=cv2.INTER_LINEAR), (352, 352),
+                   interpolation=cv2.INTER_AREA)
+    x = (x.transpose(2, 0, 1).reshape(1, 3, 352, 352) / 255).astype("float32")
+    name = sess.get_inputs()[0].name
+    for _ in range(3):
+        sess.run(None, {name: x})
+    return sess, {name: x}
+
+
+def ort_infer(sess, feed, reps):
+    times = []
+    for _ in range(reps):
+        start = time.perf_counter()
+        sess.run(None, feed)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def check_protobuf(exe, path, channel):
+    """Decodes the first message of a protobuf MCAP as Foxglove does (the message class built
+    from the schema's FileDescriptorSet) and compares it with the same message's JSON."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        schema, chan, msg = next(make_reader(f).iter_messages())
+    if schema.encoding != "protobuf" or chan.message_encoding != "protobuf":
+        sys.exit(f"bench-report: {path}: schema {schema.encoding}, messages {chan.message_encoding}")
+    pool = descriptor_pool.DescriptorPool()
+    for fd in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+        pool.Add(fd)
+    pb = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name)).FromString(msg.data)
+    j = json.loads(subprocess.run([exe, "encode-dump", channel, "0"], check=True,
+                                  capture_output=True, text=True).stdout)
+    enum = lambda m, field: m.DESCRIPTOR.fields_by_name[field].enum_type.values_by_number[  # noqa: E731
+        getattr(m, field)].name.lower()
+    opt = lambda m, field: getattr(m, field) if m.HasField(field) else None  # noqa: E731
+    flat = lambda c: [v for row in c for v in row]  # noqa: E731
+    ok = True
+    if channel == "tracks":
+        ok &= pb.t_ns == j["t"] and len(pb.tracks) == len(j["tracks"])
+        for p, q in zip(pb.tracks, j["tracks"]):
+            bbox = [p.bbox.x_min_px, p.bbox.y_min_px, p.bbox.x_max_px, p.bbox.y_max_px] \
+                if p.HasField("bbox") else None
+            qbox = [q["bbox"][k] for k in ("x_min_px", "y_min_px", "x_max_px", "y_max_px")] \
+                if q["bbox"] else None
+            ok &= (p.track_id == q["track_id"] and p.t_ns == q["t"]
+                   and list(p.position_m) == q["position_m"] and list(p.velocity_mps) == q["velocity_mps"]
+                   and list(p.covariance) == flat(q["covariance"]) and bbox == qbox
+                   and enum(p, "class") == q["class"] and p.confirmed == q["confirmed"]
+                   and p.camera == q["sensors"]["camera"] and p.radar == q["sensors"]["radar"]
+                   and opt(p, "length_m") == q["length_m"] and opt(p, "width_m") == q["width_m"])
+    else:
+        t = j["trajectory"]
+        ok &= (pb.track_id == t["track_id"] and enum(pb, "class") == t["class"]
+               and enum(pb, "frame") == t["frame"] and opt(pb, "height_m") == t["height_m"]
+               and opt(pb, "length_m") == t["length_m"] and pb.class_votes.truck == t["class_votes"]["truck"]
+               and len(pb.points) == len(t["points"]))
+        for p, q in zip(pb.points, t["points"]):
+            ok &= (p.t_ns == q["t"] and list(p.position_m) == q["position_m"]
+                   and list(p.velocity_mps) == q["velocity_mps"] and p.heading_rad == q["heading_rad"]
+                   and list(p.covariance) == flat(q["covariance"]) and enum(p, "kind") == q["kind"]
+                   and p.camera == q["sensors"]["camera"] and p.radar == q["sensors"]["radar"])
+    if not ok:
+        sys.exit(f"bench-report: {path}: the protobuf message differs from its JSON")
 
 
 def rust(exe, *args):
@@ -233,6 +401,10 @@ def machine():
     return model, os.cpu_count(), flags
 
 
+GROUPS = ("mcap", "tracker", "rts", "geometry", "encoding", "detector", "replay", "latency")
+FIXTURE = os.path.join(ROOT, "fixtures", "scenarios", "traffic_long.toml")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=7)
@@ -240,16 +412,27 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "benches", "REPORT.md"))
     ap.add_argument("--mcap-messages", type=int, default=100_000)
     ap.add_argument("--frames", type=int, default=600)
-    ap.add_argument("--only", default="mcap,tracker,rts,geometry",
-                    help="comma-separated groups to run (mcap, tracker, rts, geometry); the other "
+    ap.add_argument("--only", default=",".join(GROUPS),
+                    help=f"comma-separated groups to run ({', '.join(GROUPS)}); the other "
                          "rows of the existing report are kept")
+    ap.add_argument("--latency-secs", type=float, default=40.0,
+                    help="simulated (= streamed) seconds of each daemon latency run")
+    ap.add_argument("--latency-rounds", type=int, default=3,
+                    help="daemon latency runs (each --latency-secs long)")
+    ap.add_argument("--detect-reps", type=int, default=15)
+    ap.add_argument("--encode-tracks", type=int, default=3000, help="/tracks messages")
+    ap.add_argument("--encode-trajectories", type=int, default=300, help="/trajectories messages")
     args = ap.parse_args()
     groups = set(args.only.split(","))
-    unknown = groups - {"mcap", "tracker", "rts", "geometry"}
+    unknown = groups - set(GROUPS)
     if unknown:
         sys.exit(f"bench-report: unknown groups {sorted(unknown)}")
 
     exe = build_timer()
+    cli = build_cli() if groups & {"replay", "latency"} else None
+    if "ORT_DYLIB_PATH" not in os.environ:
+        os.environ["ORT_DYLIB_PATH"] = os.path.join(ROOT, ".cache", "onnxruntime",
+                                                    "libonnxruntime.so.1.31.1")
     core = args.core if args.core is not None else max(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})
     load_before = os.getloadavg()
@@ -269,6 +452,30 @@ def main():
     pts = grid_1m()
     pts_cv = pts.reshape(-1, 1, 2)
     tight = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 20, 1e-9)
+
+    # replay: the recordings, once per run (not timed)
+    recordings = {}
+    if "replay" in groups:
+        for secs in (300, 600):
+            out = os.path.join(tmp, f"rec{secs}")
+            scen = scenario(FIXTURE, os.path.join(tmp, f"traffic_{secs}.toml"), secs)
+            subprocess.run([cli, "sim", "record", "--scenario", scen, "--out", out], check=True,
+                           capture_output=True)
+            recordings[secs] = sorted(os.path.join(out, x) for x in os.listdir(out) if x.endswith(".mcap"))
+            if not recordings[secs]:
+                sys.exit(f"bench-report: sim record wrote no MCAP into {out}")
+    if "latency" in groups:
+        lat_scen = scenario(FIXTURE, os.path.join(tmp, "traffic_4x.toml"), args.latency_secs, 4.0)
+        lat_site = os.path.join(tmp, "site_4x.toml")
+        subprocess.run([cli, "sim", "config", "--scenario", lat_scen, "--out", lat_site,
+                        "--mcap-dir", os.path.join(tmp, "latency_run")], check=True, capture_output=True)
+    if "detector" in groups:
+        ort_sess, ort_feed = ort_session()
+    n_enc = {"tracks": args.encode_tracks, "trajectories": args.encode_trajectories}
+    if "encoding" in groups:
+        for ch, n in n_enc.items():
+            rust(exe, "encode", "protobuf", ch, 50, tmp, "keep")
+            check_protobuf(exe, os.path.join(tmp, f"protobuf-{ch}.mcap"), ch)
 
     # the same bytes: the Rust side's JSON of a frame against Python's
     for i in (0, n_msg - 1):
@@ -293,6 +500,26 @@ def main():
 
     def py_mb():
         mcap_mb["py"] = os.path.getsize(os.path.join(tmp, "py.mcap")) / 1e6
+
+    def enc_mb(side, fmt, ch, n):
+        secs, size = rust(exe, "encode", fmt, ch, n, tmp)
+        mcap_mb[side] = size / 1e6
+        return secs
+
+    def det_share(kind):
+        # the inference of this call goes beside the pre+post time: the share is per round
+        inf, pre_post = rust(exe, "detect", kind, args.detect_reps)
+        put(f"det_inf_{kind}", inf)
+        put(f"det_pp_{kind}", pre_post)
+        return inf
+
+    rss = {}
+
+    def replay_once(secs):
+        wall, mb = timed_child([cli, "replay", *recordings[secs], "--out",
+                                os.path.join(tmp, f"replay{secs}")], tmp)
+        rss.setdefault(secs, []).append(mb)
+        return wall
     for rnd in range(args.rounds):
         # MCAP: three sides, rotated
         sides = [
@@ -320,10 +547,27 @@ def main():
                           3, lambda: cv2.undistortPoints(pts_cv, K, DIST, None, None, K, tight))))
         pairs += rts_pairs if "rts" in groups else []
         pairs += geo_pairs if "geometry" in groups else []
+        if "encoding" in groups:
+            for ch, n in n_enc.items():
+                pairs.append((f"enc_pb_{ch}", lambda ch=ch, n=n: enc_mb(f"pb_{ch}", "protobuf", ch, n),
+                              f"enc_json_{ch}", lambda ch=ch, n=n: enc_mb(f"json_{ch}", "json", ch, n)))
+        if "detector" in groups:
+            for kind in ("rgb", "yuv420"):
+                pairs.append((f"det_{kind}", lambda kind=kind: det_share(kind),
+                              f"det_ort_{kind}", lambda: ort_infer(ort_sess, ort_feed, args.detect_reps)))
+        if "replay" in groups:
+            pairs.append(("replay_300", lambda: replay_once(300), "replay_600", lambda: replay_once(600)))
         for ka, fa, kb, fb in pairs:
             order = [(ka, fa), (kb, fb)] if rnd % 2 == 0 else [(kb, fb), (ka, fa)]
             for key, fn in order:
                 put(key, fn())
+        if "latency" in groups and rnd < args.latency_rounds:
+            radar, camera, overall, trajectories = daemon_latency(
+                cli, lat_site, lat_scen, os.path.join(tmp, "ready.json"), args.latency_secs)
+            put("lat_radar", radar)
+            put("lat_camera", camera)
+            put("lat_all", overall)
+            put("lat_traj", trajectories)
         rows_per_round.append(rnd)
         print(f"round {rnd + 1}/{args.rounds} done", file=sys.stderr)
 
@@ -393,6 +637,56 @@ def main():
                      f"{med('und_ours2') * 1e3:.1f} ms", f"{med('und_cv_tight') * 1e3:.1f} ms",
                      fmt_ratio(r), ">= 10x", r[0] >= 10))
 
+    if "encoding" in groups:
+        for ch, label in (("tracks", "`/tracks`, 20 tracks per message"),
+                          ("trajectories", "`/trajectories`, 250 samples per message")):
+            n = n_enc[ch]
+            r = ratio(f"enc_json_{ch}", f"enc_pb_{ch}")
+            pb_mb, js_mb = mcap_mb[f"pb_{ch}"], mcap_mb[f"json_{ch}"]
+            rows.append((f"MCAP encoding, {label}: protobuf vs our JSON ({n} messages through the bare "
+                         f"`mcap` crate, zstd level 1; protobuf {pb_mb:.1f} MB, JSON {js_mb:.1f} MB: "
+                         f"{js_mb / pb_mb:.2f}x the bytes)",
+                         f"{n / med(f'enc_pb_{ch}') / 1e3:.1f}k msgs/s",
+                         f"{n / med(f'enc_json_{ch}') / 1e3:.1f}k msgs/s (JSON)",
+                         fmt_ratio(r), "measurement", None))
+    if "detector" in groups:
+        for kind, label in (("rgb", "RGB"), ("yuv420", "YUV 4:2:0")):
+            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{kind}"], t[f"det_inf_{kind}"])])
+            rows.append((f"detector pre+post, 1080p {label} to 352x352, share of FastestDet inference "
+                         f"(one thread; ours: pre+post / inference)",
+                         f"{med(f'det_pp_{kind}') * 1e3:.2f} ms / {med(f'det_inf_{kind}') * 1e3:.2f} ms", "",
+                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "<= 5 %",
+                         sh[0] <= 0.05))
+        t["det_inf_all"] = t["det_rgb"] + t["det_yuv420"]
+        t["det_ort_all"] = t["det_ort_rgb"] + t["det_ort_yuv420"]
+        r = ratio("det_ort_all", "det_inf_all")
+        rows.append(("... FastestDet inference at 352x352 (the same session), vs Python onnxruntime, one "
+                     "thread each", f"{med('det_inf_all') * 1e3:.2f} ms", f"{med('det_ort_all') * 1e3:.2f} ms",
+                     fmt_ratio(r), "", None))
+    if "replay" in groups:
+        r = spread([300.0 / w for w in t["replay_300"]])
+        rows.append(("replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
+                     "replay`, release; recorded seconds per wall-clock second)",
+                     f"{r[0]:.0f}x real time ({med('replay_300'):.2f} s)", "",
+                     f"**{r[0]:.0f}x** ({r[1]:.0f}-{r[2]:.0f})", ">= 1000x", r[0] >= 1000))
+        mem = spread([b / a for a, b in zip(rss[300], rss[600])])
+        r600 = spread([600.0 / w for w in t["replay_600"]])
+        rows.append((f"... its peak memory against a 600 s recording's (peak RSS of the replay process; "
+                     f"the 600 s replay at {r600[0]:.0f}x real time)",
+                     f"{statistics.median(rss[300]):.1f} MB", f"600 s: {statistics.median(rss[600]):.1f} MB",
+                     f"**{mem[0]:.2f}x** ({mem[1]:.2f}-{mem[2]:.2f})", "flat: 600 s / 300 s <= 1.10x",
+                     mem[0] <= 1.10))
+    if "latency" in groups:
+        runs = len(t["lat_all"])
+        for kind, label in (("radar", "radar object lists"), ("camera", "camera detection frames")):
+            r = spread(t[f"lat_{kind}"])
+            rows.append((f"daemon datagram-to-track p99, {label} (from the datagram's receipt, decode "
+                         f"included; ordering window 0; 4x traffic; the live daemon on loopback, {runs} "
+                         f"run(s) of {args.latency_secs:.0f} s streamed at real time; median of the "
+                         "runs' p99)",
+                         f"{r[0] * 1e3:.3f} ms", "", f"({r[1] * 1e3:.3f}-{r[2] * 1e3:.3f} ms)", "<= 2 ms",
+                         r[0] <= 2e-3))
+
     model, cores, flags = machine()
     lines = [
         "# trajx-rs against its peers, side by side",
@@ -440,12 +734,30 @@ def main():
         "- Geometry: the inputs of crates/trajx-geometry/benches/geometry.rs (a 1000 x 1000 grid "
         "over a 1920 x 1080 image, k1-k3, p1, p2). The residual is the largest distance between "
         "the re-distorted output and the input.",
-        "",
-        "## Not measured here",
-        "",
-        "- Detector pre- and post-processing at 1080p and the replay / daemon latency rows of "
-        "issue 23: not part of this run (see ARCHITECTURE.md and `make bench-compare` for the "
-        "detector's inference comparison).",
+        "- Encoding: the same content on both sides (benches/src/encoding.rs: `/tracks` steps of "
+        "20 live tracks with covariances, boxes on every fourth; `/trajectories` of 250 samples, "
+        "full-precision f64), JSON by serde_json as trajx-log writes it, protobuf by prost from a "
+        "proto2 schema whose FileDescriptorSet is the MCAP schema (encoding `protobuf`, as "
+        "Foxglove reads it); both written by the `mcap` crate with trajx-log's zstd level 1 and "
+        "1 MiB chunks, the file synced; time from the writer's creation, serialisation included. "
+        "run.py decodes the first message of each protobuf file with Python's `protobuf` from "
+        "that schema and checks it equal to the JSON. trajx-log keeps writing JSON.",
+        "- Detector: FastestDet (/work/shared/data/detector/FastestDet, the project's model), one "
+        "intra-op thread, on the Laurier street frame scaled to 1920x1080 (RGB, and its YUV "
+        "4:2:0 conversion as a video decoder gives it); each call times pre-processing, "
+        f"inference and post-processing {args.detect_reps} times in turn (wall time) and the "
+        "share is its median pre+post over its median inference. Python: onnxruntime on the "
+        "same model, its input from cv2 (INTER_AREA, /255), timed in the same rounds.",
+        "- Replay: `trajx-rs sim record` of fixtures/scenarios/traffic_long.toml (300 s, about "
+        "20 vehicles per minute) and of the same scene at 600 s, made once per report run; "
+        "`trajx-rs replay <files> --out <scratch>`; wall time and peak RSS from the child's "
+        "rusage, the two lengths alternating every round.",
+        f"- Latency: the same scene at 4x its inflow (80 vehicles per minute), "
+        f"{args.latency_secs:.0f} s; `trajx-rs sim config` for its site, `trajx-rs run --set "
+        "pipeline.reorder_window_secs=0` (release) and `trajx-rs sim stream --speed 1` into it "
+        "over loopback UDP, both on the pinned core; the daemon's summary gives the p99 of "
+        "every consumed frame's latency per sensor kind, from the receiver's receipt time stamp "
+        "(taken before decoding) to the end of the tracker step that consumed it.",
         "",
     ]
     try:
@@ -459,17 +771,34 @@ def main():
         start = old.index("## Limits")
         end = next((i for i in range(start + 1, len(old)) if old[i].startswith("## ")), len(old))
         limits = old[start:end]
-    if groups != {"mcap", "tracker", "rts", "geometry"} and old:
+    if groups != set(GROUPS) and old:
         # partial run: replace only this run's rows (matched by the name before " (")
         key = lambda line: line.split(" | ")[0].split(" (")[0]  # noqa: E731
         new_rows = {key(x): x for x in lines if x.startswith("| ") and not x.startswith("| path")}
         lines_new = lines
         lines = [new_rows.get(key(x), x) if x.startswith("| ") else x for x in old]
         # and the Inputs entries of the groups run ("- MCAP: ...", "- Geometry: ...")
-        ran = {"mcap": "- MCAP", "tracker": "- Tracker", "rts": "- RTS", "geometry": "- Geometry"}
+        # the section of rows not measured (before every group was) goes
+        if "## Not measured here" in lines:
+            start = lines.index("## Not measured here")
+            end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+            del lines[start:end]
+        # rows new to the report go after its last row
+        old_keys = {key(x) for x in old if x.startswith("| ")}
+        last = max(i for i, x in enumerate(lines) if x.startswith("| "))
+        lines[last + 1:last + 1] = [x for k, x in new_rows.items() if k not in old_keys]
+        ran = {"mcap": "- MCAP", "tracker": "- Tracker", "rts": "- RTS", "geometry": "- Geometry",
+               "encoding": "- Encoding", "detector": "- Detector", "replay": "- Replay",
+               "latency": "- Latency"}
         heads = {ran[g] for g in groups}
         new_inputs = {x.split(":")[0]: x for x in lines_new if x.split(":")[0] in heads}
+        old_heads = {x.split(":")[0] for x in lines if x.startswith("- ")}
         lines = [new_inputs.get(x.split(":")[0], x) if x.startswith("- ") else x for x in lines]
+        if "## Inputs" in lines:
+            at = lines.index("## Inputs") + 2
+            while at < len(lines) and lines[at].startswith("- "):
+                at += 1
+            lines[at:at] = [x for h, x in new_inputs.items() if h not in old_heads]
         note = (f"- {', '.join(sorted(groups))}: run alone on {started:%Y-%m-%d %H:%M} UTC, "
                 f"{args.rounds} rounds, load average before {load_before[0]:.2f} "
                 f"{load_before[1]:.2f} {load_before[2]:.2f}, after {load_after[0]:.2f} "

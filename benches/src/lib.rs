@@ -8,6 +8,7 @@
 //! # drop(pipeline);
 //! ```
 
+pub mod encoding;
 pub mod report;
 
 use trajx_core::{RawRecord, SensorId};
