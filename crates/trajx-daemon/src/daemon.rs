@@ -413,11 +413,7 @@ pub async fn run_with_storage(
         })?;
         let addr = receiver
             .local_addr()
-            .map_err(|source| RunError::LocalAddr {
-                kind: "radar",
-                sensor: r.id,
-                source,
-            })?;
+            .map_err(local_addr_err("radar", r.id))?;
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         rcfg.bind = addr;
         bound.radars.push((id, addr));
@@ -488,11 +484,7 @@ pub async fn run_with_storage(
         // a restart rebinds the address actually bound (an ephemeral port stays the same)
         let addr = receiver
             .local_addr()
-            .map_err(|source| RunError::LocalAddr {
-                kind: "camera",
-                sensor: cam.id,
-                source,
-            })?;
+            .map_err(local_addr_err("camera", cam.id))?;
         bound.cameras.push((SensorId(cam.id), addr));
         let c = Arc::new(SensorCounters::new(SensorKind::Camera, &cfg.pipeline));
         counters.insert(cam.id, Arc::clone(&c));
@@ -647,6 +639,15 @@ pub async fn run_with_storage(
         "daemon stopped"
     );
     Ok(summary)
+}
+
+/// [`RunError::LocalAddr`] of a sensor.
+fn local_addr_err(kind: &'static str, sensor: u16) -> impl FnOnce(std::io::Error) -> RunError {
+    move |source| RunError::LocalAddr {
+        kind,
+        sensor,
+        source,
+    }
 }
 
 /// One counter of every sensor, by sensor id.
