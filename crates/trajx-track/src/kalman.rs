@@ -475,19 +475,16 @@ impl Sym4 {
         )
     }
 
-    /// Entry `(r, c)`.
+    /// The full matrix by columns (`m[c][r]`; the same as by rows).
     #[inline]
-    pub fn at(&self, r: usize, c: usize) -> f64 {
-        let (r, c) = if r <= c { (r, c) } else { (c, r) };
-        match (r, c) {
-            (0, 0) => self.a[0],
-            (0, 1) => self.a[1],
-            (1, 1) => self.a[2],
-            (0 | 1, 2 | 3) => self.b[r][c - 2],
-            (2, 2) => self.d[0],
-            (2, 3) => self.d[1],
-            _ => self.d[2],
-        }
+    pub fn cols(&self) -> [[f64; 4]; 4] {
+        let (a, b, d) = (&self.a, &self.b, &self.d);
+        [
+            [a[0], a[1], b[0][0], b[0][1]],
+            [a[1], a[2], b[1][0], b[1][1]],
+            [b[0][0], b[1][0], d[0], d[1]],
+            [b[0][1], b[1][1], d[1], d[2]],
+        ]
     }
 
     /// `self - o`.
@@ -507,7 +504,7 @@ impl Sym4 {
 /// The constant-velocity prediction of a covariance over `dt_secs`:
 /// `F P F^T + Q` in closed form on the 2x2 blocks (`F = [[I, dt I], [0, I]]`):
 /// `A' = A + dt (B + B^T) + dt^2 D + qa I`, `B' = B + dt D + qb I`, `D' = D + qc I`.
-#[inline]
+#[inline(always)]
 pub(crate) fn predict_cov(p: &Sym4, model: &CvModel, dt_secs: f64) -> Sym4 {
     let dt = dt_secs;
     let q = model.accel_psd_m2ps3;
@@ -551,7 +548,7 @@ fn innovation_error(s: [f64; 3]) -> TrackError {
 /// evaluated on the 2x2 blocks (`H = [I 0]`, `I - K H = [[E, 0], [-K2, I]]`, `E = I - K1`),
 /// its upper triangle only. Returns the mean, the covariance and the squared Mahalanobis
 /// distance of the innovation.
-#[inline]
+#[inline(always)]
 pub(crate) fn update_position_sym(
     x: &[f64; 4],
     p: &Sym4,
@@ -632,7 +629,7 @@ impl Gaussian {
     /// The covariance is `F P F^T + Q` in closed form on its 2x2 blocks, exactly symmetric
     /// (the upper triangle of `P` is read).
     #[must_use]
-    #[inline]
+    #[inline(always)]
     pub fn predict(&self, model: &CvModel, dt_secs: f64) -> (Self, StateMat) {
         let mut x = self.x;
         x[0] += dt_secs * self.x[2];
@@ -694,7 +691,7 @@ impl Gaussian {
     ///
     /// # Errors
     /// As [`Gaussian::update`].
-    #[inline]
+    #[inline(always)]
     pub fn update_position(
         &self,
         z: &Vector2<f64>,

@@ -62,24 +62,30 @@ fn inv_sym2(m: [f64; 3]) -> Option<[f64; 3]> {
     Some([m[2] * inv, -m[1] * inv, m[0] * inv])
 }
 
-/// The RTS gain `J = P F^T P_pred^-1` (4x4, row-major) for the constant-velocity transition
-/// over `dt`: `P F^T = [[A + dt B, B], [B^T + dt D, D]] = [M1 M2]`, and with the block inverse
-/// of `P_pred = [[Ap, Bp], [Bp^T, Dp]]` (`X = Ap^-1 Bp`, Schur complement
-/// `S = Dp - Bp^T X`): `U = M1 X - M2`, `V = U S^-1`, `J = [M1 Ap^-1 + V X^T, -V]`.
-#[inline]
-fn rts_gain(p: &Sym4, p_pred: &Sym4, dt: f64) -> Result<[[f64; 4]; 4], TrackError> {
-    let (a, b, d) = (&p.a, &p.b, &p.d);
-    let sym = |m: &[f64; 3], i: usize, j: usize| m[i + j];
-    // M = P F^T, rows
-    let mut m = [[0.0; 4]; 4];
-    for i in 0..2 {
-        for j in 0..2 {
-            m[i][j] = sym(a, i, j) + dt * b[i][j];
-            m[i][2 + j] = b[i][j];
-            m[2 + i][j] = b[j][i] + dt * sym(d, i, j);
-            m[2 + i][2 + j] = sym(d, i, j);
-        }
-    }
+/// A 4x4 matrix by columns (`m[c][r]`): the layout in which the products below run on pairs
+/// of rows at once.
+type Cols4 = [[f64; 4]; 4];
+
+/// `a * s + b * t` on columns.
+#[inline(always)]
+fn axpy2(a: &[f64; 4], s: f64, b: &[f64; 4], t: f64) -> [f64; 4] {
+    [
+        a[0] * s + b[0] * t,
+        a[1] * s + b[1] * t,
+        a[2] * s + b[2] * t,
+        a[3] * s + b[3] * t,
+    ]
+}
+
+/// The RTS gain `J = P F^T P_pred^-1` by columns, for the constant-velocity transition over
+/// `dt`: `P F^T = [[A + dt B, B], [B^T + dt D, D]] = [M1 M2]`, and with the block inverse of
+/// `P_pred = [[Ap, Bp], [Bp^T, Dp]]` (`X = Ap^-1 Bp`, Schur complement `S = Dp - Bp^T X`):
+/// `U = M1 X - M2`, `V = U S^-1`, `J = [M1 Ap^-1 + V X^T, -V]`.
+#[inline(always)]
+fn rts_gain(p: &Cols4, p_pred: &Sym4, dt: f64) -> Result<Cols4, TrackError> {
+    // M = P F^T by columns: M[:, j] = P[:, j] + dt P[:, 2 + j], M[:, 2 + j] = P[:, 2 + j]
+    let m0 = axpy2(&p[0], 1.0, &p[2], dt);
+    let m1 = axpy2(&p[1], 1.0, &p[3], dt);
     let ai = inv_sym2(p_pred.a).ok_or_else(|| gain_error(p_pred))?;
     let bp = &p_pred.b;
     let x = [
@@ -96,24 +102,38 @@ fn rts_gain(p: &Sym4, p_pred: &Sym4, dt: f64) -> Result<[[f64; 4]; 4], TrackErro
     let dp = &p_pred.d;
     let si = inv_sym2([dp[0] - btx(0, 0), dp[1] - btx(0, 1), dp[2] - btx(1, 1)])
         .ok_or_else(|| gain_error(p_pred))?;
-    let mut j = [[0.0; 4]; 4];
-    for (row, mr) in j.iter_mut().zip(&m) {
-        let u = [
-            mr[0] * x[0][0] + mr[1] * x[1][0] - mr[2],
-            mr[0] * x[0][1] + mr[1] * x[1][1] - mr[3],
-        ];
-        let v = [u[0] * si[0] + u[1] * si[1], u[0] * si[1] + u[1] * si[2]];
-        row[0] = (mr[0] * ai[0] + mr[1] * ai[1]) + (v[0] * x[0][0] + v[1] * x[0][1]);
-        row[1] = (mr[0] * ai[1] + mr[1] * ai[2]) + (v[0] * x[1][0] + v[1] * x[1][1]);
-        row[2] = -v[0];
-        row[3] = -v[1];
-    }
-    Ok(j)
+    let sub = |a: [f64; 4], b: &[f64; 4]| [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]];
+    let u0 = sub(axpy2(&m0, x[0][0], &m1, x[1][0]), &p[2]);
+    let u1 = sub(axpy2(&m0, x[0][1], &m1, x[1][1]), &p[3]);
+    let v0 = axpy2(&u0, si[0], &u1, si[1]);
+    let v1 = axpy2(&u0, si[1], &u1, si[2]);
+    let add = |a: [f64; 4], b: [f64; 4]| [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]];
+    let neg = |a: [f64; 4]| a.map(|v| -v);
+    Ok([
+        add(
+            axpy2(&m0, ai[0], &m1, ai[1]),
+            axpy2(&v0, x[0][0], &v1, x[0][1]),
+        ),
+        add(
+            axpy2(&m0, ai[1], &m1, ai[2]),
+            axpy2(&v0, x[1][0], &v1, x[1][1]),
+        ),
+        neg(v0),
+        neg(v1),
+    ])
+}
+
+/// `sum_k a[k] * s[k]` on columns.
+#[inline(always)]
+fn comb4(a: &Cols4, s: [f64; 4]) -> [f64; 4] {
+    let l = axpy2(&a[0], s[0], &a[1], s[1]);
+    let r = axpy2(&a[2], s[2], &a[3], s[3]);
+    [l[0] + r[0], l[1] + r[1], l[2] + r[2], l[3] + r[3]]
 }
 
 /// One RTS step: the smoothed estimate at a step with filtered `(x, p)` from the smoothed
 /// estimate `(xs, ps)` of the step `dt` seconds after it.
-#[inline]
+#[inline(always)]
 fn rts_step(
     model: &CvModel,
     x: &[f64; 4],
@@ -123,7 +143,8 @@ fn rts_step(
     ps: &Sym4,
 ) -> Result<([f64; 4], Sym4), TrackError> {
     let p_pred = predict_cov(p, model, dt);
-    let j = rts_gain(p, &p_pred, dt)?;
+    let pc = p.cols();
+    let j = rts_gain(&pc, &p_pred, dt)?;
     let x_pred = [x[0] + dt * x[2], x[1] + dt * x[3], x[2], x[3]];
     let dx = [
         xs[0] - x_pred[0],
@@ -131,28 +152,37 @@ fn rts_step(
         xs[2] - x_pred[2],
         xs[3] - x_pred[3],
     ];
-    let mut xo = *x;
-    for (o, jr) in xo.iter_mut().zip(&j) {
-        *o += (jr[0] * dx[0] + jr[1] * dx[1]) + (jr[2] * dx[2] + jr[3] * dx[3]);
-    }
-    // P^s = P + J (P^s_next - P_pred) J^T, upper triangle
-    let dp = ps.sub(&p_pred);
-    let dm = dp.matrix();
-    let mut t = [[0.0; 4]; 4];
-    for (tr, jr) in t.iter_mut().zip(&j) {
-        for (c, v) in tr.iter_mut().enumerate() {
-            *v = (jr[0] * dm[(0, c)] + jr[1] * dm[(1, c)])
-                + (jr[2] * dm[(2, c)] + jr[3] * dm[(3, c)]);
-        }
-    }
-    let e = |r: usize, c: usize| {
-        let (tr, jc) = (&t[r], &j[c]);
-        p.at(r, c) + ((tr[0] * jc[0] + tr[1] * jc[1]) + (tr[2] * jc[2] + tr[3] * jc[3]))
+    let jx = comb4(&j, dx);
+    let xo = [x[0] + jx[0], x[1] + jx[1], x[2] + jx[2], x[3] + jx[3]];
+    // P^s = P + J (P^s_next - P_pred) J^T: T = J dP by columns, then W = T J^T by columns
+    // (W[:, c] = sum_m T[:, m] J[c, m]), its upper triangle
+    let dp = ps.sub(&p_pred).cols();
+    let t = [
+        comb4(&j, dp[0]),
+        comb4(&j, dp[1]),
+        comb4(&j, dp[2]),
+        comb4(&j, dp[3]),
+    ];
+    // W[:, c] = sum_m T[:, m] J[c, m], only the rows of the upper triangle
+    let half = |h: usize, c: usize| {
+        let (t0, t1, t2, t3) = (&t[0], &t[1], &t[2], &t[3]);
+        let jc = [j[0][c], j[1][c], j[2][c], j[3][c]];
+        [
+            (t0[h] * jc[0] + t1[h] * jc[1]) + (t2[h] * jc[2] + t3[h] * jc[3]),
+            (t0[h + 1] * jc[0] + t1[h + 1] * jc[1]) + (t2[h + 1] * jc[2] + t3[h + 1] * jc[3]),
+        ]
     };
+    let (w0, w1) = (half(0, 0), half(0, 1));
+    let (w2, w2b) = (half(0, 2), half(2, 2));
+    let (w3, w3b) = (half(0, 3), half(2, 3));
+    let (a, b, d) = (&p.a, &p.b, &p.d);
     let po = Sym4 {
-        a: [e(0, 0), e(0, 1), e(1, 1)],
-        b: [[e(0, 2), e(0, 3)], [e(1, 2), e(1, 3)]],
-        d: [e(2, 2), e(2, 3), e(3, 3)],
+        a: [a[0] + w0[0], a[1] + w1[0], a[2] + w1[1]],
+        b: [
+            [b[0][0] + w2[0], b[0][1] + w3[0]],
+            [b[1][0] + w2[1], b[1][1] + w3[1]],
+        ],
+        d: [d[0] + w2b[0], d[1] + w3b[0], d[2] + w3b[1]],
     };
     Ok((xo, po))
 }
@@ -191,6 +221,8 @@ pub fn smooth_steps(
         }
     }
     let n = steps.len();
+    // filled back to front (one allocation: a second buffer for the recursion made the
+    // allocator return and re-fault pages between calls)
     let end = SmoothedSample {
         t: last.t,
         smoothed: last.filtered,
@@ -198,7 +230,6 @@ pub fn smooth_steps(
         kind: last.kind,
         sensors: last.sensors,
     };
-    // filled back to front
     let mut out = vec![end; n];
     let model = &track.model;
     let mut xs = vec4(&last.filtered.x);
@@ -214,16 +245,14 @@ pub fn smooth_steps(
             &ps,
         )?;
         dt = s.dt_secs;
-        *o = SmoothedSample {
-            t: s.t,
-            smoothed: Gaussian {
-                x: StateVec::from(xs),
-                p: ps.matrix(),
-            },
-            filtered: s.filtered,
-            kind: s.kind,
-            sensors: s.sensors,
+        o.t = s.t;
+        o.smoothed = Gaussian {
+            x: StateVec::from(xs),
+            p: ps.matrix(),
         };
+        o.filtered = s.filtered;
+        o.kind = s.kind;
+        o.sensors = s.sensors;
     }
     Ok(out)
 }
