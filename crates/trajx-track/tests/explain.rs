@@ -1,6 +1,8 @@
 //! `FusionTracker::explain_camera` reports the camera gate's verdict per live track exactly as
 //! `process` then decides, and `StepOutput::associations` names the track each measurement
-//! updated or started.
+//! updated or started. A tentative track of a single camera detection (no velocity estimate
+//! yet) is continued only while its box is fresh (`FusionConfig::box_max_age_secs`) and
+//! finishes once it is not; tracks with two or more updates keep the keep-alive.
 
 #![expect(
     clippy::unwrap_used,
@@ -39,13 +41,17 @@ fn frame(secs: f64, m: Vec<CameraMeasurement>) -> SensorFrame {
     }
 }
 
-#[test]
-fn verdicts_match_what_process_does() {
-    let mut tr = FusionTracker::new(FusionConfig {
+fn camera_only() -> FusionTracker {
+    FusionTracker::new(FusionConfig {
         mode: SensorMode::CameraOnly,
         ..FusionConfig::default()
     })
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn verdicts_match_what_process_does() {
+    let mut tr = camera_only();
     let out = tr
         .process(&frame(0.0, vec![cam(100.0, 2.0, 900.0)]))
         .unwrap();
@@ -90,4 +96,52 @@ fn verdicts_match_what_process_does() {
     let mut weak = cam(99.0, 2.0, 902.0);
     weak.detection.score = 0.1;
     assert!(tr.explain_camera(t(0.08), SensorId(1), &weak).is_empty());
+}
+
+#[test]
+fn a_single_detection_is_continued_while_its_box_is_fresh() {
+    let mut tr = camera_only();
+    let first = tr
+        .process(&frame(0.0, vec![cam(50.0, 2.0, 900.0)]))
+        .unwrap();
+    let id = first.associations[0].track_id;
+    // 90 ms later (the box's age limit is 0.1 s), an empty frame in between: continued
+    tr.process(&frame(0.05, vec![])).unwrap();
+    assert_eq!(tr.live_count(), 1);
+    let out = tr
+        .process(&frame(0.09, vec![cam(50.3, 2.0, 903.0)]))
+        .unwrap();
+    assert_eq!(out.associations.len(), 1);
+    assert_eq!(out.associations[0].track_id, id);
+    assert!(!out.associations[0].started);
+    // with two updates it has a velocity: the keep-alive (0.5 s) holds across a 0.3 s gap
+    tr.process(&frame(0.25, vec![])).unwrap();
+    let out = tr
+        .process(&frame(0.4, vec![cam(51.3, 2.0, 912.0)]))
+        .unwrap();
+    assert_eq!(out.associations[0].track_id, id);
+    assert!(!out.associations[0].started);
+    assert_eq!(tr.stats().tracks_discarded, 0);
+}
+
+#[test]
+fn a_single_detection_finishes_once_its_box_is_stale() {
+    let mut tr = camera_only();
+    let first = tr
+        .process(&frame(0.0, vec![cam(50.0, 2.0, 900.0)]))
+        .unwrap();
+    let id = first.associations[0].track_id;
+    tr.process(&frame(0.08, vec![])).unwrap();
+    assert_eq!(tr.live_count(), 1);
+    // past the box's age limit, well inside the keep-alive: gone (discarded: tentative), and
+    // a detection at the same place starts a new track
+    let out = tr
+        .process(&frame(0.15, vec![cam(50.0, 2.0, 900.0)]))
+        .unwrap();
+    assert!(out.finished.is_empty());
+    assert_eq!(tr.stats().tracks_discarded, 1);
+    assert_eq!(out.associations.len(), 1);
+    assert!(out.associations[0].started);
+    assert_ne!(out.associations[0].track_id, id);
+    assert_eq!(tr.live_count(), 1);
 }
