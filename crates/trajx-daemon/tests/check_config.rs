@@ -348,6 +348,16 @@ fn every_bad_configuration_is_refused_naming_its_key_or_file() {
             Set(&["output.foxglove_ws_close_grace_secs=1e300"]),
             "output.foxglove_ws_close_grace_secs",
         ),
+        (
+            "writer wait 61 s",
+            Set(&["output.writer_wait_max_secs=61"]),
+            "output.writer_wait_max_secs",
+        ),
+        (
+            "writer wait NaN",
+            Set(&["output.writer_wait_max_secs=nan"]),
+            "output.writer_wait_max_secs",
+        ),
     ];
     assert!(cases.len() >= 35, "{} cases", cases.len());
     let mut passed = Vec::new();
