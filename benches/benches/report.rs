@@ -75,6 +75,22 @@ fn mcap_trajx(n: usize, dir: &str) -> (f64, u64) {
     (secs, s.files.iter().map(|f| f.bytes).sum())
 }
 
+/// The `mcap` crate's writer with trajx-log's zstd level and chunk size (`defaults`), no
+/// compression threads, into a buffered new file at `path`.
+fn bare_writer(
+    path: &std::path::Path,
+    defaults: &LogConfig,
+) -> mcap::Writer<BufWriter<std::fs::File>> {
+    let file = std::fs::File::create(path).unwrap();
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(defaults.zstd_level)
+        .compression_threads(0)
+        .chunk_size(Some(defaults.chunk_size_bytes))
+        .create(BufWriter::with_capacity(256 * 1024, file))
+        .unwrap()
+}
+
 /// The `mcap` crate alone, doing the work trajx-log's writer does for these messages: serde_json
 /// into one reused buffer, the writer's chunk size and zstd level, no compression threads, each
 /// frame dropped once written (the writer frees what it is sent) and the finished file synced
@@ -84,14 +100,7 @@ fn mcap_bare(n: usize, dir: &str) -> (f64, u64) {
     let sub = tempfile::tempdir_in(dir).unwrap();
     let defaults = LogConfig::new(sub.path());
     let start = Instant::now();
-    let file = std::fs::File::create(sub.path().join("bare.mcap")).unwrap();
-    let mut w = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(defaults.zstd_level)
-        .compression_threads(0)
-        .chunk_size(Some(defaults.chunk_size_bytes))
-        .create(BufWriter::with_capacity(256 * 1024, file))
-        .unwrap();
+    let mut w = bare_writer(&sub.path().join("bare.mcap"), &defaults);
     let schema = w
         .add_schema(
             "trajx.DetectionFrame",
@@ -162,14 +171,7 @@ fn encode(format: &str, channel: &str, n: usize, dir: &str, keep: bool) -> (f64,
     };
     let defaults = LogConfig::new(sub.path());
     let start = Instant::now();
-    let file = std::fs::File::create(path).unwrap();
-    let mut w = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(defaults.zstd_level)
-        .compression_threads(0)
-        .chunk_size(Some(defaults.chunk_size_bytes))
-        .create(BufWriter::with_capacity(256 * 1024, file))
-        .unwrap();
+    let mut w = bare_writer(&path, &defaults);
     let descriptor;
     let (schema_name, schema_enc, schema) = if proto {
         descriptor = encoding::descriptor_set();

@@ -63,40 +63,32 @@ M64 = (1 << 64) - 1
 
 # ---------------------------------------------------------------- the Rust timer
 
-def build_timer():
-    """Builds the report bench in release and returns the path of its binary."""
-    out = subprocess.run(
-        ["cargo", "bench", "-p", "trajx-benches", "--bench", "report", "--locked", "--no-run",
-         "--message-format", "json"],
-        cwd=ROOT, check=True, capture_output=True, text=True).stdout
+def cargo_executable(cargo_args, target):
+    """Runs cargo (`--message-format json`) and returns the executable it reports for `target`."""
+    out = subprocess.run(["cargo", *cargo_args, "--locked", "--message-format", "json"],
+                         cwd=ROOT, check=True, capture_output=True, text=True).stdout
     exe = None
     for line in out.splitlines():
         try:
             msg = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if msg.get("reason") == "compiler-artifact" and msg.get("target", {}).get("name") == "report" \
+        if msg.get("reason") == "compiler-artifact" and msg.get("target", {}).get("name") == target \
                 and msg.get("executable"):
             exe = msg["executable"]
     if exe is None:
-        sys.exit("bench-report: cargo did not report the report bench's executable")
+        sys.exit(f"bench-report: cargo did not report {target}'s executable")
     return exe
+
+
+def build_timer():
+    """Builds the report bench in release and returns the path of its binary."""
+    return cargo_executable(["bench", "-p", "trajx-benches", "--bench", "report", "--no-run"], "report")
 
 
 def build_cli():
     """Builds trajx-rs in release and returns the path of its binary."""
-    out = subprocess.run(
-        ["cargo", "build", "--release", "-p", "trajx-rs", "--locked", "--message-format", "json"],
-        cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    for line in out.splitlines():
-        try:
-            msg = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if msg.get("reason") == "compiler-artifact" and msg.get("target", {}).get("name") == "trajx-rs" \
-                and msg.get("executable"):
-            return msg["executable"]
-    sys.exit("bench-report: cargo did not report trajx-rs's executable")
+    return cargo_executable(["build", "--release", "-p", "trajx-rs"], "trajx-rs")
 
 
 def scenario(path, out, duration_secs, inflow_factor=1.0):
