@@ -1,6 +1,12 @@
 //! The UDP receiver on loopback: ARS548 and ARS408-over-cannelloni cycles arrive complete and in
 //! order (unicast and multicast); malformed and foreign datagrams are counted and do not disturb
 //! the good ones; a full channel drops the newest frames and counts them.
+//!
+//! The tests run on a current-thread runtime in paused (virtual) time, so they do not depend on
+//! the machine's speed: a virtual sleep or timeout ends only once every task is idle, that is
+//! once the receiver has read every datagram already sent over loopback. `pace` therefore
+//! waits for the receiver rather than for the clock, and a timeout means that nothing more
+//! will arrive, never that a loaded machine was slow.
 #![cfg(feature = "udp")]
 #![expect(
     clippy::unwrap_used,
@@ -94,11 +100,13 @@ async fn recv_n(rx: &mut mpsc::Receiver<ReceivedFrame>, n: usize) -> Vec<Receive
     out
 }
 
+/// Waits (in virtual time) until the receiver has read every datagram sent so far, so the
+/// socket's receive buffer never holds more than one burst.
 async fn pace() {
     tokio::time::sleep(Duration::from_micros(300)).await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn ars548_object_lists_arrive_complete_and_in_order() {
     let run = start(config(RadarFormat::Ars548, vec![LOCAL]), 512);
     let sender = UdpSocket::bind((LOCAL, 0)).await.unwrap();
@@ -130,7 +138,7 @@ async fn ars548_object_lists_arrive_complete_and_in_order() {
     run.task.await.unwrap().unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn ars408_cycles_over_cannelloni_arrive_complete_and_in_order() {
     let run = start(
         config(RadarFormat::Ars408Cannelloni { can_sensor_id: 0 }, vec![]),
@@ -174,7 +182,7 @@ async fn ars408_cycles_over_cannelloni_arrive_complete_and_in_order() {
     run.task.await.unwrap().unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn malformed_and_foreign_datagrams_are_counted_and_good_ones_still_arrive() {
     let run = start(config(RadarFormat::Ars548, vec![LOCAL]), 512);
     let good = UdpSocket::bind((LOCAL, 0)).await.unwrap();
@@ -226,7 +234,8 @@ async fn malformed_and_foreign_datagrams_are_counted_and_good_ones_still_arrive(
         assert_eq!(f.frame.t, cycle_time(i));
         assert_eq!(f.frame.objects[0].object_id, i * 100);
     }
-    // Nothing else arrives.
+    // Nothing else arrives (virtual time: the timeout ends once the receiver is idle, after it
+    // has read and counted every datagram).
     assert!(
         tokio::time::timeout(Duration::from_millis(200), rx.recv())
             .await
@@ -241,7 +250,7 @@ async fn malformed_and_foreign_datagrams_are_counted_and_good_ones_still_arrive(
     run.task.await.unwrap().unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn a_full_channel_drops_the_newest_and_counts_them() {
     let run = start(config(RadarFormat::Ars548, vec![]), 4);
     let sender = UdpSocket::bind((LOCAL, 0)).await.unwrap();
@@ -251,13 +260,7 @@ async fn a_full_channel_drops_the_newest_and_counts_them() {
         sender.send_to(&d, run.addr).await.unwrap();
         pace().await;
     }
-    // Wait until the receiver has read all 20.
-    for _ in 0..200 {
-        if run.stats.snapshot().received == 20 {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    // The receiver has read all 20 (each `pace` waited for it).
     let s = run.stats.snapshot();
     assert_eq!((s.received, s.delivered, s.dropped), (20, 4, 16));
     let mut rx = run.rx;
@@ -280,7 +283,7 @@ async fn a_full_channel_drops_the_newest_and_counts_them() {
         .unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn multicast_on_loopback() {
     // The ARS548's group on a free port, joined on the loopback interface.
     let probe = std::net::UdpSocket::bind((LOCAL, 0)).unwrap();
@@ -325,7 +328,7 @@ async fn multicast_on_loopback() {
 /// `rejected`, apart from `malformed` datagrams, and neither reaches the channel. The last
 /// datagram sent is a good frame from the allowed source, so once it has arrived every earlier
 /// datagram has been counted (one socket, read in order): no waiting on the clock.
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn camera_frames_from_foreign_sources_are_rejected_apart_from_malformed_ones() {
     use trajx_core::DetectionFrame;
     use trajx_sensors::udp::{DetectionReceiver, ReceivedDetections};
@@ -380,7 +383,7 @@ async fn camera_frames_from_foreign_sources_are_rejected_apart_from_malformed_on
 /// Datagrams the kernel drops (a receive buffer overrun) are visible: a receiver with the
 /// smallest buffer that nobody reads from overflows, and `udp_kernel_drops` reads its drops.
 #[cfg(target_os = "linux")]
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn kernel_drops_of_an_overrun_socket_are_read() {
     let mut cfg = config(RadarFormat::Ars548, vec![]);
     cfg.recv_buffer_bytes = 1; // the kernel rounds it up to its minimum (a few kB)
