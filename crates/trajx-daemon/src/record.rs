@@ -148,11 +148,12 @@ mod tests {
         disk.set_stalled(true);
         let writer = LogWriter::spawn(cfg).unwrap();
         let log = writer.sender();
-        // the disk is released once a record waits for room (no wall-clock time involved)
+        // the disk is released once the writer is stuck on it and a record waits for room (no
+        // wall-clock time involved)
         let release = {
             let (log, disk) = (log.clone(), disk.clone());
             std::thread::spawn(move || {
-                while log.waits() == 0 {
+                while log.waits() == 0 || disk.blocked() == 0 {
                     std::thread::yield_now();
                 }
                 disk.set_stalled(false);
