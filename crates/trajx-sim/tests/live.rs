@@ -1,13 +1,15 @@
-//! The live stream over loopback (run with `--features live`).
-
-use std::time::Instant;
+//! The live stream over loopback (run with `--features live`), in paused (virtual) time on a
+//! current-thread runtime: the stream's pacing sleeps and the receiver's idle timeout end only
+//! once every task is idle (every datagram sent has been read), so nothing depends on the
+//! machine's speed.
 
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
+use tokio::time::Instant;
 use trajx_sim::live::{LiveConfig, stream};
 use trajx_sim::{Scenario, Simulation};
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 async fn streams_radar_over_udp_and_camera_frames_through_a_channel() {
     let mut s = Scenario::load(&trajx_core::support::fixture("scenarios/merge_short.toml"))
         .expect("merge_short scenario");
@@ -17,6 +19,7 @@ async fn streams_radar_over_udp_and_camera_frames_through_a_channel() {
     let receiver = tokio::spawn(async move {
         let mut buf = vec![0u8; 65_536];
         let mut decoded = Vec::new();
+        // virtual time: the timeout ends only when nothing more is on its way
         while let Ok(Ok((n, _))) =
             tokio::time::timeout(std::time::Duration::from_secs(2), rx.recv_from(&mut buf)).await
         {
@@ -53,9 +56,10 @@ async fn streams_radar_over_udp_and_camera_frames_through_a_channel() {
     let stats = stream(Simulation::new(&s).unwrap(), &cfg, cam_tx, Some(gps_tx))
         .await
         .unwrap();
-    // paced: 3 simulated seconds at 10x take at least 0.3 s of wall clock (the last event is
+    // paced: 3 simulated seconds at 10x take 0.3 s of the (virtual) clock (the last event is
     // just before 3 s)
-    assert!(wall.elapsed().as_secs_f64() > 0.25, "{:?}", wall.elapsed());
+    let paced_secs = wall.elapsed().as_secs_f64();
+    assert!((0.25..=0.3).contains(&paced_secs), "{paced_secs} s");
     assert_eq!(camera.await.unwrap(), stats.camera_frames);
     assert_eq!(gps.await.unwrap(), stats.dgps_fixes);
     assert!((74..=76).contains(&stats.camera_frames), "{stats:?}");
