@@ -24,6 +24,20 @@
 //!   left over then get a second stage against the confirmed tracks no radar measurement of
 //!   the cycle updated, by position alone ([`FusionConfig::radar_position_gate_chi2`]), so
 //!   that a fused track whose velocity the camera pulled off is corrected, not duplicated.
+//! * **Confirmed tracks first.** Each frame's assignment is solved over the confirmed tracks
+//!   first (for the radar both stages above), and only the measurements none of them took
+//!   are assigned among the tentative tracks. The cost is a squared Mahalanobis distance,
+//!   which is smallest for the most uncertain track: a tentative track started by a camera
+//!   false positive beside a fused vehicle (its velocity unknown, 0 ± 20 m/s) gates that
+//!   vehicle's radar measurement loosely, and when all tracks were solved at once it took the
+//!   measurement whenever the fused track's own distance was larger (after a radar gap in
+//!   which the camera's position-only updates left its velocity behind), before the
+//!   position-only stage could give it back; confirmed by the radar's next cycles, it was
+//!   reported as a second, shorter trajectory of the same vehicle beside the full one (11 of
+//!   the 13 vehicles of the soak's first simulated hour that did not come out exactly once,
+//!   issue 22). The paper (III-C) starts a track only for a detection that no existing track
+//!   can take; a track is established here once confirmed, so an established track keeps
+//!   what it can gate and a tentative one takes only the rest.
 //! * Measurements nobody took start tentative tracks, except camera detections that overlap a
 //!   matched detection of the same frame by [`FusionConfig::duplicate_iou`] (double detections); a track is confirmed after
 //!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
@@ -670,6 +684,43 @@ impl FusionTracker {
         (lo..hi.max(lo)).chain(self.n_narrow..self.by_x.len())
     }
 
+    /// The assignment over `self.edges` with confirmed tracks first (module docs, "Confirmed
+    /// tracks first"): the edges to confirmed candidates are solved, then `between` may match
+    /// more measurements to confirmed candidates (the radar's position-only stage), and only the
+    /// measurements still unmatched are solved against the tentative candidates. `self.edges`
+    /// holds every edge again afterwards.
+    fn assign_confirmed_first(
+        &mut self,
+        n_meas: usize,
+        between: impl FnOnce(&mut Self, &mut [Option<usize>]),
+    ) -> Vec<Option<usize>> {
+        let all = std::mem::take(&mut self.edges);
+        let confirmed: Vec<bool> = self
+            .cands
+            .iter()
+            .map(|c| self.tracks[c.track].confirmed)
+            .collect();
+        self.edges
+            .extend(all.iter().copied().filter(|&(_, ci, _)| confirmed[ci]));
+        let mut assignment = self.assign(n_meas);
+        between(self, &mut assignment);
+        self.edges.clear();
+        self.edges.extend(
+            all.iter()
+                .copied()
+                .filter(|&(vi, ci, _)| !confirmed[ci] && assignment[vi].is_none()),
+        );
+        if !self.edges.is_empty() {
+            for (a, t) in assignment.iter_mut().zip(self.assign(n_meas)) {
+                if a.is_none() {
+                    *a = t;
+                }
+            }
+        }
+        self.edges = all;
+        assignment
+    }
+
     /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
     /// measurement, the candidate index.
     fn assign(&mut self, n_meas: usize) -> Vec<Option<usize>> {
@@ -794,7 +845,7 @@ impl FusionTracker {
                 }
             }
         }
-        let assignment = self.assign(valid.len());
+        let assignment = self.assign_confirmed_first(valid.len(), |_, _| {});
         let mut matched = vec![false; self.cands.len()];
         // measurements that updated or started a track (for double-detection suppression)
         let mut taken: Vec<bool> = assignment.iter().map(Option::is_some).collect();
@@ -1040,10 +1091,11 @@ impl FusionTracker {
                 }
             }
         }
-        let mut assignment = self.assign(valid.len());
-        if !late && cfg.radar_position_gate_chi2 > 0.0 {
-            self.radar_second_stage(&valid, meas, &mut assignment);
-        }
+        let assignment = self.assign_confirmed_first(valid.len(), |s, assignment| {
+            if !late && cfg.radar_position_gate_chi2 > 0.0 {
+                s.radar_second_stage(&valid, meas, assignment);
+            }
+        });
         let mut matched = vec![false; self.cands.len()];
         for (vi, a) in assignment.iter().enumerate() {
             let i = valid[vi];

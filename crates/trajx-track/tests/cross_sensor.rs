@@ -180,9 +180,15 @@ fn radar_corrects_a_velocity_the_camera_pulled_off() {
         jump,
         gap,
     );
-    assert_eq!(
-        first_stage_only.len(),
-        2,
-        "the failure this guards against: the radar starts a second track"
+    // the failure this guards against: the radar's first cycles after the gap fail the fused
+    // track's gate and start a track of their own, which the fused track misses (with confirmed
+    // tracks assigned first, that track dies tentative once the fused track's widened gate takes
+    // the radar again; before, it kept the radar and was reported as a second track)
+    let (cam, radar) = first_stage_only.iter().map(sensors_of).max().unwrap();
+    assert_eq!(cam, camera_frames());
+    assert!(
+        radar < 154,
+        "without the second stage the fused track keeps every radar cycle ({radar}): the \
+         failure this guards against does not show"
     );
 }
