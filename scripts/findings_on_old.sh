@@ -1,0 +1,190 @@
+#!/usr/bin/env bash
+# Issue 22's findings on the code before their fixes: ports today's tests to the commit before
+# the first fix (7fbfa6b, the parent of df492a7) in a scratch worktree and runs them there, then
+# repeats the process-level reproductions against that commit's binary. The evidence it prints
+# is recorded in benches/results/findings.md. Debug builds only, in target/old-bin (removed at
+# the end unless KEEP=1). Needs the test venv (make setup; TRAJX_PYTHON) for the PyPI mcap reader.
+#
+#   scripts/findings_on_old.sh            # everything
+#   ONLY="f8 f6" scripts/findings_on_old.sh
+set -u
+ROOT=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
+OLD=${OLD:-7fbfa6b}
+WT=${WT:-/work/wt-old}
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR_OLD:-$ROOT/target/old-bin}
+ONLY=${ONLY:-f1 f2 f3 f4 f5 f6 f7 f8}
+OUT=$(mktemp -d)
+want() { [[ " $ONLY " == *" $1 "* ]]; }
+
+[ -d "$WT" ] || git -C "$ROOT" worktree add --detach "$WT" "$OLD" >/dev/null
+cd "$WT" || exit 1
+# the ports: the CLI tests as they are (error_names without --color); no_overwrite without its new-API test; limits without
+# the typed error that did not exist yet
+cp "$ROOT"/bin/trajx-rs/tests/{error_names,bounded_input,damaged_recording}.rs bin/trajx-rs/tests/
+cp "$ROOT"/crates/trajx-log/tests/no_overwrite.rs crates/trajx-log/tests/
+cp "$ROOT"/crates/trajx-map/tests/limits.rs crates/trajx-map/tests/
+python3 - <<'PY'
+import re
+p = 'crates/trajx-log/tests/no_overwrite.rs'
+s = open(p).read()
+s = s.replace(", create_new_log_file, log_file_name}", ", log_file_name}")
+s = s[:s.index("#[test]\nfn suffixed_names_sort_after_the_taken_one")]
+open(p, 'w').write(s)
+p = 'crates/trajx-map/tests/limits.rs'
+s = open(p).read()
+s = s.replace("use trajx_map::{MapError, parse_str};", "use trajx_map::parse_str;")
+s = re.sub(r"    assert!\(\n        matches!\(.*?\"\{e\}\"\n    \);\n", "", s, flags=re.S)
+open(p, 'w').write(s)
+# --color came later: the old CLI refuses it before it reaches the case under test
+p = 'bin/trajx-rs/tests/error_names.rs'
+s = open(p).read()
+s = s.replace('c.args(["--log", "error", "--color", "never"])', 'c.args(["--log", "error"])')
+open(p, 'w').write(s)
+PY
+
+cargo build -q -p trajx-rs --locked 2>"$OUT/build.err" || { cat "$OUT/build.err"; exit 1; }
+EXE=$CARGO_TARGET_DIR/debug/trajx-rs
+
+summary() { # the test binary's verdict lines and first failure lines
+    grep -E "^test .* \.\.\. |panicked at|^thread '.*' panicked|assertion|left:|right:|memory allocation|overflow|signal|Caused by|error:" "$1" | head -${2:-30}
+}
+if want f8; then
+    echo "== finding 8: bin/trajx-rs/tests/error_names.rs on $OLD"
+    cargo test -q -p trajx-rs --locked --test error_names >"$OUT/f8" 2>&1; summary "$OUT/f8" 40
+fi
+if want f6; then
+    echo "== finding 6: bin/trajx-rs/tests/bounded_input.rs on $OLD (under a 4 GiB address-space limit, 300 s)"
+    # the unbounded cases grow without end on the old code: bound the test's own run
+    cargo test -q -p trajx-rs --locked --test bounded_input --no-run 2>/dev/null
+    (ulimit -v 4194304; timeout 300 cargo test -q -p trajx-rs --locked --test bounded_input >"$OUT/f6" 2>&1; echo "exit $?" >>"$OUT/f6"); summary "$OUT/f6" 30; tail -1 "$OUT/f6"
+    echo "== finding 6: crates/trajx-map/tests/limits.rs on $OLD"
+    cargo test -q -p trajx-map --locked --test limits >"$OUT/f6m" 2>&1; echo "exit $?" >>"$OUT/f6m"; summary "$OUT/f6m" 20; tail -1 "$OUT/f6m"
+fi
+if want f1; then
+    echo "== finding 1: bin/trajx-rs/tests/damaged_recording.rs on $OLD"
+    cargo test -q -p trajx-rs --locked --test damaged_recording >"$OUT/f1" 2>&1; summary "$OUT/f1" 20
+fi
+if want f2; then
+    echo "== finding 2: crates/trajx-log/tests/no_overwrite.rs on $OLD"
+    cargo test -q -p trajx-log --locked --test no_overwrite >"$OUT/f2" 2>&1; summary "$OUT/f2" 20
+fi
+if want f5; then
+    echo "== finding 5: the cases of crates/trajx-daemon/tests/check_config.rs through $OLD's check-config"
+    d=$OUT/f5; mkdir -p "$d"
+    "$EXE" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_xodr.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    : >"$d/clip.mp4"; : >"$d/model.onnx"; printf 'car\ntruck\n' >"$d/names.txt"
+    "$EXE" --log error check-config --config "$d/site.toml" >/dev/null || echo "the good site fails"
+    total=0; passed=0; unnamed=0
+    while IFS='|' read -r what expect file rest; do
+        total=$((total + 1))
+        rm -f "$d"/pairs.csv "$d"/camera.yaml "$d"/bad.xodr
+        if [[ $file == F:* ]]; then
+            f=${file#F:}; name=${f%%:*}; printf '%b' "${f#*:}" >"$d/$name"
+        fi
+        args=()
+        IFS='|' read -ra sets <<<"$rest"
+        for s in "${sets[@]}"; do args+=(--set "${s//\{dir\}/$d}"); done
+        if err=$("$EXE" --log error check-config --config "$d/site.toml" "${args[@]}" 2>&1 >/dev/null); then
+            passed=$((passed + 1)); echo "  PASSED (not refused): $what"
+        elif [[ $err != *"$expect"* ]]; then
+            unnamed=$((unnamed + 1)); echo "  refused without naming \`$expect\`: $what: $(echo "$err" | tr '\n' ' ' | cut -c1-160)"
+        fi
+    done <"$ROOT/scripts/findings_check_config_cases.txt"
+    echo "  $passed of $total bad configurations passed check-config; $unnamed more refused without naming the key or file"
+fi
+if want f4; then
+    echo "== finding 4: run onto a full disk on $OLD (every name the writer can pick in the next 2 minutes is /dev/full)"
+    d=$OUT/f4; mkdir -p "$d/out"
+    "$EXE" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    prefix=$(sed -n 's/^prefix = "\(.*\)"/\1/p' "$d/site.toml" | head -1)
+    now=$(date +%s)
+    for s in $(seq 0 120); do
+        ln -s /dev/full "$d/out/${prefix}_$(date -u -d @$((now + s)) +%Y%m%dT%H%M%SZ)_0000.mcap"
+    done
+    "$EXE" --log warn run --config "$d/site.toml" --duration-secs 3 >"$d/stdout" 2>"$d/stderr"
+    rc=$?
+    sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
+    echo "  exit $rc; stdout (the summary) $(wc -l <"$d/stdout") lines; stderr:"; sed 's/^/    /' "$d/stderr" | cut -c1-400 | head -8
+fi
+flood() { # $1: the binary, $2: a folder; 20,000 malformed datagrams at the camera port
+    local exe=$1 d=$2
+    mkdir -p "$d"
+    "$exe" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs 6 >"$d/stdout" 2>"$d/stderr" &
+    local pid=$!
+    python3 - "$d/ready.json" <<'PY'
+import json, os, socket, sys, time
+for _ in range(300):
+    if os.path.exists(sys.argv[1]) and os.path.getsize(sys.argv[1]) > 0:
+        break
+    time.sleep(0.01)
+ready = json.load(open(sys.argv[1]))
+cams = ready["cameras"]
+host, port = next(iter(cams.values())).rsplit(":", 1)
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+for i in range(20000):
+    s.sendto(b'{"t": oops', (host, int(port)))
+PY
+    wait "$pid"
+    local rc=$?
+    sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
+    echo "  exit $rc; warning lines $(grep -c ' WARN ' "$d/stderr"), of them 'malformed' $(grep -c 'malformed' "$d/stderr"); stderr $(wc -c <"$d/stderr") bytes"
+    grep -i 'malformed' "$d/stdout" | head -2 | sed 's/^/  summary: /'
+    grep -E "daemon stopped" "$d/stderr" | sed "s/.*daemon stopped/  stopped:/" | cut -c1-200
+}
+if want f7; then
+    echo "== finding 7: 20,000 malformed datagrams at the camera port, $OLD's daemon"
+    flood "$EXE" "$OUT/f7old"
+    if [ -x "$ROOT/target/debug/trajx-rs" ]; then
+        echo "== finding 7: the same against today's binary ($ROOT/target/debug/trajx-rs)"
+        flood "$ROOT/target/debug/trajx-rs" "$OUT/f7new"
+    fi
+fi
+ahead() { # $1: the binary, $2: a folder; 40 frames, one stamped a year ahead, 40 frames
+    local exe=$1 d=$2
+    mkdir -p "$d"
+    "$exe" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs 8 >"$d/stdout" 2>"$d/stderr" &
+    local pid=$!
+    python3 - "$d/ready.json" <<'PY'
+import json, os, socket, sys, time
+for _ in range(300):
+    if os.path.exists(sys.argv[1]) and os.path.getsize(sys.argv[1]) > 0:
+        break
+    time.sleep(0.01)
+ready = json.load(open(sys.argv[1]))
+sensor, addr = next(iter(ready["cameras"].items()))
+host, port = addr.rsplit(":", 1)
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+def frame(t_ns):
+    s.sendto(json.dumps({"t": t_ns, "sensor": int(sensor), "detections": []}).encode(), (host, int(port)))
+for i in range(81):
+    now = time.time_ns()
+    frame(now + 365 * 86400 * 10**9 if i == 40 else now)
+    time.sleep(0.04)
+PY
+    wait "$pid"
+    local rc=$?
+    sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
+    echo "  exit $rc; last health: $(grep " health " "$d/stderr" | tail -1 | grep -o "late=[0-9]*")"; grep -E "daemon stopped" "$d/stderr" | sed "s/.*daemon stopped/  stopped:/" | cut -c1-200
+    grep -E 'late|trajectories;' "$d/stdout" | head -2 | sed 's/^/  summary: /'
+    "${TRAJX_PYTHON:-python3}" - "$d/out" <<'PY'
+import glob, sys
+from mcap.reader import make_reader
+for f in sorted(glob.glob(sys.argv[1] + "/*.mcap")):
+    st = make_reader(open(f, "rb")).get_summary().statistics
+    print(f"  recording {f.rsplit('/', 1)[1]}: {st.message_count} messages over {(st.message_end_time - st.message_start_time) / 1e9:.0f} s")
+PY
+}
+if want f3; then
+    echo "== finding 3: a camera frame stamped a year ahead among 80 good ones, $OLD's daemon"
+    ahead "$EXE" "$OUT/f3old"
+    if [ -x "$ROOT/target/debug/trajx-rs" ]; then
+        echo "== finding 3: the same against today's binary"
+        ahead "$ROOT/target/debug/trajx-rs" "$OUT/f3new"
+    fi
+fi
+if [ "${KEEP:-0}" != 1 ]; then
+    cd "$ROOT" && git worktree remove --force "$WT" && rm -rf "$CARGO_TARGET_DIR"
+fi
+rm -rf "$OUT"
