@@ -79,26 +79,26 @@ fn sigkilled_writer_loses_at_most_about_one_second() {
             }
         }
     });
-    // Wait for the child to start, then let it log for about 3.3 s.
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let line = line_rx.recv_timeout(Duration::from_secs(60)).unwrap();
-        if line.contains("ready") {
-            break;
-        }
-        assert!(Instant::now() < deadline, "child never got ready");
+    // Let the child log 66 frame pairs (about 3.3 s at its 20 Hz): counted from its output,
+    // not timed, so a loaded machine only makes it take longer (the receive timeout is a hang
+    // guard).
+    let sent_time = |l: &str| {
+        l.find("sent ")
+            .map(|i| l[i + 5..].trim().parse::<i64>().unwrap())
+    };
+    let mut sent: Vec<i64> = Vec::new();
+    while sent.len() < 66 {
+        let line = line_rx
+            .recv_timeout(Duration::from_secs(600))
+            .expect("the child stopped logging");
+        sent.extend(sent_time(&line));
     }
-    std::thread::sleep(Duration::from_millis(3300));
     // SIGKILL (what `Child::kill` sends on Unix): no destructor, no flush, no summary.
     proc.kill().unwrap();
     let status = proc.wait().unwrap();
     assert!(!status.success());
     reader.join().unwrap();
-    let sent: Vec<i64> = line_rx
-        .try_iter()
-        .filter_map(|l| l.find("sent ").map(|i| l[i + 5..].trim().parse().unwrap()))
-        .collect();
-    assert!(sent.len() > 40, "child sent only {} records", sent.len());
+    sent.extend(line_rx.try_iter().filter_map(|l| sent_time(&l)));
     let last_sent = *sent.last().unwrap();
 
     let files: Vec<_> = std::fs::read_dir(dir.path())
@@ -311,7 +311,8 @@ fn flushes_on_the_timer_and_on_request_while_open() {
         {
             break path;
         }
-        assert!(start.elapsed() < Duration::from_secs(5), "no timer flush");
+        // a hang guard only: the flush delay itself is bounded by the SIGKILL test
+        assert!(start.elapsed() < Duration::from_secs(600), "no timer flush");
     };
     let open = LogReader::open(&path).unwrap();
     assert!(!open.recovery().complete);
@@ -337,7 +338,8 @@ fn dropping_the_writer_only_warns_and_the_thread_still_finishes_the_file() {
     drop(writer);
     // the thread finishes once the last sender is gone
     drop(tx);
-    let deadline = Instant::now() + Duration::from_secs(20);
+    // polled; the deadline is a hang guard only
+    let deadline = Instant::now() + Duration::from_secs(600);
     loop {
         let files: Vec<_> = std::fs::read_dir(dir.path())
             .unwrap()
