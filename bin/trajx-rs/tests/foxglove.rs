@@ -107,6 +107,13 @@ fn live(dir: &Path) -> (Vec<PathBuf>, Value) {
             "pipeline.health_interval_secs=0.2",
             "--set",
             "output.foxglove_ws=127.0.0.1:0",
+            // the viewer must get every message the file gets however slowly it reads on a
+            // loaded machine: a queue that never fills, and a close grace that is only a hang
+            // guard (the daemon closes once the viewer has taken its queue)
+            "--set",
+            "output.foxglove_ws_queue_messages=1048576",
+            "--set",
+            "output.foxglove_ws_close_grace_secs=600",
         ])
         .arg("--config")
         .arg(&cfg)
