@@ -116,8 +116,11 @@ bench-compare: bench
 	$(PY) crates/trajx-track/scripts/compare_trackers.py --criterion target/criterion
 
 # One side-by-side report against the peers (OpenCV, filterpy, ioutrack-rs, Python mcap,
-# onnxruntime; pinned in benches/report/requirements.txt), interleaved in one run, pinned to one
-# core, written to benches/REPORT.md. Minutes, not part of `make test`.
+# onnxruntime, protobuf; pinned in benches/report/requirements.txt), interleaved in one run,
+# pinned to one core, written to benches/REPORT.md; also the rows without a peer (replay speed
+# and memory, the live daemon's latency over loopback, the detector's pre+post share, JSON
+# against protobuf in MCAP). About 6 min of measuring plus the release builds; not part of
+# `make test`.
 bench-report: setup
 	$(PY) -m pip install --quiet -r benches/report/requirements.txt
 	$(PY) benches/report/run.py
