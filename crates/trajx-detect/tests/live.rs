@@ -11,9 +11,17 @@ use trajx_detect::source::{FrameImage, FrameSource, RestartPolicy, Restarting};
 const TEST_SRC: &str = "videotestsrc is-live=true num-buffers=10 pattern=ball ! \
                         video/x-raw,width=322,height=240,framerate=20/1";
 
+/// Room in the appsink for every frame a test stream sends: a test thread that a loaded machine
+/// holds up for more than two frame intervals would otherwise lose frames (as a live source
+/// should), and the counts below would depend on the machine's speed.
+const ROOM_FOR_ALL: LiveConfig = LiveConfig {
+    stall_timeout_secs: 5.0,
+    max_queued_frames: 16,
+};
+
 #[test]
 fn live_test_source_delivers_timed_yuv_frames_then_ends() {
-    let mut src = LiveSource::open(TEST_SRC, LiveConfig::default()).expect("pipeline plays");
+    let mut src = LiveSource::open(TEST_SRC, ROOM_FOR_ALL).expect("pipeline plays");
     let mut frames = Vec::new();
     while let Some(f) = src.next_frame().expect("no stream error") {
         frames.push(f);
@@ -74,19 +82,21 @@ fn an_odd_sized_solid_colour_comes_back_in_every_pixel() {
 
 #[test]
 fn a_stalled_stream_is_reported() {
-    // One frame every 10 s: the second frame does not come within the 0.3 s timeout.
+    // One frame a minute: the second frame does not come within the 2 s timeout. (The timeout
+    // also bounds the wait for the first frame, so it leaves a loaded machine time to start
+    // the pipeline.)
     let cfg = LiveConfig {
-        stall_timeout_secs: 0.3,
+        stall_timeout_secs: 2.0,
         ..LiveConfig::default()
     };
     let mut src = LiveSource::open(
-        "videotestsrc is-live=true ! video/x-raw,width=64,height=48,framerate=1/10",
+        "videotestsrc is-live=true ! video/x-raw,width=64,height=48,framerate=1/60",
         cfg,
     )
     .expect("plays");
     assert!(src.next_frame().expect("first frame").is_some());
     match src.next_frame() {
-        Err(SourceError::Stalled { waited_secs, .. }) => assert!((waited_secs - 0.3).abs() < 1e-12),
+        Err(SourceError::Stalled { waited_secs, .. }) => assert!((waited_secs - 2.0).abs() < 1e-12),
         other => panic!("{other:?}"),
     }
 }
@@ -104,7 +114,7 @@ fn restarting_reopens_an_ended_stream() {
     let open = || {
         LiveSource::open(
             "videotestsrc is-live=true num-buffers=3 ! video/x-raw,width=32,height=24,framerate=50/1",
-            LiveConfig::default(),
+            ROOM_FOR_ALL,
         )
     };
     let policy = RestartPolicy {
