@@ -6,6 +6,10 @@
 //! and checked on has no `AF_CAN` at all (socket(2) returns EAFNOSUPPORT), so the test is
 //! ignored by default; run it with `cargo test -p trajx-sensors --features socketcan --test
 //! socketcan_vcan -- --ignored` on a host that has the interface.
+//!
+//! In paused (virtual) time on a current-thread runtime, like the UDP loopback tests: the
+//! pause after each cycle and the receive timeout end only once the reader is idle, so they
+//! wait for the reader rather than for the clock.
 #![cfg(feature = "socketcan")]
 
 use std::time::Duration;
@@ -38,7 +42,7 @@ fn objects(cycle: u32, n: u32) -> Vec<RadarObject> {
         .collect()
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[tokio::test(start_paused = true)]
 #[ignore = "needs a vcan0 interface (ip link add dev vcan0 type vcan && ip link set up vcan0)"]
 async fn ars408_cycles_on_vcan_arrive_complete_and_in_order() {
     let rx = SocketCanReceiver::open(SocketCanConfig::new("vcan0", 0, SensorId(3)))
@@ -76,7 +80,7 @@ async fn ars408_cycles_on_vcan_arrive_complete_and_in_order() {
     while got.len() < N as usize {
         let c = tokio::time::timeout(Duration::from_secs(5), cycles.recv())
             .await
-            .expect("a cycle within 5 s")
+            .expect("a cycle (virtual time: nothing more arrives)")
             .expect("the reader is running");
         got.push(c);
     }
