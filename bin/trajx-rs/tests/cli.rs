@@ -437,6 +437,10 @@ fn daemon_runs_a_live_gstreamer_camera_and_reopens_it_when_the_stream_ends() {
     let log = single_recording(&rec);
     let frames: Vec<_> = log.raw_measurements().map(|r| r.unwrap()).collect();
     let (first, second) = (ends[0], ends[1]);
+    eprintln!(
+        "live camera: passes ended after {first} and {second} frames, {} recorded",
+        frames.len()
+    );
     assert!(
         first >= 1 && second > first && frames.len() >= second,
         "passes ended after {first} and {second} frames; {} recorded",
