@@ -57,6 +57,19 @@ if want f6; then
     # the unbounded cases grow without end on the old code: bound the test's own run
     cargo test -q -p trajx-rs --locked --test bounded_input --no-run 2>/dev/null
     (ulimit -v 4194304; timeout 300 cargo test -q -p trajx-rs --locked --test bounded_input >"$OUT/f6" 2>&1; echo "exit $?" >>"$OUT/f6"); summary "$OUT/f6" 30; tail -1 "$OUT/f6"
+    echo "== finding 6: the two inputs of bounded_input.rs through $OLD's binary, resident memory every 5 s"
+    d=$OUT/f6; mkdir -p "$d"
+    printf '1,1,100,100,50,40,0.9,-1,-1,-1\n4294967295,1,100,100,50,40,0.9,-1,-1,-1\n' >"$d/det.txt"
+    printf 'name = "long"\nduration_secs = 1e12\n' >"$d/long.toml"
+    for cmd in "track $d/det.txt --out $d/res.txt" "sim record --scenario $d/long.toml --out $d/out"; do
+        # shellcheck disable=SC2086
+        "$EXE" --log error $cmd >/dev/null 2>&1 &
+        p=$!; line="  ${cmd%% *}:"
+        for i in 1 2 3 4; do
+            sleep 5; line="$line $(awk '/VmRSS/ {print int($2 / 1024)}' /proc/$p/status 2>/dev/null || echo gone) MiB at $((i * 5)) s,"
+        done
+        kill $p 2>/dev/null; wait $p 2>/dev/null; echo "$line"
+    done
     echo "== finding 6: crates/trajx-map/tests/limits.rs on $OLD"
     cargo test -q -p trajx-map --locked --test limits >"$OUT/f6m" 2>&1; echo "exit $?" >>"$OUT/f6m"; summary "$OUT/f6m" 20; tail -1 "$OUT/f6m"
 fi
@@ -66,7 +79,10 @@ if want f1; then
 fi
 if want f2; then
     echo "== finding 2: crates/trajx-log/tests/no_overwrite.rs on $OLD"
-    cargo test -q -p trajx-log --locked --test no_overwrite >"$OUT/f2" 2>&1; summary "$OUT/f2" 20
+    cargo test -q -p trajx-log --locked --test no_overwrite >"$OUT/f2" 2>&1; grep -A1 panicked "$OUT/f2" | head -2
+    echo "== finding 2: the same without its name assertion (do the 60 previous files survive?)"
+    sed -i '/assert!(name.ends_with("_0000_001.mcap"), "{name}");/d' crates/trajx-log/tests/no_overwrite.rs
+    cargo test -q -p trajx-log --locked --test no_overwrite >"$OUT/f2b" 2>&1; grep -A3 panicked "$OUT/f2b" | head -4
 fi
 if want f5; then
     echo "== finding 5: the cases of crates/trajx-daemon/tests/check_config.rs through $OLD's check-config"
