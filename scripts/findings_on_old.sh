@@ -122,31 +122,37 @@ if want f4; then
     sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
     echo "  exit $rc; stdout (the summary) $(wc -l <"$d/stdout") lines; stderr:"; sed 's/^/    /' "$d/stderr" | cut -c1-400 | head -8
 fi
-flood() { # $1: the binary, $2: a folder; 20,000 malformed datagrams at the camera port
-    local exe=$1 d=$2
-    mkdir -p "$d"
-    "$exe" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
-    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs 6 >"$d/stdout" 2>"$d/stderr" &
-    local pid=$!
-    python3 - "$d/ready.json" <<'PY'
-import json, os, socket, sys, time
+# The simulated site's daemon ($1, the binary) in folder $2 for $3 seconds, fed by the Python
+# body $4 (given the camera's `sensor`, `host`, `port` and a UDP socket `s`); RC is its exit.
+READY_PY='import json, os, socket, sys, time
 for _ in range(300):
     if os.path.exists(sys.argv[1]) and os.path.getsize(sys.argv[1]) > 0:
         break
     time.sleep(0.01)
-ready = json.load(open(sys.argv[1]))
-cams = ready["cameras"]
-host, port = next(iter(cams.values())).rsplit(":", 1)
+sensor, addr = next(iter(json.load(open(sys.argv[1]))["cameras"].items()))
+host, port = addr.rsplit(":", 1)
+port = int(port)
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-for i in range(20000):
-    s.sendto(b'{"t": oops', (host, int(port)))
-PY
+'
+live() {
+    local exe=$1 d=$2
+    mkdir -p "$d"
+    "$exe" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs "$3" >"$d/stdout" 2>"$d/stderr" &
+    local pid=$!
+    python3 -c "$READY_PY$4" "$d/ready.json"
     wait "$pid"
-    local rc=$?
+    RC=$?
     sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
-    echo "  exit $rc; warning lines $(grep -c ' WARN ' "$d/stderr"), of them 'malformed' $(grep -c 'malformed' "$d/stderr"); stderr $(wc -c <"$d/stderr") bytes"
+}
+stopped() { grep -E "daemon stopped" "$1/stderr" | sed "s/.*daemon stopped/  stopped:/" | cut -c1-200; }
+flood() { # $1: the binary, $2: a folder; 20,000 malformed datagrams at the camera port
+    local d=$2
+    live "$1" "$d" 6 'for i in range(20000):
+    s.sendto(b"{\"t\": oops", (host, port))'
+    echo "  exit $RC; warning lines $(grep -c ' WARN ' "$d/stderr"), of them 'malformed' $(grep -c 'malformed' "$d/stderr"); stderr $(wc -c <"$d/stderr") bytes"
     grep -i 'malformed' "$d/stdout" | head -2 | sed 's/^/  summary: /'
-    grep -E "daemon stopped" "$d/stderr" | sed "s/.*daemon stopped/  stopped:/" | cut -c1-200
+    stopped "$d"
 }
 if want f7; then
     echo "== finding 7: 20,000 malformed datagrams at the camera port, $OLD's daemon"
@@ -157,32 +163,14 @@ if want f7; then
     fi
 fi
 ahead() { # $1: the binary, $2: a folder; 40 frames, one stamped a year ahead, 40 frames
-    local exe=$1 d=$2
-    mkdir -p "$d"
-    "$exe" --log error sim config --scenario "$ROOT/fixtures/scenarios/merge_short.toml" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
-    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs 8 >"$d/stdout" 2>"$d/stderr" &
-    local pid=$!
-    python3 - "$d/ready.json" <<'PY'
-import json, os, socket, sys, time
-for _ in range(300):
-    if os.path.exists(sys.argv[1]) and os.path.getsize(sys.argv[1]) > 0:
-        break
-    time.sleep(0.01)
-ready = json.load(open(sys.argv[1]))
-sensor, addr = next(iter(ready["cameras"].items()))
-host, port = addr.rsplit(":", 1)
-s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-def frame(t_ns):
-    s.sendto(json.dumps({"t": t_ns, "sensor": int(sensor), "detections": []}).encode(), (host, int(port)))
-for i in range(81):
+    local d=$2
+    live "$1" "$d" 8 'for i in range(81):
     now = time.time_ns()
-    frame(now + 365 * 86400 * 10**9 if i == 40 else now)
-    time.sleep(0.04)
-PY
-    wait "$pid"
-    local rc=$?
-    sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
-    echo "  exit $rc; last health: $(grep " health " "$d/stderr" | tail -1 | grep -o "late=[0-9]*")"; grep -E "daemon stopped" "$d/stderr" | sed "s/.*daemon stopped/  stopped:/" | cut -c1-200
+    t_ns = now + 365 * 86400 * 10**9 if i == 40 else now
+    s.sendto(json.dumps({"t": t_ns, "sensor": int(sensor), "detections": []}).encode(), (host, port))
+    time.sleep(0.04)'
+    echo "  exit $RC; last health: $(grep " health " "$d/stderr" | tail -1 | grep -o "late=[0-9]*")"
+    stopped "$d"
     grep -E 'late|trajectories;' "$d/stdout" | head -2 | sed 's/^/  summary: /'
     "${TRAJX_PYTHON:-python3}" - "$d/out" <<'PY'
 import glob, sys
