@@ -38,6 +38,27 @@
 //!   issue 22). The paper (III-C) starts a track only for a detection that no existing track
 //!   can take; a track is established here once confirmed, so an established track keeps
 //!   what it can gate and a tentative one takes only the rest.
+//! * **Track-to-track merge.** The paper (III-C) gives each object one track and assigns all
+//!   detections of an object to it; its birth rule (a track for a detection no existing track
+//!   can take) cannot undo a track born from a radar *split object* (the radar reports a
+//!   second object a few metres ahead of a truck for a moment): when the camera first sees
+//!   the truck at long range, its range error (about 4 m at 160 m) puts its detections nearer
+//!   the split-born track than the truck's radar track, they join it and stay there, and the
+//!   truck ends as two confirmed tracks, one fed by the camera, one by the radar (about one
+//!   vehicle per simulated hour of the soak, issue 22). So a confirmed track that only the
+//!   camera currently updates (no radar update within [`FusionConfig::keep_alive_secs`]) and a
+//!   confirmed track that only the radar currently updates, whose positions predicted to the
+//!   frame time stay within [`FusionConfig::merge_along_m`] along and
+//!   [`FusionConfig::merge_across_m`] across the radar track's direction of travel, with
+//!   velocities within [`FusionConfig::merge_speed_mps`], for [`FusionConfig::merge_frames`]
+//!   consecutive frames, are one vehicle: the younger track is dropped (not reported, counted
+//!   in [`TrackerStats::tracks_merged`]) and the older one continues; the camera's next
+//!   detections then gate against it. Measurements the dropped track took are not moved over
+//!   (the older track's filter history is already past them). This is the general form of the
+//!   fix (any two single-sensor tracks of one vehicle, however born), rather than a rule on
+//!   which radar-born track a camera detection may join. Two distinct vehicles are both seen
+//!   by both sensors, and within 6 m along one lane for half a second only in a queue, where
+//!   they also keep their own camera and radar measurements.
 //! * Measurements nobody took start tentative tracks, except camera detections that overlap a
 //!   matched detection of the same frame by [`FusionConfig::duplicate_iou`] (double detections); a track is confirmed after
 //!   [`FusionConfig::confirm_hits`] updates; it finishes when no measurement updated it for more
@@ -201,6 +222,8 @@ pub struct TrackerStats {
     pub tracks_finished: u64,
     /// Tracks finished but not reported (tentative, below `sigma_h` or `t_min`).
     pub tracks_discarded: u64,
+    /// Tracks dropped by the track-to-track merge ([`FusionConfig::merge_frames`]).
+    pub tracks_merged: u64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -232,6 +255,9 @@ struct Track {
     hits: usize,
     /// Updates by a radar (of `hits`).
     radar_hits: usize,
+    /// Time of the last camera and of the last radar update.
+    last_camera_t: Option<Timestamp>,
+    last_radar_t: Option<Timestamp>,
     confirmed: bool,
     last_box: Option<(SensorId, BBox, Timestamp)>,
     max_score: f64,
@@ -418,6 +444,8 @@ pub struct FusionTracker {
     next_id: u64,
     latest: Option<Timestamp>,
     stats: TrackerStats,
+    /// (older id, younger id, consecutive frames) of the track pairs within the merge gate.
+    merge_streaks: Vec<(TrackId, TrackId, usize)>,
     // scratch buffers, reused across frames
     cands: Vec<Candidate>,
     /// The candidates' gate keys, in candidate order.
@@ -499,6 +527,7 @@ impl FusionTracker {
             next_id: 1,
             latest: None,
             stats: TrackerStats::default(),
+            merge_streaks: Vec::new(),
             cands: Vec::new(),
             keys: Vec::new(),
             boxes: Vec::new(),
@@ -612,6 +641,10 @@ impl FusionTracker {
                 }
             }
         }
+        if !late {
+            // after the states above: it removes tracks (their indices are then stale)
+            self.merge_split_tracks(t);
+        }
         Ok(out)
     }
 
@@ -645,6 +678,80 @@ impl FusionTracker {
             self.retire(track, out);
         }
         self.tracks = tracks;
+    }
+
+    /// The track-to-track merge (module docs): counts, per pair of a confirmed camera-fed-only
+    /// and a confirmed radar-fed-only track, the consecutive frames they stay within the merge
+    /// gate, and drops the younger of a pair that reached [`FusionConfig::merge_frames`].
+    fn merge_split_tracks(&mut self, t: Timestamp) {
+        let cfg = self.cfg;
+        if cfg.merge_frames == 0 || cfg.mode != SensorMode::Fused {
+            return;
+        }
+        let fed =
+            |last: Option<Timestamp>| last.is_some_and(|l| t.secs_since(l) <= cfg.keep_alive_secs);
+        let at = |tr: &Track| {
+            let dt = t.secs_since(tr.t);
+            Vector2::new(
+                tr.est.x[0] + tr.est.x[2] * dt,
+                tr.est.x[1] + tr.est.x[3] * dt,
+            )
+        };
+        let mut next = Vec::new();
+        for cam in &self.tracks {
+            if !(cam.confirmed && fed(cam.last_camera_t) && !fed(cam.last_radar_t)) {
+                continue;
+            }
+            let p_cam = at(cam);
+            for rad in &self.tracks {
+                if !(rad.confirmed && fed(rad.last_radar_t) && !fed(rad.last_camera_t)) {
+                    continue;
+                }
+                let v_rad = Vector2::new(rad.est.x[2], rad.est.x[3]);
+                let v_cam = Vector2::new(cam.est.x[2], cam.est.x[3]);
+                if (v_rad - v_cam).norm() > cfg.merge_speed_mps {
+                    continue;
+                }
+                let speed = v_rad.norm();
+                let u = if speed > 0.5 {
+                    v_rad / speed
+                } else {
+                    Vector2::new(1.0, 0.0)
+                };
+                let d = p_cam - at(rad);
+                let along = d.dot(&u);
+                let across = d[0] * u[1] - d[1] * u[0];
+                if along.abs() > cfg.merge_along_m || across.abs() > cfg.merge_across_m {
+                    continue;
+                }
+                let key = if cam.id.0 < rad.id.0 {
+                    (cam.id, rad.id)
+                } else {
+                    (rad.id, cam.id)
+                };
+                let n = self
+                    .merge_streaks
+                    .iter()
+                    .find(|s| (s.0, s.1) == key)
+                    .map_or(0, |s| s.2);
+                next.push((key.0, key.1, n + 1));
+            }
+        }
+        self.merge_streaks = next;
+        if !self.merge_streaks.iter().any(|s| s.2 >= cfg.merge_frames) {
+            return;
+        }
+        let mut dropped: Vec<TrackId> = Vec::new();
+        for &(older, younger, n) in &self.merge_streaks {
+            if n >= cfg.merge_frames && !dropped.contains(&older) && !dropped.contains(&younger) {
+                tracing::debug!(%older, %younger, "split track merged into the older one");
+                dropped.push(younger);
+            }
+        }
+        self.merge_streaks
+            .retain(|s| !dropped.contains(&s.0) && !dropped.contains(&s.1));
+        self.stats.tracks_merged += dropped.len() as u64;
+        self.tracks.retain(|tr| !dropped.contains(&tr.id));
     }
 
     /// Predicts every track whose state is not newer than `t`.
@@ -1359,6 +1466,8 @@ impl FusionTracker {
             last_sensor: sensor,
             hits: 1,
             radar_hits: usize::from(sensors == Sensors::RADAR),
+            last_camera_t: (sensors != Sensors::RADAR).then_some(t),
+            last_radar_t: (sensors == Sensors::RADAR).then_some(t),
             confirmed: self.cfg.confirm_hits <= 1,
             last_box: None,
             max_score: score,
@@ -1412,6 +1521,9 @@ impl Track {
         self.hits += 1;
         if sensors == Sensors::RADAR {
             self.radar_hits += 1;
+            self.last_radar_t = Some(t);
+        } else {
+            self.last_camera_t = Some(t);
         }
         self.confirmed |= self.hits >= confirm_hits;
         if score > self.max_score {

@@ -97,6 +97,23 @@ pub struct FusionConfig {
     /// Range at which a measurement's weight in the live dimension estimates halves, metres
     /// (default 50 m; the final estimate uses [`crate::FinaliseConfig`]).
     pub range_half_weight_m: f64,
+    /// Track-to-track merge (see the module docs of [`super::FusionTracker`]): two confirmed
+    /// live tracks, one currently fed by the camera alone and one by the radar alone, whose
+    /// positions (predicted to the frame time) stay within [`Self::merge_along_m`] along and
+    /// [`Self::merge_across_m`] across the radar-fed track's direction of travel, with speeds
+    /// within [`Self::merge_speed_mps`], for this many consecutive frames (camera frames and
+    /// radar cycles, not late) are one vehicle: the younger track is dropped, the older one
+    /// continues. Default 25 (about 0.55 s at 25 Hz camera + 20 Hz radar); 0 disables it.
+    pub merge_frames: usize,
+    /// Along-track gate of the merge, metres (default 6 m: the camera's range error of a truck
+    /// at 160 m, about 4 m, plus margin; less than the centre distance of two vehicles queued
+    /// in one lane, about 7 m, which moreover are both seen by both sensors).
+    pub merge_along_m: f64,
+    /// Across-track gate of the merge, metres (default 1 m: well under half a lane width).
+    pub merge_across_m: f64,
+    /// Gate of the merge on the difference of the two tracks' velocity vectors, m/s (default
+    /// 5 m/s: a camera-fed track's velocity comes from position updates alone).
+    pub merge_speed_mps: f64,
 }
 
 impl Default for FusionConfig {
@@ -122,6 +139,10 @@ impl Default for FusionConfig {
             min_measurement_std_m: 0.01,
             min_velocity_std_mps: 0.01,
             range_half_weight_m: 50.0,
+            merge_frames: 25,
+            merge_along_m: 6.0,
+            merge_across_m: 1.0,
+            merge_speed_mps: 5.0,
         }
     }
 }
@@ -185,6 +206,9 @@ impl FusionConfig {
         check_positive("min_measurement_std_m", self.min_measurement_std_m)?;
         check_positive("min_velocity_std_mps", self.min_velocity_std_mps)?;
         check_positive("range_half_weight_m", self.range_half_weight_m)?;
+        check_positive("merge_along_m", self.merge_along_m)?;
+        check_positive("merge_across_m", self.merge_across_m)?;
+        check_positive("merge_speed_mps", self.merge_speed_mps)?;
         Ok(())
     }
 }
