@@ -11,10 +11,13 @@
 //! `trajx_track::FusionTracker`'s "confirmed tracks first"). On failure the trajectories of
 //! each vehicle are printed with how their tracks started (time, sensor, position), which is
 //! how that cause was found. `TRAJX_SOAK_OFFLINE_SECS` runs a longer stretch (3600 s: the
-//! soak's first hour, 1,133 vehicles, a few seconds in release; one vehicle is still not once
-//! there, a radar split object whose own track took the camera). Not in `make test` (27 s in a
-//! debug build on the loaded VM); `tests/confirmed_first.rs` of trajx-track is the fast
-//! reproduction there. On demand, about 1 s:
+//! soak's first hour, 1,133 vehicles, a few seconds in release; 14400 s, 4,728 vehicles, about
+//! 30 s in release on the loaded VM; 86400 s holds every record in memory and ran over 5 min).
+//! Before the tracker's track-to-track merge three vehicles of those 4 h (736, 2304, 3893)
+//! were not once: a radar split object whose own track took the camera (see
+//! `trajx_track::FusionTracker`'s "track-to-track merge"). Not in `make test` (27 s in a
+//! debug build on the loaded VM); `tests/confirmed_first.rs` and `tests/split_merge.rs` of
+//! trajx-track are the fast reproductions there. On demand, about 1 s:
 //!
 //! ```text
 //! cargo nextest run --release -p trajx-benches --test soak_offline --run-ignored only
