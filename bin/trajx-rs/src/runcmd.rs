@@ -50,6 +50,18 @@ pub async fn run_until_signal(
     println!("latency p99 by sensor kind: {}", by_kind.join(", "));
     // A recording with write errors (a full disk) went on in new files; the run still
     // fails (exit 1) after its summary, so a supervisor sees that data are missing.
+    if let Some(u) = &s.recording_unfinished {
+        let path = u
+            .path
+            .as_ref()
+            .map_or("(no file)".into(), |p| p.display().to_string());
+        println!(
+            "recording: not finished within {} s (the disk does not answer): {path} is left \
+             unfinished (`trajx-rs recover` finishes a copy), {} queued records not written",
+            u.waited_secs, u.unwritten_records
+        );
+        anyhow::bail!("the recording was not finished: {path}");
+    }
     if let Some(first) = s.recording_failures.first() {
         println!(
             "recording: {} write error(s), {} records not recorded while it was stopped",

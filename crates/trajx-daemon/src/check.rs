@@ -19,6 +19,8 @@
 //! | `pipeline.channel_capacity`, `output.foxglove_ws_queue_messages`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
 //! | `output.rotate_bytes` | [`MIN_ROTATE_BYTES`] to [`MAX_ROTATE_BYTES`] |
 //! | `output.writer_wait_max_secs` | finite, from 0 to [`MAX_WRITER_WAIT_SECS`] |
+//! | `output.finish_wait_max_secs` | finite, from 0 to [`MAX_FINISH_WAIT_SECS`] |
+//! | `pipeline.clock_confirm_frames` | 1 to [`MAX_CLOCK_CONFIRM_FRAMES`] |
 //! | `finalise.resample_hz`, `camera[i].source.rate_hz` | finite, from once a day to [`MAX_RATE_HZ`] |
 //! | `camera[i].source.score_threshold` | `[0, 1]` |
 //! | `camera[i].border_margin_px` | finite, >= 0 |
@@ -33,7 +35,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::{CameraSource, ConfigError, SiteConfig};
-pub use crate::config::{MAX_CAPACITY, MAX_DURATION_SECS, MIN_ROTATE_BYTES};
+pub use crate::config::{
+    MAX_CAPACITY, MAX_CLOCK_CONFIRM_FRAMES, MAX_DURATION_SECS, MIN_ROTATE_BYTES,
+};
 use crate::site::SiteError;
 
 /// Longest `tracker.keep_alive_secs`, seconds (`1e300` meant tracks never ended).
@@ -42,6 +46,10 @@ pub const MAX_KEEP_ALIVE_SECS: f64 = 60.0;
 /// Longest `output.writer_wait_max_secs`, seconds: a pipeline held longer by its writer
 /// would lose sensor input instead of log records.
 pub const MAX_WRITER_WAIT_SECS: f64 = 60.0;
+
+/// Longest `output.finish_wait_max_secs`, seconds (an hour): longer than any service
+/// manager waits for a stopping daemon.
+pub const MAX_FINISH_WAIT_SECS: f64 = 3600.0;
 
 /// Largest `output.rotate_bytes` (1 TiB).
 pub const MAX_ROTATE_BYTES: u64 = 1 << 40;
@@ -408,6 +416,12 @@ pub fn ranges(cfg: &SiteConfig) -> Result<(), ConfigError> {
         cfg.output.writer_wait_max_secs,
         false,
         MAX_WRITER_WAIT_SECS,
+    )?;
+    check_secs(
+        "output.finish_wait_max_secs",
+        cfg.output.finish_wait_max_secs,
+        false,
+        MAX_FINISH_WAIT_SECS,
     )?;
     for (i, c) in cfg.camera.iter().enumerate() {
         if let CameraSource::Frames {

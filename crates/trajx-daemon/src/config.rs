@@ -19,6 +19,10 @@ pub const MIN_HEALTH_INTERVAL_SECS: f64 = 0.001;
 /// Smallest `pipeline.clock_tolerance_secs` and `pipeline.clock_relearn_secs`, seconds.
 pub const MIN_CLOCK_TOLERANCE_SECS: f64 = 0.01;
 
+/// Largest `pipeline.clock_confirm_frames`: a sensor's first frames are held until that many
+/// agree, so more would hold a 20 Hz radar's first frames for seconds.
+pub const MAX_CLOCK_CONFIRM_FRAMES: usize = 16;
+
 /// Largest queue capacity (2^20 records).
 pub const MAX_CAPACITY: usize = 1 << 20;
 
@@ -269,6 +273,15 @@ pub struct PipelineSection {
     /// taken over (a re-synced clock is followed again; default 30 s, from
     /// [`MIN_CLOCK_TOLERANCE_SECS`] to a day).
     pub clock_relearn_secs: f64,
+    /// Frames that must agree with each other before a sensor's clock is trusted, frames
+    /// (default 2, from 1 to [`MAX_CLOCK_CONFIRM_FRAMES`]): a sensor's first frames are held
+    /// until this many agree (each within `clock_tolerance_secs` of the one before, on the
+    /// receipt clock), then released and the first of them anchors the clock check; the held
+    /// frames that disagree are refused and counted (`sensor.N.clock_refused`), so one bad
+    /// first frame never becomes the anchor nor reaches the ordering window. The cost: a
+    /// sensor's first frame waits `clock_confirm_frames - 1` cycles. 1: the first frame is
+    /// trusted (the check before issue 22's first-frame fix).
+    pub clock_confirm_frames: usize,
 }
 
 impl Default for PipelineSection {
@@ -281,6 +294,7 @@ impl Default for PipelineSection {
             restart_backoff_max_secs: 10.0,
             clock_tolerance_secs: 2.0,
             clock_relearn_secs: 30.0,
+            clock_confirm_frames: 2,
         }
     }
 }
@@ -313,6 +327,16 @@ pub struct OutputSection {
     /// at a site's sensor rates, so a wait loses no input.
     #[serde(default = "default_writer_wait_max")]
     pub writer_wait_max_secs: f64,
+    /// Longest wall-clock wait at shutdown for the MCAP writer to write what is queued and
+    /// finish its file, seconds (default 30 s; from 0 to
+    /// [`crate::check::MAX_FINISH_WAIT_SECS`]). A disk that stopped answering (a hung mount)
+    /// would hold the shutdown for ever: after this long the daemon gives up, logs which file
+    /// is left unfinished and how many records were not written
+    /// ([`crate::RunSummary::recording_unfinished`]), and still returns its summary. Keep it
+    /// below the service manager's stop timeout (systemd's default is 90 s), which kills the
+    /// daemon before it prints its summary.
+    #[serde(default = "default_finish_wait_max")]
+    pub finish_wait_max_secs: f64,
     /// Start a new file after this many bytes (default: never).
     #[serde(default)]
     pub rotate_bytes: Option<u64>,
@@ -351,6 +375,10 @@ fn default_retry_max() -> f64 {
 
 fn default_writer_wait_max() -> f64 {
     1.0
+}
+
+fn default_finish_wait_max() -> f64 {
+    30.0
 }
 
 fn default_prefix() -> String {
@@ -752,6 +780,13 @@ impl SiteConfig {
             if !v.is_finite() || !(0.0..=MAX_DURATION_SECS).contains(&v) {
                 return Err(ConfigError::range(key, v, a_day()));
             }
+        }
+        if !(1..=MAX_CLOCK_CONFIRM_FRAMES).contains(&p.clock_confirm_frames) {
+            return Err(ConfigError::range(
+                "pipeline.clock_confirm_frames",
+                p.clock_confirm_frames,
+                format!("from 1 to {MAX_CLOCK_CONFIRM_FRAMES}"),
+            ));
         }
         if !(1..=MAX_CAPACITY).contains(&p.channel_capacity) {
             return Err(ConfigError::range(

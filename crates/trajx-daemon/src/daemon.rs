@@ -32,7 +32,9 @@ use crate::config::{CameraSource, PipelineSection, RadarFormatName, SiteConfig};
 use crate::record::{Mapped, log_record, send_to_log};
 
 mod clock;
+mod finish;
 use clock::{ClockCheck, Verdict};
+pub use finish::UnfinishedRecording;
 
 /// Why the daemon cannot start or finish its recording. Errors of a running sensor are logged
 /// and the sensor restarted instead.
@@ -198,6 +200,13 @@ pub struct RunSummary {
     pub latency_p99_by_kind_secs: BTreeMap<SensorKind, f64>,
     /// Messages the Foxglove WebSocket dropped because a viewer's queue was full.
     pub foxglove_ws_drops: u64,
+    /// The recording was not finished at shutdown: the MCAP writer did not finish within
+    /// `output.finish_wait_max_secs` (a disk that stopped answering). `files` then lists the
+    /// files the run created, the last one unfinished; `recording_failures` and
+    /// `recording_write_errors` are empty (they are the writer's, which did not return) and
+    /// `log_stopped_drops` is the count so far. `trajx-rs run` prints it after its summary
+    /// and exits with 1.
+    pub recording_unfinished: Option<UnfinishedRecording>,
 }
 
 /// Arrival instant and receipt time of the records the ordering buffer holds, by
@@ -347,7 +356,8 @@ pub async fn run_with_storage(
     } = crate::check::prepare(&cfg, cfg.tracker.mode)?;
 
     let mut log_cfg = crate::site::log_config(&cfg, &cfg.output.dir, &cfg.output.prefix);
-    log_cfg.storage = storage;
+    let storage = finish::Remembered::new(storage);
+    log_cfg.storage = Arc::clone(&storage) as Arc<dyn trajx_log::LogStorage>;
     log_cfg.retry = Some(trajx_log::RetryPolicy {
         initial_secs: cfg.output.retry_initial_secs,
         max_secs: cfg.output.retry_max_secs,
@@ -584,22 +594,52 @@ pub async fn run_with_storage(
     let log_drops = log.dropped();
     let (log_waits, log_wait_timeouts) = (log.waits(), log.wait_timeouts());
     let log_backlog_peak = log.backlog_peak();
-    let WriteSummary {
-        files,
-        failures: recording_failures,
-        write_errors: recording_write_errors,
-        dropped_recording_stopped: log_stopped_drops,
-        ..
-    } = writer
-        .finish()
-        .map_err(|source| RunError::FinishWriter { source })?;
+    let finish_wait = secs_duration(cfg.output.finish_wait_max_secs);
+    let (files, recording_failures, recording_write_errors, log_stopped_drops, unfinished) =
+        match finish::finish_within(writer, finish_wait).await {
+            finish::Finished::Done(summary) => {
+                let WriteSummary {
+                    files,
+                    failures,
+                    write_errors,
+                    dropped_recording_stopped,
+                    ..
+                } = summary.map_err(|source| RunError::FinishWriter { source })?;
+                let files = files.into_iter().map(|f| f.path).collect();
+                (
+                    files,
+                    failures,
+                    write_errors,
+                    dropped_recording_stopped,
+                    None,
+                )
+            }
+            finish::Finished::TimedOut => {
+                let files = storage.files();
+                let unfinished = UnfinishedRecording {
+                    path: files.last().cloned(),
+                    unwritten_records: log.backlog() as u64,
+                    waited_secs: finish_wait.as_secs_f64(),
+                };
+                tracing::error!(
+                    path = %unfinished.path.as_deref().map(|p| p.display().to_string()).unwrap_or_default(),
+                    unwritten_records = unfinished.unwritten_records,
+                    waited_secs = unfinished.waited_secs,
+                    "the MCAP writer did not finish the recording in time (the disk does not \
+                     answer): the file is left unfinished (`trajx-rs recover` finishes a copy of \
+                     what reached the disk) and the queued records are not written"
+                );
+                let stopped = log.dropped_while_stopped();
+                (files, Vec::new(), 0, stopped, Some(unfinished))
+            }
+        };
     // after the writer: a viewer gets every message written, then the close
     let foxglove_ws_drops = match live {
         Some(l) => l.shutdown().await.dropped(),
         None => 0,
     };
     let summary = RunSummary {
-        files: files.into_iter().map(|f| f.path).collect(),
+        files,
         stats: pipeline.stats().clone(),
         channel_drops: counters
             .values()
@@ -625,6 +665,7 @@ pub async fn run_with_storage(
             .map(|k| (k, latencies.quantile_of(k, 0.99)))
             .collect(),
         foxglove_ws_drops,
+        recording_unfinished: unfinished,
     };
     tracing::info!(
         trajectories = summary.stats.trajectories,
@@ -636,6 +677,7 @@ pub async fn run_with_storage(
         recording_write_errors = summary.recording_write_errors,
         log_stopped_drops = summary.log_stopped_drops,
         foxglove_ws_drops = summary.foxglove_ws_drops,
+        recording_unfinished = summary.recording_unfinished.is_some(),
         "daemon stopped"
     );
     Ok(summary)

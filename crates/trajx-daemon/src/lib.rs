@@ -51,6 +51,6 @@ pub mod site;
 pub mod track_file;
 
 pub use config::SiteConfig;
-pub use daemon::{Ready, RunError, RunSummary, run};
+pub use daemon::{Ready, RunError, RunSummary, UnfinishedRecording, run};
 pub use record::{Mapped, log_record};
 pub use site::build_pipeline;

@@ -114,6 +114,7 @@ pub fn site_config(site: &SiteDescription, mcap_dir: &Path) -> SiteConfig {
             retry_initial_secs: 1.0,
             retry_max_secs: 60.0,
             writer_wait_max_secs: 1.0,
+            finish_wait_max_secs: 30.0,
             rotate_bytes: None,
             rotate_secs: None,
             foxglove_ws: None,

@@ -358,6 +358,26 @@ fn every_bad_configuration_is_refused_naming_its_key_or_file() {
             Set(&["output.writer_wait_max_secs=nan"]),
             "output.writer_wait_max_secs",
         ),
+        (
+            "finish wait 3601 s",
+            Set(&["output.finish_wait_max_secs=3601"]),
+            "output.finish_wait_max_secs",
+        ),
+        (
+            "finish wait -1 s",
+            Set(&["output.finish_wait_max_secs=-1"]),
+            "output.finish_wait_max_secs",
+        ),
+        (
+            "clock confirm 0 frames",
+            Set(&["pipeline.clock_confirm_frames=0"]),
+            "pipeline.clock_confirm_frames",
+        ),
+        (
+            "clock confirm 17 frames",
+            Set(&["pipeline.clock_confirm_frames=17"]),
+            "pipeline.clock_confirm_frames",
+        ),
     ];
     assert!(cases.len() >= 35, "{} cases", cases.len());
     let mut passed = Vec::new();

@@ -13,42 +13,28 @@
     reason = "test code: a failed step should stop the test"
 )]
 
-use std::path::Path;
-use std::time::Duration;
-
-use tokio_util::sync::CancellationToken;
 use trajx_core::{Timestamp, Trajectory};
 use trajx_daemon::RunSummary;
-use trajx_daemon::sim::{site_config, stream_scene_with};
 use trajx_log::{HealthStatus, LogReader};
 use trajx_sensors::ars548::{self, Ars548Message};
-use trajx_sim::{RadarOutput, Scenario, SimEvent, SimEventKind, Simulation, VehicleTruth};
+use trajx_sim::{SimEvent, SimEventKind, Simulation, VehicleTruth};
 
-fn scenario() -> Scenario {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/merge_short.toml");
-    let mut s = Scenario::load(&path).unwrap();
-    s.radar.output = RadarOutput::Both;
-    s
-}
+mod common;
+#[path = "common/live.rs"]
+mod live;
 
 /// The short merge scene through a live daemon, with `edit` applied to every event sent.
 async fn run_edited(
     edit: impl FnMut(&mut SimEvent),
 ) -> (tempfile::TempDir, RunSummary, Simulation, u64) {
-    let dir = tempfile::tempdir().unwrap();
-    let mut sim = Simulation::new(&scenario()).unwrap();
-    let cfg = site_config(sim.site(), &dir.path().join("live"));
-    let stop = CancellationToken::new();
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let daemon = tokio::spawn(trajx_daemon::run(cfg, stop.clone(), Some(ready_tx)));
-    let ready = ready_rx.await.unwrap();
-    let streamed = stream_scene_with(&mut sim, &ready, 1.0, edit)
-        .await
-        .unwrap();
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    stop.cancel();
-    let summary = daemon.await.unwrap().unwrap();
+    let mut daemon = live::start(
+        &common::merge_short(),
+        trajx_log::FileSystem::shared(),
+        |_| {},
+    )
+    .await;
+    let streamed = daemon.stream(edit).await;
+    let (summary, dir, sim) = daemon.stop().await;
     assert_eq!(
         summary.received.values().sum::<u64>(),
         streamed.radar_datagrams + streamed.camera_frames,

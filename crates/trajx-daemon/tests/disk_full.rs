@@ -5,55 +5,39 @@
 //! stream", the recording never grew again, and the daemon ended with an error instead of its
 //! summary.
 
-use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
 
-use tokio_util::sync::CancellationToken;
-use trajx_daemon::sim::{site_config, stream_scene_with};
 use trajx_log::{DiskFullSwitch, LogReader};
-use trajx_sim::{RadarOutput, Scenario, Simulation};
+
+mod common;
+#[path = "common/live.rs"]
+mod live;
 
 #[tokio::test(start_paused = true)]
 async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
-    let dir = tempfile::tempdir().unwrap();
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenarios/merge_short.toml");
-    let mut scenario = Scenario::load(&path).unwrap();
-    scenario.radar.output = RadarOutput::Both;
-    let mut sim = Simulation::new(&scenario).unwrap();
-    let mut cfg = site_config(sim.site(), &dir.path().join("live"));
-    // retry on the next record: the test does not depend on how fast the host runs
-    cfg.output.retry_initial_secs = 0.0;
-    cfg.output.retry_max_secs = 0.0;
     let disk = DiskFullSwitch::new();
-    let stop = CancellationToken::new();
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let daemon = tokio::spawn(trajx_daemon::daemon::run_with_storage(
-        cfg,
-        stop.clone(),
-        Some(ready_tx),
-        Arc::new(disk.clone()),
-    ));
-    let ready = ready_rx.await.unwrap();
+    let mut daemon = live::start(&common::merge_short(), Arc::new(disk.clone()), |cfg| {
+        // retry on the next record: the test does not depend on how fast the host runs
+        cfg.output.retry_initial_secs = 0.0;
+        cfg.output.retry_max_secs = 0.0;
+    })
+    .await;
     let (mut t0, mut freed_at) = (None, None);
     let switch = disk.clone();
-    stream_scene_with(&mut sim, &ready, 1.0, |ev| {
-        let secs = ev.t.secs_since(*t0.get_or_insert(ev.t));
-        if secs >= 15.0 && freed_at.is_none() {
-            switch.set_full(true);
-        }
-        if secs >= 25.0 && freed_at.is_none() && switch.refused() > 0 {
-            switch.set_full(false);
-            freed_at = Some(ev.t);
-        }
-    })
-    .await
-    .unwrap();
-    tokio::time::sleep(Duration::from_secs(1)).await;
-    stop.cancel();
+    daemon
+        .stream(|ev| {
+            let secs = ev.t.secs_since(*t0.get_or_insert(ev.t));
+            if secs >= 15.0 && freed_at.is_none() {
+                switch.set_full(true);
+            }
+            if secs >= 25.0 && freed_at.is_none() && switch.refused() > 0 {
+                switch.set_full(false);
+                freed_at = Some(ev.t);
+            }
+        })
+        .await;
     // the summary comes out although the recording failed
-    let summary = daemon.await.unwrap().unwrap();
+    let (summary, _dir, _) = daemon.stop().await;
     let freed_at = freed_at.expect("a write failed while the disk was full, and it was freed");
 
     // the cause in plain words, naming the file
