@@ -7,16 +7,28 @@
 #
 #   scripts/findings_on_old.sh            # everything
 #   ONLY="f8 f6" scripts/findings_on_old.sh
+#   scripts/findings_on_old.sh f3radar f4free   # the same as ONLY="f3radar f4free"
+# Today's side of the live reproductions runs NEW_EXE (default: the newer of target/release
+# and target/debug trajx-rs, as built from the working tree). SEED=1 first copies the shared
+# target's third-party debug artifacts into the old target dir (about 14 GB; the old build then
+# takes minutes instead of most of an hour on 2 cores). f4free mounts a tmpfs: needs root.
 set -u
 ROOT=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
 OLD=${OLD:-7fbfa6b}
 WT=${WT:-/work/wt-old}
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR_OLD:-$ROOT/target/old-bin}
-ONLY=${ONLY:-f1 f2 f3 f4 f5 f6 f7 f8}
+ONLY=${ONLY:-f1 f2 f3 f3radar f4 f4free f5 f6 f7 f8}
+[ $# -gt 0 ] && ONLY="$*"
 OUT=$(mktemp -d)
 want() { [[ " $ONLY " == *" $1 "* ]]; }
 
 [ -d "$WT" ] || git -C "$ROOT" worktree add --detach "$WT" "$OLD" >/dev/null
+if [ "${SEED:-0}" = 1 ] && [ ! -d "$CARGO_TARGET_DIR/debug/deps" ]; then
+    mkdir -p "$CARGO_TARGET_DIR/debug"
+    (cd "$ROOT/target/debug" && for sub in deps .fingerprint build; do ls "$sub" | grep -v -E '^(lib)?trajx' | sed "s|^|$sub/|"; done |
+        tar cf - -T - | tar xf - -C "$CARGO_TARGET_DIR/debug")
+fi
+NEW=${NEW_EXE:-$(ls -t "$ROOT"/target/{release,debug}/trajx-rs 2>/dev/null | head -1)}
 cd "$WT" || exit 1
 # the ports: the CLI tests as they are (error_names without --color); no_overwrite without its new-API test; limits without
 # the typed error that did not exist yet
@@ -157,9 +169,9 @@ flood() { # $1: the binary, $2: a folder; 20,000 malformed datagrams at the came
 if want f7; then
     echo "== finding 7: 20,000 malformed datagrams at the camera port, $OLD's daemon"
     flood "$EXE" "$OUT/f7old"
-    if [ -x "$ROOT/target/debug/trajx-rs" ]; then
-        echo "== finding 7: the same against today's binary ($ROOT/target/debug/trajx-rs)"
-        flood "$ROOT/target/debug/trajx-rs" "$OUT/f7new"
+    if [ -x "$NEW" ]; then
+        echo "== finding 7: the same against today's binary ($NEW)"
+        flood "$NEW" "$OUT/f7new"
     fi
 fi
 ahead() { # $1: the binary, $2: a folder; 40 frames, one stamped a year ahead, 40 frames
@@ -183,10 +195,109 @@ PY
 if want f3; then
     echo "== finding 3: a camera frame stamped a year ahead among 80 good ones, $OLD's daemon"
     ahead "$EXE" "$OUT/f3old"
-    if [ -x "$ROOT/target/debug/trajx-rs" ]; then
+    if [ -x "$NEW" ]; then
         echo "== finding 3: the same against today's binary"
-        ahead "$ROOT/target/debug/trajx-rs" "$OUT/f3new"
+        ahead "$NEW" "$OUT/f3new"
     fi
+fi
+# The simulated site's daemon ($1, the binary) in folder $2, running $3 seconds, fed the short
+# merge scene in real time by `sim stream` of $SENDER (today's binary when there is one: the
+# old one's `sim stream` has the same flags and datagrams) at the addresses of ready file $4
+# (written by whatever stands between, or the daemon's own); RC is the daemon's exit.
+SCENE=$ROOT/fixtures/scenarios/merge_short.toml
+SENDER=${NEW:-$EXE}
+[ -x "$SENDER" ] || SENDER=$EXE
+streamed() {
+    local exe=$1 d=$2 pid i
+    "$exe" --log error sim config --scenario "$SCENE" --out "$d/site.toml" --mcap-dir "$d/out" >/dev/null
+    "$exe" --log info run --config "$d/site.toml" --ready-file "$d/ready.json" --duration-secs "$3" >"$d/stdout" 2>"$d/stderr" &
+    pid=$!
+    for i in $(seq 300); do [ -s "$4" ] && break; sleep 0.1; done
+    "$SENDER" --log warn sim stream --scenario "$SCENE" --ready "$4" --truth "$d/truth.json" >"$d/stream.out" &
+    SENT=$!
+    [ -n "${DURING:-}" ] && "$DURING" "$d" "$pid"
+    wait "$SENT"
+    wait "$pid"
+    RC=$?
+    sed -i 's/\x1b\[[0-9;]*m//g' "$d/stderr"
+}
+# today's health line names each sensor's status and the recording's; the old one has neither
+health_states() { grep ' health ' "$1/stderr" | grep -o 'sensors=.*' | uniq -c | sed 's/^ */    /'; }
+radar_ahead() { # $1: the binary, $2: a folder, $3: seconds ahead (0: the run to compare with)
+    local d=$2 proxy
+    mkdir -p "$d"
+    python3 "$ROOT/scripts/findings_radar_shift.py" --ready "$d/ready.json" --out "$d/proxy.json" --ahead-secs "$3" >"$d/proxy.out" &
+    proxy=$!
+    streamed "$1" "$d" 53 "$d/proxy.json"
+    wait "$proxy"
+    echo "  exit $RC; $(cat "$d/proxy.out"); $(head -1 "$d/stream.out")"
+    grep -E 'trajectories;' "$d/stdout" | sed 's/^/  summary: /'
+    stopped "$d"
+    health_states "$d" | sed '1s/^/  health lines (count, states):\n/'
+    "${TRAJX_PYTHON:-python3}" "$ROOT/scripts/findings_recording.py" --truth "$d/truth.json" --stderr "$d/stderr" "$d"/out/*.mcap
+}
+if want f3radar; then
+    for who in old new; do
+        exe=$EXE; [ $who = new ] && exe=$NEW
+        [ -x "$exe" ] || continue
+        echo "== finding 3 (radar): the short merge scene through $who's daemon ($exe), radar as sent"
+        radar_ahead "$exe" "$OUT/f3r${who}0" 0
+        echo "== finding 3 (radar): the same with the radar's object lists 10..20 s into the scene stamped 5 s ahead"
+        radar_ahead "$exe" "$OUT/f3r${who}5" 5
+    done
+fi
+# Finding 4, the other half: the recording folder a tmpfs of TMPFS_MB MiB; 8 s into the scene a
+# filler file takes all its free space, 12 s later it is deleted; the recording files' sizes are
+# sampled every second.
+TMPFS_MB=${TMPFS_MB:-16}
+fill_then_free() { # DURING hook: $1 the folder, $2 the daemon's pid
+    local d=$1 i
+    : >"$d/sizes"
+    for i in $(seq 1 60); do
+        sleep 1
+        case $i in
+            8) dd if=/dev/zero of="$d/out/filler" bs=64k 2>/dev/null
+               echo "$i filled: $(df --output=avail -B1 "$d/out" | tail -1) bytes free" >>"$d/sizes" ;;
+            20) rm -f "$d/out/filler"
+                echo "$i freed: $(df --output=avail -B1 "$d/out" | tail -1) bytes free" >>"$d/sizes" ;;
+        esac
+        echo "$i $(cd "$d/out" && stat -c '%n=%s' ./*.mcap 2>/dev/null | sed 's|^\./||' | xargs)" >>"$d/sizes"
+        kill -0 "$2" 2>/dev/null || break
+    done
+}
+if want f4free; then
+    for who in old new; do
+        exe=$EXE; [ $who = new ] && exe=$NEW
+        [ -x "$exe" ] || continue
+        d=$OUT/f4free$who; mkdir -p "$d/out"
+        mount -t tmpfs -o size=${TMPFS_MB}m tmpfs "$d/out" || { echo "  cannot mount a tmpfs (root?)"; break; }
+        echo "== finding 4: $who's daemon ($exe) recording onto a ${TMPFS_MB} MiB tmpfs, filled 8 s into the scene, freed at 20 s"
+        DURING=fill_then_free streamed "$exe" "$d" 50 "$d/ready.json"
+        echo "  exit $RC; stdout (the summary) $(wc -l <"$d/stdout") lines:"
+        sed 's/^/    /' "$d/stdout" | cut -c1-200 | head -6
+        echo "  recording files, bytes, at seconds after the scene's start:"
+        grep -E '^(5|7|8|9|10|15|19|20|21|25|30|35|40|45|50) ' "$d/sizes" | sed 's/^/    /'
+        echo "  stderr's ERROR and WARN lines (first 6 of $(grep -c -E ' (ERROR|WARN) ' "$d/stderr")):"
+        grep -E ' (ERROR|WARN) ' "$d/stderr" | cut -c1-300 | head -6 | sed 's/^/    /'
+        grep -E '^(Error|error|Caused by)' -A3 "$d/stderr" | head -6 | sed 's/^/    /'
+        grep ' health ' "$d/stderr" | grep -o 'recording=[a-z ()_-]*' | uniq -c | sed 's/^/  health /'
+        stopped "$d"
+        for f in "$d"/out/*.mcap; do
+            "${TRAJX_PYTHON:-python3}" - "$f" <<'PY'
+import sys
+from mcap.reader import make_reader
+try:
+    st = make_reader(open(sys.argv[1], "rb")).get_summary().statistics
+    print(f"  {sys.argv[1].rsplit('/', 1)[1]}: finished, {st.message_count} messages over {(st.message_end_time - st.message_start_time) / 1e9:.0f} s")
+except Exception as e:  # an unfinished file has no summary
+    print(f"  {sys.argv[1].rsplit('/', 1)[1]}: no summary ({type(e).__name__})")
+    sys.exit(1)
+PY
+            # the unfinished file, through today's `recover` (the old binary has none)
+            [ $? = 1 ] && [ -x "$NEW" ] && "$NEW" --log error recover "$f" "$d/recovered_$(basename "$f")" 2>&1 | sed 's/^/    recover: /' | head -3
+        done
+        umount "$d/out"
+    done
 fi
 if [ "${KEEP:-0}" != 1 ]; then
     cd "$ROOT" && git worktree remove --force "$WT" && rm -rf "$CARGO_TARGET_DIR"
