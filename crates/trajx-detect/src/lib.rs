@@ -58,6 +58,7 @@ pub mod config;
 pub mod decode;
 mod detector;
 mod error;
+mod linear;
 #[cfg(feature = "live")]
 pub mod live;
 pub mod nms;

@@ -5,14 +5,15 @@
 //! size (video frames keep their size, so the tables are built once). `Area` follows OpenCV's
 //! `INTER_AREA`: exact pixel-coverage weights when neither axis is enlarged, otherwise OpenCV's
 //! two-tap emulation (`fx = (i + 1) - (floor(i * s) + 1) / s`) on both axes; `Bilinear` follows
-//! `INTER_LINEAR` (half-pixel centres). Two-tap weights are quantised to OpenCV's 11 bits. As in
-//! OpenCV, the resized image is rounded to 8 bits before scaling. OpenCV's SIMD kernels round
-//! the vertical pass slightly differently, so single pixels may differ by one grey level (on
-//! FastestDet's `3.jpg`: 11 % of the values, never more than 1).
+//! `INTER_LINEAR` (half-pixel centres). Two-tap weights are quantised to OpenCV's 11 bits, and
+//! two-tap resizes of RGB frames use OpenCV's integer arithmetic (`crate::linear`): at 1080p to
+//! 352x352 every value equals OpenCV 5.1's `INTER_LINEAR` (`tests/opencv_resize.rs`). As in
+//! OpenCV, the resized image is rounded to 8 bits before scaling.
 //!
 //! Three kernels, chosen per frame size:
 //! - same size: a plain per-value lookup;
-//! - two-tap (bilinear, or area with an enlarged axis): a direct 2x2 gather per output pixel;
+//! - two-tap (bilinear, or area with an enlarged axis): 2x2 source pixels per output pixel in
+//!   OpenCV's fixed point, eight output pixels at a time with AVX2 (`crate::linear`);
 //! - area shrinking on both axes (a camera frame into a detector): the SIMD filters of
 //!   `area.rs`, chosen at run time: AVX-512 (OpenCV's order, exact integer sums; where the sizes
 //!   have a large common divisor, as 1080p to 352x352, every value is the nearest level of the
@@ -36,6 +37,7 @@ use image::RgbImage;
 pub use crate::area::AreaKernel;
 use crate::area::{AreaBuffers, AreaPlan, PlanePlan, Target};
 use crate::config::{ColourOrder, InputSpec, ResizeFilter, ResizeMode};
+use crate::linear::LinearPlan;
 use crate::yuv::{BU_MUL, GU_MUL, GV_MUL, RV_MUL, Y_MUL, Yuv420Image};
 
 /// How model-input pixels map back to original-image pixels:
@@ -116,18 +118,22 @@ impl AxisWeights {
     /// OpenCV's two-tap interpolation with its 11-bit fixed-point weights: `INTER_LINEAR`
     /// (half-pixel centres) or, with `area_mode`, the variant OpenCV's `INTER_AREA` falls back to
     /// when one axis is enlarged.
+    ///
+    /// As OpenCV computes them (`resize.cpp`): the scale as `1 / (dst / src)` in f64, the
+    /// fraction in f32, each weight rounded to 1/2048 ties to even (measured: OpenCV 5.1's
+    /// `INTER_LINEAR` of a 1080p frame to 352x352, every value equal to [`crate::linear`]'s).
     fn two_tap(src: usize, dst: usize, area_mode: bool) -> Self {
         let mut out = Self::default();
-        let scale = src as f64 / dst as f64;
         let inv_scale = dst as f64 / src as f64;
-        let quantise = |w: f64| (w * 2048.0).round() / 2048.0;
+        let scale = 1.0 / inv_scale;
+        let quantise = |w: f32| f64::from((w * 2048.0).round_ties_even() / 2048.0);
         for i in 0..dst {
             let (mut s, mut frac) = if area_mode {
                 let s = (i as f64 * scale).floor();
-                let f = (i as f64 + 1.0) - (s + 1.0) * inv_scale;
+                let f = ((i as f64 + 1.0) - (s + 1.0) * inv_scale) as f32;
                 (s as i64, if f <= 0.0 { 0.0 } else { f - f.floor() })
             } else {
-                let f = (i as f64 + 0.5) * scale - 0.5;
+                let f = ((i as f64 + 0.5) * scale - 0.5) as f32;
                 let s = f.floor();
                 (s as i64, f - s)
             };
@@ -190,6 +196,9 @@ struct Plan {
     /// Area averaging on both axes with at most [`crate::area::MAX_TAPS`] taps per cell: the
     /// fixed-point SIMD filter of [`crate::area`] (else the float row filter).
     area: Option<AreaPlan>,
+    /// Two-tap plans in OpenCV's integer arithmetic ([`crate::linear`]); `None` for a source
+    /// axis under two pixels (the float gather then).
+    linear: Option<LinearPlan>,
 }
 
 /// Turns frames into model input, reusing its buffers and weight tables between frames.
@@ -284,6 +293,14 @@ impl Preprocessor {
         for bufs in &mut self.plane_buffers {
             bufs.kernel = kernel;
         }
+    }
+
+    /// Whether the last frame went through the two-tap kernels of [`crate::linear`].
+    #[cfg(test)]
+    pub(crate) fn used_linear(&self) -> bool {
+        self.plan
+            .as_ref()
+            .is_some_and(|pl| pl.two_tap && pl.linear.is_some())
     }
 
     /// Number of floats of the input tensor (`3 * width * height`).
@@ -449,6 +466,20 @@ impl Preprocessor {
         let Some(plan) = self.plan.as_ref() else {
             return transform;
         };
+        if let Some(linear) = plan.linear.as_ref() {
+            let mut target = Target {
+                out,
+                input_size: [in_w, in_h],
+                offset,
+                planes,
+                affine: std::array::from_fn(|p| {
+                    (self.spec.scale, self.spec.mean[p], self.spec.std[p])
+                }),
+            };
+            let simd = self.area_buffers.kernel != AreaKernel::Portable;
+            crate::linear::resize(linear, src, &mut target, simd);
+            return transform;
+        }
         if plan.two_tap {
             let stride = src_w * 3;
             for oy in 0..ch {
@@ -550,12 +581,12 @@ impl Preprocessor {
                 .unwrap_or(0)
         };
         let two_tap = max_taps(&x) <= 2 && max_taps(&y) <= 2;
-        let area = if two_tap {
-            None
+        let x_taps: Vec<_> = (0..dst[0]).map(|i| x.taps(i)).collect();
+        let y_taps: Vec<_> = (0..dst[1]).map(|i| y.taps(i)).collect();
+        let (area, linear) = if two_tap {
+            (None, LinearPlan::new(src, dst, &x_taps, &y_taps))
         } else {
-            let x_taps: Vec<_> = (0..dst[0]).map(|i| x.taps(i)).collect();
-            let y_taps: Vec<_> = (0..dst[1]).map(|i| y.taps(i)).collect();
-            AreaPlan::new(src, dst, &x_taps, &y_taps)
+            (AreaPlan::new(src, dst, &x_taps, &y_taps), None)
         };
         self.plan = Some(Plan {
             src,
@@ -565,6 +596,7 @@ impl Preprocessor {
             y,
             two_tap,
             area,
+            linear,
         });
     }
 }
@@ -964,16 +996,28 @@ mod tests {
         for spec in [InputSpec::fastestdet(), InputSpec::ultralytics()] {
             // 97x61 -> 40x80: one axis enlarged, so both filters are two-tap.
             let mut p = Preprocessor::new(&spec, [40, 80]);
-            let mut gathered = vec![0.0; p.tensor_len()];
-            p.run(&img, &mut gathered);
-            assert!(p.plan.as_ref().is_some_and(|pl| pl.two_tap));
-            if let Some(plan) = p.plan.as_mut() {
-                plan.two_tap = false;
+            let mut linear = vec![0.0; p.tensor_len()];
+            p.run(&img, &mut linear);
+            assert!(
+                p.plan
+                    .as_ref()
+                    .is_some_and(|pl| pl.two_tap && pl.linear.is_some())
+            );
+            // The float gather (sources under two pixels wide), then the row filter.
+            let mut outputs = Vec::new();
+            for two_tap in [true, false] {
+                if let Some(plan) = p.plan.as_mut() {
+                    plan.linear = None;
+                    plan.two_tap = two_tap;
+                }
+                let mut out = vec![0.0; p.tensor_len()];
+                p.run(&img, &mut out);
+                outputs.push(out);
             }
-            let mut filtered = vec![0.0; p.tensor_len()];
-            p.run(&img, &mut filtered);
-            for (a, b) in gathered.iter().zip(&filtered) {
-                assert!((a - b).abs() <= 1.0 / 255.0 + 1e-6, "{a} vs {b}");
+            for other in &outputs {
+                for (a, b) in linear.iter().zip(other) {
+                    assert!((a - b).abs() <= 1.0 / 255.0 + 1e-6, "{a} vs {b}");
+                }
             }
         }
     }

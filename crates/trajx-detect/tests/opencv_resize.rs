@@ -2,7 +2,8 @@
 //! `scripts/resize_reference.py`): the model input, scaled back to 0-255, must be OpenCV's resized
 //! image within one grey level per value, on FastestDet's `3.jpg` (500x335, enlarged vertically:
 //! OpenCV's two-tap emulation of `INTER_AREA`) and on a real intersection frame at 1920x1080 and
-//! 1000x700 (true area averaging, the fixed-point filter), and bilinear for `INTER_LINEAR`.
+//! 1000x700 (true area averaging, the fixed-point filter), and bilinear for `INTER_LINEAR` (on the
+//! 1080p frame every value equal).
 
 use std::path::Path;
 use std::process::Command;
@@ -109,12 +110,24 @@ fn fastestdet_sample_matches_opencv_within_one_level() {
         &shared_data("detector/FastestDet/3.jpg").expect("FastestDet shared data"),
     )
     .expect("3.jpg decodes");
-    // 335 -> 352 rows is an enlargement: OpenCV's two-tap emulation of INTER_AREA, whose SIMD
-    // vertical pass rounds differently (documented in preprocess.rs: about 11 % off by one).
+    // 335 -> 352 rows is an enlargement: OpenCV's two-tap emulation of INTER_AREA, in its
+    // integer arithmetic (src/linear.rs; measured: every value equal with OpenCV 5.1, 0.05 %
+    // off by one for INTER_LINEAR).
     let (worst, frac) = compare(&sample, ResizeFilter::Area, [352, 352]);
     assert!(worst <= 1, "max difference {worst}");
-    assert!(frac < 0.15, "{:.2} % differ", frac * 100.0);
+    assert!(frac < 0.002, "{:.2} % differ", frac * 100.0);
     let (worst, frac) = compare(&sample, ResizeFilter::Bilinear, [352, 352]);
     assert!(worst <= 1, "bilinear: max difference {worst}");
-    assert!(frac < 0.15, "bilinear: {:.2} % differ", frac * 100.0);
+    assert!(frac < 0.002, "bilinear: {:.2} % differ", frac * 100.0);
+}
+
+#[test]
+fn bilinear_on_a_1080p_frame_matches_opencv() {
+    // OpenCV's integer order and its SIMD kernel's vertical rounding (src/linear.rs).
+    let frame = resize(&street(), 1920, 1080, FilterType::Triangle);
+    for size in [[352, 352], [333, 187]] {
+        let (worst, frac) = compare(&frame, ResizeFilter::Bilinear, size);
+        assert!(worst <= 1, "{size:?}: max difference {worst}");
+        assert!(frac < 1e-4, "{size:?}: {:.3} % differ", frac * 100.0);
+    }
 }
