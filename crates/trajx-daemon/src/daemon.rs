@@ -33,7 +33,7 @@ use crate::record::{Mapped, log_record, send_to_log};
 
 mod clock;
 mod finish;
-use clock::{ClockCheck, Verdict};
+use clock::{ClockGate, Verdict};
 pub use finish::UnfinishedRecording;
 
 /// Why the daemon cannot start or finish its recording. Errors of a running sensor are logged
@@ -214,6 +214,7 @@ pub struct RunSummary {
 type Arrivals = BTreeMap<(Timestamp, SensorId), (Instant, Timestamp)>;
 
 /// One record from a sensor task, stamped at receipt.
+#[derive(Debug)]
 struct Ingest {
     record: RawRecord,
     received: Timestamp,
@@ -236,8 +237,9 @@ struct SensorCounters {
     restarts: AtomicU64,
     /// Frames refused by the clock check (time stamp too far ahead).
     clock_refused: AtomicU64,
-    /// The sensor's clock check (one receiver at a time uses it: never contended).
-    clock: std::sync::Mutex<ClockCheck>,
+    /// The sensor's clock check, holding its first frames until they agree (one receiver at
+    /// a time uses it: never contended).
+    clock: std::sync::Mutex<ClockGate<Ingest>>,
     /// Data time of the last accepted frame, ns (0: none yet).
     last_frame_ns: AtomicI64,
     /// Sensor time minus receipt time of the last accepted frame, ns.
@@ -268,13 +270,39 @@ impl SensorCounters {
             .store(base.kernel_dropped + s.kernel_dropped, Ordering::Relaxed);
     }
 
-    /// Checks a frame's time `t` against the sensor's clock ([`ClockCheck`]); a refused frame
-    /// is counted and logged at debug (the health tick reports the count).
-    fn clock_accepts(&self, sensor: SensorId, t: Timestamp, received: Timestamp) -> bool {
-        let verdict = self
-            .clock
-            .lock()
-            .map_or(Verdict::Accepted, |mut k| k.check(t, received));
+    /// Checks a frame against the sensor's clock ([`ClockGate`]); `decided` gets each frame
+    /// the check has decided on now (this one, none while it is held, or the held frames it
+    /// releases) with whether it is accepted. A refused frame is counted and logged at debug
+    /// (the health tick reports the count).
+    fn check_clock(&self, ingest: Ingest, mut decided: impl FnMut(Ingest, bool)) {
+        let (t, received) = (ingest.record.t(), ingest.received);
+        let mut out = |ingest: Ingest, verdict| {
+            let accepted = self.clock_verdict(ingest.record.sensor(), ingest.record.t(), verdict);
+            decided(ingest, accepted);
+        };
+        match self.clock.lock() {
+            Ok(mut gate) => gate.check(t, received, ingest, &mut out),
+            Err(_) => out(ingest, Verdict::Accepted),
+        }
+    }
+
+    /// The end of the run: the frames the clock check still holds are decided
+    /// ([`ClockGate::finish`]); returns those accepted.
+    fn finish_clock(&self) -> Vec<Ingest> {
+        let mut accepted = Vec::new();
+        let mut out = |ingest: Ingest, verdict| {
+            if self.clock_verdict(ingest.record.sensor(), ingest.record.t(), verdict) {
+                accepted.push(ingest);
+            }
+        };
+        if let Ok(mut gate) = self.clock.lock() {
+            gate.finish(&mut out);
+        }
+        accepted
+    }
+
+    /// Counts and logs a clock verdict; whether the frame is accepted.
+    fn clock_verdict(&self, sensor: SensorId, t: Timestamp, verdict: Verdict) -> bool {
         match verdict {
             Verdict::Accepted => true,
             Verdict::Relearned { step_secs } => {
@@ -284,6 +312,11 @@ impl SensorCounters {
             Verdict::Refused { ahead_secs } => {
                 self.clock_refused.fetch_add(1, Ordering::Relaxed);
                 tracing::debug!(%sensor, %t, ahead_secs, "frame refused: its time stamp runs ahead of the sensor's clock");
+                false
+            }
+            Verdict::Disagreed { off_secs } => {
+                self.clock_refused.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(%sensor, %t, off_secs, "frame refused: one of the sensor's first frames, the others do not agree with its time stamp");
                 false
             }
         }
@@ -311,9 +344,10 @@ impl SensorCounters {
             dropped: AtomicU64::new(0),
             restarts: AtomicU64::new(0),
             clock_refused: AtomicU64::new(0),
-            clock: std::sync::Mutex::new(ClockCheck::new(
+            clock: std::sync::Mutex::new(ClockGate::new(
                 p.clock_tolerance_secs,
                 p.clock_relearn_secs,
+                p.clock_confirm_frames,
             )),
             last_frame_ns: AtomicI64::new(0),
             clock_offset_ns: AtomicI64::new(0),
@@ -577,6 +611,22 @@ pub async fn run_with_storage(
             &mut latencies,
         )
         .await;
+    }
+    // a sensor's first frames still held by its clock check: decided now
+    for c in counters.values() {
+        for ingest in c.finish_clock() {
+            accepted_frame(c, &ingest);
+            let (arr, lat) = (&mut arrivals, &mut latencies);
+            handle(
+                &mut pipeline,
+                ingest,
+                (&log, writer_wait),
+                map.as_ref(),
+                arr,
+                lat,
+            )
+            .await;
+        }
     }
     let outputs = pipeline.finish();
     let lat = &mut latencies;
@@ -1059,33 +1109,46 @@ async fn supervise<R, F, Fut>(
 }
 
 /// Checks one record's time stamp against its sensor's clock, then stamps and queues it for
-/// the pipeline; `false` when it was dropped (channel full). A record the clock check refuses
-/// is counted as `clock_refused` and not queued (returns `true`: it is not a channel drop).
+/// the pipeline (with the sensor's held first frames it releases); `false` when one was
+/// dropped (channel full). A record the clock check refuses is counted as `clock_refused`
+/// and not queued, one it holds is queued once released (neither is a channel drop).
 fn send(
     tx: &mpsc::Sender<Ingest>,
     c: &SensorCounters,
     record: RawRecord,
     received: Timestamp,
 ) -> bool {
-    let t = record.t();
-    if !c.clock_accepts(record.sensor(), t, received) {
-        // refused and counted: not queued, and not a channel drop
-        return true;
-    }
-    c.last_frame_ns.store(t.as_nanos(), Ordering::Relaxed);
-    c.clock_offset_ns
-        .store(t.nanos_since(received), Ordering::Relaxed);
     let ingest = Ingest {
         record,
         received,
         arrived: Instant::now(),
     };
+    let mut taken = true;
+    c.check_clock(ingest, |ingest, accepted| {
+        if accepted {
+            taken &= queue(tx, c, ingest);
+        }
+    });
+    taken
+}
+
+/// Queues a record the clock check accepted; `false` when it was dropped (channel full).
+fn queue(tx: &mpsc::Sender<Ingest>, c: &SensorCounters, ingest: Ingest) -> bool {
+    accepted_frame(c, &ingest);
     let taken = tx.try_send(ingest).is_ok();
     if !taken {
         // Overflow policy: drop the newest and count it; the tracker must not fall behind.
         c.dropped.fetch_add(1, Ordering::Relaxed);
     }
     taken
+}
+
+/// Notes an accepted frame's time and clock offset for the health report.
+fn accepted_frame(c: &SensorCounters, ingest: &Ingest) {
+    let t = ingest.record.t();
+    c.last_frame_ns.store(t.as_nanos(), Ordering::Relaxed);
+    c.clock_offset_ns
+        .store(t.nanos_since(ingest.received), Ordering::Relaxed);
 }
 
 fn radar_format(f: RadarFormatName, can_sensor_id: u8) -> trajx_sensors::RadarFormat {

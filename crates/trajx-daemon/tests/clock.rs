@@ -4,7 +4,8 @@
 //! receipt clock hardly moves while the data's time runs, which the check must tolerate).
 //!
 //! Before the check, one detection frame stamped a year ahead stretched the recording to 31.5
-//! million seconds and made every later frame late; a radar 5 s ahead for 10 s pushed the
+//! million seconds and made every later frame late (and, until the first frames had to agree,
+//! still did when it was the sensor's first); a radar 5 s ahead for 10 s pushed the
 //! ordering window ahead, so the camera's frames were dropped as late, and the health line
 //! said "ok".
 
@@ -124,6 +125,70 @@ async fn a_detection_frame_a_year_ahead_is_refused_and_stretches_nothing() {
         .count();
     assert_eq!(frames as u64, cameras - 1);
     assert!(summary.stats.trajectories > 5);
+}
+
+/// A sensor whose very first frame is a year ahead. Before, the first frame set the clock
+/// check's anchor: accepted, it moved the ordering window a year ahead, every later frame was
+/// older than the anchor (accepted, then dropped as late), and the recording spanned a year.
+/// Now the first frames wait until two agree, and the year-ahead one, agreeing with none, is
+/// refused and counted.
+#[tokio::test(start_paused = true)]
+async fn a_first_frame_a_year_ahead_is_refused_and_the_rest_of_the_run_is_intact() {
+    let mut cameras = 0;
+    let (_dir, summary, sim, _) = run_edited(|ev| {
+        if let SimEventKind::CameraFrame(f) = &mut ev.kind {
+            cameras += 1;
+            if cameras == 1 {
+                f.t = f.t.add_secs(365.0 * 86_400.0);
+            } else if cameras % 10 == 0 {
+                // as if it had travelled 40 ms longer than its neighbours: in time for the
+                // ordering window (0.15 s), late for a window the bad frame had moved
+                f.t = f.t.add_secs(-0.04);
+            }
+        }
+    })
+    .await;
+    let camera = sim.site().camera_sensor_id;
+    println!(
+        "clock refused {:?}, late {}, trajectories {}",
+        summary.clock_refused, summary.stats.reorder.late, summary.stats.trajectories
+    );
+    assert_eq!(summary.clock_refused.get(&camera), Some(&1));
+    assert_eq!(summary.clock_refused.values().sum::<u64>(), 1);
+    assert_eq!(summary.stats.reorder.late, 0, "no frame dropped as late");
+    let log = LogReader::open_all(&summary.files).unwrap();
+    let times: Vec<u64> = log.messages().iter().map(|m| m.log_time_ns).collect();
+    let span_secs = (times.iter().max().unwrap() - times.iter().min().unwrap()) as f64 * 1e-9;
+    println!("recording span {span_secs} s");
+    assert!(
+        span_secs < 60.0,
+        "the 45 s scene's recording spans {span_secs} s"
+    );
+    let frames = log
+        .raw_measurements()
+        .filter(|r| matches!(r, Ok(trajx_core::RawRecord::Camera(_))))
+        .count();
+    assert_eq!(
+        frames as u64,
+        cameras - 1,
+        "every other camera frame recorded"
+    );
+    // every vehicle that crossed the view has one trajectory following it
+    let trajectories: Vec<Trajectory> = log.trajectories().map(|r| r.unwrap().trajectory).collect();
+    let crossed = crossed_after(&sim, sim.start_time());
+    assert!(crossed.len() >= 5, "{} vehicles crossed", crossed.len());
+    for v in &crossed {
+        let covering: Vec<f64> = trajectories
+            .iter()
+            .map(|tr| cover(tr, v))
+            .filter(|c| *c > 0.1)
+            .collect();
+        assert!(
+            covering.len() == 1 && covering[0] > 0.9,
+            "vehicle {}: covers {covering:?}",
+            v.id
+        );
+    }
 }
 
 #[tokio::test(start_paused = true)]
