@@ -24,10 +24,10 @@
 //!   value: the file's bytes; with a fifth argument `keep` the file stays, as
 //!   `DIR/FORMAT-CHANNEL.mcap`. `encode-dump CHANNEL I`: message I as JSON, for run.py's check
 //!   of the protobuf file.
-//! - `detect KIND REPS`: FastestDet (the project's ONNX model, `/work/shared/data`, one
-//!   intra-op thread) on a 1920x1080 street frame in `rgb` or `yuv420`: REPS rounds of
-//!   pre-processing to 352x352, inference and post-processing, each stage timed; secs: the
-//!   median inference, value: the median pre- plus post-processing.
+//! - `detect KIND REPS [FILTER]`: FastestDet (the project's ONNX model, `/work/shared/data`,
+//!   one intra-op thread) on a 1920x1080 street frame in `rgb` or `yuv420`: REPS rounds of
+//!   pre-processing to 352x352 (`area` or `bilinear`), inference and post-processing, each
+//!   stage timed; secs: the median inference, value: the median pre- plus post-processing.
 //! - `rts N REPS`: forward Kalman filter + RTS smoother over N samples; value: the first
 //!   filtered sample's smoothed x. `homography REPS`, `undistort REPS`: 1M points (value of `undistort`: the
 //!   largest round-trip residual, pixels).
@@ -239,9 +239,10 @@ fn encode(format: &str, channel: &str, n: usize, dir: &str, keep: bool) -> (f64,
 }
 
 /// The detector row: `reps` rounds of FastestDet's three stages on a 1920x1080 frame (`rgb`,
-/// or `yuv420` as a video decoder gives it), each stage timed in wall time: the median
-/// inference and the median pre- plus post-processing, seconds.
-fn detect(kind: &str, reps: usize) -> (f64, f64) {
+/// or `yuv420` as a video decoder gives it), resized with `filter` (`area`, the default, or
+/// `bilinear`), each stage timed in wall time: the median inference and the median pre- plus
+/// post-processing, seconds.
+fn detect(kind: &str, reps: usize, filter: &str) -> (f64, f64) {
     use image::imageops::{FilterType, resize};
     use trajx_core::support::shared_data;
     use trajx_detect::source::{FrameImage, decode_image_file};
@@ -253,6 +254,11 @@ fn detect(kind: &str, reps: usize) -> (f64, f64) {
     config.keep_classes = None;
     config.nms_mode = NmsMode::ClassAgnostic;
     config.warmup_runs = 3;
+    config.input.filter = match filter {
+        "" | "area" => trajx_detect::ResizeFilter::Area,
+        "bilinear" => trajx_detect::ResizeFilter::Bilinear,
+        other => panic!("unknown filter {other}"),
+    };
     let mut det = Detector::new(config).unwrap();
     let street = decode_image_file(&shared_data("imagery/laurier-frame-27.png").unwrap()).unwrap();
     let hd = resize(&street, 1920, 1080, FilterType::Triangle);
@@ -492,7 +498,7 @@ fn main() {
                 println!("{}", json.unwrap());
                 return;
             }
-            "detect" => detect(arg(1), arg(2).parse().unwrap()),
+            "detect" => detect(arg(1), arg(2).parse().unwrap(), arg(3)),
             "gen-stream" => {
                 gen_stream(
                     arg(1).parse().unwrap(),

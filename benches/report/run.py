@@ -174,6 +174,26 @@ def ort_session():
     return sess, {name: x}
 
 
+def cv_frames():
+    """The 1080p street frame as the Rust side makes it (RGB scaled to 1920x1080, here in BGR)
+    and its I420 conversion, for the Python pre-processing peers."""
+    data = os.environ.get("TRAJX_DATA", "/work/shared/data")
+    img = cv2.imread(os.path.join(data, "imagery/laurier-frame-27.png"))
+    hd = cv2.resize(img, (1920, 1080), interpolation=cv2.INTER_LINEAR)
+    return hd, cv2.cvtColor(hd, cv2.COLOR_BGR2YUV_I420)
+
+
+def cv_pre(frame, kind, reps):
+    """Median seconds of the upstream demo's pre-processing with cv2.resize INTER_LINEAR (as
+    FastestDet trains and evaluates): the resize, planar float /255; YUV converted to BGR
+    first (cv2.cvtColor, as a user of cv2 would)."""
+    def once():
+        bgr = cv2.cvtColor(frame, cv2.COLOR_YUV2BGR_I420) if kind == "yuv420" else frame
+        x = cv2.resize(bgr, (352, 352), interpolation=cv2.INTER_LINEAR)
+        return (x.transpose(2, 0, 1).reshape(1, 3, 352, 352) / 255).astype("float32")
+    return median_time(reps, once)
+
+
 def ort_infer(sess, feed, reps):
     times = []
     for _ in range(reps):
@@ -463,6 +483,7 @@ def main():
                         "--mcap-dir", os.path.join(tmp, "latency_run")], check=True, capture_output=True)
     if "detector" in groups:
         ort_sess, ort_feed = ort_session()
+        cv_hd = dict(zip(("rgb", "yuv420"), cv_frames()))
     n_enc = {"tracks": args.encode_tracks, "trajectories": args.encode_trajectories}
     if "encoding" in groups:
         for ch, n in n_enc.items():
@@ -498,11 +519,12 @@ def main():
         mcap_mb[side] = size / 1e6
         return secs
 
-    def det_share(kind):
+    def det_share(kind, filt="area"):
         # the inference of this call goes beside the pre+post time: the share is per round
-        inf, pre_post = rust(exe, "detect", kind, args.detect_reps)
-        put(f"det_inf_{kind}", inf)
-        put(f"det_pp_{kind}", pre_post)
+        inf, pre_post = rust(exe, "detect", kind, args.detect_reps, filt)
+        key = kind if filt == "area" else f"{kind}_{filt}"
+        put(f"det_inf_{key}", inf)
+        put(f"det_pp_{key}", pre_post)
         return inf
 
     rss = {}
@@ -547,6 +569,8 @@ def main():
             for kind in ("rgb", "yuv420"):
                 pairs.append((f"det_{kind}", lambda kind=kind: det_share(kind),
                               f"det_ort_{kind}", lambda: ort_infer(ort_sess, ort_feed, args.detect_reps)))
+                pairs.append((f"det_{kind}_bl", lambda kind=kind: det_share(kind, "bilinear"),
+                              f"det_cv_{kind}", lambda kind=kind: cv_pre(cv_hd[kind], kind, args.detect_reps)))
         if "replay" in groups:
             pairs.append(("replay_300", lambda: replay_once(300), "replay_600", lambda: replay_once(600)))
         for ka, fa, kb, fb in pairs:
@@ -649,6 +673,20 @@ def main():
                          f"{med(f'det_pp_{kind}') * 1e3:.2f} ms / {med(f'det_inf_{kind}') * 1e3:.2f} ms", "",
                          f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "<= 5 %",
                          sh[0] <= 0.05))
+        for kind, label in (("rgb", "RGB"), ("yuv420", "YUV 4:2:0")):
+            key = f"{kind}_bilinear"
+            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{key}"], t[f"det_inf_{key}"])])
+            rows.append((f"detector pre+post, 1080p {label} to 352x352, bilinear (`filter = bilinear`: OpenCV's "
+                         f"INTER_LINEAR, as FastestDet trains and evaluates), share of FastestDet inference",
+                         f"{med(f'det_pp_{key}') * 1e3:.2f} ms / {med(f'det_inf_{key}') * 1e3:.2f} ms", "",
+                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "<= 5 %",
+                         sh[0] <= 0.05))
+            t[f"det_ppl_{kind}"] = t[f"det_pp_{key}"]
+            r = ratio(f"det_cv_{kind}", f"det_ppl_{kind}")
+            conv = "cv2.cvtColor I420 to BGR, then " if kind == "yuv420" else ""
+            rows.append((f"... bilinear, 1080p {label}: our pre+post vs Python cv2 pre-processing alone "
+                         f"({conv}cv2.resize INTER_LINEAR, planar float /255)", f"{med(f'det_pp_{key}') * 1e3:.2f} ms",
+                         f"{med(f'det_cv_{kind}') * 1e3:.2f} ms", fmt_ratio(r), "", None))
         t["det_inf_all"] = t["det_rgb"] + t["det_yuv420"]
         t["det_ort_all"] = t["det_ort_rgb"] + t["det_ort_yuv420"]
         r = ratio("det_ort_all", "det_inf_all")
@@ -739,7 +777,11 @@ def main():
         "4:2:0 conversion as a video decoder gives it); each call times pre-processing, "
         f"inference and post-processing {args.detect_reps} times in turn (wall time) and the "
         "share is its median pre+post over its median inference. Python: onnxruntime on the "
-        "same model, its input from cv2 (INTER_AREA, /255), timed in the same rounds.",
+        "same model, its input from cv2 (INTER_AREA, /255), timed in the same rounds. The bilinear "
+        "rows: the same calls with `filter = bilinear` (OpenCV's INTER_LINEAR, equal to cv2's on "
+        "this frame, tests/opencv_resize.rs), beside Python's pre-processing alone in the same "
+        "rounds: cv2.resize INTER_LINEAR, planar float /255 (YUV: cv2.cvtColor I420 to BGR first); "
+        "its ratio is cv2's time over our pre+post.",
         "- Replay: `trajx-rs sim record` of fixtures/scenarios/traffic_long.toml (300 s, about "
         "20 vehicles per minute) and of the same scene at 600 s, made once per report run; "
         "`trajx-rs replay <files> --out <scratch>`; wall time and peak RSS from the child's "
