@@ -591,9 +591,7 @@ pub async fn run_with_storage(
             }
             _ = health.tick() => {
                 let d = reporter.report(&pipeline, &counters, &log, &latencies);
-                if let Some(d) = d {
-                    let _ = send_to_log(&log, d, None, writer_wait).await;
-                }
+                publish_health(d, live.as_ref(), &log, writer_wait).await;
             }
         }
     }
@@ -638,9 +636,8 @@ pub async fn run_with_storage(
         lat,
     )
     .await;
-    if let Some(d) = reporter.report(&pipeline, &counters, &log, &latencies) {
-        let _ = send_to_log(&log, d, None, writer_wait).await;
-    }
+    let d = reporter.report(&pipeline, &counters, &log, &latencies);
+    publish_health(d, live.as_ref(), &log, writer_wait).await;
     let log_drops = log.dropped();
     let (log_waits, log_wait_timeouts) = (log.waits(), log.wait_timeouts());
     let log_backlog_peak = log.backlog_peak();
@@ -731,6 +728,21 @@ pub async fn run_with_storage(
         "daemon stopped"
     );
     Ok(summary)
+}
+
+/// Sends a health report to the live viewers (whether or not the file can take it: a
+/// stopped or stalled recording) and to the writer.
+async fn publish_health(
+    d: Option<LogRecord>,
+    live: Option<&crate::foxglove_ws::LiveServer>,
+    log: &LogSender,
+    writer_wait: Duration,
+) {
+    let Some(d) = d else { return };
+    if let (Some(live), LogRecord::Diagnostics(diagnostics)) = (live, &d) {
+        live.publish_diagnostics(diagnostics);
+    }
+    let _ = send_to_log(log, d, None, writer_wait).await;
 }
 
 /// [`RunError::LocalAddr`] of a sensor.

@@ -9,6 +9,12 @@
 //! log time in ns, the JSON). The frame tree (`/tf`) and the map (`/map`), which a file carries
 //! once at its start, are kept and sent to each new subscriber.
 //!
+//! `/diagnostics` is the exception: the daemon's health tick hands each report to the server
+//! itself ([`LiveServer::publish_diagnostics`], the same bytes the file gets) and the writer's
+//! tap skips the channel, so a viewer sees the daemon's health, `log.recording` 0 included,
+//! while the recording is stopped after a write error (a full disk: nothing is written, so
+//! nothing would reach the tap) or the writer is stalled behind a hung disk.
+//!
 //! A viewer never slows the tracker or the writer: the tap only copies a message into each
 //! subscriber's bounded queue ([`LiveConfig::queue_messages`]) and drops it, counted
 //! ([`LiveStats::dropped`]), when that queue is full; each viewer's socket is written by its
@@ -32,7 +38,7 @@ use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request, 
 use tokio_tungstenite::tungstenite::http::{HeaderValue, StatusCode};
 use tokio_tungstenite::tungstenite::{Bytes, Message};
 use tokio_util::sync::CancellationToken;
-use trajx_log::{ChannelSpec, MESSAGE_ENCODING, MessageTap, SCHEMA_ENCODING, topics};
+use trajx_log::{ChannelSpec, Diagnostics, MESSAGE_ENCODING, MessageTap, SCHEMA_ENCODING, topics};
 
 /// The WebSocket subprotocol spoken.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
@@ -69,7 +75,8 @@ impl LiveConfig {
 }
 
 /// Starts the live server of a site when its configuration asks for one
-/// (`[output] foxglove_ws`), advertising the channels `log` writes, and gives `log` its tap.
+/// (`[output] foxglove_ws`), advertising the channels `log` writes, and gives `log` its tap,
+/// which skips `/diagnostics`: the caller publishes those ([`LiveServer::publish_diagnostics`]).
 ///
 /// # Errors
 /// See [`LiveServer::bind`].
@@ -91,7 +98,10 @@ pub async fn start(
         .filter(|c| log.foxglove || !c.schema_name.starts_with("foxglove."))
         .collect();
     let server = LiveServer::bind(&cfg, &channels).await?;
-    log.tap = Some(server.tap());
+    log.tap = Some(Arc::new(Tap {
+        hub: Arc::clone(&server.hub),
+        skip: Some(topics::DIAGNOSTICS),
+    }));
     Ok(Some(server))
 }
 
@@ -285,11 +295,17 @@ fn lock_subscriptions(m: &Mutex<HashMap<u32, u32>>) -> MutexGuard<'_, HashMap<u3
 
 /// The writer's end of the server.
 #[derive(Debug)]
-struct Tap(Arc<Hub>);
+struct Tap {
+    hub: Arc<Hub>,
+    /// A channel the writer's messages on are not passed on (published by the daemon).
+    skip: Option<&'static str>,
+}
 
 impl MessageTap for Tap {
     fn message(&self, channel: &ChannelSpec, log_time_ns: u64, data: &[u8]) {
-        self.0.publish(channel, log_time_ns, data);
+        if self.skip != Some(channel.topic) {
+            self.hub.publish(channel, log_time_ns, data);
+        }
     }
 }
 
@@ -368,10 +384,29 @@ impl LiveServer {
         self.addr
     }
 
-    /// The tap to give the MCAP writer ([`trajx_log::LogConfig::tap`]).
+    /// The tap to give the MCAP writer ([`trajx_log::LogConfig::tap`]), passing on every
+    /// channel ([`start`] gives the daemon's writer one without `/diagnostics`).
     #[must_use]
     pub fn tap(&self) -> Arc<dyn MessageTap> {
-        Arc::new(Tap(Arc::clone(&self.hub)))
+        Arc::new(Tap {
+            hub: Arc::clone(&self.hub),
+            skip: None,
+        })
+    }
+
+    /// Sends a diagnostics report to the viewers subscribed to `/diagnostics`, as the file's
+    /// writer encodes it (JSON, log time its data time), whether or not the file gets it.
+    pub fn publish_diagnostics(&self, d: &Diagnostics) {
+        let Some(spec) = trajx_log::channel_spec(topics::DIAGNOSTICS) else {
+            return;
+        };
+        match serde_json::to_vec(d) {
+            Ok(data) => {
+                let log_time_ns = u64::try_from(d.t.as_nanos()).unwrap_or(0);
+                self.hub.publish(&spec, log_time_ns, &data);
+            }
+            Err(e) => tracing::warn!(error = %e, "diagnostics not sent to the viewers"),
+        }
     }
 
     /// Its counters.

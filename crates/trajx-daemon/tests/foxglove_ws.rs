@@ -10,6 +10,9 @@
 //! - A viewer that subscribes to everything and never reads does not hold up the tracker or the
 //!   writer: every trajectory is still in the file, nothing else is dropped, and its dropped
 //!   messages are counted.
+//! - While the recording is stopped (a full disk, `DiskFullSwitch`), the viewer still gets the
+//!   daemon's `/diagnostics`, which say so (`log.recording` 0), although the file gets none of
+//!   them then.
 
 #![expect(
     clippy::unwrap_used,
@@ -21,13 +24,14 @@ mod common;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
-use std::time::Duration;
+use std::sync::Arc;
 
-use tokio_util::sync::CancellationToken;
-use trajx_daemon::RunSummary;
-use trajx_daemon::sim::{site_config, stream_scene};
-use trajx_log::LogReader;
-use trajx_sim::Simulation;
+use trajx_daemon::{RunSummary, SiteConfig};
+use trajx_log::{DiskFullSwitch, FileSystem, LogReader, LogStorage};
+use trajx_sim::SimEvent;
+
+#[path = "common/live.rs"]
+mod live;
 
 fn client(args: &[&str]) -> (Child, BufReader<ChildStdout>) {
     let py = trajx_core::support::test_python().expect("the test Python (make setup)");
@@ -59,38 +63,41 @@ async fn subscribed(mut stdout: BufReader<ChildStdout>) -> BufReader<ChildStdout
     .unwrap()
 }
 
-/// A live run with a viewer started by `start` (given the WebSocket URL) and subscribed
-/// before the scene is streamed; returns the summary, the recording and the viewer.
+/// A live run with a viewer started by `start` (given the WebSocket URL and the recording's
+/// folder) and subscribed before the scene is streamed, `edit` applied to every event sent;
+/// returns the summary, the recording's folder and the viewer.
 async fn run_with_viewer(
-    dir: &Path,
-    queue_messages: usize,
-    close_grace_secs: f64,
-    start: impl FnOnce(&str) -> (Child, BufReader<ChildStdout>),
-) -> (RunSummary, Vec<PathBuf>, Child, BufReader<ChildStdout>) {
-    let mut sim = Simulation::new(&common::merge_short()).unwrap();
-    let mut cfg = site_config(sim.site(), dir);
-    cfg.output.foxglove_ws = Some("127.0.0.1:0".parse().unwrap());
-    cfg.output.foxglove_ws_queue_messages = queue_messages;
-    cfg.output.foxglove_ws_close_grace_secs = close_grace_secs;
-    let stop = CancellationToken::new();
-    let (ready_tx, ready_rx) = tokio::sync::oneshot::channel();
-    let daemon = tokio::spawn(trajx_daemon::run(cfg, stop.clone(), Some(ready_tx)));
-    let ready = ready_rx.await.unwrap();
-    let url = format!("ws://{}", ready.foxglove_ws.unwrap());
-    let (child, stdout) = start(&url);
+    cfg_edit: impl FnOnce(&mut SiteConfig),
+    storage: Arc<dyn LogStorage>,
+    edit: impl FnMut(&mut SimEvent),
+    start: impl FnOnce(&str, &str) -> (Child, BufReader<ChildStdout>),
+) -> (RunSummary, tempfile::TempDir, Child, BufReader<ChildStdout>) {
+    let mut daemon = live::start(&common::merge_short(), storage, |cfg| {
+        cfg.output.foxglove_ws = Some("127.0.0.1:0".parse().unwrap());
+        cfg_edit(cfg);
+    })
+    .await;
+    let url = format!("ws://{}", daemon.ready.foxglove_ws.unwrap());
+    let mcap_dir = daemon.dir.path().join("live");
+    let (child, stdout) = start(&url, mcap_dir.to_str().unwrap());
     let stdout = subscribed(stdout).await;
-    // virtual time from here: the scene streams as fast as the daemon takes it
+    // virtual time from here: the scene streams as fast as the daemon takes it, and ends
+    // once every task is idle (the daemon has taken every datagram)
     tokio::time::pause();
-    let streamed = stream_scene(&mut sim, &ready, 1.0).await.unwrap();
+    let streamed = daemon.stream(edit).await;
     assert!(streamed.radar_datagrams > 500 && streamed.camera_frames > 500);
-    // ends once every task is idle: the daemon has taken every datagram
-    tokio::time::sleep(Duration::from_secs(1)).await;
     // real time again for the viewers' close
     tokio::time::resume();
-    stop.cancel();
-    let summary = daemon.await.unwrap().unwrap();
-    let files = summary.files.clone();
-    (summary, files, child, stdout)
+    let (summary, dir, _) = daemon.stop().await;
+    (summary, dir, child, stdout)
+}
+
+/// The viewer settings of a run: a viewer's queue and its close grace.
+fn viewer_queue(queue_messages: usize, close_grace_secs: f64) -> impl FnOnce(&mut SiteConfig) {
+    move |cfg| {
+        cfg.output.foxglove_ws_queue_messages = queue_messages;
+        cfg.output.foxglove_ws_close_grace_secs = close_grace_secs;
+    }
 }
 
 fn file_trajectories(files: &[PathBuf]) -> u64 {
@@ -106,7 +113,6 @@ fn file_trajectories(files: &[PathBuf]) -> u64 {
 
 #[tokio::test]
 async fn a_viewer_gets_every_trajectory_the_file_gets() {
-    let dir = tempfile::tempdir().unwrap();
     let schemas =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/foxglove-schemas/jsonschema");
     assert!(
@@ -114,20 +120,25 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
         "npm's @foxglove/schemas are missing in {}: run `make setup` (needs npm)",
         schemas.display()
     );
-    let mcap_dir = dir.path().to_str().unwrap().to_owned();
     let schema_dir = schemas.to_str().unwrap().to_owned();
     // the viewer reads as it comes: it never falls a whole queue behind
-    let (summary, files, mut child, mut stdout) = run_with_viewer(dir.path(), 1000, 600.0, |url| {
-        client(&[
-            "read",
-            url,
-            &mcap_dir,
-            &schema_dir,
-            "/trajectories",
-            "/foxglove/trajectories",
-        ])
-    })
+    let (summary, _dir, mut child, mut stdout) = run_with_viewer(
+        viewer_queue(1000, 600.0),
+        FileSystem::shared(),
+        |_| {},
+        |url, mcap_dir| {
+            client(&[
+                "read",
+                url,
+                mcap_dir,
+                &schema_dir,
+                "/trajectories",
+                "/foxglove/trajectories",
+            ])
+        },
+    )
     .await;
+    let files = summary.files.clone();
     let mut report = String::new();
     std::io::Read::read_to_string(&mut stdout, &mut report).unwrap();
     let status = child.wait().unwrap();
@@ -145,10 +156,15 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
 
 #[tokio::test]
 async fn a_viewer_that_never_reads_does_not_hold_up_tracking() {
-    let dir = tempfile::tempdir().unwrap();
     // a small queue and no grace: the stalled viewer overflows at once and is not waited for
-    let (summary, files, mut child, _stdout) =
-        run_with_viewer(dir.path(), 8, 0.0, |url| client(&["stall", url])).await;
+    let (summary, _dir, mut child, _stdout) = run_with_viewer(
+        viewer_queue(8, 0.0),
+        FileSystem::shared(),
+        |_| {},
+        |url, _| client(&["stall", url]),
+    )
+    .await;
+    let files = summary.files.clone();
     drop(child.stdin.take());
     assert!(child.wait().unwrap().success());
     assert!(
@@ -166,4 +182,61 @@ async fn a_viewer_that_never_reads_does_not_hold_up_tracking() {
         n, summary.stats.trajectories,
         "every trajectory is in the file"
     );
+}
+
+#[tokio::test]
+async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_stopped() {
+    let disk = DiskFullSwitch::new();
+    let switch = disk.clone();
+    // full from 15 s into the scene to the end: recording stops, and every new file tried
+    // (the next record, with no delay) fails too
+    let mut t0 = None;
+    let (summary, _dir, mut child, stdout) = run_with_viewer(
+        |cfg| {
+            cfg.output.retry_initial_secs = 0.0;
+            cfg.output.retry_max_secs = 0.0;
+        },
+        Arc::new(disk.clone()),
+        |ev| {
+            if ev.t.secs_since(*t0.get_or_insert(ev.t)) >= 15.0 {
+                switch.set_full(true);
+            }
+        },
+        |url, _| client(&["print", url, "/diagnostics"]),
+    )
+    .await;
+    let viewer: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+        .collect();
+    assert!(child.wait().unwrap().success(), "each message valid");
+    assert!(disk.refused() > 0 && summary.log_stopped_drops > 0);
+    // (log time, gauge log.recording: 1 recording, 0 stopped)
+    let file: Vec<(u64, f64)> = LogReader::open_all(&summary.files)
+        .unwrap()
+        .diagnostics()
+        .map(|d| {
+            let d = d.unwrap();
+            (
+                u64::try_from(d.t.as_nanos()).unwrap(),
+                d.gauges["log.recording"],
+            )
+        })
+        .collect();
+    let seen: Vec<(u64, f64)> = viewer
+        .iter()
+        .map(|m| {
+            let gauge = m["message"]["gauges"]["log.recording"].as_f64();
+            (m["log_time_ns"].as_u64().unwrap(), gauge.unwrap())
+        })
+        .collect();
+    println!("viewer {seen:?}\nfile {file:?}");
+    // while it was stopped the viewer heard so, and the file could not
+    let stopped = seen.iter().filter(|(_, g)| *g == 0.0).count();
+    assert!(stopped >= 3, "{stopped} reports said recording stopped");
+    assert!(file.iter().all(|(_, g)| *g == 1.0), "{file:?}");
+    // and the viewer got every report the file got
+    for report in &file {
+        assert!(seen.contains(report), "{report:?} not sent to the viewer");
+    }
 }
