@@ -323,3 +323,140 @@ fn container_creation_time_when_set() {
         Some(1_577_836_800_000_000_000)
     );
 }
+
+/// Greedy one-to-one matching by IoU at or above `min_iou`: the matched index pairs.
+fn match_pairs(ours: &[BBox], theirs: &[BBox], min_iou: f64) -> Vec<(usize, usize, f64)> {
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, a) in ours.iter().enumerate() {
+        for (j, b) in theirs.iter().enumerate() {
+            let iou = a.iou(b);
+            if iou >= min_iou {
+                pairs.push((iou, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let (mut used_a, mut used_b) = (vec![false; ours.len()], vec![false; theirs.len()]);
+    let mut out = Vec::new();
+    for (iou, i, j) in pairs {
+        if !used_a[i] && !used_b[j] {
+            used_a[i] = true;
+            used_b[j] = true;
+            out.push((i, j, iou));
+        }
+    }
+    out
+}
+
+/// Bilinear resizing (`ResizeFilter::Bilinear`: OpenCV's `INTER_LINEAR`, what FastestDet trains
+/// and evaluates with) against area averaging (the default, FastestDet's ONNX demo): on the
+/// clip's decoded frames (YUV 4:2:0, every second) and the Laurier street frame at 1920x1080
+/// (RGB, and as YUV), at the preset's threshold 0.65, both find the same vehicles (boxes matched one to one at IoU >= 0.5, their IoU and
+/// scores), and both follow YOLOv8m's boxes of the clip equally well.
+#[test]
+fn bilinear_and_area_resizing_find_the_same_vehicles() {
+    use image::imageops::{FilterType, resize};
+    use trajx_detect::ResizeFilter;
+    use trajx_detect::source::decode_image_file;
+    use trajx_detect::yuv::Yuv420Image;
+    let dir = shared_data("detector/FastestDet").expect("FastestDet shared data is required");
+    let detector = |filter: ResizeFilter| {
+        let mut config =
+            DetectorConfig::fastestdet(&dir.join("FastestDet.onnx"), &dir.join("coco.names"));
+        config.intra_op_threads = 1;
+        config.input.filter = filter;
+        Detector::new(config).expect("detector builds")
+    };
+    let (mut area, mut bilinear) = (
+        detector(ResizeFilter::Area),
+        detector(ResizeFilter::Bilinear),
+    );
+    let street = decode_image_file(
+        &shared_data("imagery/laurier-frame-27.png").expect("the Laurier frame is required"),
+    )
+    .expect("frame decodes");
+    let street = resize(&street, 1920, 1080, FilterType::Triangle);
+    let street_yuv = Yuv420Image::from_rgb(&street);
+    // (area, bilinear) boxes with scores, per frame; the clip's first.
+    let mut found: Vec<[Vec<(BBox, f64)>; 2]> = Vec::new();
+    let boxes = |d: &[trajx_detect::Detection]| -> Vec<(BBox, f64)> {
+        d.iter().map(|d| (d.bbox, d.score)).collect()
+    };
+    // Every second frame of the clip (the test's time goes into the debug build's resizing).
+    let frames: Vec<_> = all_frames().into_iter().step_by(2).collect();
+    for f in &frames {
+        let mut pair = [&mut area, &mut bilinear].map(|det| {
+            let d = det.detect_frame(f, SensorId(1)).expect("detects");
+            d.detections
+                .iter()
+                .map(|d| (d.bbox, d.score))
+                .collect::<Vec<_>>()
+        });
+        found.push([std::mem::take(&mut pair[0]), std::mem::take(&mut pair[1])]);
+    }
+    found.push([
+        boxes(&area.detect_image(&street).expect("detects")),
+        boxes(&bilinear.detect_image(&street).expect("detects")),
+    ]);
+    found.push([
+        boxes(&area.detect_yuv420_image(&street_yuv).expect("detects")),
+        boxes(&bilinear.detect_yuv420_image(&street_yuv).expect("detects")),
+    ]);
+    let (mut n, mut matched, mut ious, mut score_diffs) = ([0usize; 2], 0, Vec::new(), Vec::new());
+    for [a, b] in &found {
+        n[0] += a.len();
+        n[1] += b.len();
+        let only = |v: &[(BBox, f64)]| v.iter().map(|x| x.0).collect::<Vec<_>>();
+        for (i, j, iou) in match_pairs(&only(a), &only(b), 0.5) {
+            matched += 1;
+            ious.push(iou);
+            score_diffs.push(b[j].1 - a[i].1);
+        }
+    }
+    ious.sort_by(f64::total_cmp);
+    let median_iou = ious[ious.len() / 2];
+    let mean_abs_score = score_diffs.iter().map(|d| d.abs()).sum::<f64>() / matched as f64;
+    let mean_score = score_diffs.iter().sum::<f64>() / matched as f64;
+    println!(
+        "{} frames: area {} boxes, bilinear {}, matched at IoU >= 0.5: {matched}; IoU median \
+         {median_iou:.3}, 10 % {:.3}; score bilinear - area mean {mean_score:+.4}, mean |d| \
+         {mean_abs_score:.4}",
+        found.len(),
+        n[0],
+        n[1],
+        ious[ious.len() / 10]
+    );
+    // Each against YOLOv8m on the clip.
+    let reference = yolov8m_vehicles();
+    let mut follow = [(0.0, 0.0); 2];
+    for (k, name) in ["area", "bilinear"].into_iter().enumerate() {
+        let (mut tp, mut ours, mut theirs_n) = (0, 0, 0);
+        for (pair, theirs) in found.iter().zip(reference.iter().step_by(2)) {
+            let b: Vec<BBox> = pair[k].iter().map(|x| x.0).collect();
+            tp += match_pairs(&b, theirs, 0.5).len();
+            ours += b.len();
+            theirs_n += theirs.len();
+        }
+        follow[k] = (tp as f64 / theirs_n as f64, tp as f64 / ours as f64);
+        println!(
+            "{name}: vs YOLOv8m {tp} of {theirs_n} matched (recall {:.3}), precision {:.3}",
+            follow[k].0, follow[k].1
+        );
+    }
+    // Measured (issue 23): 65 of 71 / 67 boxes matched, IoU median 0.969, scores 0.011 apart;
+    // against YOLOv8m recall 0.967 (area) and 0.917 (bilinear: 3 of its 60 boxes fewer,
+    // scores near the threshold), precision 0.841 and 0.846. Equivalent within a few boxes:
+    // neither filter is the more accurate here.
+    assert!(
+        matched * 100 >= 85 * n[0].max(n[1]),
+        "{matched} of {n:?} boxes matched"
+    );
+    assert!(median_iou >= 0.9, "median IoU {median_iou}");
+    assert!(mean_abs_score <= 0.03, "scores differ by {mean_abs_score}");
+    assert!(
+        (follow[0].0 - follow[1].0).abs() <= 0.07 && (follow[0].1 - follow[1].1).abs() <= 0.07,
+        "recall, precision vs YOLOv8m: area {:?}, bilinear {:?}",
+        follow[0],
+        follow[1]
+    );
+}
