@@ -48,6 +48,8 @@ pub fn replay(
         )?);
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;
+    // an offline batch job: compression runs beside serialisation, on the other core
+    log_cfg.compress_thread = true;
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
     let bar = indicatif::ProgressBar::new_spinner();
@@ -55,7 +57,8 @@ pub fn replay(
         indicatif::ProgressStyle::with_template("{spinner} replay {pos} records ({per_sec})")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
-    let raw = RecordingStream::new(inputs, cfg.pipeline.reorder_window_secs);
+    // the raw channels are logged again as their stored bytes, not serialised anew
+    let raw = RecordingStream::new(inputs, cfg.pipeline.reorder_window_secs).stored();
     let trajectories =
         run_offline_streaming(&cfg, mode, raw, Some(&sender), || bar.inc(1), |_| ())?;
     bar.finish_and_clear();

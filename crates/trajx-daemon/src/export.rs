@@ -66,13 +66,11 @@ pub enum ExportError {
         source: Box<LogError>,
     },
     /// The site configuration stored in a recording is refused.
-    #[error("the configuration stored in {path}: {source}")]
+    #[error(transparent)]
     StoredConfig {
-        /// The recording file.
-        path: PathBuf,
-        /// Why (names the key).
-        #[source]
-        source: Box<crate::config::ConfigError>,
+        /// The file and why.
+        #[from]
+        source: StoredConfigError,
     },
     /// The map or a camera the site configuration names.
     #[error("{what}: {source}")]
@@ -114,6 +112,37 @@ pub enum ExportError {
         #[from]
         source: trajx_eval::plots::PlotError,
     },
+}
+
+/// A site configuration stored in a recording that is refused.
+#[derive(Debug, thiserror::Error)]
+#[error("the configuration stored in {path}: {source}")]
+pub struct StoredConfigError {
+    /// The recording file.
+    pub path: PathBuf,
+    /// Why (names the key).
+    #[source]
+    pub source: Box<crate::config::ConfigError>,
+}
+
+/// The site configuration stored in a recording's site metadata (its `config_toml` entry),
+/// when it holds one: what `replay`, `export` and `eval` read from file `path`.
+///
+/// # Errors
+/// [`StoredConfigError`] naming the file when the stored configuration is refused.
+pub fn stored_config(
+    path: &Path,
+    site: Option<&trajx_log::SiteMetadata>,
+) -> Result<Option<SiteConfig>, StoredConfigError> {
+    let Some(text) = site.and_then(|s| s.entries.get("config_toml")) else {
+        return Ok(None);
+    };
+    SiteConfig::parse(text)
+        .map(Some)
+        .map_err(|e| StoredConfigError {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })
 }
 
 impl From<DatasetError> for ExportError {
@@ -187,17 +216,8 @@ pub fn read_records(
             }
         };
         let log = LogReader::open(f).map_err(log_err("cannot open the recording"))?;
-        if cfg.is_none()
-            && let Some(text) = log
-                .site()
-                .and_then(|s| s.entries.get("config_toml").cloned())
-        {
-            cfg = Some(
-                SiteConfig::parse(&text).map_err(|e| ExportError::StoredConfig {
-                    path: f.clone(),
-                    source: Box::new(e),
-                })?,
-            );
+        if cfg.is_none() {
+            cfg = stored_config(f, log.site().as_ref())?;
         }
         for r in log.trajectories() {
             out.push(r.map_err(log_err("a trajectory of"))?);

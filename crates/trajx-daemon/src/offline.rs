@@ -3,7 +3,7 @@
 //! deterministic, logged through the same [`crate::record::log_record`]. What fails is an
 //! [`OfflineError`] naming the file and the record.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 
 use trajx_core::{RawRecord, SensorId, Timestamp, Trajectory};
@@ -11,7 +11,8 @@ use trajx_log::{LogError, LogReader, LogRecord, LogSender, RawStream, SendFailur
 use trajx_pipeline::{MapSite, Output};
 use trajx_track::SensorMode;
 
-use crate::config::{ConfigError, SiteConfig};
+use crate::config::SiteConfig;
+use crate::export::{StoredConfigError, stored_config};
 use crate::record::{Mapped, log_record};
 use crate::site::SiteError;
 
@@ -37,13 +38,11 @@ pub enum OfflineError {
         source: Box<LogError>,
     },
     /// The site configuration stored in a recording is refused.
-    #[error("the configuration stored in {path}: {source}")]
+    #[error(transparent)]
     StoredConfig {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        #[source]
-        source: Box<ConfigError>,
+        /// The file and why.
+        #[from]
+        source: StoredConfigError,
     },
     /// Files given out of recording order: a record further back than the ordering window.
     #[error(
@@ -116,11 +115,8 @@ pub fn read_recording(
                 "recording is incomplete; replaying what was recovered"
             );
         }
-        if cfg.is_none()
-            && let Some(site) = log.site()
-            && let Some(text) = site.entries.get("config_toml")
-        {
-            cfg = Some(SiteConfig::parse(text).map_err(stored_config(f))?);
+        if cfg.is_none() {
+            cfg = stored_config(f, log.site().as_ref())?;
         }
         for r in log.raw_measurements() {
             raw.push(r.map_err(|e| OfflineError::Record {
@@ -131,14 +127,6 @@ pub fn read_recording(
     }
     raw.sort_by_key(|r| (r.t(), r.sensor()));
     Ok((raw, cfg))
-}
-
-/// [`OfflineError::StoredConfig`] of file `f`.
-fn stored_config(f: &std::path::Path) -> impl FnOnce(ConfigError) -> OfflineError + '_ {
-    move |e| OfflineError::StoredConfig {
-        path: f.to_path_buf(),
-        source: Box::new(e),
-    }
 }
 
 /// The site configuration stored in a recording: that of the first of `files` whose metadata
@@ -156,10 +144,8 @@ pub fn recording_config(files: &[PathBuf]) -> Result<Option<SiteConfig>, Offline
         })?;
         // a record that does not decode is reported by the replay itself
         let _ = stream.next();
-        if let Some(site) = stream.site()
-            && let Some(text) = site.entries.get("config_toml")
-        {
-            return SiteConfig::parse(text).map(Some).map_err(stored_config(f));
+        if let Some(cfg) = stored_config(f, stream.site().as_ref())? {
+            return Ok(Some(cfg));
         }
     }
     Ok(None)
@@ -177,10 +163,10 @@ pub fn recording_config(files: &[PathBuf]) -> Result<Option<SiteConfig>, Offline
 /// be read and a record that does not decode). A truncated or damaged file is replayed as far as it is intact, with a warning
 /// ([`RawStream`]).
 pub struct RecordingStream {
-    files: std::collections::VecDeque<PathBuf>,
+    files: VecDeque<PathBuf>,
     current: Option<(PathBuf, RawStream)>,
     /// Records read but not yet released, by (time, sensor, arrival).
-    held: BTreeMap<(Timestamp, SensorId, u64), RawRecord>,
+    held: BTreeMap<(Timestamp, SensorId, u64), StoredRecord>,
     arrivals: u64,
     window_ns: i64,
     newest_ns: Option<i64>,
@@ -221,8 +207,15 @@ impl RecordingStream {
         }
     }
 
+    /// The records with the JSON each was stored as ([`StoredRecord`]), which
+    /// [`run_offline_streaming`] logs again unchanged instead of serialising the record anew.
+    #[must_use]
+    pub fn stored(self) -> StoredRecords {
+        StoredRecords(self)
+    }
+
     /// The next record in file order, opening the next file when one ends.
-    fn pull(&mut self) -> Option<Result<(PathBuf, RawRecord), OfflineError>> {
+    fn pull(&mut self) -> Option<Result<(PathBuf, StoredRecord), OfflineError>> {
         loop {
             if self.current.is_none() {
                 let f = self.files.pop_front()?;
@@ -237,8 +230,10 @@ impl RecordingStream {
                 }
             }
             let (path, stream) = self.current.as_mut()?;
-            match stream.next() {
-                Some(Ok(r)) => return Some(Ok((path.clone(), r))),
+            match stream.next_stored() {
+                Some(Ok((record, json))) => {
+                    return Some(Ok((path.clone(), StoredRecord { record, json })));
+                }
                 Some(Err(e)) => {
                     return Some(Err(OfflineError::Record {
                         path: path.clone(),
@@ -251,10 +246,56 @@ impl RecordingStream {
     }
 }
 
+/// A raw record of a recording with the JSON it was stored as.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredRecord {
+    /// The record.
+    pub record: RawRecord,
+    /// Its message's bytes in the recording.
+    pub json: Vec<u8>,
+}
+
+/// What [`run_offline_streaming`] replays: a raw record, with the JSON it was stored as when
+/// it comes from a recording ([`RecordingStream::stored`]).
+pub trait ReplayInput {
+    /// The record and its stored JSON, if known.
+    fn into_parts(self) -> (RawRecord, Option<Vec<u8>>);
+}
+
+impl ReplayInput for RawRecord {
+    fn into_parts(self) -> (RawRecord, Option<Vec<u8>>) {
+        (self, None)
+    }
+}
+
+impl ReplayInput for StoredRecord {
+    fn into_parts(self) -> (RawRecord, Option<Vec<u8>>) {
+        (self.record, Some(self.json))
+    }
+}
+
+/// [`RecordingStream`]'s records with their stored JSON ([`RecordingStream::stored`]).
+#[derive(Debug)]
+pub struct StoredRecords(RecordingStream);
+
+impl Iterator for StoredRecords {
+    type Item = Result<StoredRecord, OfflineError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.0.next_stored()
+    }
+}
+
 impl Iterator for RecordingStream {
     type Item = Result<RawRecord, OfflineError>;
 
     fn next(&mut self) -> Option<Result<RawRecord, OfflineError>> {
+        self.next_stored().map(|r| r.map(|s| s.record))
+    }
+}
+
+impl RecordingStream {
+    fn next_stored(&mut self) -> Option<Result<StoredRecord, OfflineError>> {
         while !self.failed {
             if let Some(entry) = self.held.first_entry() {
                 let (t, sensor, _) = *entry.key();
@@ -276,7 +317,7 @@ impl Iterator for RecordingStream {
                     return Some(Err(e));
                 }
                 Some(Ok((path, r))) => {
-                    let key = (r.t(), r.sensor());
+                    let key = (r.record.t(), r.record.sensor());
                     if let Some((t, sensor)) = self.released
                         && key < (t, sensor)
                     {
@@ -328,35 +369,71 @@ pub fn run_offline(
 ///
 /// # Errors
 /// As [`run_offline`], and the first error of `raw`.
-pub fn run_offline_streaming(
+pub fn run_offline_streaming<R: ReplayInput>(
     cfg: &SiteConfig,
     mode: SensorMode,
-    raw: impl IntoIterator<Item = Result<RawRecord, OfflineError>>,
+    raw: impl IntoIterator<Item = Result<R, OfflineError>>,
     log: Option<&LogSender>,
     mut progress: impl FnMut(),
     mut trajectory: impl FnMut(&Trajectory),
 ) -> Result<usize, OfflineError> {
     let (mut pipeline, map) = crate::site::build_pipeline(cfg, mode)?;
+    let mut stored = StoredJson::default();
     let mut count = 0;
     for r in raw {
-        let o = pipeline.push(r?);
-        count += collect(o, log, map.as_ref(), &mut trajectory)?;
+        let (record, json) = r?.into_parts();
+        if let (Some(json), Some(_)) = (json, log) {
+            stored.held.push_back((record.t(), record.sensor(), json));
+        }
+        let o = pipeline.push(record);
+        count += collect(o, log, map.as_ref(), &mut stored, &mut trajectory)?;
         progress();
     }
     let o = pipeline.finish();
-    count += collect(o, log, map.as_ref(), &mut trajectory)?;
+    count += collect(o, log, map.as_ref(), &mut stored, &mut trajectory)?;
     Ok(count)
 }
 
-/// Logs `outputs` and hands over their trajectories: how many.
+/// The stored JSON of the records pushed into the pipeline and not yet released by it, in
+/// push order (the ordering window's worth).
+#[derive(Default)]
+struct StoredJson {
+    held: VecDeque<(Timestamp, SensorId, Vec<u8>)>,
+}
+
+impl StoredJson {
+    /// The stored JSON of a released record, if it came with one.
+    fn take(&mut self, r: &RawRecord) -> Option<Vec<u8>> {
+        let key = (r.t(), r.sensor());
+        let at = self.held.iter().position(|(t, s, _)| (*t, *s) == key)?;
+        self.held.remove(at).map(|(_, _, json)| json)
+    }
+}
+
+/// Logs `outputs` and hands over their trajectories: how many. A released raw record that
+/// came with its stored JSON is logged as those bytes ([`LogRecord::Stored`]).
 fn collect(
     outputs: Vec<Output>,
     log: Option<&LogSender>,
     map: Option<&MapSite>,
+    stored: &mut StoredJson,
     trajectory: &mut impl FnMut(&Trajectory),
 ) -> Result<usize, OfflineError> {
     let mut count = 0;
     for o in outputs {
+        let o = match o {
+            Output::Consumed(record) => match stored.take(&record) {
+                Some(json) => {
+                    if let Some(log) = log {
+                        log.send(LogRecord::Stored { record, json }, None)
+                            .map_err(|source| OfflineError::LogWriter { source })?;
+                    }
+                    continue;
+                }
+                None => Output::Consumed(record),
+            },
+            o => o,
+        };
         let record = match log_record(o, map) {
             Mapped::Log(record) => record,
             Mapped::Late(r) => {

@@ -113,10 +113,38 @@ fn streamed_replay_equals_the_in_memory_one_byte_for_byte() {
     let b_files = paths(w);
     assert!(!a.is_empty());
     assert_eq!((n, handed), (a.len(), a.len()));
-    let (ma, mb) = (messages(&a_files), messages(&b_files));
+    // as `trajx-rs replay` runs: the raw records logged as their stored bytes, and the MCAP
+    // writer compressing on a thread of its own
+    let mut log_cfg = trajx_daemon::site::log_config(&cfg, &dir.path().join("c"), "replay");
+    log_cfg.compress_thread = true;
+    let w = LogWriter::spawn(log_cfg).unwrap();
+    let tx = w.sender();
+    let n_stored = run_offline_streaming(
+        &cfg,
+        SensorMode::Fused,
+        RecordingStream::new(&files, 0.15).stored(),
+        Some(&tx),
+        || {},
+        |_| (),
+    )
+    .unwrap();
+    drop(tx);
+    let c_files = paths(w);
+    assert_eq!(n_stored, a.len());
+    let (ma, mb, mc) = (messages(&a_files), messages(&b_files), messages(&c_files));
     assert_eq!(ma.keys().collect::<Vec<_>>(), mb.keys().collect::<Vec<_>>());
+    assert_eq!(ma.keys().collect::<Vec<_>>(), mc.keys().collect::<Vec<_>>());
     for (topic, msgs) in &ma {
         assert!(msgs == &mb[topic], "{topic} differs");
+        assert!(msgs == &mc[topic], "{topic} differs with stored records");
+    }
+    // the raw channels hold the recording's bytes
+    let recorded = messages(&files);
+    for topic in [
+        trajx_log::topics::CAMERA_DETECTIONS,
+        trajx_log::topics::RADAR_OBJECTS,
+    ] {
+        assert!(recorded[topic] == mc[topic], "{topic}");
     }
 }
 

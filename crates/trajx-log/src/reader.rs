@@ -489,9 +489,21 @@ impl RawStream {
         let len = file.metadata().map_err(|e| LogError::io(path, e))?.len();
         let mut scan = Scanner::new(BufReader::with_capacity(1 << 20, file), len);
         let mut ids = Ids::default();
+        let mut raw_channels = Vec::new();
         for r in scan.summary_channels().map_err(|e| LogError::io(path, e))? {
+            if let Rec::Channel { id, topic, .. } = &r
+                && (topic == topics::CAMERA_DETECTIONS || topic == topics::RADAR_OBJECTS)
+            {
+                raw_channels.push(*id);
+            }
             ids.add_summary(r);
         }
+        // chunks whose index lists messages of other channels only (a simulator's ground
+        // truth, written after the raw records) are not decompressed
+        let chunks = scan.summary_chunks().map_err(|e| LogError::io(path, e))?;
+        scan.skip_chunks(chunks.into_iter().filter(|c| {
+            !c.channels.is_empty() && !c.channels.iter().any(|id| raw_channels.contains(id))
+        }));
         Ok(Self {
             scan,
             ids,
@@ -515,6 +527,13 @@ impl RawStream {
         &self.scan.damage
     }
 
+    /// Chunks passed over without decompressing them so far: those whose entry in the
+    /// summary's chunk index lists no raw channel (a simulator's ground truth, say).
+    #[must_use]
+    pub fn chunks_passed_over(&self) -> u64 {
+        self.scan.chunks_unwanted
+    }
+
     /// The site configuration among the metadata records read so far (the first named
     /// [`SITE_METADATA`]; trajx-log writes it before any message, so it is known once the
     /// first record has been read).
@@ -535,10 +554,10 @@ impl RawStream {
     }
 }
 
-impl Iterator for RawStream {
-    type Item = Result<RawRecord, LogError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
+impl RawStream {
+    /// The next raw record with the JSON it is stored as (its message's bytes, which
+    /// [`crate::LogRecord::Stored`] writes again unchanged); as [`Iterator::next`] otherwise.
+    pub fn next_stored(&mut self) -> Option<Result<(RawRecord, Vec<u8>), LogError>> {
         while !self.done {
             let record = match self.scan.next_record() {
                 Ok(Some(r)) => r,
@@ -578,7 +597,7 @@ impl Iterator for RawStream {
                 log_time_ns: log_time,
                 source: e,
             };
-            return Some(if topic == topics::CAMERA_DETECTIONS {
+            let record = if topic == topics::CAMERA_DETECTIONS {
                 serde_json::from_slice::<DetectionFrame>(&data)
                     .map(RawRecord::Camera)
                     .map_err(decode)
@@ -586,8 +605,17 @@ impl Iterator for RawStream {
                 serde_json::from_slice::<RadarFrame>(&data)
                     .map(RawRecord::Radar)
                     .map_err(decode)
-            });
+            };
+            return Some(record.map(|r| (r, data)));
         }
         None
+    }
+}
+
+impl Iterator for RawStream {
+    type Item = Result<RawRecord, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_stored().map(|r| r.map(|(record, _)| record))
     }
 }

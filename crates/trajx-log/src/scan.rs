@@ -7,7 +7,7 @@
 //! where a chunk that decompresses and passes its CRC begins (resynchronisation). Messages of
 //! intact chunks after a damaged one are therefore still read.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::io::{self, Read, Seek, SeekFrom};
 
 /// The MCAP magic that starts and ends a file.
@@ -26,6 +26,7 @@ const OP_SCHEMA: u8 = 0x03;
 const OP_CHANNEL: u8 = 0x04;
 const OP_MESSAGE: u8 = 0x05;
 const OP_CHUNK: u8 = 0x06;
+const OP_CHUNK_INDEX: u8 = 0x08;
 const OP_ATTACHMENT: u8 = 0x09;
 const OP_METADATA: u8 = 0x0C;
 const OP_DATA_END: u8 = 0x0F;
@@ -103,6 +104,39 @@ pub(crate) enum Rec {
         media_type: String,
         data: Vec<u8>,
     },
+}
+
+/// What the summary's chunk index says of one chunk.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ChunkIndex {
+    /// File offset of the chunk record.
+    pub start: u64,
+    /// Length of the chunk record, opcode and length prefix included.
+    pub length: u64,
+    /// The channels with messages in it (the keys of its message index offsets).
+    pub channels: Vec<u16>,
+}
+
+impl ChunkIndex {
+    fn parse(body: &[u8]) -> Result<Self, String> {
+        let mut c = Cur::new(body);
+        let _start_time = c.u64()?;
+        let _end_time = c.u64()?;
+        let start = c.u64()?;
+        let length = c.u64()?;
+        let offsets = c.bytes32()?;
+        let mut m = Cur::new(offsets);
+        let mut channels = Vec::new();
+        while m.rest() > 0 {
+            channels.push(m.u16()?);
+            let _offset = m.u64()?;
+        }
+        Ok(Self {
+            start,
+            length,
+            channels,
+        })
+    }
 }
 
 /// A bounds-checked little-endian cursor over a record body.
@@ -388,6 +422,10 @@ pub(crate) struct Scanner<R> {
     /// chunk from when the next record turns out to be garbage.
     unverified: Option<u64>,
     pending: VecDeque<Rec>,
+    /// Chunks not to decompress, by file offset: the length of their record ([`Self::skip_chunks`]).
+    skip: HashMap<u64, u64>,
+    /// Chunks passed over unread because they hold nothing wanted ([`Self::skip_chunks`]).
+    pub chunks_unwanted: u64,
     /// What was skipped.
     pub damage: Damage,
     /// Why the file ends early (no footer), once scanning has ended.
@@ -409,6 +447,8 @@ impl<R: Read + Seek> Scanner<R> {
             saw_end_magic: false,
             unverified: None,
             pending: VecDeque::new(),
+            skip: HashMap::new(),
+            chunks_unwanted: 0,
             damage: Damage::default(),
             truncated: None,
         }
@@ -428,7 +468,7 @@ impl<R: Read + Seek> Scanner<R> {
             self.src.seek(SeekFrom::Start(at))?;
             self.src_pos = at;
         }
-        let mut buf = Vec::new();
+        let mut buf = Vec::with_capacity(usize::try_from(n).unwrap_or(0));
         let got = self.src.by_ref().take(n).read_to_end(&mut buf)?;
         self.src_pos += got as u64;
         if (got as u64) < n {
@@ -444,6 +484,35 @@ impl<R: Read + Seek> Scanner<R> {
     /// points at one: what lets messages be read whose channel was defined in a lost chunk.
     /// Leaves the scan position unchanged.
     pub fn summary_channels(&mut self) -> io::Result<Vec<Rec>> {
+        let mut out = Vec::new();
+        for (op, body) in self.summary_records(|op| matches!(op, OP_SCHEMA | OP_CHANNEL))? {
+            if let Ok((Some(r), _)) = parse_record(op, &body) {
+                out.push(r);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The chunk indexes of the summary section (as [`Self::summary_channels`]); a chunk index
+    /// that does not parse is left out.
+    pub fn summary_chunks(&mut self) -> io::Result<Vec<ChunkIndex>> {
+        let recs = self.summary_records(|op| op == OP_CHUNK_INDEX)?;
+        Ok(recs
+            .iter()
+            .filter_map(|(_, body)| ChunkIndex::parse(body).ok())
+            .collect())
+    }
+
+    /// Chunks the scan passes over without reading them: those at the offsets of `chunks`
+    /// (their index's `chunk_start_offset`) whose record there has the index's length. Any
+    /// other chunk, and one whose record does not match, is read as before.
+    pub fn skip_chunks(&mut self, chunks: impl IntoIterator<Item = ChunkIndex>) {
+        self.skip
+            .extend(chunks.into_iter().map(|c| (c.start, c.length)));
+    }
+
+    /// The bodies of the summary section's records whose opcode `want` accepts.
+    fn summary_records(&mut self, want: impl Fn(u8) -> bool) -> io::Result<Vec<(u8, Vec<u8>)>> {
         let mut out = Vec::new();
         if self.len < 8 + FOOTER_TAIL_BYTES {
             return Ok(out);
@@ -467,12 +536,9 @@ impl<R: Read + Seek> Scanner<R> {
             if n > end - at - 9 {
                 break;
             }
-            if matches!(op, OP_SCHEMA | OP_CHANNEL) {
-                let body = self.read_at(at + 9, n)?;
-                if let Ok((Some(r), _)) = parse_record(op, &body) {
-                    out.push(r);
-                }
-            } else if !matches!(op, 0x07..=0x0E) {
+            if want(op) {
+                out.push((op, self.read_at(at + 9, n)?));
+            } else if !matches!(op, OP_SCHEMA | OP_CHANNEL | 0x07..=0x0E) {
                 break;
             }
             at += 9 + n;
@@ -575,8 +641,14 @@ impl<R: Read + Seek> Scanner<R> {
             }
             return Ok(None);
         }
-        let body = self.read_at(at + 9, len)?;
         let next = at + 9 + len;
+        if op == OP_CHUNK && self.skip.get(&at) == Some(&(9 + len)) {
+            self.chunks_unwanted += 1;
+            self.unverified = None;
+            self.pos = next;
+            return Ok(None);
+        }
+        let body = self.read_at(at + 9, len)?;
         self.unverified = (op != OP_CHUNK).then_some(at);
         match op {
             OP_CHUNK => match decode_chunk(&body) {

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use mcap::records::{MessageHeader, Metadata};
 use serde::Serialize;
-use trajx_core::{DetectionFrame, RadarFrame, Timestamp};
+use trajx_core::{DetectionFrame, RadarFrame, RawRecord, Timestamp};
 
 use crate::foxglove::{self, StaticTransform};
 use crate::records::{
@@ -22,8 +22,11 @@ use crate::records::{
 use crate::schemas::{ChannelSpec, MESSAGE_ENCODING, SCHEMA_ENCODING, channel_spec, topics};
 use crate::{LogError, utc};
 
+mod mcap_out;
 mod queue;
 mod storage;
+
+use mcap_out::McapOut;
 
 pub use storage::{
     DiskFullSwitch, DiskStallSwitch, FileSystem, LogFile, LogStorage, RetryPolicy, WriteFailure,
@@ -107,6 +110,13 @@ pub struct LogConfig {
     /// Receives a copy of every message written, as written (default none): a live viewer's
     /// server ([`MessageTap`]).
     pub tap: Option<Arc<dyn MessageTap>>,
+    /// Chunk and compress on a second thread (`<thread_name>-z`), so that serialising the
+    /// next messages and compressing the last ones run on two cores (default false: the
+    /// writer thread does both). For offline batch writers such as `trajx-rs replay`: the
+    /// files are the same, but a write error shows at the next flush or channel registration
+    /// or when the file ends, up to two batches of about 256 KiB of messages after the write
+    /// that failed, and size-based rotation lags by as much.
+    pub compress_thread: bool,
 }
 
 /// A copy of every message the writer writes, on every channel (the Foxglove ones it derives
@@ -142,6 +152,7 @@ impl LogConfig {
             storage: FileSystem::shared(),
             retry: None,
             tap: None,
+            compress_thread: false,
         }
     }
 
@@ -208,6 +219,16 @@ pub enum LogRecord {
     Detections(DetectionFrame),
     /// A raw radar object list (log time: its measurement time).
     Radar(RadarFrame),
+    /// A raw record with the JSON it was stored as in a recording (replay): checked as
+    /// [`LogRecord::Detections`] or [`LogRecord::Radar`] and logged on the same channel, but
+    /// as the stored bytes instead of serialised again. `json` must be the record's JSON on
+    /// that channel (what [`crate::RawStream::next_stored`] hands out with it).
+    Stored {
+        /// The record.
+        record: RawRecord,
+        /// Its JSON as stored.
+        json: Vec<u8>,
+    },
     /// The live tracks after a tracker step (log time: the step time).
     Tracks(TrackStates),
     /// A finished trajectory (log time: its last sample; one without samples is rejected).
@@ -245,8 +266,16 @@ impl LogRecord {
     #[must_use]
     pub fn topic(&self) -> &'static str {
         match self {
-            Self::Detections(_) => topics::CAMERA_DETECTIONS,
-            Self::Radar(_) => topics::RADAR_OBJECTS,
+            Self::Detections(_)
+            | Self::Stored {
+                record: RawRecord::Camera(_),
+                ..
+            } => topics::CAMERA_DETECTIONS,
+            Self::Radar(_)
+            | Self::Stored {
+                record: RawRecord::Radar(_),
+                ..
+            } => topics::RADAR_OBJECTS,
             Self::Tracks(_) => topics::TRACKS,
             Self::Trajectory(_) => topics::TRAJECTORIES,
             Self::Diagnostics(_) => topics::DIAGNOSTICS,
@@ -261,6 +290,7 @@ impl LogRecord {
         match self {
             Self::Detections(f) => f.t,
             Self::Radar(f) => f.t,
+            Self::Stored { record, .. } => record.t(),
             Self::Tracks(s) => s.t,
             Self::Trajectory(r) => r.trajectory.end().unwrap_or_default(),
             Self::Diagnostics(d) => d.t,
@@ -357,23 +387,13 @@ impl LogSender {
         record: LogRecord,
         received: Option<Timestamp>,
     ) -> Result<(), SendFailure> {
-        let cmd = Command::Record {
-            record: Box::new(record),
-            received,
-        };
-        match self.tx.try_send(cmd) {
-            Ok(()) => {
-                self.counters.stalled.store(false, Ordering::Relaxed);
-                Ok(())
-            }
-            Err(queue::SendError::Full(_)) => {
+        match self.try_send_or_return(record, received) {
+            Ok(()) => Ok(()),
+            Err(Refused::Full(_)) => {
                 self.counters.dropped_full.fetch_add(1, Ordering::Relaxed);
                 Err(SendFailure::QueueFull)
             }
-            Err(queue::SendError::Disconnected(_)) => {
-                self.counters.dropped_gone.fetch_add(1, Ordering::Relaxed);
-                Err(SendFailure::WriterGone)
-            }
+            Err(Refused::WriterGone) => Err(SendFailure::WriterGone),
         }
     }
 
@@ -693,7 +713,7 @@ impl Seek for CountingFile {
 
 struct OpenFile {
     path: PathBuf,
-    writer: mcap::Writer<CountingFile>,
+    writer: McapOut,
     /// Channel id per topic slot ([`WriterThread::topics`]), once registered in this file.
     channels: Vec<Option<u16>>,
     schema_ids: HashMap<&'static str, u16>,
@@ -719,22 +739,21 @@ impl OpenFile {
                 reason: "not a trajx-log channel",
             });
         };
+        let failed = |(what, e)| LogError::mcap(&self.path, what, e);
         let schema_id = match self.schema_ids.get(spec.schema_name) {
             Some(id) => *id,
             None => {
                 let id = self
                     .writer
-                    .add_schema(spec.schema_name, SCHEMA_ENCODING, spec.schema.as_bytes())
-                    .map_err(|e| LogError::mcap(&self.path, "add schema", e))?;
+                    .add_schema(spec.schema_name, SCHEMA_ENCODING, spec.schema)
+                    .map_err(failed)?;
                 self.schema_ids.insert(spec.schema_name, id);
                 id
             }
         };
-        let id = self
-            .writer
-            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
-            .map_err(|e| LogError::mcap(&self.path, "add channel", e))?;
-        Ok(id)
+        self.writer
+            .add_channel(schema_id, topic, MESSAGE_ENCODING)
+            .map_err(failed)
     }
 }
 
@@ -941,6 +960,10 @@ impl WriterThread {
             match record {
                 LogRecord::Detections(f) => check_detection_frame(f),
                 LogRecord::Radar(f) => check_radar_frame(f),
+                LogRecord::Stored { record, .. } => match record {
+                    RawRecord::Camera(f) => check_detection_frame(f),
+                    RawRecord::Radar(f) => check_radar_frame(f),
+                },
                 LogRecord::Diagnostics(d) => check_diagnostics(d),
                 LogRecord::Trajectory(r) => r.check(),
                 LogRecord::Tracks(_) | LogRecord::Transforms { .. } => Ok(()),
@@ -957,6 +980,11 @@ impl WriterThread {
         match record {
             LogRecord::Detections(f) => self.write_json(topic, t, publish, f)?,
             LogRecord::Radar(f) => self.write_json(topic, t, publish, f)?,
+            LogRecord::Stored { json, .. } => {
+                self.buf.clear();
+                self.buf.extend_from_slice(json);
+                self.write_buf(topic, t, publish)?;
+            }
             LogRecord::Diagnostics(d) => self.write_json(topic, t, publish, d)?,
             LogRecord::Custom(c) => self.write_json(topic, t, publish, &c.message)?,
             LogRecord::Transforms { transforms, .. } => {
@@ -1057,6 +1085,16 @@ impl WriterThread {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, value)
             .map_err(|source| LogError::Encode { topic, source })?;
+        self.write_buf(topic, log_time, publish_time)
+    }
+
+    /// Writes the message in [`Self::buf`] on `topic`.
+    fn write_buf(
+        &mut self,
+        topic: &'static str,
+        log_time: Timestamp,
+        publish_time: Timestamp,
+    ) -> Result<(), LogError> {
         let log_ns = u64::try_from(log_time.as_nanos()).unwrap_or(0);
         let pub_ns = u64::try_from(publish_time.as_nanos()).unwrap_or(log_ns);
         if self.file.is_none() {
@@ -1093,8 +1131,8 @@ impl WriterThread {
             publish_time: pub_ns,
         };
         file.writer
-            .write_to_known_channel(&header, &self.buf)
-            .map_err(|e| LogError::mcap(&file.path, format!("write message on {topic}"), e))?;
+            .write(&header, topic, &self.buf)
+            .map_err(|(what, e)| LogError::mcap(&file.path, what, e))?;
         file.messages += 1;
         file.dirty = true;
         file.first = Some(file.first.map_or(log_ns, |f| f.min(log_ns)));
@@ -1164,6 +1202,12 @@ impl WriterThread {
                 })
                 .map_err(|e| cleanup(LogError::mcap(&path, format!("attach {}", a.name), e)))?;
         }
+        let writer = if self.config.compress_thread {
+            McapOut::threaded(writer, format!("{}-z", self.config.thread_name))
+                .map_err(|e| cleanup(LogError::io(&path, e)))?
+        } else {
+            McapOut::Direct(Box::new(writer))
+        };
         tracing::info!(path = %path.display(), "log file opened");
         self.file = Some(OpenFile {
             path,
@@ -1199,7 +1243,7 @@ impl WriterThread {
         {
             f.writer
                 .flush()
-                .map_err(|e| LogError::mcap(&f.path, "flush", e))?;
+                .map_err(|(what, e)| LogError::mcap(&f.path, what, e))?;
             f.dirty = false;
             self.summary.flushes += 1;
         }
@@ -1207,15 +1251,22 @@ impl WriterThread {
     }
 
     fn close(&mut self) -> Result<(), LogError> {
-        let Some(mut f) = self.file.take() else {
+        let Some(f) = self.file.take() else {
             return Ok(());
         };
-        f.writer.finish().map_err(|e| {
+        let damaged = |flag: &AtomicBool| {
             // the writer's drop must not try again after the damage
-            self.abandon_flag.store(true, Ordering::Relaxed);
+            flag.store(true, Ordering::Relaxed);
+        };
+        let mut writer = f.writer.into_writer().map_err(|(what, e)| {
+            damaged(&self.abandon_flag);
+            LogError::mcap(&f.path, what, e)
+        })?;
+        writer.finish().map_err(|e| {
+            damaged(&self.abandon_flag);
             LogError::mcap(&f.path, "finish", e)
         })?;
-        let mut sink = f.writer.into_inner();
+        let mut sink = writer.into_inner();
         sink.flush().map_err(|e| LogError::io(&f.path, e))?;
         let bytes = sink.size;
         sink.inner

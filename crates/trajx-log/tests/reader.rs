@@ -77,3 +77,63 @@ fn streamed_raw_records_equal_the_in_memory_ones() {
     // written in time order, so file order is log-time order here
     assert!(streamed == in_memory);
 }
+
+#[test]
+fn chunks_without_raw_records_are_passed_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = trajx_log::LogConfig::new(dir.path());
+    cfg.chunk_size_bytes = 8 * 1024;
+    let w = trajx_log::LogWriter::spawn(cfg).unwrap();
+    let tx = w.sender();
+    let radar = common::ars548_radar_frame();
+    let frames = common::otvision_detection_frames();
+    for f in &frames {
+        tx.send(trajx_log::LogRecord::Detections(f.clone()), None)
+            .unwrap();
+        tx.send(
+            trajx_log::LogRecord::Radar(common::radar_at(&radar, f.t)),
+            None,
+        )
+        .unwrap();
+    }
+    // then a simulator's ground truth: an application channel, in chunks of its own
+    let channel = trajx_log::ChannelSpec {
+        topic: "/sim/truth_test",
+        schema_name: "test.Truth",
+        schema: r#"{"type":"object"}"#,
+    };
+    let t_end = frames.last().unwrap().t;
+    for k in 0..20 {
+        let message = serde_json::json!({ "vehicle": k, "samples": vec![1.5_f64; 2000] });
+        tx.send(
+            trajx_log::LogRecord::Custom(trajx_log::CustomRecord {
+                channel,
+                t: t_end,
+                message,
+            }),
+            None,
+        )
+        .unwrap();
+    }
+    let path = w.finish().unwrap().files[0].path.clone();
+    let full = LogReader::open(&path).unwrap();
+    assert_eq!(
+        full.messages()
+            .iter()
+            .filter(|m| m.topic == channel.topic)
+            .count(),
+        20
+    );
+    let mut stream = RawStream::open(&path).unwrap();
+    let streamed: Vec<RawRecord> = stream.by_ref().map(Result::unwrap).collect();
+    let in_memory: Vec<RawRecord> = full.raw_measurements().map(Result::unwrap).collect();
+    assert_eq!(streamed.len(), 2 * frames.len());
+    assert!(streamed == in_memory);
+    assert!(stream.stopped_by().is_none());
+    // each truth message is about 8 kB, so most have a chunk of their own
+    assert!(
+        stream.chunks_passed_over() >= 10,
+        "{} chunks passed over",
+        stream.chunks_passed_over()
+    );
+}
