@@ -14,7 +14,7 @@
 //!   zstd level, no compression threads, each frame dropped once written, the file synced as
 //!   the writer syncs it). Time: from the writer's creation to the finished, synced file.
 //!   `mcap-json I`: the JSON of frame I.
-//! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED`: the tracker rows' stream
+//! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED [REPEAT]`: the tracker rows' stream
 //!   ([`trajx_benches::report::box_stream`]) as CSV for the Python side, and the fusion
 //!   tracker (camera only) over it: seconds per frame; value: live tracks at the end.
 //! - `encode FORMAT CHANNEL N DIR`: N messages of `tracks` (20 live tracks each) or
@@ -319,7 +319,9 @@ fn gen_stream(n: usize, frames: usize, seed: u64, out: &str) {
 
 /// The fusion tracker, camera only, over the stream: seconds per frame (whole stream, the
 /// conversion to camera frames done before the clock starts) and the live tracks at the end.
-fn track_fusion(n: usize, frames: usize, seed: u64) -> (f64, usize) {
+/// With `repeat` > 1 (for profiles, where building the stream would otherwise dominate), a
+/// fresh tracker runs over the stream `repeat` times and the median pass counts.
+fn track_fusion(n: usize, frames: usize, seed: u64, repeat: usize) -> (f64, usize) {
     let c = StreamConfig::peers(n, frames, seed);
     let input: Vec<_> = box_stream(&c)
         .iter()
@@ -329,13 +331,19 @@ fn track_fusion(n: usize, frames: usize, seed: u64) -> (f64, usize) {
         mode: SensorMode::CameraOnly,
         ..FusionConfig::default()
     };
-    let mut tracker = FusionTracker::new(cfg).unwrap();
-    let start = Instant::now();
-    for f in &input {
-        std::hint::black_box(tracker.process(f).unwrap());
+    let mut passes = Vec::with_capacity(repeat);
+    let mut live = 0;
+    for _ in 0..repeat.max(1) {
+        let mut tracker = FusionTracker::new(cfg).unwrap();
+        let start = Instant::now();
+        for f in &input {
+            std::hint::black_box(tracker.process(f).unwrap());
+        }
+        passes.push(start.elapsed().as_secs_f64() / frames as f64);
+        live = tracker.live_count();
     }
-    let secs = start.elapsed().as_secs_f64();
-    (secs / frames as f64, tracker.live_count())
+    passes.sort_by(f64::total_cmp);
+    (passes[passes.len() / 2], live)
 }
 
 /// Measurement `k` of the RTS row (30 Hz, a vehicle at 25 m/s with a weave; the Python side
@@ -392,6 +400,8 @@ fn rts(n: usize, reps: usize) -> (f64, f64) {
             track_id: TrackId(1),
             model,
             steps,
+            camera_measurements: Vec::new(),
+            radar_measurements: Vec::new(),
             max_score: 1.0,
             hits: n,
         };
@@ -513,6 +523,7 @@ fn main() {
                     arg(1).parse().unwrap(),
                     arg(2).parse().unwrap(),
                     arg(3).parse().unwrap(),
+                    args.get(4).map_or(1, |r| r.parse().unwrap()),
                 );
                 (secs, live as f64)
             }

@@ -658,7 +658,7 @@ fn track_fused_camera(
     for f in &finished {
         let mut detections = Vec::new();
         for s in &f.steps {
-            let Some(trajx_track::Observation::Camera { measurement, .. }) = &s.observation else {
+            let Some(trajx_track::Observed::Camera { measurement, .. }) = f.observation(s) else {
                 continue;
             };
             let Some(&(n, k)) = frame_at.get(&s.t.as_nanos()) else {

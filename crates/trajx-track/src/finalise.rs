@@ -32,7 +32,7 @@ use trajx_core::{
 
 use crate::TrackError;
 use crate::error::{check_positive, check_range};
-use crate::history::{FinishedTrack, Observation, best_class};
+use crate::history::{FinishedTrack, Observed, best_class};
 use crate::kalman::{Gaussian, cov4_from};
 use crate::smooth::{SmoothedSample, interpolate, smooth};
 
@@ -153,15 +153,15 @@ fn dims_and_class(
     let mut radar_heading = None;
     let ok = |v: f64| v.is_finite() && v > 0.0;
     for s in &track.steps {
-        match &s.observation {
-            Some(Observation::Camera { measurement: m, .. }) => {
+        match track.observation(s) {
+            Some(Observed::Camera { measurement: m, .. }) => {
                 votes[m.detection.class.index()] += m.detection.score;
                 let w = rw.weight(m.position_m[0].hypot(m.position_m[1]));
                 if let Some(x) = m.width_m.filter(|&x| ok(x)) {
                     cam_w.push((x, w));
                 }
             }
-            Some(Observation::Radar { measurement: m, .. }) => {
+            Some(Observed::Radar { measurement: m, .. }) => {
                 let o = &m.object;
                 let p = o
                     .existence_probability
@@ -286,8 +286,8 @@ fn resample(
         let a = &samples[i];
         if a.t == t {
             points.push(point(t, &a.smoothed, a.kind, a.sensors));
-        } else if let Some(b) = samples.get(i + 1) {
-            let g = interpolate(&track.model, a, b, t)?;
+        } else if let (Some(step), Some(b)) = (track.steps.get(i), samples.get(i + 1)) {
+            let g = interpolate(&track.model, step, b, t)?;
             points.push(point(t, &g, SampleKind::Interpolated, Sensors::NONE));
         }
         t = t.add_nanos(period_ns);

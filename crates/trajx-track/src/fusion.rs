@@ -98,6 +98,7 @@ use trajx_core::{
 use crate::assign;
 use crate::history::best_class;
 pub use crate::history::{FilterStep, FinishedTrack, Observation};
+use crate::history::{History, NewObservation};
 use crate::kalman::{CvModel, Gaussian, StateMat, StateVec, cov4_from};
 use crate::{TrackError, finalise::RangeWeight};
 
@@ -266,53 +267,9 @@ struct Track {
     camera_width: WeightedMean,
     radar_width: WeightedMean,
     radar_length: WeightedMean,
-    /// The filter history, compact (see [`StepRecord`]); [`FilterStep`]s are built from it
-    /// when the track finishes.
-    steps: Vec<StepRecord>,
-    /// The radar measurements of the history, in step order ([`StepObservation::Radar`]).
-    radar_obs: Vec<RadarMeasurement>,
-}
-
-/// What a [`StepRecord`] was updated with: a camera measurement inline (small), a radar
-/// measurement by reference to the track's `radar_obs` (large, and rarer per step).
-#[derive(Debug, Clone, Copy)]
-enum StepObservation {
-    None,
-    Camera {
-        index: usize,
-        measurement: CameraMeasurement,
-    },
-    Radar {
-        index: usize,
-    },
-}
-
-impl StepObservation {
-    /// The record of `obs`; a radar measurement goes to the end of `radar_obs`.
-    fn from(obs: Observation, radar_obs: &mut Vec<RadarMeasurement>) -> Self {
-        match obs {
-            Observation::Camera { index, measurement } => Self::Camera { index, measurement },
-            Observation::Radar { index, measurement } => {
-                radar_obs.push(measurement);
-                Self::Radar { index }
-            }
-        }
-    }
-}
-
-/// One step of a live track's filter history: what a [`FilterStep`] holds, with the radar
-/// measurement kept apart. The prediction to a step (which the smoother recomputes) is that of
-/// the previous step's filtered estimate over the time between them, the same call on the same
-/// values as in [`FusionTracker::process`], so it is bitwise the one the tracker used. Growing
-/// and copying the history was the largest cost of a tracker step.
-#[derive(Debug, Clone, Copy)]
-struct StepRecord {
-    t: Timestamp,
-    sensor: SensorId,
-    kind: SampleKind,
-    sensors: Sensors,
-    filtered: Gaussian,
-    observation: StepObservation,
+    /// The filter history: the [`FinishedTrack`]'s steps and measurements, moved into it when
+    /// the track finishes.
+    history: History,
 }
 
 impl Track {
@@ -360,46 +317,9 @@ impl Track {
         }
     }
 
-    fn into_finished(mut self, model: CvModel) -> FinishedTrack {
-        while self
-            .steps
-            .last()
-            .is_some_and(|s| s.kind != SampleKind::Measured)
-        {
-            self.steps.pop();
-        }
-        let mut steps = Vec::with_capacity(self.steps.len());
-        let mut radar = self.radar_obs.into_iter();
-        let mut prev: Option<&StepRecord> = None;
-        for rec in &self.steps {
-            let dt_secs = prev.map_or(0.0, |p| rec.t.secs_since(p.t));
-            let observation = match rec.observation {
-                StepObservation::None => None,
-                StepObservation::Camera { index, measurement } => {
-                    Some(Observation::Camera { index, measurement })
-                }
-                StepObservation::Radar { index } => radar
-                    .next()
-                    .map(|measurement| Observation::Radar { index, measurement }),
-            };
-            steps.push(FilterStep {
-                t: rec.t,
-                dt_secs,
-                sensor: rec.sensor,
-                filtered: rec.filtered,
-                kind: rec.kind,
-                sensors: rec.sensors,
-                observation,
-            });
-            prev = Some(rec);
-        }
-        FinishedTrack {
-            track_id: self.id,
-            model,
-            steps,
-            max_score: self.max_score,
-            hits: self.hits,
-        }
+    fn into_finished(self, model: CvModel) -> FinishedTrack {
+        self.history
+            .finish(self.id, model, self.max_score, self.hits)
     }
 }
 
@@ -511,7 +431,9 @@ fn is_duplicate(
 }
 
 fn range_of(p: [f64; 2]) -> f64 {
-    p[0].hypot(p[1])
+    // not `hypot`: its overflow care is not needed for validated positions and it was 4 % of
+    // a camera frame
+    (p[0] * p[0] + p[1] * p[1]).sqrt()
 }
 
 impl FusionTracker {
@@ -1019,7 +941,7 @@ impl FusionTracker {
                                 sensor,
                                 post,
                                 Sensors::CAMERA,
-                                Observation::Camera {
+                                NewObservation::Camera {
                                     index: i,
                                     measurement: *m,
                                 },
@@ -1066,7 +988,7 @@ impl FusionTracker {
                         sensor,
                         est,
                         Sensors::CAMERA,
-                        Observation::Camera {
+                        NewObservation::Camera {
                             index: i,
                             measurement: *m,
                         },
@@ -1267,7 +1189,7 @@ impl FusionTracker {
                 .filter(|p| p.is_finite())
                 .unwrap_or(1.0);
             let w = RangeWeight::new(cfg.range_half_weight_m).weight(range_of(m.position_m));
-            let obs = Observation::Radar {
+            let obs = NewObservation::Radar {
                 index: i,
                 measurement: m.clone(),
             };
@@ -1422,14 +1344,14 @@ impl FusionTracker {
             if hit || tr.last_sensor != sensor || tr.t >= t {
                 continue;
             }
-            tr.steps.push(StepRecord {
+            tr.history.push(
                 t,
                 sensor,
-                kind: SampleKind::Predicted,
-                sensors: Sensors::NONE,
-                filtered: c.pred,
-                observation: StepObservation::None,
-            });
+                SampleKind::Predicted,
+                Sensors::NONE,
+                c.pred,
+                None,
+            );
             tr.est = c.pred;
             tr.t = t;
         }
@@ -1441,23 +1363,15 @@ impl FusionTracker {
         sensor: SensorId,
         est: Gaussian,
         sensors: Sensors,
-        obs: Observation,
+        obs: NewObservation,
         score: f64,
     ) -> usize {
         let id = TrackId(self.next_id);
         self.next_id += 1;
         self.stats.tracks_created += 1;
         self.stats.measurements_applied += 1;
-        let mut steps = Vec::with_capacity(STEPS_RESERVED);
-        let mut radar_obs = Vec::new();
-        steps.push(StepRecord {
-            t,
-            sensor,
-            kind: SampleKind::Measured,
-            sensors,
-            filtered: est,
-            observation: StepObservation::from(obs, &mut radar_obs),
-        });
+        let mut history = History::with_capacity(STEPS_RESERVED);
+        history.push(t, sensor, SampleKind::Measured, sensors, est, Some(obs));
         self.tracks.push(Track {
             id,
             est,
@@ -1476,8 +1390,7 @@ impl FusionTracker {
             camera_width: WeightedMean::default(),
             radar_width: WeightedMean::default(),
             radar_length: WeightedMean::default(),
-            steps,
-            radar_obs,
+            history,
         });
         self.tracks.len() - 1
     }
@@ -1502,18 +1415,12 @@ impl Track {
         sensor: SensorId,
         post: Gaussian,
         sensors: Sensors,
-        obs: Observation,
+        obs: NewObservation,
         score: f64,
         confirm_hits: usize,
     ) {
-        self.steps.push(StepRecord {
-            t,
-            sensor,
-            kind: SampleKind::Measured,
-            sensors,
-            filtered: post,
-            observation: StepObservation::from(obs, &mut self.radar_obs),
-        });
+        self.history
+            .push(t, sensor, SampleKind::Measured, sensors, post, Some(obs));
         self.est = post;
         self.t = t;
         self.last_update_t = t;

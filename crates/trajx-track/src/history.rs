@@ -11,22 +11,48 @@ use trajx_core::{
 
 use crate::kalman::{CvModel, Gaussian};
 
-/// What a measured step was updated with.
-#[derive(Debug, Clone, PartialEq)]
+/// Which measurement a measured step was updated with: its index in its frame, and where
+/// the [`FinishedTrack`] keeps it ([`FinishedTrack::observation`] looks it up).
+///
+/// The measurements live apart from the steps ([`FinishedTrack::camera_measurements`],
+/// [`FinishedTrack::radar_measurements`]): a radar measurement is several hundred bytes, and
+/// with them inline a step was 504 bytes, most of it unused by the smoother, which reads every
+/// step's estimate; the tracker's live history is these same vectors, so finishing a track
+/// moves them instead of copying every step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Observation {
     /// A camera measurement.
     Camera {
         /// Its index in its frame.
         index: usize,
+        /// Its index in [`FinishedTrack::camera_measurements`].
+        slot: usize,
+    },
+    /// A radar measurement.
+    Radar {
+        /// Its index in its frame.
+        index: usize,
+        /// Its index in [`FinishedTrack::radar_measurements`].
+        slot: usize,
+    },
+}
+
+/// A step's measurement, looked up in its track ([`FinishedTrack::observation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Observed<'a> {
+    /// A camera measurement.
+    Camera {
+        /// Its index in its frame.
+        index: usize,
         /// The measurement.
-        measurement: CameraMeasurement,
+        measurement: &'a CameraMeasurement,
     },
     /// A radar measurement.
     Radar {
         /// Its index in its frame.
         index: usize,
         /// The measurement.
-        measurement: RadarMeasurement,
+        measurement: &'a RadarMeasurement,
     },
 }
 
@@ -37,7 +63,7 @@ pub enum Observation {
 /// predicted with the track's [`CvModel`] over `dt_secs` ([`Gaussian::predict`]), and the
 /// smoother recomputes it that way (bitwise the forward filter's, when the filter predicted
 /// with the same call).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FilterStep {
     /// Time of the step.
     pub t: Timestamp,
@@ -54,7 +80,7 @@ pub struct FilterStep {
     pub kind: SampleKind,
     /// Which sensors contributed.
     pub sensors: Sensors,
-    /// The measurement applied, for measured steps.
+    /// The measurement applied, for measured steps (kept in the track, see [`Observation`]).
     pub observation: Option<Observation>,
 }
 
@@ -68,10 +94,140 @@ pub struct FinishedTrack {
     pub model: CvModel,
     /// Filter steps in time order, ending with a measured step.
     pub steps: Vec<FilterStep>,
+    /// The camera measurements the steps name ([`Observation::Camera`]'s `slot`), in step
+    /// order.
+    pub camera_measurements: Vec<CameraMeasurement>,
+    /// The radar measurements the steps name ([`Observation::Radar`]'s `slot`), in step
+    /// order.
+    pub radar_measurements: Vec<RadarMeasurement>,
     /// Best measurement score.
     pub max_score: f64,
     /// Number of measured steps.
     pub hits: usize,
+}
+
+impl FinishedTrack {
+    /// The measurement `step` was updated with (`None` for a predicted step, or when its slot
+    /// is not in this track's measurements).
+    #[must_use]
+    pub fn observation(&self, step: &FilterStep) -> Option<Observed<'_>> {
+        match step.observation? {
+            Observation::Camera { index, slot } => Some(Observed::Camera {
+                index,
+                measurement: self.camera_measurements.get(slot)?,
+            }),
+            Observation::Radar { index, slot } => Some(Observed::Radar {
+                index,
+                measurement: self.radar_measurements.get(slot)?,
+            }),
+        }
+    }
+}
+
+/// A track's filter history while it lives: the [`FinishedTrack`]'s vectors, grown step by
+/// step, so that finishing the track is a move.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct History {
+    pub steps: Vec<FilterStep>,
+    pub camera: Vec<CameraMeasurement>,
+    pub radar: Vec<RadarMeasurement>,
+}
+
+/// What the tracker updates a step with, before it is stored in a [`History`].
+#[derive(Debug, Clone)]
+pub(crate) enum NewObservation {
+    /// A camera measurement and its index in its frame.
+    Camera {
+        index: usize,
+        measurement: CameraMeasurement,
+    },
+    /// A radar measurement and its index in its frame.
+    Radar {
+        index: usize,
+        measurement: RadarMeasurement,
+    },
+}
+
+impl History {
+    /// An empty history with room for `steps` steps.
+    pub fn with_capacity(steps: usize) -> Self {
+        Self {
+            steps: Vec::with_capacity(steps),
+            camera: Vec::with_capacity(steps),
+            radar: Vec::new(),
+        }
+    }
+
+    /// The time of the last step.
+    pub fn last_t(&self) -> Option<Timestamp> {
+        self.steps.last().map(|s| s.t)
+    }
+
+    /// Appends a step at `t` (its `dt_secs` from the previous step's time, as the smoother
+    /// expects), its measurement stored apart.
+    pub fn push(
+        &mut self,
+        t: Timestamp,
+        sensor: SensorId,
+        kind: SampleKind,
+        sensors: Sensors,
+        filtered: Gaussian,
+        obs: Option<NewObservation>,
+    ) {
+        let dt_secs = self.last_t().map_or(0.0, |prev| t.secs_since(prev));
+        let observation = obs.map(|o| match o {
+            NewObservation::Camera { index, measurement } => {
+                self.camera.push(measurement);
+                Observation::Camera {
+                    index,
+                    slot: self.camera.len() - 1,
+                }
+            }
+            NewObservation::Radar { index, measurement } => {
+                self.radar.push(measurement);
+                Observation::Radar {
+                    index,
+                    slot: self.radar.len() - 1,
+                }
+            }
+        });
+        self.steps.push(FilterStep {
+            t,
+            dt_secs,
+            sensor,
+            filtered,
+            kind,
+            sensors,
+            observation,
+        });
+    }
+
+    /// The finished track: the trailing predicted steps dropped (they name no measurement),
+    /// the vectors moved.
+    pub fn finish(
+        mut self,
+        track_id: TrackId,
+        model: CvModel,
+        max_score: f64,
+        hits: usize,
+    ) -> FinishedTrack {
+        while self
+            .steps
+            .last()
+            .is_some_and(|s| s.kind != SampleKind::Measured)
+        {
+            self.steps.pop();
+        }
+        FinishedTrack {
+            track_id,
+            model,
+            steps: self.steps,
+            camera_measurements: self.camera,
+            radar_measurements: self.radar,
+            max_score,
+            hits,
+        }
+    }
 }
 
 /// The class with the most votes (first in [`ObjectClass::ALL`] order on ties; `Unknown` when

@@ -97,7 +97,7 @@ pub use fusion::{
     Association, CameraGate, FusionConfig, FusionTracker, GateReport, SensorMode,
     SkippedMeasurement, StepOutput, TrackerStats,
 };
-pub use history::{FilterStep, FinishedTrack, Observation};
+pub use history::{FilterStep, FinishedTrack, Observation, Observed};
 pub use iou::{IouConfig, IouHit, IouTrack, IouTracker, track_iou};
 pub use kalman::{CvModel, Gaussian, StateMat, StateVec};
 pub use smooth::{SmoothedSample, smooth};

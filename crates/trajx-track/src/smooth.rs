@@ -22,15 +22,16 @@ use crate::TrackError;
 use crate::history::{FilterStep, FinishedTrack};
 use crate::kalman::{CvModel, Gaussian, StateVec, Sym4, predict_cov};
 
-/// One smoothed sample.
+mod backward;
+
+/// One smoothed sample (the forward filter's estimate at the same time is its
+/// [`FilterStep`]'s, at the same index of the track's steps).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothedSample {
     /// Time.
     pub t: Timestamp,
     /// The smoothed estimate.
     pub smoothed: Gaussian,
-    /// The forward filter's estimate at the same time.
-    pub filtered: Gaussian,
     /// Measured, predicted or interpolated.
     pub kind: SampleKind,
     /// Which sensors contributed.
@@ -226,12 +227,26 @@ pub fn smooth_steps(
     let end = SmoothedSample {
         t: last.t,
         smoothed: last.filtered,
-        filtered: last.filtered,
         kind: last.kind,
         sensors: last.sensors,
     };
     let mut out = vec![end; n];
-    let model = &track.model;
+    backward::run(&track.model, steps, &mut out)?;
+    Ok(out)
+}
+
+/// The backward recursion over `steps` into `out` (as long, its last sample already the last
+/// step's filtered estimate); [`backward::run`] calls it compiled for the CPU it runs on.
+#[inline(always)]
+fn backward_pass(
+    model: &CvModel,
+    steps: &[FilterStep],
+    out: &mut [SmoothedSample],
+) -> Result<(), TrackError> {
+    let n = steps.len().min(out.len());
+    let Some(last) = steps[..n].last() else {
+        return Ok(());
+    };
     let mut xs = vec4(&last.filtered.x);
     let mut ps = Sym4::upper(&last.filtered.p);
     let mut dt = last.dt_secs;
@@ -250,11 +265,10 @@ pub fn smooth_steps(
             x: StateVec::from(xs),
             p: ps.matrix(),
         };
-        o.filtered = s.filtered;
         o.kind = s.kind;
         o.sensors = s.sensors;
     }
-    Ok(out)
+    Ok(())
 }
 
 #[inline]
@@ -262,15 +276,16 @@ fn vec4(v: &StateVec) -> [f64; 4] {
     [v[0], v[1], v[2], v[3]]
 }
 
-/// The smoothed estimate at a time `t` between two smoothed samples `a` and `b`
-/// (`a.t <= t <= b.t`), exactly as if `t` had been a prediction-only step of the forward pass:
-/// predict `a`'s filtered estimate to `t`, then run the RTS step against `b`'s smoothed estimate.
+/// The smoothed estimate at a time `t` between the filter step `a` and the smoothed sample `b`
+/// of the step after it (`a.t <= t <= b.t`), exactly as if `t` had been a prediction-only step
+/// of the forward pass: predict `a`'s filtered estimate to `t`, then run the RTS step against
+/// `b`'s smoothed estimate.
 ///
 /// # Errors
 /// [`TrackError::Numerical`] when a covariance is not positive definite.
 pub fn interpolate(
     model: &CvModel,
-    a: &SmoothedSample,
+    a: &FilterStep,
     b: &SmoothedSample,
     t: Timestamp,
 ) -> Result<Gaussian, TrackError> {
@@ -362,13 +377,21 @@ mod tests {
                 track_id: TrackId(1),
                 model,
                 steps,
+                camera_measurements: Vec::new(),
+                radar_measurements: Vec::new(),
                 max_score: 1.0,
                 hits: 5,
             }
         };
         let plain = smooth(&build(false)).unwrap();
         let with_mid = smooth(&build(true)).unwrap();
-        let g = interpolate(&model, &plain[2], &plain[3], Timestamp::from_secs_f64(0.25)).unwrap();
+        let g = interpolate(
+            &model,
+            &build(false).steps[2],
+            &plain[3],
+            Timestamp::from_secs_f64(0.25),
+        )
+        .unwrap();
         let m = &with_mid[3];
         assert!(
             (g.x - m.smoothed.x).abs().max() < 1e-9,

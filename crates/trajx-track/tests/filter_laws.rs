@@ -170,6 +170,8 @@ proptest! {
             track_id: TrackId(1),
             model,
             steps: steps.clone(),
+            camera_measurements: Vec::new(),
+            radar_measurements: Vec::new(),
             max_score: 1.0,
             hits: steps.len(),
         };
@@ -236,6 +238,8 @@ fn smoother_beats_the_filter_on_a_noisy_straight_line() {
         track_id: TrackId(1),
         model,
         steps: steps.clone(),
+        camera_measurements: Vec::new(),
+        radar_measurements: Vec::new(),
         max_score: 1.0,
         hits: 200,
     };
