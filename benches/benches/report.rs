@@ -26,7 +26,8 @@
 //!   of the protobuf file.
 //! - `detect KIND REPS [FILTER]`: FastestDet (the project's ONNX model, `/work/shared/data`,
 //!   one intra-op thread) on a 1920x1080 street frame in `rgb` or `yuv420`: REPS rounds of
-//!   pre-processing to 352x352 (`area` or `bilinear`), inference and post-processing, each
+//!   pre-processing to 352x352 (`area`, `bilinear`, or `floor`: the frame's bytes read once
+//!   instead, its memory floor), inference and post-processing, each
 //!   stage timed; secs: the median inference, value: the median pre- plus post-processing.
 //! - `rts N REPS`: forward Kalman filter + RTS smoother over N samples; value: the first
 //!   filtered sample's smoothed x. `homography REPS`, `undistort REPS`: 1M points (value of `undistort`: the
@@ -254,8 +255,11 @@ fn detect(kind: &str, reps: usize, filter: &str) -> (f64, f64) {
     config.keep_classes = None;
     config.nms_mode = NmsMode::ClassAgnostic;
     config.warmup_runs = 3;
+    // `floor`: the frame's bytes read once where pre-processing reads them (after an
+    // inference), instead of pre-processing: the memory floor in the same cache state.
+    let floor = filter == "floor";
     config.input.filter = match filter {
-        "" | "area" => trajx_detect::ResizeFilter::Area,
+        "" | "area" | "floor" => trajx_detect::ResizeFilter::Area,
         "bilinear" => trajx_detect::ResizeFilter::Bilinear,
         other => panic!("unknown filter {other}"),
     };
@@ -270,6 +274,17 @@ fn detect(kind: &str, reps: usize, filter: &str) -> (f64, f64) {
     let (mut inf, mut pre_post) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
     let mut pre_only = Vec::with_capacity(reps);
     for _ in 0..reps {
+        if floor {
+            let start = Instant::now();
+            std::hint::black_box(frame_sum(std::hint::black_box(&frame)));
+            let read = start.elapsed().as_secs_f64();
+            let start = Instant::now();
+            det.infer().unwrap();
+            inf.push(start.elapsed().as_secs_f64());
+            pre_post.push(read);
+            pre_only.push(read);
+            continue;
+        }
         let start = Instant::now();
         let transform = match &frame {
             FrameImage::Rgb(image) => det.preprocess(std::hint::black_box(image)).unwrap(),
@@ -296,6 +311,20 @@ fn detect(kind: &str, reps: usize, filter: &str) -> (f64, f64) {
         pre_post[reps / 2] * 1e3
     );
     (inf[reps / 2], pre_post[reps / 2])
+}
+
+/// Every byte of the frame's pixels added once, eight at a time.
+fn frame_sum(frame: &trajx_detect::source::FrameImage) -> u64 {
+    use trajx_detect::source::FrameImage;
+    let planes = match frame {
+        FrameImage::Rgb(image) => vec![image.as_raw().as_slice()],
+        FrameImage::Yuv420(image) => vec![image.y(), image.u(), image.v()],
+    };
+    planes
+        .iter()
+        .flat_map(|p| p.chunks_exact(8))
+        .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+        .fold(0, u64::wrapping_add)
 }
 
 /// Writes the tracker stream as CSV (`frame,t_ns,x1,y1,x2,y2,score`) for the Python side.

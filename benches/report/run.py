@@ -445,6 +445,7 @@ def main():
     if "ORT_DYLIB_PATH" not in os.environ:
         os.environ["ORT_DYLIB_PATH"] = os.path.join(ROOT, ".cache", "onnxruntime",
                                                     "libonnxruntime.so.1.31.1")
+    all_cores = sorted(os.sched_getaffinity(0))
     core = args.core if args.core is not None else max(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})
     load_before = os.getloadavg()
@@ -529,10 +530,13 @@ def main():
 
     rss = {}
 
-    def replay_once(secs):
-        wall, mb = timed_child([cli, "replay", *recordings[secs], "--out",
+    def replay_once(secs, cores):
+        # the replay is an offline batch job: its row runs on every core (its three threads:
+        # reading and tracking, serialising, compressing), the "one core" row pinned as the rest
+        pin = ",".join(map(str, sorted(os.sched_getaffinity(0) if cores == 1 else all_cores)))
+        wall, mb = timed_child(["taskset", "-c", pin, cli, "replay", *recordings[secs], "--out",
                                 os.path.join(tmp, f"replay{secs}")], tmp)
-        rss.setdefault(secs, []).append(mb)
+        rss.setdefault((secs, cores), []).append(mb)
         return wall
     for rnd in range(args.rounds):
         # MCAP: three sides, rotated
@@ -571,8 +575,12 @@ def main():
                               f"det_ort_{kind}", lambda: ort_infer(ort_sess, ort_feed, args.detect_reps)))
                 pairs.append((f"det_{kind}_bl", lambda kind=kind: det_share(kind, "bilinear"),
                               f"det_cv_{kind}", lambda kind=kind: cv_pre(cv_hd[kind], kind, args.detect_reps)))
+                pairs.append((f"det_{kind}_fl", lambda kind=kind: det_share(kind, "floor"),
+                              f"det_ortf_{kind}", lambda: ort_infer(ort_sess, ort_feed, args.detect_reps)))
         if "replay" in groups:
-            pairs.append(("replay_300", lambda: replay_once(300), "replay_600", lambda: replay_once(600)))
+            pairs.append(("replay_300", lambda: replay_once(300, 2), "replay_600", lambda: replay_once(600, 2)))
+            pairs.append(("replay_300_1c", lambda: replay_once(300, 1),
+                          "replay_600_1c", lambda: replay_once(600, 1)))
         for ka, fa, kb, fb in pairs:
             order = [(ka, fa), (kb, fb)] if rnd % 2 == 0 else [(kb, fb), (ka, fa)]
             for key, fn in order:
@@ -687,6 +695,13 @@ def main():
             rows.append((f"... bilinear, 1080p {label}: our pre+post vs Python cv2 pre-processing alone "
                          f"({conv}cv2.resize INTER_LINEAR, planar float /255)", f"{med(f'det_pp_{key}') * 1e3:.2f} ms",
                          f"{med(f'det_cv_{kind}') * 1e3:.2f} ms", fmt_ratio(r), "", None))
+        for kind, label, mb in (("rgb", "RGB", 6.2), ("yuv420", "YUV 4:2:0", 3.1)):
+            key = f"{kind}_floor"
+            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{key}"], t[f"det_inf_{key}"])])
+            rows.append((f"detector memory floor, 1080p {label} ({mb} MB): its bytes read once where "
+                         f"pre-processing reads them (after an inference), share of FastestDet inference",
+                         f"{med(f'det_pp_{key}') * 1e3:.2f} ms / {med(f'det_inf_{key}') * 1e3:.2f} ms", "",
+                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "measurement", None))
         t["det_inf_all"] = t["det_rgb"] + t["det_yuv420"]
         t["det_ort_all"] = t["det_ort_rgb"] + t["det_ort_yuv420"]
         r = ratio("det_ort_all", "det_inf_all")
@@ -695,15 +710,20 @@ def main():
                      fmt_ratio(r), "", None))
     if "replay" in groups:
         r = spread([300.0 / w for w in t["replay_300"]])
-        rows.append(("replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
-                     "replay`, release; recorded seconds per wall-clock second)",
+        rows.append((f"replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
+                     f"replay`, release, on all {len(all_cores)} cores: 3 threads, reading and tracking, "
+                     "serialising, compressing; recorded seconds per wall-clock second)",
                      f"{r[0]:.0f}x real time ({med('replay_300'):.2f} s)", "",
                      f"**{r[0]:.0f}x** ({r[1]:.0f}-{r[2]:.0f})", ">= 1000x", r[0] >= 1000))
-        mem = spread([b / a for a, b in zip(rss[300], rss[600])])
+        r1 = spread([300.0 / w for w in t["replay_300_1c"]])
+        rows.append(("... the same pinned to one core", f"{r1[0]:.0f}x real time "
+                     f"({med('replay_300_1c'):.2f} s)", "", f"{r1[0]:.0f}x ({r1[1]:.0f}-{r1[2]:.0f})",
+                     "", None))
+        mem = spread([b / a for a, b in zip(rss[(300, 2)], rss[(600, 2)])])
         r600 = spread([600.0 / w for w in t["replay_600"]])
         rows.append((f"... its peak memory against a 600 s recording's (peak RSS of the replay process; "
                      f"the 600 s replay at {r600[0]:.0f}x real time)",
-                     f"{statistics.median(rss[300]):.1f} MB", f"600 s: {statistics.median(rss[600]):.1f} MB",
+                     f"{statistics.median(rss[(300, 2)]):.1f} MB", f"600 s: {statistics.median(rss[(600, 2)]):.1f} MB",
                      f"**{mem[0]:.2f}x** ({mem[1]:.2f}-{mem[2]:.2f})", "flat: 600 s / 300 s <= 1.10x",
                      mem[0] <= 1.10))
     if "latency" in groups:
@@ -781,11 +801,13 @@ def main():
         "rows: the same calls with `filter = bilinear` (OpenCV's INTER_LINEAR, equal to cv2's on "
         "this frame, tests/opencv_resize.rs), beside Python's pre-processing alone in the same "
         "rounds: cv2.resize INTER_LINEAR, planar float /255 (YUV: cv2.cvtColor I420 to BGR first); "
-        "its ratio is cv2's time over our pre+post.",
+        "its ratio is cv2's time over our pre+post. The floor rows: the same calls, the frame's "
+        "bytes added once (eight at a time) in place of pre-processing, so in the cache state "
+        "pre-processing finds them in (after the previous inference).",
         "- Replay: `trajx-rs sim record` of fixtures/scenarios/traffic_long.toml (300 s, about "
         "20 vehicles per minute) and of the same scene at 600 s, made once per report run; "
-        "`trajx-rs replay <files> --out <scratch>`; wall time and peak RSS from the child's "
-        "rusage, the two lengths alternating every round.",
+        "`trajx-rs replay <files> --out <scratch>`, on all cores and pinned to one; wall time "
+        "and peak RSS from the child's rusage, the two lengths alternating every round.",
         f"- Latency: the same scene at 4x its inflow (80 vehicles per minute), "
         f"{args.latency_secs:.0f} s; `trajx-rs sim config` for its site, `trajx-rs run --set "
         "pipeline.reorder_window_secs=0` (release) and `trajx-rs sim stream --speed 1` into it "
