@@ -92,6 +92,60 @@ fn cover(tr: &Trajectory, v: &VehicleTruth) -> f64 {
     near as f64 / zone.len().max(1) as f64
 }
 
+/// Checks a run in which one camera frame of `cameras` was damaged: that frame alone refused,
+/// no frame late, the recording spanning the scene, every other camera frame recorded.
+/// Returns the recording.
+fn assert_one_camera_frame_refused(
+    summary: &RunSummary,
+    sim: &Simulation,
+    cameras: u64,
+) -> LogReader {
+    let camera = sim.site().camera_sensor_id;
+    println!(
+        "clock refused {:?}, late {}, trajectories {}",
+        summary.clock_refused, summary.stats.reorder.late, summary.stats.trajectories
+    );
+    assert_eq!(summary.clock_refused.get(&camera), Some(&1));
+    assert_eq!(summary.clock_refused.values().sum::<u64>(), 1);
+    assert_eq!(
+        summary.stats.reorder.late, 0,
+        "no later frame dropped as late"
+    );
+    let log = LogReader::open_all(&summary.files).unwrap();
+    let times: Vec<u64> = log.messages().iter().map(|m| m.log_time_ns).collect();
+    let span_secs = (times.iter().max().unwrap() - times.iter().min().unwrap()) as f64 * 1e-9;
+    println!("recording span {span_secs} s");
+    assert!(
+        span_secs < 60.0,
+        "the 45 s scene's recording spans {span_secs} s"
+    );
+    // the camera's other frames all reached the recording
+    let frames = log
+        .raw_measurements()
+        .filter(|r| matches!(r, Ok(trajx_core::RawRecord::Camera(_))))
+        .count();
+    assert_eq!(frames as u64, cameras - 1);
+    assert!(summary.stats.trajectories > 5);
+    log
+}
+
+/// Each of `vehicles` has one trajectory in `log` that follows it over most of its way.
+fn assert_each_followed_once(log: &LogReader, vehicles: &[VehicleTruth]) {
+    let trajectories: Vec<Trajectory> = log.trajectories().map(|r| r.unwrap().trajectory).collect();
+    for v in vehicles {
+        let covering: Vec<f64> = trajectories
+            .iter()
+            .map(|tr| cover(tr, v))
+            .filter(|c| *c > 0.1)
+            .collect();
+        assert!(
+            covering.len() == 1 && covering[0] > 0.9,
+            "vehicle {}: covers {covering:?}",
+            v.id
+        );
+    }
+}
+
 #[tokio::test(start_paused = true)]
 async fn a_detection_frame_a_year_ahead_is_refused_and_stretches_nothing() {
     let mut cameras = 0;
@@ -104,27 +158,7 @@ async fn a_detection_frame_a_year_ahead_is_refused_and_stretches_nothing() {
         }
     })
     .await;
-    let camera = sim.site().camera_sensor_id;
-    assert_eq!(summary.clock_refused.get(&camera), Some(&1));
-    assert_eq!(summary.clock_refused.values().sum::<u64>(), 1);
-    assert_eq!(
-        summary.stats.reorder.late, 0,
-        "no later frame dropped as late"
-    );
-    let log = LogReader::open_all(&summary.files).unwrap();
-    let times: Vec<u64> = log.messages().iter().map(|m| m.log_time_ns).collect();
-    let span_secs = (times.iter().max().unwrap() - times.iter().min().unwrap()) as f64 * 1e-9;
-    assert!(
-        span_secs < 60.0,
-        "the 45 s scene's recording spans {span_secs} s"
-    );
-    // the camera's other frames all reached the recording
-    let frames = log
-        .raw_measurements()
-        .filter(|r| matches!(r, Ok(trajx_core::RawRecord::Camera(_))))
-        .count();
-    assert_eq!(frames as u64, cameras - 1);
-    assert!(summary.stats.trajectories > 5);
+    assert_one_camera_frame_refused(&summary, &sim, cameras);
 }
 
 /// A sensor whose very first frame is a year ahead. Before, the first frame set the clock
@@ -148,47 +182,11 @@ async fn a_first_frame_a_year_ahead_is_refused_and_the_rest_of_the_run_is_intact
         }
     })
     .await;
-    let camera = sim.site().camera_sensor_id;
-    println!(
-        "clock refused {:?}, late {}, trajectories {}",
-        summary.clock_refused, summary.stats.reorder.late, summary.stats.trajectories
-    );
-    assert_eq!(summary.clock_refused.get(&camera), Some(&1));
-    assert_eq!(summary.clock_refused.values().sum::<u64>(), 1);
-    assert_eq!(summary.stats.reorder.late, 0, "no frame dropped as late");
-    let log = LogReader::open_all(&summary.files).unwrap();
-    let times: Vec<u64> = log.messages().iter().map(|m| m.log_time_ns).collect();
-    let span_secs = (times.iter().max().unwrap() - times.iter().min().unwrap()) as f64 * 1e-9;
-    println!("recording span {span_secs} s");
-    assert!(
-        span_secs < 60.0,
-        "the 45 s scene's recording spans {span_secs} s"
-    );
-    let frames = log
-        .raw_measurements()
-        .filter(|r| matches!(r, Ok(trajx_core::RawRecord::Camera(_))))
-        .count();
-    assert_eq!(
-        frames as u64,
-        cameras - 1,
-        "every other camera frame recorded"
-    );
+    let log = assert_one_camera_frame_refused(&summary, &sim, cameras);
     // every vehicle that crossed the view has one trajectory following it
-    let trajectories: Vec<Trajectory> = log.trajectories().map(|r| r.unwrap().trajectory).collect();
     let crossed = crossed_after(&sim, sim.start_time());
     assert!(crossed.len() >= 5, "{} vehicles crossed", crossed.len());
-    for v in &crossed {
-        let covering: Vec<f64> = trajectories
-            .iter()
-            .map(|tr| cover(tr, v))
-            .filter(|c| *c > 0.1)
-            .collect();
-        assert!(
-            covering.len() == 1 && covering[0] > 0.9,
-            "vehicle {}: covers {covering:?}",
-            v.id
-        );
-    }
+    assert_each_followed_once(&log, &crossed);
 }
 
 #[tokio::test(start_paused = true)]
@@ -243,19 +241,7 @@ async fn a_radar_five_seconds_ahead_for_ten_seconds_is_refused_and_reported_degr
     );
     // trajectories afterwards fine: every vehicle entering the view after the step has one
     // trajectory that follows it over most of its way
-    let trajectories: Vec<Trajectory> = log.trajectories().map(|r| r.unwrap().trajectory).collect();
     let later = crossed_after(&sim, t0.add_secs(21.0));
     assert!(later.len() >= 3, "{} vehicles after the step", later.len());
-    for v in &later {
-        let covering: Vec<f64> = trajectories
-            .iter()
-            .map(|tr| cover(tr, v))
-            .filter(|c| *c > 0.1)
-            .collect();
-        assert!(
-            covering.len() == 1 && covering[0] > 0.9,
-            "vehicle {}: covers {covering:?}",
-            v.id
-        );
-    }
+    assert_each_followed_once(&log, &later);
 }
