@@ -12,6 +12,7 @@
 # and target/debug trajx-rs, as built from the working tree). SEED=1 first copies the shared
 # target's third-party debug artifacts into the old target dir (about 14 GB; the old build then
 # takes minutes instead of most of an hour on 2 cores). f4free mounts a tmpfs: needs root.
+# f3radar and f4free need python3 and the test venv's PyPI mcap (TRAJX_PYTHON), nothing else.
 set -u
 ROOT=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
 OLD=${OLD:-7fbfa6b}
@@ -20,6 +21,9 @@ export CARGO_TARGET_DIR=${CARGO_TARGET_DIR_OLD:-$ROOT/target/old-bin}
 ONLY=${ONLY:-f1 f2 f3 f3radar f4 f4free f5 f6 f7 f8}
 [ $# -gt 0 ] && ONLY="$*"
 OUT=$(mktemp -d)
+# the old build and its tests share 2 cores with other work: cargo at nice 19 (NICE), the
+# live daemons at normal priority (their timing is what they measure)
+cargo() { nice -n "${NICE:-19}" cargo "$@"; }
 want() { [[ " $ONLY " == *" $1 "* ]]; }
 
 [ -d "$WT" ] || git -C "$ROOT" worktree add --detach "$WT" "$OLD" >/dev/null
