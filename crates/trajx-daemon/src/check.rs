@@ -19,7 +19,7 @@
 //! | `pipeline.channel_capacity`, `output.foxglove_ws_queue_messages`, `tracker.confirm_hits`, `tracker.t_min` | 1 to [`MAX_CAPACITY`] (`t_min` from 0) |
 //! | `output.rotate_bytes` | [`MIN_ROTATE_BYTES`] to [`MAX_ROTATE_BYTES`] |
 //! | `output.writer_wait_max_secs` | finite, from 0 to [`MAX_WRITER_WAIT_SECS`] |
-//! | `output.finish_wait_max_secs` | finite, from 0 to [`MAX_FINISH_WAIT_SECS`] |
+//! | `output.finish_wait_max_secs` | finite, > 0, at most [`MAX_FINISH_WAIT_SECS`] |
 //! | `pipeline.clock_confirm_frames` | 1 to [`MAX_CLOCK_CONFIRM_FRAMES`] |
 //! | `finalise.resample_hz`, `camera[i].source.rate_hz` | finite, from once a day to [`MAX_RATE_HZ`] |
 //! | `camera[i].source.score_threshold` | `[0, 1]` |
@@ -420,7 +420,7 @@ pub fn ranges(cfg: &SiteConfig) -> Result<(), ConfigError> {
     check_secs(
         "output.finish_wait_max_secs",
         cfg.output.finish_wait_max_secs,
-        false,
+        true,
         MAX_FINISH_WAIT_SECS,
     )?;
     for (i, c) in cfg.camera.iter().enumerate() {

@@ -328,8 +328,8 @@ pub struct OutputSection {
     #[serde(default = "default_writer_wait_max")]
     pub writer_wait_max_secs: f64,
     /// Longest wall-clock wait at shutdown for the MCAP writer to write what is queued and
-    /// finish its file, seconds (default 30 s; from 0 to
-    /// [`crate::check::MAX_FINISH_WAIT_SECS`]). A disk that stopped answering (a hung mount)
+    /// finish its file, seconds (default 30 s; more than 0, at most
+    /// [`crate::check::MAX_FINISH_WAIT_SECS`], an hour). A disk that stopped answering (a hung mount)
     /// would hold the shutdown for ever: after this long the daemon gives up, logs which file
     /// is left unfinished and how many records were not written
     /// ([`crate::RunSummary::recording_unfinished`]), and still returns its summary. Keep it

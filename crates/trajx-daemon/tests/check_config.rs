@@ -364,8 +364,8 @@ fn every_bad_configuration_is_refused_naming_its_key_or_file() {
             "output.finish_wait_max_secs",
         ),
         (
-            "finish wait -1 s",
-            Set(&["output.finish_wait_max_secs=-1"]),
+            "finish wait 0 s",
+            Set(&["output.finish_wait_max_secs=0"]),
             "output.finish_wait_max_secs",
         ),
         (
