@@ -4,7 +4,9 @@
 //! until the stream ends. The pipeline waits once for the writer's full queue
 //! (`output.writer_wait_max_secs`), then drops and counts records without waiting; every
 //! datagram is still received and tracked, and once the disk is released the file is
-//! finished.
+//! finished. A disk that is never released again holds the shutdown at most
+//! `output.finish_wait_max_secs`: the summary names the unfinished file and the records not
+//! written.
 
 use std::sync::Arc;
 
