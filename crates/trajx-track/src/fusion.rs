@@ -366,6 +366,12 @@ pub struct FusionTracker {
     stats: TrackerStats,
     /// (older id, younger id, consecutive frames) of the track pairs within the merge gate.
     merge_streaks: Vec<(TrackId, TrackId, usize)>,
+    /// Scratch of the merge: the next frame's streaks, the confirmed camera-only and
+    /// radar-only tracks (indices), the tracks dropped.
+    merge_next: Vec<(TrackId, TrackId, usize)>,
+    merge_cams: Vec<usize>,
+    merge_rads: Vec<usize>,
+    merge_dropped: Vec<TrackId>,
     // scratch buffers, reused across frames
     cands: Vec<Candidate>,
     /// The candidates' gate keys, in candidate order.
@@ -374,6 +380,13 @@ pub struct FusionTracker {
     boxes: Vec<GateBox>,
     grid: GateGrid,
     edges: Vec<(usize, usize, f64)>,
+    /// Every edge of the frame while [`Self::assign_by_tier`] solves a tier in `edges`, the
+    /// candidates' tiers, and a tier's (or the second stage's) assignment.
+    all_edges: Vec<(usize, usize, f64)>,
+    tiers: Vec<u8>,
+    part: Vec<Option<usize>>,
+    /// Candidates the radar's first stage matched (second stage).
+    cand_taken: Vec<bool>,
     /// (track index, sensor) of the tracks a frame updated or started, and the same per
     /// track index.
     touched: Vec<(usize, Sensors)>,
@@ -406,6 +419,10 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     }
     i
 }
+
+/// Assignment tiers ([`FusionTracker::assign_by_tier`]); the last holds the tentative tracks.
+const TIERS: u8 = 3;
+const TENTATIVE: u8 = TIERS - 1;
 
 /// Filter steps a new track reserves room for (about half a second of a camera and a radar):
 /// most tracks of false detections end before they outgrow it, real ones double it a few times.
@@ -450,11 +467,19 @@ impl FusionTracker {
             latest: None,
             stats: TrackerStats::default(),
             merge_streaks: Vec::new(),
+            merge_next: Vec::new(),
+            merge_cams: Vec::new(),
+            merge_rads: Vec::new(),
+            merge_dropped: Vec::new(),
             cands: Vec::new(),
             keys: Vec::new(),
             boxes: Vec::new(),
             grid: GateGrid::default(),
             edges: Vec::new(),
+            all_edges: Vec::new(),
+            tiers: Vec::new(),
+            part: Vec::new(),
+            cand_taken: Vec::new(),
             touched: Vec::new(),
             touched_mark: Vec::new(),
             degree: Vec::new(),
@@ -619,16 +644,31 @@ impl FusionTracker {
                 tr.est.x[1] + tr.est.x[3] * dt,
             )
         };
-        let mut next = Vec::new();
-        for cam in &self.tracks {
-            if !(cam.confirmed && fed(cam.last_camera_t) && !fed(cam.last_radar_t)) {
+        // the single-sensor tracks (in track order, so pairs come in the order of the
+        // quadratic loop over all tracks)
+        let (mut cams, mut rads) = (
+            std::mem::take(&mut self.merge_cams),
+            std::mem::take(&mut self.merge_rads),
+        );
+        cams.clear();
+        rads.clear();
+        for (i, tr) in self.tracks.iter().enumerate() {
+            if !tr.confirmed {
                 continue;
             }
+            match (fed(tr.last_camera_t), fed(tr.last_radar_t)) {
+                (true, false) => cams.push(i),
+                (false, true) => rads.push(i),
+                _ => {}
+            }
+        }
+        let mut next = std::mem::take(&mut self.merge_next);
+        next.clear();
+        for &ci in &cams {
+            let cam = &self.tracks[ci];
             let p_cam = at(cam);
-            for rad in &self.tracks {
-                if !(rad.confirmed && fed(rad.last_radar_t) && !fed(rad.last_camera_t)) {
-                    continue;
-                }
+            for &ri in &rads {
+                let rad = &self.tracks[ri];
                 let v_rad = Vector2::new(rad.est.x[2], rad.est.x[3]);
                 let v_cam = Vector2::new(cam.est.x[2], cam.est.x[3]);
                 if (v_rad - v_cam).norm() > cfg.merge_speed_mps {
@@ -659,11 +699,14 @@ impl FusionTracker {
                 next.push((key.0, key.1, n + 1));
             }
         }
-        self.merge_streaks = next;
+        (self.merge_cams, self.merge_rads) = (cams, rads);
+        std::mem::swap(&mut self.merge_streaks, &mut next);
+        self.merge_next = next;
         if !self.merge_streaks.iter().any(|s| s.2 >= cfg.merge_frames) {
             return;
         }
-        let mut dropped: Vec<TrackId> = Vec::new();
+        let mut dropped = std::mem::take(&mut self.merge_dropped);
+        dropped.clear();
         for &(older, younger, n) in &self.merge_streaks {
             if n >= cfg.merge_frames && !dropped.contains(&older) && !dropped.contains(&younger) {
                 tracing::debug!(%older, %younger, "split track merged into the older one");
@@ -674,6 +717,21 @@ impl FusionTracker {
             .retain(|s| !dropped.contains(&s.0) && !dropped.contains(&s.1));
         self.stats.tracks_merged += dropped.len() as u64;
         self.tracks.retain(|tr| !dropped.contains(&tr.id));
+        self.merge_dropped = dropped;
+    }
+
+    /// Each candidate's assignment tier at `t` (module docs, "Confirmed tracks first"): the
+    /// confirmed tracks, then the tentative ones.
+    fn set_tiers(&mut self, _t: Timestamp, _radar: bool) {
+        self.tiers.clear();
+        let tracks = &self.tracks;
+        self.tiers.extend(self.cands.iter().map(|c| {
+            if tracks[c.track].confirmed {
+                0
+            } else {
+                TENTATIVE
+            }
+        }));
     }
 
     /// Predicts every track whose state is not newer than `t`.
@@ -715,53 +773,61 @@ impl FusionTracker {
         self.grid.build(&self.boxes);
     }
 
-    /// The assignment over `self.edges` with confirmed tracks first (module docs, "Confirmed
-    /// tracks first"): the edges to confirmed candidates are solved, then `between` may match
-    /// more measurements to confirmed candidates (the radar's position-only stage), and only the
-    /// measurements still unmatched are solved against the tentative candidates. `self.edges`
-    /// holds every edge again afterwards.
-    fn assign_confirmed_first(
+    /// The assignment over `self.edges` tier by tier (module docs, "Confirmed tracks
+    /// first"): `self.tiers` holds each candidate's tier (`0..TIERS`, the tentative ones in
+    /// [`TENTATIVE`]); the edges to tier 0 are solved, then `between(self, 0, ..)` may match
+    /// more measurements (the radar's position-only stage), then the measurements still
+    /// unmatched are solved against tier 1, and so on. Returns, per measurement, the candidate
+    /// index; its buffer is [`Self::assigned`]'s (give it back when done). `self.edges` holds
+    /// every edge again afterwards.
+    fn assign_by_tier(
         &mut self,
         n_meas: usize,
-        between: impl FnOnce(&mut Self, &mut [Option<usize>]),
+        mut between: impl FnMut(&mut Self, u8, &mut [Option<usize>]),
     ) -> Vec<Option<usize>> {
-        let all = std::mem::take(&mut self.edges);
-        let confirmed: Vec<bool> = self
-            .cands
-            .iter()
-            .map(|c| self.tracks[c.track].confirmed)
-            .collect();
-        self.edges
-            .extend(all.iter().copied().filter(|&(_, ci, _)| confirmed[ci]));
-        let mut assignment = self.assign(n_meas);
-        between(self, &mut assignment);
-        self.edges.clear();
-        self.edges.extend(
-            all.iter()
-                .copied()
-                .filter(|&(vi, ci, _)| !confirmed[ci] && assignment[vi].is_none()),
-        );
-        if !self.edges.is_empty() {
-            for (a, t) in assignment.iter_mut().zip(self.assign(n_meas)) {
-                if a.is_none() {
-                    *a = t;
+        std::mem::swap(&mut self.edges, &mut self.all_edges);
+        let mut assignment = std::mem::take(&mut self.assigned);
+        assignment.clear();
+        assignment.resize(n_meas, None);
+        let mut part = std::mem::take(&mut self.part);
+        for tier in 0..TIERS {
+            if !self.tiers.contains(&tier) {
+                continue;
+            }
+            self.edges.clear();
+            let (all, tiers) = (&self.all_edges, &self.tiers);
+            self.edges.extend(
+                all.iter()
+                    .copied()
+                    .filter(|&(vi, ci, _)| tiers[ci] == tier && assignment[vi].is_none()),
+            );
+            if !self.edges.is_empty() {
+                self.assign(n_meas, &mut part);
+                for (a, t) in assignment.iter_mut().zip(&part) {
+                    if a.is_none() {
+                        *a = *t;
+                    }
                 }
             }
+            if tier != TENTATIVE {
+                self.part = part;
+                between(self, tier, &mut assignment);
+                part = std::mem::take(&mut self.part);
+            }
         }
-        self.edges = all;
+        self.part = part;
+        std::mem::swap(&mut self.edges, &mut self.all_edges);
         assignment
     }
 
-    /// Solves the assignment over `self.edges` (measurement, candidate, cost); returns, per
-    /// measurement, the candidate index.
-    /// The result's buffer is [`Self::assigned`]'s (give it back when done).
-    fn assign(&mut self, n_meas: usize) -> Vec<Option<usize>> {
+    /// Solves the assignment over `self.edges` (measurement, candidate, cost) into `result`:
+    /// per measurement, the candidate index.
+    fn assign(&mut self, n_meas: usize, result: &mut Vec<Option<usize>>) {
         let n_cand = self.cands.len();
-        let mut result = std::mem::take(&mut self.assigned);
         result.clear();
         result.resize(n_meas, None);
         if self.edges.is_empty() {
-            return result;
+            return;
         }
         let n = n_meas + n_cand;
         // a pair whose measurement and candidate have no other edge is its own component
@@ -783,7 +849,7 @@ impl FusionTracker {
             }
         }
         if !shared {
-            return result;
+            return;
         }
         self.parent.clear();
         self.parent.extend(0..n);
@@ -852,7 +918,6 @@ impl FusionTracker {
             start = end;
         }
         (self.by_root, self.rows, self.cols, self.cost) = (by_root, rows, cols, cost);
-        result
     }
 
     fn camera_frame(
@@ -914,7 +979,8 @@ impl FusionTracker {
                 }
             }
         }
-        let assignment = self.assign_confirmed_first(valid.len(), |_, _| {});
+        self.set_tiers(t, false);
+        let assignment = self.assign_by_tier(valid.len(), |_, _, _| {});
         let mut matched = std::mem::take(&mut self.matched);
         matched.clear();
         matched.resize(self.cands.len(), false);
@@ -1171,9 +1237,10 @@ impl FusionTracker {
                 }
             }
         }
-        let assignment = self.assign_confirmed_first(valid.len(), |s, assignment| {
+        self.set_tiers(t, true);
+        let assignment = self.assign_by_tier(valid.len(), |s, tier, assignment| {
             if !late && cfg.radar_position_gate_chi2 > 0.0 {
-                s.radar_second_stage(&valid, meas, assignment);
+                s.radar_second_stage(tier, &valid, meas, assignment);
             }
         });
         let mut matched = std::mem::take(&mut self.matched);
@@ -1258,6 +1325,7 @@ impl FusionTracker {
     /// candidates it left unmatched, by position alone.
     fn radar_second_stage(
         &mut self,
+        tier: u8,
         valid: &[usize],
         meas: &[RadarMeasurement],
         assignment: &mut [Option<usize>],
@@ -1265,7 +1333,9 @@ impl FusionTracker {
         let cfg = self.cfg;
         let gate = cfg.radar_position_gate_chi2;
         let cross2 = cfg.cross_sensor_std_m * cfg.cross_sensor_std_m;
-        let mut taken = vec![false; self.cands.len()];
+        let mut taken = std::mem::take(&mut self.cand_taken);
+        taken.clear();
+        taken.resize(self.cands.len(), false);
         for ci in assignment.iter().flatten() {
             taken[*ci] = true;
         }
@@ -1290,7 +1360,7 @@ impl FusionTracker {
             for ci in self.grid.near(z[0], z[1]) {
                 let c = &self.cands[ci];
                 let tr = &self.tracks[c.track];
-                if taken[ci] || !tr.confirmed {
+                if taken[ci] || self.tiers[ci] != tier {
                     continue;
                 }
                 // a camera's updates make the track's position partly the camera's
@@ -1305,10 +1375,13 @@ impl FusionTracker {
                 }
             }
         }
+        self.cand_taken = taken;
         if self.edges.is_empty() {
             return;
         }
-        for (vi, a) in self.assign(valid.len()).into_iter().enumerate() {
+        let mut part = std::mem::take(&mut self.part);
+        self.assign(valid.len(), &mut part);
+        for (vi, &a) in part.iter().enumerate() {
             if let Some(ci) = a
                 && assignment[vi].is_none()
             {
@@ -1321,6 +1394,7 @@ impl FusionTracker {
                 assignment[vi] = Some(ci);
             }
         }
+        self.part = part;
     }
 
     fn reject_stale(&mut self, t: Timestamp, index: usize, out: &mut StepOutput) {

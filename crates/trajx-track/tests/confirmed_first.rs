@@ -16,19 +16,14 @@
 //! vehicles of the first simulated hour that did not come out exactly once). With confirmed
 //! tracks first, the fused track keeps the radar and the false positive's track dies tentative.
 
-#![expect(
-    clippy::unwrap_used,
-    reason = "test code: a failed step should stop the test"
-)]
+mod support;
 
-use trajx_core::{
-    BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
-    ReferencePoint, SensorFrame, SensorId, Timestamp, TrackId,
+use support::{
+    CAR, camera_frame, camera_measurement, radar_frame, radar_measurement, run, vehicle_box,
 };
+use trajx_core::{CameraMeasurement, ObjectClass, SensorFrame, Timestamp, TrackId};
 use trajx_track::{FusionConfig, FusionTracker};
 
-const CAM: SensorId = SensorId(1);
-const RADAR: SensorId = SensorId(2);
 const Y_M: f64 = 2.0;
 /// The car brakes at this rate from `BRAKE_SECS` to `BRAKE_END_SECS`, m/s^2 (its speed falls
 /// from 20 to 12.8 m/s).
@@ -55,54 +50,25 @@ fn truth(t: f64) -> (f64, f64) {
 fn radar(t_secs: f64) -> SensorFrame {
     let t = Timestamp::from_secs_f64(t_secs);
     let (x, vx) = truth(t_secs);
-    let object = RadarObject {
-        t,
-        sensor: RADAR,
-        object_id: 3,
-        position_m: [x, Y_M],
-        position_cov: [[0.06, 0.0], [0.0, 0.07]],
-        velocity_mps: [vx, 0.0],
-        velocity_cov: [[0.01, 0.0], [0.0, 0.09]],
-        acceleration_mps2: None,
-        heading_rad: None,
-        length_m: Some(4.6),
-        width_m: Some(1.9),
-        height_m: Some(1.5),
-        reference_point: ReferencePoint::FrontCentre,
-        class: ObjectClass::Car,
-        existence_probability: Some(0.99),
-    };
-    SensorFrame::Radar {
-        t,
-        sensor: RADAR,
-        measurements: vec![RadarMeasurement {
-            position_m: object.position_m,
-            position_cov: object.position_cov,
-            velocity_mps: object.velocity_mps,
-            velocity_cov: object.velocity_cov,
-            object,
-        }],
-    }
+    radar_frame(
+        t_secs,
+        vec![radar_measurement(t, 3, [x, Y_M], [vx, 0.0], CAR)],
+    )
 }
 
 /// A camera measurement at `(x, y)` whose box is centred at column `u_px`, with the
 /// covariance the pipeline gives (1 m footpoint std along the line of sight, pixel noise
 /// laterally).
 fn detection(t: Timestamp, x: f64, y: f64, u_px: f64, score: f64) -> CameraMeasurement {
-    // a box growing as the car approaches (consecutive boxes overlap well)
-    let h = 6000.0 / x;
-    CameraMeasurement {
-        detection: CameraDetection {
-            t,
-            sensor: CAM,
-            bbox: BBox::from_centre_size(u_px, 400.0 + 2000.0 / x, 1.3 * h, h).unwrap(),
-            class: ObjectClass::Car,
-            score,
-        },
-        position_m: [x, y],
-        position_cov: [[1.0, 0.0], [0.0, 0.01]],
-        width_m: Some(1.8),
-    }
+    camera_measurement(
+        t,
+        vehicle_box(u_px, x, 6000.0),
+        ObjectClass::Car,
+        score,
+        [x, y],
+        [[1.0, 0.0], [0.0, 0.01]],
+        1.8,
+    )
 }
 
 fn camera(t_secs: f64) -> SensorFrame {
@@ -113,50 +79,38 @@ fn camera(t_secs: f64) -> SensorFrame {
         // beside the car on the road, its box 300 px to the side (IoU 0 with the car's)
         measurements.push(detection(t, x, Y_M - 1.0, 600.0, 0.6));
     }
-    SensorFrame::Camera {
-        t,
-        sensor: CAM,
-        measurements,
-    }
+    camera_frame(t_secs, measurements)
 }
 
 #[test]
 fn a_false_positive_beside_a_fused_track_does_not_take_its_radar() {
     let mut tracker = FusionTracker::new(FusionConfig::default()).unwrap();
     // radar at 0, 50, 100 ms ..., camera at 20, 60, 100 ms ... (25 Hz), up to 3 s
-    let mut frames: Vec<(i64, SensorFrame)> = Vec::new();
+    let mut frames: Vec<(f64, SensorFrame)> = Vec::new();
     for k in 0..=60 {
         let t = f64::from(k) * 0.05;
         if !(RADAR_GAP_SECS.0..=RADAR_GAP_SECS.1).contains(&t) {
-            frames.push(((t * 1e3).round() as i64, radar(t)));
+            frames.push((t, radar(t)));
         }
     }
     for k in 0..75 {
         let t = 0.02 + f64::from(k) * 0.04;
-        frames.push(((t * 1e3).round() as i64, camera(t)));
+        frames.push((t, camera(t)));
     }
-    frames.sort_by_key(|(ms, f)| (*ms, matches!(f, SensorFrame::Camera { .. })));
 
-    let mut finished = Vec::new();
     let mut radar_tracks: Vec<(f64, TrackId)> = Vec::new();
     let mut false_positive_track = None;
-    for (ms, f) in &frames {
-        let out = tracker.process(f).unwrap();
-        finished.extend(out.finished);
-        let t = *ms as f64 * 1e-3;
-        match f {
-            SensorFrame::Radar { .. } => {
-                radar_tracks.extend(out.associations.iter().map(|a| (t, a.track_id)));
-            }
-            SensorFrame::Camera { .. } if (t - FALSE_POSITIVE_SECS).abs() < 1e-9 => {
-                let a = out.associations.iter().find(|a| a.index == 1).unwrap();
-                assert!(a.started, "the false positive starts a track: {a:?}");
-                false_positive_track = Some(a.track_id);
-            }
-            SensorFrame::Camera { .. } => {}
+    let finished = run(&mut tracker, frames, |t, f, out| match f {
+        SensorFrame::Radar { .. } => {
+            radar_tracks.extend(out.associations.iter().map(|a| (t, a.track_id)));
         }
-    }
-    finished.extend(tracker.finish_all());
+        SensorFrame::Camera { .. } if (t - FALSE_POSITIVE_SECS).abs() < 1e-9 => {
+            let a = out.associations.iter().find(|a| a.index == 1).unwrap();
+            assert!(a.started, "the false positive starts a track: {a:?}");
+            false_positive_track = Some(a.track_id);
+        }
+        SensorFrame::Camera { .. } => {}
+    });
 
     let fp = false_positive_track.unwrap();
     let stolen: Vec<f64> = radar_tracks

@@ -18,14 +18,14 @@
     reason = "test code: a failed step should stop the test"
 )]
 
-use trajx_core::{
-    BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
-    ReferencePoint, SensorFrame, SensorId, Timestamp,
+mod support;
+
+use support::{
+    CAM, CAR, RADAR, camera_frame, camera_measurement, radar_frame, radar_measurement, vehicle_box,
 };
+use trajx_core::{ObjectClass, SensorFrame, Timestamp};
 use trajx_track::{FinishedTrack, FusionConfig, FusionTracker};
 
-const CAM: SensorId = SensorId(1);
-const RADAR: SensorId = SensorId(2);
 const SPEED_MPS: f64 = -20.0;
 const Y_M: f64 = 2.0;
 const JUMP_M: f64 = 0.8;
@@ -36,34 +36,16 @@ fn x_at(t_secs: f64) -> f64 {
 
 fn radar(t_secs: f64) -> SensorFrame {
     let t = Timestamp::from_secs_f64(t_secs);
-    let object = RadarObject {
-        t,
-        sensor: RADAR,
-        object_id: 3,
-        position_m: [x_at(t_secs), Y_M],
-        position_cov: [[0.06, 0.0], [0.0, 0.07]],
-        velocity_mps: [SPEED_MPS, 0.0],
-        velocity_cov: [[0.01, 0.0], [0.0, 0.09]],
-        acceleration_mps2: None,
-        heading_rad: None,
-        length_m: Some(4.6),
-        width_m: Some(1.9),
-        height_m: Some(1.5),
-        reference_point: ReferencePoint::FrontCentre,
-        class: ObjectClass::Car,
-        existence_probability: Some(0.99),
-    };
-    SensorFrame::Radar {
-        t,
-        sensor: RADAR,
-        measurements: vec![RadarMeasurement {
-            position_m: object.position_m,
-            position_cov: object.position_cov,
-            velocity_mps: object.velocity_mps,
-            velocity_cov: object.velocity_cov,
-            object,
-        }],
-    }
+    radar_frame(
+        t_secs,
+        vec![radar_measurement(
+            t,
+            3,
+            [x_at(t_secs), Y_M],
+            [SPEED_MPS, 0.0],
+            CAR,
+        )],
+    )
 }
 
 /// The camera's measurement: `dy_m` beside the truth, 1.2 m beyond it, with the covariance the
@@ -71,25 +53,18 @@ fn radar(t_secs: f64) -> SensorFrame {
 fn camera(t_secs: f64, dy_m: f64) -> SensorFrame {
     let t = Timestamp::from_secs_f64(t_secs);
     let x = x_at(t_secs);
-    // a box growing as the car approaches (consecutive boxes overlap well)
-    let h = 6000.0 / x;
-    let bbox = BBox::from_centre_size(900.0 + 2.0 * dy_m, 400.0 + 2000.0 / x, 1.3 * h, h).unwrap();
-    SensorFrame::Camera {
-        t,
-        sensor: CAM,
-        measurements: vec![CameraMeasurement {
-            detection: CameraDetection {
-                t,
-                sensor: CAM,
-                bbox,
-                class: ObjectClass::Car,
-                score: 0.9,
-            },
-            position_m: [x + 1.2, Y_M + dy_m],
-            position_cov: [[1.0 + 0.003 * x, 0.0], [0.0, 0.003]],
-            width_m: Some(1.8),
-        }],
-    }
+    camera_frame(
+        t_secs,
+        vec![camera_measurement(
+            t,
+            vehicle_box(900.0 + 2.0 * dy_m, x, 6000.0),
+            ObjectClass::Car,
+            0.9,
+            [x + 1.2, Y_M + dy_m],
+            [[1.0 + 0.003 * x, 0.0], [0.0, 0.003]],
+            1.8,
+        )],
+    )
 }
 
 /// Runs the two sensors over the car's drive; `dy_m(t)` is the camera's lateral offset; the
@@ -114,13 +89,7 @@ fn run(
             frames.push((ts, camera(ts, dy_m(ts))));
         }
     }
-    frames.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut finished = Vec::new();
-    for (_, f) in &frames {
-        finished.extend(tracker.process(f).unwrap().finished);
-    }
-    finished.extend(tracker.finish_all());
-    finished
+    support::run(&mut tracker, frames, |_, _, _| {})
 }
 
 /// Camera frames of the drive (the camera sees the car from 150 m).

@@ -14,14 +14,15 @@
     reason = "test code: a failed step should stop the test"
 )]
 
-use trajx_core::{
-    BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
-    ReferencePoint, SensorFrame, SensorId, Timestamp, TrackId,
+mod support;
+
+use support::{
+    TRUCK, camera_frame, camera_measurement, radar_frame, radar_measurement, run,
+    updates_by_sensor, vehicle_box,
 };
+use trajx_core::{ObjectClass, SensorFrame, Timestamp, TrackId};
 use trajx_track::{FusionConfig, FusionTracker};
 
-const CAM: SensorId = SensorId(1);
-const RADAR: SensorId = SensorId(2);
 const Y_M: f64 = -2.0;
 const SPEED_MPS: f64 = -25.0;
 const SPLIT_SECS: (f64, f64) = (0.5, 1.0);
@@ -31,100 +32,55 @@ fn truck_x(t: f64) -> f64 {
     250.0 + SPEED_MPS * t
 }
 
-fn radar_measurement(t: Timestamp, id: u32, x: f64) -> RadarMeasurement {
-    let object = RadarObject {
-        t,
-        sensor: RADAR,
-        object_id: id,
-        position_m: [x, Y_M],
-        position_cov: [[0.06, 0.0], [0.0, 0.07]],
-        velocity_mps: [SPEED_MPS, 0.0],
-        velocity_cov: [[0.01, 0.0], [0.0, 0.09]],
-        acceleration_mps2: None,
-        heading_rad: None,
-        length_m: Some(12.0),
-        width_m: Some(2.5),
-        height_m: Some(3.5),
-        reference_point: ReferencePoint::FrontCentre,
-        class: ObjectClass::Truck,
-        existence_probability: Some(0.99),
-    };
-    RadarMeasurement {
-        position_m: object.position_m,
-        position_cov: object.position_cov,
-        velocity_mps: object.velocity_mps,
-        velocity_cov: object.velocity_cov,
-        object,
-    }
-}
-
 fn radar(t_secs: f64) -> SensorFrame {
     let t = Timestamp::from_secs_f64(t_secs);
     let x = truck_x(t_secs);
-    let mut measurements = vec![radar_measurement(t, 3, x)];
+    let mut measurements = vec![radar_measurement(t, 3, [x, Y_M], [SPEED_MPS, 0.0], TRUCK)];
     if (SPLIT_SECS.0..SPLIT_SECS.1).contains(&t_secs) {
-        measurements.push(radar_measurement(t, 4, x - 5.0));
+        measurements.push(radar_measurement(
+            t,
+            4,
+            [x - 5.0, Y_M],
+            [SPEED_MPS, 0.0],
+            TRUCK,
+        ));
     }
-    SensorFrame::Radar {
-        t,
-        sensor: RADAR,
-        measurements,
-    }
+    radar_frame(t_secs, measurements)
 }
 
 fn camera(t_secs: f64) -> SensorFrame {
     let t = Timestamp::from_secs_f64(t_secs);
     let x = truck_x(t_secs) - 4.0;
-    let h = 9000.0 / x;
-    SensorFrame::Camera {
-        t,
-        sensor: CAM,
-        measurements: vec![CameraMeasurement {
-            detection: CameraDetection {
-                t,
-                sensor: CAM,
-                bbox: BBox::from_centre_size(900.0, 400.0 + 2000.0 / x, 1.3 * h, h).unwrap(),
-                class: ObjectClass::Truck,
-                score: 0.9,
-            },
-            position_m: [x, Y_M],
-            position_cov: [[4.0, 0.0], [0.0, 0.01]],
-            width_m: Some(2.5),
-        }],
-    }
+    camera_frame(
+        t_secs,
+        vec![camera_measurement(
+            t,
+            vehicle_box(900.0, x, 9000.0),
+            ObjectClass::Truck,
+            0.9,
+            [x, Y_M],
+            [[4.0, 0.0], [0.0, 0.01]],
+            2.5,
+        )],
+    )
 }
 
 /// The reported tracks and the number of camera / radar updates of each.
-fn run(cfg: FusionConfig) -> Vec<(TrackId, usize, usize)> {
+fn scene(cfg: FusionConfig) -> Vec<(TrackId, usize, usize)> {
     let mut tracker = FusionTracker::new(cfg).unwrap();
-    let mut frames: Vec<(i64, SensorFrame)> = Vec::new();
+    let mut frames: Vec<(f64, SensorFrame)> = Vec::new();
     for k in 0..=80 {
         let t = f64::from(k) * 0.05;
-        frames.push(((t * 1e3).round() as i64, radar(t)));
+        frames.push((t, radar(t)));
     }
     for k in 0..75 {
         let t = CAMERA_FROM_SECS + 0.02 + f64::from(k) * 0.04;
-        frames.push(((t * 1e3).round() as i64, camera(t)));
+        frames.push((t, camera(t)));
     }
-    frames.sort_by_key(|(ms, f)| (*ms, matches!(f, SensorFrame::Camera { .. })));
-    let mut finished = Vec::new();
-    for (_, f) in &frames {
-        finished.extend(tracker.process(f).unwrap().finished);
-    }
-    finished.extend(tracker.finish_all());
-    finished
+    run(&mut tracker, frames, |_, _, _| {})
         .iter()
         .map(|f| {
-            let cam = f
-                .steps
-                .iter()
-                .filter(|s| s.sensor == CAM && s.observation.is_some())
-                .count();
-            let rad = f
-                .steps
-                .iter()
-                .filter(|s| s.sensor == RADAR && s.observation.is_some())
-                .count();
+            let (cam, rad) = updates_by_sensor(f);
             (f.track_id, cam, rad)
         })
         .collect()
@@ -133,7 +89,7 @@ fn run(cfg: FusionConfig) -> Vec<(TrackId, usize, usize)> {
 #[test]
 fn without_the_merge_the_split_leaves_two_single_sensor_tracks() {
     // the reproduction itself: the case the merge is for arises
-    let tracks = run(FusionConfig {
+    let tracks = scene(FusionConfig {
         merge_frames: 0,
         ..FusionConfig::default()
     });
@@ -150,7 +106,7 @@ fn without_the_merge_the_split_leaves_two_single_sensor_tracks() {
 
 #[test]
 fn a_radar_split_object_leaves_one_track_of_the_truck() {
-    let tracks = run(FusionConfig::default());
+    let tracks = scene(FusionConfig::default());
     assert_eq!(tracks.len(), 1, "one truck, one reported track: {tracks:?}");
     let (id, _, rad) = tracks[0];
     assert_eq!(
