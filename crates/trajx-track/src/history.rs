@@ -148,6 +148,24 @@ pub(crate) enum NewObservation {
     },
 }
 
+/// The capacity a history's vectors grow to when they outgrow their first reservation: a
+/// track that outlived that (about half a second) is most likely a vehicle that stays for
+/// seconds (256 steps: 8.5 s of a 30 Hz camera), so its first steps are copied once instead of
+/// through three doublings; past it, the vectors double as usual.
+const GROWN_STEPS: usize = 256;
+
+/// The length from which a history vector that is full grows to [`GROWN_STEPS`] (below it,
+/// as a new track's reservation or doubling from empty).
+const FIRST_STEPS: usize = 32;
+
+/// Makes room for one more element of a history vector (see [`GROWN_STEPS`]).
+#[inline]
+fn reserve_one<T>(v: &mut Vec<T>) {
+    if v.len() == v.capacity() && (FIRST_STEPS..GROWN_STEPS).contains(&v.len()) {
+        v.reserve_exact(GROWN_STEPS - v.len());
+    }
+}
+
 impl History {
     /// An empty history with room for `steps` steps.
     pub fn with_capacity(steps: usize) -> Self {
@@ -177,6 +195,7 @@ impl History {
         let dt_secs = self.last_t().map_or(0.0, |prev| t.secs_since(prev));
         let observation = obs.map(|o| match o {
             NewObservation::Camera { index, measurement } => {
+                reserve_one(&mut self.camera);
                 self.camera.push(measurement);
                 Observation::Camera {
                     index,
@@ -184,6 +203,7 @@ impl History {
                 }
             }
             NewObservation::Radar { index, measurement } => {
+                reserve_one(&mut self.radar);
                 self.radar.push(measurement);
                 Observation::Radar {
                     index,
@@ -191,6 +211,7 @@ impl History {
                 }
             }
         });
+        reserve_one(&mut self.steps);
         self.steps.push(FilterStep {
             t,
             dt_secs,
