@@ -9,6 +9,10 @@ use trajx_core::{ObjectClass, SensorId, SensorKind, Timestamp, TrackState, Traje
 
 use crate::records::{GeoPosition, TrackStates, TrajectoryRecord};
 
+mod direct;
+
+pub use direct::write_scene_of_tracks;
+
 /// `foxglove.Time` / `foxglove.Duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Time {
@@ -514,19 +518,58 @@ fn kv(key: &str, value: impl ToString) -> KeyValuePair {
     }
 }
 
-/// The cube of one track: the track position is the front centre (the track reference point),
-/// so the box centre lies half a length behind it along the heading.
+/// What the scene draws of one track: its box (centre, heading, size) and colour alpha.
+struct TrackBox {
+    centre: Vector3,
+    heading_rad: f64,
+    length: f64,
+    width: f64,
+    height: f64,
+    alpha: f64,
+}
+
+impl TrackBox {
+    /// The track position is the front centre (the track reference point), so the box centre
+    /// lies half a length behind it along the heading.
+    fn of(s: &TrackState) -> Self {
+        let length = s.length_m.unwrap_or(DEFAULT_BOX_M[0]);
+        let width = s.width_m.unwrap_or(DEFAULT_BOX_M[1]);
+        let height = DEFAULT_BOX_M[2];
+        let h = heading_of(s.velocity_mps);
+        let centre = Vector3 {
+            x: s.position_m[0] - 0.5 * length * h.cos(),
+            y: s.position_m[1] - 0.5 * length * h.sin(),
+            z: 0.5 * height,
+        };
+        Self {
+            centre,
+            heading_rad: h,
+            length,
+            width,
+            height,
+            alpha: if s.confirmed { 0.8 } else { 0.3 },
+        }
+    }
+}
+
+/// Font size of the track labels.
+const LABEL_FONT_SIZE: f64 = 14.0;
+
+/// The speed shown in a track's metadata, m/s with two decimals.
+fn speed_text(s: &TrackState) -> String {
+    format!("{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1]))
+}
+
+/// The cube of one track ([`TrackBox`]), with its id and class as a label and as metadata.
 fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
-    let length = s.length_m.unwrap_or(DEFAULT_BOX_M[0]);
-    let width = s.width_m.unwrap_or(DEFAULT_BOX_M[1]);
-    let height = DEFAULT_BOX_M[2];
-    let h = heading_of(s.velocity_mps);
-    let centre = Vector3 {
-        x: s.position_m[0] - 0.5 * length * h.cos(),
-        y: s.position_m[1] - 0.5 * length * h.sin(),
-        z: 0.5 * height,
-    };
-    let alpha = if s.confirmed { 0.8 } else { 0.3 };
+    let TrackBox {
+        centre,
+        heading_rad: h,
+        length,
+        width,
+        height,
+        alpha,
+    } = TrackBox::of(s);
     let mut e = empty_entity(
         s.t,
         frame_id(TrajectoryFrame::Setup),
@@ -554,7 +597,7 @@ fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
             orientation: Quaternion::IDENTITY,
         },
         billboard: true,
-        font_size: 14.0,
+        font_size: LABEL_FONT_SIZE,
         scale_invariant: true,
         color: Color {
             r: 1.0,
@@ -568,10 +611,7 @@ fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
         kv("track_id", s.track_id.0),
         kv("class", s.class),
         kv("confirmed", s.confirmed),
-        kv(
-            "speed_mps",
-            format!("{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1])),
-        ),
+        kv("speed_mps", speed_text(s)),
     ];
     e
 }

@@ -997,8 +997,14 @@ impl WriterThread {
             LogRecord::Tracks(s) => {
                 self.write_json(topic, t, publish, s)?;
                 if self.config.foxglove {
-                    let scene = foxglove::scene_of_tracks(s, self.config.scene_lifetime_secs);
-                    self.write_json(topics::FOXGLOVE_TRACKS, t, publish, &scene)?;
+                    // the bytes of `scene_of_tracks`, written straight into the buffer
+                    self.buf.clear();
+                    foxglove::write_scene_of_tracks(
+                        s,
+                        self.config.scene_lifetime_secs,
+                        &mut self.buf,
+                    );
+                    self.write_buf(topics::FOXGLOVE_TRACKS, t, publish)?;
                 }
             }
             LogRecord::Trajectory(r) => {

@@ -106,17 +106,27 @@ fn a_full_disk_stops_recording_and_a_new_file_follows_once_it_has_space() {
 
 #[test]
 fn without_a_retry_policy_the_error_names_the_cause() {
-    let dir = tempfile::tempdir().unwrap();
-    let disk = DiskFullSwitch::new();
-    let mut cfg = LogConfig::new(dir.path());
-    cfg.storage = std::sync::Arc::new(disk.clone());
-    let w = LogWriter::spawn(cfg).unwrap();
-    let tx = w.sender();
-    for f in common::otvision_detection_frames() {
-        tx.send(LogRecord::Detections(f), None).unwrap();
+    // with the writer thread compressing, and with a compressing thread of its own
+    for compress_thread in [false, true] {
+        let dir = tempfile::tempdir().unwrap();
+        let disk = DiskFullSwitch::new();
+        let mut cfg = LogConfig::new(dir.path());
+        cfg.storage = std::sync::Arc::new(disk.clone());
+        cfg.compress_thread = compress_thread;
+        let w = LogWriter::spawn(cfg).unwrap();
+        let tx = w.sender();
+        for f in common::otvision_detection_frames() {
+            tx.send(LogRecord::Detections(f), None).unwrap();
+        }
+        disk.set_full(true);
+        let e = w.finish().unwrap_err().to_string();
+        assert!(
+            e.contains("No space left on device"),
+            "{compress_thread}: {e}"
+        );
+        assert!(
+            !e.contains("I/O error from writing"),
+            "{compress_thread}: {e}"
+        );
     }
-    disk.set_full(true);
-    let e = w.finish().unwrap_err().to_string();
-    assert!(e.contains("No space left on device"), "{e}");
-    assert!(!e.contains("I/O error from writing"), "{e}");
 }

@@ -137,3 +137,50 @@ fn chunks_without_raw_records_are_passed_over() {
         stream.chunks_passed_over()
     );
 }
+
+/// The messages of a recording: (topic, log time, bytes).
+fn raw_messages(path: &std::path::Path) -> Vec<(String, u64, Vec<u8>)> {
+    let log = LogReader::open(path).unwrap();
+    assert!(log.recovery().complete, "{}", path.display());
+    log.messages()
+        .iter()
+        .map(|m| (m.topic.clone(), m.log_time_ns, m.data.clone()))
+        .collect()
+}
+
+#[test]
+fn stored_raw_records_are_written_as_their_bytes() {
+    let src = tempfile::tempdir().unwrap();
+    let path = common::small_chunk_log(src.path());
+    let mut stream = RawStream::open(&path).unwrap();
+    let mut stored = Vec::new();
+    while let Some(r) = stream.next_stored() {
+        stored.push(r.unwrap());
+    }
+    assert_eq!(stored.len(), 90);
+    let dir = tempfile::tempdir().unwrap();
+    let w = trajx_log::LogWriter::spawn(trajx_log::LogConfig::new(dir.path())).unwrap();
+    let tx = w.sender();
+    for (record, mut json) in stored.iter().cloned() {
+        // a space more: proof that the stored bytes are written, not the record serialised
+        json.push(b' ');
+        tx.send(trajx_log::LogRecord::Stored { record, json }, None)
+            .unwrap();
+    }
+    // a stored record is checked like the record itself
+    let (mut bad, json) = stored[0].clone();
+    if let RawRecord::Camera(f) = &mut bad {
+        f.t = trajx_core::Timestamp::from_nanos(-1);
+    }
+    tx.send(trajx_log::LogRecord::Stored { record: bad, json }, None)
+        .unwrap();
+    let s = w.finish().unwrap();
+    assert_eq!(s.rejected, 1);
+    let written = raw_messages(&s.files[0].path);
+    let original = raw_messages(&path);
+    assert_eq!(written.len(), 90);
+    for (w, o) in written.iter().zip(&original) {
+        assert_eq!((&w.0, w.1), (&o.0, o.1));
+        assert_eq!(&w.2[..w.2.len() - 1], &o.2[..]);
+    }
+}

@@ -419,8 +419,11 @@ fn custom_channels_carry_their_schema_and_refuse_impostors() {
     );
 }
 
-/// The messages of a recording as written: (topic, log time, publish time, bytes).
-fn messages_of(path: &std::path::Path) -> Vec<(String, u64, u64, Vec<u8>)> {
+/// A message as written: topic, log time, publish time, bytes.
+type Message = (String, u64, u64, Vec<u8>);
+
+/// The messages of a recording as written.
+fn messages_of(path: &std::path::Path) -> Vec<Message> {
     let log = LogReader::open(path).unwrap();
     assert!(log.recovery().complete, "{}", path.display());
     log.messages()
@@ -438,7 +441,7 @@ fn messages_of(path: &std::path::Path) -> Vec<(String, u64, u64, Vec<u8>)> {
 
 /// Writes the same records (raw frames, live tracks with their Foxglove scene, trajectories)
 /// with `compress_thread` off and on, in small chunks and files rotated by size.
-fn write_both_ways() -> Vec<Vec<Vec<(String, u64, u64, Vec<u8>)>>> {
+fn write_both_ways() -> Vec<Vec<Vec<Message>>> {
     let radar = common::ars548_radar_frame();
     let cams = common::otvision_detection_frames();
     let trajectories = common::otvision_utm_trajectories();
@@ -481,57 +484,4 @@ fn a_compressing_thread_writes_the_same_messages() {
     // the concatenation, in order)
     let flat = |files: &Vec<Vec<_>>| files.iter().flatten().cloned().collect::<Vec<_>>();
     assert!(flat(&both[0]) == flat(&both[1]));
-}
-
-#[test]
-fn a_compressing_thread_reports_a_full_disk() {
-    let dir = tempfile::tempdir().unwrap();
-    let disk = trajx_log::DiskFullSwitch::new();
-    let mut cfg = LogConfig::new(dir.path());
-    cfg.storage = std::sync::Arc::new(disk.clone());
-    cfg.compress_thread = true;
-    let w = LogWriter::spawn(cfg).unwrap();
-    let tx = w.sender();
-    for f in common::otvision_detection_frames() {
-        tx.send(LogRecord::Detections(f), None).unwrap();
-    }
-    disk.set_full(true);
-    let e = w.finish().unwrap_err().to_string();
-    assert!(e.contains("No space left on device"), "{e}");
-}
-
-#[test]
-fn stored_raw_records_are_written_as_their_bytes() {
-    let src = tempfile::tempdir().unwrap();
-    let path = common::small_chunk_log(src.path());
-    let mut stream = trajx_log::RawStream::open(&path).unwrap();
-    let mut stored = Vec::new();
-    while let Some(r) = stream.next_stored() {
-        stored.push(r.unwrap());
-    }
-    assert_eq!(stored.len(), 90);
-    let dir = tempfile::tempdir().unwrap();
-    let w = LogWriter::spawn(LogConfig::new(dir.path())).unwrap();
-    let tx = w.sender();
-    for (record, mut json) in stored.iter().cloned() {
-        // a space more: proof that the stored bytes are written, not the record serialised
-        json.push(b' ');
-        tx.send(LogRecord::Stored { record, json }, None).unwrap();
-    }
-    // a stored record is checked like the record itself
-    let (mut bad, json) = stored[0].clone();
-    if let RawRecord::Camera(f) = &mut bad {
-        f.t = Timestamp::from_nanos(-1);
-    }
-    tx.send(LogRecord::Stored { record: bad, json }, None)
-        .unwrap();
-    let s = w.finish().unwrap();
-    assert_eq!(s.rejected, 1);
-    let written = messages_of(&s.files[0].path);
-    let original = messages_of(&path);
-    assert_eq!(written.len(), 90);
-    for (w, o) in written.iter().zip(&original) {
-        assert_eq!((&w.0, w.1), (&o.0, o.1));
-        assert_eq!(&w.3[..w.3.len() - 1], &o.3[..]);
-    }
 }
