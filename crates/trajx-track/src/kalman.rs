@@ -50,6 +50,7 @@ impl CvModel {
 
     /// The transition matrix `F(dt)`.
     #[must_use]
+    #[inline]
     pub fn transition(&self, dt_secs: f64) -> StateMat {
         let mut f = StateMat::identity();
         f[(0, 2)] = dt_secs;
