@@ -37,7 +37,23 @@
 //!   the 13 vehicles of the soak's first simulated hour that did not come out exactly once,
 //!   issue 22). The paper (III-C) starts a track only for a detection that no existing track
 //!   can take; a track is established here once confirmed, so an established track keeps
-//!   what it can gate and a tentative one takes only the rest.
+//!   what it can gate and a tentative one takes only the rest. For the radar, a track is
+//!   established by the radar's own cycles: its measurements go first to the confirmed tracks
+//!   the radar currently feeds (a radar update within [`FusionConfig::keep_alive_secs`]; both
+//!   stages), then to the other confirmed tracks ([`FusionConfig::radar_fed_first`]). The
+//!   radar reports the object list of its own filtering and clustering (paper III-C), so the vehicle behind a
+//!   radar measurement is the one whose track that radar has been feeding, when its gate
+//!   holds the measurement. Otherwise a confirmed track fed by the camera alone took the
+//!   radar of a vehicle whose own radar-fed track was beside it: in the soak (chunk 22, a
+//!   truck at 79,975 s of the day) a radar split object's track took the camera's first
+//!   detections of the truck (see "Track-to-track merge" below), the camera's position-only
+//!   updates dragged it from the truck's rear to its front and its velocity 8.7 m/s off
+//!   (which kept the merge's speed gate shut for 1.2 s), and about 22 frames into the merge's 25,
+//!   with its velocity back, its diffuse estimate (0.7 m, 1.3 m/s) had the smaller squared
+//!   distance to the truck's radar measurement than the truck's radar track (0.05 m, whose
+//!   lateral estimate lagged a 0.35 m step of the radar's error): it took the radar, became
+//!   fused and so left the merge, and the truck's radar track, starved, was reported as a
+//!   second trajectory beside the full one (cover 0.30).
 //! * **Track-to-track merge.** The paper (III-C) gives each object one track and assigns all
 //!   detections of an object to it; its birth rule (a track for a detection no existing track
 //!   can take) cannot undo a track born from a radar *split object* (the radar reports a
@@ -720,16 +736,27 @@ impl FusionTracker {
         self.merge_dropped = dropped;
     }
 
-    /// Each candidate's assignment tier at `t` (module docs, "Confirmed tracks first"): the
-    /// confirmed tracks, then the tentative ones.
-    fn set_tiers(&mut self, _t: Timestamp, _radar: bool) {
+    /// Each candidate's assignment tier for a frame at `t` (module docs, "Confirmed tracks
+    /// first"): for a radar frame (`radar`) the confirmed tracks the radar currently feeds
+    /// (with [`FusionConfig::radar_fed_first`]), then the other confirmed tracks; for a camera
+    /// frame all confirmed tracks; then the tentative ones.
+    fn set_tiers(&mut self, t: Timestamp, radar: bool) {
+        let cfg = self.cfg;
+        let radar_fed_first = radar && cfg.radar_fed_first;
         self.tiers.clear();
         let tracks = &self.tracks;
         self.tiers.extend(self.cands.iter().map(|c| {
-            if tracks[c.track].confirmed {
+            let tr = &tracks[c.track];
+            if !tr.confirmed {
+                TENTATIVE
+            } else if !radar_fed_first
+                || tr
+                    .last_radar_t
+                    .is_some_and(|l| t.secs_since(l) <= cfg.keep_alive_secs)
+            {
                 0
             } else {
-                TENTATIVE
+                1
             }
         }));
     }

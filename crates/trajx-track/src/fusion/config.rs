@@ -84,6 +84,11 @@ pub struct FusionConfig {
     /// second stage lets the radar correct the velocity instead of starting a duplicate
     /// track beside it.
     pub radar_position_gate_chi2: f64,
+    /// Whether a radar frame's measurements go first to the confirmed tracks the radar
+    /// currently feeds (a radar update within [`Self::keep_alive_secs`]), then to the other
+    /// confirmed tracks (default; see the module docs of [`super::FusionTracker`], "Confirmed
+    /// tracks first"). Off only to show what it guards against.
+    pub radar_fed_first: bool,
     /// Standard deviation of the unknown velocity of a track started by a camera, m/s
     /// (default 20 m/s: covers highway speeds around a zero prior).
     pub initial_speed_std_mps: f64,
@@ -133,6 +138,7 @@ impl Default for FusionConfig {
             camera_gate_chi2: 13.8,
             radar_gate_chi2: 18.5,
             radar_position_gate_chi2: 13.8,
+            radar_fed_first: true,
             cross_sensor_std_m: 0.5,
             initial_speed_std_mps: 20.0,
             time_tolerance_secs: 0.1,
