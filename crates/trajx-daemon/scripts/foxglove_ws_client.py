@@ -4,7 +4,7 @@
 usage:
   foxglove_ws_client.py read URL MCAP_DIR SCHEMA_DIR TOPIC [TOPIC ...]
   foxglove_ws_client.py stall URL
-  foxglove_ws_client.py print URL TOPIC
+  foxglove_ws_client.py print URL TOPIC [TOPIC ...]
 
 Both connect offering the subprotocol, check the server selects it, read the server info and
 the advertisements, subscribe, and make sure the server has taken the subscription (a ping sent
@@ -23,8 +23,9 @@ the simulator only then.
 
 It prints a JSON report (counts per topic, errors) and exits 1 when there is an error.
 
-`print` subscribes to TOPIC and prints each message it gets as a JSON line
-(`{"log_time_ns": ..., "message": ...}`, the message checked against its advertised schema)
+`print` subscribes to TOPICs and prints each message it gets as a JSON line
+(`{"topic": ..., "log_time_ns": ..., "message": ...}`, the message checked against its
+advertised schema)
 until the server closes the connection; it exits 1 when a message does not validate.
 
 `stall` subscribes to every channel with a tiny socket receive buffer, then never reads again
@@ -185,10 +186,10 @@ def read(url, mcap_dir, schema_dir, topics):
     return 1 if errors else 0
 
 
-def print_topic(url, topic):
+def print_topics(url, topics):
     with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=None, max_size=None) as ws:
-        channels = handshake(ws, [topic])
-        subs = subscribe(ws, channels, [topic])
+        channels = handshake(ws, topics)
+        subs = subscribe(ws, channels, topics)
         validators = {
             sid: jsonschema.Draft202012Validator(json.loads(c["schema"])) for sid, c in subs.items()
         }
@@ -201,9 +202,11 @@ def print_topic(url, topic):
                 if opcode != 1 or sid not in subs:
                     raise SystemExit(f"binary message opcode {opcode}, subscription {sid}")
                 value = json.loads(m[13:])
+                topic = subs[sid]["topic"]
                 for e in validators[sid].iter_errors(value):
                     raise SystemExit(f"{topic}: {e.message} at {list(e.absolute_path)}")
-                print(json.dumps({"log_time_ns": log_ns, "message": value}), flush=True)
+                line = {"topic": topic, "log_time_ns": log_ns, "message": value}
+                print(json.dumps(line), flush=True)
         except ConnectionClosed:
             pass
     return 0
@@ -227,8 +230,8 @@ def stall(url):
 def main(argv):
     if len(argv) >= 6 and argv[1] == "read":
         return read(argv[2], argv[3], argv[4], argv[5:])
-    if len(argv) == 4 and argv[1] == "print":
-        return print_topic(argv[2], argv[3])
+    if len(argv) >= 4 and argv[1] == "print":
+        return print_topics(argv[2], argv[3:])
     if len(argv) == 3 and argv[1] == "stall":
         return stall(argv[2])
     print(__doc__, file=sys.stderr)

@@ -396,7 +396,9 @@ pub async fn run_with_storage(
         initial_secs: cfg.output.retry_initial_secs,
         max_secs: cfg.output.retry_max_secs,
     });
-    let live = crate::foxglove_ws::start(&cfg.output, &mut log_cfg).await?;
+    // the live view is fed by the pipeline task, not through the writer (no tap): it goes on
+    // while the recording is stopped or stalled
+    let live = crate::foxglove_ws::start(&cfg.output, &log_cfg).await?;
     let writer = LogWriter::spawn(log_cfg).map_err(|source| RunError::StartWriter { source })?;
     let log = writer.sender();
 
@@ -587,11 +589,13 @@ pub async fn run_with_storage(
             msg = rx.recv() => {
                 let Some(ingest) = msg else { break };
                 let (arr, lat) = (&mut arrivals, &mut latencies);
-                handle(&mut pipeline, ingest, (&log, writer_wait), map.as_ref(), arr, lat).await;
+                let out = Outlets { log: &log, writer_wait, live: live.as_ref() };
+                handle(&mut pipeline, ingest, out, map.as_ref(), arr, lat).await;
             }
             _ = health.tick() => {
                 let d = reporter.report(&pipeline, &counters, &log, &latencies);
-                publish_health(d, live.as_ref(), &log, writer_wait).await;
+                let out = Outlets { log: &log, writer_wait, live: live.as_ref() };
+                publish_health(d, out).await;
             }
         }
     }
@@ -599,11 +603,16 @@ pub async fn run_with_storage(
     for t in tasks {
         let _ = t.await;
     }
+    let out = Outlets {
+        log: &log,
+        writer_wait,
+        live: live.as_ref(),
+    };
     while let Ok(ingest) = rx.try_recv() {
         handle(
             &mut pipeline,
             ingest,
-            (&log, writer_wait),
+            out,
             map.as_ref(),
             &mut arrivals,
             &mut latencies,
@@ -615,29 +624,14 @@ pub async fn run_with_storage(
         for ingest in c.finish_clock() {
             accepted_frame(c, &ingest);
             let (arr, lat) = (&mut arrivals, &mut latencies);
-            handle(
-                &mut pipeline,
-                ingest,
-                (&log, writer_wait),
-                map.as_ref(),
-                arr,
-                lat,
-            )
-            .await;
+            handle(&mut pipeline, ingest, out, map.as_ref(), arr, lat).await;
         }
     }
     let outputs = pipeline.finish();
     let lat = &mut latencies;
-    route(
-        outputs,
-        (&log, writer_wait),
-        map.as_ref(),
-        &mut arrivals,
-        lat,
-    )
-    .await;
+    route(outputs, out, map.as_ref(), &mut arrivals, lat).await;
     let d = reporter.report(&pipeline, &counters, &log, &latencies);
-    publish_health(d, live.as_ref(), &log, writer_wait).await;
+    publish_health(d, out).await;
     let log_drops = log.dropped();
     let (log_waits, log_wait_timeouts) = (log.waits(), log.wait_timeouts());
     let log_backlog_peak = log.backlog_peak();
@@ -730,19 +724,35 @@ pub async fn run_with_storage(
     Ok(summary)
 }
 
-/// Sends a health report to the live viewers (whether or not the file can take it: a
-/// stopped or stalled recording) and to the writer.
-async fn publish_health(
-    d: Option<LogRecord>,
-    live: Option<&crate::foxglove_ws::LiveServer>,
-    log: &LogSender,
+/// Where the pipeline task's records go: the MCAP writer's queue (with the longest wait for
+/// room in it, `output.writer_wait_max_secs`, [`send_to_log`]) and the live viewers.
+#[derive(Clone, Copy)]
+struct Outlets<'a> {
+    log: &'a LogSender,
     writer_wait: Duration,
-) {
-    let Some(d) = d else { return };
-    if let (Some(live), LogRecord::Diagnostics(diagnostics)) = (live, &d) {
-        live.publish_diagnostics(diagnostics);
+    live: Option<&'a crate::foxglove_ws::LiveServer>,
+}
+
+impl Outlets<'_> {
+    /// Hands `record` to the live viewers (whether or not the file can take it: a stopped or
+    /// stalled recording), then queues it for the writer.
+    async fn send(
+        self,
+        record: LogRecord,
+        received: Option<Timestamp>,
+    ) -> Result<(), trajx_log::SendFailure> {
+        if let Some(live) = self.live {
+            live.publish(&record);
+        }
+        send_to_log(self.log, record, received, self.writer_wait).await
     }
-    let _ = send_to_log(log, d, None, writer_wait).await;
+}
+
+/// Sends a health report to the live viewers and the writer.
+async fn publish_health(d: Option<LogRecord>, out: Outlets<'_>) {
+    if let Some(d) = d {
+        let _ = out.send(d, None).await;
+    }
 }
 
 /// [`RunError::LocalAddr`] of a sensor.
@@ -765,12 +775,10 @@ fn per_sensor(
         .collect()
 }
 
-/// `log`: the writer's queue and the longest wait for room in it
-/// (`output.writer_wait_max_secs`, [`send_to_log`]).
 async fn handle(
     pipeline: &mut Pipeline,
     ingest: Ingest,
-    log: (&LogSender, Duration),
+    out: Outlets<'_>,
     map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut Arrivals,
     latencies: &mut Latencies,
@@ -780,12 +788,12 @@ async fn handle(
         (ingest.arrived, ingest.received),
     );
     let outputs = pipeline.push(ingest.record);
-    route(outputs, log, map, arrivals, latencies).await;
+    route(outputs, out, map, arrivals, latencies).await;
 }
 
 async fn route(
     outputs: Vec<Output>,
-    (log, writer_wait): (&LogSender, Duration),
+    out: Outlets<'_>,
     map: Option<&trajx_pipeline::MapSite>,
     arrivals: &mut Arrivals,
     latencies: &mut Latencies,
@@ -811,7 +819,7 @@ async fn route(
             Output::States { .. } | Output::Trajectory(_) => None,
         };
         let sent = match log_record(o, map) {
-            Mapped::Log(record) => send_to_log(log, record, received, writer_wait).await,
+            Mapped::Log(record) => out.send(record, received).await,
             Mapped::Late(_) => Ok(()),
         };
         if let Err(e) = sent {

@@ -2,20 +2,24 @@
 //! (`foxglove.websocket.v1`, <https://github.com/foxglove/ws-protocol>), so Foxglove shows
 //! the site while it runs (`[output] foxglove_ws = "127.0.0.1:8765"`).
 //!
-//! The MCAP writer hands every message it writes to the server's [`MessageTap`], with its
-//! channel (the JSON Schema the file carries) and the exact bytes the file gets; the server
-//! advertises each channel as the file registers it (`encoding` `json`, `schemaEncoding`
-//! `jsonschema`) and sends each subscriber a Message Data frame (opcode 0x01, subscription id,
-//! log time in ns, the JSON). The frame tree (`/tf`) and the map (`/map`), which a file carries
-//! once at its start, are kept and sent to each new subscriber.
+//! The daemon hands every record it sends to the MCAP writer to the server as well
+//! ([`LiveServer::publish`], before the writer's queue), and the server encodes it as the
+//! writer does, with the Foxglove channels the writer derives from it (the tracks' and
+//! trajectories' scenes, the location fixes; the frame tree `/tf` and the map `/map` with the
+//! first record): the same JSON bytes the file gets. So the live view does not depend on the
+//! file: while the recording is stopped after a write error (a full disk: nothing is written)
+//! or the writer is stalled behind a hung disk, a viewer still gets the tracks, the
+//! trajectories and the daemon's `/diagnostics` (which say `log.recording` 0). The daemon's
+//! writer gets no [`MessageTap`], so nothing is sent twice; [`LiveServer::tap`] is for other
+//! embedders that feed the server from a writer instead.
 //!
-//! `/diagnostics` is the exception: the daemon's health tick hands each report to the server
-//! itself ([`LiveServer::publish_diagnostics`], the same bytes the file gets) and the writer's
-//! tap skips the channel, so a viewer sees the daemon's health, `log.recording` 0 included,
-//! while the recording is stopped after a write error (a full disk: nothing is written, so
-//! nothing would reach the tap) or the writer is stalled behind a hung disk.
+//! The server advertises each channel (`encoding` `json`, `schemaEncoding` `jsonschema`, the
+//! JSON Schema the file carries) and sends each subscriber a Message Data frame (opcode 0x01,
+//! subscription id, log time in ns, the JSON). A record is encoded only for the channels a
+//! viewer subscribes to (and for the latched ones), so a live view nobody watches costs
+//! nothing. `/tf` and `/map` are kept and sent to each new subscriber.
 //!
-//! A viewer never slows the tracker or the writer: the tap only copies a message into each
+//! A viewer never slows the tracker or the writer: the server only copies a message into each
 //! subscriber's bounded queue ([`LiveConfig::queue_messages`]) and drops it, counted
 //! ([`LiveStats::dropped`]), when that queue is full; each viewer's socket is written by its
 //! own task. On shutdown every viewer gets what is queued for it and a close frame, within
@@ -29,7 +33,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use futures_util::{SinkExt, StreamExt};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::mpsc;
@@ -38,7 +42,10 @@ use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request, 
 use tokio_tungstenite::tungstenite::http::{HeaderValue, StatusCode};
 use tokio_tungstenite::tungstenite::{Bytes, Message};
 use tokio_util::sync::CancellationToken;
-use trajx_log::{ChannelSpec, Diagnostics, MESSAGE_ENCODING, MessageTap, SCHEMA_ENCODING, topics};
+use trajx_log::foxglove::{self, SceneUpdate, StaticTransform};
+use trajx_log::{
+    ChannelSpec, LogRecord, MESSAGE_ENCODING, MessageTap, SCHEMA_ENCODING, channel_spec, topics,
+};
 
 /// The WebSocket subprotocol spoken.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
@@ -75,14 +82,15 @@ impl LiveConfig {
 }
 
 /// Starts the live server of a site when its configuration asks for one
-/// (`[output] foxglove_ws`), advertising the channels `log` writes, and gives `log` its tap,
-/// which skips `/diagnostics`: the caller publishes those ([`LiveServer::publish_diagnostics`]).
+/// (`[output] foxglove_ws`), advertising the channels `log` writes and deriving the Foxglove
+/// channels as `log` does (its frame tree, map scene and scene lifetime); the caller hands it
+/// every record it logs ([`LiveServer::publish`]).
 ///
 /// # Errors
 /// See [`LiveServer::bind`].
 pub async fn start(
     output: &crate::config::OutputSection,
-    log: &mut trajx_log::LogConfig,
+    log: &trajx_log::LogConfig,
 ) -> Result<Option<LiveServer>, LiveError> {
     let Some(listen) = output.foxglove_ws else {
         return Ok(None);
@@ -94,14 +102,17 @@ pub async fn start(
     };
     let channels: Vec<ChannelSpec> = topics::ALL
         .iter()
-        .filter_map(|t| trajx_log::channel_spec(t))
+        .filter_map(|t| channel_spec(t))
         .filter(|c| log.foxglove || !c.schema_name.starts_with("foxglove."))
         .collect();
     let server = LiveServer::bind(&cfg, &channels).await?;
-    log.tap = Some(Arc::new(Tap {
-        hub: Arc::clone(&server.hub),
-        skip: Some(topics::DIAGNOSTICS),
-    }));
+    *lock_feed(&server.feed) = Feed {
+        foxglove: log.foxglove,
+        scene_lifetime_secs: log.scene_lifetime_secs,
+        transforms: log.transforms.clone(),
+        map_scene: log.map_scene.clone(),
+        started: false,
+    };
     Ok(Some(server))
 }
 
@@ -261,19 +272,55 @@ impl Hub {
 
     /// Hands one written message to every viewer subscribed to its channel.
     fn publish(&self, spec: &ChannelSpec, log_time_ns: u64, data: &[u8]) {
+        self.publish_with(spec, log_time_ns, |buf| {
+            buf.extend_from_slice(data);
+            true
+        });
+    }
+
+    /// Whether a viewer is subscribed to `topic`.
+    fn subscribed(&self, topic: &str) -> bool {
+        let st = self.lock();
+        let Some(channel) = st.channels.iter().find(|c| c.spec.topic == topic) else {
+            return false;
+        };
+        st.viewers
+            .iter()
+            .any(|v| lock_subscriptions(&v.subscriptions).contains_key(&channel.id))
+    }
+
+    /// Hands one message to every viewer subscribed to its channel, encoded by `encode` (into
+    /// the buffer given; false: not sent) only when a viewer is subscribed or the channel is
+    /// latched.
+    fn publish_with(
+        &self,
+        spec: &ChannelSpec,
+        log_time_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>) -> bool,
+    ) {
         let mut st = self.lock();
         let channel = st.channel_id(spec);
-        if LATCHED.contains(&spec.topic) {
-            st.latched.insert(channel, (log_time_ns, data.to_vec()));
+        let latched = LATCHED.contains(&spec.topic);
+        let subscribed: Vec<(usize, u32)> = st
+            .viewers
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| {
+                let subscriptions = lock_subscriptions(&v.subscriptions);
+                subscriptions.get(&channel).map(|&s| (k, s))
+            })
+            .collect();
+        if subscribed.is_empty() && !latched {
+            return;
         }
-        for v in &st.viewers {
-            let subscription = lock_subscriptions(&v.subscriptions).get(&channel).copied();
-            let Some(subscription) = subscription else {
-                continue;
-            };
-            match v
+        let mut data = Vec::new();
+        if !encode(&mut data) {
+            return;
+        }
+        for (k, subscription) in subscribed {
+            match st.viewers[k]
                 .data
-                .try_send(message_data(subscription, log_time_ns, data))
+                .try_send(message_data(subscription, log_time_ns, &data))
             {
                 Ok(()) => {
                     self.stats.sent.fetch_add(1, Ordering::Relaxed);
@@ -285,6 +332,22 @@ impl Hub {
                 Err(mpsc::error::TrySendError::Closed(_)) => {}
             }
         }
+        if latched {
+            st.latched.insert(channel, (log_time_ns, data));
+        }
+    }
+
+    /// [`Self::publish_with`] of `value`'s JSON, as the file's writer encodes it.
+    fn publish_json<T: Serialize>(&self, spec: &ChannelSpec, log_time_ns: u64, value: &T) {
+        self.publish_with(spec, log_time_ns, |buf| {
+            match serde_json::to_writer(buf, value) {
+                Ok(()) => true,
+                Err(e) => {
+                    tracing::warn!(topic = spec.topic, error = %e, "not sent to the viewers");
+                    false
+                }
+            }
+        });
     }
 }
 
@@ -293,26 +356,43 @@ fn lock_subscriptions(m: &Mutex<HashMap<u32, u32>>) -> MutexGuard<'_, HashMap<u3
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-/// The writer's end of the server.
+/// A writer's end of the server ([`LiveServer::tap`]).
 #[derive(Debug)]
 struct Tap {
     hub: Arc<Hub>,
-    /// A channel the writer's messages on are not passed on (published by the daemon).
-    skip: Option<&'static str>,
 }
 
 impl MessageTap for Tap {
     fn message(&self, channel: &ChannelSpec, log_time_ns: u64, data: &[u8]) {
-        if self.skip != Some(channel.topic) {
-            self.hub.publish(channel, log_time_ns, data);
-        }
+        self.hub.publish(channel, log_time_ns, data);
     }
+}
+
+/// What [`LiveServer::publish`] derives from the records, as the file's writer does
+/// ([`trajx_log::LogConfig`]'s fields of the same names).
+#[derive(Debug, Default)]
+struct Feed {
+    /// Also the Foxglove channels (scenes, frame tree, location fixes, map).
+    foxglove: bool,
+    /// Lifetime of the live-track boxes, seconds.
+    scene_lifetime_secs: f64,
+    /// The frame tree (replaced by [`LogRecord::Transforms`]).
+    transforms: Vec<StaticTransform>,
+    /// The map's scene.
+    map_scene: Option<SceneUpdate>,
+    /// The frame tree and the map have been published (with the first record).
+    started: bool,
+}
+
+fn lock_feed(m: &Mutex<Feed>) -> MutexGuard<'_, Feed> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 /// A running live server: bound, accepting viewers until [`LiveServer::shutdown`].
 #[derive(Debug)]
 pub struct LiveServer {
     hub: Arc<Hub>,
+    feed: Mutex<Feed>,
     addr: SocketAddr,
     stop: CancellationToken,
     accept: Option<JoinHandle<()>>,
@@ -372,6 +452,7 @@ impl LiveServer {
         tracing::info!(%addr, "Foxglove WebSocket listening");
         Ok(Self {
             hub,
+            feed: Mutex::new(Feed::default()),
             addr,
             stop,
             accept: Some(accept),
@@ -384,28 +465,103 @@ impl LiveServer {
         self.addr
     }
 
-    /// The tap to give the MCAP writer ([`trajx_log::LogConfig::tap`]), passing on every
-    /// channel ([`start`] gives the daemon's writer one without `/diagnostics`).
+    /// A tap to give an MCAP writer ([`trajx_log::LogConfig::tap`]) that feeds the server
+    /// with every message the writer writes, on every channel, instead of
+    /// [`LiveServer::publish`] (never both: each message would be sent twice). The daemon
+    /// does not use it: its viewers would see nothing while its recording is stopped.
     #[must_use]
     pub fn tap(&self) -> Arc<dyn MessageTap> {
         Arc::new(Tap {
             hub: Arc::clone(&self.hub),
-            skip: None,
         })
     }
 
-    /// Sends a diagnostics report to the viewers subscribed to `/diagnostics`, as the file's
-    /// writer encodes it (JSON, log time its data time), whether or not the file gets it.
-    pub fn publish_diagnostics(&self, d: &Diagnostics) {
-        let Some(spec) = trajx_log::channel_spec(topics::DIAGNOSTICS) else {
+    /// Sends one record to the viewers subscribed to its channel, with the Foxglove messages
+    /// the file's writer derives from it ([`start`]'s configuration: the scene of the tracks
+    /// or of the trajectory, its location fixes, the frame tree), encoded as the writer
+    /// encodes them (JSON, log time the data's time), whether or not the file gets it. The
+    /// first record also publishes the frame tree and the map (stamped with its time, as the
+    /// writer stamps them at a file's start). A record the writer refuses (a negative time, a
+    /// trajectory without samples) is not sent.
+    pub fn publish(&self, record: &LogRecord) {
+        let t = record.log_time();
+        let Ok(t_ns) = u64::try_from(t.as_nanos()) else {
             return;
         };
-        match serde_json::to_vec(d) {
-            Ok(data) => {
-                let log_time_ns = u64::try_from(d.t.as_nanos()).unwrap_or(0);
-                self.hub.publish(&spec, log_time_ns, &data);
+        let hub = &*self.hub;
+        let mut feed = lock_feed(&self.feed);
+        if !feed.started {
+            feed.started = true;
+            if let (true, Some(tf)) = (feed.foxglove, channel_spec(topics::FOXGLOVE_TF))
+                && !feed.transforms.is_empty()
+            {
+                hub.publish_json(&tf, t_ns, &foxglove::frame_transforms(t, &feed.transforms));
             }
-            Err(e) => tracing::warn!(error = %e, "diagnostics not sent to the viewers"),
+            if let (true, Some(map), Some(scene)) = (
+                feed.foxglove,
+                channel_spec(topics::FOXGLOVE_MAP),
+                feed.map_scene.as_ref(),
+            ) {
+                let mut scene = scene.clone();
+                for e in &mut scene.entities {
+                    e.timestamp = foxglove::Time::from_timestamp(t);
+                }
+                hub.publish_json(&map, t_ns, &scene);
+            }
+        }
+        let Some(own) = channel_spec(record.topic()) else {
+            if let LogRecord::Custom(c) = record {
+                hub.publish_json(&c.channel, t_ns, &c.message);
+            }
+            return;
+        };
+        match record {
+            LogRecord::Detections(f) => hub.publish_json(&own, t_ns, f),
+            LogRecord::Radar(f) => hub.publish_json(&own, t_ns, f),
+            LogRecord::Stored { json, .. } => hub.publish(&own, t_ns, json),
+            LogRecord::Diagnostics(d) => hub.publish_json(&own, t_ns, d),
+            // a custom record on one of our topics: the writer refuses it
+            LogRecord::Custom(_) => {}
+            LogRecord::Transforms { transforms, .. } => {
+                transforms.clone_into(&mut feed.transforms);
+                if feed.foxglove {
+                    hub.publish_json(&own, t_ns, &foxglove::frame_transforms(t, transforms));
+                }
+            }
+            LogRecord::Tracks(s) => {
+                hub.publish_json(&own, t_ns, s);
+                if let (true, Some(scene)) = (feed.foxglove, channel_spec(topics::FOXGLOVE_TRACKS))
+                {
+                    let lifetime = feed.scene_lifetime_secs;
+                    hub.publish_with(&scene, t_ns, |buf| {
+                        let update = foxglove::scene_of_tracks(s, lifetime);
+                        serde_json::to_writer(buf, &update).is_ok()
+                    });
+                }
+            }
+            LogRecord::Trajectory(r) => {
+                if r.check().is_err() {
+                    return;
+                }
+                hub.publish_json(&own, t_ns, r);
+                if !feed.foxglove {
+                    return;
+                }
+                if let Some(scene) = channel_spec(topics::FOXGLOVE_TRAJECTORIES) {
+                    hub.publish_with(&scene, t_ns, |buf| {
+                        serde_json::to_writer(buf, &foxglove::scene_of_trajectory(r)).is_ok()
+                    });
+                }
+                if let Some(location) = channel_spec(topics::FOXGLOVE_LOCATION)
+                    && hub.subscribed(topics::FOXGLOVE_LOCATION)
+                {
+                    for (ts, fix) in foxglove::location_fixes(r) {
+                        if let Ok(ts_ns) = u64::try_from(ts.as_nanos()) {
+                            hub.publish_json(&location, ts_ns, &fix);
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -679,7 +835,7 @@ mod tests {
     use super::*;
 
     fn spec(topic: &str) -> ChannelSpec {
-        trajx_log::channel_spec(topic).unwrap()
+        channel_spec(topic).unwrap()
     }
 
     #[test]

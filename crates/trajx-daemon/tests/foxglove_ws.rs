@@ -11,8 +11,9 @@
 //!   writer: every trajectory is still in the file, nothing else is dropped, and its dropped
 //!   messages are counted.
 //! - While the recording is stopped (a full disk, `DiskFullSwitch`), the viewer still gets the
-//!   daemon's `/diagnostics`, which say so (`log.recording` 0), although the file gets none of
-//!   them then.
+//!   tracks, the trajectories and the daemon's `/diagnostics`, which say so (`log.recording`
+//!   0), although the file gets none of them then; what the file does get, the viewer gets
+//!   once.
 
 #![expect(
     clippy::unwrap_used,
@@ -185,16 +186,19 @@ async fn a_viewer_that_never_reads_does_not_hold_up_tracking() {
 }
 
 #[tokio::test]
-async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_stopped() {
+async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnostics() {
     let disk = DiskFullSwitch::new();
     let switch = disk.clone();
     // full from 15 s into the scene to the end: recording stops, and every new file tried
     // (the next record, with no delay) fails too
     let mut t0 = None;
-    let (summary, _dir, mut child, stdout) = run_with_viewer(
+    let (summary, dir, mut child, stdout) = run_with_viewer(
         |cfg| {
             cfg.output.retry_initial_secs = 0.0;
             cfg.output.retry_max_secs = 0.0;
+            // room for every message: a viewer slower than the virtual-time stream (a loaded
+            // host) must not miss any
+            viewer_queue(1 << 16, 600.0)(cfg);
         },
         Arc::new(disk.clone()),
         |ev| {
@@ -202,7 +206,10 @@ async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_sto
                 switch.set_full(true);
             }
         },
-        |url, _| client(&["print", url, "/diagnostics"]),
+        |url, _| {
+            let topics = ["/diagnostics", "/tracks", "/trajectories"];
+            client(&[&["print", url][..], &topics].concat())
+        },
     )
     .await;
     let viewer: Vec<serde_json::Value> = stdout
@@ -211,9 +218,58 @@ async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_sto
         .collect();
     assert!(child.wait().unwrap().success(), "each message valid");
     assert!(disk.refused() > 0 && summary.log_stopped_drops > 0);
-    // (log time, gauge log.recording: 1 recording, 0 stopped)
-    let file: Vec<(u64, f64)> = LogReader::open_all(&summary.files)
+    assert_eq!(summary.foxglove_ws_drops, 0);
+    // the file's messages on `topic` and the viewer's: log times (the file the disk filled
+    // up under is unfinished, and not in the summary's files)
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path().join("live"))
         .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let log = LogReader::open_all(&files).unwrap();
+    let in_file = |topic: &str| -> Vec<u64> { log.topic(topic).map(|m| m.log_time_ns).collect() };
+    let seen = |topic: &str| -> Vec<u64> {
+        viewer
+            .iter()
+            .filter(|m| m["topic"] == topic)
+            .map(|m| m["log_time_ns"].as_u64().unwrap())
+            .collect()
+    };
+    let file_end = log.messages().iter().map(|m| m.log_time_ns).max().unwrap();
+
+    // the tracks: every step the file got, once each, and the steps after it stopped
+    let (file_tracks, seen_tracks) = (in_file("/tracks"), seen("/tracks"));
+    let (before, after): (Vec<u64>, Vec<u64>) = seen_tracks.iter().partition(|&&t| t <= file_end);
+    assert_eq!(before, file_tracks, "each step the file got, sent once");
+    let stopped_secs = after
+        .first()
+        .zip(after.last())
+        .map_or(0.0, |(a, b)| (b - a) as f64 * 1e-9);
+    println!(
+        "/tracks: file {}, viewer {} ({} after the file's last message, over {stopped_secs:.1} s)",
+        file_tracks.len(),
+        seen_tracks.len(),
+        after.len()
+    );
+    assert!(
+        after.len() >= 100 && stopped_secs >= 10.0,
+        "{} track steps over {stopped_secs} s reached the viewer while recording was stopped",
+        after.len()
+    );
+    // the trajectories: every one the tracker finished, the file only those before the disk
+    // filled
+    let (file_traj, seen_traj) = (in_file("/trajectories"), seen("/trajectories"));
+    println!(
+        "/trajectories: file {}, viewer {}",
+        file_traj.len(),
+        seen_traj.len()
+    );
+    assert_eq!(seen_traj.len() as u64, summary.stats.trajectories);
+    assert!(file_traj.len() < seen_traj.len());
+    assert!(seen_traj.starts_with(&file_traj));
+
+    // the diagnostics: (log time, gauge log.recording: 1 recording, 0 stopped)
+    let file: Vec<(u64, f64)> = log
         .diagnostics()
         .map(|d| {
             let d = d.unwrap();
@@ -225,6 +281,7 @@ async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_sto
         .collect();
     let seen: Vec<(u64, f64)> = viewer
         .iter()
+        .filter(|m| m["topic"] == "/diagnostics")
         .map(|m| {
             let gauge = m["message"]["gauges"]["log.recording"].as_f64();
             (m["log_time_ns"].as_u64().unwrap(), gauge.unwrap())
@@ -235,8 +292,9 @@ async fn while_the_disk_is_full_the_viewer_gets_diagnostics_saying_recording_sto
     let stopped = seen.iter().filter(|(_, g)| *g == 0.0).count();
     assert!(stopped >= 3, "{stopped} reports said recording stopped");
     assert!(file.iter().all(|(_, g)| *g == 1.0), "{file:?}");
-    // and the viewer got every report the file got
+    // and the viewer got every report the file got, once
     for report in &file {
-        assert!(seen.contains(report), "{report:?} not sent to the viewer");
+        let n = seen.iter().filter(|r| *r == report).count();
+        assert_eq!(n, 1, "{report:?} sent to the viewer {n} times");
     }
 }
