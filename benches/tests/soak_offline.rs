@@ -15,12 +15,22 @@
 //! 30 s in release on the loaded VM; 86400 s holds every record in memory and ran over 5 min).
 //! Before the tracker's track-to-track merge three vehicles of those 4 h (736, 2304, 3893)
 //! were not once: a radar split object whose own track took the camera (see
-//! `trajx_track::FusionTracker`'s "track-to-track merge"). Not in `make test` (27 s in a
-//! debug build on the loaded VM); `tests/confirmed_first.rs` and `tests/split_merge.rs` of
+//! `trajx_track::FusionTracker`'s "track-to-track merge").
+//!
+//! `TRAJX_SOAK_OFFLINE_CHUNK=k` runs the soak's chunk `k` instead (its hour `k`: the seed and
+//! start time `soak.rs` gives it, 3600 s unless `TRAJX_SOAK_OFFLINE_SECS` says otherwise), so
+//! a vehicle the 24 h soak names ("chunk 22 vehicle 246") is reproduced in about 8 s in
+//! release, without the other 23 hours in memory. Chunk 22 held the 24 h soak's last vehicle
+//! not once (truck 246, 774.8 s into the chunk): a split object's track that had taken the
+//! camera then took the truck's radar from the truck's own radar track (see
+//! `trajx_track::FusionTracker`'s "confirmed tracks first"); each of the 24 chunks passes
+//! since. Not in `make test` (27 s in a debug build on the loaded VM);
+//! `tests/confirmed_first.rs`, `tests/split_merge.rs` and `tests/radar_fed_first.rs` of
 //! trajx-track are the fast reproductions there. On demand, about 1 s:
 //!
 //! ```text
 //! cargo nextest run --release -p trajx-benches --test soak_offline --run-ignored only
+//! TRAJX_SOAK_OFFLINE_CHUNK=22 cargo nextest run --release -p trajx-benches --test soak_offline --run-ignored only
 //! ```
 
 #![expect(
@@ -37,13 +47,20 @@ use trajx_sim::{RadarOutput, Scenario, SimEventKind, Simulation};
 /// The evaluation zone along Setup `x`, metres (as the soak's).
 const ZONE_M: (f64, f64) = (35.0, 135.0);
 
-/// The soak's first chunk (`crates/trajx-daemon/tests/soak.rs`'s `scenario(0, secs)`).
-fn scenario(secs: f64) -> Scenario {
+/// The soak's chunk length, seconds (`TRAJX_SOAK_CHUNK_SECS`'s default in
+/// `crates/trajx-daemon/tests/soak.rs`).
+const SOAK_CHUNK_SECS: i64 = 3600;
+
+/// The first `secs` of the soak's chunk `chunk` (`crates/trajx-daemon/tests/soak.rs`'s
+/// `scenario(chunk, 3600.0)`: the seed moves on by one and the start by an hour per chunk).
+fn scenario(chunk: usize, secs: f64) -> Scenario {
     let mut s =
         Scenario::load(&trajx_core::support::fixture("scenarios/merge_short.toml")).unwrap();
     s.radar.output = RadarOutput::Both;
     s.test_vehicle.runs.clear();
     s.duration_secs = secs;
+    s.seed += chunk as u64;
+    s.start_unix_secs += chunk as i64 * SOAK_CHUNK_SECS;
     s.truth_interval_secs = 0.1;
     s
 }
@@ -55,8 +72,15 @@ type Birth = (f64, &'static str, [f64; 2]);
 #[ignore = "27 s in a debug build on the loaded VM, about 1 s in release: \
             `cargo nextest run --release -p trajx-benches --test soak_offline --run-ignored only`"]
 fn every_crossing_vehicle_of_the_soak_scene_comes_out_once() {
-    let secs: f64 = std::env::var("TRAJX_SOAK_OFFLINE_SECS").map_or(600.0, |v| v.parse().unwrap());
-    let mut sim = Simulation::new(&scenario(secs)).unwrap();
+    // one chunk of the soak (its hour `chunk`, 3600 s), or its first `secs`
+    let chunk: Option<usize> = std::env::var("TRAJX_SOAK_OFFLINE_CHUNK")
+        .ok()
+        .map(|v| v.parse().unwrap());
+    let secs: f64 = std::env::var("TRAJX_SOAK_OFFLINE_SECS")
+        .map_or(if chunk.is_some() { 3600.0 } else { 600.0 }, |v| {
+            v.parse().unwrap()
+        });
+    let mut sim = Simulation::new(&scenario(chunk.unwrap_or(0), secs)).unwrap();
     let (camera, radar) = trajx_benches::sites(sim.site()).unwrap();
     let mut raw = Vec::new();
     for ev in sim.by_ref() {
