@@ -674,21 +674,20 @@ def main():
                          f"{n / med(f'enc_json_{ch}') / 1e3:.1f}k msgs/s (JSON)",
                          fmt_ratio(r), "measurement", None))
     if "detector" in groups:
+        def share_row(key, name, goal=True):
+            # pre+post (or the floor's read) over the inference of the same call, per round
+            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{key}"], t[f"det_inf_{key}"])])
+            rows.append((name, f"{med(f'det_pp_{key}') * 1e3:.2f} ms / {med(f'det_inf_{key}') * 1e3:.2f} ms",
+                         "", f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})",
+                         "<= 5 %" if goal else "measurement", sh[0] <= 0.05 if goal else None))
         for kind, label in (("rgb", "RGB"), ("yuv420", "YUV 4:2:0")):
-            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{kind}"], t[f"det_inf_{kind}"])])
-            rows.append((f"detector pre+post, 1080p {label} to 352x352, share of FastestDet inference "
-                         f"(one thread; ours: pre+post / inference)",
-                         f"{med(f'det_pp_{kind}') * 1e3:.2f} ms / {med(f'det_inf_{kind}') * 1e3:.2f} ms", "",
-                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "<= 5 %",
-                         sh[0] <= 0.05))
+            share_row(kind, f"detector pre+post, 1080p {label} to 352x352, share of FastestDet inference "
+                            f"(one thread; ours: pre+post / inference)")
         for kind, label in (("rgb", "RGB"), ("yuv420", "YUV 4:2:0")):
             key = f"{kind}_bilinear"
-            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{key}"], t[f"det_inf_{key}"])])
-            rows.append((f"detector pre+post, 1080p {label} to 352x352, bilinear (`filter = bilinear`: OpenCV's "
-                         f"INTER_LINEAR, as FastestDet trains and evaluates), share of FastestDet inference",
-                         f"{med(f'det_pp_{key}') * 1e3:.2f} ms / {med(f'det_inf_{key}') * 1e3:.2f} ms", "",
-                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "<= 5 %",
-                         sh[0] <= 0.05))
+            share_row(key, f"detector pre+post, 1080p {label} to 352x352, bilinear (`filter = bilinear`: "
+                           f"OpenCV's INTER_LINEAR, as FastestDet trains and evaluates), share of FastestDet "
+                           f"inference")
             t[f"det_ppl_{kind}"] = t[f"det_pp_{key}"]
             r = ratio(f"det_cv_{kind}", f"det_ppl_{kind}")
             conv = "cv2.cvtColor I420 to BGR, then " if kind == "yuv420" else ""
@@ -696,12 +695,9 @@ def main():
                          f"({conv}cv2.resize INTER_LINEAR, planar float /255)", f"{med(f'det_pp_{key}') * 1e3:.2f} ms",
                          f"{med(f'det_cv_{kind}') * 1e3:.2f} ms", fmt_ratio(r), "", None))
         for kind, label, mb in (("rgb", "RGB", 6.2), ("yuv420", "YUV 4:2:0", 3.1)):
-            key = f"{kind}_floor"
-            sh = spread([pp / inf for pp, inf in zip(t[f"det_pp_{key}"], t[f"det_inf_{key}"])])
-            rows.append((f"detector memory floor, 1080p {label} ({mb} MB): its bytes read once where "
-                         f"pre-processing reads them (after an inference), share of FastestDet inference",
-                         f"{med(f'det_pp_{key}') * 1e3:.2f} ms / {med(f'det_inf_{key}') * 1e3:.2f} ms", "",
-                         f"**{sh[0] * 100:.1f} %** ({sh[1] * 100:.1f}-{sh[2] * 100:.1f})", "measurement", None))
+            share_row(f"{kind}_floor", f"detector memory floor, 1080p {label} ({mb} MB): its bytes read once "
+                                       f"where pre-processing reads them (after an inference), share of FastestDet "
+                                       f"inference", goal=False)
         t["det_inf_all"] = t["det_rgb"] + t["det_yuv420"]
         t["det_ort_all"] = t["det_ort_rgb"] + t["det_ort_yuv420"]
         r = ratio("det_ort_all", "det_inf_all")

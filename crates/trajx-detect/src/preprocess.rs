@@ -32,6 +32,10 @@
 //! adding every byte of the 6 MB frame once takes 0.26 ms, a `memcpy` of it 0.49 ms. The same
 //! frame in YUV 4:2:0 (3 MB) takes 0.34 ms through [`Preprocessor::run_yuv420`] (0.37 ms
 //! before the bands, the fused conversion and the AVX-512 windows moved inside the rows).
+//! On a 2-core AMD EPYC VM with AVX2 only (the same bench, load 4-6): area 0.83 ms, bilinear
+//! (`crate::linear`) 0.71 ms, YUV 4:2:0 1.25 ms, adding every byte 0.23 ms; with the frame
+//! out of the caches, as after an inference, bilinear reads less (two rows in three: 1.09 ms
+//! against area's 1.71 ms and 0.90 ms to read the frame once, `benches/REPORT.md`).
 use image::RgbImage;
 
 pub use crate::area::AreaKernel;

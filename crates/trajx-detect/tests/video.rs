@@ -149,26 +149,10 @@ fn yolov8m_vehicles() -> Vec<Vec<BBox>> {
 
 /// Greedy one-to-one matching by IoU above `min_iou`: the IoUs of the matches.
 fn match_ious(ours: &[BBox], theirs: &[BBox], min_iou: f64) -> Vec<f64> {
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for (i, a) in ours.iter().enumerate() {
-        for (j, b) in theirs.iter().enumerate() {
-            let iou = a.iou(b);
-            if iou >= min_iou {
-                pairs.push((iou, i, j));
-            }
-        }
-    }
-    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let (mut used_a, mut used_b) = (vec![false; ours.len()], vec![false; theirs.len()]);
-    let mut out = Vec::new();
-    for (iou, i, j) in pairs {
-        if !used_a[i] && !used_b[j] {
-            used_a[i] = true;
-            used_b[j] = true;
-            out.push(iou);
-        }
-    }
-    out
+    match_pairs(ours, theirs, min_iou)
+        .into_iter()
+        .map(|(_, _, iou)| iou)
+        .collect()
 }
 
 #[test]
