@@ -29,8 +29,8 @@
 mod support;
 
 use support::{
-    TRUCK, camera_frame, camera_measurement, radar_frame, radar_measurement, run,
-    updates_by_sensor, vehicle_box,
+    TRUCK, assert_two_with_one_radar_only, camera_frame, camera_measurement, radar_frame,
+    radar_measurement, run, updates_by_sensor, vehicle_box,
 };
 use trajx_core::{ObjectClass, SensorFrame, Timestamp, TrackId};
 use trajx_track::{FusionConfig, FusionTracker};
@@ -121,14 +121,7 @@ fn scene(cfg: FusionConfig) -> (Vec<(TrackId, usize, usize)>, Vec<(f64, TrackId)
             }
         }
     });
-    let reported = finished
-        .iter()
-        .map(|f| {
-            let (cam, rad) = updates_by_sensor(f);
-            (f.track_id, cam, rad)
-        })
-        .collect();
-    (reported, front)
+    (updates_by_sensor(&finished), front)
 }
 
 #[test]
@@ -138,11 +131,7 @@ fn without_radar_fed_first_the_camera_fed_track_takes_the_radar_and_two_tracks_r
         radar_fed_first: false,
         ..FusionConfig::default()
     });
-    assert_eq!(tracks.len(), 2, "{tracks:?}");
-    assert!(
-        tracks.iter().any(|&(_, cam, rad)| cam == 0 && rad > 0),
-        "a radar-only track: {tracks:?}"
-    );
+    assert_two_with_one_radar_only(&tracks);
     assert!(
         front.iter().any(|&(_, id)| id == TrackId(2)),
         "the split-born, camera-fed track took the truck's radar: {front:?}"

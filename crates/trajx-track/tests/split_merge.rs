@@ -17,8 +17,8 @@
 mod support;
 
 use support::{
-    TRUCK, camera_frame, camera_measurement, radar_frame, radar_measurement, run,
-    updates_by_sensor, vehicle_box,
+    TRUCK, assert_two_with_one_radar_only, camera_frame, camera_measurement, radar_frame,
+    radar_measurement, run, updates_by_sensor, vehicle_box,
 };
 use trajx_core::{ObjectClass, SensorFrame, Timestamp, TrackId};
 use trajx_track::{FusionConfig, FusionTracker};
@@ -77,13 +77,7 @@ fn scene(cfg: FusionConfig) -> Vec<(TrackId, usize, usize)> {
         let t = CAMERA_FROM_SECS + 0.02 + f64::from(k) * 0.04;
         frames.push((t, camera(t)));
     }
-    run(&mut tracker, frames, |_, _, _| {})
-        .iter()
-        .map(|f| {
-            let (cam, rad) = updates_by_sensor(f);
-            (f.track_id, cam, rad)
-        })
-        .collect()
+    updates_by_sensor(&run(&mut tracker, frames, |_, _, _| {}))
 }
 
 #[test]
@@ -93,11 +87,7 @@ fn without_the_merge_the_split_leaves_two_single_sensor_tracks() {
         merge_frames: 0,
         ..FusionConfig::default()
     });
-    assert_eq!(tracks.len(), 2, "{tracks:?}");
-    assert!(
-        tracks.iter().any(|&(_, cam, rad)| cam == 0 && rad > 0),
-        "a radar-only track: {tracks:?}"
-    );
+    assert_two_with_one_radar_only(&tracks);
     assert!(
         tracks.iter().any(|&(_, cam, _)| cam > 0),
         "a camera-fed track: {tracks:?}"

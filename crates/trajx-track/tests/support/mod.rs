@@ -11,7 +11,7 @@
 
 use trajx_core::{
     BBox, CameraDetection, CameraMeasurement, ObjectClass, RadarMeasurement, RadarObject,
-    ReferencePoint, SensorFrame, SensorId, Timestamp,
+    ReferencePoint, SensorFrame, SensorId, Timestamp, TrackId,
 };
 use trajx_track::{FinishedTrack, FusionTracker, StepOutput};
 
@@ -149,14 +149,29 @@ pub fn run(
     finished
 }
 
-/// Measured updates of `track` by each sensor: (camera, radar).
-pub fn updates_by_sensor(track: &FinishedTrack) -> (usize, usize) {
-    let count = |s: SensorId| {
-        track
-            .steps
-            .iter()
-            .filter(|st| st.sensor == s && st.observation.is_some())
-            .count()
-    };
-    (count(CAM), count(RADAR))
+/// The reported tracks with their measured updates by each sensor: (id, camera, radar).
+pub fn updates_by_sensor(finished: &[FinishedTrack]) -> Vec<(TrackId, usize, usize)> {
+    finished
+        .iter()
+        .map(|track| {
+            let count = |s: SensorId| {
+                track
+                    .steps
+                    .iter()
+                    .filter(|st| st.sensor == s && st.observation.is_some())
+                    .count()
+            };
+            (track.track_id, count(CAM), count(RADAR))
+        })
+        .collect()
+}
+
+/// Asserts that two tracks were reported, one of them fed by the radar alone (the failure a
+/// scene shows without the rule it tests).
+pub fn assert_two_with_one_radar_only(tracks: &[(TrackId, usize, usize)]) {
+    assert_eq!(tracks.len(), 2, "{tracks:?}");
+    assert!(
+        tracks.iter().any(|&(_, cam, rad)| cam == 0 && rad > 0),
+        "a radar-only track: {tracks:?}"
+    );
 }
