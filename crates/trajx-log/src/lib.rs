@@ -86,7 +86,7 @@ pub use records::{
     ClockOffset, Diagnostics, GeoPosition, HealthStatus, LogAttachment, RawRecord, SITE_METADATA,
     SensorHealth, SiteMetadata, TrackStates, TrajectoryRecord,
 };
-pub use recover::{RecoverSummary, recover};
+pub use recover::{RecoverSummary, recover, recover_into};
 pub use scan::{Damage, MAX_CHUNK_UNCOMPRESSED_BYTES, MAX_DAMAGE_REASONS};
 pub use schemas::{
     ChannelSpec, FOXGLOVE_FRAME_TRANSFORMS, FOXGLOVE_LOCATION_FIX, FOXGLOVE_SCENE_UPDATE,

@@ -3,7 +3,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::{File, OpenOptions};
-use std::io::{BufReader, BufWriter};
+use std::io::{BufReader, BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
@@ -114,23 +114,55 @@ impl RecoverSummary {
 /// [`LogError::Io`] when `input` cannot be read or `output` cannot be created (it exists
 /// already, or its folder is not writable), [`LogError::Mcap`] when writing fails.
 pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> {
+    // opened before the output is created: a missing input leaves no empty output behind
     let file = File::open(input).map_err(|e| LogError::io(input, e))?;
-    let input_bytes = file.metadata().map_err(|e| LogError::io(input, e))?.len();
-    let mut scan = Scanner::new(BufReader::with_capacity(1 << 20, file), input_bytes);
-    let summary_ids = scan
-        .summary_channels()
-        .map_err(|e| LogError::io(input, e))?;
     let out = OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(output)
         .map_err(|e| LogError::io(output, e))?;
+    let (summary, out) =
+        recover_opened(input, file, output, BufWriter::with_capacity(1 << 20, out))?;
+    let file = out
+        .into_inner()
+        .map_err(|e| LogError::io(output, e.into_error()))?;
+    file.sync_all().map_err(|e| LogError::io(output, e))?;
+    Ok(summary)
+}
+
+/// [`recover`] into a stream the caller created (`output` names it in errors and the
+/// summary), such as a [`crate::LogStorage`]'s file: returns the stream, written to the end
+/// of the finished file but neither flushed nor synced (the caller's to do, with its
+/// errors).
+///
+/// # Errors
+/// As [`recover`].
+pub fn recover_into<W: Write + Seek>(
+    input: &Path,
+    output: &Path,
+    out: W,
+) -> Result<(RecoverSummary, W), LogError> {
+    let file = File::open(input).map_err(|e| LogError::io(input, e))?;
+    recover_opened(input, file, output, out)
+}
+
+fn recover_opened<W: Write + Seek>(
+    input: &Path,
+    file: File,
+    output: &Path,
+    out: W,
+) -> Result<(RecoverSummary, W), LogError> {
+    let input_bytes = file.metadata().map_err(|e| LogError::io(input, e))?.len();
+    let mut scan = Scanner::new(BufReader::with_capacity(1 << 20, file), input_bytes);
+    let summary_ids = scan
+        .summary_channels()
+        .map_err(|e| LogError::io(input, e))?;
     let mcap_err = |what: &str, e| LogError::mcap(output, what, e);
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
         .library(concat!("trajx-log/", env!("CARGO_PKG_VERSION"), " recover"))
-        .create(BufWriter::with_capacity(1 << 20, out))
+        .create(out)
         .map_err(|e| mcap_err("create", e))?;
 
     // Input ids to output ids; the input's summary section as a fallback for definitions in
@@ -235,11 +267,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
         }
     }
     w.finish().map_err(|e| mcap_err("finish", e))?;
-    let file = w
-        .into_inner()
-        .into_inner()
-        .map_err(|e| LogError::io(output, e.into_error()))?;
-    file.sync_all().map_err(|e| LogError::io(output, e))?;
+    let out = w.into_inner();
     let summary = RecoverSummary {
         input: input.to_path_buf(),
         output: output.to_path_buf(),
@@ -258,5 +286,5 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, LogError> 
         bytes_skipped = summary.damage.bytes_skipped,
         "recovered"
     );
-    Ok(summary)
+    Ok((summary, out))
 }
