@@ -33,6 +33,7 @@ use crate::record::{Mapped, log_record, send_to_log};
 
 mod clock;
 mod finish;
+mod salvage;
 use clock::{ClockGate, Verdict};
 pub use finish::UnfinishedRecording;
 
@@ -175,6 +176,18 @@ pub struct RunSummary {
     pub recording_failures: Vec<trajx_log::WriteFailure>,
     /// Write errors of the recording (all of them).
     pub recording_write_errors: u64,
+    /// The files a write error left unfinished that the daemon finished afterwards (once a
+    /// new file could be created, or at shutdown), with what each kept and lost (trajx-log's
+    /// recovery: every intact chunk, the torn tail skipped); `output` is the file itself,
+    /// replaced by its finished form. They are in `files` too.
+    pub salvaged: Vec<trajx_log::RecoverSummary>,
+    /// Salvages that failed (the disk full again: the file stays unfinished and is tried
+    /// again later).
+    pub salvage_failures: u64,
+    /// Files a write error left unfinished and still unfinished at the end (their salvage
+    /// failed, or did not end within `output.finish_wait_max_secs`); `trajx-rs recover`
+    /// finishes a copy. Not in `files`.
+    pub unfinished_files: Vec<std::path::PathBuf>,
     /// Malformed datagrams, per sensor id.
     pub malformed: BTreeMap<u16, u64>,
     /// Datagrams from a source outside the sensor's allow-list, per sensor id.
@@ -390,7 +403,7 @@ pub async fn run_with_storage(
     } = crate::check::prepare(&cfg, cfg.tracker.mode)?;
 
     let mut log_cfg = crate::site::log_config(&cfg, &cfg.output.dir, &cfg.output.prefix);
-    let storage = finish::Remembered::new(storage);
+    let storage = salvage::RunStorage::new(storage);
     log_cfg.storage = Arc::clone(&storage) as Arc<dyn trajx_log::LogStorage>;
     log_cfg.retry = Some(trajx_log::RetryPolicy {
         initial_secs: cfg.output.retry_initial_secs,
@@ -579,6 +592,7 @@ pub async fn run_with_storage(
         previous: BTreeMap::new(),
         previous_refused: BTreeMap::new(),
         live: live.as_ref().map(crate::foxglove_ws::LiveServer::stats),
+        storage: Arc::clone(&storage),
     };
     let mut arrivals: Arrivals = BTreeMap::new();
     let mut latencies = Latencies::default();
@@ -646,7 +660,27 @@ pub async fn run_with_storage(
                     dropped_recording_stopped,
                     ..
                 } = summary.map_err(|source| RunError::FinishWriter { source })?;
-                let files = files.into_iter().map(|f| f.path).collect();
+                let mut files: Vec<_> = files.into_iter().map(|f| f.path).collect();
+                // the disk answered: the files left unfinished are finished now, then listed
+                // with the writer's in the order created
+                storage.salvage_pending();
+                let idle = {
+                    let storage = Arc::clone(&storage);
+                    tokio::task::spawn_blocking(move || storage.wait_idle(finish_wait))
+                        .await
+                        .unwrap_or(false)
+                };
+                if !idle {
+                    tracing::warn!(
+                        waited_secs = finish_wait.as_secs_f64(),
+                        "a log file left unfinished was not finished in time"
+                    );
+                }
+                let salvaged = storage.report().salvaged;
+                let finished = |p: &std::path::PathBuf| {
+                    files.contains(p) || salvaged.iter().any(|s| &s.output == p)
+                };
+                files = storage.files().into_iter().filter(finished).collect();
                 (
                     files,
                     failures,
@@ -679,8 +713,12 @@ pub async fn run_with_storage(
         Some(l) => l.shutdown().await.dropped(),
         None => 0,
     };
+    let salvage = storage.report();
     let summary = RunSummary {
         files,
+        salvaged: salvage.salvaged,
+        salvage_failures: salvage.failures,
+        unfinished_files: salvage.unfinished,
         stats: pipeline.stats().clone(),
         channel_drops: counters
             .values()
@@ -716,6 +754,8 @@ pub async fn run_with_storage(
         clock_refused = summary.clock_refused.values().sum::<u64>(),
         channel_drops = summary.channel_drops,
         recording_write_errors = summary.recording_write_errors,
+        salvaged_files = summary.salvaged.len(),
+        unfinished_files = summary.unfinished_files.len(),
         log_stopped_drops = summary.log_stopped_drops,
         foxglove_ws_drops = summary.foxglove_ws_drops,
         recording_unfinished = summary.recording_unfinished.is_some(),
@@ -835,6 +875,8 @@ struct Health {
     previous_refused: BTreeMap<u16, u64>,
     /// The Foxglove WebSocket's counters, when it runs.
     live: Option<Arc<crate::foxglove_ws::LiveStats>>,
+    /// The recording's files: those finished after a write error left them unfinished.
+    storage: Arc<salvage::RunStorage>,
 }
 
 impl Health {
@@ -886,6 +928,13 @@ impl Health {
         d.counters.insert("log.waits".into(), log.waits());
         d.counters
             .insert("log.wait_timeouts".into(), log.wait_timeouts());
+        // files a write error left unfinished: finished since, failed tries, unfinished now
+        let (salvaged, salvage_failures, unfinished) = self.storage.counts();
+        d.counters.insert("log.salvaged_files".into(), salvaged);
+        d.counters
+            .insert("log.salvage_failures".into(), salvage_failures);
+        d.gauges
+            .insert("log.unfinished_files".into(), unfinished as f64);
         let ws_dropped = self.live.as_ref().map_or(0, |l| l.dropped());
         if let Some(l) = &self.live {
             d.counters.insert("foxglove_ws.dropped".into(), ws_dropped);

@@ -3,10 +3,15 @@
 //! disk that fills up 15 s into the scene and is freed again after 25 s (once a write has
 //! failed). Before, the only error said "I/O error from writing, or reading a compression
 //! stream", the recording never grew again, and the daemon ended with an error instead of its
-//! summary.
+//! summary. The file the disk filled up under is finished once writing succeeds again: every
+//! file of the run has its summary and index for the PyPI `mcap` reader (before, it was left
+//! without them, for `trajx-rs recover` by hand).
 
 use std::sync::Arc;
 
+use std::path::PathBuf;
+
+use trajx_core::support::test_python;
 use trajx_log::{DiskFullSwitch, LogReader};
 
 mod common;
@@ -37,7 +42,7 @@ async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
         })
         .await;
     // the summary comes out although the recording failed
-    let (summary, _dir, _) = daemon.stop().await;
+    let (summary, dir, _) = daemon.stop().await;
     let freed_at = freed_at.expect("a write failed while the disk was full, and it was freed");
 
     // the cause in plain words, naming the file
@@ -69,4 +74,56 @@ async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
         .count();
     assert!(later >= 3, "{later} trajectories in the resumed file");
     assert!(summary.stats.trajectories >= 10);
+
+    // the file abandoned when the disk filled was finished once writing succeeded again: it
+    // kept what reached the disk and is listed with the run's files
+    assert_eq!(summary.salvaged.len(), 1, "{:?}", summary.salvaged);
+    let salvaged = &summary.salvaged[0];
+    println!("salvaged: {}", salvaged.report().join("; "));
+    assert_eq!(salvaged.output, first.path);
+    // (how many messages it kept depends on the chunks the writer had flushed, every 0.5 s of
+    // wall-clock time, before the disk filled: none on a fast host, where the scene's first
+    // 15 s stream in less)
+    assert!(summary.files.contains(&first.path), "{:?}", summary.files);
+    assert!(summary.unfinished_files.is_empty() && summary.salvage_failures == 0);
+    // every file in the run's folder is a finished MCAP file for the PyPI reader (summary,
+    // statistics, chunk indexes, every indexed message readable), and no hidden salvage
+    // file is left
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path().join("live"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files, summary.files);
+    let python = test_python().expect("the test Python (make setup) is required");
+    let script = r#"
+import sys
+from mcap.reader import make_reader
+for path in sys.argv[1:]:
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None, f"{path}: no summary"
+        indexed = sum(summary.statistics.channel_message_counts.values())
+        assert summary.chunk_indexes or indexed == 0, f"{path}: no chunk index"
+        n = sum(1 for _ in r.iter_messages())
+        assert n == indexed, f"{path}: {n} messages, {indexed} indexed"
+        print(n)
+"#;
+    let o = std::process::Command::new(python)
+        .arg("-c")
+        .arg(script)
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let counts: Vec<u64> = String::from_utf8(o.stdout)
+        .unwrap()
+        .split_whitespace()
+        .map(|n| n.parse().unwrap())
+        .collect();
+    println!("messages per file (PyPI mcap): {counts:?}");
+    assert_eq!(counts.len(), files.len());
+    let at = files.iter().position(|f| f == &first.path).unwrap();
+    assert_eq!(counts[at], salvaged.messages_kept);
 }

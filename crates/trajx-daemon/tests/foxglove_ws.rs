@@ -219,6 +219,10 @@ async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnost
     assert!(child.wait().unwrap().success(), "each message valid");
     assert!(disk.refused() > 0 && summary.log_stopped_drops > 0);
     assert_eq!(summary.foxglove_ws_drops, 0);
+    // the disk is still full at shutdown: the file it filled up under cannot be finished, and
+    // says so
+    assert_eq!(summary.unfinished_files.len(), 1, "{summary:?}");
+    assert!(summary.salvaged.is_empty() && summary.salvage_failures >= 1);
     // the file's messages on `topic` and the viewer's: log times (the file the disk filled
     // up under is unfinished, and not in the summary's files)
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path().join("live"))
@@ -235,18 +239,20 @@ async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnost
             .map(|m| m["log_time_ns"].as_u64().unwrap())
             .collect()
     };
-    let file_end = log.messages().iter().map(|m| m.log_time_ns).max().unwrap();
 
     // the tracks: every step the file got, once each, and the steps after it stopped
     let (file_tracks, seen_tracks) = (in_file("/tracks"), seen("/tracks"));
-    let (before, after): (Vec<u64>, Vec<u64>) = seen_tracks.iter().partition(|&&t| t <= file_end);
+    // (the file's last step, not its last message: `/diagnostics` is stamped with the newest
+    // sensor time, ahead of the ordering window that releases the steps)
+    let last_step = file_tracks.last().copied().unwrap_or(0);
+    let (before, after): (Vec<u64>, Vec<u64>) = seen_tracks.iter().partition(|&&t| t <= last_step);
     assert_eq!(before, file_tracks, "each step the file got, sent once");
     let stopped_secs = after
         .first()
         .zip(after.last())
         .map_or(0.0, |(a, b)| (b - a) as f64 * 1e-9);
     println!(
-        "/tracks: file {}, viewer {} ({} after the file's last message, over {stopped_secs:.1} s)",
+        "/tracks: file {}, viewer {} ({} after the file's last step, over {stopped_secs:.1} s)",
         file_tracks.len(),
         seen_tracks.len(),
         after.len()

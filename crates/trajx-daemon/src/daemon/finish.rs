@@ -15,13 +15,12 @@
 //! recover` finishes a copy) and the records still queued, and returns. The abandoned thread
 //! goes on where it stopped: should the disk come back before the process ends, it still
 //! finishes the file. The files the run created are known without the writer's own summary:
-//! the daemon's [`Remembered`] storage notes each one as it is created.
+//! the daemon's storage (`salvage.rs`) notes each one as it is created.
 
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::path::PathBuf;
 use std::time::Duration;
 
-use trajx_log::{LogError, LogFile, LogStorage, LogWriter, WriteSummary};
+use trajx_log::{LogError, LogWriter, WriteSummary};
 
 /// The recording was not finished at shutdown: the writer did not finish within
 /// `output.finish_wait_max_secs` (the disk did not answer).
@@ -34,41 +33,6 @@ pub struct UnfinishedRecording {
     pub unwritten_records: u64,
     /// How long the daemon waited, seconds.
     pub waited_secs: f64,
-}
-
-/// A storage that notes the path of every file it creates (the run's summary names them even
-/// when the writer never returns its own).
-#[derive(Debug)]
-pub(super) struct Remembered {
-    inner: Arc<dyn LogStorage>,
-    created: Mutex<Vec<PathBuf>>,
-}
-
-impl Remembered {
-    pub(super) fn new(inner: Arc<dyn LogStorage>) -> Arc<Self> {
-        Arc::new(Self {
-            inner,
-            created: Mutex::new(Vec::new()),
-        })
-    }
-
-    /// The files created so far that still exist (an empty file abandoned after a write error
-    /// is removed), in the order created.
-    pub(super) fn files(&self) -> Vec<PathBuf> {
-        let created = self.created.lock().unwrap_or_else(PoisonError::into_inner);
-        created.iter().filter(|p| p.exists()).cloned().collect()
-    }
-}
-
-impl LogStorage for Remembered {
-    fn create(&self, dir: &Path, name: &str) -> Result<(PathBuf, Box<dyn LogFile>), LogError> {
-        let (path, file) = self.inner.create(dir, name)?;
-        self.created
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(path.clone());
-        Ok((path, file))
-    }
 }
 
 /// How the writer's finish ended.
