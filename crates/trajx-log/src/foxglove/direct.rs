@@ -72,41 +72,32 @@ impl Json<'_> {
         self.raw("}");
     }
 
+    /// An object of numbers, `{"k":v,...}`.
+    fn numbers(&mut self, fields: &[(&str, f64)]) {
+        for (i, (key, v)) in fields.iter().enumerate() {
+            self.raw(if i == 0 { "{\"" } else { ",\"" });
+            self.raw(key);
+            self.raw("\":");
+            self.f64(*v);
+        }
+        self.raw("}");
+    }
+
     /// `{"x":..,"y":..,"z":..}` (a `Vector3` or `Point3`).
     fn xyz(&mut self, x: f64, y: f64, z: f64) {
-        self.raw("{\"x\":");
-        self.f64(x);
-        self.raw(",\"y\":");
-        self.f64(y);
-        self.raw(",\"z\":");
-        self.f64(z);
-        self.raw("}");
+        self.numbers(&[("x", x), ("y", y), ("z", z)]);
     }
 
     fn pose(&mut self, position: [f64; 3], q: Quaternion) {
         self.raw("{\"position\":");
         self.xyz(position[0], position[1], position[2]);
-        self.raw(",\"orientation\":{\"x\":");
-        self.f64(q.x);
-        self.raw(",\"y\":");
-        self.f64(q.y);
-        self.raw(",\"z\":");
-        self.f64(q.z);
-        self.raw(",\"w\":");
-        self.f64(q.w);
-        self.raw("}}");
+        self.raw(",\"orientation\":");
+        self.numbers(&[("x", q.x), ("y", q.y), ("z", q.z), ("w", q.w)]);
+        self.raw("}");
     }
 
     fn color(&mut self, c: Color) {
-        self.raw("{\"r\":");
-        self.f64(c.r);
-        self.raw(",\"g\":");
-        self.f64(c.g);
-        self.raw(",\"b\":");
-        self.f64(c.b);
-        self.raw(",\"a\":");
-        self.f64(c.a);
-        self.raw("}");
+        self.numbers(&[("r", c.r), ("g", c.g), ("b", c.b), ("a", c.a)]);
     }
 
     fn key_value(&mut self, key: &str, value: &str) {

@@ -271,13 +271,10 @@ fn compress(
                 data,
                 reply,
             } => {
-                let r = if broken {
-                    Err(failed.take().unwrap_or_else(earlier))
-                } else {
+                let r = answer(&mut broken, &mut failed, || {
                     w.add_schema(name, encoding, data.as_bytes())
                         .map_err(|e| ("add schema".to_owned(), e))
-                };
-                broken |= r.is_err();
+                });
                 let _ = reply.send(r);
             }
             Op::Channel {
@@ -286,9 +283,7 @@ fn compress(
                 encoding,
                 reply,
             } => {
-                let r = if broken {
-                    Err(failed.take().unwrap_or_else(earlier))
-                } else {
+                let r = answer(&mut broken, &mut failed, || {
                     w.add_channel(
                         schema_id,
                         topic,
@@ -296,23 +291,34 @@ fn compress(
                         &std::collections::BTreeMap::new(),
                     )
                     .map_err(|e| ("add channel".to_owned(), e))
-                };
-                broken |= r.is_err();
+                });
                 let _ = reply.send(r);
             }
             Op::Flush(reply) => {
-                let r = if broken {
-                    Err(failed.take().unwrap_or_else(earlier))
-                } else {
+                let r = answer(&mut broken, &mut failed, || {
                     w.flush().map_err(|e| ("flush".to_owned(), e))
-                };
-                broken |= r.is_err();
+                });
                 let _ = reply.send(r);
             }
         }
     }
     let failed = broken.then(|| failed.unwrap_or_else(earlier));
     (w, failed)
+}
+
+/// The answer to a round trip: `op`'s, or once the thread is broken, the failure.
+fn answer<T>(
+    broken: &mut bool,
+    failed: &mut Option<Failed>,
+    op: impl FnOnce() -> Result<T, Failed>,
+) -> Result<T, Failed> {
+    let r = if *broken {
+        Err(failed.take().unwrap_or_else(earlier))
+    } else {
+        op()
+    };
+    *broken |= r.is_err();
+    r
 }
 
 /// What later round trips of a broken compressing thread answer.
