@@ -230,6 +230,8 @@ async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnost
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
+    // (the failed salvage removed its hidden file)
+    assert_eq!(files, summary.unfinished_files);
     let log = LogReader::open_all(&files).unwrap();
     let in_file = |topic: &str| -> Vec<u64> { log.topic(topic).map(|m| m.log_time_ns).collect() };
     let seen = |topic: &str| -> Vec<u64> {
