@@ -46,8 +46,8 @@ use trajx_core::{SampleKind, SensorId, Sensors, Timestamp, TrackId};
 use trajx_geometry::{CameraModel, Distortion, Homography, Intrinsics, UndistortConfig};
 use trajx_log::{LogCompression, LogConfig, LogRecord, LogWriter};
 use trajx_track::{
-    CvModel, FilterStep, FinishedTrack, FusionConfig, FusionTracker, Gaussian, SensorMode,
-    StateMat, StateVec, smooth,
+    CvModel, FilterStep, FinishedTrack, FusionConfig, FusionTracker, Gaussian, PositionFix,
+    SensorMode, StateMat, StateVec, filter_positions, smooth,
 };
 
 fn usage() {
@@ -386,54 +386,41 @@ fn rts_measurement(k: usize) -> [f64; 2] {
 }
 
 /// Forward Kalman filter (constant velocity, q = 2 m^2/s^3, R = diag(0.25, 0.04) m^2) over `n`
-/// measurements at 30 Hz, then the RTS smoother: seconds per pass (median of `reps` passes) and
-/// the smoothed x of the second sample (the first filtered one; the report prints filterpy's).
+/// measurements at 30 Hz (`trajx_track::filter_positions`, as filterpy's `batch_filter`; the
+/// measurements built before the clock, as on the Python side), then the RTS smoother: seconds
+/// per pass (median of `reps` passes) and the smoothed x of the second sample (the first
+/// filtered one; the report prints filterpy's).
 fn rts(n: usize, reps: usize) -> (f64, f64) {
     let z: Vec<[f64; 2]> = (0..n).map(rts_measurement).collect();
     let model = CvModel::default();
-    let r = [[0.25, 0.0], [0.0, 0.04]];
-    let dt = 1.0 / 30.0;
+    let fixes: Vec<PositionFix> = z
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(k, zk)| PositionFix {
+            t: Timestamp::from_nanos(i64::try_from(k).unwrap() * 33_333_333),
+            position_m: *zk,
+            position_cov: [[0.25, 0.0], [0.0, 0.04]],
+        })
+        .collect();
     let mut times = Vec::with_capacity(reps);
     let mut first = f64::NAN;
     for _ in 0..reps {
         let start = Instant::now();
-        let mut est = Gaussian {
-            x: StateVec::new(z[0][0], z[0][1], 0.0, 0.0),
-            p: StateMat::from_diagonal(&StateVec::new(0.25, 0.04, 400.0, 400.0)),
-        };
-        let mut steps = Vec::with_capacity(n);
-        steps.push(FilterStep {
+        let prior = FilterStep {
             t: Timestamp::EPOCH,
             dt_secs: 0.0,
             sensor: SensorId(1),
-            filtered: est,
+            filtered: Gaussian {
+                x: StateVec::new(z[0][0], z[0][1], 0.0, 0.0),
+                p: StateMat::from_diagonal(&StateVec::new(0.25, 0.04, 400.0, 400.0)),
+            },
             kind: SampleKind::Measured,
             sensors: Sensors::CAMERA,
             observation: None,
-        });
-        for (k, zk) in z.iter().enumerate().skip(1) {
-            let (pred, _) = est.predict(&model, dt);
-            let (post, _) = pred.update_position(&(*zk).into(), &r.into()).unwrap();
-            est = post;
-            steps.push(FilterStep {
-                t: Timestamp::from_nanos(i64::try_from(k).unwrap() * 33_333_333),
-                dt_secs: dt,
-                sensor: SensorId(1),
-                filtered: post,
-                kind: SampleKind::Measured,
-                sensors: Sensors::CAMERA,
-                observation: None,
-            });
-        }
-        let track = FinishedTrack {
-            track_id: TrackId(1),
-            model,
-            steps,
-            camera_measurements: Vec::new(),
-            radar_measurements: Vec::new(),
-            max_score: 1.0,
-            hits: n,
         };
+        let steps = filter_positions(&model, &prior, &fixes).unwrap();
+        let track = FinishedTrack::from_steps(TrackId(1), model, steps);
         let smoothed = smooth(&track).unwrap();
         times.push(start.elapsed().as_secs_f64());
         first = std::hint::black_box(smoothed)[1].smoothed.x[0];

@@ -107,6 +107,25 @@ pub struct FinishedTrack {
 }
 
 impl FinishedTrack {
+    /// A track of filter steps that name no measurement (a filter run outside the tracker,
+    /// for smoothing alone): `hits` counts its measured steps, `max_score` is 1.
+    #[must_use]
+    pub fn from_steps(track_id: TrackId, model: CvModel, steps: Vec<FilterStep>) -> Self {
+        let hits = steps
+            .iter()
+            .filter(|s| s.kind == SampleKind::Measured)
+            .count();
+        Self {
+            track_id,
+            model,
+            steps,
+            camera_measurements: Vec::new(),
+            radar_measurements: Vec::new(),
+            max_score: 1.0,
+            hits,
+        }
+    }
+
     /// The measurement `step` was updated with (`None` for a predicted step, or when its slot
     /// is not in this track's measurements).
     #[must_use]

@@ -100,4 +100,4 @@ pub use fusion::{
 pub use history::{FilterStep, FinishedTrack, Observation, Observed};
 pub use iou::{IouConfig, IouHit, IouTrack, IouTracker, track_iou};
 pub use kalman::{CvModel, Gaussian, StateMat, StateVec};
-pub use smooth::{SmoothedSample, smooth};
+pub use smooth::{PositionFix, SmoothedSample, filter_positions, smooth};

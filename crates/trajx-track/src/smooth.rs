@@ -20,9 +20,9 @@ use trajx_core::{SampleKind, Sensors, Timestamp};
 
 use crate::TrackError;
 use crate::history::{FilterStep, FinishedTrack};
-use crate::kalman::{CvModel, Gaussian, StateVec, Sym4, predict_cov};
+use crate::kalman::{CvModel, Gaussian, StateVec, Sym4, predict_cov, update_position_sym};
 
-mod backward;
+mod dispatch;
 
 /// One smoothed sample (the forward filter's estimate at the same time is its
 /// [`FilterStep`]'s, at the same index of the track's steps).
@@ -188,6 +188,82 @@ fn rts_step(
     Ok((xo, po))
 }
 
+/// A position measurement for [`filter_positions`] (a camera's, or a radar's without its
+/// velocity).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionFix {
+    /// Measurement time.
+    pub t: Timestamp,
+    /// Position `[x, y]`, metres.
+    pub position_m: [f64; 2],
+    /// Its covariance (row-major, symmetric; the upper triangle is read), m^2.
+    pub position_cov: [[f64; 2]; 2],
+}
+
+/// The forward Kalman filter over a sequence of position measurements, for smoothing a
+/// track filtered outside [`crate::FusionTracker`] (filterpy's `batch_filter`): `prior` is
+/// the first step as it is; each fix is predicted to from the step before with `model` over
+/// the time between them ([`Gaussian::predict`]) and applied as [`Gaussian::update_position`]
+/// (the same arithmetic on the same numbers), a measured step with `prior`'s sensor and
+/// sensors and no observation. Feed the result to [`FinishedTrack::from_steps`] and
+/// [`smooth`]. Compiled for the CPU it runs on, as the smoother (`dispatch`).
+///
+/// # Errors
+/// [`TrackError::TimeWentBackwards`] when a fix is older than the step before it,
+/// [`TrackError::Numerical`] when an innovation covariance is not positive definite.
+pub fn filter_positions(
+    model: &CvModel,
+    prior: &FilterStep,
+    fixes: &[PositionFix],
+) -> Result<Vec<FilterStep>, TrackError> {
+    let mut steps = Vec::with_capacity(fixes.len() + 1);
+    dispatch::forward(model, prior, fixes, &mut steps)?;
+    Ok(steps)
+}
+
+/// [`filter_positions`]' loop, into `steps` (for [`dispatch`] to compile twice).
+#[inline(always)]
+fn forward_pass(
+    model: &CvModel,
+    prior: &FilterStep,
+    fixes: &[PositionFix],
+    steps: &mut Vec<FilterStep>,
+) -> Result<(), TrackError> {
+    steps.push(*prior);
+    let mut x = vec4(&prior.filtered.x);
+    let mut p = Sym4::upper(&prior.filtered.p);
+    let mut t = prior.t;
+    for f in fixes {
+        if f.t < t {
+            return Err(TrackError::TimeWentBackwards {
+                t: f.t,
+                latest: t,
+                behind_secs: t.secs_since(f.t),
+                tolerance_secs: 0.0,
+            });
+        }
+        let dt = f.t.secs_since(t);
+        let xp = [x[0] + dt * x[2], x[1] + dt * x[3], x[2], x[3]];
+        let pp = predict_cov(&p, model, dt);
+        let r = &f.position_cov;
+        (x, p, _) = update_position_sym(&xp, &pp, f.position_m, [r[0][0], r[0][1], r[1][1]])?;
+        t = f.t;
+        steps.push(FilterStep {
+            t,
+            dt_secs: dt,
+            sensor: prior.sensor,
+            filtered: Gaussian {
+                x: StateVec::from(x),
+                p: p.matrix(),
+            },
+            kind: SampleKind::Measured,
+            sensors: prior.sensors,
+            observation: None,
+        });
+    }
+    Ok(())
+}
+
 /// Smooths a finished track.
 ///
 /// # Errors
@@ -231,12 +307,12 @@ pub fn smooth_steps(
         sensors: last.sensors,
     };
     let mut out = vec![end; n];
-    backward::run(&track.model, steps, &mut out)?;
+    dispatch::backward(&track.model, steps, &mut out)?;
     Ok(out)
 }
 
 /// The backward recursion over `steps` into `out` (as long, its last sample already the last
-/// step's filtered estimate); [`backward::run`] calls it compiled for the CPU it runs on.
+/// step's filtered estimate); [`dispatch::backward`] calls it compiled for the CPU it runs on.
 #[inline(always)]
 fn backward_pass(
     model: &CvModel,
@@ -373,15 +449,7 @@ mod tests {
                 steps.push(step(tk, &mut est, &model, tk - t, Some(*z)));
                 t = tk;
             }
-            FinishedTrack {
-                track_id: TrackId(1),
-                model,
-                steps,
-                camera_measurements: Vec::new(),
-                radar_measurements: Vec::new(),
-                max_score: 1.0,
-                hits: 5,
-            }
+            FinishedTrack::from_steps(TrackId(1), model, steps)
         };
         let plain = smooth(&build(false)).unwrap();
         let with_mid = smooth(&build(true)).unwrap();

@@ -166,15 +166,7 @@ proptest! {
     ) {
         let model = CvModel { accel_psd_m2ps3: q };
         let steps = run(&model, start, &ops, false)?;
-        let track = FinishedTrack {
-            track_id: TrackId(1),
-            model,
-            steps: steps.clone(),
-            camera_measurements: Vec::new(),
-            radar_measurements: Vec::new(),
-            max_score: 1.0,
-            hits: steps.len(),
-        };
+        let track = FinishedTrack::from_steps(TrackId(1), model, steps.clone());
         let sm = smooth(&track).unwrap();
         prop_assert_eq!(sm.len(), steps.len());
         // the last sample is the filtered one
@@ -234,15 +226,7 @@ fn smoother_beats_the_filter_on_a_noisy_straight_line() {
         });
         est = post;
     }
-    let track = FinishedTrack {
-        track_id: TrackId(1),
-        model,
-        steps: steps.clone(),
-        camera_measurements: Vec::new(),
-        radar_measurements: Vec::new(),
-        max_score: 1.0,
-        hits: 200,
-    };
+    let track = FinishedTrack::from_steps(TrackId(1), model, steps.clone());
     let sm = smooth(&track).unwrap();
     let rms = |f: &dyn Fn(usize) -> [f64; 2]| {
         let s: f64 = (20..200)
