@@ -10,6 +10,8 @@
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::io::{self, Read, Seek, SeekFrom};
 
+mod open_chunk;
+
 /// The MCAP magic that starts and ends a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
@@ -630,6 +632,16 @@ impl<R: Read + Seek> Scanner<R> {
             );
             if op == OP_CHUNK {
                 self.damage.chunks_skipped += 1;
+                // the chunk its writer was filling when it stopped: what came out whole
+                let tail =
+                    self.read_at(at + 9, (remaining - 9).min(MAX_CHUNK_UNCOMPRESSED_BYTES))?;
+                if let Some(recs) = open_chunk::open_chunk_records(&tail) {
+                    self.damage.note(format!(
+                        "chunk at offset {at} was never closed: {} records of it read",
+                        recs.len()
+                    ));
+                    self.pending.extend(recs);
+                }
             } else {
                 self.damage.records_skipped += 1;
             }
