@@ -81,9 +81,10 @@ async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
     let salvaged = &summary.salvaged[0];
     println!("salvaged: {}", salvaged.report().join("; "));
     assert_eq!(salvaged.output, first.path);
-    // (how many messages it kept depends on the chunks the writer had flushed, every 0.5 s of
-    // wall-clock time, before the disk filled: none on a fast host, where the scene's first
-    // 15 s stream in less)
+    // it kept the closed chunks and what of the open one had reached the disk (the writer
+    // streams a chunk's compressed blocks out as it fills it): the scene's first 15 s are
+    // over a MiB of JSON, so whole blocks of it, however fast the host
+    assert!(salvaged.messages_kept > 0, "{:?}", salvaged.report());
     assert!(summary.files.contains(&first.path), "{:?}", summary.files);
     assert!(summary.unfinished_files.is_empty() && summary.salvage_failures == 0);
     // every file in the run's folder is a finished MCAP file for the PyPI reader (summary,
