@@ -707,7 +707,7 @@ def main():
     if "replay" in groups:
         r = spread([300.0 / w for w in t["replay_300"]])
         rows.append((f"replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
-                     f"replay`, release, on all {len(all_cores)} cores: 3 threads, reading and tracking, "
+                     f"replay`, release, on {len(all_cores)} cores, 3 threads: reading and tracking, "
                      "serialising, compressing; recorded seconds per wall-clock second)",
                      f"{r[0]:.0f}x real time ({med('replay_300'):.2f} s)", "",
                      f"**{r[0]:.0f}x** ({r[1]:.0f}-{r[2]:.0f})", ">= 1000x", r[0] >= 1000))
