@@ -120,7 +120,9 @@ def read(url, mcap_dir, schema_dir, topics):
                 )
 
     received = {t: [] for t in topics}
-    with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=None, max_size=None) as ws:
+    with connect(
+        url, subprotocols=[SUBPROTOCOL], open_timeout=None, max_size=None, ping_interval=None
+    ) as ws:
         channels = handshake(ws, topics)
         subs = subscribe(ws, channels, topics)
         validators = {}
@@ -187,7 +189,10 @@ def read(url, mcap_dir, schema_dir, topics):
 
 
 def print_topics(url, topics):
-    with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=None, max_size=None) as ws:
+    # no keepalive: a viewer busy validating stops reading its socket, and would miss the pong
+    with connect(
+        url, subprotocols=[SUBPROTOCOL], open_timeout=None, max_size=None, ping_interval=None
+    ) as ws:
         channels = handshake(ws, topics)
         subs = subscribe(ws, channels, topics)
         validators = {

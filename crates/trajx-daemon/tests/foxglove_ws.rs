@@ -26,6 +26,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 
 use trajx_daemon::{RunSummary, SiteConfig};
 use trajx_log::{DiskFullSwitch, FileSystem, LogReader, LogStorage};
@@ -72,7 +73,7 @@ async fn run_with_viewer(
     storage: Arc<dyn LogStorage>,
     edit: impl FnMut(&mut SimEvent),
     start: impl FnOnce(&str, &str) -> (Child, BufReader<ChildStdout>),
-) -> (RunSummary, tempfile::TempDir, Child, BufReader<ChildStdout>) {
+) -> (RunSummary, tempfile::TempDir, Child, JoinHandle<String>) {
     let mut daemon = live::start(&common::merge_short(), storage, |cfg| {
         cfg.output.foxglove_ws = Some("127.0.0.1:0".parse().unwrap());
         cfg_edit(cfg);
@@ -81,7 +82,14 @@ async fn run_with_viewer(
     let url = format!("ws://{}", daemon.ready.foxglove_ws.unwrap());
     let mcap_dir = daemon.dir.path().join("live");
     let (child, stdout) = start(&url, mcap_dir.to_str().unwrap());
-    let stdout = subscribed(stdout).await;
+    let mut stdout = subscribed(stdout).await;
+    // what the viewer prints is read as it comes: a viewer blocked on a full pipe would stop
+    // reading its socket, and the daemon's shutdown would wait for it
+    let output = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stdout, &mut text).unwrap();
+        text
+    });
     // virtual time from here: the scene streams as fast as the daemon takes it, and ends
     // once every task is idle (the daemon has taken every datagram)
     tokio::time::pause();
@@ -90,7 +98,7 @@ async fn run_with_viewer(
     // real time again for the viewers' close
     tokio::time::resume();
     let (summary, dir, _) = daemon.stop().await;
-    (summary, dir, child, stdout)
+    (summary, dir, child, output)
 }
 
 /// The viewer settings of a run: a viewer's queue and its close grace.
@@ -123,7 +131,7 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
     );
     let schema_dir = schemas.to_str().unwrap().to_owned();
     // the viewer reads as it comes: it never falls a whole queue behind
-    let (summary, _dir, mut child, mut stdout) = run_with_viewer(
+    let (summary, _dir, mut child, output) = run_with_viewer(
         viewer_queue(1000, 600.0),
         FileSystem::shared(),
         |_| {},
@@ -140,8 +148,7 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
     )
     .await;
     let files = summary.files.clone();
-    let mut report = String::new();
-    std::io::Read::read_to_string(&mut stdout, &mut report).unwrap();
+    let report = output.join().unwrap();
     let status = child.wait().unwrap();
     let report: serde_json::Value = serde_json::from_str(&report)
         .unwrap_or_else(|e| panic!("the viewer's report is not JSON ({e}): {report}"));
@@ -158,7 +165,7 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
 #[tokio::test]
 async fn a_viewer_that_never_reads_does_not_hold_up_tracking() {
     // a small queue and no grace: the stalled viewer overflows at once and is not waited for
-    let (summary, _dir, mut child, _stdout) = run_with_viewer(
+    let (summary, _dir, mut child, _output) = run_with_viewer(
         viewer_queue(8, 0.0),
         FileSystem::shared(),
         |_| {},
@@ -192,7 +199,7 @@ async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnost
     // full from 15 s into the scene to the end: recording stops, and every new file tried
     // (the next record, with no delay) fails too
     let mut t0 = None;
-    let (summary, dir, mut child, stdout) = run_with_viewer(
+    let (summary, dir, mut child, output) = run_with_viewer(
         |cfg| {
             cfg.output.retry_initial_secs = 0.0;
             cfg.output.retry_max_secs = 0.0;
@@ -212,9 +219,11 @@ async fn while_the_disk_is_full_the_viewer_gets_tracks_trajectories_and_diagnost
         },
     )
     .await;
-    let viewer: Vec<serde_json::Value> = stdout
+    let viewer: Vec<serde_json::Value> = output
+        .join()
+        .unwrap()
         .lines()
-        .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+        .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert!(child.wait().unwrap().success(), "each message valid");
     assert!(disk.refused() > 0 && summary.log_stopped_drops > 0);

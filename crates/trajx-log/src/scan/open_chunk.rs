@@ -68,8 +68,10 @@ mod tests {
         let mut cfg = LogConfig::new(dir.path());
         cfg.storage = std::sync::Arc::new(disk.clone());
         cfg.foxglove = false;
-        // no flush, no chunk closed: only the open chunk's blocks go out
+        // no flush, no chunk closed (however far the writer lags): only the open chunk's
+        // blocks go out
         cfg.flush_interval_secs = 3600.0;
+        cfg.chunk_size_bytes = 1 << 30;
         let w = LogWriter::spawn(cfg).unwrap();
         let tx = w.sender();
         let record = |k: i64| {
