@@ -533,9 +533,10 @@ impl LiveServer {
                 if let (true, Some(scene)) = (feed.foxglove, channel_spec(topics::FOXGLOVE_TRACKS))
                 {
                     let lifetime = feed.scene_lifetime_secs;
+                    // the bytes the writer writes (serde_json's of `scene_of_tracks`)
                     hub.publish_with(&scene, t_ns, |buf| {
-                        let update = foxglove::scene_of_tracks(s, lifetime);
-                        serde_json::to_writer(buf, &update).is_ok()
+                        foxglove::write_scene_of_tracks(s, lifetime, buf);
+                        true
                     });
                 }
             }

@@ -4,7 +4,8 @@
 //! subscribed, then the simulator's short merge scene streamed in virtual time (the clock is
 //! paused once the viewer has subscribed: no wall-clock sleep or deadline).
 //!
-//! - A viewer that reads gets every trajectory the file gets, byte for byte, each valid against
+//! - A viewer that reads gets every trajectory and every tracker step's scene the file gets
+//!   (the daemon encodes them for the viewers itself), byte for byte, each valid against
 //!   the schema its channel advertised (the file's) and, for the Foxglove scene, against npm's
 //!   `@foxglove/schemas`.
 //! - A viewer that subscribes to everything and never reads does not hold up the tracker or the
@@ -143,6 +144,7 @@ async fn a_viewer_gets_every_trajectory_the_file_gets() {
                 &schema_dir,
                 "/trajectories",
                 "/foxglove/trajectories",
+                "/foxglove/tracks",
             ])
         },
     )
