@@ -624,6 +624,25 @@ impl<R: Read + Seek> Scanner<R> {
             self.resync(self.resync_origin(at))?;
             return Ok(None);
         }
+        // The record after the magic is the header (MCAP spec), and a footer is the last record
+        // before the end magic: another opcode there, or a footer elsewhere, is a damaged
+        // opcode (a flipped bit can make a header a footer or a message), not a record.
+        let misplaced = if at == 8 && op != OP_HEADER {
+            Some("the first record is not a header")
+        } else if op == OP_FOOTER && len.checked_add(at + 9 + 8) != Some(self.len) {
+            Some("a footer must end 8 bytes before the end of the file")
+        } else {
+            None
+        };
+        if let Some(why) = misplaced {
+            self.damage.records_skipped += 1;
+            self.damage.note(format!(
+                "{} record at offset {at}: {why}; looking for the next chunk",
+                opcode_name(op)
+            ));
+            self.resync(self.resync_origin(at))?;
+            return Ok(None);
+        }
         if len > remaining - 9 {
             let what = format!(
                 "{} record at offset {at} claims {len} bytes, the file holds {} more",
@@ -661,6 +680,7 @@ impl<R: Read + Seek> Scanner<R> {
             return Ok(None);
         }
         let body = self.read_at(at + 9, len)?;
+        let earlier = self.unverified;
         self.unverified = (op != OP_CHUNK).then_some(at);
         match op {
             OP_CHUNK => match decode_chunk(&body) {
@@ -711,6 +731,9 @@ impl<R: Read + Seek> Scanner<R> {
                     }
                     Ok((r, _)) => return Ok(r),
                     Err(e) => {
+                        // garbage proves nothing of the length of the record before it: a
+                        // later resync starts after the earlier unverified record
+                        self.unverified = Some(earlier.map_or(at, |q| q.min(at)));
                         self.damage.records_skipped += 1;
                         self.damage.bytes_skipped += 9 + len;
                         self.damage

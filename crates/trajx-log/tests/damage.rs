@@ -119,6 +119,28 @@ fn eight_flipped_bits_in_the_header_lose_no_message() {
         .unwrap();
 }
 
+/// The cases a longer run of the test above found (3,000 cases at a time): a header whose
+/// length lies and whose fields are broken (the reader went on after the lie and lost the first
+/// chunk), a header opcode flipped into a message's (a garbage message was read) and into a
+/// footer's (reading stopped there: every message lost).
+#[test]
+fn header_opcodes_and_lengths_flipped_lose_no_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bytes, full) = full_log(dir.path());
+    for bits in [&[78, 137, 138, 141][..], &[152, 77, 66, 136], &[65, 64]] {
+        let mut bad = bytes.clone();
+        for b in bits {
+            bad[b / 8] ^= 1 << (b % 8);
+        }
+        let r = read(dir.path(), &bad);
+        assert!(
+            r.messages() == full.messages(),
+            "{bits:?}: {:?}",
+            r.recovery()
+        );
+    }
+}
+
 #[test]
 fn one_flipped_bit_mid_file_loses_at_most_its_chunk() {
     let dir = tempfile::tempdir().unwrap();
