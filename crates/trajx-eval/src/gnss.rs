@@ -129,6 +129,10 @@ pub struct NmeaReport {
     pub no_fix: usize,
     /// Epochs dropped for want of a date.
     pub undated_epochs: usize,
+    /// Epochs dropped because their date lies beyond what a nanosecond time stamp holds
+    /// (before 1677 or after 2262: a damaged date field).
+    #[serde(default)]
+    pub out_of_range_epochs: usize,
     /// Epochs out of time order (the log is sorted).
     pub time_reversals: usize,
     /// Pauses in the position stream longer than [`NmeaConfig::gap_factor`] times its median
@@ -638,8 +642,15 @@ fn finish(parts: Vec<Partial>, mut report: NmeaReport, cfg: &NmeaConfig) -> Gnss
             }
         };
         current = Some((day, p.tod_ns));
+        let Some(ns) = day
+            .checked_mul(NS_PER_DAY)
+            .and_then(|d| d.checked_add(p.tod_ns))
+        else {
+            report.out_of_range_epochs += 1;
+            continue;
+        };
         let mut e = p.e;
-        e.t = Timestamp::from_nanos(day * NS_PER_DAY + p.tod_ns);
+        e.t = Timestamp::from_nanos(ns);
         epochs.push(e);
     }
     report.time_reversals = epochs.windows(2).filter(|w| w[1].t < w[0].t).count();
@@ -859,9 +870,16 @@ fn parse_time(s: &str) -> Option<Timestamp> {
     let h: i64 = t.next()?.parse().ok()?;
     let mi: i64 = t.next()?.parse().ok()?;
     let sec: f64 = t.next()?.parse().ok()?;
-    let ns = days_from_civil(y, m, day) * NS_PER_DAY
-        + (h * 3600 + mi * 60) * 1_000_000_000
-        + (sec * 1e9).round() as i64;
+    if !sec.is_finite() {
+        return None;
+    }
+    // checked: a damaged year or hour must not overflow (a time outside about 1677-2262 is
+    // no time stamp)
+    let clock_secs = h.checked_mul(3600)?.checked_add(mi.checked_mul(60)?)?;
+    let ns = days_from_civil(y, m, day)
+        .checked_mul(NS_PER_DAY)?
+        .checked_add(clock_secs.checked_mul(1_000_000_000)?)?
+        .checked_add((sec * 1e9).round() as i64)?;
     Some(Timestamp::from_nanos(ns))
 }
 

@@ -42,6 +42,25 @@ fn nmea_never_panics_on_arbitrary_or_mutated_logs() {
     });
 }
 
+/// What a clean CI run's fuzz case found (2026-12-24: "attempt to multiply with overflow" in
+/// the date resolution): a date far beyond what a nanosecond time stamp holds drops its epoch
+/// and is counted, in NMEA (a ZDA of year 9999) and in GNSS CSV (an RFC 3339 time).
+#[test]
+fn dates_beyond_a_time_stamp_are_counted_not_overflowed() {
+    let log = "$GPZDA,120000.00,12,04,9999,00,00\r\n\
+               $GPGGA,120000.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,\r\n\
+               $GPZDA,120001.00,12,04,2019,00,00\r\n\
+               $GPGGA,120001.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,\r\n";
+    let g = parse_nmea(log.as_bytes(), &NmeaConfig::default());
+    assert_eq!(g.report.out_of_range_epochs, 1, "{:?}", g.report);
+    assert_eq!(g.epochs.len(), 1);
+    // a CSV row whose time cannot be a time stamp is not read as one
+    let csv = "time,lat,lon\n9999-04-12T12:00:00Z,48.1,11.5\n2019-04-12T12:00:01Z,48.1,11.5\n";
+    if let Ok(g) = parse_csv(csv, &NmeaConfig::default()) {
+        assert!(g.epochs.len() <= 1, "{:?}", g.epochs);
+    }
+}
+
 fn check_mot(bytes: &[u8]) -> Result<(), TestCaseError> {
     let text = String::from_utf8_lossy(bytes);
     if let Ok(seq) = parse_motchallenge(&text, &MotChallengeOptions::default()) {
