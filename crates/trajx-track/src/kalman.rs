@@ -1,6 +1,8 @@
 //! The Kalman filter: a constant-velocity model over the state `[x_m, y_m, vx_mps, vy_mps]`
 //! with an explicit `dt_secs` per step, and numerically careful updates (Cholesky solves, never
-//! an explicit inverse; Joseph-form covariance update; symmetrised results).
+//! an explicit inverse; covariance updates that never subtract a gain from the identity where
+//! it loses precision: the position update in the `E = R S^-1` form, the others in Joseph's;
+//! symmetric results).
 
 use nalgebra::{Matrix2, Matrix4, SMatrix, SVector, Vector2, Vector4};
 use serde::{Deserialize, Serialize};
@@ -545,10 +547,26 @@ fn innovation_error(s: [f64; 3]) -> TrackError {
 }
 
 /// The position update on a symmetric covariance: the gain by one reciprocal of the 2x2
-/// innovation covariance's determinant, the Joseph form `(I - K H) P (I - K H)^T + K R K^T`
-/// evaluated on the 2x2 blocks (`H = [I 0]`, `I - K H = [[E, 0], [-K2, I]]`, `E = I - K1`),
-/// its upper triangle only. Returns the mean, the covariance and the squared Mahalanobis
-/// distance of the innovation.
+/// innovation covariance's determinant, and the posterior covariance `(I - K H) P` on the 2x2
+/// blocks (`H = [I 0]`, `P = [[A, B], [B^T, D]]`, `S = A + R`, `K = [K1; K2] = [A; B^T] S^-1`)
+/// with the position rows' `I - K1` taken as `E = R S^-1`, equal in exact arithmetic
+/// (`I - A S^-1 = (S - A) S^-1`): position block `E A` (the parallel sum `R S^-1 A`), cross
+/// block `E B`, velocity block `D - K2 B`, the upper triangle only.
+///
+/// Why this form: the plain `(I - K H) P` subtracts `K1` from `I`, which loses the position
+/// block when the measurement is much more precise than the prior (`K1` near `I`, as when a
+/// coasted track meets a camera's lateral fix); Joseph's `(I - K H) P (I - K H)^T + K R K^T`
+/// survives that but costs twice the operations, on the forward filter's serial chain. This
+/// form never forms `I - K1`. Measured against a 60-digit reference
+/// (benches/report/joseph_vs_simple.py, 200 random priors per ratio of prior to measurement
+/// variance, 1e2 to 1e14): the position block within 1.1e-14 of its largest variance
+/// (Joseph's 4.3e-16, the plain form's up to 0.15), the velocity block within 2.8e-14
+/// (Joseph's 5.2e-15, the plain form's 5.0e-14), none not positive definite; over the RTS
+/// benchmark's 300 steps 8.5e-16 (Joseph's 9.7e-16). Every product is formed with `adj(S)`
+/// and divided by `det` at its end, so the division runs beside the products instead of in
+/// front of them (benches/REPORT.md, RTS row: 32.0 -> 28.5 us for 300 steps, forward filter
+/// and backward pass, with the smoothed result's printed digits unchanged).
+/// Returns the mean, the covariance and the squared Mahalanobis distance of the innovation.
 #[inline(always)]
 pub(crate) fn update_position_sym(
     x: &[f64; 4],
@@ -562,6 +580,9 @@ pub(crate) fn update_position_sym(
     if !(s[0] > 0.0 && det > 0.0 && det.is_finite()) {
         return Err(innovation_error(s));
     }
+    // every product below is formed with adj(S) = [[s2, -s1], [-s1, s0]] and divided by
+    // det at its end: the division (the filter's longest latency) then runs beside them
+    // instead of in front of them on the step-to-step chain
     let inv = 1.0 / det;
     // K = P H^T S^-1 = L adj(S) / det, L = P[:, 0..2]
     let l = [
@@ -570,51 +591,28 @@ pub(crate) fn update_position_sym(
         [b[0][0], b[1][0]],
         [b[0][1], b[1][1]],
     ];
-    let k = l.map(|[l0, l1]| [(l0 * s[2] - l1 * s[1]) * inv, (l1 * s[0] - l0 * s[1]) * inv]);
+    let ka = l.map(|[l0, l1]| [l0 * s[2] - l1 * s[1], l1 * s[0] - l0 * s[1]]);
     let y = [z[0] - x[0], z[1] - x[1]];
-    let xo = [
-        x[0] + (k[0][0] * y[0] + k[0][1] * y[1]),
-        x[1] + (k[1][0] * y[0] + k[1][1] * y[1]),
-        x[2] + (k[2][0] * y[0] + k[2][1] * y[1]),
-        x[3] + (k[3][0] * y[0] + k[3][1] * y[1]),
-    ];
+    let kx = |i: usize| (ka[i][0] * y[0] + ka[i][1] * y[1]) * inv;
+    let xo = [x[0] + kx(0), x[1] + kx(1), x[2] + kx(2), x[3] + kx(3)];
     let nis = (y[0] * (s[2] * y[0] - s[1] * y[1]) + y[1] * (s[0] * y[1] - s[1] * y[0])) * inv;
-    // E = I - K1, N = E A, M = K R
-    let e = [[1.0 - k[0][0], -k[0][1]], [-k[1][0], 1.0 - k[1][1]]];
-    let n = [
-        [
-            e[0][0] * a[0] + e[0][1] * a[1],
-            e[0][0] * a[1] + e[0][1] * a[2],
-        ],
-        [
-            e[1][0] * a[0] + e[1][1] * a[1],
-            e[1][0] * a[1] + e[1][1] * a[2],
-        ],
+    // E = R S^-1 (= I - K1) as R adj(S)
+    let e = [
+        [r[0] * s[2] - r[1] * s[1], r[1] * s[0] - r[0] * s[1]],
+        [r[1] * s[2] - r[2] * s[1], r[2] * s[0] - r[1] * s[1]],
     ];
-    let m = k.map(|[k0, k1]| [k0 * r[0] + k1 * r[1], k0 * r[1] + k1 * r[2]]);
-    // top left: E A E^T + K1 R K1^T
-    let tl = |i: usize, j: usize| {
-        (n[i][0] * e[j][0] + n[i][1] * e[j][1]) + (m[i][0] * k[j][0] + m[i][1] * k[j][1])
-    };
-    // top right: E B - (E A - K1 R) K2^T
-    let tr = |i: usize, j: usize| {
-        (e[i][0] * b[0][j] + e[i][1] * b[1][j])
-            - ((n[i][0] - m[i][0]) * k[2 + j][0] + (n[i][1] - m[i][1]) * k[2 + j][1])
-    };
-    // bottom right: D - K2 B - (B^T - K2 A) K2^T + K2 R K2^T; W = B^T - K2 A - K2 R
-    let w = |i: usize, c: usize| {
-        let kb = &k[2 + i];
-        b[c][i] - (kb[0] * a[c] + kb[1] * a[c + 1]) - m[2 + i][c]
-    };
-    let w = [[w(0, 0), w(0, 1)], [w(1, 0), w(1, 1)]];
-    let br = |i: usize, j: usize| {
-        let k2b = k[2 + i][0] * b[0][j] + k[2 + i][1] * b[1][j];
-        d_at(d, i, j) - k2b - (w[i][0] * k[2 + j][0] + w[i][1] * k[2 + j][1])
+    let eb = |i: usize, j: usize| (e[i][0] * b[0][j] + e[i][1] * b[1][j]) * inv;
+    let dv = |i: usize, j: usize| {
+        d_at(d, i, j) - (ka[2 + i][0] * b[0][j] + ka[2 + i][1] * b[1][j]) * inv
     };
     let po = Sym4 {
-        a: [tl(0, 0), tl(0, 1), tl(1, 1)],
-        b: [[tr(0, 0), tr(0, 1)], [tr(1, 0), tr(1, 1)]],
-        d: [br(0, 0), br(0, 1), br(1, 1)],
+        a: [
+            (e[0][0] * a[0] + e[0][1] * a[1]) * inv,
+            (e[0][0] * a[1] + e[0][1] * a[2]) * inv,
+            (e[1][0] * a[1] + e[1][1] * a[2]) * inv,
+        ],
+        b: [[eb(0, 0), eb(0, 1)], [eb(1, 0), eb(1, 1)]],
+        d: [dv(0, 0), dv(0, 1), dv(1, 1)],
     };
     Ok((xo, po, nis))
 }
@@ -686,8 +684,9 @@ impl Gaussian {
         Ok((Self { x, p }, nis))
     }
 
-    /// Position update (camera, or a radar that reports no velocity): the Joseph form on the
-    /// covariance's 2x2 blocks (see `update_position_sym`), exactly symmetric; the upper
+    /// Position update (camera, or a radar that reports no velocity): `(I - K H) P` on the
+    /// covariance's 2x2 blocks with `I - K1` taken as `R S^-1` (see `update_position_sym`:
+    /// as accurate as Joseph's form, half its work), exactly symmetric; the upper
     /// triangles of `P` and `R` are read.
     ///
     /// # Errors
