@@ -5,6 +5,7 @@
 //! when they are missing, return an error that says what is missing and how to get it, so a test
 //! fails loudly instead of passing without its data.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
 /// A test resource that is not where it should be.
@@ -76,6 +77,60 @@ pub fn test_python() -> Result<PathBuf, MissingResource> {
     }
 }
 
+/// A check run in the test Python that could not give its answer.
+#[derive(Debug, thiserror::Error)]
+pub enum PythonCheckError {
+    /// The interpreter is not there.
+    #[error(transparent)]
+    Missing(#[from] MissingResource),
+    /// It could not be started.
+    #[error("cannot start the test Python {path}: {source}")]
+    Spawn {
+        /// The interpreter.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The script failed (an assertion of the independent reader, an exception).
+    #[error("the Python check exited with {status}: {stderr}")]
+    Failed {
+        /// Its exit status.
+        status: std::process::ExitStatus,
+        /// Its standard error.
+        stderr: String,
+    },
+}
+
+/// Runs `script` (`python -c script args...`) in the test Python ([`test_python`]) and
+/// returns its standard output (lossily decoded): the independent readers' checks of our
+/// files (the PyPI `mcap` reader and others) go through here.
+///
+/// # Errors
+/// [`PythonCheckError`]: no interpreter, it cannot start, or the script exits non-zero (its
+/// standard error in the error).
+pub fn run_test_python<A: AsRef<OsStr>>(
+    script: &str,
+    args: impl IntoIterator<Item = A>,
+) -> Result<String, PythonCheckError> {
+    let path = test_python()?;
+    let out = std::process::Command::new(&path)
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .map_err(|source| PythonCheckError::Spawn {
+            path: path.clone(),
+            source,
+        })?;
+    if !out.status.success() {
+        return Err(PythonCheckError::Failed {
+            status: out.status,
+            stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        });
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -84,6 +139,14 @@ mod tests {
     fn missing_data_names_the_path() {
         let e = shared_data("no/such/file.bin").unwrap_err();
         assert!(e.to_string().contains("no/such/file.bin"), "{e}");
+    }
+
+    #[test]
+    fn a_failing_python_check_carries_its_stderr() {
+        let e = run_test_python("import sys; sys.exit('no such reader')", ["x"]).unwrap_err();
+        assert!(e.to_string().contains("no such reader"), "{e}");
+        let out = run_test_python("import sys; print(sys.argv[1])", ["arg"]).unwrap();
+        assert_eq!(out.trim(), "arg");
     }
 
     #[test]

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use std::path::PathBuf;
 
-use trajx_core::support::test_python;
+use trajx_core::support::run_test_python;
 use trajx_log::{DiskFullSwitch, LogReader};
 
 mod common;
@@ -96,7 +96,6 @@ async fn a_full_disk_keeps_tracking_and_recording_resumes_in_a_new_file() {
         .collect();
     files.sort();
     assert_eq!(files, summary.files);
-    let python = test_python().expect("the test Python (make setup) is required");
     let script = r#"
 import sys
 from mcap.reader import make_reader
@@ -111,15 +110,8 @@ for path in sys.argv[1:]:
         assert n == indexed, f"{path}: {n} messages, {indexed} indexed"
         print(n)
 "#;
-    let o = std::process::Command::new(python)
-        .arg("-c")
-        .arg(script)
-        .args(&files)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let counts: Vec<u64> = String::from_utf8(o.stdout)
-        .unwrap()
+    let counts: Vec<u64> = run_test_python(script, &files)
+        .expect("the PyPI mcap reader reads every file")
         .split_whitespace()
         .map(|n| n.parse().unwrap())
         .collect();
