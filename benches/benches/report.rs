@@ -17,6 +17,8 @@
 //! - `gen-stream N FRAMES SEED OUT` / `track-fusion N FRAMES SEED [REPEAT]`: the tracker rows' stream
 //!   ([`trajx_benches::report::box_stream`]) as CSV for the Python side, and the fusion
 //!   tracker (camera only) over it: seconds per frame; value: live tracks at the end.
+//!   `track-fusion-digest N FRAMES SEED`: a digest of everything the tracker put out over the
+//!   stream (steps, finished tracks, their finalised trajectories), for speed changes.
 //! - `encode FORMAT CHANNEL N DIR`: N messages of `tracks` (20 live tracks each) or
 //!   `trajectories` (250 samples each) ([`trajx_benches::encoding`]) serialised as `json`
 //!   (serde_json, as trajx-log writes them) or `protobuf` (prost) and written to a zstd MCAP
@@ -375,6 +377,43 @@ fn track_fusion(n: usize, frames: usize, seed: u64, repeat: usize) -> (f64, usiz
     (passes[passes.len() / 2], live)
 }
 
+/// The fusion tracker's outputs over the stream, for checking that a speed change left them
+/// alone: a 64-bit FNV-1a digest of every `StepOutput`'s and finished track's `Debug` text
+/// (every f64 printed to the bit) and of every finished track's finalised `Trajectory` as
+/// JSON, the tracks at the end included (`finish_all`); value: finished tracks.
+fn track_fusion_digest(n: usize, frames: usize, seed: u64) -> (u64, usize) {
+    let c = StreamConfig::peers(n, frames, seed);
+    let cfg = FusionConfig {
+        mode: SensorMode::CameraOnly,
+        ..FusionConfig::default()
+    };
+    let mut tracker = FusionTracker::new(cfg).unwrap();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |text: &str| {
+        for b in text.bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    let fin = trajx_track::FinaliseConfig::default();
+    let mut finished = 0;
+    let mut on_finished = |eat: &mut dyn FnMut(&str), tracks: &[FinishedTrack]| {
+        for tr in tracks {
+            finished += 1;
+            let traj = trajx_track::finalise(tr, &fin).unwrap();
+            eat(&serde_json::to_string(&traj).unwrap());
+        }
+    };
+    for f in box_stream(&c) {
+        let out = tracker.process(&stream_camera_frame(&f, c.noise_px)).unwrap();
+        eat(&format!("{out:?}"));
+        on_finished(&mut eat, &out.finished);
+    }
+    let rest = tracker.finish_all();
+    eat(&format!("{rest:?}"));
+    on_finished(&mut eat, &rest);
+    (h, finished)
+}
+
 /// Measurement `k` of the RTS row (30 Hz, a vehicle at 25 m/s with a weave; the Python side
 /// uses the same formula).
 fn rts_measurement(k: usize) -> [f64; 2] {
@@ -542,6 +581,15 @@ fn main() {
                     args.get(4).map_or(1, |r| r.parse().unwrap()),
                 );
                 (secs, live as f64)
+            }
+            "track-fusion-digest" => {
+                let (digest, finished) = track_fusion_digest(
+                    arg(1).parse().unwrap(),
+                    arg(2).parse().unwrap(),
+                    arg(3).parse().unwrap(),
+                );
+                println!("{{\"digest\": \"{digest:016x}\", \"finished\": {finished}}}");
+                return;
             }
             "rts" => rts(arg(1).parse().unwrap(), arg(2).parse().unwrap()),
             "homography" => {
