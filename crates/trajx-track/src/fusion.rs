@@ -317,6 +317,7 @@ impl Track {
         best_class(votes)
     }
 
+    #[inline]
     fn state(&self, sensors: Sensors) -> TrackState {
         TrackState {
             track_id: self.id,
@@ -764,24 +765,21 @@ impl FusionTracker {
     /// Predicts every track whose state is not newer than `t`.
     fn predict_candidates(&mut self, t: Timestamp) {
         self.cands.clear();
+        self.keys.clear();
         for (i, tr) in self.tracks.iter().enumerate() {
             if tr.t <= t {
                 let (pred, _) = tr.est.predict(&self.cfg.model, t.secs_since(tr.t));
                 self.cands.push(Candidate { track: i, pred });
+                self.keys.push(GateKey {
+                    x_m: pred.x[0],
+                    y_m: pred.x[1],
+                    pxx_m2: pred.p[(0, 0)],
+                    pyy_m2: pred.p[(1, 1)],
+                    radar: tr.radar_hits > 0,
+                    box_sensor: tr.last_box.map(|(s, _, _)| s),
+                });
             }
         }
-        self.keys.clear();
-        self.keys.extend(self.cands.iter().map(|c| {
-            let tr = &self.tracks[c.track];
-            GateKey {
-                x_m: c.pred.x[0],
-                y_m: c.pred.x[1],
-                pxx_m2: c.pred.p[(0, 0)],
-                pyy_m2: c.pred.p[(1, 1)],
-                radar: tr.radar_hits > 0,
-                box_sensor: tr.last_box.map(|(s, _, _)| s),
-            }
-        }));
     }
 
     /// Indexes the candidates for a gate `gate` on the position innovation with measurement
@@ -1036,7 +1034,7 @@ impl FusionTracker {
                                 Sensors::CAMERA,
                                 NewObservation::Camera {
                                     index: i,
-                                    measurement: *m,
+                                    measurement: m,
                                 },
                                 m.detection.score,
                                 cfg.confirm_hits,
@@ -1083,7 +1081,7 @@ impl FusionTracker {
                         Sensors::CAMERA,
                         NewObservation::Camera {
                             index: i,
-                            measurement: *m,
+                            measurement: m,
                         },
                         m.detection.score,
                     );
@@ -1285,7 +1283,7 @@ impl FusionTracker {
             let w = RangeWeight::new(cfg.range_half_weight_m).weight(range_of(m.position_m));
             let obs = NewObservation::Radar {
                 index: i,
-                measurement: m.clone(),
+                measurement: m,
             };
             let (idx, started) = match a {
                 Some(ci) => {
@@ -1464,7 +1462,7 @@ impl FusionTracker {
         sensor: SensorId,
         est: Gaussian,
         sensors: Sensors,
-        obs: NewObservation,
+        obs: NewObservation<'_>,
         score: f64,
     ) -> usize {
         let id = TrackId(self.next_id);
@@ -1516,7 +1514,7 @@ impl Track {
         sensor: SensorId,
         post: Gaussian,
         sensors: Sensors,
-        obs: NewObservation,
+        obs: NewObservation<'_>,
         score: f64,
         confirm_hits: usize,
     ) {

@@ -152,18 +152,20 @@ pub(crate) struct History {
     pub radar: Vec<RadarMeasurement>,
 }
 
-/// What the tracker updates a step with, before it is stored in a [`History`].
-#[derive(Debug, Clone)]
-pub(crate) enum NewObservation {
+/// What the tracker updates a step with, before it is stored in a [`History`] (borrowed: the
+/// history copies the measurement once, into its own vector; by value, the enum, as large as
+/// a radar measurement, was copied on every move).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum NewObservation<'a> {
     /// A camera measurement and its index in its frame.
     Camera {
         index: usize,
-        measurement: CameraMeasurement,
+        measurement: &'a CameraMeasurement,
     },
     /// A radar measurement and its index in its frame.
     Radar {
         index: usize,
-        measurement: RadarMeasurement,
+        measurement: &'a RadarMeasurement,
     },
 }
 
@@ -209,13 +211,13 @@ impl History {
         kind: SampleKind,
         sensors: Sensors,
         filtered: Gaussian,
-        obs: Option<NewObservation>,
+        obs: Option<NewObservation<'_>>,
     ) {
         let dt_secs = self.last_t().map_or(0.0, |prev| t.secs_since(prev));
         let observation = obs.map(|o| match o {
             NewObservation::Camera { index, measurement } => {
                 reserve_one(&mut self.camera);
-                self.camera.push(measurement);
+                self.camera.push(*measurement);
                 Observation::Camera {
                     index,
                     slot: self.camera.len() - 1,
@@ -223,7 +225,7 @@ impl History {
             }
             NewObservation::Radar { index, measurement } => {
                 reserve_one(&mut self.radar);
-                self.radar.push(measurement);
+                self.radar.push(measurement.clone());
                 Observation::Radar {
                     index,
                     slot: self.radar.len() - 1,

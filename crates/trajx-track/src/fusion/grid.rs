@@ -41,10 +41,11 @@ pub(super) struct GateGrid {
     /// The candidates every measurement checks.
     everywhere: Vec<u32>,
     /// Scratch: the last candidate counted into each bucket (so a candidate whose cells
-    /// share a bucket is entered once), and each candidate's cell range.
+    /// share a bucket is entered once), the (bucket, candidate) entries in candidate order,
+    /// and the boxes' sizes as bits (of non-negative floats: ordered as the floats).
     last: Vec<u32>,
-    ranges: Vec<Option<[i64; 4]>>,
-    sizes: Vec<f64>,
+    entries: Vec<(u32, u32)>,
+    sizes: Vec<u64>,
 }
 
 /// The bucket of cell `(i, j)`.
@@ -73,14 +74,17 @@ impl GateGrid {
         // the cell size: twice the median of the boxes' larger side (a typical box covers
         // one to four cells; smaller cells cost more entries than they save tests)
         self.sizes.clear();
-        self.sizes
-            .extend(boxes.iter().map(|b| 4.0 * b.half_x_m.max(b.half_y_m)));
+        self.sizes.extend(
+            boxes
+                .iter()
+                .map(|b| (4.0 * b.half_x_m.max(b.half_y_m)).to_bits()),
+        );
         let cell_m = if self.sizes.is_empty() {
             1.0
         } else {
             let mid = self.sizes.len() / 2;
-            let (_, m, _) = self.sizes.select_nth_unstable_by(mid, f64::total_cmp);
-            *m
+            let (_, m, _) = self.sizes.select_nth_unstable(mid);
+            f64::from_bits(*m)
         };
         self.inv_cell = if cell_m.is_finite() && cell_m > 0.0 {
             1.0 / cell_m
@@ -93,31 +97,29 @@ impl GateGrid {
         self.start.resize(table + 1, 0);
         self.last.clear();
         self.last.resize(table, u32::MAX);
-        self.ranges.clear();
+        self.entries.clear();
         for (k, b) in boxes.iter().enumerate() {
-            let range = [
+            let [i0, i1, j0, j1] = [
                 self.cell(b.x_m - b.half_x_m),
                 self.cell(b.x_m + b.half_x_m),
                 self.cell(b.y_m - b.half_y_m),
                 self.cell(b.y_m + b.half_y_m),
             ];
-            let [i0, i1, j0, j1] = range;
             let fits = i1.saturating_sub(i0) < MAX_CELLS_PER_AXIS
                 && j1.saturating_sub(j0) < MAX_CELLS_PER_AXIS
                 && b.half_x_m.is_finite()
                 && b.half_y_m.is_finite();
             if !fits {
                 self.everywhere.push(k as u32);
-                self.ranges.push(None);
                 continue;
             }
-            self.ranges.push(Some(range));
             for i in i0..=i1 {
                 for j in j0..=j1 {
                     let bk = bucket(i, j, self.mask);
                     if self.last[bk] != k as u32 {
                         self.last[bk] = k as u32;
                         self.start[bk] += 1;
+                        self.entries.push((bk as u32, k as u32));
                     }
                 }
             }
@@ -130,23 +132,11 @@ impl GateGrid {
             *s = end;
         }
         self.items.resize(end as usize, 0);
-        // fill from each bucket's end down, so that `start[b]` ends at the bucket's start;
-        // `last` again marks the candidate a bucket saw last
-        self.last.fill(u32::MAX);
-        for (k, range) in self.ranges.iter().enumerate() {
-            let Some([i0, i1, j0, j1]) = *range else {
-                continue;
-            };
-            for i in i0..=i1 {
-                for j in j0..=j1 {
-                    let bk = bucket(i, j, self.mask);
-                    if self.last[bk] != k as u32 {
-                        self.last[bk] = k as u32;
-                        self.start[bk] -= 1;
-                        self.items[self.start[bk] as usize] = k as u32;
-                    }
-                }
-            }
+        // fill from each bucket's end down, so that `start[b]` ends at the bucket's start
+        for &(bk, k) in &self.entries {
+            let bk = bk as usize;
+            self.start[bk] -= 1;
+            self.items[self.start[bk] as usize] = k;
         }
     }
 
