@@ -80,12 +80,13 @@ fn bucket(i: i64, j: i64, mask: usize) -> usize {
 
 impl GateGrid {
     /// The cell of a coordinate (saturating: far-off values share the outermost cells, which
-    /// only adds candidates for the exact tests to refuse).
+    /// only adds candidates for the exact tests to refuse). Any non-decreasing map from
+    /// coordinates to cells keeps every point of a box inside the box's cell range, which
+    /// is all the index needs: this one truncates towards zero (no floor, which is a library
+    /// call without SSE4.1), so the cell at zero is twice as wide as the others.
+    #[inline]
     fn cell(&self, v: f64) -> i64 {
-        // floor without the library call (`f64::floor` is one without SSE4.1)
-        let q = v * self.inv_cell;
-        let i = q as i64;
-        if (i as f64) > q { i - 1 } else { i }
+        (v * self.inv_cell) as i64
     }
 
     /// Builds the index over `boxes` (candidate `k` is `boxes[k]`).
@@ -156,10 +157,14 @@ impl GateGrid {
                 nj,
             };
             self.start.resize((ni * nj) as usize + 1, 0);
+            let nj = nj as usize;
             for &(k, [i0, i1, j0, j1]) in &self.ranges {
-                for i in i0 - lo_i..=i1 - lo_i {
-                    for j in j0 - lo_j..=j1 - lo_j {
-                        let bk = (i * nj + j) as usize;
+                // relative cells, below `ni`, `nj`: the exclusive ends cannot overflow
+                let (i0, i1) = ((i0 - lo_i) as usize, (i1 - lo_i) as usize);
+                let (j0, j1) = ((j0 - lo_j) as usize, (j1 - lo_j) as usize);
+                for i in i0..i1 + 1 {
+                    for j in j0..j1 + 1 {
+                        let bk = i * nj + j;
                         self.start[bk] += 1;
                         self.entries.push((bk as u32, k));
                     }
