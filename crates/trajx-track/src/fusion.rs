@@ -422,6 +422,11 @@ pub struct FusionTracker {
     rows: Vec<usize>,
     cols: Vec<usize>,
     cost: Vec<Option<f64>>,
+    /// The emptied histories of discarded tracks (at most [`POOLED_HISTORIES`], each of
+    /// [`STEPS_RESERVED`] steps): new tracks take theirs from here. They are the tracker's
+    /// own memory (a discarded track is never handed out), so a false detection's track,
+    /// which lives a few frames, costs no allocation and writes into memory still in cache.
+    pool: Vec<History>,
 }
 
 fn floored_cov2(c: &[[f64; 2]; 2], floor_std: f64) -> Matrix2<f64> {
@@ -440,6 +445,10 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
 /// Assignment tiers ([`FusionTracker::assign_by_tier`]); the last holds the tentative tracks.
 const TIERS: u8 = 3;
 const TENTATIVE: u8 = TIERS - 1;
+
+/// Emptied histories [`FusionTracker`] keeps for new tracks (about the tentative tracks of
+/// false detections alive at once, a few per frame, times their lives of a few frames).
+const POOLED_HISTORIES: usize = 64;
 
 /// Filter steps a new track reserves room for (about half a second of a camera and a radar):
 /// most tracks of false detections end before they outgrow it, real ones double it a few times.
@@ -509,6 +518,7 @@ impl FusionTracker {
             rows: Vec::new(),
             cols: Vec::new(),
             cost: Vec::new(),
+            pool: Vec::new(),
         })
     }
 
@@ -629,6 +639,11 @@ impl FusionTracker {
         } else {
             self.stats.tracks_discarded += 1;
             tracing::debug!(track = %track.id, hits = track.hits, "track discarded");
+            let mut history = track.history;
+            if self.pool.len() < POOLED_HISTORIES && history.capacity() == STEPS_RESERVED {
+                history.clear();
+                self.pool.push(history);
+            }
         }
     }
 
@@ -1469,7 +1484,10 @@ impl FusionTracker {
         self.next_id += 1;
         self.stats.tracks_created += 1;
         self.stats.measurements_applied += 1;
-        let mut history = History::with_capacity(STEPS_RESERVED);
+        let mut history = self
+            .pool
+            .pop()
+            .unwrap_or_else(|| History::with_capacity(STEPS_RESERVED));
         history.push(t, sensor, SampleKind::Measured, sensors, est, Some(obs));
         self.tracks.push(Track {
             id,

@@ -197,6 +197,19 @@ impl History {
         }
     }
 
+    /// The steps there is room for without growing (the smallest of the vectors that a new
+    /// track reserves).
+    pub fn capacity(&self) -> usize {
+        self.steps.capacity().min(self.camera.capacity())
+    }
+
+    /// Empties the history, keeping its memory.
+    pub fn clear(&mut self) {
+        self.steps.clear();
+        self.camera.clear();
+        self.radar.clear();
+    }
+
     /// The time of the last step.
     pub fn last_t(&self) -> Option<Timestamp> {
         self.steps.last().map(|s| s.t)
