@@ -48,6 +48,28 @@ pub async fn run_until_signal(
         .map(|(kind, secs)| format!("{kind:?} {:.3} ms", secs * 1e3))
         .collect();
     println!("latency p99 by sensor kind: {}", by_kind.join(", "));
+    // The files a full disk cut off and the daemon finished afterwards, and those it could not
+    for r in &s.salvaged {
+        println!(
+            "recording: finished {} after its write error:",
+            r.output.display()
+        );
+        for line in r.report() {
+            println!("  {line}");
+        }
+    }
+    if s.salvage_failures > 0 {
+        println!(
+            "recording: {} attempt(s) to finish a cut-off file failed",
+            s.salvage_failures
+        );
+    }
+    for path in &s.unfinished_files {
+        println!(
+            "recording: {} is left unfinished (`trajx-rs recover` finishes a copy)",
+            path.display()
+        );
+    }
     // A recording with write errors (a full disk) went on in new files; the run still
     // fails (exit 1) after its summary, so a supervisor sees that data are missing.
     if let Some(u) = &s.recording_unfinished {

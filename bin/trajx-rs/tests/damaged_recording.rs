@@ -107,22 +107,15 @@ fn replay_export_and_recover_read_on_past_damage() {
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("recovered.mcap"));
 
-    let py = trajx_core::support::test_python().expect("the test venv (make setup)");
-    let o = Command::new(py)
-        .arg("-c")
-        .arg(
-            "import sys\nfrom mcap.reader import make_reader\n\
-             r = make_reader(open(sys.argv[1], 'rb'))\n\
-             s = r.get_summary()\n\
-             print(sum(1 for _ in r.iter_messages()), sum(s.statistics.channel_message_counts.values()))",
-        )
-        .arg(&recovered)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let counts: Vec<u64> = String::from_utf8(o.stdout)
-        .unwrap()
-        .split_whitespace()
+    let counts: Vec<u64> = trajx_core::support::run_test_python(
+        "import sys\nfrom mcap.reader import make_reader\n\
+         r = make_reader(open(sys.argv[1], 'rb'))\n\
+         s = r.get_summary()\n\
+         print(sum(1 for _ in r.iter_messages()), sum(s.statistics.channel_message_counts.values()))",
+        [&recovered],
+    )
+    .expect("the PyPI mcap reader reads the recovered file")
+    .split_whitespace()
         .map(|x| x.parse().unwrap())
         .collect();
     assert_eq!(counts, vec![kept, kept]);

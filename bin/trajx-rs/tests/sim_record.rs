@@ -54,7 +54,6 @@ fn record(scenario: &Path, out: &Path, track: bool) -> PathBuf {
 
 /// The independent reading: counts, digests and schema validation per topic, as JSON.
 fn python_summary(mcap: &Path) -> Value {
-    let py = trajx_core::support::test_python().expect("the test venv (make setup)");
     let script = "
 import hashlib, json, sys
 import jsonschema
@@ -86,18 +85,8 @@ with open(sys.argv[1], 'rb') as f:
     meta = [m.name for m in reader.iter_metadata()]
 print(json.dumps({'topics': out, 'metadata': meta}))
 ";
-    let o = Command::new(py)
-        .arg("-c")
-        .arg(script)
-        .arg(mcap)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "python mcap reader: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).unwrap()
+    let out = trajx_core::support::run_test_python(script, [mcap]).expect("python mcap reader");
+    serde_json::from_str(&out).unwrap()
 }
 
 fn trajectories(files: &[PathBuf]) -> Vec<String> {
