@@ -150,6 +150,9 @@ pub(crate) struct History {
     pub steps: Vec<FilterStep>,
     pub camera: Vec<CameraMeasurement>,
     pub radar: Vec<RadarMeasurement>,
+    /// The time of the last step, kept apart so that a push does not read the previous step
+    /// back from memory.
+    last_t: Option<Timestamp>,
 }
 
 /// What the tracker updates a step with, before it is stored in a [`History`] (borrowed: the
@@ -194,6 +197,7 @@ impl History {
             steps: Vec::with_capacity(steps),
             camera: Vec::with_capacity(steps),
             radar: Vec::new(),
+            last_t: None,
         }
     }
 
@@ -208,11 +212,7 @@ impl History {
         self.steps.clear();
         self.camera.clear();
         self.radar.clear();
-    }
-
-    /// The time of the last step.
-    pub fn last_t(&self) -> Option<Timestamp> {
-        self.steps.last().map(|s| s.t)
+        self.last_t = None;
     }
 
     /// Appends a step at `t` (its `dt_secs` from the previous step's time, as the smoother
@@ -226,7 +226,8 @@ impl History {
         filtered: Gaussian,
         obs: Option<NewObservation<'_>>,
     ) {
-        let dt_secs = self.last_t().map_or(0.0, |prev| t.secs_since(prev));
+        let dt_secs = self.last_t.map_or(0.0, |prev| t.secs_since(prev));
+        self.last_t = Some(t);
         let observation = obs.map(|o| match o {
             NewObservation::Camera { index, measurement } => {
                 reserve_one(&mut self.camera);

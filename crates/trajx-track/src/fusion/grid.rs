@@ -66,6 +66,9 @@ enum Layout {
     Hashed { mask: usize },
 }
 
+/// The cell size is taken from the median box of at most this many boxes.
+const MEDIAN_SAMPLE: usize = 16;
+
 /// The dense layout is used while the boxes' cell range has at most this many cells per
 /// candidate (plus a few): its offset array then costs about what the hashed table does.
 const DENSE_CELLS_PER_CANDIDATE: i64 = 8;
@@ -95,11 +98,14 @@ impl GateGrid {
         self.everywhere.clear();
         self.items.clear();
         // the cell size: twice the median of the boxes' larger side (a typical box covers
-        // one to four cells; smaller cells cost more entries than they save tests)
+        // one to four cells; smaller cells cost more entries than they save tests), of at
+        // most MEDIAN_SAMPLE boxes spread over the list (the size only tunes the index)
         self.sizes.clear();
+        let step = n.div_ceil(MEDIAN_SAMPLE).max(1);
         self.sizes.extend(
             boxes
                 .iter()
+                .step_by(step)
                 .map(|b| (4.0 * b.half_x_m.max(b.half_y_m)).to_bits()),
         );
         let cell_m = if self.sizes.is_empty() {
