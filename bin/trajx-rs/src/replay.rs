@@ -9,6 +9,17 @@ use trajx_daemon::offline::{RecordingStream, recording_config, run_offline_strea
 use trajx_log::LogWriter;
 use trajx_track::SensorMode;
 
+/// Uncompressed size of the replay's chunks, bytes: two of zstd's 2 MiB jobs (its job size at
+/// level 1), so that [`trajx_log::LogConfig::zstd_workers`] compress a chunk on two cores at
+/// once (a 1 MiB chunk is one job). Measured on the 300 s `sim record` recording of
+/// `make bench-report` (2 cores): with two workers zstd took 170 ms of CPU against 225 ms
+/// streaming 1 MiB chunks on one thread, and the file is 0.5 % smaller; peak RSS 38 against
+/// 33 MB, at any length of recording.
+const REPLAY_CHUNK_BYTES: u64 = 4 << 20;
+
+/// Most zstd workers the replay starts (one per core it may run on, up to this).
+const MAX_ZSTD_WORKERS: u32 = 4;
+
 /// `trajx-rs replay`: re-runs tracking and smoothing from a recording, writing a new MCAP,
 /// streaming (memory does not grow with the recording): returns the number of trajectories.
 pub fn replay(
@@ -50,6 +61,17 @@ pub fn replay(
     log_cfg.max_file_duration_secs = None;
     // an offline batch job: compression runs beside serialisation, on the other core
     log_cfg.compress_thread = true;
+    // and zstd compresses each chunk's jobs on every core the process may use (on one core
+    // the compressing thread does, as workers there only add copies and hand-overs)
+    log_cfg.chunk_size_bytes = REPLAY_CHUNK_BYTES;
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    log_cfg.zstd_workers = if cores > 1 {
+        u32::try_from(cores)
+            .unwrap_or(u32::MAX)
+            .min(MAX_ZSTD_WORKERS)
+    } else {
+        0
+    };
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
     let bar = indicatif::ProgressBar::new_spinner();

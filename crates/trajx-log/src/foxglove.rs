@@ -555,12 +555,58 @@ impl TrackBox {
 /// Font size of the track labels.
 const LABEL_FONT_SIZE: f64 = 14.0;
 
+/// A number of the tracks' scene at the precision it is drawn with: `f32`, what Foxglove's 3D
+/// panel hands the GPU (7 significant digits: 12 µm at 200 m from the Setup origin). The
+/// scene is a picture of the step; its data of record is `/tracks`, written in full `f64`.
+/// The writer writes these as `f32` text (the shortest digits that read back as that `f32`),
+/// 8-9 digits where `f64` text takes 16-17, so the largest channel of a replay is smaller and
+/// quicker to write and compress. A number beyond `f32`'s range is infinite, so `null`.
+fn visual(x: f64) -> f64 {
+    f64::from(x as f32)
+}
+
+impl Vector3 {
+    /// Each component at [`visual`] precision.
+    fn visual(self) -> Self {
+        Self {
+            x: visual(self.x),
+            y: visual(self.y),
+            z: visual(self.z),
+        }
+    }
+}
+
+impl Quaternion {
+    /// Each component at [`visual`] precision.
+    fn visual(self) -> Self {
+        Self {
+            x: visual(self.x),
+            y: visual(self.y),
+            z: visual(self.z),
+            w: visual(self.w),
+        }
+    }
+}
+
+impl Color {
+    /// Each component at [`visual`] precision.
+    fn visual(self) -> Self {
+        Self {
+            r: visual(self.r),
+            g: visual(self.g),
+            b: visual(self.b),
+            a: visual(self.a),
+        }
+    }
+}
+
 /// The speed shown in a track's metadata, m/s with two decimals.
 fn speed_text(s: &TrackState) -> String {
     format!("{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1]))
 }
 
-/// The cube of one track ([`TrackBox`]), with its id and class as a label and as metadata.
+/// The cube of one track ([`TrackBox`]), with its id and class as a label and as metadata;
+/// its numbers at [`visual`] precision.
 fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
     let TrackBox {
         centre,
@@ -578,22 +624,24 @@ fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
     );
     e.cubes.push(CubePrimitive {
         pose: Pose {
-            position: centre,
-            orientation: Quaternion::from_yaw(h),
+            position: centre.visual(),
+            orientation: Quaternion::from_yaw(h).visual(),
         },
         size: Vector3 {
             x: length,
             y: width,
             z: height,
-        },
-        color: Color::of_class(s.class, alpha),
+        }
+        .visual(),
+        color: Color::of_class(s.class, alpha).visual(),
     });
     e.texts.push(TextPrimitive {
         pose: Pose {
             position: Vector3 {
                 z: height + 0.5,
                 ..centre
-            },
+            }
+            .visual(),
             orientation: Quaternion::IDENTITY,
         },
         billboard: true,
@@ -618,7 +666,9 @@ fn track_entity(s: &TrackState, lifetime_secs: f64) -> SceneEntity {
 
 /// The scene of one tracker step: every earlier track entity is deleted and each live track is
 /// drawn as a box with its id as a label and as metadata. Entities live `lifetime_secs`, so the
-/// scene also clears when the tracker stops publishing.
+/// scene also clears when the tracker stops publishing. Its numbers are `f32` values, the
+/// precision Foxglove draws with (the data of record is `/tracks`, in full `f64`);
+/// [`write_scene_of_tracks`] writes them as `f32` text.
 #[must_use]
 pub fn scene_of_tracks(states: &TrackStates, lifetime_secs: f64) -> SceneUpdate {
     SceneUpdate {

@@ -117,6 +117,13 @@ pub struct LogConfig {
     /// or when the file ends, up to two batches of about 256 KiB of messages after the write
     /// that failed, and size-based rotation lags by as much.
     pub compress_thread: bool,
+    /// Zstandard worker threads that compress each chunk (default 0: the thread that writes
+    /// the chunk compresses it). With workers, zstd cuts a chunk into jobs of 2 MiB (its job
+    /// size at level 1) and compresses them on its own threads, so a chunk of at least two
+    /// jobs is compressed on several cores at once; a 1 MiB chunk is one job and gains
+    /// nothing. The chunk's bytes differ (one zstd frame of several blocks compressed apart),
+    /// its content does not. Ignored without zstd.
+    pub zstd_workers: u32,
 }
 
 /// A copy of every message the writer writes, on every channel (the Foxglove ones it derives
@@ -153,6 +160,7 @@ impl LogConfig {
             retry: None,
             tap: None,
             compress_thread: false,
+            zstd_workers: 0,
         }
     }
 
@@ -980,11 +988,7 @@ impl WriterThread {
         match record {
             LogRecord::Detections(f) => self.write_json(topic, t, publish, f)?,
             LogRecord::Radar(f) => self.write_json(topic, t, publish, f)?,
-            LogRecord::Stored { json, .. } => {
-                self.buf.clear();
-                self.buf.extend_from_slice(json);
-                self.write_buf(topic, t, publish)?;
-            }
+            LogRecord::Stored { json, .. } => self.write_slice(topic, t, publish, json)?,
             LogRecord::Diagnostics(d) => self.write_json(topic, t, publish, d)?,
             LogRecord::Custom(c) => self.write_json(topic, t, publish, &c.message)?,
             LogRecord::Transforms { transforms, .. } => {
@@ -1101,14 +1105,25 @@ impl WriterThread {
         log_time: Timestamp,
         publish_time: Timestamp,
     ) -> Result<(), LogError> {
+        // opening a file writes its first messages (frame tree, map) through `buf`
+        let data = std::mem::take(&mut self.buf);
+        let written = self.write_slice(topic, log_time, publish_time, &data);
+        self.buf = data;
+        written
+    }
+
+    /// Writes the message `data` on `topic`.
+    fn write_slice(
+        &mut self,
+        topic: &'static str,
+        log_time: Timestamp,
+        publish_time: Timestamp,
+        data: &[u8],
+    ) -> Result<(), LogError> {
         let log_ns = u64::try_from(log_time.as_nanos()).unwrap_or(0);
         let pub_ns = u64::try_from(publish_time.as_nanos()).unwrap_or(log_ns);
         if self.file.is_none() {
-            // opening writes the file's first messages (frame tree, map) through `buf`
-            let data = std::mem::take(&mut self.buf);
-            let opened = self.open(log_time);
-            self.buf = data;
-            opened?;
+            self.open(log_time)?;
         }
         let slot = self.slot(topic);
         let sequence = {
@@ -1137,7 +1152,7 @@ impl WriterThread {
             publish_time: pub_ns,
         };
         file.writer
-            .write(&header, topic, &self.buf)
+            .write(&header, topic, data)
             .map_err(|(what, e)| LogError::mcap(&file.path, what, e))?;
         file.messages += 1;
         file.dirty = true;
@@ -1147,7 +1162,7 @@ impl WriterThread {
         if let Some(tap) = &self.config.tap
             && let Some(spec) = channel_spec(topic).or_else(|| self.custom.get(topic).copied())
         {
-            tap.message(&spec, log_ns, &self.buf);
+            tap.message(&spec, log_ns, data);
         }
         Ok(())
     }
@@ -1184,7 +1199,7 @@ impl WriterThread {
         let mut writer = mcap::WriteOptions::new()
             .compression(compression)
             .compression_level(level)
-            .compression_threads(0)
+            .compression_threads(self.config.zstd_workers)
             .chunk_size(Some(self.config.chunk_size_bytes))
             .profile("")
             .library(concat!("trajx-log/", env!("CARGO_PKG_VERSION")))

@@ -485,3 +485,71 @@ fn a_compressing_thread_writes_the_same_messages() {
     let flat = |files: &Vec<Vec<_>>| files.iter().flatten().cloned().collect::<Vec<_>>();
     assert!(flat(&both[0]) == flat(&both[1]));
 }
+
+/// Writes the real radar list and camera frames, stamped `rounds` times over, with zstd
+/// workers `workers` and 4 MiB chunks (two of zstd's 2 MiB jobs at level 1): the file.
+fn write_with_zstd_workers(dir: &std::path::Path, workers: u32, rounds: i64) -> std::path::PathBuf {
+    let radar = common::ars548_radar_frame();
+    let cams = common::otvision_detection_frames();
+    let mut cfg = LogConfig::new(dir);
+    cfg.chunk_size_bytes = 4 << 20;
+    cfg.zstd_workers = workers;
+    cfg.compress_thread = true;
+    let w = LogWriter::spawn(cfg).unwrap();
+    let tx = w.sender();
+    let span_ns = cams.last().unwrap().t.as_nanos() - cams[0].t.as_nanos() + 1;
+    for round in 0..rounds {
+        for f in &cams {
+            let mut f = f.clone();
+            f.t = Timestamp::from_nanos(f.t.as_nanos() + round * span_ns);
+            tx.send(LogRecord::Radar(common::radar_at(&radar, f.t)), None)
+                .unwrap();
+            tx.send(LogRecord::Detections(f), None).unwrap();
+        }
+    }
+    let s = w.finish().unwrap();
+    assert_eq!(s.files.len(), 1);
+    s.files[0].path.clone()
+}
+
+#[test]
+fn zstd_workers_write_the_same_messages_and_python_mcap_reads_them() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    // enough rounds for two full 4 MiB chunks
+    let (one, two) = (
+        write_with_zstd_workers(a.path(), 0, 24),
+        write_with_zstd_workers(b.path(), 2, 24),
+    );
+    let ours = messages_of(&one);
+    let bytes: usize = ours.iter().map(|m| m.3.len()).sum();
+    assert!(
+        bytes > 12 << 20,
+        "{bytes} bytes: too few for several chunks"
+    );
+    assert!(ours == messages_of(&two), "our reader reads other messages");
+    // the workers compressed the chunks apart (other zstd frames), not the writing thread
+    assert!(std::fs::read(&one).unwrap() != std::fs::read(&two).unwrap());
+    // the PyPI reader: every message of both files, the same (topic, times, crc32 of the data)
+    let script = r#"
+import sys, zlib
+from mcap.reader import make_reader
+for path in sys.argv[1:]:
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        chunks = len(reader.get_summary().chunk_indexes)
+        rows = [(c.topic, m.log_time, m.publish_time, zlib.crc32(m.data))
+                for _, c, m in reader.iter_messages(log_time_order=False)]
+    print(chunks, len(rows), hash(tuple(rows)) & 0xFFFFFFFF, sum(r[3] for r in rows))
+"#;
+    let out = trajx_core::support::run_test_python(script, [&one, &two]).unwrap();
+    let lines: Vec<Vec<usize>> = out
+        .lines()
+        .map(|l| l.split(' ').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert!(lines[0][0] >= 3, "{out}: chunks");
+    assert_eq!(lines[0][1], ours.len(), "{out}");
+    let crc_sum: usize = ours.iter().map(|m| crc32fast::hash(&m.3) as usize).sum();
+    assert_eq!(lines[0][3], crc_sum, "{out}");
+    assert_eq!(lines[0][1..], lines[1][1..], "{out}");
+}

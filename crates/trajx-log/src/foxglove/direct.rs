@@ -3,10 +3,12 @@
 //! (its strings, vectors and empty primitive arrays) first.
 //!
 //! `/foxglove/tracks` is the largest channel of a replay (a third of its bytes), and building
-//! and serialising its scene was a quarter of the writer's time. Numbers go through
-//! `serde_json`'s own formatter (the same digits; a non-finite number is `null`, as
-//! `serde_json` writes it), and strings that need escaping through `serde_json` itself, so the
-//! bytes are the same (tested against the serde path).
+//! and serialising its scene was a quarter of the writer's time. The scene's numbers are
+//! `f32` values (the precision Foxglove draws with; `/tracks` keeps the data in full `f64`),
+//! written as `f32` text through `serde_json`'s own formatter (the shortest digits that read
+//! back as the `f32`, 8-9 where the `f64` of that `f32` takes 16-17; a non-finite number is
+//! `null`, as `serde_json` writes it), and strings that need escaping go through `serde_json`
+//! itself. Tested against the serde path: the same JSON, every number the same `f32`.
 
 use serde_json::ser::{CompactFormatter, Formatter as _};
 use trajx_core::{TrackState, TrajectoryFrame};
@@ -14,8 +16,9 @@ use trajx_core::{TrackState, TrajectoryFrame};
 use super::{Color, LABEL_FONT_SIZE, Quaternion, Time, TrackBox, frame_id, speed_text};
 use crate::records::TrackStates;
 
-/// Appends the JSON of [`super::scene_of_tracks`]`(states, lifetime_secs)` to `out`, byte for
-/// byte what `serde_json::to_writer` writes for it.
+/// Appends the JSON of [`super::scene_of_tracks`]`(states, lifetime_secs)` to `out`: what
+/// `serde_json::to_writer` writes for it, with each number (an `f32` value there) written as
+/// `f32` text.
 pub fn write_scene_of_tracks(states: &TrackStates, lifetime_secs: f64, out: &mut Vec<u8>) {
     let mut w = Json(out);
     w.raw("{\"deletions\":[{\"timestamp\":");
@@ -51,10 +54,12 @@ impl Json<'_> {
         }
     }
 
-    fn f64(&mut self, x: f64) {
+    /// A number of the scene, as `f32` text (`null` when not finite as an `f32`).
+    fn f32(&mut self, x: f64) {
+        let x = x as f32;
         if x.is_finite() {
             // writing into a Vec cannot fail
-            let _ = CompactFormatter.write_f64(self.0, x);
+            let _ = CompactFormatter.write_f32(self.0, x);
         } else {
             self.raw("null");
         }
@@ -78,7 +83,7 @@ impl Json<'_> {
             self.raw(if i == 0 { "{\"" } else { ",\"" });
             self.raw(key);
             self.raw("\":");
-            self.f64(*v);
+            self.f32(*v);
         }
         self.raw("}");
     }
@@ -143,7 +148,7 @@ impl Json<'_> {
             Quaternion::IDENTITY,
         );
         self.raw(",\"billboard\":true,\"font_size\":");
-        self.f64(LABEL_FONT_SIZE);
+        self.f32(LABEL_FONT_SIZE);
         self.raw(",\"scale_invariant\":true,\"color\":");
         self.color(Color {
             r: 1.0,
@@ -198,6 +203,70 @@ mod tests {
             .unwrap_or_default()
     }
 
+    /// The JSON with every number outside a string replaced by `#`, and the numbers.
+    fn skeleton(json: &[u8]) -> (String, Vec<String>) {
+        let text = String::from_utf8_lossy(json);
+        let (mut out, mut numbers) = (String::new(), Vec::new());
+        let (mut in_string, mut escaped) = (false, false);
+        let mut chars = text.chars().peekable();
+        while let Some(c) = chars.next() {
+            if in_string {
+                out.push(c);
+                match c {
+                    _ if escaped => escaped = false,
+                    '\\' => escaped = true,
+                    '"' => in_string = false,
+                    _ => {}
+                }
+            } else if c == '-' || c.is_ascii_digit() {
+                let mut n = c.to_string();
+                while let Some(&d) = chars.peek() {
+                    if !(d.is_ascii_digit() || "+-.eE".contains(d)) {
+                        break;
+                    }
+                    n.push(d);
+                    chars.next();
+                }
+                out.push('#');
+                numbers.push(n);
+            } else {
+                in_string = c == '"';
+                out.push(c);
+            }
+        }
+        (out, numbers)
+    }
+
+    /// `ours` is the serde JSON `theirs` with each number written as `f32` text: the same
+    /// bytes around the numbers; integers equal; each of our floats parses (as `f32`) to the
+    /// `f32` that serde's number is, in no more digits.
+    fn same_scene(ours: &[u8], theirs: &[u8]) -> Result<(), String> {
+        let (ours_skeleton, ours_numbers) = skeleton(ours);
+        let (theirs_skeleton, theirs_numbers) = skeleton(theirs);
+        if ours_skeleton != theirs_skeleton || ours_numbers.len() != theirs_numbers.len() {
+            return Err(format!(
+                "different JSON:\n{}\n{}",
+                String::from_utf8_lossy(ours),
+                String::from_utf8_lossy(theirs)
+            ));
+        }
+        for (a, b) in ours_numbers.iter().zip(&theirs_numbers) {
+            let integer = |n: &str| !n.contains(['.', 'e', 'E']);
+            let same = if integer(a) && integer(b) {
+                a == b
+            } else {
+                let ours_f32 = a.parse::<f32>().map_err(|e| format!("{a}: {e}"))?;
+                let theirs_f64 = b.parse::<f64>().map_err(|e| format!("{b}: {e}"))?;
+                // serde's number is an f32 value in f64: exact as an f32
+                f64::from(ours_f32) == theirs_f64 && a.len() <= b.len()
+            };
+            if !same {
+                return Err(format!("number {a} (ours) against {b} (serde)"));
+            }
+        }
+        Ok(())
+    }
+
     proptest! {
         #[test]
         fn the_same_bytes_as_serde(
@@ -219,7 +288,7 @@ mod tests {
             let mut ours = Vec::new();
             write_scene_of_tracks(&states, lifetime_secs, &mut ours);
             let theirs = serde_bytes(&states, lifetime_secs);
-            prop_assert_eq!(String::from_utf8_lossy(&ours), String::from_utf8_lossy(&theirs));
+            prop_assert_eq!(same_scene(&ours, &theirs), Ok(()));
         }
     }
 
@@ -251,9 +320,34 @@ mod tests {
         };
         let mut ours = Vec::new();
         write_scene_of_tracks(&states, 0.5, &mut ours);
-        assert_eq!(
-            String::from_utf8_lossy(&ours),
-            String::from_utf8_lossy(&serde_bytes(&states, 0.5))
-        );
+        assert_eq!(same_scene(&ours, &serde_bytes(&states, 0.5)), Ok(()));
+        // beyond f32's range: null on both paths, as a non-finite f64 is
+        let text = String::from_utf8_lossy(&ours);
+        assert!(text.contains("\"x\":null"), "{text}");
+    }
+
+    #[test]
+    fn scene_numbers_are_f32_text() {
+        let states = TrackStates {
+            t: Timestamp::from_nanos(5),
+            tracks: vec![state(
+                1,
+                5,
+                [39.044_047_323_089_76, 5.509_892_336_674_243],
+                [-30.9, 0.01],
+                (Some(4.440_928_859_248_638), None),
+                0,
+                true,
+            )],
+        };
+        let mut ours = Vec::new();
+        write_scene_of_tracks(&states, 0.5, &mut ours);
+        let theirs = serde_bytes(&states, 0.5);
+        assert_eq!(same_scene(&ours, &theirs), Ok(()));
+        let text = String::from_utf8_lossy(&ours);
+        // the box size as f32 text, the colour's 0.2 as 0.2 (f64 text of the f32: 0.2000000029..)
+        assert!(text.contains("\"size\":{\"x\":4.440929,"), "{text}");
+        assert!(text.contains("\"color\":{\"r\":0.2,"), "{text}");
+        assert!(ours.len() < theirs.len());
     }
 }
