@@ -17,6 +17,10 @@ use trajx_track::SensorMode;
 /// 33 MB, at any length of recording.
 const REPLAY_CHUNK_BYTES: u64 = 4 << 20;
 
+/// Bytes of the replay's file between two background syncs of its data
+/// ([`trajx_log::LogConfig::writeback_bytes`]).
+const REPLAY_WRITEBACK_BYTES: u64 = 2 << 20;
+
 /// Most zstd workers the replay starts (one per core it may run on, up to this).
 const MAX_ZSTD_WORKERS: u32 = 4;
 
@@ -72,6 +76,8 @@ pub fn replay(
     } else {
         0
     };
+    // the file goes to the disk as it is written, not all in the sync that finishes it
+    log_cfg.writeback_bytes = Some(REPLAY_WRITEBACK_BYTES);
     let writer = LogWriter::spawn(log_cfg).context("cannot start the MCAP writer")?;
     let sender = writer.sender();
     let bar = indicatif::ProgressBar::new_spinner();

@@ -124,6 +124,13 @@ pub struct LogConfig {
     /// nothing. The chunk's bytes differ (one zstd frame of several blocks compressed apart),
     /// its content does not. Ignored without zstd.
     pub zstd_workers: u32,
+    /// Sync a file's data to its device in the background each time this many more bytes
+    /// were written, bytes (default `None`: only the sync when the file is finished). The
+    /// syncs run on a thread of their own (`<thread_name>-sync`) with a second handle on the
+    /// file, so the sync that finishes the file only waits for the rest; an error of theirs is
+    /// the file's error when it is finished. For batch writers such as `trajx-rs replay`,
+    /// whose last step is that sync: 25-30 ms of a 0.33 s replay writing 16 MB.
+    pub writeback_bytes: Option<u64>,
 }
 
 /// A copy of every message the writer writes, on every channel (the Foxglove ones it derives
@@ -161,6 +168,7 @@ impl LogConfig {
             tap: None,
             compress_thread: false,
             zstd_workers: 0,
+            writeback_bytes: None,
         }
     }
 
@@ -682,6 +690,67 @@ struct CountingFile {
     /// Set when the file is abandoned after a write error: every later write fails, so
     /// the MCAP writer's drop cannot append a summary after the damage.
     abandoned: Arc<AtomicBool>,
+    /// The background syncs ([`LogConfig::writeback_bytes`]).
+    writeback: Option<Writeback>,
+}
+
+/// The thread that syncs a file's data to its device as it grows
+/// ([`LogConfig::writeback_bytes`]).
+struct Writeback {
+    every_bytes: u64,
+    next_at: u64,
+    tx: Option<SyncSender<()>>,
+    /// Returns the first error of a sync (after which it syncs no more).
+    handle: Option<JoinHandle<Option<std::io::Error>>>,
+}
+
+impl Writeback {
+    fn spawn(file: std::fs::File, every_bytes: u64, name: String) -> std::io::Result<Self> {
+        // one request waits at most: a request while one waits is the same request
+        let (tx, rx) = mpsc::sync_channel::<()>(1);
+        let handle = std::thread::Builder::new().name(name).spawn(move || {
+            while rx.recv().is_ok() {
+                if let Err(e) = file.sync_data() {
+                    // the file description's error, reported to this handle only: kept for
+                    // the finish
+                    return Some(e);
+                }
+            }
+            None
+        })?;
+        Ok(Self {
+            every_bytes: every_bytes.max(1),
+            next_at: every_bytes.max(1),
+            tx: Some(tx),
+            handle: Some(handle),
+        })
+    }
+
+    /// The file has `size` bytes: asks for a sync each `every_bytes`.
+    fn grew(&mut self, size: u64) {
+        if size >= self.next_at {
+            self.next_at = size.saturating_add(self.every_bytes);
+            if let Some(tx) = &self.tx {
+                // full: a sync is already asked for; gone: it failed, told at the finish
+                let _ = tx.try_send(());
+            }
+        }
+    }
+
+    /// Stops the thread once its sync is done: that sync's error, if any.
+    fn stop(&mut self) -> Option<std::io::Error> {
+        self.tx = None;
+        match self.handle.take()?.join() {
+            Ok(failed) => failed,
+            Err(_) => Some(std::io::Error::other("the sync thread panicked")),
+        }
+    }
+}
+
+impl Drop for Writeback {
+    fn drop(&mut self) {
+        let _ = self.stop();
+    }
 }
 
 impl CountingFile {
@@ -702,6 +771,9 @@ impl Write for CountingFile {
         self.pos += n as u64;
         self.size = self.size.max(self.pos);
         self.probe.store(self.size, Ordering::Relaxed);
+        if let Some(w) = &mut self.writeback {
+            w.grew(self.size);
+        }
         Ok(n)
     }
 
@@ -1174,12 +1246,20 @@ impl WriterThread {
         let probe = Arc::clone(&self.size_probe);
         probe.store(0, Ordering::Relaxed);
         self.abandon_flag = Arc::new(AtomicBool::new(false));
+        let writeback = self.config.writeback_bytes.and_then(|every| {
+            let handle = file.sync_handle()?;
+            let name = format!("{}-sync", self.config.thread_name);
+            Writeback::spawn(handle, every, name)
+                .inspect_err(|e| tracing::warn!(error = %e, "no background sync of the log file"))
+                .ok()
+        });
         let sink = CountingFile {
             inner: file,
             pos: 0,
             size: 0,
             probe,
             abandoned: Arc::clone(&self.abandon_flag),
+            writeback,
         };
         // a file that fails while it is set up is abandoned, and removed while empty
         let cleanup = {
@@ -1290,6 +1370,9 @@ impl WriterThread {
         let mut sink = writer.into_inner();
         sink.flush().map_err(|e| LogError::io(&f.path, e))?;
         let bytes = sink.size;
+        if let Some(e) = sink.writeback.as_mut().and_then(Writeback::stop) {
+            return Err(LogError::io(&f.path, e));
+        }
         sink.inner
             .sync_all()
             .map_err(|e| LogError::io(&f.path, e))?;

@@ -553,3 +553,105 @@ for path in sys.argv[1:]:
     assert_eq!(lines[0][3], crc_sum, "{out}");
     assert_eq!(lines[0][1..], lines[1][1..], "{out}");
 }
+
+/// A file on disk whose background syncs go to a handle that cannot sync (`/dev/null`:
+/// `fdatasync` refuses a character device), as a device that fails them would.
+struct FailingSyncFile(std::io::BufWriter<std::fs::File>);
+
+impl Write for FailingSyncFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.flush()
+    }
+}
+
+impl std::io::Seek for FailingSyncFile {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.seek(to)
+    }
+}
+
+impl trajx_log::LogFile for FailingSyncFile {
+    fn sync_all(&mut self) -> std::io::Result<()> {
+        trajx_log::LogFile::sync_all(&mut self.0)
+    }
+
+    fn sync_handle(&self) -> Option<std::fs::File> {
+        std::fs::File::open("/dev/null").ok()
+    }
+}
+
+#[derive(Debug)]
+struct FailingSyncStorage;
+
+impl trajx_log::LogStorage for FailingSyncStorage {
+    fn create(
+        &self,
+        dir: &std::path::Path,
+        name: &str,
+    ) -> Result<(std::path::PathBuf, Box<dyn trajx_log::LogFile>), trajx_log::LogError> {
+        let (path, file) = trajx_log::create_new_log_file(dir, name)?;
+        Ok((
+            path,
+            Box::new(FailingSyncFile(std::io::BufWriter::new(file))),
+        ))
+    }
+}
+
+/// Camera and radar frames written with background syncs every `writeback` bytes.
+fn write_with_writeback(
+    dir: &std::path::Path,
+    writeback: Option<u64>,
+    storage: Option<std::sync::Arc<dyn trajx_log::LogStorage>>,
+) -> Result<trajx_log::WriteSummary, trajx_log::LogError> {
+    let radar = common::ars548_radar_frame();
+    let mut cfg = LogConfig::new(dir);
+    cfg.chunk_size_bytes = 16 * 1024;
+    cfg.writeback_bytes = writeback;
+    if let Some(s) = storage {
+        cfg.storage = s;
+    }
+    let w = LogWriter::spawn(cfg).unwrap();
+    let tx = w.sender();
+    for f in common::otvision_detection_frames() {
+        tx.send(LogRecord::Radar(common::radar_at(&radar, f.t)), None)
+            .unwrap();
+        tx.send(LogRecord::Detections(f), None).unwrap();
+    }
+    w.finish()
+}
+
+#[test]
+fn background_syncs_write_the_same_file_and_their_error_is_the_finish_error() {
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let plain = write_with_writeback(a.path(), None, None).unwrap();
+    let synced = write_with_writeback(b.path(), Some(32 * 1024), None).unwrap();
+    assert!(plain.files[0].bytes > 4 * 32 * 1024, "{:?}", plain.files);
+    let ours = messages_of(&plain.files[0].path);
+    assert!(!ours.is_empty());
+    assert!(ours == messages_of(&synced.files[0].path));
+    // a sync that fails in the background fails the file when it is finished (the error is
+    // reported to the syncing handle only, so it must not be lost)
+    let e = write_with_writeback(
+        c.path(),
+        Some(32 * 1024),
+        Some(std::sync::Arc::new(FailingSyncStorage)),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("Invalid argument"), "{e}");
+    // without background syncs the same storage finishes its file
+    let d = tempfile::tempdir().unwrap();
+    write_with_writeback(
+        d.path(),
+        None,
+        Some(std::sync::Arc::new(FailingSyncStorage)),
+    )
+    .unwrap();
+}

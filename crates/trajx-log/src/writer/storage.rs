@@ -19,12 +19,23 @@ pub trait LogFile: Write + Seek + Send {
     /// # Errors
     /// The I/O error of writing or syncing.
     fn sync_all(&mut self) -> std::io::Result<()>;
+
+    /// A second handle on the file, with which another thread syncs what was written so far
+    /// to the device while writing goes on ([`crate::LogConfig::writeback_bytes`]); `None`
+    /// (the default) when the file has none.
+    fn sync_handle(&self) -> Option<File> {
+        None
+    }
 }
 
 impl LogFile for BufWriter<File> {
     fn sync_all(&mut self) -> std::io::Result<()> {
         self.flush()?;
         self.get_ref().sync_all()
+    }
+
+    fn sync_handle(&self) -> Option<File> {
+        self.get_ref().try_clone().ok()
     }
 }
 
