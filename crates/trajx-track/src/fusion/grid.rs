@@ -11,8 +11,8 @@
 //! looks at the one cell it falls in, and each candidate gets at most one look per
 //! measurement. Candidates whose box spans more than [`MAX_CELLS_PER_AXIS`] cells on an axis
 //! (a vehicle not seen for a while) are looked at by every measurement instead. The cell size
-//! is twice the median box size, so a typical box covers one to four cells whatever the
-//! widths.
+//! is one and a half times the median box size, so a typical box covers one to four cells
+//! whatever the widths.
 //!
 //! The index only narrows the candidates; the caller applies the exact tests (the same pairs
 //! are found as with all pairs tested).
@@ -97,16 +97,18 @@ impl GateGrid {
         let n = boxes.len();
         self.everywhere.clear();
         self.items.clear();
-        // the cell size: twice the median of the boxes' larger side (a typical box covers
-        // one to four cells; smaller cells cost more entries than they save tests), of at
-        // most MEDIAN_SAMPLE boxes spread over the list (the size only tunes the index)
+        // the cell size: 1.5 times the median of the boxes' larger side (a typical box
+        // covers one to four cells; at twice it a measurement looked at 3.3 candidates for
+        // 1.1 that passed the per-axis test, at N = 50; smaller cells cost more entries than
+        // they save tests), of at most MEDIAN_SAMPLE boxes spread over the list (the size
+        // only tunes the index)
         self.sizes.clear();
         let step = n.div_ceil(MEDIAN_SAMPLE).max(1);
         self.sizes.extend(
             boxes
                 .iter()
                 .step_by(step)
-                .map(|b| (4.0 * b.half_x_m.max(b.half_y_m)).to_bits()),
+                .map(|b| (3.0 * b.half_x_m.max(b.half_y_m)).to_bits()),
         );
         let cell_m = if self.sizes.is_empty() {
             1.0
