@@ -404,7 +404,9 @@ fn track_fusion_digest(n: usize, frames: usize, seed: u64) -> (u64, usize) {
         }
     };
     for f in box_stream(&c) {
-        let out = tracker.process(&stream_camera_frame(&f, c.noise_px)).unwrap();
+        let out = tracker
+            .process(&stream_camera_frame(&f, c.noise_px))
+            .unwrap();
         eat(&format!("{out:?}"));
         on_finished(&mut eat, &out.finished);
     }
