@@ -24,16 +24,15 @@ const REPLAY_WRITEBACK_BYTES: u64 = 2 << 20;
 /// Most zstd workers the replay starts (one per core it may run on, up to this).
 const MAX_ZSTD_WORKERS: u32 = 4;
 
-/// `trajx-rs replay`: re-runs tracking and smoothing from a recording, writing a new MCAP,
-/// streaming (memory does not grow with the recording): returns the number of trajectories.
-pub fn replay(
+/// The site configuration of a replay (from `config`, else from the recording) and its log
+/// writer's configuration.
+fn replay_config(
     inputs: &[PathBuf],
     config: Option<&Path>,
-    mode: SensorMode,
     keep_alive_secs: Option<f64>,
     overrides: &[String],
     out_dir: &Path,
-) -> Result<usize> {
+) -> Result<(SiteConfig, trajx_log::LogConfig)> {
     let mut cfg = match config {
         Some(p) => SiteConfig::load(p)?,
         None => recording_config(inputs)?.context(
@@ -44,7 +43,20 @@ pub fn replay(
         cfg.tracker.keep_alive_secs = k;
     }
     let cfg = cfg.with_overrides(overrides)?;
-    let mut log_cfg = trajx_daemon::site::log_config(&cfg, out_dir, "replay");
+    let log_cfg = trajx_daemon::site::log_config(&cfg, out_dir, "replay");
+    Ok((cfg, log_cfg))
+}
+
+/// `trajx-rs replay`: re-runs tracking and smoothing from a recording, writing a new MCAP,
+/// streaming (memory does not grow with the recording): returns the number of trajectories.
+pub fn replay(
+    inputs: &[PathBuf],
+    config: Option<&Path>,
+    mode: SensorMode,
+    keep_alive_secs: Option<f64>,
+    overrides: &[String],
+    out_dir: &Path,
+) -> Result<usize> {
     // what was re-processed, and how: the dataset export's `recordings` row
     let mut parameters = Vec::new();
     if let Some(k) = keep_alive_secs {
@@ -54,13 +66,18 @@ pub fn replay(
         parameters.push(format!("--mode={mode:?}"));
     }
     parameters.extend(overrides.iter().cloned());
-    log_cfg
-        .site
-        .entries
-        .extend(trajx_daemon::export::replay_provenance(
-            inputs,
-            &parameters,
-        )?);
+    // the inputs' hash (about 9 ms for the 9 MB of the report's 300 s recording) while the
+    // configuration is read and checked
+    let (provenance, log_cfg) = std::thread::scope(|scope| {
+        let hashing = scope.spawn(|| trajx_daemon::export::replay_provenance(inputs, &parameters));
+        let log_cfg = replay_config(inputs, config, keep_alive_secs, overrides, out_dir);
+        let provenance = hashing
+            .join()
+            .map_err(|_| anyhow::anyhow!("the thread hashing the inputs panicked"));
+        (provenance, log_cfg)
+    });
+    let (cfg, mut log_cfg) = log_cfg?;
+    log_cfg.site.entries.extend(provenance??);
     log_cfg.max_file_bytes = None;
     log_cfg.max_file_duration_secs = None;
     // an offline batch job: compression runs beside serialisation, on the other core

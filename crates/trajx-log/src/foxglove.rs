@@ -9,7 +9,7 @@ use trajx_core::{ObjectClass, SensorId, SensorKind, Timestamp, TrackState, Traje
 
 use crate::records::{GeoPosition, TrackStates, TrajectoryRecord};
 
-mod direct;
+pub(crate) mod direct;
 
 pub use direct::write_scene_of_tracks;
 

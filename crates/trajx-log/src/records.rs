@@ -9,6 +9,10 @@ use trajx_core::{
 
 use crate::LogError;
 
+mod direct;
+
+pub(crate) use direct::write_track_states;
+
 /// All live track states after one tracker step: one message on [`crate::topics::TRACKS`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrackStates {

@@ -1071,7 +1071,10 @@ impl WriterThread {
                 }
             }
             LogRecord::Tracks(s) => {
-                self.write_json(topic, t, publish, s)?;
+                // the bytes serde_json writes, written straight into the buffer
+                self.buf.clear();
+                crate::records::write_track_states(s, &mut self.buf);
+                self.write_buf(topic, t, publish)?;
                 if self.config.foxglove {
                     // the bytes of `scene_of_tracks`, written straight into the buffer
                     self.buf.clear();

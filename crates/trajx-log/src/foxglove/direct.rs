@@ -34,11 +34,12 @@ pub fn write_scene_of_tracks(states: &TrackStates, lifetime_secs: f64, out: &mut
     w.raw("]}");
 }
 
-/// A JSON writer over the message buffer.
-struct Json<'a>(&'a mut Vec<u8>);
+/// A JSON writer over the message buffer (also [`crate::records`]' direct writer of the
+/// track states).
+pub(crate) struct Json<'a>(pub(crate) &'a mut Vec<u8>);
 
 impl Json<'_> {
-    fn raw(&mut self, s: &str) {
+    pub(crate) fn raw(&mut self, s: &str) {
         self.0.extend_from_slice(s.as_bytes());
     }
 
@@ -54,6 +55,44 @@ impl Json<'_> {
         }
     }
 
+    /// A number as `serde_json` writes an `f64` (`null` when not finite).
+    pub(crate) fn f64(&mut self, x: f64) {
+        if x.is_finite() {
+            // writing into a Vec cannot fail
+            let _ = CompactFormatter.write_f64(self.0, x);
+        } else {
+            self.raw("null");
+        }
+    }
+
+    /// `null` or the number, as `serde_json` writes an `Option<f64>`.
+    pub(crate) fn opt_f64(&mut self, x: Option<f64>) {
+        match x {
+            Some(x) => self.f64(x),
+            None => self.raw("null"),
+        }
+    }
+
+    /// `[a,b,..]` of `f64`s.
+    pub(crate) fn f64s(&mut self, xs: &[f64]) {
+        for (i, x) in xs.iter().enumerate() {
+            self.raw(if i == 0 { "[" } else { "," });
+            self.f64(*x);
+        }
+        if xs.is_empty() {
+            self.raw("[");
+        }
+        self.raw("]");
+    }
+
+    pub(crate) fn i64(&mut self, x: i64) {
+        let _ = CompactFormatter.write_i64(self.0, x);
+    }
+
+    pub(crate) fn bool(&mut self, x: bool) {
+        self.raw(if x { "true" } else { "false" });
+    }
+
     /// A number of the scene, as `f32` text (`null` when not finite as an `f32`).
     fn f32(&mut self, x: f64) {
         let x = x as f32;
@@ -65,7 +104,7 @@ impl Json<'_> {
         }
     }
 
-    fn u64(&mut self, x: u64) {
+    pub(crate) fn u64(&mut self, x: u64) {
         let _ = CompactFormatter.write_u64(self.0, x);
     }
 
