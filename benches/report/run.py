@@ -531,8 +531,8 @@ def main():
     rss = {}
 
     def replay_once(secs, cores):
-        # the replay is an offline batch job: its row runs on every core (its three threads:
-        # reading and tracking, serialising, compressing), the "one core" row pinned as the rest
+        # the replay is an offline batch job: its row runs on every core (reading and tracking,
+        # serialising, chunking, zstd workers), the "one core" row pinned as the rest
         pin = ",".join(map(str, sorted(os.sched_getaffinity(0) if cores == 1 else all_cores)))
         wall, mb = timed_child(["taskset", "-c", pin, cli, "replay", *recordings[secs], "--out",
                                 os.path.join(tmp, f"replay{secs}")], tmp)
@@ -707,12 +707,14 @@ def main():
     if "replay" in groups:
         r = spread([300.0 / w for w in t["replay_300"]])
         rows.append((f"replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
-                     f"replay`, release, on {len(all_cores)} cores, 3 threads: reading and tracking, "
-                     "serialising, compressing; recorded seconds per wall-clock second)",
+                     f"replay`, release, on {len(all_cores)} cores: reading and tracking, serialising, "
+                     "chunking, and zstd compressing 4 MiB chunks on one worker per core; recorded "
+                     "seconds per wall-clock second)",
                      f"{r[0]:.0f}x real time ({med('replay_300'):.2f} s)", "",
                      f"**{r[0]:.0f}x** ({r[1]:.0f}-{r[2]:.0f})", ">= 1000x", r[0] >= 1000))
         r1 = spread([300.0 / w for w in t["replay_300_1c"]])
-        rows.append(("... the same pinned to one core", f"{r1[0]:.0f}x real time "
+        rows.append(("... the same pinned to one core (no zstd workers: the chunking thread "
+                     "compresses)", f"{r1[0]:.0f}x real time "
                      f"({med('replay_300_1c'):.2f} s)", "", f"{r1[0]:.0f}x ({r1[1]:.0f}-{r1[2]:.0f})",
                      "", None))
         mem = spread([b / a for a, b in zip(rss[(300, 2)], rss[(600, 2)])])
