@@ -175,18 +175,40 @@ pub(crate) enum NewObservation<'a> {
 /// The capacity a history's vectors grow to when they outgrow their first reservation: a
 /// track that outlived that (about half a second) is most likely a vehicle that stays for
 /// seconds (256 steps: 8.5 s of a 30 Hz camera), so its first steps are copied once instead of
-/// through three doublings; past it, the vectors double as usual.
+/// through three doublings; past it, [`SECOND_STEPS`].
 const GROWN_STEPS: usize = 256;
 
 /// The length from which a history vector that is full grows to [`GROWN_STEPS`] (below it,
 /// as a new track's reservation or doubling from empty).
 const FIRST_STEPS: usize = 32;
 
-/// Makes room for one more element of a history vector (see [`GROWN_STEPS`]).
+/// The largest buffer a history vector grows to in one step past [`GROWN_STEPS`], bytes:
+/// glibc's default `M_MMAP_THRESHOLD` (128 KiB) less room for its chunk header. Up to it
+/// glibc serves a buffer from its heap, where the memory of finished tracks is reused; past
+/// it each buffer is a mapping of its own, mapped and faulted in anew for every track
+/// (growing straight to 1024 steps, 213 KB of steps, was 8 % slower on the report stream).
+const HEAP_BUFFER_MAX_BYTES: usize = 128 * 1024 - 64;
+
+/// The capacity a history's vectors grow to once they outgrow [`GROWN_STEPS`]: the filter
+/// steps that fit in [`HEAP_BUFFER_MAX_BYTES`] (630, 21 s of a 30 Hz camera: a vehicle's
+/// passage is copied at most twice), for each vector no more elements than fit there.
+const SECOND_STEPS: usize = HEAP_BUFFER_MAX_BYTES / size_of::<FilterStep>();
+
+/// Makes room for one more element of a history vector: from [`FIRST_STEPS`] to
+/// [`GROWN_STEPS`], then once to [`SECOND_STEPS`], then doubling as usual.
 #[inline]
 fn reserve_one<T>(v: &mut Vec<T>) {
-    if v.len() == v.capacity() && (FIRST_STEPS..GROWN_STEPS).contains(&v.len()) {
-        v.reserve_exact(GROWN_STEPS - v.len());
+    let len = v.len();
+    if len != v.capacity() {
+        return;
+    }
+    if (FIRST_STEPS..GROWN_STEPS).contains(&len) {
+        v.reserve_exact(GROWN_STEPS - len);
+    } else if len == GROWN_STEPS {
+        let most = SECOND_STEPS.min(HEAP_BUFFER_MAX_BYTES / size_of::<T>().max(1));
+        if most > len {
+            v.reserve_exact(most - len);
+        }
     }
 }
 
