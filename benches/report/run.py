@@ -708,7 +708,7 @@ def main():
         r = spread([300.0 / w for w in t["replay_300"]])
         rows.append((f"replay of a 300 s recording (traffic_long from `trajx-rs sim record`; `trajx-rs "
                      f"replay`, release, on {len(all_cores)} cores: reading and tracking, serialising, "
-                     "chunking, and zstd compressing 4 MiB chunks on one worker per core; recorded "
+                     "chunking, and zstd compressing 8 MiB chunks on one worker per core; recorded "
                      "seconds per wall-clock second)",
                      f"{r[0]:.0f}x real time ({med('replay_300'):.2f} s)", "",
                      f"**{r[0]:.0f}x** ({r[1]:.0f}-{r[2]:.0f})", ">= 1000x", r[0] >= 1000))

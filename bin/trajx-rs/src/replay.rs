@@ -9,13 +9,15 @@ use trajx_daemon::offline::{RecordingStream, recording_config, run_offline_strea
 use trajx_log::LogWriter;
 use trajx_track::SensorMode;
 
-/// Uncompressed size of the replay's chunks, bytes: two of zstd's 2 MiB jobs (its job size at
-/// level 1), so that [`trajx_log::LogConfig::zstd_workers`] compress a chunk on two cores at
-/// once (a 1 MiB chunk is one job). Measured on the 300 s `sim record` recording of
-/// `make bench-report` (2 cores): with two workers zstd took 170 ms of CPU against 225 ms
-/// streaming 1 MiB chunks on one thread, and the file is 0.5 % smaller; peak RSS 38 against
-/// 33 MB, at any length of recording.
-const REPLAY_CHUNK_BYTES: u64 = 4 << 20;
+/// Uncompressed size of the replay's chunks, bytes: four of zstd's 2 MiB jobs (its job size
+/// at level 1), so that [`trajx_log::LogConfig::zstd_workers`] compress a chunk on every core
+/// at once, and the chunking thread, which waits for a chunk's last job, waits once per 8 MiB
+/// (a 1 MiB chunk is one job, on one core). Measured on the 300 s `sim record` recording of
+/// `make bench-report` (2 cores, two workers; 14 interleaved runs under `chrt -f 10`, load
+/// 3.3): median wall 281 ms with 4 MiB chunks, 266 ms with 8 MiB, 264 ms with 16 MiB; zstd
+/// took 170 ms of CPU on the workers against 225 ms streaming 1 MiB chunks on one thread, the
+/// file is 0.6 % smaller; peak RSS 40 against 33 MB, at any length of recording.
+const REPLAY_CHUNK_BYTES: u64 = 8 << 20;
 
 /// Bytes of the replay's file between two background syncs of its data
 /// ([`trajx_log::LogConfig::writeback_bytes`]).
