@@ -634,7 +634,9 @@ def main():
             r = ratio(f"track_sort_{n}", f"track_ours_{n}")
             goal, met = "", None
             if n == 50:
-                goal, met = ">= 20x (~11 us)", r[0] >= 20
+                # the time 20x means in this run (the issue's ~11 us was SORT's 213 us then)
+                goal = f">= 20x (~{med(f'track_sort_{n}') / 20 * 1e6:.1f} us here)"
+                met = r[0] >= 20
             if n == 200:
                 goal, met = "<= 150 us", med(f"track_ours_{n}") <= 150e-6
             rows.append((f"fusion tracker step, camera only, N = {n}, generated stream, vs ioutrack-rs SORT",
