@@ -602,7 +602,17 @@ impl Color {
 
 /// The speed shown in a track's metadata, m/s with two decimals.
 fn speed_text(s: &TrackState) -> String {
-    format!("{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1]))
+    let mut text = Vec::new();
+    write_speed_text(s, &mut text);
+    String::from_utf8_lossy(&text).into_owned()
+}
+
+/// [`speed_text`] appended to `out`: digits, sign and point only (`NaN` or `inf` when the
+/// velocity is not finite), so nothing a JSON string must escape.
+fn write_speed_text(s: &TrackState, out: &mut Vec<u8>) {
+    use std::io::Write as _;
+    // writing into a Vec cannot fail
+    let _ = write!(out, "{:.2}", s.velocity_mps[0].hypot(s.velocity_mps[1]));
 }
 
 /// The cube of one track ([`TrackBox`]), with its id and class as a label and as metadata;

@@ -13,7 +13,7 @@
 use serde_json::ser::{CompactFormatter, Formatter as _};
 use trajx_core::{TrackState, TrajectoryFrame};
 
-use super::{Color, LABEL_FONT_SIZE, Quaternion, Time, TrackBox, frame_id, speed_text};
+use super::{Color, LABEL_FONT_SIZE, Quaternion, Time, TrackBox, frame_id, write_speed_text};
 use crate::records::TrackStates;
 
 /// Appends the JSON of [`super::scene_of_tracks`]`(states, lifetime_secs)` to `out`: what
@@ -144,14 +144,6 @@ impl Json<'_> {
         self.numbers(&[("r", c.r), ("g", c.g), ("b", c.b), ("a", c.a)]);
     }
 
-    fn key_value(&mut self, key: &str, value: &str) {
-        self.raw("{\"key\":");
-        self.string(key);
-        self.raw(",\"value\":");
-        self.string(value);
-        self.raw("}");
-    }
-
     /// One track's entity, as [`super::track_entity`] builds it.
     fn track(&mut self, s: &TrackState, lifetime: Time) {
         let b = TrackBox::of(s);
@@ -164,14 +156,16 @@ impl Json<'_> {
         self.u64(id);
         self.raw("\",\"lifetime\":");
         self.time(lifetime);
-        self.raw(",\"frame_locked\":false,\"metadata\":[");
-        self.key_value("track_id", &id.to_string());
-        self.raw(",");
-        self.key_value("class", s.class.name());
-        self.raw(",");
-        self.key_value("confirmed", if s.confirmed { "true" } else { "false" });
-        self.raw(",");
-        self.key_value("speed_mps", &speed_text(s));
+        self.raw(",\"frame_locked\":false,\"metadata\":[{\"key\":\"track_id\",\"value\":\"");
+        // the id, the class name, `true`/`false` and the speed's digits need no escaping
+        self.u64(id);
+        self.raw("\"},{\"key\":\"class\",\"value\":\"");
+        self.raw(s.class.name());
+        self.raw("\"},{\"key\":\"confirmed\",\"value\":\"");
+        self.raw(if s.confirmed { "true" } else { "false" });
+        self.raw("\"},{\"key\":\"speed_mps\",\"value\":\"");
+        write_speed_text(s, self.0);
+        self.raw("\"}");
         self.raw("],\"arrows\":[],\"cubes\":[{\"pose\":");
         self.pose(
             [b.centre.x, b.centre.y, b.centre.z],
@@ -195,9 +189,11 @@ impl Json<'_> {
             b: 1.0,
             a: 1.0,
         });
-        self.raw(",\"text\":");
-        self.string(&format!("{id} {}", s.class));
-        self.raw("}],\"models\":[]}");
+        self.raw(",\"text\":\"");
+        self.u64(id);
+        self.raw(" ");
+        self.raw(s.class.name());
+        self.raw("\"}],\"models\":[]}");
     }
 }
 
