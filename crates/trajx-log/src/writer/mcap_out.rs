@@ -7,6 +7,9 @@
 //! takes batches of messages already serialised (about 256 KiB each, at most two in flight),
 //! so an offline batch writer (`trajx-rs replay`) serialises the next batch on one core while
 //! the previous one is compressed on the other. The file's bytes are the same either way.
+//! With [`LogConfig::zstd_workers`](super::LogConfig::zstd_workers) this thread only frames
+//! the messages into the chunk and zstd's workers compress its 2 MiB jobs, so compression
+//! spreads over every core (`trajx-rs replay`: 8 MiB chunks, a worker per core).
 //! Schemas and channels are registered by a round trip (a handful per file); a write error of
 //! the compressing thread shows at the next registration or flush, or when the file is
 //! finished.
