@@ -369,7 +369,10 @@ impl GateKey {
     fn passes(&self, z: &Vector2<f64>, r: &Matrix2<f64>, gate: f64) -> bool {
         let dx = z[0] - self.x_m;
         let dy = z[1] - self.y_m;
-        !(dx * dx > gate * (self.pxx_m2 + r[(0, 0)]) || dy * dy > gate * (self.pyy_m2 + r[(1, 1)]))
+        // both axes without a branch between them (`|`, not `||`): which one refuses a pair
+        // is unpredictable
+        !((dx * dx > gate * (self.pxx_m2 + r[(0, 0)]))
+            | (dy * dy > gate * (self.pyy_m2 + r[(1, 1)])))
     }
 }
 
@@ -471,6 +474,15 @@ fn is_duplicate(
         .zip(taken)
         .enumerate()
         .any(|(vj, (&j, &tk))| tk && vj != vi && meas[j].detection.bbox.iou(b) >= duplicate_iou)
+}
+
+/// `*dst = *src` in two parts: the estimate (160 bytes) copied whole is a call into `memcpy`
+/// (the compiler inlines copies up to 128 bytes on the baseline target), made for every
+/// update.
+#[inline]
+fn set_estimate(dst: &mut Gaussian, src: &Gaussian) {
+    dst.p.copy_from(&src.p);
+    dst.x.copy_from(&src.x);
 }
 
 fn range_of(p: [f64; 2]) -> f64 {
@@ -649,9 +661,7 @@ impl FusionTracker {
 
     fn expire(&mut self, t: Timestamp, out: &mut Vec<FinishedTrack>) {
         let cfg = self.cfg;
-        if !self.tracks.iter().any(|tr| tr.expired(t, &cfg)) {
-            return;
-        }
+        // one scan (`extract_if` moves nothing until a track expires)
         let mut tracks = std::mem::take(&mut self.tracks);
         for track in tracks.extract_if(.., |tr| tr.expired(t, &cfg)) {
             self.retire(track, out);
@@ -1466,7 +1476,7 @@ impl FusionTracker {
                 c.pred,
                 None,
             );
-            tr.est = c.pred;
+            set_estimate(&mut tr.est, &c.pred);
             tr.t = t;
         }
     }
@@ -1538,7 +1548,7 @@ impl Track {
     ) {
         self.history
             .push(t, sensor, SampleKind::Measured, sensors, post, Some(obs));
-        self.est = post;
+        set_estimate(&mut self.est, &post);
         self.t = t;
         self.last_update_t = t;
         self.last_sensor = sensor;
