@@ -551,7 +551,7 @@ def main():
             py_mb()
         pairs = []
         for n in (sizes if "tracker" in groups else []):
-            pairs.append((f"track_ours_{n}", lambda n=n: rust(exe, "track-fusion", n, args.frames, 1)[0],
+            pairs.append((f"track_ours_{n}", lambda n=n: rust(exe, "track-fusion", n, args.frames, 1, 3)[0],
                           f"track_sort_{n}", lambda n=n: sort_per_frame(streams[n])))
         rts_pairs, geo_pairs = [], []
         rts_pairs.append(("rts_ours", lambda: rust(exe, "rts", 300, 200)[0],
@@ -776,7 +776,11 @@ def main():
         f"Poisson(2) false boxes per frame, a mean life of 10 s with births, {args.frames} frames "
         "at 30 Hz, seed 1. SORT gets the boxes (max_age 15, min_hits 3, IoU 0.3); the fusion "
         "tracker gets each box's bottom centre scaled 0.05 m/px with its covariance. Time per "
-        "frame over the whole stream.",
+        "frame over the whole stream, both sides a fresh tracker in a process that has run "
+        "before: SORT a new `Sort` each round in the running Python (its allocator's pools "
+        "warm from the rounds before), ours the median of three passes of a new "
+        "`FusionTracker` in one process (the first pass of a fresh process also pays its "
+        "heap's first page faults, about 12 % of a pass at N = 50).",
         "- RTS: 300 measurements of a weaving vehicle at 30 Hz, constant velocity, q = 2 m^2/s^3, "
         "R = diag(0.25, 0.04) m^2, the first measurement as the prior; the smoothed x of the "
         + (f"first filtered sample: ours {our_first:.9f}, filterpy {fp_first:.9f}."
