@@ -87,28 +87,53 @@ pub enum CoreError {
     },
 }
 
+/// Relative asymmetry a 2x2 covariance may have ([`check_cov2`]).
+const COV2_SYMMETRY_REL: f64 = 1e-9;
+/// How negative a 2x2 covariance's determinant may be, relative to its larger variance
+/// squared (rounding of a PSD matrix; [`check_cov2`]).
+const COV2_DET_REL: f64 = 1e-12;
+
+/// Whether `c` passes [`check_cov2`], without building its error: branch-free, for checks
+/// on every measurement (the error, naming what is wrong, only for one that fails this).
+#[inline]
+#[must_use]
+pub fn cov2_ok(c: &Cov2) -> bool {
+    let finite =
+        c[0][0].is_finite() & c[0][1].is_finite() & c[1][0].is_finite() & c[1][1].is_finite();
+    if !finite {
+        return false;
+    }
+    let scale = c[0][0].abs().max(c[1][1].abs()).max(1e-300);
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    ((c[0][1] - c[1][0]).abs() <= COV2_SYMMETRY_REL * scale)
+        & (c[0][0] >= 0.0)
+        & (c[1][1] >= 0.0)
+        & (det >= -COV2_DET_REL * scale * scale)
+}
+
 /// Checks that a 2x2 covariance is finite, symmetric (to 1e-9 relative) and positive
 /// semi-definite. Used by every constructor that takes a covariance from outside.
 ///
 /// # Errors
 /// [`CoreError::BadCovariance`] naming `field` and what is wrong.
 pub fn check_cov2(field: &'static str, c: &Cov2) -> Result<(), CoreError> {
+    if cov2_ok(c) {
+        return Ok(());
+    }
+    // which condition of `cov2_ok` fails, in words
     let bad = |detail: String| Err(CoreError::BadCovariance { field, detail });
     if c.iter().flatten().any(|v| !v.is_finite()) {
         return bad(format!("non-finite entry in {c:?}"));
     }
     let scale = c[0][0].abs().max(c[1][1].abs()).max(1e-300);
-    if (c[0][1] - c[1][0]).abs() > 1e-9 * scale {
+    if (c[0][1] - c[1][0]).abs() > COV2_SYMMETRY_REL * scale {
         return bad(format!("asymmetric: {} vs {}", c[0][1], c[1][0]));
     }
     if c[0][0] < 0.0 || c[1][1] < 0.0 {
         return bad(format!("negative variance on the diagonal: {c:?}"));
     }
     let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
-    if det < -1e-12 * scale * scale {
-        return bad(format!("negative determinant {det}"));
-    }
-    Ok(())
+    bad(format!("negative determinant {det}"))
 }
 
 #[cfg(test)]

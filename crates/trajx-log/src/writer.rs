@@ -133,6 +133,9 @@ pub struct LogConfig {
     pub writeback_bytes: Option<u64>,
 }
 
+/// Most [`LogConfig::zstd_workers`]: zstd's own limit on 64-bit targets (`ZSTDMT_NBWORKERS_MAX`).
+const MAX_ZSTD_WORKERS: u32 = 256;
+
 /// A copy of every message the writer writes, on every channel (the Foxglove ones it derives
 /// included), with the channel's schema, its log time and the exact bytes the file gets: what
 /// a live viewer's server (the daemon's Foxglove WebSocket) serves. Called on the writer
@@ -209,6 +212,20 @@ impl LogConfig {
                     });
                 }
             }
+        }
+        if self.writeback_bytes == Some(0) {
+            return Err(LogError::Config {
+                field: "writeback_bytes",
+                value: "0".into(),
+                reason: "a background sync needs at least one byte between syncs (None: none)",
+            });
+        }
+        if self.zstd_workers > MAX_ZSTD_WORKERS {
+            return Err(LogError::Config {
+                field: "zstd_workers",
+                value: self.zstd_workers.to_string(),
+                reason: "zstd runs at most 256 worker threads",
+            });
         }
         if self.queue_capacity == 0 {
             return Err(LogError::Config {

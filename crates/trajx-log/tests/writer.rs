@@ -554,6 +554,22 @@ for path in sys.argv[1:]:
     assert_eq!(lines[0][1..], lines[1][1..], "{out}");
 }
 
+#[test]
+fn zstd_workers_and_writeback_out_of_range_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = LogConfig::new(dir.path());
+    cfg.zstd_workers = 257;
+    let e = LogWriter::spawn(cfg).err().unwrap().to_string();
+    assert!(e.contains("zstd_workers") && e.contains("257"), "{e}");
+    let mut cfg = LogConfig::new(dir.path());
+    cfg.writeback_bytes = Some(0);
+    let e = LogWriter::spawn(cfg).err().unwrap().to_string();
+    assert!(e.contains("writeback_bytes"), "{e}");
+    let mut cfg = LogConfig::new(dir.path());
+    (cfg.zstd_workers, cfg.writeback_bytes) = (256, Some(1));
+    LogWriter::spawn(cfg).unwrap().finish().unwrap();
+}
+
 /// A file on disk whose background syncs go to a handle that cannot sync (`/dev/null`:
 /// `fdatasync` refuses a character device), as a device that fails them would.
 struct FailingSyncFile(std::io::BufWriter<std::fs::File>);

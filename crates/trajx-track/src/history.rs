@@ -190,7 +190,7 @@ const FIRST_STEPS: usize = 32;
 const HEAP_BUFFER_MAX_BYTES: usize = 128 * 1024 - 64;
 
 /// The capacity a history's vectors grow to once they outgrow [`GROWN_STEPS`]: the filter
-/// steps that fit in [`HEAP_BUFFER_MAX_BYTES`] (630, 21 s of a 30 Hz camera: a vehicle's
+/// steps that fit in [`HEAP_BUFFER_MAX_BYTES`] (629 of 208 bytes, 21 s of a 30 Hz camera: a vehicle's
 /// passage is copied at most twice), for each vector no more elements than fit there.
 const SECOND_STEPS: usize = HEAP_BUFFER_MAX_BYTES / size_of::<FilterStep>();
 

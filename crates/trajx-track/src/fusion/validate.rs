@@ -1,7 +1,7 @@
 //! The checks every measurement passes before it reaches the filter (finite values, valid
 //! covariances, magnitudes the filter cannot overflow on).
 
-use trajx_core::{CameraMeasurement, RadarMeasurement, Timestamp, check_cov2};
+use trajx_core::{CameraMeasurement, RadarMeasurement, Timestamp, check_cov2, cov2_ok};
 
 use crate::TrackError;
 
@@ -58,24 +58,11 @@ fn finite_ok(v: f64) -> bool {
     v.is_finite() && v.abs() <= MAX_ABS_VALUE
 }
 
-/// Whether `c` passes [`check_cov`]: the same conditions as it and `check_cov2`, evaluated
-/// without building an error (the checks run on every measurement; the error path, with its
-/// text, only for a measurement that fails this).
+/// Whether `c` passes [`check_cov`], without building an error (the checks run on every
+/// measurement; the error path, with its text, only for a measurement that fails this).
 #[inline]
 fn cov_ok(c: &[[f64; 2]; 2]) -> bool {
-    let finite =
-        c[0][0].is_finite() & c[0][1].is_finite() & c[1][0].is_finite() & c[1][1].is_finite();
-    if !finite {
-        return false;
-    }
-    let scale = c[0][0].abs().max(c[1][1].abs()).max(1e-300);
-    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
-    ((c[0][1] - c[1][0]).abs() <= 1e-9 * scale)
-        & (c[0][0] >= 0.0)
-        & (c[1][1] >= 0.0)
-        & (det >= -1e-12 * scale * scale)
-        & (c[0][0] <= MAX_VARIANCE)
-        & (c[1][1] <= MAX_VARIANCE)
+    cov2_ok(c) & (c[0][0] <= MAX_VARIANCE) & (c[1][1] <= MAX_VARIANCE)
 }
 
 pub(super) fn validate_camera(
